@@ -1,0 +1,102 @@
+"""The ``cellsynth`` command line.
+
+Every subcommand that reports takes ``--format text|markdown|json`` and
+``--json FILE`` (the JSON form written to a file besides what is printed).
+Bad input of any kind ends in one line on standard error and exit status 2;
+an internal failure (a bug) exits 1 with its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from ._errors import CellsynthError
+
+__all__ = ["main", "build_parser"]
+
+
+class _UsageError(CellsynthError):
+    """A command line argparse rejected."""
+
+
+class _Parser(argparse.ArgumentParser):
+    # argparse prints usage plus a message and exits; SPEC §8 wants one line and exit 2.
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def _add_report_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--format", choices=("text", "markdown", "json"), default="text",
+                        help="report format on standard output (default: text)")
+    parser.add_argument("--json", metavar="FILE", type=Path,
+                        help="also write the JSON report to FILE")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = _Parser(prog="cellsynth", description="Hardware-design toolchain for "
+                     "synthetic cells that learn a cyclic maze.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    budget = sub.add_parser("budget", help="the bit budget of a maze and everything behind it")
+    budget.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
+    budget.add_argument("--max-steps", type=int, default=200_000,
+                        help="branch decisions to spend enumerating inside cycles "
+                             "(default: 200000)")
+    _add_report_options(budget)
+    budget.set_defaults(handler=_budget)
+    return parser
+
+
+def _budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    from ._compile import compile_maze
+    from ._load import load_maze
+    from ._report import budget_json, budget_report
+
+    compiled = compile_maze(load_maze(args.maze), max_steps=args.max_steps)
+    return budget_report(compiled, args.format), budget_json(compiled)
+
+
+def _emit(args: argparse.Namespace, text: str, data: dict[str, Any]) -> None:
+    if args.json is not None:
+        try:
+            args.json.write_text(json.dumps(data, indent=2) + "\n")
+        except OSError as error:
+            raise CellsynthError(f"Cannot write {str(args.json)!r}: {error.strerror}") from None
+    print(text)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        handler: Callable[[argparse.Namespace], tuple[str, dict[str, Any]]] = args.handler
+        text, data = handler(args)
+        _emit(args, text, data)
+        return 0
+    except CellsynthError as error:
+        print(f"cellsynth: error: {_one_line(str(error))}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("cellsynth: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception:  # a bug: say so, with the traceback for the report
+        traceback.print_exc()
+        print("cellsynth: internal error (a bug; please report it with the traceback above)",
+              file=sys.stderr)
+        return 1
+
+
+def _one_line(message: str) -> str:
+    return " ".join(message.split())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

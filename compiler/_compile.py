@@ -1,0 +1,304 @@
+"""The compiled maze: intersections, the bit budget, loops and regions.
+
+:func:`compile_maze` turns a :class:`Maze` into a :class:`CompiledMaze`, the
+one frozen description of a cell that :mod:`cellsynth.hdl` and
+:mod:`cellsynth.sim` consume. Notation follows the paper and SPEC §2:
+intersection i (numbered 1..I in node-file order) has P_i branches and a
+policy field of w_i = ⌈log₂ P_i⌉ bits; B = Σ w_i + I. The policy word holds
+the fields with intersection 1 in the most significant bits; the state word is
+the policy word followed by the I success bits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+from ._errors import MazeError
+from ._maze import Maze, NodeId
+from ._walks import Graph, WalkTrace, count_walks, iter_walks, trace_walk
+
+__all__ = ["Intersection", "Walk", "LoopCounts", "CompiledMaze", "compile_maze",
+           "field_bits"]
+
+#: Default budget of branch decisions for enumerating inside cyclic components.
+DEFAULT_MAX_STEPS = 200_000
+#: Default number of walks (loops and trapped) listed explicitly.
+DEFAULT_MAX_LISTED = 4096
+
+
+def field_bits(branches: int) -> int:
+    """w = ⌈log₂ P⌉, the bits a field needs to tell ``branches`` branches apart.
+
+    >>> [field_bits(p) for p in (2, 3, 4, 7, 8, 9)]
+    [1, 2, 2, 3, 3, 4]
+    """
+    return (branches - 1).bit_length()
+
+
+@dataclass(frozen=True)
+class Intersection:
+    """One intersection: a node with P ≥ 2 branches and its policy field.
+
+    ``offset`` counts bits from the most significant end of the policy word
+    (SPEC §8); ``lsb`` is the position of the field's least significant bit
+    when the word is read as an unsigned integer.
+    """
+
+    number: int
+    node: NodeId
+    branches: tuple[NodeId, ...]
+    bits: int
+    offset: int
+    lsb: int
+
+    @property
+    def P(self) -> int:
+        """Number of branches."""
+        return len(self.branches)
+
+    @property
+    def unused_codes(self) -> int:
+        """Field values 2^w − P that name no branch (they take branch c mod P)."""
+        return (1 << self.bits) - self.P
+
+
+@dataclass(frozen=True)
+class Walk:
+    """A walk from start: the nodes entered in order, each with its region.
+
+    A loop ends on ``start``; a trapped walk ends on the node it reached a
+    second time. ``choices`` are the (intersection number, branch code) pairs
+    decided along the way; every policy that agrees with them takes this walk.
+    """
+
+    nodes: tuple[NodeId, ...]
+    regions: tuple[int, ...]
+    choices: tuple[tuple[int, int], ...]
+    trapped: bool
+
+    def visited_regions(self) -> tuple[int, ...]:
+        """Regions k ≥ 1 the walk passes through, in order of first visit."""
+        return tuple(dict.fromkeys(r for r in self.regions if r))
+
+    def nodes_in_region(self, k: int) -> tuple[NodeId, ...]:
+        """Nodes entered while in region ``k``."""
+        return tuple(n for n, r in zip(self.nodes, self.regions) if r == k)
+
+
+@dataclass(frozen=True)
+class LoopCounts:
+    """How many loops the maze has and how many policies are trapped.
+
+    When ``complete`` is false the enumeration inside a cyclic component ran
+    out of its step budget: ``loops`` and ``trapped_policies`` are then lower
+    bounds, and reports say so.
+    """
+
+    loops: int
+    trapped_policies: int
+    total_policies: int
+    method: str
+    complete: bool
+    steps: int
+    cyclic_components: int
+
+
+@dataclass(frozen=True)
+class CompiledMaze:
+    """Everything the cell's hardware and the simulators need to know about a maze.
+
+    ``loops`` and ``trapped`` list walks explicitly (at most ``max_listed``
+    of them, see :func:`compile_maze`); ``listing_complete`` says whether that
+    is all of them. ``graph`` is the maze in integer form.
+
+    Examples
+    --------
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> cm = compile_maze(load_maze("circulatory"))
+    >>> cm.B, cm.policy_bits, [(i.node, i.P, i.bits, i.offset) for i in cm.intersections]
+    (7, 5, [(2, 7, 3, 0), (12, 4, 2, 3)])
+    >>> cm.counts.loops, cm.counts.trapped_policies
+    (28, 0)
+    >>> walk = cm.walk(cm.policy_word((0, 0)))
+    >>> walk.nodes
+    (2, 3, 10, 11, 12, 13, 14, 15, 1)
+    >>> walk.regions
+    (0, 1, 1, 1, 1, 2, 2, 2, 2)
+    """
+
+    maze: Maze
+    intersections: tuple[Intersection, ...]
+    counts: LoopCounts
+    loops: tuple[Walk, ...]
+    trapped: tuple[Walk, ...]
+    listing_complete: bool
+    graph: Graph = field(repr=False, compare=False)
+
+    @property
+    def I(self) -> int:  # noqa: E743 - the paper's name
+        """Number of intersections."""
+        return len(self.intersections)
+
+    @property
+    def policy_bits(self) -> int:
+        """Σ w_i, the width of the policy word."""
+        return sum(i.bits for i in self.intersections)
+
+    @property
+    def success_bits(self) -> int:
+        """I, one success bit per intersection."""
+        return self.I
+
+    @property
+    def B(self) -> int:
+        """The bit budget Σ⌈log₂ P_i⌉ + I (the paper's Eq. 1)."""
+        return self.policy_bits + self.success_bits
+
+    @property
+    def region_bits(self) -> int:
+        """Width of the cell's ``region`` input, ⌈log₂(I + 1)⌉."""
+        return self.I.bit_length()
+
+    @property
+    def direction_bits(self) -> int:
+        """Width of the cell's ``direction`` output, max w_i."""
+        return max(i.bits for i in self.intersections)
+
+    def intersection_at(self, node: NodeId) -> Intersection:
+        """The intersection at ``node``; raises :class:`MazeError` if there is none."""
+        for inter in self.intersections:
+            if inter.node == node:
+                return inter
+        raise MazeError(f"Node {node!r} is not an intersection of maze {self.maze.name!r}")
+
+    def fields(self, policy: int) -> tuple[int, ...]:
+        """Split a policy word into its fields, intersection 1 first."""
+        return tuple((policy >> i.lsb) & ((1 << i.bits) - 1) for i in self.intersections)
+
+    def policy_word(self, fields: Sequence[int]) -> int:
+        """Join fields (intersection 1 first) into a policy word."""
+        if len(fields) != self.I:
+            raise MazeError(f"A policy of maze {self.maze.name!r} has {self.I} fields, "
+                            f"not {len(fields)}")
+        word = 0
+        for inter, value in zip(self.intersections, fields):
+            if not 0 <= value < (1 << inter.bits):
+                raise MazeError(f"Field {inter.number} (node {inter.node!r}) is {inter.bits} "
+                                f"bits wide; {value!r} does not fit")
+            word |= value << inter.lsb
+        return word
+
+    def format_policy(self, policy: int) -> str:
+        """The policy word as a binary string, most significant bit first."""
+        return format(policy, f"0{self.policy_bits}b")
+
+    def format_state(self, state: int) -> str:
+        """The state word (policy then success bits) as a binary string."""
+        return format(state, f"0{self.B}b")
+
+    def walk(self, policy: int) -> Walk:
+        """The walk a cell with policy word ``policy`` takes from start."""
+        return self._walk(trace_walk(self.graph, self.fields(policy)))
+
+    def pattern(self, walk: Walk) -> str:
+        """The policies taking ``walk``, as a policy word with ``-`` for free bits.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cm = compile_maze(load_maze("circulatory"))
+        >>> cm.pattern(cm.loops[0])
+        '00000'
+        """
+        chars = ["-"] * self.policy_bits
+        for k, code in walk.choices:
+            inter = self.intersections[k - 1]
+            for j, bit in enumerate(format(code, f"0{inter.bits}b")):
+                chars[inter.offset + j] = bit
+        return "".join(chars)
+
+    def policies_taking(self, walk: Walk) -> int:
+        """Number of valid policies (codes below P_i) whose walk is ``walk``."""
+        decided = {k for k, _ in walk.choices}
+        return math.prod(i.P for i in self.intersections if i.number not in decided)
+
+    def _walk(self, trace: WalkTrace) -> Walk:
+        ids = self.maze.nodes
+        return Walk(tuple(ids[n] for n in trace.nodes), trace.regions, trace.choices,
+                    trace.trapped)
+
+
+def _integer_graph(maze: Maze) -> Graph:
+    index = {n: i for i, n in enumerate(maze.nodes)}
+    number, k = [], 0
+    for succ in maze.branches:
+        k += len(succ) >= 2
+        number.append(k if len(succ) >= 2 else 0)
+    return Graph(index[maze.start], tuple(tuple(index[v] for v in s) for s in maze.branches),
+                 tuple(number))
+
+
+def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
+                 max_listed: int = DEFAULT_MAX_LISTED) -> CompiledMaze:
+    """Compile a validated maze: intersections, fields, B, loops, trapped policies.
+
+    Parameters
+    ----------
+    maze : Maze
+        A maze from :func:`load_maze` or :func:`build_maze`.
+    max_steps : int
+        Budget of branch decisions for enumerating walks inside cyclic parts of
+        the maze; counts past it are reported as incomplete lower bounds.
+    max_listed : int
+        At most this many walks (loops and trapped) are listed explicitly; the
+        counts are exact regardless.
+    """
+    if max_steps < 1 or max_listed < 0:
+        raise MazeError(f"max_steps must be positive and max_listed non-negative, not "
+                        f"{max_steps!r} and {max_listed!r}")
+    intersections = _intersections(maze)
+    graph = _integer_graph(maze)
+    counts = _loop_counts(graph, intersections, max_steps)
+    listed = _list_walks(graph, max_listed, max_steps)
+    draft = CompiledMaze(maze, intersections, counts, (), (), False, graph)
+    loops = tuple(draft._walk(t) for t in listed if not t.trapped)
+    trapped = tuple(draft._walk(t) for t in listed if t.trapped)
+    complete = counts.complete and len(loops) == counts.loops and (
+        sum(draft.policies_taking(w) for w in trapped) == counts.trapped_policies)
+    return CompiledMaze(maze, intersections, counts, loops, trapped, complete, graph)
+
+
+def _intersections(maze: Maze) -> tuple[Intersection, ...]:
+    found = [(node, succ) for node, succ in zip(maze.nodes, maze.branches) if len(succ) >= 2]
+    widths = [field_bits(len(succ)) for _, succ in found]
+    total = sum(widths)
+    result, offset = [], 0
+    for number, ((node, succ), w) in enumerate(zip(found, widths), start=1):
+        result.append(Intersection(number, node, succ, w, offset, total - offset - w))
+        offset += w
+    return tuple(result)
+
+
+def _loop_counts(graph: Graph, intersections: tuple[Intersection, ...],
+                 max_steps: int) -> LoopCounts:
+    raw = count_walks(graph, max_steps)
+    total = math.prod(i.P for i in intersections)
+    trapped = raw.trapped_fraction * total
+    # The trapped fraction is a sum of products of 1/P_i, so times Π P_i it is whole.
+    assert trapped.denominator == 1, "trapped fraction times the policy count must be whole"
+    method = ("dynamic programming" if raw.cyclic_components == 0 else
+              f"dynamic programming, enumeration inside {raw.cyclic_components} "
+              f"cyclic component{'s' * (raw.cyclic_components != 1)}")
+    return LoopCounts(raw.loops, int(trapped), total, method, raw.complete, raw.steps,
+                      raw.cyclic_components)
+
+
+def _list_walks(graph: Graph, max_listed: int, max_steps: int) -> list[WalkTrace]:
+    listed: list[WalkTrace] = []
+    if max_listed == 0:
+        return listed
+    for trace in iter_walks(graph, max_steps):
+        listed.append(trace)
+        if len(listed) >= max_listed:
+            break
+    return listed

@@ -1,0 +1,245 @@
+"""The maze as given: a validated directed multigraph with one start node.
+
+A :class:`Maze` is what a maze file says, checked against every rule of SPEC
+§1 and frozen. It knows nothing of policies or bits; :mod:`._compile` derives
+those. Validation lives in :func:`build_maze`, which every loader calls, so a
+JSON, GraphML or GML file is held to exactly the same rules.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+from ._errors import MazeError
+
+__all__ = ["Maze", "NodeId", "RawNode", "RawEdge", "build_maze"]
+
+#: A node id exactly as the maze file gives it.
+NodeId = str | int
+
+
+@dataclass(frozen=True)
+class RawNode:
+    """A node as read from a file, before validation."""
+
+    id: object
+    p_lost: object = 0.0
+    label: str | None = None
+
+
+@dataclass(frozen=True)
+class RawEdge:
+    """An edge as read from a file, before validation; ``index`` is its file position."""
+
+    index: int
+    source: object
+    target: object
+    code: object = None
+
+
+@dataclass(frozen=True)
+class Maze:
+    """A validated cyclic maze.
+
+    Parameters
+    ----------
+    name : str
+        The maze's name.
+    start : NodeId
+        Where every loop begins and ends.
+    nodes : tuple of NodeId
+        Node ids in file order (this order numbers the intersections).
+    p_lost : tuple of float
+        Per node, the probability that a cell entering it is lost for good.
+    branches : tuple of tuple of NodeId
+        Per node, its out-neighbours indexed by branch code.
+    targets : tuple of NodeId
+        Default target nodes (may be empty).
+    labels : tuple of str or None
+        Per node, an optional human-readable label.
+
+    Examples
+    --------
+    >>> from cellsynth.compiler import load_maze
+    >>> maze = load_maze("two-path")
+    >>> maze.start, maze.branches_of("hub")
+    ('hub', ('L', 'R'))
+    """
+
+    name: str
+    start: NodeId
+    nodes: tuple[NodeId, ...]
+    p_lost: tuple[float, ...]
+    branches: tuple[tuple[NodeId, ...], ...]
+    targets: tuple[NodeId, ...] = ()
+    labels: tuple[str | None, ...] = ()
+    _index: dict = field(init=False, repr=False, compare=False, hash=False)
+
+    def __post_init__(self) -> None:
+        # A frozen dataclass cannot assign normally; the index is derived state.
+        object.__setattr__(self, "_index", {n: i for i, n in enumerate(self.nodes)})
+
+    def index(self, node: NodeId) -> int:
+        """Position of ``node`` in :attr:`nodes`; raises :class:`MazeError` if unknown."""
+        try:
+            return self._index[node]
+        except (KeyError, TypeError):
+            raise MazeError(f"Node {node!r} is not a node of maze {self.name!r}") from None
+
+    def __contains__(self, node: object) -> bool:
+        try:
+            return node in self._index
+        except TypeError:
+            return False
+
+    def branches_of(self, node: NodeId) -> tuple[NodeId, ...]:
+        """Out-neighbours of ``node`` by branch code."""
+        return self.branches[self.index(node)]
+
+    @property
+    def edge_count(self) -> int:
+        """Number of edges (branches) in the maze."""
+        return sum(len(b) for b in self.branches)
+
+
+def build_maze(name: object, start: object, nodes: Sequence[RawNode],
+               edges: Sequence[RawEdge], targets: Iterable[object] = ()) -> Maze:
+    """Validate a maze read from a file and freeze it.
+
+    Raises
+    ------
+    MazeError
+        Naming the node, edge or field at fault, for every rejection of SPEC §1.
+    """
+    if not isinstance(name, str) or not name:
+        raise MazeError(f"Field 'name' must be a non-empty string, not {name!r}")
+    ids = _check_nodes(nodes)
+    index = {n: i for i, n in enumerate(ids)}
+    start_id = _check_start(start, index)
+    branches = _check_edges(ids, index, edges)
+    p_lost = tuple(_check_p_lost(raw) for raw in nodes)
+    target_ids = _check_targets(targets, index)
+    _check_out_edges(ids, branches)
+    _check_reachability(ids, index, start_id, branches)
+    if not any(len(b) >= 2 for b in branches):
+        raise MazeError(f"Maze {name!r} has no intersection (no node with two or more "
+                        f"out-edges): there is nothing to learn")
+    return Maze(name, start_id, ids, p_lost, branches, target_ids,
+                tuple(raw.label for raw in nodes))
+
+
+def _valid_id(node: object) -> bool:
+    # bool is an int subclass, but `true` as a node id is a typo, not an id.
+    return isinstance(node, (str, int)) and not isinstance(node, bool)
+
+
+def _check_nodes(nodes: Sequence[RawNode]) -> tuple[NodeId, ...]:
+    if not nodes:
+        raise MazeError("Field 'nodes' is empty: a maze needs at least one node")
+    seen: set[NodeId] = set()
+    for position, raw in enumerate(nodes):
+        if not _valid_id(raw.id):
+            raise MazeError(f"Node #{position} has id {raw.id!r}, which is neither a "
+                            f"string nor an integer")
+        if raw.id in seen:
+            raise MazeError(f"Node {raw.id!r} is listed more than once")
+        seen.add(raw.id)
+    return tuple(raw.id for raw in nodes)
+
+
+def _check_start(start: object, index: dict) -> NodeId:
+    if start is None:
+        raise MazeError("Field 'start' is missing: a maze needs a start node")
+    if not _valid_id(start) or start not in index:
+        raise MazeError(f"Start node {start!r} is not a node of the maze")
+    return start
+
+
+def _check_p_lost(raw: RawNode) -> float:
+    p = raw.p_lost
+    ok = (isinstance(p, (int, float)) and not isinstance(p, bool)
+          and math.isfinite(p) and 0.0 <= p <= 1.0)
+    if not ok:
+        raise MazeError(f"Node {raw.id!r} has p_lost {p!r}, which is not a number in [0, 1]")
+    return float(p)
+
+
+def _check_edges(ids: tuple[NodeId, ...], index: dict,
+                 edges: Sequence[RawEdge]) -> tuple[tuple[NodeId, ...], ...]:
+    out: list[list[RawEdge]] = [[] for _ in ids]
+    for edge in edges:
+        for end in (edge.source, edge.target):
+            if not _valid_id(end) or end not in index:
+                raise MazeError(f"Edge #{edge.index} ({edge.source!r} -> {edge.target!r}) "
+                                f"names unknown node {end!r}")
+        out[index[edge.source]].append(edge)
+    return tuple(_order_branches(ids[i], out[i]) for i in range(len(ids)))
+
+
+def _order_branches(node: NodeId, edges: list[RawEdge]) -> tuple[NodeId, ...]:
+    coded = [e for e in edges if e.code is not None]
+    if not coded:
+        return tuple(e.target for e in edges)
+    if len(coded) != len(edges):
+        raise MazeError(f"Node {node!r} gives a code on some of its out-edges but not on "
+                        f"all of them")
+    codes = [e.code for e in edges]
+    if not _is_permutation(codes):
+        raise MazeError(f"Node {node!r} has branch codes {codes!r}; they must be exactly "
+                        f"0..{len(edges) - 1}")
+    by_code = {e.code: e.target for e in edges}
+    return tuple(by_code[k] for k in range(len(edges)))
+
+
+def _is_permutation(codes: list[object]) -> bool:
+    ints = all(isinstance(c, int) and not isinstance(c, bool) for c in codes)
+    return ints and sorted(codes) == list(range(len(codes)))  # type: ignore[type-var]
+
+
+def _check_targets(targets: Iterable[object], index: dict) -> tuple[NodeId, ...]:
+    found = []
+    for target in targets:
+        if not _valid_id(target) or target not in index:
+            raise MazeError(f"Target {target!r} is not a node of the maze")
+        if target not in found:
+            found.append(target)
+    return tuple(found)
+
+
+def _check_out_edges(ids: tuple[NodeId, ...], branches: tuple[tuple[NodeId, ...], ...]) -> None:
+    for node, succ in zip(ids, branches):
+        if not succ:
+            raise MazeError(f"Node {node!r} has no out-edge: a cell there could never move on")
+
+
+def _reach(start: int, adjacency: list[list[int]]) -> list[bool]:
+    seen = [False] * len(adjacency)
+    seen[start] = True
+    queue = deque([start])
+    while queue:
+        u = queue.popleft()
+        for v in adjacency[u]:
+            if not seen[v]:
+                seen[v] = True
+                queue.append(v)
+    return seen
+
+
+def _check_reachability(ids: tuple[NodeId, ...], index: dict, start: NodeId,
+                        branches: tuple[tuple[NodeId, ...], ...]) -> None:
+    forward = [[index[v] for v in succ] for succ in branches]
+    backward: list[list[int]] = [[] for _ in ids]
+    for u, succ in enumerate(forward):
+        for v in succ:
+            backward[v].append(u)
+    s = index[start]
+    for node, ok in zip(ids, _reach(s, forward)):
+        if not ok:
+            raise MazeError(f"Node {node!r} cannot be reached from start node {start!r}")
+    for node, ok in zip(ids, _reach(s, backward)):
+        if not ok:
+            raise MazeError(f"Start node {start!r} cannot be reached from node {node!r}: "
+                            f"a cell there could never come back")
