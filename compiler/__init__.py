@@ -14,7 +14,8 @@ from ._compile import (CompiledMaze, Intersection, LoopCounts, Walk, compile_maz
 from ._encodings import Encoding, compare_encodings
 from ._errors import (CellsynthError, EquivalenceError, MazeError, ScenarioError,
                       SynthesisError)
-from ._load import bundled_mazes, load_maze, parse_maze_json
+from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
+from ._generate import random_maze
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
 from ._report import budget_report, budget_json
 
@@ -23,7 +24,7 @@ __all__ = [
     "CellsynthError", "MazeError", "ScenarioError", "SynthesisError", "EquivalenceError",
     # mazes
     "Maze", "NodeId", "RawNode", "RawEdge", "build_maze",
-    "load_maze", "parse_maze_json", "bundled_mazes",
+    "load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes", "random_maze",
     # compilation
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",
     # reports

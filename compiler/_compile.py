@@ -25,7 +25,10 @@ __all__ = ["Intersection", "Walk", "LoopCounts", "CompiledMaze", "compile_maze",
 #: Default budget of branch decisions for enumerating inside cyclic components.
 DEFAULT_MAX_STEPS = 200_000
 #: Default number of walks (loops and trapped) listed explicitly.
-DEFAULT_MAX_LISTED = 4096
+DEFAULT_MAX_LISTED = 1024
+#: Listing also stops once the listed walks hold this many node entries, so that
+#: a maze with long walks does not spend its time and memory on the listing.
+_MAX_LISTED_NODES = 1 << 18
 
 
 def field_bits(branches: int) -> int:
@@ -250,8 +253,9 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
         Budget of branch decisions for enumerating walks inside cyclic parts of
         the maze; counts past it are reported as incomplete lower bounds.
     max_listed : int
-        At most this many walks (loops and trapped) are listed explicitly; the
-        counts are exact regardless.
+        At most this many walks (loops and trapped) are listed explicitly, and
+        fewer when they are long (2^18 node entries in all); the counts do not
+        depend on the listing.
     """
     if max_steps < 1 or max_listed < 0:
         raise MazeError(f"max_steps must be positive and max_listed non-negative, not "
@@ -297,8 +301,10 @@ def _list_walks(graph: Graph, max_listed: int, max_steps: int) -> list[WalkTrace
     listed: list[WalkTrace] = []
     if max_listed == 0:
         return listed
+    size = 0
     for trace in iter_walks(graph, max_steps):
         listed.append(trace)
-        if len(listed) >= max_listed:
+        size += len(trace.nodes)
+        if len(listed) >= max_listed or size >= _MAX_LISTED_NODES:
             break
     return listed

@@ -24,7 +24,7 @@ from typing import Any
 from ._errors import MazeError
 from ._maze import Maze, RawEdge, RawNode, build_maze
 
-__all__ = ["load_maze", "parse_maze_json", "bundled_mazes"]
+__all__ = ["load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes"]
 
 _TOP_KEYS = {"name", "description", "start", "nodes", "edges", "targets"}
 _NODE_KEYS = {"id", "p_lost", "label"}
@@ -96,6 +96,8 @@ def parse_maze_json(text: str, default_name: str = "maze") -> Maze:
                         f"{error.msg}") from None
     except RecursionError:
         raise MazeError("Not valid JSON: nested too deeply") from None
+    except ValueError as error:  # e.g. an integer of more digits than Python will convert
+        raise MazeError(f"Not valid JSON: {error}") from None
     if not isinstance(data, dict):
         raise MazeError(f"A maze must be a JSON object, not {type(data).__name__}")
     _reject_unknown(data, _TOP_KEYS, "maze")
@@ -105,6 +107,27 @@ def parse_maze_json(text: str, default_name: str = "maze") -> Maze:
     if not isinstance(targets, list):
         raise MazeError(f"Field 'targets' must be a list of node ids, not {targets!r}")
     return build_maze(data.get("name", default_name), data.get("start"), nodes, edges, targets)
+
+
+def dump_maze_json(maze: Maze) -> str:
+    """The maze in cellsynth's JSON format (what :func:`parse_maze_json` reads back).
+
+    >>> maze = load_maze("two-path")
+    >>> parse_maze_json(dump_maze_json(maze)) == maze
+    True
+    """
+    nodes = []
+    for node, p, label in zip(maze.nodes, maze.p_lost, maze.labels or [None] * len(maze.nodes)):
+        entry: dict[str, Any] = {"id": node}
+        if p:
+            entry["p_lost"] = p
+        if label is not None:
+            entry["label"] = label
+        nodes.append(entry)
+    edges = [[u, v] for u, succ in zip(maze.nodes, maze.branches) for v in succ]
+    data = {"name": maze.name, "start": maze.start, "nodes": nodes, "edges": edges,
+            "targets": list(maze.targets)}
+    return json.dumps(data, indent=1)
 
 
 def _reject_unknown(data: dict, allowed: set[str], where: str) -> None:
