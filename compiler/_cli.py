@@ -50,6 +50,17 @@ def build_parser() -> argparse.ArgumentParser:
                              "(default: 200000)")
     _add_report_options(budget)
     budget.set_defaults(handler=_budget)
+    compile_ = sub.add_parser("compile", help="generate the cell, synthesize it to gates and "
+                              "prove the two equivalent")
+    compile_.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
+    compile_.add_argument("-o", "--output", metavar="DIR", type=Path, required=True,
+                          help="folder for cell.il, cell.v, netlist.json, report.json, report.md")
+    compile_.add_argument("--encodings", default="fields,packed,one-hot",
+                          help="encodings synthesized side by side (default: all three)")
+    compile_.add_argument("--no-prove", action="store_true",
+                          help="skip the equivalence proof (equivalence: 'not checked')")
+    _add_report_options(compile_)
+    compile_.set_defaults(handler=_compile)
     return parser
 
 
@@ -60,6 +71,41 @@ def _budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 
     compiled = compile_maze(load_maze(args.maze), max_steps=args.max_steps)
     return budget_report(compiled, args.format), budget_json(compiled)
+
+
+def _compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    from ._build import compile_cell, write_artifacts
+    from ._compile import compile_maze
+    from ._load import load_maze
+
+    known = ("fields", "packed", "one-hot")
+    encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
+    for encoding in encodings:
+        if encoding not in known:
+            raise CellsynthError(f"Unknown encoding {encoding!r}; expected some of "
+                                 f"{', '.join(known)}")
+    compiled = compile_maze(load_maze(args.maze))
+    synthesis, report = compile_cell(compiled, encodings=encodings, prove=not args.no_prove)
+    write_artifacts(compiled, synthesis, report, args.output)
+    if args.format == "json":
+        return json.dumps(report, indent=2), report
+    return _compile_text(report, args.output, args.format == "markdown"), report
+
+
+def _compile_text(report: dict[str, Any], out: Path, md: bool) -> str:
+    rows = [("encoding", "flip-flops", "gates", "depth", "transistors", "equivalence")]
+    for row in report["encodings"]:
+        rows.append((row["encoding"], "-", "-", "-", "-", "skipped") if "skipped" in row else
+                    (row["encoding"], str(row["flip_flops"]), str(row["gate_count"]),
+                     str(row["logic_depth"]), str(row["transistors"]), row["equivalence"]))
+    if md:
+        table = "\n".join("| " + " | ".join(r) + " |" for r in rows[:1] + [("---",) * 6] + rows[1:])
+    else:
+        widths = [max(len(r[c]) for r in rows) for c in range(6)]
+        table = "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows)
+    return (f"Cell for maze {report['maze']!r}: B = {report['B']}, {report['flip_flops']} "
+            f"flip-flops, {report['gate_count']} gates, equivalence {report['equivalence']}\n\n"
+            f"{table}\n\nWrote cell.il, cell.v, netlist.json, report.json, report.md to {out}")
 
 
 def _emit(args: argparse.Namespace, text: str, data: dict[str, Any]) -> None:
