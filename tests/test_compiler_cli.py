@@ -82,3 +82,22 @@ def test_console_script_entry_point():
     assert proc.returncode == 2
     assert proc.stderr == ("cellsynth: error: No maze file or bundled maze named 'nope' "
                            "(bundled: circulatory, four-path, two-path)\n")
+
+
+def test_compile_writes_spec_files(capsys, tmp_path):
+    code, out, err = run(capsys, "compile", "circulatory", "-o", str(tmp_path / "c"),
+                         "--encodings", "fields")
+    assert code == 0 and err == ""
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == [
+        "cell.il", "cell.v", "netlist.json", "report.json", "report.md"]
+    report = json.loads((tmp_path / "c" / "report.json").read_text())
+    assert {"B", "flip_flops", "gates", "gate_count", "transistors", "equivalence"} <= set(report)
+    assert (report["B"], report["flip_flops"], report["equivalence"]) == (7, 7, "proved")
+    assert "## The synthesized cell" in (tmp_path / "c" / "report.md").read_text()
+    assert out.startswith("Cell for maze 'circulatory': B = 7, 7 flip-flops")
+
+
+def test_compile_rejects_unknown_encoding(capsys, tmp_path):
+    code, _, err = run(capsys, "compile", "two-path", "-o", str(tmp_path), "--encodings", "gray")
+    assert code == 2 and err == ("cellsynth: error: Unknown encoding 'gray'; expected some of "
+                                 "fields, packed, one-hot\n")
