@@ -1,0 +1,184 @@
+"""SPEC §5 rule by rule on small hand-checked cases, and the harness's invariants."""
+
+import numpy as np
+import pytest
+
+from cellsynth.compiler import ScenarioError, compile_maze, load_maze, parse_maze_json
+from cellsynth.sim import ModelBackend, Params, simulate
+from cellsynth.sim._harness import pair_levels
+from cellsynth.sim._naive import NaiveBackend
+
+
+@pytest.fixture(scope="module")
+def two():
+    return compile_maze(load_maze("two-path"))
+
+
+@pytest.fixture(scope="module")
+def four():
+    return compile_maze(load_maze("four-path"))
+
+
+class Recording(ModelBackend):
+    """The model, noting every encounter batch the harness asks for."""
+
+    def __init__(self, compiled, cells):
+        super().__init__(compiled, cells)
+        self.batches = []
+
+    def encounter(self, a, b, listen_a):
+        self.batches.append((a.copy(), b.copy(), listen_a.copy()))
+        super().encounter(a, b, listen_a)
+
+
+def recorder():
+    made = []
+
+    def factory(compiled, cells):
+        made.append(Recording(compiled, cells))
+        return made[-1]
+    return factory, made
+
+
+def test_initial_fields_uniform_over_valid_codes(circulatory):
+    h = simulate(circulatory, Params(cells=70000, loops=1))
+    fields = np.array([circulatory.fields(p) for p in range(32)])
+    first = h.policy_counts()[0]
+    per_code = np.bincount(fields[:, 0], weights=first, minlength=8)
+    assert per_code[7] == 0 and per_code[:7].min() > 9000   # 10 000 expected each, P = 7
+    zero = simulate(circulatory, Params(cells=100, loops=1, init_success="zero"))
+    assert (zero.counts[0].reshape(-1, 4)[:, 1:] == 0).all()
+
+
+def test_no_detection_no_change_without_communication(four):
+    # p_fp = p_fn = 1: nothing is ever detected; rho = 0: no encounter. Policies stay.
+    h = simulate(four, Params(cells=200, loops=3, p_fp=0.0, p_fn=1.0, rho=0.0))
+    assert (h.counts[1:, 1::2] == 0).all()             # no success bit set after a loop
+    assert (h.policy_counts()[1:, [0, 1, 3]] == h.policy_counts()[0, [0, 1, 3]]).all()
+
+
+def test_detection_in_the_target_region_only(four):
+    # p_fp = 0, p_fn = 0, p_decay = 0, no communication: exactly the cells on the target path
+    # (policy 01) end with their success bit set.
+    h = simulate(four, Params(cells=300, loops=1, p_fp=0.0, p_fn=0.0, rho=0.0, p_decay=1.0))
+    states = h.counts[1]
+    assert states[0b011] == h.policy_counts()[1][0b01]
+    assert states[0b001] == states[0b101] == states[0b111] == 0
+
+
+def test_decay_zero_keeps_success_and_one_clears_it(two):
+    keep = simulate(two, Params(cells=100, loops=2, p_fp=0.0, p_fn=1.0, rho=0.0, p_decay=0.0))
+    assert (keep.counts[2] == keep.counts[0]).all()
+    clear = simulate(two, Params(cells=100, loops=2, p_fp=0.0, p_fn=1.0, rho=0.0, p_decay=1.0))
+    assert clear.counts[1][1] == clear.counts[1][3] == 0
+
+
+def test_flip_one_inverts_every_bit(two):
+    h = simulate(two, Params(cells=50, loops=2, p_fp=0.0, p_fn=1.0, rho=0.0, p_decay=0.0,
+                             p_flip=1.0))
+    assert (h.counts[1] == h.counts[0][::-1]).all() and (h.counts[2] == h.counts[0]).all()
+
+
+def test_node_loss_and_global_loss(four):
+    h = simulate(four, Params(cells=20000, loops=1, rho=0.0))
+    lost_share = h.lost[1] / h.params.cells
+    # Only policy 10 passes J (p_lost 0.5): a quarter of the cells walk it, half of them die.
+    assert abs(lost_share - 0.125) < 4 * np.sqrt(0.125 * 0.875 / 20000)
+    assert h.policy_counts()[1][0b10] < h.policy_counts()[0][0b10]
+    gone = simulate(four, Params(cells=100, loops=2, p_lost=1.0))
+    assert gone.alive.tolist() == [100, 0, 0]
+
+
+def test_trapped_policies_are_lost():
+    trap = compile_maze(parse_maze_json(
+        '{"start": "s", "nodes": [{"id": "s"}, {"id": "a"}, {"id": "b"}], '
+        '"edges": [["s", "a"], ["a", "b"], ["a", "s"], ["b", "a"], ["b", "s"]]}'))
+    h = simulate(trap, Params(cells=400, loops=1, rho=0.0))
+    assert h.policy_counts()[1][0b00] == 0 and h.policy_counts()[0][0b00] > 0
+
+
+def test_successful_cell_tells_unsuccessful_one(two):
+    # Two cells: 'L' (target) and 'R'. p_fn = 0, p_fp = 0: L succeeds, R does not; they meet
+    # (matching, rho = 1: the only pair always meets) and R takes L.
+    for seed in range(5):
+        h = simulate(two, Params(cells=2, loops=1, p_fp=0.0, p_fn=0.0, seed=seed))
+        start = h.policy_counts()[0]
+        if start[0] == 1:
+            assert h.policy_counts()[1].tolist() == [2, 0]
+
+
+def test_matching_rounds_are_disjoint_pairs():
+    cm = compile_maze(load_maze("circulatory"))
+    factory, made = recorder()
+    simulate(cm, Params(cells=101, loops=1, rho=2.5), factory)
+    batches = made[0].batches
+    assert len(batches) == 3                                  # R = ceil(2.5)
+    for a, b, _ in batches:
+        cells = np.concatenate([a, b])
+        assert len(np.unique(cells)) == len(cells) <= 100     # one left out (odd)
+    met = sum(len(a) for a, _, _ in batches)
+    # Each of 3 x 50 pairs meets with probability 2.5/3; a 5-sigma band around 125.
+    assert abs(met - 125) < 5 * np.sqrt(150 * (2.5 / 3) * (0.5 / 3))
+
+
+def test_sequential_pair_count_and_order():
+    cm = compile_maze(load_maze("four-path"))
+    factory, made = recorder()
+    h = simulate(cm, Params(cells=1000, loops=1, rho=1.5, scheduler="sequential"), factory)
+    n = int(h.alive[1])
+    batches = made[0].batches
+    assert sum(len(a) for a, _, _ in batches) == int(np.floor(1.5 * n / 2 + 0.5))
+    for a, b, _ in batches:
+        assert (a != b).all() and len(np.unique(np.concatenate([a, b]))) == 2 * len(a)
+
+
+def test_pair_levels_keep_each_cells_order():
+    rng = np.random.default_rng(1)
+    a, b = rng.integers(0, 30, 200), rng.integers(0, 30, 200)
+    b = np.where(a == b, (b + 1) % 30, b)
+    seen = {}
+    for level, batch in enumerate(pair_levels(a, b)):
+        for j in batch:
+            for cell in (a[j], b[j]):
+                assert seen.get(cell, (-1, -1))[1] < j    # later pairs of a cell come later
+                seen[cell] = (level, j)
+
+
+@pytest.mark.parametrize("maze", ["two-path", "four-path", "circulatory"])
+def test_counts_conserved(maze):
+    cm = compile_maze(load_maze(maze))
+    h = simulate(cm, Params(cells=3000, loops=15, p_lost=0.05, p_flip=0.01, p_decay=0.5))
+    assert ((h.alive + h.lost) == 3000).all()
+    assert (np.diff(h.alive) <= 0).all()
+
+
+def test_same_seed_same_history_other_seed_other(four):
+    p = Params(cells=500, loops=6)
+    assert simulate(four, p).same(simulate(four, p))
+    assert not simulate(four, p).same(simulate(four, p.with_(seed=1)))
+
+
+@pytest.mark.parametrize("maze", ["two-path", "four-path", "circulatory"])
+@pytest.mark.parametrize("params", [
+    Params(cells=60, loops=6),
+    Params(cells=61, loops=5, p_flip=0.05, p_decay=0.3, p_lost=0.1, rho=2.5),
+    Params(cells=40, loops=5, scheduler="sequential", rho=3.0, init_success="zero"),
+])
+def test_model_equals_naive_per_cell_rule(maze, params):
+    cm = compile_maze(load_maze(maze))
+    assert simulate(cm, params, ModelBackend).same(simulate(cm, params, NaiveBackend))
+
+
+def test_moving_targets_follow_the_schedule(circulatory):
+    # Bit flips keep every policy in play; without them a fixed population never explores.
+    p = Params(cells=2000, loops=20, p_fp=0.05, p_fn=0.05, rho=2.0, p_flip=0.02,
+               schedule=((1, (13,)), (11, (22,))))
+    h = simulate(circulatory, p)
+    field2 = h.policy_counts().reshape(21, 8, 4).sum(axis=1)   # cells per field-2 value
+    assert field2[10].argmax() == 0 and field2[20].argmax() == 3   # leg, then head
+
+
+def test_schedule_validation():
+    with pytest.raises(ScenarioError, match=r"^Target schedule is out of order: loop 3 comes "
+                                            r"after loop 5$"):
+        Params(schedule=((5, (1,)), (3, (2,))))
