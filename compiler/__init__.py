@@ -16,6 +16,7 @@ from ._errors import (CellsynthError, EquivalenceError, MazeError, ScenarioError
                       SynthesisError)
 from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
 from ._generate import random_maze
+from ._layout import maze_layout
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
 from ._report import budget_report, budget_json
 
@@ -28,5 +29,5 @@ __all__ = [
     # compilation
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",
     # reports
-    "Encoding", "compare_encodings", "budget_report", "budget_json",
+    "Encoding", "compare_encodings", "budget_report", "budget_json", "maze_layout",
 ]

@@ -61,7 +61,33 @@ def build_parser() -> argparse.ArgumentParser:
                           help="skip the equivalence proof (equivalence: 'not checked')")
     _add_report_options(compile_)
     compile_.set_defaults(handler=_compile)
+    _add_simulate(sub)
     return parser
+
+
+def _add_simulate(sub: Any) -> None:
+    sim = sub.add_parser("simulate", help="simulate an ensemble of cells")
+    sim.add_argument("source", metavar="MAZE-or-SCENARIO",
+                     help="maze file, bundled maze name, or scenario .toml file")
+    sim.add_argument("--backend", default=None, help="cell backend (default: model)")
+    for flag, kind, what in (("--cells", int, "M"), ("--loops", int, "loops"),
+                             ("--seed", int, "seed"), ("--rho", float, "rho"),
+                             ("--p-fp", float, "false-positive probability"),
+                             ("--p-fn", float, "false-negative probability"),
+                             ("--p-lost", float, "global per-loop loss probability"),
+                             ("--p-decay", float, "success-bit decay probability"),
+                             ("--p-flip", float, "bit-flip probability")):
+        sim.add_argument(flag, type=kind, default=None, help=f"{what} (SPEC section 5 default)")
+    sim.add_argument("--scheduler", choices=("matching", "sequential"), default=None)
+    sim.add_argument("--init-success", choices=("random", "zero"), default=None)
+    sim.add_argument("--targets", default=None, help="target nodes, comma-separated")
+    _add_report_options(sim)
+    sim.set_defaults(handler=_simulate)
+    paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
+    paper.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
+    paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")
+    _add_report_options(paper)
+    paper.set_defaults(handler=_paper)
 
 
 def _budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
@@ -106,6 +132,18 @@ def _compile_text(report: dict[str, Any], out: Path, md: bool) -> str:
     return (f"Cell for maze {report['maze']!r}: B = {report['B']}, {report['flip_flops']} "
             f"flip-flops, {report['gate_count']} gates, equivalence {report['equivalence']}\n\n"
             f"{table}\n\nWrote cell.il, cell.v, netlist.json, report.json, report.md to {out}")
+
+
+def _simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    from cellsynth.sim._cli import run_simulate
+
+    return run_simulate(args)
+
+
+def _paper(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    from cellsynth.sim._cli import run_paper_command
+
+    return run_paper_command(args)
 
 
 def _emit(args: argparse.Namespace, text: str, data: dict[str, Any]) -> None:

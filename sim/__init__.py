@@ -11,6 +11,10 @@ cell backend: :class:`ModelBackend` is the fast behavioural model.
 """
 
 from ._backend import CellBackend, ModelBackend, StateLayout
+from ._backends import BACKENDS, backend_named
+from ._filter import PolicyTrace, bayes_limit, particle_filter
+from ._metrics import convergence_loop, mean_ci, median_range, target_policies, tv_distance
+from ._report import simulate_report
 from ._harness import BackendFactory, initial_states, simulate
 from ._history import History
 from ._params import INIT_SUCCESS, SCHEDULERS, Params
@@ -21,5 +25,8 @@ __all__ = [
     "simulate", "Params", "History", "SCHEDULERS", "INIT_SUCCESS",
     "CellBackend", "BackendFactory", "ModelBackend", "StateLayout", "initial_states",
     "Scenario", "load_scenario", "scenario_from_dict",
-    "WalkTables", "walk_tables",
+    "WalkTables", "walk_tables", "BACKENDS", "backend_named",
+    "particle_filter", "bayes_limit", "PolicyTrace",
+    "tv_distance", "target_policies", "convergence_loop", "mean_ci", "median_range",
+    "simulate_report",
 ]

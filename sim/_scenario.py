@@ -16,6 +16,7 @@ Keys (all optional except ``maze``; anything else is refused)::
 from __future__ import annotations
 
 import tomllib
+from importlib import resources
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from cellsynth.compiler import CompiledMaze, MazeError, ScenarioError, compile_m
 
 from ._params import Params, resolve_nodes
 
-__all__ = ["Scenario", "load_scenario", "scenario_from_dict"]
+__all__ = ["Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios"]
 
 _PARAM_KEYS = {f.name for f in fields(Params)} - {"schedule"}
 _KEYS = _PARAM_KEYS | {"maze", "description", "backend", "targets", "schedule"}
@@ -40,9 +41,22 @@ class Scenario:
     description: str = ""
 
 
+def bundled_scenarios() -> tuple[str, ...]:
+    """Names of the scenarios that ship with cellsynth (the paper's experiments).
+
+    >>> bundled_scenarios()
+    ('circulatory', 'four-path', 'moving-target', 'multiple-targets', 'rho-sweep', 'two-path')
+    """
+    folder = resources.files("cellsynth.sim") / "scenarios"
+    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml")))
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario TOML file; errors are prefixed with the file's name."""
+    """Read a scenario TOML file (or a bundled one by name, e.g. ``moving-target``);
+    errors are prefixed with the file's name."""
     path = Path(path)
+    if not path.exists() and str(path) in bundled_scenarios():
+        path = Path(str(resources.files("cellsynth.sim") / "scenarios" / f"{path}.toml"))
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as error:

@@ -1,0 +1,114 @@
+"""``cellsynth simulate`` and ``cellsynth paper``: output, scenarios, and one-line errors."""
+
+import json
+
+import pytest
+
+from cellsynth.compiler._cli import main
+from cellsynth.sim import load_scenario
+from cellsynth.sim._scenario import bundled_scenarios
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_simulate_json_follows_spec(capsys):
+    code, out, err = run(capsys, "simulate", "circulatory", "--cells", "300", "--loops", "4",
+                         "--format", "json", "--p-lost", "0.05")
+    assert code == 0 and err == ""
+    data = json.loads(out)
+    assert set(data) == {"maze", "backend", "params", "history"}
+    assert data["backend"] == "model" and data["params"]["p_lost"] == 0.05
+    assert [h["loop"] for h in data["history"]] == [0, 1, 2, 3, 4]
+    for h in data["history"]:
+        assert h["alive"] + h["lost"] == 300
+        assert sum(h["states"].values()) == sum(h["policies"].values()) == h["alive"]
+        assert all(len(k) == 7 for k in h["states"]) and all(len(k) == 5 for k in h["policies"])
+
+
+def test_simulate_is_reproducible(capsys):
+    argv = ("simulate", "four-path", "--cells", "200", "--loops", "3", "--format", "json",
+            "--scheduler", "sequential", "--seed", "4")
+    assert run(capsys, *argv)[1] == run(capsys, *argv)[1]
+
+
+def test_targets_option(capsys):
+    code, out, _ = run(capsys, "simulate", "circulatory", "--cells", "200", "--loops", "2",
+                       "--targets", "20,3", "--format", "json")
+    assert json.loads(out)["params"]["schedule"] == [{"from": 1, "targets": [20, 3]}]
+
+
+def test_bundled_scenarios_load():
+    assert bundled_scenarios() == ("circulatory", "four-path", "moving-target",
+                                   "multiple-targets", "rho-sweep", "two-path")
+    moving = load_scenario("moving-target")
+    assert moving.params.schedule == ((1, (13,)), (31, (3,)), (61, (20,)))
+    assert moving.params.p_flip > 0 and moving.params.p_decay < 1
+
+
+def test_scenario_file_with_overrides(capsys, tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('maze = "two-path"\ncells = 100\nloops = 2\nrho = 3.0\n')
+    code, out, _ = run(capsys, "simulate", str(path), "--loops", "3", "--format", "json")
+    params = json.loads(out)["params"]
+    assert (params["cells"], params["loops"], params["rho"]) == (100, 3, 3.0)
+
+
+BAD_SCENARIOS = {
+    "unknown maze": ('maze = "nowhere"\n', "No maze file or bundled maze named 'nowhere'"),
+    "unknown target": ('maze = "circulatory"\ntargets = [99]\n',
+                       "Target 99 is not a node of maze 'circulatory'"),
+    "probability": ('maze = "two-path"\np_fn = -0.5\n',
+                    "Parameter 'p_fn' is -0.5, not a probability in [0, 1]"),
+    "cells": ('maze = "two-path"\ncells = 0\n', "Parameter 'cells' is 0, not a positive integer"),
+    "loops": ('maze = "two-path"\nloops = -3\n',
+              "Parameter 'loops' is -3, not a positive integer"),
+    "order": ('maze = "circulatory"\n[[schedule]]\nfrom = 5\ntargets = [3]\n'
+              '[[schedule]]\nfrom = 2\ntargets = [13]\n',
+              "Target schedule is out of order: loop 2 comes after loop 5"),
+    "unknown key": ('maze = "two-path"\nceels = 10\n', "Unknown key 'ceels'"),
+    "not toml": ('maze = \n', "not valid TOML"),
+    "scheduler": ('maze = "two-path"\nscheduler = "random"\n',
+                  "Scheduler 'random' is not one of matching, sequential"),
+    "no maze": ('cells = 10\n', "Key 'maze' is missing"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SCENARIOS))
+def test_bad_scenarios_give_one_line_and_exit_2(capsys, tmp_path, case):
+    text, message = BAD_SCENARIOS[case]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code, out, err = run(capsys, "simulate", str(path))
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert message in err and err.startswith("cellsynth: error: ")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--cells", "0"], "Parameter 'cells' is 0"),
+    (["--loops", "0"], "Parameter 'loops' is 0"),
+    (["--p-fp", "1.5"], "Parameter 'p_fp' is 1.5"),
+    (["--rho", "-1"], "Parameter 'rho' is -1.0"),
+    (["--targets", "nowhere"], "Target 'nowhere' is not a node"),
+    (["--backend", "quantum"], "Unknown backend 'quantum'"),
+    (["--cells", "many"], "invalid int value"),
+])
+def test_bad_options_give_one_line_and_exit_2(capsys, argv, message):
+    code, out, err = run(capsys, "simulate", "two-path", *argv)
+    assert code == 2 and out == "" and err.count("\n") == 1 and message in err
+
+
+def test_paper_writes_figures_and_claims(capsys, tmp_path):
+    code, out, err = run(capsys, "paper", "-o", str(tmp_path), "--seeds", "2")
+    assert code == 0
+    claims = json.loads((tmp_path / "claims.json").read_text())
+    assert [c["experiment"] for c in claims] == ["two-path", "four-path", "rho-sweep",
+                                                  "circulatory", "multiple-targets",
+                                                  "moving-target"]
+    for c in claims:
+        assert (tmp_path / c["figure"]).stat().st_size > 10_000
+        assert c["low"] <= c["median"] <= c["high"]
+    assert "| two-path | every cell has the target policy by the ninth iterate" in out
