@@ -66,9 +66,22 @@ class Netlist:
     flops: tuple[Flop, ...]
     registers: Mapping[str, tuple[int, ...]]
     levels: tuple[int, ...]
+    names: Mapping[str, tuple[int, ...]] = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
+        if self.names is None:
+            object.__setattr__(self, "names", {**self.inputs, **self.outputs, **self.registers})
         _sanity_check(self)
+
+    def net(self, name: str, bit: int = 0) -> int:
+        """The net of bit ``bit`` of the wire called ``name`` (ports, registers, internals)."""
+        try:
+            return self.names[name][bit]
+        except KeyError:
+            raise SynthesisError(f"The netlist has no wire {name!r}") from None
+        except IndexError:
+            raise SynthesisError(f"Wire {name!r} has {len(self.names[name])} bits; there is "
+                                 f"no bit {bit!r}") from None
 
     @property
     def depth(self) -> int:
@@ -148,11 +161,12 @@ def parse_netlist(text: str, top: str = "cellsynth_cell") -> Netlist:
         else:
             raise SynthesisError(f"Cell {name!r} has type {cell['type']!r}, which is not in "
                                  f"the gate library")
-    registers = {name: tuple(numbering(b) for b in net["bits"])
-                 for name, net in module["netnames"].items() if name in ("policy", "success")}
+    names = {name: tuple(numbering(b) for b in net["bits"])
+             for name, net in sorted(module["netnames"].items())}
+    registers = {name: names[name] for name in ("policy", "success") if name in names}
     gates, levels = _levelize(raw_gates, numbering.count)
     return Netlist(numbering.count, inputs, outputs, tuple(gates), tuple(flops), registers,
-                   tuple(levels))
+                   tuple(levels), names)
 
 
 class _Numbering:

@@ -15,7 +15,9 @@ the cell's ports, vectorized:
     one ``detect`` pulse in region k for each cell with ``hits[cell, k−1]``;
 ``encounter(a, b, listen_a)``
     one clock edge on which cells ``a[i]`` and ``b[i]`` (all distinct) meet,
-    ``a[i]`` with ``listen`` = ``listen_a[i]`` and ``b[i]`` with the opposite.
+    ``a[i]`` with ``listen`` = ``listen_a[i]`` and ``b[i]`` with the opposite;
+``close()``
+    the run is over (flush waveforms).
 
 :class:`ModelBackend` implements it with numpy integer operations on the
 state words (no Python loop over cells): the encounter rule is a table over
@@ -85,6 +87,8 @@ class CellBackend(Protocol):
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None: ...
 
+    def close(self) -> None: ...
+
 
 class ModelBackend:
     """The behavioural model: the cell's rule as numpy operations on state words.
@@ -132,3 +136,6 @@ class ModelBackend:
         take = (other & smask) & (~own | listening) & smask
         fields = self.layout.expand[take]
         return (own & ~fields) | (other & fields)
+
+    def close(self) -> None:
+        pass

@@ -9,12 +9,15 @@ from __future__ import annotations
 from cellsynth.compiler import ScenarioError
 
 from ._backend import ModelBackend
+from ._gate import GateBackend
 from ._harness import BackendFactory
+from ._rtl import RtlBackend
 
 __all__ = ["BACKENDS", "backend_named"]
 
 #: Backend factories by the name ``--backend`` takes.
-BACKENDS: dict[str, BackendFactory] = {"model": ModelBackend}
+BACKENDS: dict[str, BackendFactory] = {"model": ModelBackend, "gate": GateBackend,
+                                        "rtl": RtlBackend}
 
 
 def backend_named(name: str) -> BackendFactory:

@@ -63,6 +63,14 @@ def simulate(compiled: CompiledMaze, params: Params,
     alive = np.ones(params.cells, dtype=bool)
     counts = np.zeros((params.loops + 1, 1 << compiled.B), dtype=np.int64)
     counts[0] = np.bincount(states, minlength=1 << compiled.B)
+    try:
+        counts = _loops(compiled, params, cells, tables, layout, streams, alive, counts, progress)
+    finally:
+        cells.close()
+    return History(compiled, params, getattr(backend, "name", str(backend)), counts)
+
+
+def _loops(compiled, params, cells, tables, layout, streams, alive, counts, progress):
     detect_tables: dict[tuple, np.ndarray] = {}
     # float32 uniforms are compared with float32 probabilities: half the random bits.
     survive = (tables.survive * (1.0 - params.p_lost)).astype(np.float32)
@@ -81,7 +89,7 @@ def simulate(compiled: CompiledMaze, params: Params,
         counts[t] = np.bincount(cells.read()[alive], minlength=1 << compiled.B)
         if progress is not None:
             progress(t)
-    return History(compiled, params, getattr(backend, "name", str(backend)), counts)
+    return counts
 
 
 def initial_states(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -> np.ndarray:

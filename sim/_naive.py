@@ -61,3 +61,6 @@ class NaiveBackend:
                     self.fields[x][k] = fy[k]
                 if sx[k] and (not sy[k] or not listen):
                     self.fields[y][k] = fx[k]
+
+    def close(self) -> None:
+        pass

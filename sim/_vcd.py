@@ -1,0 +1,59 @@
+"""Waveforms of chosen cells as VCD files (readable in GTKWave), shared by the gate and
+rtl backends so that their traces can be compared line by line.
+
+Every clock edge of the cell is one sample 10 ns apart: the inputs driven on
+that edge, the outputs seen before it, and the registers after it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping, Sequence
+
+import numpy as np
+from vcd import VCDWriter
+
+from cellsynth.compiler import CompiledMaze
+
+__all__ = ["CellTrace", "SIGNALS"]
+
+
+def _widths(compiled: CompiledMaze) -> dict[str, int]:
+    pw, I = compiled.policy_bits, compiled.I
+    return {"region": compiled.region_bits, "detect": 1, "rx_valid": 1, "rx_policy": pw,
+            "rx_success": I, "listen": 1, "direction": compiled.direction_bits,
+            "tx_policy": pw, "tx_success": I, "policy": pw, "success": I}
+
+
+#: The signals traced per cell, in file order.
+SIGNALS = ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen", "direction",
+           "tx_policy", "tx_success", "policy", "success")
+
+
+class CellTrace:
+    """A VCD file with one scope per traced cell (``cell17`` and so on)."""
+
+    def __init__(self, path: str | Path, compiled: CompiledMaze, cells: Sequence[int]) -> None:
+        self.cells = list(cells)
+        self.file = open(path, "w")
+        # No date: the same run writes the same file.
+        self.writer = VCDWriter(self.file, timescale="1 ns", date="", version="cellsynth")
+        widths = _widths(compiled)
+        self.vars = {(c, name): self.writer.register_var(f"cell{c}", name, "wire", size=widths[name],
+                                                         init=0)
+                     for c in self.cells for name in SIGNALS}
+        self.time = 0
+
+    def sample(self, values: Mapping[str, np.ndarray]) -> None:
+        """Record one clock edge; ``values[name][i]`` belongs to traced cell ``cells[i]``."""
+        self.time += 10
+        for name in SIGNALS:
+            row = values.get(name)
+            if row is None:
+                continue
+            for c, value in zip(self.cells, np.asarray(row).tolist()):
+                self.writer.change(self.vars[(c, name)], self.time, int(value))
+
+    def close(self) -> None:
+        self.writer.close(self.time + 10)
+        self.file.close()
