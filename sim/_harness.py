@@ -62,7 +62,8 @@ def simulate(compiled: CompiledMaze, params: Params,
     cells.load(states)
     alive = np.ones(params.cells, dtype=bool)
     counts = np.zeros((params.loops + 1, 1 << compiled.B), dtype=np.int64)
-    counts[0] = np.bincount(states, minlength=1 << compiled.B)
+    # What the cells hold, not what was written: a stuck flip-flop shows from the start.
+    counts[0] = np.bincount(cells.read().astype(np.int64), minlength=1 << compiled.B)
     try:
         counts = _loops(compiled, params, cells, tables, layout, streams, alive, counts, progress)
     finally:
@@ -86,7 +87,7 @@ def _loops(compiled, params, cells, tables, layout, streams, alive, counts, prog
         walk = walk_of[_raw_directions(cells.directions(), layout)]
         _execute(cells, walk, survive, detect_tables[targets], alive, execution)
         _communicate(cells, params, alive, communication)
-        counts[t] = np.bincount(cells.read()[alive], minlength=1 << compiled.B)
+        counts[t] = np.bincount(cells.read()[alive].astype(np.int64), minlength=1 << compiled.B)
         if progress is not None:
             progress(t)
     return counts

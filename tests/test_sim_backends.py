@@ -1,0 +1,120 @@
+"""Golden histories across backends: gate, rtl and model agree to the bit for a seed."""
+
+import json
+
+import numpy as np
+import pytest
+from vcd.reader import TokenKind, tokenize
+
+from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.compiler._build import build_cell
+from cellsynth.compiler._netlist import parse_netlist
+from cellsynth.sim import BACKENDS, ModelBackend, Params, simulate
+from cellsynth.sim._gate import GateBackend, StuckAt, gate_backend
+from cellsynth.sim._rtl import RtlBackend, rtl_backend
+
+MAZES = ["two-path", "four-path", "circulatory"]
+
+# Flips, decay, loss, both schedulers, a moving target, zero initial success bits.
+PARAMS = [
+    Params(cells=130, loops=6, seed=3),
+    Params(cells=97, loops=6, seed=5, p_flip=0.05, p_decay=0.3, p_lost=0.1, rho=2.5),
+    Params(cells=64, loops=5, seed=8, scheduler="sequential", rho=3.0, init_success="zero"),
+    Params(cells=80, loops=8, seed=9, p_flip=0.02, p_decay=0.6, rho=0.7,
+           schedule=((1, ()), (4, ()))),   # targets filled per maze below
+]
+
+
+def params_for(cm, p):
+    if p.schedule:   # a target that moves from the maze's default to its last node
+        return p.with_(schedule=((1, cm.maze.targets), (4, (cm.maze.nodes[-1],))))
+    return p
+
+
+@pytest.fixture(scope="module", params=MAZES)
+def maze(request):
+    return compile_maze(load_maze(request.param))
+
+
+@pytest.mark.parametrize("index", range(len(PARAMS)))
+def test_gate_equals_model(maze, index):
+    p = params_for(maze, PARAMS[index])
+    assert simulate(maze, p, GateBackend).same(simulate(maze, p, ModelBackend))
+
+
+@pytest.mark.parametrize("index", range(len(PARAMS)))
+def test_rtl_equals_model_at_small_m(maze, index):
+    p = params_for(maze, PARAMS[index]).with_(cells=24, loops=4)
+    assert simulate(maze, p, RtlBackend).same(simulate(maze, p, ModelBackend))
+
+
+def test_gate_equals_model_across_lane_words(circulatory):
+    # 1000 cells: 16 words of 64 lanes, the last one partly filled.
+    p = Params(cells=1000, loops=10, p_flip=0.01, p_decay=0.5, p_lost=0.02)
+    assert simulate(circulatory, p, GateBackend).same(simulate(circulatory, p))
+
+
+def test_backends_are_registered():
+    assert set(BACKENDS) >= {"model", "gate", "rtl"}
+
+
+COMPLEMENT = {"$_AND_": "$_NAND_", "$_NAND_": "$_AND_", "$_OR_": "$_NOR_", "$_NOR_": "$_OR_",
+              "$_XOR_": "$_XNOR_", "$_XNOR_": "$_XOR_", "$_ANDNOT_": "$_ORNOT_",
+              "$_ORNOT_": "$_ANDNOT_"}
+
+
+def test_every_complemented_gate_changes_the_history(circulatory):
+    # Invert one gate's output (AND -> NAND, A & ~B -> ~A | B with pins swapped, ...).
+    # Targets in both regions and bit flips exercise every field: each of the circulatory
+    # cell's two-input gates must then show in the history.
+    synthesis = build_cell(circulatory)
+    p = Params(cells=300, loops=6, p_flip=0.02, p_decay=0.5, schedule=((1, (3, 13)),))
+    reference = simulate(circulatory, p)
+    cells = json.loads(synthesis.netlist_json)["modules"]["cellsynth_cell"]["cells"]
+    mutated = 0
+    for name, cell in cells.items():
+        if cell["type"] not in COMPLEMENT:
+            continue
+        data = json.loads(synthesis.netlist_json)
+        target = data["modules"]["cellsynth_cell"]["cells"][name]
+        target["type"] = COMPLEMENT[cell["type"]]
+        if cell["type"] in ("$_ANDNOT_", "$_ORNOT_"):
+            target["connections"]["A"], target["connections"]["B"] = (
+                target["connections"]["B"], target["connections"]["A"])
+        broken = gate_backend(parse_netlist(json.dumps(data)))
+        assert not simulate(circulatory, p, broken).same(reference), name
+        mutated += 1
+    assert mutated >= 20
+
+
+def test_stuck_at_faults(circulatory):
+    netlist = build_cell(circulatory).netlist
+    p = Params(cells=200, loops=4)
+    none = gate_backend(netlist, faults=[StuckAt(netlist.net("policy", 0), 1,
+                                                 np.zeros(200, bool))])
+    assert simulate(circulatory, p, none).same(simulate(circulatory, p))
+    # Field 2's low bit stuck at 1 in every cell: field 2 is odd in every state recorded.
+    every = gate_backend(netlist, faults=[StuckAt(netlist.net("policy", 0), 1,
+                                                  np.ones(200, bool))])
+    counts = simulate(circulatory, p, every).policy_counts()
+    assert counts[:, 0::2].sum() == 0
+    # A success flop stuck at 0 in half the cells: those never tell anyone.
+    half = np.arange(200) < 100
+    mute = gate_backend(netlist, faults=[StuckAt(netlist.net("success", 0), 0, half)])
+    assert not simulate(circulatory, p, mute).same(simulate(circulatory, p))
+
+
+def test_vcd_traces_of_gate_and_rtl_are_identical(tmp_path, circulatory):
+    p = Params(cells=20, loops=3, p_flip=0.05)
+    gate_file, rtl_file = tmp_path / "gate.vcd", tmp_path / "rtl.vcd"
+    simulate(circulatory, p, gate_backend(trace=(gate_file, [0, 17])))
+    simulate(circulatory, p, rtl_backend(trace=(rtl_file, [0, 17])))
+    assert gate_file.read_text() == rtl_file.read_text()
+    with open(gate_file, "rb") as f:
+        tokens = list(tokenize(f))
+    scopes = {t.scope.ident for t in tokens if t.kind is TokenKind.SCOPE}
+    names = {t.var.reference for t in tokens if t.kind is TokenKind.VAR}
+    assert scopes == {"cell0", "cell17"}
+    assert {"region", "detect", "direction", "rx_policy", "policy", "success"} <= names
+    changes = [t for t in tokens if t.kind is TokenKind.CHANGE_TIME]
+    assert len(changes) > 10
