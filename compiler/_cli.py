@@ -65,11 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_simulate(sub: Any) -> None:
-    sim = sub.add_parser("simulate", help="simulate an ensemble of cells")
-    sim.add_argument("source", metavar="MAZE-or-SCENARIO",
-                     help="maze file, bundled maze name, or scenario .toml file")
-    sim.add_argument("--backend", default=None, help="cell backend (default: model)")
+def _add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) -> None:
     for flag, kind, what in (("--cells", int, "M"), ("--loops", int, "loops"),
                              ("--seed", int, "seed"), ("--rho", float, "rho"),
                              ("--p-fp", float, "false-positive probability"),
@@ -77,17 +73,73 @@ def _add_simulate(sub: Any) -> None:
                              ("--p-lost", float, "global per-loop loss probability"),
                              ("--p-decay", float, "success-bit decay probability"),
                              ("--p-flip", float, "bit-flip probability")):
-        sim.add_argument(flag, type=kind, default=None, help=f"{what} (SPEC section 5 default)")
-    sim.add_argument("--scheduler", choices=("matching", "sequential"), default=None)
-    sim.add_argument("--init-success", choices=("random", "zero"), default=None)
-    sim.add_argument("--targets", default=None, help="target nodes, comma-separated")
+        if flag not in skip:
+            parser.add_argument(flag, type=kind, default=None,
+                                help=f"{what} (SPEC section 5 default)")
+    parser.add_argument("--scheduler", choices=("matching", "sequential"), default=None)
+    parser.add_argument("--init-success", choices=("random", "zero"), default=None)
+    parser.add_argument("--targets", default=None, help="target nodes, comma-separated")
+
+
+def _add_simulate(sub: Any) -> None:
+    sim = sub.add_parser("simulate", help="simulate an ensemble of cells")
+    sim.add_argument("source", metavar="MAZE-or-SCENARIO",
+                     help="maze file, bundled maze name, or scenario .toml file")
+    sim.add_argument("--backend", default=None, help="cell backend: model, gate, rtl "
+                     "(default: model)")
+    sim.add_argument("--netlist", type=Path, default=None,
+                     help="gate backend: the netlist.json to run (default: synthesize)")
+    sim.add_argument("--vcd", type=Path, default=None, help="write a VCD waveform (gate, rtl)")
+    sim.add_argument("--trace-cells", default="0", help="cells traced in the VCD, e.g. 0,17")
+    _add_sim_params(sim)
     _add_report_options(sim)
-    sim.set_defaults(handler=_simulate)
+    sim.set_defaults(handler=_lazy("run_simulate"))
+    compare = sub.add_parser("compare", help="an ensemble against the particle filter and the "
+                             "Bayes limit for several rho")
+    compare.add_argument("source", metavar="MAZE-or-SCENARIO")
+    compare.add_argument("--backend", default="gate", help="cell backend (default: gate)")
+    compare.add_argument("--rho", dest="rhos", default="0.1,1,10", help="rho values, "
+                         "comma-separated (default: 0.1,1,10)")
+    compare.add_argument("--seeds", type=int, default=5)
+    compare.add_argument("--plot", type=Path, default=None, help="write the rho figure here")
+    _add_sim_params(compare, skip=("--rho",))
+    compare.set_defaults(rho=None)
+    _add_report_options(compare)
+    compare.set_defaults(handler=_lazy("run_compare"))
+    chain = sub.add_parser("chain", help="the whole chain: compile, prove, gate-level "
+                           "ensemble, particle-filter check, report")
+    chain.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
+    chain.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
+    chain.add_argument("--seeds", type=int, default=5)
+    _add_sim_params(chain)
+    _add_report_options(chain)
+    chain.set_defaults(handler=_lazy("run_chain_command"))
+    faults = sub.add_parser("faults", help="how convergence degrades with defective cells")
+    faults.add_argument("source", metavar="MAZE-or-SCENARIO")
+    faults.add_argument("--fractions", default="0,0.05,0.1,0.2,0.3,0.5,0.7,0.9",
+                        help="defective fractions, comma-separated")
+    faults.add_argument("--seeds", type=int, default=3)
+    faults.add_argument("--net", default=None, help="the net to hold, e.g. 'success[1]' or "
+                        "'direction[0]' (default: a random net per defective cell)")
+    faults.add_argument("--value", type=int, choices=(0, 1), default=None,
+                        help="stuck-at value (default: random per defective cell)")
+    _add_sim_params(faults)
+    _add_report_options(faults)
+    faults.set_defaults(handler=_lazy("run_faults"))
     paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
     paper.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
     paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")
     _add_report_options(paper)
-    paper.set_defaults(handler=_paper)
+    paper.set_defaults(handler=_lazy("run_paper_command"))
+
+
+def _lazy(name: str) -> Callable[[argparse.Namespace], tuple[str, dict[str, Any]]]:
+    """A handler living in cellsynth.sim, imported only when its command runs."""
+    def handler(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+        from cellsynth.sim import _cli
+
+        return getattr(_cli, name)(args)
+    return handler
 
 
 def _budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
@@ -132,18 +184,6 @@ def _compile_text(report: dict[str, Any], out: Path, md: bool) -> str:
     return (f"Cell for maze {report['maze']!r}: B = {report['B']}, {report['flip_flops']} "
             f"flip-flops, {report['gate_count']} gates, equivalence {report['equivalence']}\n\n"
             f"{table}\n\nWrote cell.il, cell.v, netlist.json, report.json, report.md to {out}")
-
-
-def _simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
-    from cellsynth.sim._cli import run_simulate
-
-    return run_simulate(args)
-
-
-def _paper(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
-    from cellsynth.sim._cli import run_paper_command
-
-    return run_paper_command(args)
 
 
 def _emit(args: argparse.Namespace, text: str, data: dict[str, Any]) -> None:

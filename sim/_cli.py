@@ -1,46 +1,46 @@
-"""``cellsynth simulate``: a scenario or a maze, command-line overrides, a progress bar."""
+"""The simulation subcommands: ``simulate``, ``compare``, ``chain``, ``faults``, ``paper``.
+
+Each takes a maze or a scenario file, with SPEC §5's parameters on the
+command line overriding the scenario's; long runs show a progress bar when
+standard error is a terminal.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
-from pathlib import Path
+from dataclasses import asdict
 from typing import Any
 
-from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.compiler import CellsynthError, ScenarioError, compile_maze, load_maze
 
 from ._backends import backend_named
 from ._harness import simulate
-from ._params import resolve_nodes
+from ._params import Params, resolve_nodes
 from ._report import simulate_report
 from ._scenario import Scenario, load_scenario
 
-__all__ = ["run_simulate", "run_paper_command", "progress_bar"]
+__all__ = ["run_simulate", "run_compare", "run_chain_command", "run_faults",
+           "run_paper_command", "progress_bar"]
 
-_FLAGS = {"cells": "cells", "loops": "loops", "seed": "seed", "rho": "rho", "p_fp": "p_fp",
-          "p_fn": "p_fn", "p_lost": "p_lost", "p_decay": "p_decay", "p_flip": "p_flip",
-          "scheduler": "scheduler", "init_success": "init_success"}
+_FLAGS = ("cells", "loops", "seed", "rho", "p_fp", "p_fn", "p_lost", "p_decay", "p_flip",
+          "scheduler", "init_success")
 
 
-def _scenario(args: argparse.Namespace) -> Scenario:
+def _scenario(args: argparse.Namespace, base: Params | None = None) -> Scenario:
     if str(args.source).endswith(".toml"):
         scenario = load_scenario(args.source)
     else:
-        scenario = Scenario(compile_maze(load_maze(args.source)), _default_params())
-    changes = {param: getattr(args, flag) for flag, param in _FLAGS.items()
-               if getattr(args, flag) is not None}
+        scenario = Scenario(compile_maze(load_maze(args.source)), base or Params())
+    changes = {flag: getattr(args, flag) for flag in _FLAGS
+               if getattr(args, flag, None) is not None}
     if args.targets is not None:
         names = [t.strip() for t in args.targets.split(",") if t.strip()]
         changes["schedule"] = ((1, resolve_nodes(scenario.compiled, names, "Target")),)
-    params = scenario.params.with_(**changes)
-    return Scenario(scenario.compiled, params, args.backend or scenario.backend,
+    backend = getattr(args, "backend", None) or scenario.backend
+    return Scenario(scenario.compiled, scenario.params.with_(**changes), backend,
                     scenario.description)
-
-
-def _default_params():
-    from ._params import Params
-
-    return Params()
 
 
 class progress_bar:
@@ -51,7 +51,7 @@ class progress_bar:
         if sys.stderr.isatty():
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=label, unit="loop", leave=False)
+            self.bar = tqdm(total=total, desc=label, leave=False)
 
     def __call__(self, done: int) -> None:
         if self.bar is not None:
@@ -62,10 +62,35 @@ class progress_bar:
             self.bar.close()
 
 
+def _factory(scenario: Scenario, args: argparse.Namespace):
+    """The backend, bound to a netlist file and a VCD trace where the options ask."""
+    netlist, vcd = getattr(args, "netlist", None), getattr(args, "vcd", None)
+    trace = None
+    if vcd is not None:
+        cells = [int(c) for c in str(args.trace_cells).split(",") if c.strip()]
+        bad = [c for c in cells if not 0 <= c < scenario.params.cells]
+        if bad:
+            raise ScenarioError(f"Traced cell {bad[0]!r} is not among the "
+                                f"{scenario.params.cells} cells")
+        trace = (vcd, cells)
+    if scenario.backend == "gate" and (netlist is not None or trace is not None):
+        from ._gate import gate_backend
+
+        return gate_backend(netlist, trace=trace)
+    if scenario.backend == "rtl" and trace is not None:
+        from ._rtl import rtl_backend
+
+        return rtl_backend(trace=trace)
+    if netlist is not None or trace is not None:
+        raise ScenarioError(f"--netlist and --vcd need the gate (or, for --vcd, the rtl) "
+                            f"backend, not {scenario.backend!r}")
+    return backend_named(scenario.backend)
+
+
 def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
-    """Run the simulation the command line asks for; returns (report text, JSON)."""
+    """``cellsynth simulate``."""
     scenario = _scenario(args)
-    factory = backend_named(scenario.backend)
+    factory = _factory(scenario, args)
     bar = progress_bar(scenario.params.loops, f"{scenario.backend} x{scenario.params.cells}")
     try:
         history = simulate(scenario.compiled, scenario.params, factory, progress=bar)
@@ -74,25 +99,92 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     return simulate_report(history, args.format), history.as_json()
 
 
-def run_paper_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
-    """``cellsynth paper``: the six experiments into ``args.output``."""
-    from dataclasses import asdict
-
-    from cellsynth.compiler import ScenarioError
-
-    from ._paper import EXPERIMENTS, claims_markdown, run_paper
-
-    if args.seeds < 1:
-        raise ScenarioError(f"--seeds must be positive, not {args.seeds!r}")
-    bar = progress_bar(len(EXPERIMENTS), "paper")
+def _numbers(text: str, what: str) -> list[float]:
     try:
-        claims = run_paper(args.output, args.seeds, progress=bar)
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ScenarioError(f"{what} must be numbers separated by commas, not {text!r}") from None
+    if not values:
+        raise ScenarioError(f"{what} is empty")
+    return values
+
+
+def _positive(value: int, what: str) -> int:
+    if value < 1:
+        raise ScenarioError(f"{what} must be positive, not {value!r}")
+    return value
+
+
+def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth compare``."""
+    from ._compare import compare, comparison_report, save_comparison_plot
+
+    rhos = _numbers(args.rhos, "--rho")
+    scenario = _scenario(args, Params(loops=15))
+    for rho in rhos:
+        scenario.params.with_(rho=rho)        # validates each value
+    result = compare(scenario.compiled, scenario.params, backend_named(scenario.backend), rhos,
+                     _positive(args.seeds, "--seeds"))
+    if args.plot is not None:
+        save_comparison_plot(result, args.plot)
+    return comparison_report(result, args.format), result.as_json()
+
+
+def run_chain_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth chain``: the whole chain into ``args.output``."""
+    from ._chain import run_chain
+
+    scenario = _scenario(args, Params(loops=15))
+    bar = progress_bar(4, "chain")
+    try:
+        text, data = run_chain(scenario.compiled, args.output, params=scenario.params,
+                               seeds=_positive(args.seeds, "--seeds"), progress=bar)
     finally:
         bar.close()
-    data = {"seeds": args.seeds, "claims": [asdict(c) for c in claims]}
     if args.format == "json":
-        import json
-
         return json.dumps(data, indent=2), data
-    text = claims_markdown(claims, args.seeds)
-    return f"{text}\nFigures and claims written to {args.output}", data
+    return f"{text}\nWritten to {args.output}", data
+
+
+def run_faults(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth faults``: the defect sweep at gate level."""
+    from ._faults import defect_report, defect_sweep
+    from ._gate import synthesized_netlist
+
+    fractions = _numbers(args.fractions, "--fractions")
+    if any(not 0 <= f <= 1 for f in fractions):
+        raise ScenarioError(f"--fractions must lie in [0, 1], not {args.fractions!r}")
+    scenario = _scenario(args, Params(loops=20))
+    seeds = _positive(args.seeds, "--seeds")
+    netlist = synthesized_netlist(scenario.compiled)
+    net, fault = None, "one random stuck-at fault each"
+    if args.net is not None:
+        name, _, bit = args.net.rstrip("]").partition("[")
+        try:
+            net = netlist.net(name, int(bit or 0))
+        except (ValueError, CellsynthError) as error:
+            raise ScenarioError(f"--net {args.net!r}: {error}") from None
+        fault = f"{args.net} stuck at {args.value if args.value is not None else 'random'}"
+    rows = defect_sweep(scenario.compiled, scenario.params, netlist, fractions, seeds, net,
+                        args.value)
+    data = {"maze": scenario.compiled.maze.name, "params": scenario.params.as_dict(),
+            "fault": fault, "rows": [asdict(r) for r in rows]}
+    if args.format == "json":
+        return json.dumps(data, indent=2), data
+    return defect_report(scenario.compiled, rows, seeds, fault), data
+
+
+def run_paper_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth paper``: the six experiments into ``args.output``."""
+    from ._paper import EXPERIMENTS, claims_markdown, run_paper
+
+    seeds = _positive(args.seeds, "--seeds")
+    bar = progress_bar(len(EXPERIMENTS), "paper")
+    try:
+        claims = run_paper(args.output, seeds, progress=bar)
+    finally:
+        bar.close()
+    data = {"seeds": seeds, "claims": [asdict(c) for c in claims]}
+    if args.format == "json":
+        return json.dumps(data, indent=2), data
+    return f"{claims_markdown(claims, seeds)}\nFigures and claims written to {args.output}", data

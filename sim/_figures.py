@@ -34,12 +34,16 @@ def _pyplot():
     return plt
 
 
-def plot_state_counts(history: History, path: Path, *, min_share: float = 0.02) -> Path:
-    """Cells per state word over loops; states never above ``min_share`` are pooled."""
+def plot_state_counts(history: History, path: Path, *, min_share: float = 0.02,
+                      most: int = 10) -> Path:
+    """Cells per state word over loops: the ``most`` states with the highest peak that reach
+    ``min_share`` of the cells; the others are pooled."""
     plt = _pyplot()
     counts = history.counts
-    shown = np.flatnonzero(counts.max(axis=0) >= min_share * history.params.cells)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    peak = counts.max(axis=0)
+    shown = [s for s in np.argsort(-peak, kind="stable")[:most]
+             if peak[s] >= min_share * history.params.cells]
+    fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
     loops = np.arange(len(counts))
     for s in shown:
         ax.plot(loops, counts[:, s], marker=".", label=history.compiled.format_state(int(s)))
@@ -51,7 +55,7 @@ def plot_state_counts(history: History, path: Path, *, min_share: float = 0.02) 
     ax.set_xlabel("loop")
     ax.set_ylabel("cells")
     ax.set_title(f"{history.compiled.maze.name}: cells per state (policy, success bits)")
-    ax.legend(fontsize="small", ncol=2)
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return _save(fig, path)
 
 
@@ -76,7 +80,8 @@ def plot_density(history: History, loops: Sequence[int], path: Path,
     pos = maze_layout(cm.maze)
     tables = walk_tables(cm)
     policies = history.policy_counts()
-    fig, axes = plt.subplots(1, len(loops), figsize=(3.2 * len(loops), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(loops), figsize=(3.2 * len(loops), 3.4), squeeze=False,
+                             layout="constrained")
     cmap = plt.get_cmap("viridis")
     for ax, t in zip(axes[0], loops):
         usage = edge_usage(cm, policies[t], tables)
@@ -106,8 +111,11 @@ def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, Histor
     plt = _pyplot()
     panels = [(f"ρ = {rho:g}", h.policy_distribution()) for rho, h in ensembles.items()]
     panels.append(("particle filter", pf.distribution))
-    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.2), sharey=True)
-    words = np.flatnonzero(bayes.distribution.max(axis=0) > 0.01)
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.2), sharey=True,
+                             layout="constrained")
+    # The policies that matter in the limit (at most eight, so that the legend stays legible).
+    peak = bayes.distribution.max(axis=0)
+    words = [w for w in np.argsort(-peak, kind="stable")[:8] if peak[w] > 0.02]
     for ax, (title, dist) in zip(np.atleast_1d(axes), panels):
         loops = np.arange(len(dist))
         for p in words:
@@ -117,14 +125,14 @@ def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, Histor
         ax.set_title(title)
         ax.set_xlabel("loop")
     np.atleast_1d(axes)[0].set_ylabel("share of alive cells (dotted: Bayes limit)")
-    np.atleast_1d(axes)[-1].legend(fontsize="small", title="policy")
+    np.atleast_1d(axes)[-1].legend(fontsize="small", title="policy", loc="upper left",
+                                   bbox_to_anchor=(1.0, 1.0))
     return _save(fig, path)
 
 
 def _save(fig, path: Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
     fig.savefig(path, dpi=110, metadata={"Software": None})
     import matplotlib.pyplot as plt
 

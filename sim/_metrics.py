@@ -18,7 +18,8 @@ from cellsynth.compiler import CompiledMaze, NodeId
 from ._tables import WalkTables, walk_tables
 from ._backend import StateLayout
 
-__all__ = ["tv_distance", "target_policies", "convergence_loop", "mean_ci", "median_range"]
+__all__ = ["tv_distance", "field_marginals", "target_policies", "convergence_loop", "mean_ci",
+           "median_range"]
 
 # Two-sided 95 % Student-t quantiles by degrees of freedom (1..30); 1.96 beyond.
 _T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -33,6 +34,21 @@ def tv_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     0.5
     """
     return 0.5 * np.abs(np.asarray(p) - np.asarray(q)).sum(axis=-1)
+
+
+def field_marginals(compiled: CompiledMaze, distribution: np.ndarray) -> list[np.ndarray]:
+    """Per field k, the distribution of its value: rows of shape (…, 2^w_k).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> cm = compile_maze(load_maze("circulatory"))
+    >>> [m.shape for m in field_marginals(cm, np.full(32, 1 / 32))]
+    [(8,), (4,)]
+    """
+    widths = [1 << i.bits for i in compiled.intersections]
+    tensor = np.asarray(distribution).reshape(np.shape(distribution)[:-1] + tuple(widths))
+    lead = tensor.ndim - len(widths)
+    return [tensor.sum(axis=tuple(lead + j for j in range(len(widths)) if j != k))
+            for k in range(len(widths))]
 
 
 def target_policies(compiled: CompiledMaze, targets: Sequence[NodeId],

@@ -1,0 +1,89 @@
+"""The mission's central check: the gate-level ensemble against the particle filter."""
+
+import json
+
+import numpy as np
+import pytest
+
+from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.compiler._cli import main
+from cellsynth.sim import Params
+from cellsynth.sim._compare import compare
+from cellsynth.sim._faults import random_defects
+from cellsynth.sim._gate import GateBackend, synthesized_netlist
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    four = compile_maze(load_maze("four-path"))
+    return compare(four, Params(cells=1000, loops=10, p_fp=0.1, p_fn=0.1), GateBackend,
+                   (0.1, 1.0, 10.0), seeds=6)
+
+
+def test_gate_ensemble_approaches_the_filter_as_rho_grows(comparison):
+    # The floor is the mean TV distance between two independent 1000-particle filters:
+    # the sampling error at M = 1000 (mean over 6 seeds, relative noise ~15 %). At rho = 10
+    # the gate-level ensemble must lie within 3 floors of the filter; at rho = 0.1 it must
+    # be clearly farther (over 10 floors); rho = 1 lies in between.
+    floor = np.mean(comparison.floor)
+    tv = {rho: np.mean(v) for rho, v in comparison.to_filter.items()}
+    assert tv[10.0] < 3 * floor
+    assert tv[0.1] > 10 * floor
+    assert tv[10.0] < tv[1.0] < tv[0.1]
+
+
+def test_comparison_json(comparison):
+    data = comparison.as_json()
+    assert data["backend"] == "gate" and data["seeds"] == 6
+    assert [r["rho"] for r in data["rho"]] == [0.1, 1.0, 10.0]
+    assert len(data["rho"][0]["fields_to_filter"]) == 1
+
+
+def test_random_defects_hit_the_asked_fraction():
+    netlist = synthesized_netlist(compile_maze(load_maze("circulatory")))
+    faults = random_defects(netlist, 10000, 0.3, np.random.default_rng(1))
+    defective = np.zeros(10000, bool)
+    for f in faults:
+        assert not (defective & f.cells).any()      # one fault per defective cell
+        defective |= f.cells
+    # Binomial(10000, 0.3): sd 46; five of them either side.
+    assert abs(defective.sum() - 3000) < 5 * 46
+
+
+def test_chain_command_runs_the_mission(capsys, tmp_path):
+    code = main(["chain", "circulatory", "-o", str(tmp_path), "--seeds", "2", "--cells", "400",
+                 "--loops", "8"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    data = json.loads((tmp_path / "report.json").read_text())
+    assert data["cell"]["equivalence"] == "proved" and data["cell"]["flip_flops"] == 7
+    assert data["gate_equals_model"] is True
+    for name in ("states.png", "density.png", "rho.png", "report.md", "cell/netlist.json"):
+        assert (tmp_path / name).exists()
+    assert "**identical**" in out
+
+
+def test_faults_command(capsys):
+    code = main(["faults", "two-path", "--net", "success[0]", "--value", "1", "--fractions",
+                 "0,1", "--seeds", "1", "--format", "json"])
+    out, _ = capsys.readouterr()
+    rows = json.loads(out)["rows"]
+    assert code == 0 and rows[0]["share"][0] == 1.0 and rows[1]["share"][0] < 0.9
+
+
+def test_faults_bad_net(capsys):
+    code = main(["faults", "two-path", "--net", "nowhere[0]"])
+    _, err = capsys.readouterr()
+    assert code == 2 and err == ("cellsynth: error: --net 'nowhere[0]': The netlist has no wire "
+                                 "'nowhere'\n")
+
+
+def test_vcd_option(capsys, tmp_path):
+    path = tmp_path / "w.vcd"
+    code = main(["simulate", "two-path", "--backend", "gate", "--cells", "30", "--loops", "2",
+                 "--vcd", str(path), "--trace-cells", "0,29"])
+    capsys.readouterr()
+    assert code == 0 and "$scope module cell29 $end" in path.read_text()
+    code = main(["simulate", "two-path", "--vcd", str(path)])
+    _, err = capsys.readouterr()
+    assert code == 2 and "need the gate" in err
