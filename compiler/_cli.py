@@ -126,6 +126,17 @@ def _add_simulate(sub: Any) -> None:
     _add_sim_params(faults)
     _add_report_options(faults)
     faults.set_defaults(handler=_lazy("run_faults"))
+    bench = sub.add_parser("bench", help="cell-cycles per second: gate backend against "
+                           "Amaranth's simulator, Verilator and the model")
+    bench.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
+    bench.add_argument("--sizes", default="10000,1000000", help="ensemble sizes M")
+    bench.add_argument("--cycles", type=int, default=8)
+    bench.add_argument("--amaranth-cells", type=int, default=10_000,
+                       help="most Amaranth instances simulated (default 10000)")
+    bench.add_argument("--amaranth-cycles", type=int, default=2,
+                       help="cycles Amaranth runs (default 2: it is slow)")
+    _add_report_options(bench)
+    bench.set_defaults(handler=_lazy("run_bench_command"))
     paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
     paper.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
     paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")

@@ -22,7 +22,7 @@ from ._report import simulate_report
 from ._scenario import Scenario, load_scenario
 
 __all__ = ["run_simulate", "run_compare", "run_chain_command", "run_faults",
-           "run_paper_command", "progress_bar"]
+           "run_paper_command", "run_bench_command", "progress_bar"]
 
 _FLAGS = ("cells", "loops", "seed", "rho", "p_fp", "p_fn", "p_lost", "p_decay", "p_flip",
           "scheduler", "init_success")
@@ -188,3 +188,19 @@ def run_paper_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     if args.format == "json":
         return json.dumps(data, indent=2), data
     return f"{claims_markdown(claims, seeds)}\nFigures and claims written to {args.output}", data
+
+
+def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth bench``."""
+    from ._bench import bench_report, run_bench
+
+    sizes = tuple(int(v) for v in _numbers(args.sizes, "--sizes"))
+    if any(v < 2 for v in sizes):
+        raise ScenarioError(f"--sizes must be at least 2 cells each, not {args.sizes!r}")
+    data = run_bench(compile_maze(load_maze(args.source)), sizes,
+                     _positive(args.cycles, "--cycles"),
+                     _positive(args.amaranth_cells, "--amaranth-cells"),
+                     _positive(args.amaranth_cycles, "--amaranth-cycles"))
+    if args.format == "json":
+        return json.dumps(data, indent=2), data
+    return bench_report(data), data

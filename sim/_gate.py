@@ -3,15 +3,14 @@
 The netlist (Yosys JSON, as ``cellsynth compile`` writes it) is read into the
 compiler's checked :class:`~cellsynth.compiler._netlist.Netlist` and
 compiled once into an evaluation plan: its gates, already in evaluation
-order, are grouped by (logic level, gate type) so that one numpy operation
-evaluates a whole group. Every net is a row of ⌈M/64⌉ uint64 words, 64 cells
-a word (:mod:`._lanes`); flip-flops are rows too, and a clock edge copies
+order, become straight-line in-place numpy operations, one to three per gate.
+Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word (:mod:`._lanes`); flip-flops are rows too, and a clock edge copies
 every D row into its Q row at once. Nothing here knows the cell's rule: every
 output bit comes from evaluating gates.
 
 Faults are manufacturing defects: a :class:`StuckAt` holds one net at 0 or 1
-in a chosen set of cells; it is applied wherever the net is driven, so every
-gate downstream sees it. Flip-flop upsets are the harness's ``p_flip``.
+in a chosen set of cells; it is forced wherever the net is written (by its
+gate, a load or a clock edge), so every gate downstream sees it. Flip-flop upsets are the harness's ``p_flip``.
 """
 
 from __future__ import annotations
@@ -47,50 +46,64 @@ class StuckAt:
             raise ScenarioError(f"A stuck-at fault holds 0 or 1, not {self.value!r}")
 
 
+# Each gate as in-place numpy operations on lane rows; ``t`` is a scratch row. No gate's
+# output is one of its inputs (the netlist is checked loop-free), so nothing aliases.
+_OPS: dict[str, tuple[str, ...]] = {
+    "NOT": ("np.invert({a}, out={y})",),
+    "AND": ("np.bitwise_and({a}, {b}, out={y})",),
+    "NAND": ("np.bitwise_and({a}, {b}, out={y})", "np.invert({y}, out={y})"),
+    "OR": ("np.bitwise_or({a}, {b}, out={y})",),
+    "NOR": ("np.bitwise_or({a}, {b}, out={y})", "np.invert({y}, out={y})"),
+    "XOR": ("np.bitwise_xor({a}, {b}, out={y})",),
+    "XNOR": ("np.bitwise_xor({a}, {b}, out={y})", "np.invert({y}, out={y})"),
+    "ANDNOT": ("np.invert({b}, out=t)", "np.bitwise_and({a}, t, out={y})"),
+    "ORNOT": ("np.invert({b}, out=t)", "np.bitwise_or({a}, t, out={y})"),
+    # MUX, S ? B : A, as A ^ ((A ^ B) & S).
+    "MUX": ("np.bitwise_xor({a}, {b}, out=t)", "np.bitwise_and(t, {s}, out=t)",
+            "np.bitwise_xor({a}, t, out={y})"),
+}
+
+
 @dataclass(frozen=True)
 class GatePlan:
-    """Gates grouped for vectorized evaluation: (kind, outputs, inputs…) per group."""
+    """The netlist compiled once into straight-line numpy code over lane rows.
 
-    groups: tuple[tuple[str, np.ndarray, tuple[np.ndarray, ...]], ...]
+    ``source`` is a Python function ``evaluate(r, t, clear, set)``: ``r[n]`` is
+    net n's row of lane words, ``t`` a scratch row; a faulted net is forced
+    right after it is computed (``clear``/``set`` hold each fault's lanes).
+    Straight-line code costs one numpy call per gate and no gathers, which
+    keeps small ensembles from drowning in per-call overhead.
+    """
+
+    source: str
     flop_d: np.ndarray
     flop_q: np.ndarray
 
     @classmethod
-    def of(cls, netlist: Netlist) -> "GatePlan":
-        buckets: dict[tuple[int, str], list] = {}
-        for gate, level in zip(netlist.gates, netlist.levels):
-            buckets.setdefault((level, gate.kind), []).append(gate)
-        groups = []
-        for (_, kind), gates in sorted(buckets.items()):
-            outs = np.array([g.output for g in gates])
-            ins = tuple(np.array([g.inputs[i] for g in gates]) for i in range(len(gates[0].inputs)))
-            groups.append((kind, outs, ins))
-        return cls(tuple(groups), np.array([f.d for f in netlist.flops], dtype=np.int64),
+    def of(cls, netlist: Netlist, faulted: Sequence[int] = ()) -> "GatePlan":
+        slot = {net: j for j, net in enumerate(faulted)}
+        lines = ["def evaluate(r, t, clear, set):"]
+        lines += [f"    force(r[{n}], clear[{j}], set[{j}])" for n, j in slot.items()]
+        for gate in netlist.gates:
+            names = dict(zip("abs", (f"r[{i}]" for i in gate.inputs)), y=f"r[{gate.output}]")
+            lines += ["    " + op.format(**names) for op in _OPS[gate.kind]]
+            if gate.output in slot:
+                j = slot[gate.output]
+                lines.append(f"    force(r[{gate.output}], clear[{j}], set[{j}])")
+        lines.append("    return None")
+        return cls("\n".join(lines), np.array([f.d for f in netlist.flops], dtype=np.int64),
                    np.array([f.q for f in netlist.flops], dtype=np.int64))
 
+    def compile(self):
+        """The ``evaluate`` function (generated code, compiled once per backend)."""
+        namespace = {"np": np, "force": _force}
+        exec(compile(self.source, "<cellsynth gate plan>", "exec"), namespace)
+        return namespace["evaluate"]
 
-def _gate(kind: str, x: tuple[np.ndarray, ...]) -> np.ndarray:
-    a = x[0]
-    if kind == "NOT":
-        return ~a
-    b = x[1]
-    if kind == "AND":
-        return a & b
-    if kind == "NAND":
-        return ~(a & b)
-    if kind == "OR":
-        return a | b
-    if kind == "NOR":
-        return ~(a | b)
-    if kind == "XOR":
-        return a ^ b
-    if kind == "XNOR":
-        return ~(a ^ b)
-    if kind == "ANDNOT":
-        return a & ~b
-    if kind == "ORNOT":
-        return a | ~b
-    return (a & ~x[2]) | (b & x[2])   # MUX: S ? B : A
+
+def _force(row: np.ndarray, clear: np.ndarray, set_: np.ndarray) -> None:
+    np.bitwise_and(row, clear, out=row)
+    np.bitwise_or(row, set_, out=row)
 
 
 @functools.lru_cache(maxsize=16)
@@ -136,12 +149,15 @@ class GateBackend:
         self.compiled, self.cells = compiled, cells
         self.netlist = synthesized_netlist(compiled) if netlist is None else netlist
         self._check_ports()
-        self.plan = GatePlan.of(self.netlist)
         self.nets = np.zeros((self.netlist.nets, words_for(cells)), dtype=np.uint64)
         self.nets[1] = _ONES
+        self.rows = list(self.nets)          # views: row n is net n
+        self.scratch = np.zeros(words_for(cells), dtype=np.uint64)
         self.state_nets = np.array(self.netlist.registers["success"]
                                    + self.netlist.registers["policy"], dtype=np.int64)
         self._faults(faults)
+        self.plan = GatePlan.of(self.netlist, self.fault_nets.tolist())
+        self.kernel = self.plan.compile()
         self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
 
     def _check_ports(self) -> None:
@@ -160,19 +176,13 @@ class GateBackend:
             pair = masks.setdefault(fault.net, [np.zeros_like(lanes), np.zeros_like(lanes)])
             pair[fault.value] |= lanes
         self.fault_nets = np.array(sorted(masks), dtype=np.int64)
-        self.fault_clear = np.array([~(masks[n][0] | masks[n][1]) for n in sorted(masks)])
-        self.fault_set = np.array([masks[n][1] for n in sorted(masks)])
-        # Per evaluation group, which faulted nets it drives (applied right after it).
-        self.group_faults = [np.flatnonzero(np.isin(self.fault_nets, outs))
-                             for _, outs, _ in self.plan.groups]
+        self.fault_clear = [~(masks[n][0] | masks[n][1]) for n in sorted(masks)]
+        self.fault_set = [masks[n][1] for n in sorted(masks)]
 
-    def _apply_faults(self, which: np.ndarray | None = None) -> None:
-        if len(self.fault_nets) == 0:
-            return
-        idx = np.arange(len(self.fault_nets)) if which is None else which
-        if len(idx):
-            nets = self.fault_nets[idx]
-            self.nets[nets] = (self.nets[nets] & self.fault_clear[idx]) | self.fault_set[idx]
+    def _apply_faults(self) -> None:
+        """Force every faulted net (after writes that bypass the gates: loads, clock edges)."""
+        for net, clear, set_ in zip(self.fault_nets.tolist(), self.fault_clear, self.fault_set):
+            _force(self.rows[net], clear, set_)
 
     # -- evaluation -------------------------------------------------------------
 
@@ -191,12 +201,7 @@ class GateBackend:
                 self.nets[nets] = pack(value, self.cells)
 
     def _evaluate(self) -> None:
-        self._apply_faults()
-        nets = self.nets
-        for (kind, outs, ins), faulted in zip(self.plan.groups, self.group_faults):
-            nets[outs] = _gate(kind, tuple(nets[i] for i in ins))
-            if len(faulted):
-                self._apply_faults(faulted)
+        self.kernel(self.rows, self.scratch, self.fault_clear, self.fault_set)
 
     def _clock(self) -> None:
         self.nets[self.plan.flop_q] = self.nets[self.plan.flop_d]
@@ -232,6 +237,14 @@ class GateBackend:
         values["policy"], values["success"] = (self._port("policy")[cells],
                                                self._port("success")[cells])
         self.trace.sample(values)
+
+    def step(self, lanes: dict[str, np.ndarray]) -> None:
+        """One clock edge with inputs given as ready lane words, (bits, W) per port
+        (the benchmark's path: no packing, no tracing)."""
+        for name, words in lanes.items():
+            self.nets[list(self.netlist.inputs[name])] = words
+        self._evaluate()
+        self._clock()
 
     # -- the backend protocol -----------------------------------------------------
 

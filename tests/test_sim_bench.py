@@ -1,0 +1,32 @@
+"""``cellsynth bench`` on a tiny ensemble: every simulator ends in the same states.
+
+Speeds are printed by the command, never asserted here.
+"""
+
+import json
+
+import numpy as np
+
+from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.compiler._cli import main
+from cellsynth.sim._bench import _ports, stimulus
+
+
+def test_stimulus_round_trips_through_the_packing():
+    cm = compile_maze(load_maze("circulatory"))
+    words = stimulus(cm, 500, 3, seed=1)
+    ports = _ports(cm, words)
+    assert ports["region"].max() == cm.I and ports["rx_policy"].max() == 31
+    assert set(np.unique(ports["listen"])) == {0, 1}
+
+
+def test_bench_agrees_across_simulators(capsys):
+    code = main(["bench", "four-path", "--sizes", "130", "--cycles", "3", "--amaranth-cells",
+                 "40", "--format", "json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    data = json.loads(out)
+    [row] = data["rows"]
+    assert data["amaranth"]["agree"] is True and data["amaranth"]["cells"] == 40
+    assert row.get("verilator_agrees", True) is True
+    assert {"gate", "amaranth", "model", "limit"} <= set(row)
