@@ -11,7 +11,8 @@ cell backend: :class:`ModelBackend` is the fast behavioural model.
 """
 
 from ._backend import CellBackend, ModelBackend, StateLayout
-from ._backends import BACKENDS, backend_named
+from ._backends import BACKEND_NAMES, BACKENDS, backend_named, run_named
+from ._count import simulate_counts, transition_tables
 from ._filter import PolicyTrace, bayes_limit, particle_filter
 from ._metrics import convergence_loop, mean_ci, median_range, target_policies, tv_distance
 from ._report import simulate_report
@@ -25,7 +26,8 @@ __all__ = [
     "simulate", "Params", "History", "SCHEDULERS", "INIT_SUCCESS",
     "CellBackend", "BackendFactory", "ModelBackend", "StateLayout", "initial_states",
     "Scenario", "load_scenario", "scenario_from_dict",
-    "WalkTables", "walk_tables", "BACKENDS", "backend_named",
+    "WalkTables", "walk_tables", "BACKENDS", "BACKEND_NAMES", "backend_named", "run_named",
+    "simulate_counts", "transition_tables",
     "particle_filter", "bayes_limit", "PolicyTrace",
     "tv_distance", "target_policies", "convergence_loop", "mean_ci", "median_range",
     "simulate_report",

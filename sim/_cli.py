@@ -15,7 +15,7 @@ from typing import Any
 
 from cellsynth.compiler import CellsynthError, ScenarioError, compile_maze, load_maze
 
-from ._backends import backend_named
+from ._backends import backend_named, run_named
 from ._harness import simulate
 from ._params import Params, resolve_nodes
 from ._report import simulate_report
@@ -90,10 +90,13 @@ def _factory(scenario: Scenario, args: argparse.Namespace):
 def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth simulate``."""
     scenario = _scenario(args)
-    factory = _factory(scenario, args)
     bar = progress_bar(scenario.params.loops, f"{scenario.backend} x{scenario.params.cells}")
     try:
-        history = simulate(scenario.compiled, scenario.params, factory, progress=bar)
+        if scenario.backend == "count" and args.netlist is None and args.vcd is None:
+            history = run_named(scenario.compiled, scenario.params, "count", progress=bar)
+        else:
+            history = simulate(scenario.compiled, scenario.params, _factory(scenario, args),
+                               progress=bar)
     finally:
         bar.close()
     return simulate_report(history, args.format), history.as_json()
