@@ -135,8 +135,22 @@ def _add_simulate(sub: Any) -> None:
                        help="most Amaranth instances simulated (default 10000)")
     bench.add_argument("--amaranth-cycles", type=int, default=2,
                        help="cycles Amaranth runs (default 2: it is slow)")
+    bench.add_argument("--ppsim-n", type=int, default=10**9,
+                       help="population for count backend against ppsim (0: skip)")
     _add_report_options(bench)
     bench.set_defaults(handler=_lazy("run_bench_command"))
+    sweep = sub.add_parser("sweep", help="a grid of parameters x seeds into SQLite, resumable")
+    sweep.add_argument("sweep", metavar="SWEEP.toml", nargs="?", default=None)
+    sweep.add_argument("--db", type=Path, default=None,
+                       help="results database (default: SWEEP.db beside the sweep file)")
+    sweep.add_argument("--dask", metavar="ADDRESS", default=None,
+                       help="run on a Dask cluster at ADDRESS ('local': a 2-worker LocalCluster)")
+    sweep.add_argument("--workers", type=int, default=None, help="local pool size")
+    sweep.add_argument("--report", metavar="DB", type=Path, default=None,
+                       help="summarize a sweep database instead of running")
+    sweep.add_argument("--plot", type=Path, default=None, help="with --report: a figure")
+    _add_report_options(sweep)
+    sweep.set_defaults(handler=_lazy("run_sweep_command"))
     paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
     paper.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
     paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")

@@ -35,7 +35,7 @@ from ._backend import ModelBackend
 from ._gate import GateBackend, synthesized_netlist, _OPS
 from ._lanes import pack, words_for
 
-__all__ = ["run_bench", "stimulus", "bench_report"]
+__all__ = ["run_bench", "stimulus", "bench_report", "count_against_ppsim"]
 
 _FIELDS = ("region", "detect", "rx_valid", "listen", "rx_policy", "rx_success")
 
@@ -191,7 +191,7 @@ def _ops_per_cycle(compiled: CompiledMaze) -> int:
 
 def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_000),
               cycles: int = 8, amaranth_cells: int = 10_000,
-              amaranth_cycles: int = 2) -> dict[str, Any]:
+              amaranth_cycles: int = 2, ppsim_n: int = 10**9) -> dict[str, Any]:
     """Measure every simulator at every size; returns the figures (see the module docstring).
 
     One stimulus is drawn for the largest size; a smaller ensemble runs its first
@@ -223,7 +223,39 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
         row["limit"] = 64 * _word_rate(words_for(cells)) / ops
         rows.append(row)
     return {"maze": compiled.maze.name, "gates": len(synthesized_netlist(compiled).gates),
-            "word_ops_per_cycle": ops, "amaranth": amaranth, "rows": rows}
+            "word_ops_per_cycle": ops, "amaranth": amaranth, "rows": rows,
+            "ppsim": count_against_ppsim(compiled, ppsim_n) if ppsim_n else None}
+
+
+def count_against_ppsim(compiled: CompiledMaze, n: int = 10**9) -> dict[str, Any]:
+    """Wall time of one communication step of n/2 interactions from the same counts:
+    the count backend's matching round against ppsim's sequential multibatch run with the
+    same rule (ppsim is a test and benchmark dependency; None if it is missing)."""
+    from ._count import _communicate, transition_tables
+    from ._params import Params
+
+    tables = transition_tables(compiled)
+    S = 1 << compiled.B
+    counts = np.full(S, n // S, dtype=np.int64)
+    counts[0] += n - counts.sum()
+    start = time.perf_counter()
+    _communicate(counts, tables.encounter, Params(rho=1.0), np.random.default_rng(0))
+    ours = time.perf_counter() - start
+    try:
+        import ppsim
+    except ImportError:
+        return {"n": n, "interactions": n // 2, "count": ours, "ppsim": None}
+    rule = {}
+    for a in range(S):
+        for b in range(S):
+            hear = (int(tables.encounter[a, b, 1]), int(tables.encounter[b, a, 0]))
+            tell = (int(tables.encounter[a, b, 0]), int(tables.encounter[b, a, 1]))
+            rule[(a, b)] = hear if hear == tell else {hear: 0.5, tell: 0.5}
+    sim = ppsim.Simulation({s: int(c) for s, c in enumerate(counts)}, rule,
+                           transition_order="asymmetric", seed=0)
+    start = time.perf_counter()
+    sim.run((n // 2) / n, timer=False)
+    return {"n": n, "interactions": n // 2, "count": ours, "ppsim": time.perf_counter() - start}
 
 
 def bench_report(data: dict[str, Any]) -> str:
@@ -249,4 +281,12 @@ def bench_report(data: dict[str, Any]) -> str:
               "The model column is an encounter edge with every cell paired (the model has no "
               "per-port interface); limit = 64 lanes x numpy word rate / word operations per "
               "cycle."]
+    pp = data.get("ppsim")
+    if pp is not None:
+        theirs = "ppsim not installed" if pp["ppsim"] is None else (
+            f"ppsim (sequential, multibatch) {pp['ppsim']:.3f} s, ratio "
+            f"{pp['ppsim'] / pp['count']:,.0f}")
+        lines += ["", f"Communication step, n = {pp['n']:,} cells, {pp['interactions']:,} "
+                  f"interactions from the same counts: count backend (matching, O(K^2) "
+                  f"draws) {pp['count'] * 1000:.1f} ms; {theirs}."]
     return "\n".join(lines)

@@ -22,7 +22,7 @@ from ._report import simulate_report
 from ._scenario import Scenario, load_scenario
 
 __all__ = ["run_simulate", "run_compare", "run_chain_command", "run_faults",
-           "run_paper_command", "run_bench_command", "progress_bar"]
+           "run_paper_command", "run_bench_command", "run_sweep_command", "progress_bar"]
 
 _FLAGS = ("cells", "loops", "seed", "rho", "p_fp", "p_fn", "p_lost", "p_decay", "p_flip",
           "scheduler", "init_success")
@@ -203,7 +203,41 @@ def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     data = run_bench(compile_maze(load_maze(args.source)), sizes,
                      _positive(args.cycles, "--cycles"),
                      _positive(args.amaranth_cells, "--amaranth-cells"),
-                     _positive(args.amaranth_cycles, "--amaranth-cycles"))
+                     _positive(args.amaranth_cycles, "--amaranth-cycles"), max(args.ppsim_n, 0))
     if args.format == "json":
         return json.dumps(data, indent=2), data
     return bench_report(data), data
+
+
+def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth sweep``: run a sweep file, or ``--report`` a database."""
+    from pathlib import Path
+
+    from ._sweep import load_sweep, run_sweep, sweep_report
+
+    if args.report is not None:
+        text, data = sweep_report(args.report, args.plot)
+        return (json.dumps(data, indent=2) if args.format == "json" else text), data
+    if args.sweep is None:
+        raise ScenarioError("Give a sweep file, or --report DB")
+    sweep = load_sweep(args.sweep)
+    db = args.db if args.db is not None else Path(args.sweep).with_suffix(".db")
+    bar = _SweepBar()
+    try:
+        counts = run_sweep(sweep, db, dask=args.dask, workers=args.workers, progress=bar)
+    finally:
+        bar.close()
+    data = {"db": str(db), **counts}
+    text = (f"Sweep {args.sweep}: {counts['ran']} runs done now, {counts['already']} found "
+            f"done before, {counts['total']} in all; results in {db}")
+    return (json.dumps(data, indent=2) if args.format == "json" else text), data
+
+
+class _SweepBar(progress_bar):
+    def __init__(self) -> None:
+        super().__init__(0, "sweep")
+
+    def __call__(self, done: int, total: int = 0) -> None:  # type: ignore[override]
+        if self.bar is not None:
+            self.bar.total = total
+            self.bar.update(done - self.bar.n)

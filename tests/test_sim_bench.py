@@ -22,7 +22,7 @@ def test_stimulus_round_trips_through_the_packing():
 
 def test_bench_agrees_across_simulators(capsys):
     code = main(["bench", "four-path", "--sizes", "130", "--cycles", "3", "--amaranth-cells",
-                 "40", "--format", "json"])
+                 "40", "--ppsim-n", "100000", "--format", "json"])
     out, err = capsys.readouterr()
     assert code == 0, err
     data = json.loads(out)
@@ -30,3 +30,4 @@ def test_bench_agrees_across_simulators(capsys):
     assert data["amaranth"]["agree"] is True and data["amaranth"]["cells"] == 40
     assert row.get("verilator_agrees", True) is True
     assert {"gate", "amaranth", "model", "limit"} <= set(row)
+    assert data["ppsim"]["interactions"] == 50000 and data["ppsim"]["count"] > 0

@@ -1,0 +1,119 @@
+"""``cellsynth sweep``: grids into SQLite, resumable after SIGKILL, local pool and Dask."""
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+
+from cellsynth.compiler._cli import main
+
+SWEEP = """
+maze = "four-path"
+backend = "{backend}"
+seeds = {seeds}
+cells = {cells}
+loops = 12
+[grid]
+rho = [0.1, 1.0, 10.0]
+p_fp = [0.1, 0.2]
+"""
+
+
+def write(tmp_path, backend="model", seeds=2, cells=400):
+    path = tmp_path / "s.toml"
+    path.write_text(SWEEP.format(backend=backend, seeds=seeds, cells=cells))
+    return path
+
+
+def rows(db):
+    with sqlite3.connect(db) as c:
+        runs = c.execute("SELECT id, rho, p_fp, seed FROM runs").fetchall()
+        traj = c.execute("SELECT COUNT(*) FROM trajectories").fetchone()[0]
+    return runs, traj
+
+
+def test_sweep_runs_every_combination_once(capsys, tmp_path):
+    path = write(tmp_path)
+    assert main(["sweep", str(path)]) == 0
+    runs, traj = rows(tmp_path / "s.db")
+    assert len(runs) == 12 and traj == 12 * 13
+    assert sorted((r[1], r[2], r[3]) for r in runs) == sorted(
+        (rho, fp, s) for rho in (0.1, 1.0, 10.0) for fp in (0.1, 0.2) for s in (0, 1))
+    capsys.readouterr()
+    assert main(["sweep", str(path), "--format", "json"]) == 0
+    assert json.loads(capsys.readouterr().out)["ran"] == 0
+
+
+def test_sweep_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
+    # 60 runs of a few tenths of a second each, two workers; SIGKILL the whole process group
+    # once some runs are in, then run the same command again.
+    path = write(tmp_path, seeds=10, cells=100000)
+    db = tmp_path / "s.db"
+    command = [sys.executable, "-m", "cellsynth.compiler", "sweep", str(path), "--workers", "2"]
+    proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        time.sleep(0.2)
+        if db.exists():
+            try:
+                if len(rows(db)[0]) >= 5:
+                    break
+            except sqlite3.OperationalError:
+                pass
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = len(rows(db)[0])
+    assert 5 <= partial < 60
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    runs, traj = rows(db)
+    assert len(runs) == 60 and len({r[0] for r in runs}) == 60
+    assert len({(r[1], r[2], r[3]) for r in runs}) == 60
+    assert traj == 60 * 13                       # no run half-written
+
+
+def test_sweep_on_a_two_worker_local_dask_cluster(capsys, tmp_path):
+    pytest.importorskip("dask.distributed")
+    path = write(tmp_path, seeds=1)
+    assert main(["sweep", str(path), "--dask", "local", "--db", str(tmp_path / "d.db")]) == 0
+    assert len(rows(tmp_path / "d.db")[0]) == 6
+
+
+def test_sweep_with_the_count_backend(tmp_path):
+    path = write(tmp_path, backend="count", seeds=1, cells=10**9)
+    assert main(["sweep", str(path)]) == 0
+    runs, _ = rows(tmp_path / "s.db")
+    assert len(runs) == 6
+
+
+def test_report(capsys, tmp_path):
+    path = write(tmp_path, seeds=2)
+    main(["sweep", str(path)])
+    capsys.readouterr()
+    assert main(["sweep", "--report", str(tmp_path / "s.db"), "--plot",
+                 str(tmp_path / "conv.png")]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"Sweep {tmp_path / 's.db'}: 12 runs")
+    assert (tmp_path / "conv.png").stat().st_size > 5000
+
+
+@pytest.mark.parametrize("text, message", [
+    ('maze = "four-path"\n[grid]\nrho = []\n', "Grid key 'rho' needs a non-empty list"),
+    ('maze = "four-path"\n[grid]\nseed = [1]\n', "Grid key 'seed' is not a parameter"),
+    ('maze = "four-path"\n[grid]\np_fn = [2.0]\n', "Parameter 'p_fn' is 2.0"),
+    ('maze = "four-path"\nseeds = 0\n', "'seeds' must be a positive count"),
+    ('maze = "four-path"\nbackend = "fpga"\n', "Unknown backend 'fpga'"),
+    ('cells = 3\n', "Give exactly one of 'maze' and 'scenario'"),
+    ('maze = "four-path"\nrhoo = 1\n', "Unknown key 'rhoo'"),
+])
+def test_bad_sweep_files(capsys, tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code = main(["sweep", str(path)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and message in err
