@@ -231,7 +231,7 @@ def count_against_ppsim(compiled: CompiledMaze, n: int = 10**9) -> dict[str, Any
     """Wall time of one communication step of n/2 interactions from the same counts:
     the count backend's matching round against ppsim's sequential multibatch run with the
     same rule (ppsim is a test and benchmark dependency; None if it is missing)."""
-    from ._count import _communicate, transition_tables
+    from ._count import _communicate, pair_rule, transition_tables
     from ._params import Params
 
     tables = transition_tables(compiled)
@@ -245,13 +245,7 @@ def count_against_ppsim(compiled: CompiledMaze, n: int = 10**9) -> dict[str, Any
         import ppsim
     except ImportError:
         return {"n": n, "interactions": n // 2, "count": ours, "ppsim": None}
-    rule = {}
-    for a in range(S):
-        for b in range(S):
-            hear = (int(tables.encounter[a, b, 1]), int(tables.encounter[b, a, 0]))
-            tell = (int(tables.encounter[a, b, 0]), int(tables.encounter[b, a, 1]))
-            rule[(a, b)] = hear if hear == tell else {hear: 0.5, tell: 0.5}
-    sim = ppsim.Simulation({s: int(c) for s, c in enumerate(counts)}, rule,
+    sim = ppsim.Simulation({s: int(c) for s, c in enumerate(counts)}, pair_rule(tables),
                            transition_order="asymmetric", seed=0)
     start = time.perf_counter()
     sim.run((n // 2) / n, timer=False)

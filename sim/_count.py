@@ -41,7 +41,7 @@ from ._sampling import hypergeometric, multivariate_hypergeometric
 from ._tables import WalkTables, walk_tables
 
 __all__ = ["TransitionTables", "transition_tables", "simulate_counts", "MAX_COUNT_BITS",
-           "physics_matrix"]
+           "physics_matrix", "pair_rule"]
 
 #: The encounter table has 2^(2B+1) entries.
 MAX_COUNT_BITS = 10
@@ -90,6 +90,19 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
                 "detect": pack(np.zeros((1, lanes), bool), lanes)})
     encounter = pairs.read().astype(np.int64).reshape(S, S, 2)
     return TransitionTables(direction.astype(np.int64), detect, encounter)
+
+
+def pair_rule(tables: TransitionTables) -> dict:
+    """The encounter as a population-protocol rule for ordered pairs (initiator, responder):
+    the fair listen coin becomes two outcomes of probability ½ (ppsim's format)."""
+    S = tables.encounter.shape[0]
+    rule = {}
+    for a in range(S):
+        for b in range(S):
+            hear = (int(tables.encounter[a, b, 1]), int(tables.encounter[b, a, 0]))
+            tell = (int(tables.encounter[a, b, 0]), int(tables.encounter[b, a, 1]))
+            rule[(a, b)] = hear if hear == tell else {hear: 0.5, tell: 0.5}
+    return rule
 
 
 def physics_matrix(compiled: CompiledMaze, p_decay: float, p_flip: float) -> np.ndarray:

@@ -8,7 +8,8 @@ import pytest
 
 from cellsynth.compiler import ScenarioError, compile_maze, load_maze
 from cellsynth.sim import ModelBackend, Params, simulate
-from cellsynth.sim._count import physics_matrix, simulate_counts, transition_tables
+from cellsynth.sim._count import (pair_rule, physics_matrix, simulate_counts,
+                                  transition_tables)
 from cellsynth.sim._gate import GateBackend
 from cellsynth.sim._harness import _communicate
 from cellsynth.sim._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
@@ -134,14 +135,8 @@ def test_ppsim_agrees_with_our_sequential_scheduler():
     # errors (8 states: family-wise false-alarm rate well under 0.1 %).
     ppsim = pytest.importorskip("ppsim")
     cm = compile_maze(load_maze("four-path"))
-    tables = transition_tables(cm)
+    rule = pair_rule(transition_tables(cm))
     S = 1 << cm.B
-    rule = {}
-    for a in range(S):
-        for b in range(S):
-            hear = (int(tables.encounter[a, b, 1]), int(tables.encounter[b, a, 0]))
-            tell = (int(tables.encounter[a, b, 0]), int(tables.encounter[b, a, 1]))
-            rule[(a, b)] = hear if hear == tell else {hear: 0.5, tell: 0.5}
     start = np.array([300, 40, 200, 10, 150, 50, 200, 50])
     n, rho = int(start.sum()), 1.0
     states = np.repeat(np.arange(S), start).astype(np.uint8)
