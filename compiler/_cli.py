@@ -61,7 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
                           help="skip the equivalence proof (equivalence: 'not checked')")
     _add_report_options(compile_)
     compile_.set_defaults(handler=_compile)
-    _add_simulate(sub)
+    for add in (_add_simulate, _add_compare, _add_chain, _add_faults, _add_bench, _add_sweep,
+                _add_paper):
+        add(sub)
     return parser
 
 
@@ -85,7 +87,7 @@ def _add_simulate(sub: Any) -> None:
     sim = sub.add_parser("simulate", help="simulate an ensemble of cells")
     sim.add_argument("source", metavar="MAZE-or-SCENARIO",
                      help="maze file, bundled maze name, or scenario .toml file")
-    sim.add_argument("--backend", default=None, help="cell backend: model, gate, rtl "
+    sim.add_argument("--backend", default=None, help="model, gate, rtl or count "
                      "(default: model)")
     sim.add_argument("--netlist", type=Path, default=None,
                      help="gate backend: the netlist.json to run (default: synthesize)")
@@ -94,6 +96,9 @@ def _add_simulate(sub: Any) -> None:
     _add_sim_params(sim)
     _add_report_options(sim)
     sim.set_defaults(handler=_lazy("run_simulate"))
+
+
+def _add_compare(sub: Any) -> None:
     compare = sub.add_parser("compare", help="an ensemble against the particle filter and the "
                              "Bayes limit for several rho")
     compare.add_argument("source", metavar="MAZE-or-SCENARIO")
@@ -106,6 +111,9 @@ def _add_simulate(sub: Any) -> None:
     compare.set_defaults(rho=None)
     _add_report_options(compare)
     compare.set_defaults(handler=_lazy("run_compare"))
+
+
+def _add_chain(sub: Any) -> None:
     chain = sub.add_parser("chain", help="the whole chain: compile, prove, gate-level "
                            "ensemble, particle-filter check, report")
     chain.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
@@ -114,6 +122,9 @@ def _add_simulate(sub: Any) -> None:
     _add_sim_params(chain)
     _add_report_options(chain)
     chain.set_defaults(handler=_lazy("run_chain_command"))
+
+
+def _add_faults(sub: Any) -> None:
     faults = sub.add_parser("faults", help="how convergence degrades with defective cells")
     faults.add_argument("source", metavar="MAZE-or-SCENARIO")
     faults.add_argument("--fractions", default="0,0.05,0.1,0.2,0.3,0.5,0.7,0.9",
@@ -126,6 +137,9 @@ def _add_simulate(sub: Any) -> None:
     _add_sim_params(faults)
     _add_report_options(faults)
     faults.set_defaults(handler=_lazy("run_faults"))
+
+
+def _add_bench(sub: Any) -> None:
     bench = sub.add_parser("bench", help="cell-cycles per second: gate backend against "
                            "Amaranth's simulator, Verilator and the model")
     bench.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
@@ -139,6 +153,9 @@ def _add_simulate(sub: Any) -> None:
                        help="population for count backend against ppsim (0: skip)")
     _add_report_options(bench)
     bench.set_defaults(handler=_lazy("run_bench_command"))
+
+
+def _add_sweep(sub: Any) -> None:
     sweep = sub.add_parser("sweep", help="a grid of parameters x seeds into SQLite, resumable")
     sweep.add_argument("sweep", metavar="SWEEP.toml", nargs="?", default=None)
     sweep.add_argument("--db", type=Path, default=None,
@@ -151,6 +168,9 @@ def _add_simulate(sub: Any) -> None:
     sweep.add_argument("--plot", type=Path, default=None, help="with --report: a figure")
     _add_report_options(sweep)
     sweep.set_defaults(handler=_lazy("run_sweep_command"))
+
+
+def _add_paper(sub: Any) -> None:
     paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
     paper.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
     paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")
