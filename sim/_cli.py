@@ -67,7 +67,11 @@ def _factory(scenario: Scenario, args: argparse.Namespace):
     netlist, vcd = getattr(args, "netlist", None), getattr(args, "vcd", None)
     trace = None
     if vcd is not None:
-        cells = [int(c) for c in str(args.trace_cells).split(",") if c.strip()]
+        try:
+            cells = [int(c) for c in str(args.trace_cells).split(",") if c.strip()]
+        except ValueError:
+            raise ScenarioError(f"--trace-cells must be cell numbers separated by commas, "
+                                f"not {args.trace_cells!r}") from None
         bad = [c for c in cells if not 0 <= c < scenario.params.cells]
         if bad:
             raise ScenarioError(f"Traced cell {bad[0]!r} is not among the "
@@ -126,7 +130,9 @@ def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     scenario = _scenario(args, Params(loops=15))
     for rho in rhos:
         scenario.params.with_(rho=rho)        # validates each value
-    result = compare(scenario.compiled, scenario.params, backend_named(scenario.backend), rhos,
+    if scenario.backend != "count":
+        backend_named(scenario.backend)       # an unknown name fails before any work
+    result = compare(scenario.compiled, scenario.params, scenario.backend, rhos,
                      _positive(args.seeds, "--seeds"))
     if args.plot is not None:
         save_comparison_plot(result, args.plot)

@@ -27,6 +27,7 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze
 
 from ._filter import PolicyTrace, bayes_limit, particle_filter
+from ._backends import run_named
 from ._harness import BackendFactory, simulate
 from ._history import History
 from ._metrics import field_marginals, mean_ci, tv_distance
@@ -76,9 +77,11 @@ def _field_tv(compiled: CompiledMaze, a: np.ndarray, b: np.ndarray) -> list[floa
                                             field_marginals(compiled, b))]
 
 
-def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory,
+def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | str,
             rhos: Sequence[float], seeds: int) -> Comparison:
-    """Run the comparison (see the module docstring); seeds are params.seed + 0..seeds−1."""
+    """Run the comparison (see the module docstring); seeds are params.seed + 0..seeds−1.
+
+    ``backend`` is a backend factory or a name (``count`` included)."""
     bayes = bayes_limit(compiled, params)
     filters = [particle_filter(compiled, params.with_(seed=params.seed + 1000 + s))
                for s in range(seeds)]
@@ -94,13 +97,16 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory,
     for rho in rhos:
         to_filter[rho], to_bayes[rho], field_to_filter[rho] = [], [], []
         for s in range(seeds):
-            history = simulate(compiled, params.with_(rho=rho, seed=params.seed + s), backend)
+            run = params.with_(rho=rho, seed=params.seed + s)
+            history = (run_named(compiled, run, backend) if isinstance(backend, str)
+                       else simulate(compiled, run, backend))
             dist = history.policy_distribution()
             to_filter[rho].append(_mean_tv(dist, filters[s].distribution))
             to_bayes[rho].append(_mean_tv(dist, bayes.distribution))
             field_to_filter[rho].append(_field_tv(compiled, dist, filters[s].distribution))
             first.setdefault(rho, history)
-    return Comparison(compiled, params, getattr(backend, "name", str(backend)), to_filter,
+    name = backend if isinstance(backend, str) else getattr(backend, "name", str(backend))
+    return Comparison(compiled, params, name, to_filter,
                       to_bayes, floor, [_mean_tv(f.distribution, bayes.distribution)
                                         for f in filters], field_to_filter, field_floor,
                       first, filters[0], bayes)

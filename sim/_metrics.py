@@ -80,7 +80,7 @@ def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float,
     """(mean, low, high): a Student-t interval for the mean (95 % only).
 
     >>> mean_ci([1.0, 2.0, 3.0])
-    (2.0, -0.484, 4.484)
+    (2.0, -0.484338, 4.484338)
     """
     if level != 0.95:
         raise ValueError("only 95 % intervals are tabulated")
@@ -90,7 +90,7 @@ def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float,
         return mean, mean, mean
     t = _T95[len(x) - 2] if len(x) - 1 <= len(_T95) else 1.96
     half = t * float(x.std(ddof=1)) / math.sqrt(len(x))
-    return round(mean, 6), round(mean - half, 3), round(mean + half, 3)
+    return round(mean, 6), round(mean - half, 6), round(mean + half, 6)
 
 
 def median_range(values: Sequence[float]) -> tuple[float, float, float]:
