@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._compile import CompiledMaze
+from ._compile import CompiledMaze, field_bits
 
 __all__ = ["Encoding", "compare_encodings", "packing_note"]
 
@@ -45,7 +45,7 @@ def compare_encodings(compiled: CompiledMaze) -> tuple[Encoding, Encoding, Encod
     """
     ps = [i.P for i in compiled.intersections]
     I = len(ps)
-    return (Encoding("fields", sum((p - 1).bit_length() for p in ps), I),
+    return (Encoding("fields", sum(field_bits(p) for p in ps), I),
             Encoding("packed", (math.prod(ps) - 1).bit_length(), I),
             Encoding("one-hot", sum(ps), I))
 

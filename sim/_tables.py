@@ -2,7 +2,8 @@
 
 A cell's walk depends only on the branch codes its ``direction`` output shows
 in each region, taken mod P_i. The codes are packed into one mixed-radix
-*walk index* j = Σ_k c_k · W_k (W_k = Π_{i>k} P_i), and every per-walk fact a
+*walk index* j = Σ_k c_k · W_k (W_k = Π_{i>k} P_i); :meth:`WalkTables.raw_index`
+maps the raw codes, packed as a policy word, to j. Every per-walk fact a
 simulator needs is an array over j:
 
 - ``survive[j]``: probability of not being lost at the nodes walk j enters,
@@ -48,14 +49,6 @@ class WalkTables:
     def walks(self) -> int:
         """Number of walk indices, Π P_i."""
         return len(self.survive)
-
-    def index(self, codes: np.ndarray) -> np.ndarray:
-        """Walk index of each cell from its ``direction`` codes, shape (I, M)."""
-        codes = np.asarray(codes)
-        j = np.zeros(codes.shape[1], dtype=np.int64)
-        for k in range(codes.shape[0]):
-            j += (codes[k].astype(np.int64) % int(self.radix[k])) * int(self.weights[k])
-        return j
 
     def raw_index(self, layout) -> np.ndarray:
         """Walk index of every policy word (fields read raw, each code taken mod P_k)."""
