@@ -118,3 +118,18 @@ def test_vcd_traces_of_gate_and_rtl_are_identical(tmp_path, circulatory):
     assert {"region", "detect", "direction", "rx_policy", "policy", "success"} <= names
     changes = [t for t in tokens if t.kind is TokenKind.CHANGE_TIME]
     assert len(changes) > 10
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_backends_agree_on_random_mazes_with_trapped_policies(seed):
+    # Three intersections (region 3 is a valid region), an inner cycle (trapped policies),
+    # a target in the middle of the maze, flips and decay.
+    from cellsynth.compiler import random_maze
+
+    cm = compile_maze(random_maze(14, 3, seed=seed, inner_cycles=1, max_branches=3))
+    assert cm.I == 3 and cm.counts.trapped_policies > 0
+    p = Params(cells=150, loops=6, p_flip=0.03, p_decay=0.5,
+               schedule=((1, (cm.maze.nodes[5],)),))
+    assert simulate(cm, p, GateBackend).same(simulate(cm, p))
+    small = p.with_(cells=20)
+    assert simulate(cm, small, RtlBackend).same(simulate(cm, small))
