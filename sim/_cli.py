@@ -180,7 +180,7 @@ def run_faults(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
             "fault": fault, "rows": [asdict(r) for r in rows]}
     if args.format == "json":
         return json.dumps(data, indent=2), data
-    return defect_report(scenario.compiled, rows, seeds, fault), data
+    return defect_report(scenario.compiled, rows, seeds, fault, args.format == "markdown"), data
 
 
 def run_paper_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:

@@ -84,16 +84,24 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
 
 
 def defect_report(compiled: CompiledMaze, rows: list[DefectRow], seeds: int,
-                  fault: str = "one random stuck-at fault each") -> str:
+                  fault: str = "one random stuck-at fault each", markdown: bool = False) -> str:
     """The sweep as a table, and where the ensemble stops finding the target."""
-    lines = [f"Defective cells in maze {compiled.maze.name!r} ({fault}; {seeds} seeds)", "",
-             "fraction  on target at last loop (median, range)  loop reaching 90% (median)"]
+    head = (f"Defective cells in maze {compiled.maze.name!r} ({fault}; {seeds} "
+            f"seed{'s' * (seeds != 1)})")
+    table = [("fraction", "on target at last loop", "range", "loop reaching 90%")]
     for r in rows:
         loop = "never" if r.loop90[0] == float("inf") else f"{r.loop90[0]:g}"
-        lines.append(f"{r.fraction:8.2f}  {r.share[0]:.3f} ({r.share[1]:.3f}-{r.share[2]:.3f})"
-                     f"{'':17}{loop}")
+        table.append((f"{r.fraction:.2f}", f"{r.share[0]:.3f}",
+                      f"{r.share[1]:.3f}-{r.share[2]:.3f}", loop))
+    if markdown:
+        lines = ["| " + " | ".join(t) + " |" for t in table]
+        lines.insert(1, "| --: | --: | --: | --: |")
+        body = "\n".join(lines)
+        head = f"# {head}"
+    else:
+        widths = [max(len(t[i]) for t in table) for i in range(4)]
+        body = "\n".join("  ".join(c.rjust(w) for c, w in zip(t, widths)) for t in table)
     lost = [r.fraction for r in rows if r.share[0] < 0.5]
-    lines += ["", f"The ensemble stops finding the target at a defective fraction of "
-                  f"{lost[0]:g}." if lost else "The ensemble finds the target at every fraction "
-                  "tried."]
-    return "\n".join(lines)
+    tail = (f"The ensemble stops finding the target at a defective fraction of {lost[0]:g}."
+            if lost else "The ensemble finds the target at every fraction tried.")
+    return f"{head}\n\n{body}\n\n{tail}"
