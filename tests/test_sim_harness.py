@@ -100,11 +100,13 @@ def test_trapped_policies_are_lost():
 def test_successful_cell_tells_unsuccessful_one(two):
     # Two cells: 'L' (target) and 'R'. p_fn = 0, p_fp = 0: L succeeds, R does not; they meet
     # (matching, rho = 1: the only pair always meets) and R takes L.
-    for seed in range(5):
+    checked = 0
+    for seed in range(10):
         h = simulate(two, Params(cells=2, loops=1, p_fp=0.0, p_fn=0.0, seed=seed))
-        start = h.policy_counts()[0]
-        if start[0] == 1:
+        if h.policy_counts()[0].tolist() == [1, 1]:
             assert h.policy_counts()[1].tolist() == [2, 0]
+            checked += 1
+    assert checked >= 2     # the seeds do give mixed pairs
 
 
 def test_matching_rounds_are_disjoint_pairs():
