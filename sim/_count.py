@@ -20,12 +20,21 @@ state, partner state, listen). A loop then runs in distribution:
    Binomial(n_ij, ρ/R) and the pairs where the first member listens
    Binomial(·, ½). Large populations use :mod:`._sampling`.
 
-The ``sequential`` scheduler is not offered here (it needs a batched
-population-protocol simulator; see ppsim in the tests and benchmarks).
+``sequential`` runs ⌊ρn/2 + 0.5⌋ random ordered pairs in collision-free
+batches (Berenbrink et al.'s batching, as ppsim does): the number L of
+interactions before one first meets an agent already used in the batch is
+drawn from P(L ≥ l) = Π_{i<l} (n−2i)(n−2i−1)/(n(n−1)); the 2L agents of those
+interactions are a multivariate hypergeometric draw, split into initiators
+and responders and paired like a matching round; the colliding interaction
+then draws its agents from the used and unused pools with their exact
+weights. A batch costs O(K) vectorized draws and there are about
+0.8·ρ·√n batches per loop, so the sequential scheduler is refused past
+:data:`MAX_SEQUENTIAL_BATCHES` expected batches (about 6·10^8 cells at ρ = 1).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -41,10 +50,12 @@ from ._sampling import hypergeometric, multivariate_hypergeometric
 from ._tables import WalkTables, walk_tables
 
 __all__ = ["TransitionTables", "transition_tables", "simulate_counts", "MAX_COUNT_BITS",
-           "physics_matrix", "pair_rule"]
+           "physics_matrix", "pair_rule", "MAX_SEQUENTIAL_BATCHES"]
 
 #: The encounter table has 2^(2B+1) entries.
 MAX_COUNT_BITS = 10
+#: Expected collision-free batches per loop past which ``sequential`` is refused.
+MAX_SEQUENTIAL_BATCHES = 20_000
 
 
 @dataclass(frozen=True)
@@ -127,8 +138,12 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
     >>> int(h.alive[-1] + h.lost[-1]) == 10**12
     True
     """
-    if params.scheduler != "matching":
-        raise ScenarioError("The count backend offers the matching scheduler only")
+    if params.scheduler == "sequential":
+        batches = _expected_batches(params.cells, params.rho)
+        if batches > MAX_SEQUENTIAL_BATCHES:
+            raise ScenarioError(f"The sequential scheduler in count space needs about "
+                                f"{batches:,.0f} batches a loop for {params.cells} cells; use "
+                                f"the matching scheduler or at most about 6e8 cells")
     cell = transition_tables(compiled, netlist)
     walks = walk_tables(compiled) if tables is None else tables
     layout = StateLayout(compiled)
@@ -149,7 +164,8 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
         targets = params.targets_at(t, compiled.maze.targets)
         detect = walks.detect_probability(targets, params.p_fp, params.p_fn)[walk]
         current = _execute(current, survive, detect, after_detect, exe)
-        counts[t] = _communicate(current, cell.encounter, params, comm)
+        step = _sequential if params.scheduler == "sequential" else _communicate
+        counts[t] = step(current, cell.encounter, params, comm)
         if progress is not None:
             progress(t)
     return History(compiled, params, "count", counts)
@@ -246,3 +262,87 @@ def _communicate(counts: np.ndarray, encounter: np.ndarray, params: Params,
                 moved[j] -= met
         counts = counts + moved
     return counts
+
+
+def _expected_batches(n: int, rho: float) -> float:
+    # A collision-free run among n agents lasts about sqrt(pi n / 8) interactions.
+    return (rho * n / 2) / max(1.0, math.sqrt(math.pi * n / 8))
+
+
+def _collision_free_run(n: int, rng: np.random.Generator) -> int:
+    """L: interactions before one first involves an agent already used (L >= 1)."""
+    log_u = math.log(rng.random())
+    log_pairs = math.log(n) + math.log(n - 1)
+
+    def log_survival(l: int) -> float:   # log P(L >= l)
+        return math.lgamma(n + 1) - math.lgamma(n - 2 * l + 1) - l * log_pairs
+    low, high = 1, n // 2                 # log_survival(1) = 0 >= log_u always
+    while low < high:
+        mid = (low + high + 1) // 2
+        if log_survival(mid) >= log_u:
+            low = mid
+        else:
+            high = mid - 1
+    return low
+
+
+def _pair_up(first: np.ndarray, second: np.ndarray, encounter: np.ndarray,
+             rng: np.random.Generator) -> np.ndarray:
+    """Counts after pairing ``first`` with ``second`` at random, every pair meeting once,
+    the first member listening with probability 1/2."""
+    out = np.zeros_like(first)
+    second = second.copy()
+    for i in np.flatnonzero(first):
+        partners = multivariate_hypergeometric(rng, second, int(first[i]))
+        second -= partners
+        for j in np.flatnonzero(partners):
+            met = int(partners[j])
+            listen = int(rng.binomial(met, 0.5))
+            out[encounter[i, j, 1]] += listen
+            out[encounter[i, j, 0]] += met - listen
+            out[encounter[j, i, 0]] += listen
+            out[encounter[j, i, 1]] += met - listen
+    return out
+
+
+def _pick(pool: np.ndarray, rng: np.random.Generator) -> int:
+    return int(np.flatnonzero(multivariate_hypergeometric(rng, pool, 1))[0])
+
+
+def _sequential(counts: np.ndarray, encounter: np.ndarray, params: Params,
+                rng: np.random.Generator) -> np.ndarray:
+    """⌊ρn/2 + 0.5⌋ random ordered pairs, in collision-free batches (module docstring)."""
+    n = int(counts.sum())
+    if params.rho == 0.0 or n < 2:
+        return counts.copy()
+    remaining = math.floor(params.rho * n / 2 + 0.5)
+    current = counts.copy()
+    while remaining > 0:
+        run = min(_collision_free_run(n, rng), remaining)
+        agents = multivariate_hypergeometric(rng, current, 2 * run)
+        initiators = multivariate_hypergeometric(rng, agents, run)
+        used = _pair_up(initiators, agents - initiators, encounter, rng)
+        unused = current - agents
+        remaining -= run
+        if remaining > 0:
+            _collide(unused, used, encounter, rng)
+            remaining -= 1
+        current = unused + used
+    return current
+
+
+def _collide(unused: np.ndarray, used: np.ndarray, encounter: np.ndarray,
+             rng: np.random.Generator) -> None:
+    """The interaction that ends a batch: a random ordered pair with at least one agent
+    already used; both end up in ``used`` (updated in place)."""
+    u, f = int(used.sum()), int(unused.sum())
+    weights = np.array([u * f, f * u, u * (u - 1)], dtype=float)
+    case = int(rng.choice(3, p=weights / weights.sum()))
+    pools = {0: (used, unused), 1: (unused, used), 2: (used, used)}[case]
+    a = _pick(pools[0], rng)
+    pools[0][a] -= 1
+    b = _pick(pools[1], rng)
+    pools[1][b] -= 1
+    listen = rng.random() < 0.5
+    used[encounter[a, b, int(listen)]] += 1
+    used[encounter[b, a, int(not listen)]] += 1

@@ -70,8 +70,11 @@ def multivariate_hypergeometric(rng: np.random.Generator, colors: np.ndarray,
     (6, 0)
     """
     colors = np.asarray(colors, dtype=np.int64)
+    total = int(colors.sum())
+    if total < NUMPY_LIMIT:   # exact, in one call
+        return rng.multivariate_hypergeometric(colors, int(sample), method="marginals")
     out = np.zeros_like(colors)
-    left, remaining = int(sample), int(colors.sum())
+    left, remaining = int(sample), total
     for k in np.flatnonzero(colors):
         if left == 0:
             break

@@ -8,8 +8,8 @@ import pytest
 
 from cellsynth.compiler import ScenarioError, compile_maze, load_maze
 from cellsynth.sim import ModelBackend, Params, simulate
-from cellsynth.sim._count import (pair_rule, physics_matrix, simulate_counts,
-                                  transition_tables)
+from cellsynth.sim._count import (_collision_free_run, _sequential, pair_rule, physics_matrix,
+                                  simulate_counts, transition_tables)
 from cellsynth.sim._gate import GateBackend
 from cellsynth.sim._harness import _communicate
 from cellsynth.sim._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
@@ -45,19 +45,34 @@ def test_trillion_cells_conserve_counts_every_loop(circ):
     assert (np.diff(h.alive) <= 0).all() and h.alive[-1] < 10**12
 
 
-def test_sequential_is_refused(circ):
-    with pytest.raises(ScenarioError, match=r"^The count backend offers the matching "
-                                            r"scheduler only$"):
-        simulate_counts(circ, Params(scheduler="sequential"))
+def test_sequential_is_refused_where_it_would_take_too_long(circ):
+    with pytest.raises(ScenarioError, match=r"^The sequential scheduler in count space needs "
+                                            r"about [\d,]+ batches a loop"):
+        simulate_counts(circ, Params(cells=10**12, scheduler="sequential"))
 
 
-def test_count_and_gate_agree_in_distribution(circ):
+def test_collision_free_runs_follow_the_birthday_law():
+    # P(L >= l) = prod_{i<l} (n-2i)(n-2i-1)/(n(n-1)); its mean for n = 1000, by summing
+    # the survival function, against the mean of 20 000 draws (sd ~10: standard error 0.07).
+    n = 1000
+    survival, mean = 1.0, 0.0                  # E[L] = sum over l >= 1 of P(L >= l)
+    for i in range(n // 2):
+        survival *= (n - 2 * i) * (n - 2 * i - 1) / (n * (n - 1))   # now P(L >= i + 1)
+        mean += survival
+    rng = np.random.default_rng(4)
+    draws = [_collision_free_run(n, rng) for _ in range(20000)]
+    assert abs(np.mean(draws) - mean) < 5 * 0.075
+
+
+@pytest.mark.parametrize("scheduler", ["matching", "sequential"])
+def test_count_and_gate_agree_in_distribution(circ, scheduler):
     # 40 seeds each; for every loop, the alive count and the count on each field-2 value
     # (the informative field) are compared by the difference of their means over its
     # standard error. With 5 statistics x 12 loops = 60 comparisons, |z| < 4 leaves a
     # family-wise false-alarm rate of about 0.4 %; a wrong rule moves these means by
     # tens of standard errors.
-    p = Params(cells=1000, loops=12, p_lost=0.02, p_flip=0.01, p_decay=0.5, rho=1.5)
+    p = Params(cells=1000, loops=12, p_lost=0.02, p_flip=0.01, p_decay=0.5, rho=1.5,
+               scheduler=scheduler)
     seeds = range(40)
 
     def stats(h):
@@ -127,12 +142,14 @@ def test_multivariate_hypergeometric_conserves():
 
 # ----------------------------------------------------------- ppsim, a third party
 
-def test_ppsim_agrees_with_our_sequential_scheduler():
+@pytest.mark.parametrize("ours", ["count", "model"])
+def test_ppsim_agrees_with_our_sequential_scheduler(ours):
     # ppsim (a population-protocol simulator) runs floor(rho n/2 + 0.5) random interactions
     # with the cell's encounter rule as a table (the listen coin as two outcomes of
-    # probability 1/2), from the same counts as our sequential scheduler over the model.
-    # 150 repetitions each; per occupied state the means must agree within 4 standard
-    # errors (8 states: family-wise false-alarm rate well under 0.1 %).
+    # probability 1/2), from the same counts as our sequential scheduler: the count
+    # backend's batched one, and the harness's over the model. 150 repetitions each; per
+    # state the means must agree within 4 standard errors (8 states: family-wise
+    # false-alarm rate well under 0.1 %).
     ppsim = pytest.importorskip("ppsim")
     cm = compile_maze(load_maze("four-path"))
     rule = pair_rule(transition_tables(cm))
@@ -140,19 +157,23 @@ def test_ppsim_agrees_with_our_sequential_scheduler():
     start = np.array([300, 40, 200, 10, 150, 50, 200, 50])
     n, rho = int(start.sum()), 1.0
     states = np.repeat(np.arange(S), start).astype(np.uint8)
-    ours, theirs = [], []
+    mine, theirs = [], []
+    encounter = transition_tables(cm).encounter
     for rep in range(150):
-        model = ModelBackend(cm, n)
-        model.load(states)
-        _communicate(model, Params(rho=rho, scheduler="sequential"), np.ones(n, bool),
-                     np.random.default_rng(rep))
-        ours.append(np.bincount(model.read(), minlength=S))
+        params, rng = Params(rho=rho, scheduler="sequential"), np.random.default_rng(rep)
+        if ours == "count":
+            mine.append(_sequential(start, encounter, params, rng))
+        else:
+            model = ModelBackend(cm, n)
+            model.load(states)
+            _communicate(model, params, np.ones(n, bool), rng)
+            mine.append(np.bincount(model.read(), minlength=S))
         sim = ppsim.Simulation({s: int(c) for s, c in enumerate(start)}, rule,
                                transition_order="asymmetric", seed=rep)
         sim.run(math.floor(rho * n / 2 + 0.5) / n, timer=False)
         theirs.append([sim.config_dict.get(s, 0) for s in range(S)])
-    ours, theirs = np.array(ours, float), np.array(theirs, float)
-    se = np.sqrt(ours.var(axis=0, ddof=1) / 150 + theirs.var(axis=0, ddof=1) / 150)
-    z = np.divide(ours.mean(axis=0) - theirs.mean(axis=0), se, out=np.zeros(S), where=se > 0)
+    mine, theirs = np.array(mine, float), np.array(theirs, float)
+    se = np.sqrt(mine.var(axis=0, ddof=1) / 150 + theirs.var(axis=0, ddof=1) / 150)
+    z = np.divide(mine.mean(axis=0) - theirs.mean(axis=0), se, out=np.zeros(S), where=se > 0)
     assert (np.abs(z) < 4).all(), z
-    assert not np.allclose(ours.mean(axis=0), start)   # the step did change the counts
+    assert not np.allclose(mine.mean(axis=0), start)   # the step did change the counts
