@@ -14,7 +14,8 @@ from ._backend import CellBackend, ModelBackend, StateLayout
 from ._backends import BACKEND_NAMES, BACKENDS, backend_named, run_named
 from ._count import simulate_counts, transition_tables
 from ._filter import PolicyTrace, bayes_limit, particle_filter
-from ._metrics import convergence_loop, mean_ci, median_range, target_policies, tv_distance
+from ._metrics import (convergence_loop, mean_ci, median_range, on_target, target_policies,
+                       tv_distance)
 from ._report import simulate_report
 from ._harness import BackendFactory, initial_states, simulate
 from ._history import History
@@ -29,6 +30,6 @@ __all__ = [
     "WalkTables", "walk_tables", "BACKENDS", "BACKEND_NAMES", "backend_named", "run_named",
     "simulate_counts", "transition_tables",
     "particle_filter", "bayes_limit", "PolicyTrace",
-    "tv_distance", "target_policies", "convergence_loop", "mean_ci", "median_range",
+    "tv_distance", "target_policies", "on_target", "convergence_loop", "mean_ci", "median_range",
     "simulate_report",
 ]

@@ -8,7 +8,8 @@ at manufacture, so they are drawn once per run from their own stream
 
 :func:`defect_sweep` runs the gate-level ensemble for each fraction over
 several seeds and reports the share of alive cells on a policy through a
-target at the last loop, and the first loop at which that share reaches 90 %.
+target of that loop at the last loop, and the first loop at which that share
+reaches 90 %.
 The ensemble "stops finding the target" at the first fraction whose median
 final share is below one half.
 """
@@ -25,7 +26,8 @@ from cellsynth.compiler._netlist import Netlist
 
 from ._gate import StuckAt, gate_backend
 from ._harness import simulate
-from ._metrics import median_range, target_policies
+from ._metrics import median_range, on_target
+from ._tables import walk_tables
 from ._params import Params
 
 __all__ = ["random_defects", "defect_sweep", "DefectRow", "defect_report"]
@@ -64,6 +66,7 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
                  fractions: Sequence[float], seeds: int, net: int | None = None,
                  value: int | None = None) -> list[DefectRow]:
     """The gate-level ensemble with growing fractions of defective cells."""
+    tables = walk_tables(compiled)
     rows = []
     for fraction in fractions:
         shares, loops = [], []
@@ -71,10 +74,9 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
             p = params.with_(seed=params.seed + s)
             rng = np.random.default_rng(np.random.SeedSequence([p.seed, 7]))
             faults = random_defects(netlist, p.cells, fraction, rng, net, value)
-            counts = simulate(compiled, p, gate_backend(netlist, faults=faults)).policy_counts()
-            good = target_policies(compiled, p.targets_at(p.loops, compiled.maze.targets))
-            alive = counts.sum(axis=1)
-            share = np.divide(counts[:, good].sum(axis=1), alive, out=np.zeros(len(alive)),
+            history = simulate(compiled, p, gate_backend(netlist, faults=faults))
+            alive = history.alive
+            share = np.divide(on_target(history, tables), alive, out=np.zeros(len(alive)),
                               where=alive > 0)
             shares.append(float(share[-1]))
             reached = np.flatnonzero(share >= 0.9)

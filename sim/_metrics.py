@@ -13,13 +13,18 @@ from typing import Sequence
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from cellsynth.compiler import CompiledMaze, NodeId
 
 from ._tables import WalkTables, walk_tables
 from ._backend import StateLayout
 
-__all__ = ["tv_distance", "field_marginals", "target_policies", "convergence_loop", "mean_ci",
-           "median_range"]
+if TYPE_CHECKING:
+    from ._history import History
+
+__all__ = ["tv_distance", "field_marginals", "target_policies", "on_target", "convergence_loop",
+           "mean_ci", "median_range"]
 
 # Two-sided 95 % Student-t quantiles by degrees of freedom (1..30); 1.96 beyond.
 _T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -63,6 +68,32 @@ def target_policies(compiled: CompiledMaze, targets: Sequence[NodeId],
     wanted = frozenset(targets)
     passes = np.array([any(nodes & wanted for nodes in walk) for walk in tables.region_nodes])
     return passes[tables.raw_index(StateLayout(compiled))]
+
+
+def on_target(history: "History", tables: WalkTables | None = None) -> np.ndarray:
+    """Alive cells per loop whose policy's walk passes a target of that loop.
+
+    The walk tables are built once and each target set's mask once, however many
+    loops share it (loop 0 uses loop 1's targets).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> from cellsynth.sim import Params, simulate
+    >>> h = simulate(compile_maze(load_maze("two-path")), Params(cells=100, loops=12,
+    ...                                                         p_fp=0.2, p_fn=0.2))
+    >>> int(on_target(h)[-1])
+    100
+    """
+    cm, p = history.compiled, history.params
+    tables = walk_tables(cm) if tables is None else tables
+    policies = history.policy_counts()
+    masks: dict[tuple, np.ndarray] = {}
+    counts = np.zeros(len(policies), dtype=np.int64)
+    for t, row in enumerate(policies):
+        targets = p.targets_at(max(t, 1), cm.maze.targets)
+        if targets not in masks:
+            masks[targets] = target_policies(cm, targets, tables)
+        counts[t] = row[masks[targets]].sum()
+    return counts
 
 
 def convergence_loop(policy_counts: np.ndarray, targets: np.ndarray) -> int | None:

@@ -85,6 +85,18 @@ class Params:
                 current = targets
         return current
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "Params":
+        """The inverse of :meth:`as_dict`.
+
+        >>> p = Params(rho=2.0, schedule=((1, (13,)),))
+        >>> Params.from_dict(p.as_dict()) == p
+        True
+        """
+        values = dict(data)
+        schedule = tuple((e["from"], tuple(e["targets"])) for e in values.pop("schedule", ()))
+        return cls(**values, schedule=schedule)
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready parameters (the schedule as a list of objects)."""
         data = asdict(self)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 
 from ._history import History
-from ._metrics import target_policies
+from ._metrics import on_target
 
 __all__ = ["simulate_report"]
 
@@ -25,13 +25,13 @@ def simulate_report(history: History, format: str = "text") -> str:
         return json.dumps(history.as_json(), indent=2)
     cm, p = history.compiled, history.params
     policies = history.policy_counts()
+    on_targets = on_target(history)
     rows = [("loop", "alive", "lost", "top policy", "share", "on target")]
     for t in range(len(policies)):
-        targets = target_policies(cm, p.targets_at(max(t, 1), cm.maze.targets))
         alive = int(policies[t].sum())
         top = int(policies[t].argmax())
         share = policies[t][top] / alive if alive else 0.0
-        on = policies[t][targets].sum() / alive if alive else 0.0
+        on = on_targets[t] / alive if alive else 0.0
         rows.append((str(t), str(alive), str(p.cells - alive), cm.format_policy(top),
                      f"{share:.3f}", f"{on:.3f}"))
     head = (f"Maze {cm.maze.name!r}, backend {history.backend}: {p.cells} cells, {p.loops} "

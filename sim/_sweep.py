@@ -46,7 +46,7 @@ from cellsynth.compiler import (CellsynthError, MazeError, ScenarioError, compil
                                 dump_maze_json, load_maze)
 
 from ._backends import BACKEND_NAMES, run_named
-from ._metrics import convergence_loop, target_policies
+from ._metrics import convergence_loop, on_target, target_policies
 from ._params import Params
 from ._scenario import load_scenario
 
@@ -155,20 +155,17 @@ def _compiled(maze_json: str):
 def run_one(task: dict[str, Any]) -> dict[str, Any]:
     """Run one task (in a worker): its summary and trajectory."""
     compiled = _compiled(task["maze_json"])
-    data = dict(task["params"])
-    schedule = tuple((e["from"], tuple(e["targets"])) for e in data.pop("schedule"))
-    params = Params(**data, schedule=schedule)
+    params = Params.from_dict(task["params"])
     start = time.perf_counter()
     history = run_named(compiled, params, task["backend"])
     seconds = time.perf_counter() - start
-    policies = history.policy_counts()
-    targets = [target_policies(compiled, params.targets_at(max(t, 1), compiled.maze.targets))
-               for t in range(len(policies))]
-    on = np.array([row[mask].sum() for row, mask in zip(policies, targets)])
+    on = on_target(history)
     alive = history.alive
     final = float(on[-1] / alive[-1]) if alive[-1] else 0.0
+    last = target_policies(compiled, params.targets_at(params.loops, compiled.maze.targets))
     return {**task, "final_alive": int(alive[-1]), "final_on_target": final,
-            "convergence_loop": convergence_loop(policies, targets[-1]), "seconds": seconds,
+            "convergence_loop": convergence_loop(history.policy_counts(), last),
+            "seconds": seconds,
             "trajectory": [(t, int(a), int(o)) for t, (a, o) in enumerate(zip(alive, on))]}
 
 
