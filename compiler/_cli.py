@@ -216,16 +216,14 @@ def _compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 
 
 def _compile_text(report: dict[str, Any], out: Path, md: bool) -> str:
+    from ._report import format_table
+
     rows = [("encoding", "flip-flops", "gates", "depth", "transistors", "equivalence")]
     for row in report["encodings"]:
         rows.append((row["encoding"], "-", "-", "-", "-", "skipped") if "skipped" in row else
                     (row["encoding"], str(row["flip_flops"]), str(row["gate_count"]),
                      str(row["logic_depth"]), str(row["transistors"]), row["equivalence"]))
-    if md:
-        table = "\n".join("| " + " | ".join(r) + " |" for r in rows[:1] + [("---",) * 6] + rows[1:])
-    else:
-        widths = [max(len(r[c]) for r in rows) for c in range(6)]
-        table = "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows)
+    table = format_table(rows[0], rows[1:], md, "l" * 6)
     return (f"Cell for maze {report['maze']!r}: B = {report['B']}, {report['flip_flops']} "
             f"flip-flops, {report['gate_count']} gates, equivalence {report['equivalence']}\n\n"
             f"{table}\n\nWrote cell.il, cell.v, netlist.json, report.json, report.md to {out}")

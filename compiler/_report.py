@@ -8,13 +8,13 @@ exact in JSON.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Sequence
 
 from ._compile import CompiledMaze, Walk
 from ._encodings import compare_encodings, packing_note
 from ._errors import CellsynthError
 
-__all__ = ["budget_json", "budget_report", "FORMATS"]
+__all__ = ["budget_json", "budget_report", "format_table", "FORMATS"]
 
 FORMATS = ("text", "markdown", "json")
 #: Trapped walks shown in text and Markdown reports before "… and N more".
@@ -91,18 +91,29 @@ def _big(n: int) -> str:
     return str(n) if n < 10**12 else f"≈ {float(n):.3e}"
 
 
-def _table(headers: list[str], rows: list[list[str]], md: bool, align: str) -> str:
-    """A table; ``align`` has one letter per column, ``l`` or ``r``."""
-    if md:
+def format_table(headers: Sequence[str], rows: Sequence[Sequence[str]], markdown: bool,
+                 align: str | None = None) -> str:
+    """A table of strings, aligned text or Markdown, shared by every report.
+
+    ``align`` has one letter per column, ``l`` or ``r`` (default: all right).
+
+    >>> print(format_table(["a", "bb"], [["1", "22"], ["333", "4"]], False, "lr"))
+    a    bb
+    1    22
+    333   4
+    """
+    lines = [list(headers)] + [list(r) for r in rows]
+    align = align or "r" * len(headers)
+    if markdown:
         rule = ["---" if a == "l" else "--:" for a in align]
-        return "\n".join("| " + " | ".join(line) + " |" for line in [headers, rule] + rows)
-    widths = [max(len(r[c]) for r in [headers] + rows) for c in range(len(headers))]
+        return "\n".join("| " + " | ".join(line) + " |" for line in lines[:1] + [rule] + lines[1:])
+    widths = [max(len(line[c]) for line in lines) for c in range(len(headers))]
 
     def fmt(row: list[str]) -> str:
         cells = [cell.ljust(w) if a == "l" else cell.rjust(w)
                  for cell, w, a in zip(row, widths, align)]
         return "  ".join(cells).rstrip()
-    return "\n".join(fmt(r) for r in [headers] + rows)
+    return "\n".join(fmt(line) for line in lines)
 
 
 def _heading(compiled: CompiledMaze, md: bool) -> str:
@@ -116,7 +127,7 @@ def _heading(compiled: CompiledMaze, md: bool) -> str:
 def _intersection_table(compiled: CompiledMaze, md: bool) -> str:
     rows = [[str(i.number), repr(i.node), str(i.P), str(i.bits), str(i.offset),
              str(i.unused_codes)] for i in compiled.intersections]
-    return _table(["#", "node", "branches", "bits", "offset", "unused codes"], rows, md,
+    return format_table(["#", "node", "branches", "bits", "offset", "unused codes"], rows, md,
                   "llrrrr")
 
 
@@ -131,7 +142,7 @@ def _totals(compiled: CompiledMaze, md: bool) -> str:
             ["trapped", _big(c.trapped_policies),
              f"of {_big(c.total_policies)} policies"]]
     if md:
-        return _table(["quantity", "value", "note"], rows, md, "lrl")
+        return format_table(["quantity", "value", "note"], rows, md, "lrl")
     width = max(len(r[0]) for r in rows)
     vwidth = max(len(r[1]) for r in rows)
     return "\n".join(f"{r[0].ljust(width)}  {r[1].ljust(vwidth)}  ({r[2]})" for r in rows)
@@ -141,7 +152,7 @@ def _encoding_table(compiled: CompiledMaze, md: bool) -> str:
     names = {"fields": "fields (paper)", "packed": "packed", "one-hot": "one-hot"}
     rows = [[names[e.name], str(e.policy_bits), str(e.success_bits), str(e.B)]
             for e in compare_encodings(compiled)]
-    table = _table(["encoding", "policy bits", "success bits", "B"], rows, md, "lrrr")
+    table = format_table(["encoding", "policy bits", "success bits", "B"], rows, md, "lrrr")
     return f"{table}\n\n{packing_note(compiled)}"
 
 
@@ -151,7 +162,7 @@ def _trapped_list(compiled: CompiledMaze, md: bool) -> str:
     shown = compiled.trapped[:_SHOWN_TRAPPED]
     rows = [[compiled.pattern(w), _big(compiled.policies_taking(w)),
              " -> ".join(repr(n) for n in (compiled.maze.start,) + w.nodes)] for w in shown]
-    table = _table(["trapped pattern", "policies", "walk"], rows, md, "lrl")
+    table = format_table(["trapped pattern", "policies", "walk"], rows, md, "lrl")
     more = len(compiled.trapped) - len(shown)
     rest = "" if compiled.listing_complete and more == 0 else (
         f"\n\n… and more trapped walks ({_big(compiled.counts.trapped_policies)} "

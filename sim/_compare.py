@@ -25,6 +25,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
+from cellsynth.compiler._report import format_table
 
 from ._filter import PolicyTrace, bayes_limit, particle_filter
 from ._backends import run_named
@@ -133,13 +134,9 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
     tail = (f"Mean TV distance over loops 1..{p.loops}. The floor row is two independent "
             f"filters against each other (sampling error; 95% CI {floor[1]:.4f}..{floor[2]:.4f}); "
             f"filter to Bayes: {pf[0]:.4f}.")
-    n = len(rows[0])
+    table = format_table(rows[0], rows[1:], format == "markdown")
     if format == "markdown":
-        lines = ["| " + " | ".join(r) + " |" for r in rows]
-        lines.insert(1, "| " + " | ".join(["--:"] * n) + " |")
-        return f"# {head}\n\n" + "\n".join(lines) + f"\n\n{tail}"
-    widths = [max(len(r[i]) for r in rows) for i in range(n)]
-    table = "\n".join("  ".join(v.rjust(w) for v, w in zip(r, widths)) for r in rows)
+        return f"# {head}\n\n{table}\n\n{tail}"
     return f"{head}\n\n{table}\n\n{tail}"
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze
 from cellsynth.compiler._netlist import Netlist
+from cellsynth.compiler._report import format_table
 
 from ._gate import StuckAt, gate_backend
 from ._harness import simulate
@@ -95,14 +96,9 @@ def defect_report(compiled: CompiledMaze, rows: list[DefectRow], seeds: int,
         loop = "never" if r.loop90[0] == float("inf") else f"{r.loop90[0]:g}"
         table.append((f"{r.fraction:.2f}", f"{r.share[0]:.3f}",
                       f"{r.share[1]:.3f}-{r.share[2]:.3f}", loop))
+    body = format_table(table[0], table[1:], markdown)
     if markdown:
-        lines = ["| " + " | ".join(t) + " |" for t in table]
-        lines.insert(1, "| --: | --: | --: | --: |")
-        body = "\n".join(lines)
         head = f"# {head}"
-    else:
-        widths = [max(len(t[i]) for t in table) for i in range(4)]
-        body = "\n".join("  ".join(c.rjust(w) for c, w in zip(t, widths)) for t in table)
     lost = [r.fraction for r in rows if r.share[0] < 0.5]
     tail = (f"The ensemble stops finding the target at a defective fraction of {lost[0]:g}."
             if lost else "The ensemble finds the target at every fraction tried.")

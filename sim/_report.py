@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 
+from cellsynth.compiler._report import format_table
+
 from ._history import History
 from ._metrics import on_target
 
@@ -36,10 +38,5 @@ def simulate_report(history: History, format: str = "text") -> str:
                      f"{share:.3f}", f"{on:.3f}"))
     head = (f"Maze {cm.maze.name!r}, backend {history.backend}: {p.cells} cells, {p.loops} "
             f"loops, seed {p.seed}, rho {p.rho}, scheduler {p.scheduler}")
-    if format == "markdown":
-        lines = ["| " + " | ".join(r) + " |" for r in rows]
-        lines.insert(1, "| " + " | ".join(["--:"] * 6) + " |")
-        return f"# {head}\n\n" + "\n".join(lines)
-    widths = [max(len(r[c]) for r in rows) for c in range(6)]
-    table = "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows)
-    return f"{head}\n\n{table}"
+    table = format_table(rows[0], rows[1:], format == "markdown")
+    return f"# {head}\n\n{table}" if format == "markdown" else f"{head}\n\n{table}"

@@ -45,6 +45,8 @@ import numpy as np
 from cellsynth.compiler import (CellsynthError, MazeError, ScenarioError, compile_maze,
                                 dump_maze_json, load_maze)
 
+from cellsynth.compiler._report import format_table
+
 from ._backends import BACKEND_NAMES, run_named
 from ._metrics import convergence_loop, on_target, target_policies
 from ._params import Params
@@ -264,12 +266,10 @@ def sweep_report(db: Path, plot: Path | None = None) -> tuple[str, dict[str, Any
     data = {"db": str(db), "rows": [dict(zip(names, r)) for r in rows]}
     header = ("maze", "backend", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs", "conv. loop",
               "never", "on target", "alive")
-    table = [header] + [(str(r[0]), str(r[1]), f"{r[2]:g}", f"{r[3]:g}", f"{r[4]:g}",
-                         f"{r[5]:g}", str(r[6]), str(r[7]),
-                         "-" if r[8] is None else f"{r[8]:.2f}", str(r[9]), f"{r[10]:.3f}",
-                         f"{r[11]:.1f}") for r in rows]
-    widths = [max(len(line[i]) for line in table) for i in range(len(header))]
-    text = "\n".join("  ".join(c.rjust(w) for c, w in zip(line, widths)) for line in table)
+    cells = [(str(r[0]), str(r[1]), f"{r[2]:g}", f"{r[3]:g}", f"{r[4]:g}", f"{r[5]:g}",
+              str(r[6]), str(r[7]), "-" if r[8] is None else f"{r[8]:.2f}", str(r[9]),
+              f"{r[10]:.3f}", f"{r[11]:.1f}") for r in rows]
+    text = format_table(header, cells, False)
     if plot is not None and rows:
         _plot(rows, plot)
         text += f"\n\nFigure: {plot}"
