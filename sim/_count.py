@@ -242,25 +242,8 @@ def _communicate(counts: np.ndarray, encounter: np.ndarray, params: Params,
             left = multivariate_hypergeometric(rng, pool, 1)
             pool -= left
         first = multivariate_hypergeometric(rng, pool, int(pool.sum()) // 2)
-        second = pool - first
-        moved = np.zeros_like(counts)
-        for i in np.flatnonzero(first):
-            partners = multivariate_hypergeometric(rng, second, int(first[i]))
-            second -= partners
-            for j in np.flatnonzero(partners):
-                pairs = int(partners[j])
-                met = pairs if meet == 1.0 else int(rng.binomial(pairs, meet))
-                if met == 0:
-                    continue
-                listen = int(rng.binomial(met, 0.5))
-                for state, count in ((encounter[i, j, 1], listen),
-                                     (encounter[i, j, 0], met - listen),
-                                     (encounter[j, i, 0], listen),
-                                     (encounter[j, i, 1], met - listen)):
-                    moved[state] += count
-                moved[i] -= met
-                moved[j] -= met
-        counts = counts + moved
+        # Every cell is in exactly one pair but the left-out one.
+        counts = (counts - pool) + _pair_up(first, pool - first, encounter, rng, meet)
     return counts
 
 
@@ -287,16 +270,21 @@ def _collision_free_run(n: int, rng: np.random.Generator) -> int:
 
 
 def _pair_up(first: np.ndarray, second: np.ndarray, encounter: np.ndarray,
-             rng: np.random.Generator) -> np.ndarray:
-    """Counts after pairing ``first`` with ``second`` at random, every pair meeting once,
-    the first member listening with probability 1/2."""
+             rng: np.random.Generator, meet: float = 1.0) -> np.ndarray:
+    """Counts after pairing ``first`` with ``second`` (equal totals) at random; each pair
+    meets with probability ``meet``, its first member listening with probability 1/2."""
     out = np.zeros_like(first)
     second = second.copy()
     for i in np.flatnonzero(first):
         partners = multivariate_hypergeometric(rng, second, int(first[i]))
         second -= partners
         for j in np.flatnonzero(partners):
-            met = int(partners[j])
+            pairs = int(partners[j])
+            met = pairs if meet == 1.0 else int(rng.binomial(pairs, meet))
+            out[i] += pairs - met            # pairs that did not meet stay as they were
+            out[j] += pairs - met
+            if met == 0:
+                continue
             listen = int(rng.binomial(met, 0.5))
             out[encounter[i, j, 1]] += listen
             out[encounter[i, j, 0]] += met - listen
