@@ -220,6 +220,23 @@ class CompiledMaze:
                 chars[inter.offset + j] = bit
         return "".join(chars)
 
+    def edges(self, walk: Walk) -> tuple[tuple[NodeId, NodeId, int], ...]:
+        """The (from, to, branch code) edges ``walk`` takes, from start on.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cm = compile_maze(load_maze("two-path"))
+        >>> cm.edges(cm.walk(1))
+        (('hub', 'R', 1), ('R', 'hub', 0))
+        """
+        codes = dict(walk.choices)
+        number = {i.node: i.number for i in self.intersections}
+        result, previous = [], self.maze.start
+        for node in walk.nodes:
+            k = number.get(previous)
+            result.append((previous, node, codes[k] if k else 0))
+            previous = node
+        return tuple(result)
+
     def policies_taking(self, walk: Walk) -> int:
         """Number of valid policies (codes below P_i) whose walk is ``walk``."""
         decided = {k for k, _ in walk.choices}

@@ -91,19 +91,7 @@ def walk_tables(compiled: CompiledMaze) -> WalkTables:
         visits.append([k in walk.visited_regions() for k in range(1, len(radix) + 1)])
         region_nodes.append(tuple(frozenset(walk.nodes_in_region(k))
                                   for k in range(1, len(radix) + 1)))
-        edges.append(_edges(compiled, walk))
+        edges.append(compiled.edges(walk))
     return WalkTables(np.array(radix, dtype=np.int64), np.array(weights, dtype=np.int64),
                       np.array(survive), np.array(visits, dtype=bool).reshape(total, len(radix)),
                       tuple(edges), tuple(region_nodes))
-
-
-def _edges(compiled: CompiledMaze, walk) -> tuple[tuple[NodeId, NodeId, int], ...]:
-    """The (from, to, branch code) edges a walk takes, for density plots."""
-    codes = dict(walk.choices)
-    number = {i.node: i.number for i in compiled.intersections}
-    result, previous = [], compiled.maze.start
-    for node in walk.nodes:
-        k = number.get(previous)
-        result.append((previous, node, codes[k] if k else 0))
-        previous = node
-    return tuple(result)
