@@ -18,9 +18,7 @@ rate measured here on rows of the same length.
 from __future__ import annotations
 
 import hashlib
-import shutil
 import subprocess
-import sys
 import tempfile
 import time
 from importlib import resources
@@ -121,9 +119,9 @@ def _amaranth(compiled: CompiledMaze, words: np.ndarray) -> tuple[float, np.ndar
 
 def _verilator_binary(compiled: CompiledMaze, verilog: str) -> Path | None:
     """Build (once, cached by content) the C++ harness over ``cell.v``; None if no Verilator."""
-    beside = Path(sys.executable).parent / "verilator-cli"
-    tool = str(beside) if beside.exists() else shutil.which("verilator-cli") or shutil.which(
-        "verilator")
+    from cellsynth.compiler._yosys import find_verilator
+
+    tool = find_verilator()
     if tool is None:
         return None
     source = (resources.files("cellsynth.sim") / "bench" / "harness.cpp").read_text()

@@ -46,7 +46,7 @@ from ._backend import StateLayout
 from ._history import History
 from ._lanes import pack
 from ._params import Params
-from ._sampling import hypergeometric, multivariate_hypergeometric
+from ._sampling import multivariate_hypergeometric
 from ._tables import WalkTables, walk_tables
 
 __all__ = ["TransitionTables", "transition_tables", "simulate_counts", "MAX_COUNT_BITS",

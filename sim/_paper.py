@@ -20,7 +20,6 @@ from ._filter import bayes_limit, particle_filter
 from ._harness import simulate
 from ._metrics import convergence_loop, median_range, target_policies, tv_distance
 from ._scenario import Scenario, load_scenario
-from ._tables import walk_tables
 
 __all__ = ["Claim", "run_paper", "claims_markdown"]
 

@@ -40,7 +40,6 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-import numpy as np
 
 from cellsynth.compiler import (CellsynthError, MazeError, ScenarioError, compile_maze,
                                 dump_maze_json, load_maze)
