@@ -93,9 +93,7 @@ def _add_simulate(sub: Any) -> None:
                      help="gate backend: the netlist.json to run (default: synthesize)")
     sim.add_argument("--vcd", type=Path, default=None, help="write a VCD waveform (gate, rtl)")
     sim.add_argument("--trace-cells", default="0", help="cells traced in the VCD, e.g. 0,17")
-    _add_sim_params(sim)
-    _add_report_options(sim)
-    sim.set_defaults(handler=_lazy("run_simulate"))
+    _finish(sim, "run_simulate")
 
 
 def _add_compare(sub: Any) -> None:
@@ -107,10 +105,7 @@ def _add_compare(sub: Any) -> None:
                          "comma-separated (default: 0.1,1,10)")
     compare.add_argument("--seeds", type=int, default=5)
     compare.add_argument("--plot", type=Path, default=None, help="write the rho figure here")
-    _add_sim_params(compare, skip=("--rho",))
-    compare.set_defaults(rho=None)
-    _add_report_options(compare)
-    compare.set_defaults(handler=_lazy("run_compare"))
+    _finish(compare, "run_compare", skip=("--rho",))
 
 
 def _add_chain(sub: Any) -> None:
@@ -119,9 +114,7 @@ def _add_chain(sub: Any) -> None:
     chain.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
     chain.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
     chain.add_argument("--seeds", type=int, default=5)
-    _add_sim_params(chain)
-    _add_report_options(chain)
-    chain.set_defaults(handler=_lazy("run_chain_command"))
+    _finish(chain, "run_chain_command")
 
 
 def _add_faults(sub: Any) -> None:
@@ -134,9 +127,7 @@ def _add_faults(sub: Any) -> None:
                         "'direction[0]' (default: a random net per defective cell)")
     faults.add_argument("--value", type=int, choices=(0, 1), default=None,
                         help="stuck-at value (default: random per defective cell)")
-    _add_sim_params(faults)
-    _add_report_options(faults)
-    faults.set_defaults(handler=_lazy("run_faults"))
+    _finish(faults, "run_faults")
 
 
 def _add_bench(sub: Any) -> None:
@@ -151,8 +142,7 @@ def _add_bench(sub: Any) -> None:
                        help="cycles Amaranth runs (default 2: it is slow)")
     bench.add_argument("--ppsim-n", type=int, default=10**9,
                        help="population for count backend against ppsim (0: skip)")
-    _add_report_options(bench)
-    bench.set_defaults(handler=_lazy("run_bench_command"))
+    _finish(bench, "run_bench_command", simulation=False)
 
 
 def _add_sweep(sub: Any) -> None:
@@ -166,16 +156,23 @@ def _add_sweep(sub: Any) -> None:
     sweep.add_argument("--report", metavar="DB", type=Path, default=None,
                        help="summarize a sweep database instead of running")
     sweep.add_argument("--plot", type=Path, default=None, help="with --report: a figure")
-    _add_report_options(sweep)
-    sweep.set_defaults(handler=_lazy("run_sweep_command"))
+    _finish(sweep, "run_sweep_command", simulation=False)
 
 
 def _add_paper(sub: Any) -> None:
     paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
     paper.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
     paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")
-    _add_report_options(paper)
-    paper.set_defaults(handler=_lazy("run_paper_command"))
+    _finish(paper, "run_paper_command", simulation=False)
+
+
+def _finish(parser: argparse.ArgumentParser, handler: str, *, simulation: bool = True,
+            skip: tuple[str, ...] = ()) -> None:
+    """The options every simulation command shares, the report options, and the handler."""
+    if simulation:
+        _add_sim_params(parser, skip)
+    _add_report_options(parser)
+    parser.set_defaults(handler=_lazy(handler))
 
 
 def _lazy(name: str) -> Callable[[argparse.Namespace], tuple[str, dict[str, Any]]]:

@@ -130,7 +130,7 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
     p = c.params
     head = (f"{c.backend} ensemble of {p.cells} cells on maze {c.compiled.maze.name!r} against "
             f"the particle filter ({p.cells} particles) and the Bayes limit; {len(c.floor)} "
-            f"seeds, {p.loops} loops, p_fp {p.p_fp}, p_fn {p.p_fn}")
+            f"seed{'s' * (len(c.floor) != 1)}, {p.loops} loops, p_fp {p.p_fp}, p_fn {p.p_fn}")
     tail = (f"Mean TV distance over loops 1..{p.loops}. The floor row is two independent "
             f"filters against each other (sampling error; 95% CI {floor[1]:.4f}..{floor[2]:.4f}); "
             f"filter to Bayes: {pf[0]:.4f}.")

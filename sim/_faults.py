@@ -28,8 +28,8 @@ from cellsynth.compiler._report import format_table
 from ._gate import StuckAt, gate_backend
 from ._harness import simulate
 from ._metrics import median_range, on_target
-from ._tables import walk_tables
 from ._params import Params
+from ._tables import walk_tables
 
 __all__ = ["random_defects", "defect_sweep", "DefectRow", "defect_report"]
 

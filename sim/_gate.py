@@ -155,6 +155,9 @@ class GateBackend:
         self.scratch = np.zeros(words_for(cells), dtype=np.uint64)
         self.state_nets = np.array(self.netlist.registers["success"]
                                    + self.netlist.registers["policy"], dtype=np.int64)
+        # Net numbers of every named wire, as index arrays, looked up once: edges use them.
+        self.wires = {name: np.array(bits, dtype=np.int64)
+                      for name, bits in self.netlist.names.items()}
         self._faults(faults)
         self.plan = GatePlan.of(self.netlist, self.fault_nets.tolist())
         self.kernel = self.plan.compile()
@@ -190,8 +193,8 @@ class GateBackend:
         """Set input ports: an int drives every cell alike, a (bits, M) bool array per cell."""
         for name in ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen",
                      "rst", "clk"):
-            nets = np.array(self.netlist.inputs.get(name, ()), dtype=np.int64)
-            if not len(nets):
+            nets = self.wires.get(name) if name in self.netlist.inputs else None
+            if nets is None or not len(nets):
                 continue
             value = ports.get(name, 0)
             if isinstance(value, (int, np.integer)):
@@ -209,7 +212,7 @@ class GateBackend:
 
     def _port(self, name: str) -> np.ndarray:
         """An output or register as integers per cell."""
-        bits = unpack(self.nets[list(self.netlist.names[name])], self.cells)
+        bits = unpack(self.nets[self.wires[name]], self.cells)
         weights = (1 << np.arange(len(bits), dtype=np.int64))[:, None]
         return (bits * weights).sum(axis=0)
 
@@ -242,7 +245,7 @@ class GateBackend:
         """One clock edge with inputs given as ready lane words, (bits, W) per port
         (the benchmark's path: no packing, no tracing)."""
         for name, words in lanes.items():
-            self.nets[list(self.netlist.inputs[name])] = words
+            self.nets[self.wires[name]] = words
         self._evaluate()
         self._clock()
 
@@ -274,8 +277,8 @@ class GateBackend:
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         self._drive()
         self._evaluate()
-        tx_p = unpack(self.nets[list(self.netlist.outputs["tx_policy"])], self.cells)
-        tx_s = unpack(self.nets[list(self.netlist.outputs["tx_success"])], self.cells)
+        tx_p = unpack(self.nets[self.wires["tx_policy"]], self.cells)
+        tx_s = unpack(self.nets[self.wires["tx_success"]], self.cells)
         rx_p, rx_s = np.zeros_like(tx_p), np.zeros_like(tx_s)
         rx_p[:, a], rx_p[:, b] = tx_p[:, b], tx_p[:, a]
         rx_s[:, a], rx_s[:, b] = tx_s[:, b], tx_s[:, a]

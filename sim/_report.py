@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 
-
 from cellsynth.compiler._report import format_table
 
 from ._history import History

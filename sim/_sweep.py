@@ -40,10 +40,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-
 from cellsynth.compiler import (CellsynthError, MazeError, ScenarioError, compile_maze,
                                 dump_maze_json, load_maze)
-
 from cellsynth.compiler._report import format_table
 
 from ._backends import BACKEND_NAMES, run_named
