@@ -1,0 +1,109 @@
+"""Golden histories: every backend's history for fixed seeds, pinned as a hash of its counts.
+
+The cases cover the bundled mazes, a random maze with trapped policies and an inner cycle,
+and the physics that change the draws (flips, decay, loss, both schedulers, a moving target,
+zero initial success bits). Model, gate and rtl must share one hash (bit-exact backends);
+the count backend samples in count space and has hashes of its own.
+
+Regenerate only where an issue changes the semantics on purpose::
+
+    python tests/test_sim_golden.py --write
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cellsynth.compiler import compile_maze, load_maze, random_maze
+from cellsynth.sim import Params, run_named
+
+GOLDEN = Path(__file__).parent / "golden" / "histories.json"
+
+MAZES = {
+    "two-path": lambda: load_maze("two-path"),
+    "four-path": lambda: load_maze("four-path"),
+    "circulatory": lambda: load_maze("circulatory"),
+    "random-14-3": lambda: random_maze(14, 3, seed=1, inner_cycles=1, max_branches=3),
+}
+
+PARAMS = {
+    "default": Params(cells=130, loops=6, seed=3),
+    "physics": Params(cells=97, loops=6, seed=5, p_flip=0.05, p_decay=0.3, p_lost=0.1,
+                      rho=2.5),
+    "sequential": Params(cells=64, loops=5, seed=8, scheduler="sequential", rho=3.0,
+                         init_success="zero"),
+    "moving": Params(cells=80, loops=8, seed=9, p_flip=0.02, p_decay=0.6, rho=0.7),
+}
+
+# (backend, cells): rtl is Amaranth's simulator, kept to a few cells; count runs a population.
+BACKENDS = (("model", None), ("gate", None), ("model", 20), ("rtl", 20), ("count", 10**6))
+
+
+def _params(cm, name: str, cells: int | None) -> Params:
+    p = PARAMS[name]
+    if name == "moving":   # from the maze's default target to its last node at loop 4
+        p = p.with_(schedule=((1, cm.maze.targets or (cm.maze.nodes[5],)),
+                              (4, (cm.maze.nodes[-1],))))
+    elif not cm.maze.targets:
+        p = p.with_(schedule=((1, (cm.maze.nodes[5],)),))
+    return p if cells is None else p.with_(cells=cells)
+
+
+def digest(counts: np.ndarray) -> str:
+    """sha256 of the counts array as little-endian int64, with its shape."""
+    data = np.ascontiguousarray(counts, dtype="<i8")
+    return hashlib.sha256(repr(data.shape).encode() + data.tobytes()).hexdigest()[:32]
+
+
+def cases():
+    for maze in MAZES:
+        for params in PARAMS:
+            for backend, cells in BACKENDS:
+                yield maze, params, backend, cells
+
+
+_COMPILED: dict = {}
+
+
+def history_digest(maze: str, params: str, backend: str, cells: int | None) -> str:
+    if maze not in _COMPILED:
+        _COMPILED[maze] = compile_maze(MAZES[maze]())
+    cm = _COMPILED[maze]
+    return digest(run_named(cm, _params(cm, params, cells), backend).counts)
+
+
+def _key(maze: str, params: str, backend: str, cells: int | None) -> str:
+    return f"{maze}/{params}/{backend}" + (f"/{cells}" if cells else "")
+
+
+@pytest.fixture(scope="module")
+def golden() -> dict[str, str]:
+    return json.loads(GOLDEN.read_text())
+
+
+@pytest.mark.parametrize("maze, params, backend, cells", list(cases()))
+def test_history_matches_golden(golden, maze, params, backend, cells):
+    assert history_digest(maze, params, backend, cells) == golden[_key(maze, params, backend,
+                                                                       cells)]
+
+
+def test_bit_exact_backends_share_the_golden(golden):
+    # Model and gate agree at full size, model and rtl at the rtl's few cells.
+    for maze in MAZES:
+        for params in PARAMS:
+            assert golden[_key(maze, params, "model", None)] == golden[_key(maze, params,
+                                                                            "gate", None)]
+            assert golden[_key(maze, params, "model", 20)] == golden[_key(maze, params,
+                                                                          "rtl", 20)]
+
+
+if __name__ == "__main__" and "--write" in sys.argv:
+    table = {_key(*case): history_digest(*case) for case in cases()}
+    GOLDEN.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {len(table)} golden histories to {GOLDEN}")
