@@ -1,33 +1,42 @@
-"""cellsynth.compiler: mazes in, bit budgets and compiled mazes out.
+"""cellsynth.compiler: mazes in, bit budgets and compiled mazes out (the graph reasoning).
 
-Load a maze (:func:`load_maze`), compile it (:func:`compile_maze`) and read its
-bit budget (:func:`budget_report`). The :class:`CompiledMaze` is what the
-:mod:`cellsynth.hdl` and :mod:`cellsynth.sim` packages consume.
+This is the bottom layer: it imports no other part of cellsynth. Load a maze
+(:func:`load_maze`), compile it (:func:`compile_maze`) and read its bit budget
+(:func:`budget_report`, :func:`budget_json`). The frozen :class:`CompiledMaze`
+is what :mod:`cellsynth.hdl` and :mod:`cellsynth.sim` consume. The project's
+base error, :class:`CellsynthError`, lives here so that every layer can derive
+from it.
 
->>> from cellsynth.compiler import compile_maze, load_maze
->>> compile_maze(load_maze("four-path")).B
-3
+>>> from cellsynth.compiler import budget_json, compile_maze, load_maze
+>>> cm = compile_maze(load_maze("circulatory"))
+>>> cm.B, budget_json(cm)["loops"]
+(7, 28)
+>>> cm.walk(cm.policy_word((0, 0))).nodes
+(2, 3, 10, 11, 12, 13, 14, 15, 1)
 """
 
+from ._budget import budget_json, budget_report
 from ._compile import (CompiledMaze, Intersection, LoopCounts, Walk, compile_maze,
                        field_bits)
-from ._encodings import Encoding, compare_encodings
-from ._errors import (CellsynthError, EquivalenceError, MazeError, ScenarioError,
-                      SynthesisError)
-from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
-from ._generate import random_maze
+from ._encoding_bits import (ENCODING_NAMES, Encoding, compare_encodings, encoding_of,
+                             packing_note)
+from ._errors import CellsynthError, MazeError
 from ._layout import maze_layout
+from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
-from ._report import budget_report, budget_json
+from ._random import random_maze
+from ._text import FORMATS, check_format, format_table
 
 __all__ = [
     # errors
-    "CellsynthError", "MazeError", "ScenarioError", "SynthesisError", "EquivalenceError",
+    "CellsynthError", "MazeError",
     # mazes
     "Maze", "NodeId", "RawNode", "RawEdge", "build_maze",
     "load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes", "random_maze",
+    "maze_layout",
     # compilation
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",
-    # reports
-    "Encoding", "compare_encodings", "budget_report", "budget_json", "maze_layout",
+    # encodings and reports
+    "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",
+    "budget_report", "budget_json", "FORMATS", "check_format", "format_table",
 ]

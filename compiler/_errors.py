@@ -1,18 +1,14 @@
-"""The project's error hierarchy.
+"""The project's base error, and the compiler's own.
 
-Every error that cellsynth raises on bad user input derives from
+Every error cellsynth raises on bad user input or a failed tool derives from
 :class:`CellsynthError`; the command line turns any of them into a one-line
 message and exit status 2. Anything else escaping the command line is an
-internal failure (exit status 1).
+internal failure (exit status 1). Each layer defines its own subclasses:
+:class:`MazeError` here, ``SynthesisError`` and ``EquivalenceError`` in
+:mod:`cellsynth.hdl`, ``ScenarioError`` in :mod:`cellsynth.sim`.
 """
 
-__all__ = [
-    "CellsynthError",
-    "MazeError",
-    "ScenarioError",
-    "SynthesisError",
-    "EquivalenceError",
-]
+__all__ = ["CellsynthError", "MazeError"]
 
 
 class CellsynthError(Exception):
@@ -25,15 +21,3 @@ class MazeError(CellsynthError):
     The message names the node, edge or field at fault, or the line and column
     of malformed JSON.
     """
-
-
-class ScenarioError(CellsynthError):
-    """A simulation scenario or its parameters are invalid."""
-
-
-class SynthesisError(CellsynthError):
-    """Yosys could not be run, or it rejected the design; carries Yosys' own message."""
-
-
-class EquivalenceError(SynthesisError):
-    """The gate netlist could not be proved equivalent to the Amaranth design."""

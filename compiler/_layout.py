@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections import deque
+import networkx as nx
 
 from ._maze import Maze, NodeId
 
@@ -16,14 +16,7 @@ def maze_layout(maze: Maze) -> dict[NodeId, tuple[float, float]]:
     >>> maze_layout(load_maze("two-path"))
     {'hub': (0.0, 0.0), 'L': (1.0, 0.5), 'R': (1.0, -0.5)}
     """
-    depth = {maze.start: 0}
-    queue = deque([maze.start])
-    while queue:
-        u = queue.popleft()
-        for v in maze.branches_of(u):
-            if v not in depth:
-                depth[v] = depth[u] + 1
-                queue.append(v)
+    depth = nx.single_source_shortest_path_length(maze.graph(), maze.start)
     layers: dict[int, list[NodeId]] = {}
     for node in maze.nodes:
         layers.setdefault(depth[node], []).append(node)

@@ -9,9 +9,10 @@ JSON, GraphML or GML file is held to exactly the same rules.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Iterable, Sequence
+
+import networkx as nx
 
 from ._errors import MazeError
 
@@ -98,6 +99,19 @@ class Maze:
     def branches_of(self, node: NodeId) -> tuple[NodeId, ...]:
         """Out-neighbours of ``node`` by branch code."""
         return self.branches[self.index(node)]
+
+    def graph(self) -> nx.MultiDiGraph:
+        """The maze as a networkx multigraph: one edge per branch, keyed by its code.
+
+        >>> from cellsynth.compiler import load_maze
+        >>> sorted(load_maze("two-path").graph().edges(keys=True))
+        [('L', 'hub', 0), ('R', 'hub', 0), ('hub', 'L', 0), ('hub', 'R', 1)]
+        """
+        graph = nx.MultiDiGraph()
+        graph.add_nodes_from(self.nodes)
+        graph.add_edges_from((u, v, code) for u, succ in zip(self.nodes, self.branches)
+                             for code, v in enumerate(succ))
+        return graph
 
     @property
     def edge_count(self) -> int:
@@ -215,31 +229,17 @@ def _check_out_edges(ids: tuple[NodeId, ...], branches: tuple[tuple[NodeId, ...]
             raise MazeError(f"Node {node!r} has no out-edge: a cell there could never move on")
 
 
-def _reach(start: int, adjacency: list[list[int]]) -> list[bool]:
-    seen = [False] * len(adjacency)
-    seen[start] = True
-    queue = deque([start])
-    while queue:
-        u = queue.popleft()
-        for v in adjacency[u]:
-            if not seen[v]:
-                seen[v] = True
-                queue.append(v)
-    return seen
-
-
 def _check_reachability(ids: tuple[NodeId, ...], index: dict, start: NodeId,
                         branches: tuple[tuple[NodeId, ...], ...]) -> None:
-    forward = [[index[v] for v in succ] for succ in branches]
-    backward: list[list[int]] = [[] for _ in ids]
-    for u, succ in enumerate(forward):
-        for v in succ:
-            backward[v].append(u)
+    graph = nx.DiGraph()
+    graph.add_nodes_from(range(len(ids)))
+    graph.add_edges_from((u, index[v]) for u, succ in enumerate(branches) for v in succ)
     s = index[start]
-    for node, ok in zip(ids, _reach(s, forward)):
-        if not ok:
+    reached, returns = nx.descendants(graph, s) | {s}, nx.ancestors(graph, s) | {s}
+    for j, node in enumerate(ids):
+        if j not in reached:
             raise MazeError(f"Node {node!r} cannot be reached from start node {start!r}")
-    for node, ok in zip(ids, _reach(s, backward)):
-        if not ok:
+    for j, node in enumerate(ids):
+        if j not in returns:
             raise MazeError(f"Start node {start!r} cannot be reached from node {node!r}: "
                             f"a cell there could never come back")

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Iterator
 
+import networkx as nx
+
 __all__ = ["Graph", "WalkTrace", "trace_walk", "iter_walks", "count_walks", "WalkCounts"]
 
 
@@ -206,49 +208,11 @@ def _entries(graph: Graph, components: list[list[int]]) -> set[int]:
 
 
 def _components(graph: Graph) -> list[list[int]]:
-    """Strongly connected components of the maze without start, sinks first."""
-    # Tarjan's algorithm, iterative: mazes have thousands of nodes in a row.
-    n = len(graph.succ)
-    index = [-1] * n
-    low = [0] * n
-    on_stack = [False] * n
-    stack: list[int] = []
-    components: list[list[int]] = []
-    counter = 0
-    for root in range(n):
-        if root == graph.start or index[root] != -1:
-            continue
-        work = [(root, iter(graph.succ[root]))]
-        index[root] = low[root] = counter
-        counter += 1
-        stack.append(root)
-        on_stack[root] = True
-        while work:
-            u, it = work[-1]
-            for v in it:
-                if v == graph.start:
-                    continue
-                if index[v] == -1:
-                    index[v] = low[v] = counter
-                    counter += 1
-                    stack.append(v)
-                    on_stack[v] = True
-                    work.append((v, iter(graph.succ[v])))
-                    break
-                if on_stack[v]:
-                    low[u] = min(low[u], index[v])
-            else:
-                work.pop()
-                if work:
-                    low[work[-1][0]] = min(low[work[-1][0]], low[u])
-                if low[u] == index[u]:
-                    comp = []
-                    while True:
-                        w = stack.pop()
-                        on_stack[w] = False
-                        comp.append(w)
-                        if w == u:
-                            break
-                    components.append(comp)
-    # Tarjan emits components in reverse topological order: sinks first, as the DP needs.
-    return components
+    """Strongly connected components of the maze without start, sinks first (as the DP
+    needs: a component's successors are counted before it)."""
+    rest = nx.DiGraph()
+    rest.add_nodes_from(u for u in range(len(graph.succ)) if u != graph.start)
+    rest.add_edges_from((u, v) for u, succ in enumerate(graph.succ) for v in succ
+                        if graph.start not in (u, v))
+    dag = nx.condensation(rest)
+    return [sorted(dag.nodes[c]["members"]) for c in reversed(list(nx.topological_sort(dag)))]

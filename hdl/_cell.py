@@ -1,17 +1,25 @@
-"""The synthetic cell as an Amaranth component (SPEC §4).
+"""The synthetic cell as an Amaranth component (the cell's ports and registers are
+documented in ``docs/cell.md``).
 
 :class:`Cell` is generated from a :class:`~cellsynth.compiler.CompiledMaze`.
 Its only state is B flip-flops: ``policy`` (Σ w_i bits, intersection 1 in the
 most significant bits) and ``success`` (I bits, intersection 1 first, so in the
-most significant bit). Everything else is combinational:
+most significant bit). Everything else is combinational.
 
-- ``direction`` is field k of ``policy`` while ``region`` = k (0 in region 0);
-- on a clock edge with ``detect`` set, success bit ``region`` is set;
-- on a clock edge with ``rx_valid`` set, each field k is replaced by the
-  partner's field k when the partner's success bit k is set and (our own bit k
-  is clear or ``listen`` is set). Success bits are never changed by an
-  encounter, and the encounter reads the success bits from before the edge, so
-  a detection and an encounter on the same edge do not interfere.
+The encounter rule lives here and nowhere else in hardware: on a clock edge
+with ``rx_valid`` set, field k is replaced by the partner's field k when the
+partner's success bit k is set and (our own bit k is clear or ``listen`` is
+set). Success bits are never changed by an encounter, and the encounter reads
+the success bits from before the edge, so a detection and an encounter on the
+same edge do not interfere.
+
+What a cell tells its partner travels on a link (:func:`link_signature`):
+``tx`` is an ``Out`` link, ``rx`` an ``In`` one, so two cells that meet are
+wired with ``wiring.connect(m, a.tx, b.rx)`` and ``wiring.connect(m, b.tx,
+a.rx)``. The environment drives ``rx_valid`` (the two cells meet this cycle)
+and ``listen`` (opposite values for the two partners). Generated files name
+the link's ports as SPEC spells them (``rx_policy``, ``tx_success``);
+Amaranth's own converters join the path with ``__`` (``rx__policy``).
 
 Initial states, decay and bit flips are physics: simulators write the
 ``policy`` and ``success`` registers directly.
@@ -21,30 +29,58 @@ from __future__ import annotations
 
 import functools
 import operator
+from typing import Any
 
-from amaranth.hdl import Const, Module, Mux, Signal
+from amaranth.hdl import Const, Module, Mux, Signal, Value
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from cellsynth.compiler import CompiledMaze
+from cellsynth.compiler import CompiledMaze, encoding_of, format_table
 
-__all__ = ["Cell", "policy_layout", "cell_signature"]
+__all__ = ["Cell", "cell_signature", "link_signature", "policy_layout", "PORTS"]
+
+#: The cell's ports by the flat names of SPEC §4, each with its direction and meaning.
+PORTS: dict[str, tuple[str, str]] = {
+    "region": ("in", "where the cell is: 0 = no region, k = at or after intersection k"),
+    "direction": ("out", "field k of policy while region = k (0 in region 0)"),
+    "detect": ("in", "sensor fired: on the clock edge, success bit `region` <- 1"),
+    "rx_valid": ("in", "an encounter this cycle"),
+    "rx_policy": ("in", "the partner's policy word (rx.policy)"),
+    "rx_success": ("in", "the partner's success bits (rx.success)"),
+    "listen": ("in", "pair arbitration: the two partners always get opposite values"),
+    "tx_policy": ("out", "this cell's policy register (tx.policy)"),
+    "tx_success": ("out", "this cell's success register (tx.success)"),
+}
+
+
+def link_signature(policy_bits: int, success_bits: int) -> wiring.Signature:
+    """What one cell tells another: its policy word and success bits.
+
+    >>> link_signature(5, 2).members["policy"]
+    Out(5)
+    """
+    return wiring.Signature({"policy": Out(policy_bits), "success": Out(success_bits)})
 
 
 def cell_signature(compiled: CompiledMaze, policy_bits: int | None = None) -> wiring.Signature:
     """The ports of SPEC §4 for ``compiled``; ``policy_bits`` overrides the policy width
-    (for the alternative encodings)."""
+    (for the alternative encodings).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> sig = cell_signature(compile_maze(load_maze("circulatory")))
+    >>> list(sig.members)
+    ['region', 'direction', 'detect', 'rx_valid', 'rx', 'listen', 'tx']
+    """
     pw = compiled.policy_bits if policy_bits is None else policy_bits
+    link = link_signature(pw, compiled.I)
     return wiring.Signature({
         "region": In(compiled.region_bits),
         "direction": Out(compiled.direction_bits),
         "detect": In(1),
         "rx_valid": In(1),
-        "rx_policy": In(pw),
-        "rx_success": In(compiled.I),
+        "rx": In(link),
         "listen": In(1),
-        "tx_policy": Out(pw),
-        "tx_success": Out(compiled.I),
+        "tx": Out(link),
     })
 
 
@@ -53,21 +89,18 @@ def policy_layout(compiled: CompiledMaze) -> str:
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> print(policy_layout(compile_maze(load_maze("circulatory"))))
-    register  bits     intersection  node  branches
-    policy    [2:5]    1             2     7
-    policy    [0:2]    2             12    4
-    success   [1]      1             2     7
-    success   [0]      2             12    4
+    register  bits   intersection  node  branches
+    policy    [2:5]  1             2     7
+    policy    [0:2]  2             12    4
+    success   [1]    1             2     7
+    success   [0]    2             12    4
     """
-    rows = [("register", "bits", "intersection", "node", "branches")]
-    for i in compiled.intersections:
-        rows.append(("policy", f"[{i.lsb}:{i.lsb + i.bits}]", str(i.number), repr(i.node),
-                     str(i.P)))
-    for i in compiled.intersections:
-        rows.append(("success", f"[{compiled.I - i.number}]", str(i.number), repr(i.node),
-                     str(i.P)))
-    widths = [max(len(r[c]) for r in rows) for c in range(5)]
-    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows)
+    rows = [("policy", f"[{i.lsb}:{i.lsb + i.bits}]", str(i.number), repr(i.node), str(i.P))
+            for i in compiled.intersections]
+    rows += [("success", f"[{compiled.I - i.number}]", str(i.number), repr(i.node), str(i.P))
+             for i in compiled.intersections]
+    return format_table(("register", "bits", "intersection", "node", "branches"), rows, False,
+                        "lllll")
 
 
 class Cell(wiring.Component):
@@ -78,14 +111,33 @@ class Cell(wiring.Component):
     compiled : CompiledMaze
         The maze the cell is built for.
 
+    Members
+    -------
+    region : In(⌈log₂(I + 1)⌉)
+        Where the cell is: 0 = no region yet, k = at or after intersection k.
+    direction : Out(max w_i)
+        Combinational: field k of ``policy`` while ``region`` = k (0 in region 0).
+    detect : In(1)
+        The sensor fired: on the clock edge, success bit ``region`` is set.
+    rx_valid : In(1)
+        An encounter this cycle.
+    rx : In(link_signature(Σ w_i, I))
+        The partner's ``policy`` word and ``success`` bits.
+    listen : In(1)
+        Pair arbitration: the two partners always get opposite values.
+    tx : Out(link_signature(Σ w_i, I))
+        This cell's own ``policy`` and ``success`` registers.
+
     Attributes
     ----------
-    policy : Signal
-        The policy register, Σ w_i bits.
-    success : Signal
-        The success register, I bits.
+    policy : Signal(Σ w_i)
+        The policy register, intersection 1 in the most significant bits.
+    success : Signal(I)
+        The success register, intersection 1 in the most significant bit.
 
-    The instance's ``__doc__`` ends with the register layout of its maze.
+    Bit order: each register and port, read as an unsigned integer, equals
+    its word of SPEC §2. The instance's ``__doc__`` ends with the register
+    layout of its maze.
 
     Examples
     --------
@@ -93,14 +145,16 @@ class Cell(wiring.Component):
     >>> cell = Cell(compile_maze(load_maze("circulatory")))
     >>> len(cell.policy), len(cell.success), len(cell.region), len(cell.direction)
     (5, 2, 2, 3)
+    >>> len(cell.rx.policy), len(cell.tx.success)
+    (5, 2)
     """
 
-    #: Name of the encoding, as ``cellsynth compile --encoding`` spells it.
+    #: Name of the encoding, as ``cellsynth compile --encodings`` spells it.
     encoding = "fields"
 
     def __init__(self, compiled: CompiledMaze) -> None:
         self.compiled = compiled
-        width = self.policy_width(compiled)
+        width = encoding_of(compiled, self.encoding).policy_bits
         super().__init__(cell_signature(compiled, width))
         self.policy = Signal(width, name="policy")
         self.success = Signal(compiled.I, name="success")
@@ -108,37 +162,51 @@ class Cell(wiring.Component):
                         f"{compiled.maze.name!r}::\n\n" +
                         "\n".join("        " + line for line in self.layout().splitlines()))
 
-    @staticmethod
-    def policy_width(compiled: CompiledMaze) -> int:
-        """Width of the policy register in this encoding."""
-        return compiled.policy_bits
+    def port(self, name: str) -> Value:
+        """The port called ``name`` as SPEC §4 spells it (``rx_policy`` is ``rx.policy``).
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cell = Cell(compile_maze(load_maze("two-path")))
+        >>> cell.port("rx_policy") is cell.rx.policy
+        True
+        """
+        if name not in PORTS:
+            raise KeyError(f"The cell has no port {name!r}")
+        link, _, member = name.partition("_")
+        if link in ("rx", "tx") and member != "valid":
+            return getattr(getattr(self, link), member)
+        return getattr(self, name)
+
+    def ports(self) -> dict[str, tuple[Value, str]]:
+        """Every port by its SPEC §4 name, with its direction (``in``/``out``)."""
+        return {name: (self.port(name), flow) for name, (flow, _) in PORTS.items()}
 
     def layout(self) -> str:
         """The register layout of this cell, for its docstring and reports."""
         return policy_layout(self.compiled)
 
-    def field(self, word: Signal, k: int):
+    def field(self, word: Value, k: int) -> Value:
         """Field k (1-based) of a policy-word signal."""
         inter = self.compiled.intersections[k - 1]
         return word[inter.lsb:inter.lsb + inter.bits]
 
-    def decode(self, word: Signal, k: int):
+    def decode(self, word: Value, k: int) -> Value:
         """The branch code field k of ``word`` selects (as ``direction`` shows it)."""
         return self.field(word, k)
 
-    def update_policy(self, m: Module, adopt: list) -> None:
+    def update_policy(self, m: Module, adopt: list[Any]) -> None:
         """On the clock edge, take the partner's field k wherever ``adopt[k - 1]`` holds."""
         for k, condition in enumerate(adopt, start=1):
             with m.If(condition):
-                m.d.sync += self.field(self.policy, k).eq(self.field(self.rx_policy, k))
+                m.d.sync += self.field(self.policy, k).eq(self.field(self.rx.policy, k))
 
-    def success_bit(self, word: Signal, k: int):
+    def success_bit(self, word: Value, k: int) -> Value:
         """Success bit k (1-based) of a success-word signal."""
         return word[self.compiled.I - k]
 
     def elaborate(self, platform: object) -> Module:
         m = Module()
-        m.d.comb += [self.tx_policy.eq(self.policy), self.tx_success.eq(self.success)]
+        m.d.comb += [self.tx.policy.eq(self.policy), self.tx.success.eq(self.success)]
         # direction: an OR of masked fields rather than a Switch, which would become an
         # overlapping casez in Verilog; each region value selects at most one field.
         here = [self.region == Const(k, len(self.region)) for k in range(self.compiled.I + 1)]
@@ -149,7 +217,7 @@ class Cell(wiring.Component):
         for k in range(1, self.compiled.I + 1):
             with m.If(self.detect & here[k]):
                 m.d.sync += self.success_bit(self.success, k).eq(1)
-            told = self.success_bit(self.rx_success, k)
+            told = self.success_bit(self.rx.success, k)
             mine = self.success_bit(self.success, k)
             adopt.append(self.rx_valid & told & (~mine | self.listen))
         self.update_policy(m, adopt)

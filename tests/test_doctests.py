@@ -1,4 +1,4 @@
-"""Run the docstring examples of every module of the three packages."""
+"""Run the docstring examples of every module of the package, layer by layer."""
 
 import doctest
 import importlib
@@ -6,16 +6,18 @@ import pkgutil
 
 import pytest
 
+import cellsynth
 import cellsynth.compiler
 import cellsynth.hdl
 import cellsynth.sim
 
-MODULES = sorted(
-    f"{package.__name__}.{info.name}"
-    for package in (cellsynth.compiler, cellsynth.hdl, cellsynth.sim)
-    for info in pkgutil.iter_modules(package.__path__)
-    if info.name not in ("__main__",)
-) + ["cellsynth.compiler", "cellsynth.hdl", "cellsynth.sim"]
+# Each layer installs from its own folder, so the packages are walked one by one.
+PACKAGES = (cellsynth, cellsynth.compiler, cellsynth.hdl, cellsynth.sim)
+MODULES = sorted({
+    info.name for package in PACKAGES
+    for info in pkgutil.walk_packages(package.__path__, f"{package.__name__}.")
+    if not info.name.endswith("__main__")
+} | {package.__name__ for package in PACKAGES})
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.sim import Params, load_scenario, simulate
-from cellsynth.sim._sweep import load_sweep
+from cellsynth.sim import load_sweep
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

@@ -8,9 +8,15 @@ from amaranth.lib.wiring import Out
 from amaranth.sim import Simulator
 
 from cellsynth.compiler import CellsynthError, compile_maze, load_maze
-from cellsynth.hdl import ENCODINGS, Cell, OneHotCell, PackedCell, make_cell, policy_layout
+from cellsynth.hdl import (ENCODINGS, PORTS, Cell, OneHotCell, PackedCell, make_cell,
+                           policy_layout)
 
 MAZES = ["two-path", "four-path", "circulatory"]
+
+
+def signal(cell, name):
+    """A port by its SPEC name, or a register."""
+    return cell.port(name) if name in PORTS else getattr(cell, name)
 
 
 def simulate(cell, steps):
@@ -24,8 +30,8 @@ def simulate(cell, steps):
     async def bench(ctx):
         for step in steps:
             for name, value in step.items():
-                ctx.set(getattr(cell, name), value)
-            before = {n: ctx.get(getattr(cell, n)) for n in ("direction", "tx_policy",
+                ctx.set(signal(cell, name), value)
+            before = {n: ctx.get(signal(cell, n)) for n in ("direction", "tx_policy",
                                                               "tx_success")}
             await ctx.tick()
             results.append((before, ctx.get(cell.policy), ctx.get(cell.success)))
@@ -132,14 +138,16 @@ def test_field_values_beyond_p_are_held_and_sent():
 
 def test_ports_follow_spec_section_4(circulatory):
     cell = Cell(circulatory)
-    widths = {name: len(getattr(cell, name)) for name in (
+    widths = {name: len(signal(cell, name)) for name in (
         "region", "direction", "detect", "rx_valid", "rx_policy", "rx_success", "listen",
         "tx_policy", "tx_success", "policy", "success")}
     assert widths == {"region": 2, "direction": 3, "detect": 1, "rx_valid": 1, "rx_policy": 5,
                       "rx_success": 2, "listen": 1, "tx_policy": 5, "tx_success": 2,
                       "policy": 5, "success": 2}
     flows = {name: member.flow for name, member in cell.signature.members.items()}
-    assert [n for n, f in flows.items() if f == Out] == ["direction", "tx_policy", "tx_success"]
+    assert [n for n, f in flows.items() if f == Out] == ["direction", "tx"]
+    assert [n for n, (_, f) in cell.ports().items() if f == "out"] == ["direction", "tx_policy",
+                                                                       "tx_success"]
 
 
 def test_docstring_shows_the_layout(circulatory):

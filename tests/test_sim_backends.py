@@ -7,11 +7,11 @@ import pytest
 from vcd.reader import TokenKind, tokenize
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.compiler._build import build_cell
-from cellsynth.compiler._netlist import parse_netlist
+from cellsynth.hdl import build_cell
+from cellsynth.hdl import parse_netlist
 from cellsynth.sim import BACKENDS, ModelBackend, Params, simulate
-from cellsynth.sim._gate import GateBackend, StuckAt, gate_backend
-from cellsynth.sim._rtl import RtlBackend, rtl_backend
+from cellsynth.sim import GateBackend, StuckAt, gate_backend
+from cellsynth.sim import RtlBackend, rtl_backend
 
 MAZES = ["two-path", "four-path", "circulatory"]
 

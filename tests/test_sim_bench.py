@@ -8,14 +8,14 @@ import json
 import numpy as np
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.compiler._cli import main
-from cellsynth.sim._bench import _ports, stimulus
+from cellsynth._main import main
+from cellsynth.sim import stimulus, stimulus_ports
 
 
 def test_stimulus_round_trips_through_the_packing():
     cm = compile_maze(load_maze("circulatory"))
     words = stimulus(cm, 500, 3, seed=1)
-    ports = _ports(cm, words)
+    ports = stimulus_ports(cm, words)
     assert ports["region"].max() == cm.I and ports["rx_policy"].max() == 31
     assert set(np.unique(ports["listen"])) == {0, 1}
 

@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from cellsynth.compiler._cli import main
+from cellsynth._main import main
 from cellsynth.sim import load_scenario
-from cellsynth.sim._scenario import bundled_scenarios
+from cellsynth.sim import bundled_scenarios
 
 
 def run(capsys, *argv):
@@ -111,4 +111,6 @@ def test_paper_writes_figures_and_claims(capsys, tmp_path):
     for c in claims:
         assert (tmp_path / c["figure"]).stat().st_size > 10_000
         assert c["low"] <= c["median"] <= c["high"]
-    assert "| two-path | every cell has the target policy by the ninth iterate" in out
+    assert "two-path          every cell has the target policy by the ninth iterate" in out
+    assert ("| two-path | every cell has the target policy by the ninth iterate"
+            in (tmp_path / "claims.md").read_text())

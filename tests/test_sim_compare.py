@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.compiler._cli import main
+from cellsynth._main import main
 from cellsynth.sim import Params
-from cellsynth.sim._compare import compare
-from cellsynth.sim._faults import random_defects
-from cellsynth.sim._gate import GateBackend, synthesized_netlist
+from cellsynth.sim import compare
+from cellsynth.sim import random_defects
+from cellsynth.hdl import synthesized_netlist
+from cellsynth.sim import GateBackend
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +61,9 @@ def test_chain_command_runs_the_mission(capsys, tmp_path):
     assert data["gate_equals_model"] is True
     for name in ("states.png", "density.png", "rho.png", "report.md", "cell/netlist.json"):
         assert (tmp_path / name).exists()
-    assert "**identical**" in out
+    # Standard output is plain text in the default format; report.md is the Markdown form.
+    assert "ensemble and the behavioural model for the same seed: identical." in out
+    assert "**" not in out and "**identical**" in (tmp_path / "report.md").read_text()
 
 
 def test_faults_command(capsys):
@@ -86,4 +89,5 @@ def test_vcd_option(capsys, tmp_path):
     assert code == 0 and "$scope module cell29 $end" in path.read_text()
     code = main(["simulate", "two-path", "--vcd", str(path)])
     _, err = capsys.readouterr()
-    assert code == 2 and "need the gate" in err
+    assert code == 2 and err == ("cellsynth: error: The model backend takes no VCD trace (only "
+                                 "gate, rtl do)\n")

@@ -6,13 +6,16 @@ import math
 import numpy as np
 import pytest
 
-from cellsynth.compiler import ScenarioError, compile_maze, load_maze
+from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.sim import ScenarioError
 from cellsynth.sim import ModelBackend, Params, simulate
-from cellsynth.sim._count import (_collision_free_run, _sequential, pair_rule, physics_matrix,
-                                  simulate_counts, transition_tables)
-from cellsynth.sim._gate import GateBackend
-from cellsynth.sim._harness import _communicate
-from cellsynth.sim._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
+# Count space's private batching pieces, tested on purpose.
+from cellsynth.sim import pair_rule, physics_matrix, simulate_counts, transition_tables
+from cellsynth.sim.engine._count import _collision_free_run, _sequential
+from cellsynth.sim import GateBackend
+# The harness's own communication step, tested on purpose against count space.
+from cellsynth.sim.engine._harness import _communicate
+from cellsynth.sim import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from cellsynth.compiler import compile_maze, load_maze, random_maze
-from cellsynth.sim import Params, run_named
+from cellsynth.sim import Params, simulator
 
 GOLDEN = Path(__file__).parent / "golden" / "histories.json"
 
@@ -75,7 +75,7 @@ def history_digest(maze: str, params: str, backend: str, cells: int | None) -> s
     if maze not in _COMPILED:
         _COMPILED[maze] = compile_maze(MAZES[maze]())
     cm = _COMPILED[maze]
-    return digest(run_named(cm, _params(cm, params, cells), backend).counts)
+    return digest(simulator(backend)(cm, _params(cm, params, cells)).counts)
 
 
 def _key(maze: str, params: str, backend: str, cells: int | None) -> str:

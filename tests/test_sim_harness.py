@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
-from cellsynth.compiler import ScenarioError, compile_maze, load_maze, parse_maze_json
+from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
+from cellsynth.sim import ScenarioError
 from cellsynth.sim import ModelBackend, Params, simulate
-from cellsynth.sim._harness import pair_levels
-from cellsynth.sim._naive import NaiveBackend
+from cellsynth.sim import pair_levels
+from naive_cell import NaiveBackend
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from cellsynth.compiler._cli import main
+from cellsynth._main import main
 
 SWEEP = """
 maze = "four-path"
@@ -54,7 +54,7 @@ def test_sweep_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
     # once some runs are in, then run the same command again.
     path = write(tmp_path, seeds=10, cells=100000)
     db = tmp_path / "s.db"
-    command = [sys.executable, "-m", "cellsynth.compiler", "sweep", str(path), "--workers", "2"]
+    command = [sys.executable, "-m", "cellsynth", "sweep", str(path), "--workers", "2"]
     proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 120

@@ -1,0 +1,63 @@
+"""``cellsynth budget`` and ``cellsynth compile``: the bit budget and the cell's logic."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from cellsynth.compiler import (ENCODING_NAMES, CellsynthError, budget_json, budget_report,
+                                compile_maze, load_maze)
+from cellsynth.hdl import compile_cell, compile_report, write_artifacts
+
+from ._options import add_report_options
+
+__all__ = ["add_budget", "add_compile"]
+
+
+def add_budget(sub: Any) -> None:
+    budget = sub.add_parser("budget", help="the bit budget of a maze and everything behind it")
+    budget.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
+    budget.add_argument("--max-steps", type=int, default=200_000,
+                        help="branch decisions to spend enumerating inside cycles "
+                             "(default: 200000)")
+    add_report_options(budget)
+    budget.set_defaults(handler=run_budget)
+
+
+def add_compile(sub: Any) -> None:
+    compile_ = sub.add_parser("compile", help="generate the cell, synthesize it to gates and "
+                              "prove the two equivalent")
+    compile_.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
+    compile_.add_argument("-o", "--output", metavar="DIR", type=Path, required=True,
+                          help="folder for cell.il, cell.v, netlist.json, report.json, "
+                               "report.md, yosys.log")
+    compile_.add_argument("--encodings", default=",".join(ENCODING_NAMES),
+                          help="encodings synthesized side by side (default: all three)")
+    compile_.add_argument("--no-prove", action="store_true",
+                          help="skip the equivalence proof (equivalence: 'not checked')")
+    add_report_options(compile_)
+    compile_.set_defaults(handler=run_compile)
+
+
+def run_budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth budget``."""
+    compiled = compile_maze(load_maze(args.maze), max_steps=args.max_steps)
+    return budget_report(compiled, args.format), budget_json(compiled)
+
+
+def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth compile``."""
+    encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
+    for encoding in encodings:
+        if encoding not in ENCODING_NAMES:
+            raise CellsynthError(f"Unknown encoding {encoding!r}; expected some of "
+                                 f"{', '.join(ENCODING_NAMES)}")
+    compiled = compile_maze(load_maze(args.maze))
+    synthesis, report = compile_cell(compiled, encodings=encodings, prove=not args.no_prove)
+    write_artifacts(compiled, synthesis, report, args.output)
+    text = compile_report(compiled, report, args.format)
+    if args.format == "text":
+        text += (f"\n\nWrote cell.il, cell.v, netlist.json, report.json, report.md, yosys.log "
+                 f"to {args.output}")
+    return text, report

@@ -1,0 +1,74 @@
+"""The ``cellsynth`` command line (the top layer: it only parses, calls and prints).
+
+Every subcommand that reports takes ``--format text|markdown|json`` and
+``--json FILE`` (the JSON form written to a file besides what is printed).
+Bad input of any kind ends in one line on standard error and exit status 2;
+an internal failure (a bug) exits 1 with its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from typing import Any, Sequence
+
+from cellsynth.compiler import CellsynthError
+
+from . import __version__
+from ._hardware import add_budget, add_compile
+from ._options import Handler, Parser
+from ._simulation import add_chain, add_compare, add_faults, add_simulate
+from ._studies import add_bench, add_paper, add_sweep
+
+__all__ = ["main", "build_parser"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = Parser(prog="cellsynth", description="Hardware-design toolchain for "
+                    "synthetic cells that learn a cyclic maze.")
+    parser.add_argument("--version", action="version", version=f"cellsynth {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    sub.required = True
+    for add in (add_budget, add_compile, add_simulate, add_compare, add_chain, add_faults,
+                add_bench, add_sweep, add_paper):
+        add(sub)
+    return parser
+
+
+def _emit(args: argparse.Namespace, text: str, data: dict[str, Any]) -> None:
+    if args.json is not None:
+        try:
+            args.json.write_text(json.dumps(data, indent=2) + "\n")
+        except OSError as error:
+            raise CellsynthError(f"Cannot write {str(args.json)!r}: {error.strerror}") from None
+    print(text)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        handler: Handler = args.handler
+        text, data = handler(args)
+        _emit(args, text, data)
+        return 0
+    except CellsynthError as error:
+        print(f"cellsynth: error: {_one_line(str(error))}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("cellsynth: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception:  # a bug: say so, with the traceback for the report
+        traceback.print_exc()
+        print("cellsynth: internal error (a bug; please report it with the traceback above)",
+              file=sys.stderr)
+        return 1
+
+
+def _one_line(message: str) -> str:
+    return " ".join(message.split())

@@ -1,0 +1,111 @@
+"""Option plumbing every subcommand shares: report formats, SPEC §5's parameters,
+scenarios built from options, number lists, and a progress bar for terminals."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+from tqdm import tqdm
+
+from cellsynth.compiler import FORMATS, CellsynthError, compile_maze, load_maze
+from cellsynth.sim import Params, Scenario, ScenarioError, load_scenario, resolve_nodes
+
+__all__ = ["Handler", "add_report_options", "add_sim_params", "scenario_from_args",
+           "numbers", "positive", "ProgressBar", "UsageError", "Parser"]
+
+#: A subcommand: parsed options in, (what to print, the JSON report) out.
+Handler = Callable[[argparse.Namespace], tuple[str, dict[str, Any]]]
+
+_FLAGS = ("cells", "loops", "seed", "rho", "p_fp", "p_fn", "p_lost", "p_decay", "p_flip",
+          "scheduler", "init_success")
+
+
+class UsageError(CellsynthError):
+    """A command line argparse rejected."""
+
+
+class Parser(argparse.ArgumentParser):
+    # argparse prints usage plus a message and exits; SPEC §8 wants one line and exit 2.
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+def add_report_options(parser: argparse.ArgumentParser) -> None:
+    """``--format`` and ``--json``, which every reporting subcommand takes."""
+    parser.add_argument("--format", choices=FORMATS, default="text",
+                        help="report format on standard output (default: text)")
+    parser.add_argument("--json", metavar="FILE", type=Path,
+                        help="also write the JSON report to FILE")
+
+
+def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) -> None:
+    """SPEC §5's parameters as options; unset ones keep the scenario's value."""
+    for flag, kind, what in (("--cells", int, "M"), ("--loops", int, "loops"),
+                             ("--seed", int, "seed"), ("--rho", float, "rho"),
+                             ("--p-fp", float, "false-positive probability"),
+                             ("--p-fn", float, "false-negative probability"),
+                             ("--p-lost", float, "global per-loop loss probability"),
+                             ("--p-decay", float, "success-bit decay probability"),
+                             ("--p-flip", float, "bit-flip probability")):
+        if flag not in skip:
+            parser.add_argument(flag, type=kind, default=None,
+                                help=f"{what} (default: the scenario's, else docs/ensemble.md)")
+    parser.add_argument("--scheduler", choices=("matching", "sequential"), default=None)
+    parser.add_argument("--init-success", choices=("random", "zero"), default=None)
+    parser.add_argument("--targets", default=None, help="target nodes, comma-separated")
+
+
+def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> Scenario:
+    """The scenario a maze or scenario file names, with the options' parameters applied."""
+    if str(args.source).endswith(".toml"):
+        scenario = load_scenario(args.source)
+    else:
+        scenario = Scenario(compile_maze(load_maze(args.source)), base or Params())
+    changes: dict[str, Any] = {flag: getattr(args, flag) for flag in _FLAGS
+                               if getattr(args, flag, None) is not None}
+    if args.targets is not None:
+        names = [t.strip() for t in args.targets.split(",") if t.strip()]
+        changes["schedule"] = ((1, resolve_nodes(scenario.compiled, names, "Target")),)
+    backend = getattr(args, "backend", None) or scenario.backend
+    return Scenario(scenario.compiled, scenario.params.with_(**changes), backend,
+                    scenario.description)
+
+
+def numbers(text: str, what: str) -> list[float]:
+    """A comma-separated list of numbers, or a one-line error naming the option."""
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ScenarioError(f"{what} must be numbers separated by commas, not {text!r}") from None
+    if not values:
+        raise ScenarioError(f"{what} is empty")
+    return values
+
+
+def positive(value: int, what: str) -> int:
+    """``value`` when it is at least 1, else a one-line error naming the option."""
+    if value < 1:
+        raise ScenarioError(f"{what} must be positive, not {value!r}")
+    return value
+
+
+class ProgressBar:
+    """A tqdm bar on standard error when it is a terminal; silent otherwise."""
+
+    def __init__(self, total: int, label: str) -> None:
+        self.bar: Any = None
+        if sys.stderr.isatty():
+            self.bar = tqdm(total=total, desc=label, leave=False)
+
+    def __call__(self, done: int, total: int | None = None) -> None:
+        if self.bar is not None:
+            if total is not None:
+                self.bar.total = total
+            self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

@@ -1,0 +1,163 @@
+"""The simulation subcommands: ``simulate``, ``compare``, ``chain`` and ``faults``.
+
+Each takes a maze or a scenario file, with SPEC §5's parameters on the
+command line overriding the scenario's; long runs show a progress bar when
+standard error is a terminal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from cellsynth.compiler import CellsynthError
+from cellsynth.hdl import synthesized_netlist
+from cellsynth.sim import (Params, Scenario, ScenarioError, Simulator, compare,
+                           comparison_report, defect_report, defect_sweep, run_chain,
+                           save_comparison_plot, simulate_report, simulator)
+
+from ._options import (ProgressBar, add_report_options, add_sim_params, numbers, positive,
+                       scenario_from_args)
+
+__all__ = ["add_simulate", "add_compare", "add_chain", "add_faults"]
+
+
+def add_simulate(sub: Any) -> None:
+    sim = sub.add_parser("simulate", help="simulate an ensemble of cells")
+    sim.add_argument("source", metavar="MAZE-or-SCENARIO",
+                     help="maze file, bundled maze name, or scenario .toml file")
+    sim.add_argument("--backend", default=None, help="model, gate, rtl or count "
+                     "(default: model)")
+    sim.add_argument("--netlist", type=Path, default=None,
+                     help="gate or count backend: the netlist.json to run (default: "
+                          "synthesize)")
+    sim.add_argument("--vcd", type=Path, default=None, help="write a VCD waveform (gate, rtl)")
+    sim.add_argument("--trace-cells", default="0", help="cells traced in the VCD, e.g. 0,17")
+    add_sim_params(sim)
+    add_report_options(sim)
+    sim.set_defaults(handler=run_simulate)
+
+
+def add_compare(sub: Any) -> None:
+    comp = sub.add_parser("compare", help="an ensemble against the particle filter and the "
+                          "Bayes limit for several rho")
+    comp.add_argument("source", metavar="MAZE-or-SCENARIO")
+    comp.add_argument("--backend", default="gate", help="cell backend (default: gate)")
+    comp.add_argument("--rho", dest="rhos", default="0.1,1,10", help="rho values, "
+                      "comma-separated (default: 0.1,1,10)")
+    comp.add_argument("--seeds", type=int, default=5)
+    comp.add_argument("--plot", type=Path, default=None, help="write the rho figure here")
+    add_sim_params(comp, skip=("--rho",))
+    add_report_options(comp)
+    comp.set_defaults(handler=run_compare)
+
+
+def add_chain(sub: Any) -> None:
+    chain = sub.add_parser("chain", help="the whole chain: compile, prove, gate-level "
+                           "ensemble, particle-filter check, report")
+    chain.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
+    chain.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
+    chain.add_argument("--seeds", type=int, default=5)
+    add_sim_params(chain)
+    add_report_options(chain)
+    chain.set_defaults(handler=run_chain_command)
+
+
+def add_faults(sub: Any) -> None:
+    faults = sub.add_parser("faults", help="how convergence degrades with defective cells")
+    faults.add_argument("source", metavar="MAZE-or-SCENARIO")
+    faults.add_argument("--fractions", default="0,0.05,0.1,0.2,0.3,0.5,0.7,0.9",
+                        help="defective fractions, comma-separated")
+    faults.add_argument("--seeds", type=int, default=3)
+    faults.add_argument("--net", default=None, help="the net to hold, e.g. 'success[1]' or "
+                        "'direction[0]' (default: a random net per defective cell)")
+    faults.add_argument("--value", type=int, choices=(0, 1), default=None,
+                        help="stuck-at value (default: random per defective cell)")
+    add_sim_params(faults)
+    add_report_options(faults)
+    faults.set_defaults(handler=run_faults)
+
+
+def _simulator(scenario: Scenario, args: argparse.Namespace) -> Simulator:
+    """The scenario's simulator, bound to a netlist file and a VCD trace where asked."""
+    trace = None
+    if args.vcd is not None:
+        try:
+            cells = [int(c) for c in str(args.trace_cells).split(",") if c.strip()]
+        except ValueError:
+            raise ScenarioError(f"--trace-cells must be cell numbers separated by commas, "
+                                f"not {args.trace_cells!r}") from None
+        bad = [c for c in cells if not 0 <= c < scenario.params.cells]
+        if bad:
+            raise ScenarioError(f"Traced cell {bad[0]!r} is not among the "
+                                f"{scenario.params.cells} cells")
+        trace = (args.vcd, cells)
+    return simulator(scenario.backend, netlist=args.netlist, trace=trace)
+
+
+def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth simulate``."""
+    scenario = scenario_from_args(args)
+    run = _simulator(scenario, args)
+    bar = ProgressBar(scenario.params.loops, f"{scenario.backend} x{scenario.params.cells}")
+    try:
+        history = run(scenario.compiled, scenario.params, progress=bar)
+    finally:
+        bar.close()
+    return simulate_report(history, args.format), history.as_json()
+
+
+def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth compare``."""
+    rhos = numbers(args.rhos, "--rho")
+    scenario = scenario_from_args(args, Params(loops=15))
+    for rho in rhos:
+        scenario.params.with_(rho=rho)        # validates each value before any work
+    simulator(scenario.backend)               # an unknown name fails before any work
+    result = compare(scenario.compiled, scenario.params, scenario.backend, rhos,
+                     positive(args.seeds, "--seeds"))
+    if args.plot is not None:
+        save_comparison_plot(result, args.plot)
+    return comparison_report(result, args.format), result.as_json()
+
+
+def run_chain_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth chain``: the whole chain into ``args.output``."""
+    scenario = scenario_from_args(args, Params(loops=15))
+    bar = ProgressBar(4, "chain")
+    try:
+        reports, data = run_chain(scenario.compiled, args.output, params=scenario.params,
+                                  seeds=positive(args.seeds, "--seeds"), progress=bar)
+    finally:
+        bar.close()
+    if args.format == "json":
+        return json.dumps(data, indent=2), data
+    return f"{reports[args.format]}\nWritten to {args.output}", data
+
+
+def run_faults(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth faults``: the defect sweep at gate level."""
+    fractions = numbers(args.fractions, "--fractions")
+    if any(not 0 <= f <= 1 for f in fractions):
+        raise ScenarioError(f"--fractions must lie in [0, 1], not {args.fractions!r}")
+    scenario = scenario_from_args(args, Params(loops=20))
+    seeds = positive(args.seeds, "--seeds")
+    netlist = synthesized_netlist(scenario.compiled)
+    net, fault = None, "one random stuck-at fault each"
+    if args.net is not None:
+        name, _, bit = args.net.rstrip("]").partition("[")
+        try:
+            net = netlist.net(name, int(bit or 0))
+        except (ValueError, CellsynthError) as error:
+            raise ScenarioError(f"--net {args.net!r}: {error}") from None
+        fault = f"{args.net} stuck at {args.value if args.value is not None else 'random'}"
+    rows = defect_sweep(scenario.compiled, scenario.params, netlist, fractions, seeds, net,
+                        args.value)
+    data = {"maze": scenario.compiled.maze.name, "params": scenario.params.as_dict(),
+            "fault": fault, "rows": [asdict(r) for r in rows]}
+    if args.format == "json":
+        return json.dumps(data, indent=2), data
+    return defect_report(scenario.compiled, rows, seeds, fault, args.format), data

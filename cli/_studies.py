@@ -1,0 +1,105 @@
+"""The study subcommands: ``bench``, ``sweep`` and ``paper``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.sim import (EXPERIMENTS, ScenarioError, bench_report, claims_report, load_sweep,
+                           run_bench, run_paper, run_sweep, sweep_report)
+
+from ._options import ProgressBar, add_report_options, numbers, positive
+
+__all__ = ["add_bench", "add_sweep", "add_paper"]
+
+
+def add_bench(sub: Any) -> None:
+    bench = sub.add_parser("bench", help="cell-cycles per second: gate backend against "
+                           "Amaranth's simulator, Verilator and the model")
+    bench.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
+    bench.add_argument("--sizes", default="10000,1000000", help="ensemble sizes M")
+    bench.add_argument("--cycles", type=int, default=8)
+    bench.add_argument("--amaranth-cells", type=int, default=10_000,
+                       help="most Amaranth instances simulated (default 10000)")
+    bench.add_argument("--amaranth-cycles", type=int, default=2,
+                       help="cycles Amaranth runs (default 2: it is slow)")
+    bench.add_argument("--ppsim-n", type=int, default=10**9,
+                       help="population for count backend against ppsim (0: skip)")
+    add_report_options(bench)
+    bench.set_defaults(handler=run_bench_command)
+
+
+def add_sweep(sub: Any) -> None:
+    sweep = sub.add_parser("sweep", help="a grid of parameters x seeds into SQLite, resumable")
+    sweep.add_argument("sweep", metavar="SWEEP.toml", nargs="?", default=None)
+    sweep.add_argument("--db", type=Path, default=None,
+                       help="results database (default: SWEEP.db beside the sweep file)")
+    sweep.add_argument("--dask", metavar="ADDRESS", default=None,
+                       help="run on a Dask cluster at ADDRESS ('local': a 2-worker LocalCluster)")
+    sweep.add_argument("--workers", type=int, default=None, help="local pool size")
+    sweep.add_argument("--report", metavar="DB", type=Path, default=None,
+                       help="summarize a sweep database instead of running")
+    sweep.add_argument("--plot", type=Path, default=None, help="with --report: a figure")
+    add_report_options(sweep)
+    sweep.set_defaults(handler=run_sweep_command)
+
+
+def add_paper(sub: Any) -> None:
+    paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
+    paper.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
+    paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")
+    add_report_options(paper)
+    paper.set_defaults(handler=run_paper_command)
+
+
+def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth bench``."""
+    sizes = tuple(int(v) for v in numbers(args.sizes, "--sizes"))
+    if any(v < 2 for v in sizes):
+        raise ScenarioError(f"--sizes must be at least 2 cells each, not {args.sizes!r}")
+    data = run_bench(compile_maze(load_maze(args.source)), sizes,
+                     positive(args.cycles, "--cycles"),
+                     positive(args.amaranth_cells, "--amaranth-cells"),
+                     positive(args.amaranth_cycles, "--amaranth-cycles"), max(args.ppsim_n, 0))
+    return bench_report(data, args.format), data
+
+
+def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth sweep``: run a sweep file, or ``--report`` a database."""
+    if args.report is not None:
+        return sweep_report(args.report, args.plot, args.format)
+    if args.sweep is None:
+        raise ScenarioError("Give a sweep file, or --report DB")
+    sweep = load_sweep(args.sweep)
+    db = args.db if args.db is not None else Path(args.sweep).with_suffix(".db")
+    bar = ProgressBar(0, "sweep")
+    try:
+        counts = run_sweep(sweep, db, dask=args.dask, workers=args.workers, progress=bar)
+    finally:
+        bar.close()
+    data = {"db": str(db), **counts}
+    text = (f"Sweep {args.sweep}: {counts['ran']} runs done now, {counts['already']} found "
+            f"done before, {counts['total']} in all; results in {db}")
+    if args.format == "json":
+        text = json.dumps(data, indent=2)
+    elif args.format == "markdown":
+        text = f"# {text}"
+    return text, data
+
+
+def run_paper_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth paper``: the six experiments into ``args.output``."""
+    seeds = positive(args.seeds, "--seeds")
+    bar = ProgressBar(len(EXPERIMENTS), "paper")
+    try:
+        claims = run_paper(args.output, seeds, progress=bar)
+    finally:
+        bar.close()
+    data = {"seeds": seeds, "claims": [c.as_json() for c in claims]}
+    text = claims_report(claims, seeds, args.format)
+    if args.format != "json":
+        text += f"\nFigures and claims written to {args.output}"
+    return text, data

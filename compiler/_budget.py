@@ -1,0 +1,141 @@
+"""The bit-budget report (``cellsynth budget``) as text, Markdown or JSON.
+
+The JSON form is SPEC §8's and stable; extra keys (``policies``,
+``counting``, ``encodings``, ``walks``) only add to it. Numbers that do not fit
+a glance (more than 12 digits) are shortened in text and Markdown and kept
+exact in JSON.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from ._compile import CompiledMaze, Walk
+from ._encoding_bits import compare_encodings, packing_note
+from ._text import check_format, format_table
+
+__all__ = ["budget_json", "budget_report"]
+
+#: Trapped walks shown in text and Markdown reports before "… and N more".
+_SHOWN_TRAPPED = 10
+
+
+def budget_json(compiled: CompiledMaze) -> dict[str, Any]:
+    """The budget as a JSON-ready dict (SPEC §8's keys first).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> report = budget_json(compile_maze(load_maze("four-path")))
+    >>> report["B"], report["intersections"][0]["branches"], report["loops"]
+    (3, 4, 4)
+    """
+    counts = compiled.counts
+    return {
+        "maze": compiled.maze.name,
+        "intersections": [
+            {"node": i.node, "branches": i.P, "bits": i.bits, "offset": i.offset,
+             "number": i.number, "unused_codes": i.unused_codes}
+            for i in compiled.intersections],
+        "policy_bits": compiled.policy_bits,
+        "success_bits": compiled.success_bits,
+        "B": compiled.B,
+        "loops": counts.loops,
+        "trapped_policies": counts.trapped_policies,
+        "policies": counts.total_policies,
+        "counting": {"method": counts.method, "complete": counts.complete,
+                     "steps": counts.steps},
+        "encodings": [{"name": e.name, "policy_bits": e.policy_bits, "B": e.B}
+                      for e in compare_encodings(compiled)],
+        "walks": {"complete": compiled.listing_complete,
+                  "loops": [_walk_json(compiled, w) for w in compiled.loops],
+                  "trapped": [_walk_json(compiled, w) for w in compiled.trapped]},
+    }
+
+
+def _walk_json(compiled: CompiledMaze, walk: Walk) -> dict[str, Any]:
+    return {"pattern": compiled.pattern(walk), "policies": compiled.policies_taking(walk),
+            "nodes": list(walk.nodes), "regions": list(walk.regions)}
+
+
+def budget_report(compiled: CompiledMaze, format: str = "text") -> str:
+    """The budget for people (``text``, ``markdown``) or machines (``json``).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> print(budget_report(compile_maze(load_maze("two-path"))))  # doctest: +ELLIPSIS
+    Maze 'two-path': 3 nodes, 4 edges, start 'hub', targets 'L'
+    <BLANKLINE>
+    #  node   branches  bits  offset  unused codes
+    1  'hub'         2     1       0             0
+    <BLANKLINE>
+    policy bits   1  (Σ ⌈log₂ P_i⌉)
+    success bits  1  (I, one per intersection)
+    B             2  (the paper's Eq. 1)
+    ...
+    """
+    if check_format(format) == "json":
+        return json.dumps(budget_json(compiled), indent=2)
+    md = format == "markdown"
+    parts = [_heading(compiled, md), _intersection_table(compiled, md),
+             _totals(compiled, md), _encoding_table(compiled, md)]
+    trapped = _trapped_list(compiled, md)
+    if trapped:
+        parts.append(trapped)
+    return "\n\n".join(parts)
+
+
+def _big(n: int) -> str:
+    return str(n) if n < 10**12 else f"≈ {float(n):.3e}"
+
+
+def _heading(compiled: CompiledMaze, md: bool) -> str:
+    maze = compiled.maze
+    targets = ", ".join(repr(t) for t in maze.targets) or "none"
+    line = (f"{len(maze.nodes)} nodes, {maze.edge_count} edges, start {maze.start!r}, "
+            f"targets {targets}")
+    return f"# Bit budget of maze {maze.name!r}\n\n{line}" if md else f"Maze {maze.name!r}: {line}"
+
+
+def _intersection_table(compiled: CompiledMaze, md: bool) -> str:
+    rows = [[str(i.number), repr(i.node), str(i.P), str(i.bits), str(i.offset),
+             str(i.unused_codes)] for i in compiled.intersections]
+    return format_table(["#", "node", "branches", "bits", "offset", "unused codes"], rows, md,
+                  "llrrrr")
+
+
+def _totals(compiled: CompiledMaze, md: bool) -> str:
+    c = compiled.counts
+    how = f"exact: {c.method}" if c.complete else (
+        f"LOWER BOUND: enumeration stopped after {c.steps} steps ({c.method})")
+    rows = [["policy bits", str(compiled.policy_bits), "Σ ⌈log₂ P_i⌉"],
+            ["success bits", str(compiled.success_bits), "I, one per intersection"],
+            ["B", str(compiled.B), "the paper's Eq. 1"],
+            ["loops", _big(c.loops), how],
+            ["trapped", _big(c.trapped_policies),
+             f"of {_big(c.total_policies)} policies"]]
+    if md:
+        return format_table(["quantity", "value", "note"], rows, md, "lrl")
+    width = max(len(r[0]) for r in rows)
+    vwidth = max(len(r[1]) for r in rows)
+    return "\n".join(f"{r[0].ljust(width)}  {r[1].ljust(vwidth)}  ({r[2]})" for r in rows)
+
+
+def _encoding_table(compiled: CompiledMaze, md: bool) -> str:
+    names = {"fields": "fields (paper)", "packed": "packed", "one-hot": "one-hot"}
+    rows = [[names[e.name], str(e.policy_bits), str(e.success_bits), str(e.B)]
+            for e in compare_encodings(compiled)]
+    table = format_table(["encoding", "policy bits", "success bits", "B"], rows, md, "lrrr")
+    return f"{table}\n\n{packing_note(compiled)}"
+
+
+def _trapped_list(compiled: CompiledMaze, md: bool) -> str:
+    if not compiled.trapped:
+        return ""
+    shown = compiled.trapped[:_SHOWN_TRAPPED]
+    rows = [[compiled.pattern(w), _big(compiled.policies_taking(w)),
+             " -> ".join(repr(n) for n in (compiled.maze.start,) + w.nodes)] for w in shown]
+    table = format_table(["trapped pattern", "policies", "walk"], rows, md, "lrl")
+    more = len(compiled.trapped) - len(shown)
+    rest = "" if compiled.listing_complete and more == 0 else (
+        f"\n\n… and more trapped walks ({_big(compiled.counts.trapped_policies)} "
+        f"trapped policies in all)")
+    return table + rest

@@ -1,0 +1,58 @@
+"""Text for people: the one table formatter every report uses, and the report formats.
+
+Every reporting command of cellsynth prints ``text`` (aligned columns),
+``markdown`` (GitHub tables) or ``json``; :func:`check_format` refuses any
+other name with one line, so a typo never falls back silently to text.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from ._errors import CellsynthError
+
+__all__ = ["FORMATS", "check_format", "format_table"]
+
+#: The report formats every reporting command takes.
+FORMATS = ("text", "markdown", "json")
+
+
+def check_format(format: str) -> str:
+    """``format`` itself when it is one of :data:`FORMATS`; raises otherwise.
+
+    >>> check_format("markdown")
+    'markdown'
+    >>> check_format("html")
+    Traceback (most recent call last):
+    ...
+    cellsynth.compiler._errors.CellsynthError: Unknown format 'html'; expected one of text, markdown, json
+    """
+    if format not in FORMATS:
+        raise CellsynthError(f"Unknown format {format!r}; expected one of "
+                             f"{', '.join(FORMATS)}")
+    return format
+
+
+def format_table(headers: Sequence[str], rows: Sequence[Sequence[str]], markdown: bool,
+                 align: str | None = None) -> str:
+    """A table of strings, aligned text or Markdown, shared by every report.
+
+    ``align`` has one letter per column, ``l`` or ``r`` (default: all right).
+
+    >>> print(format_table(["a", "bb"], [["1", "22"], ["333", "4"]], False, "lr"))
+    a    bb
+    1    22
+    333   4
+    """
+    lines = [list(headers)] + [list(r) for r in rows]
+    align = align or "r" * len(headers)
+    if markdown:
+        rule = ["---" if a == "l" else "--:" for a in align]
+        return "\n".join("| " + " | ".join(line) + " |" for line in lines[:1] + [rule] + lines[1:])
+    widths = [max(len(line[c]) for line in lines) for c in range(len(headers))]
+
+    def fmt(row: list[str]) -> str:
+        cells = [cell.ljust(w) if a == "l" else cell.rjust(w)
+                 for cell, w, a in zip(row, widths, align)]
+        return "  ".join(cells).rstrip()
+    return "\n".join(fmt(line) for line in lines)

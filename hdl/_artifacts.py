@@ -1,0 +1,138 @@
+"""``cellsynth compile``: the cell generated, synthesized, proved and written out.
+
+:func:`build_cell` runs the whole chain for one encoding: the Amaranth cell
+from :mod:`cellsynth.hdl`, RTLIL, Yosys synthesis to gates, the equivalence
+proof. :func:`write_artifacts` writes SPEC §8's files (``cell.il``,
+``cell.v``, ``netlist.json``, ``report.json``), ``report.md`` for people and
+``yosys.log``, the log of the synthesis and of the proof.
+Every file depends only on the maze and the tool versions: compiling twice
+gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+from typing import Any, Sequence
+
+from cellsynth.compiler import (CellsynthError, CompiledMaze, budget_json, budget_report,
+                                check_format, encoding_of, format_table)
+
+from ._cell import policy_layout
+from ._cell_encodings import make_cell
+from ._emit import generate_rtlil
+from ._netlist import Netlist
+from ._synth import Synthesis, synthesize
+
+__all__ = ["build_cell", "synthesized_netlist", "compile_cell", "write_artifacts", "compile_report", "PACKED_LIMIT"]
+
+#: The packed encoding divides by constants up to Π P_i; past this many policy bits
+#: that logic is too large to be worth synthesizing, and the comparison skips it.
+PACKED_LIMIT = 24
+
+
+def build_cell(compiled: CompiledMaze, encoding: str = "fields", *,
+               prove: bool = True) -> Synthesis:
+    """Generate, synthesize and (with ``prove``) prove the cell in one encoding."""
+    return synthesize(generate_rtlil(make_cell(compiled, encoding)), prove=prove)
+
+
+@functools.lru_cache(maxsize=16)
+def synthesized_netlist(compiled: CompiledMaze) -> Netlist:
+    """The proved gate netlist of ``compiled``'s cell, synthesized once per maze and process.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> synthesized_netlist(compile_maze(load_maze("two-path"))).statistics()["flip_flops"]
+    2
+    """
+    return build_cell(compiled).netlist
+
+
+def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields", "packed",
+                 "one-hot"), prove: bool = True) -> tuple[Synthesis, dict[str, Any]]:
+    """The paper's cell synthesized, plus a report comparing the other ``encodings``."""
+    main = build_cell(compiled, "fields", prove=prove)
+    compared = []
+    for encoding in encodings:
+        if encoding == "fields":
+            synthesis = main
+        elif encoding == "packed" and _packed_bits(compiled) > PACKED_LIMIT:
+            compared.append({"encoding": encoding, "skipped": f"the packed word would be "
+                             f"{_packed_bits(compiled)} bits, over {PACKED_LIMIT}"})
+            continue
+        else:
+            synthesis = build_cell(compiled, encoding, prove=prove)
+        compared.append({"encoding": encoding, **synthesis.netlist.statistics(),
+                         "equivalence": synthesis.equivalence})
+    report = {"maze": compiled.maze.name, "B": compiled.B, "encoding": "fields",
+              **main.report(), "encodings": compared, "budget": budget_json(compiled)}
+    return main, report
+
+
+def _packed_bits(compiled: CompiledMaze) -> int:
+    return encoding_of(compiled, "packed").policy_bits
+
+
+def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[str, Any],
+                    out: Path) -> list[Path]:
+    """Write the compile artifacts into folder ``out`` (created if needed)."""
+    files = {"cell.il": synthesis.rtlil, "cell.v": synthesis.verilog,
+             "netlist.json": synthesis.netlist_json,
+             "report.json": json.dumps(report, indent=2) + "\n",
+             "report.md": compile_report(compiled, report, "markdown") + "\n",
+             "yosys.log": _stable_log(synthesis.log)}
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for name, text in files.items():
+            (out / name).write_text(text)
+    except OSError as error:
+        raise CellsynthError(f"Cannot write into {str(out)!r}: {error.strerror}") from None
+    return [out / name for name in files]
+
+
+def _stable_log(log: str) -> str:
+    # Yosys ends each log with CPU times and a hash over them; dropping those lines keeps
+    # the compile output byte-identical from run to run.
+    return "".join(line for line in log.splitlines(keepends=True)
+                   if not line.startswith(("End of script.", "CPU:", "Time spent")))
+
+
+def _encoding_rows(report: dict[str, Any]) -> list[tuple[str, ...]]:
+    rows = []
+    for row in report["encodings"]:
+        if "skipped" in row:
+            rows.append((row["encoding"], "-", "-", "-", "-", f"skipped: {row['skipped']}"))
+        else:
+            rows.append((row["encoding"], str(row["flip_flops"]), str(row["gate_count"]),
+                         str(row["logic_depth"]), str(row["transistors"]), row["equivalence"]))
+    return rows
+
+
+_ENCODING_HEADERS = ("encoding", "flip-flops", "gates", "depth", "transistors", "equivalence")
+
+
+def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str = "text") -> str:
+    """The ``cellsynth compile`` report: a summary (``text``), ``report.md`` (``markdown``:
+    the bit budget, the register layout and the gate statistics) or ``json``."""
+    if check_format(format) == "json":
+        return json.dumps(report, indent=2)
+    encodings = format_table(_ENCODING_HEADERS, _encoding_rows(report), format == "markdown",
+                             "lrrrrl")
+    if format == "text":
+        return (f"Cell for maze {report['maze']!r}: B = {report['B']}, "
+                f"{report['flip_flops']} flip-flops, {report['gate_count']} gates, "
+                f"equivalence {report['equivalence']}\n\n{encodings}")
+    gates = ", ".join(f"{kind} {n}" for kind, n in report["gates"].items())
+    cell = format_table(("quantity", "value"), [
+        ("flip-flops", str(report["flip_flops"])), ("gates", str(report["gate_count"])),
+        ("logic depth", str(report["logic_depth"])),
+        ("transistors (static CMOS estimate)", str(report["transistors"])),
+        ("equivalence RTL = gates", report["equivalence"])], True, "lr")
+    return "\n".join([
+        budget_report(compiled, "markdown"), "", "## Register layout", "", "```",
+        policy_layout(compiled), "```", "", "## The synthesized cell (paper's encoding)", "",
+        cell, "", f"Gates by type: {gates}.", "", "## Encodings in hardware", "", encodings,
+        "", f"Synthesized with Yosys {report['yosys']} onto 2-input gates, NOT, MUX and "
+        "plain D flip-flops; transistor costs: NOT 2, NAND/NOR 4, AND/OR/ANDNOT/ORNOT 6, "
+        "XOR/XNOR/MUX 12, DFF 24."])

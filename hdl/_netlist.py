@@ -1,0 +1,223 @@
+"""The gate netlist: an immutable IR read from Yosys JSON, checked on construction.
+
+A :class:`Netlist` has nets numbered 0..n−1 (0 and 1 are the constants),
+input and output ports as tuples of nets (least significant bit first),
+:class:`Gate` records in evaluation order (every gate after the gates that
+drive its inputs) and :class:`Flop` records. Registers are named as in the
+RTL (``policy``, ``success``), so simulators can find and write them.
+
+The gate library is small and documented (SPEC §8, issue "The cell as an
+Amaranth circuit"): two-input gates, NOT, a 2:1 MUX and a plain rising-edge D
+flip-flop. :data:`TRANSISTORS` gives each a static-CMOS transistor cost.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+from ._emit import TOP
+from ._errors import SynthesisError
+
+__all__ = ["Gate", "Flop", "Netlist", "parse_netlist", "read_netlist", "GATE_INPUTS", "TRANSISTORS"]
+
+#: Input pins of each gate type, in the order :class:`Gate` stores them.
+#: ``ANDNOT`` is A & ~B, ``ORNOT`` A | ~B, ``MUX`` is S ? B : A (Yosys' conventions).
+GATE_INPUTS: dict[str, tuple[str, ...]] = {
+    "NOT": ("A",), "AND": ("A", "B"), "NAND": ("A", "B"), "OR": ("A", "B"),
+    "NOR": ("A", "B"), "XOR": ("A", "B"), "XNOR": ("A", "B"), "ANDNOT": ("A", "B"),
+    "ORNOT": ("A", "B"), "MUX": ("A", "B", "S"),
+}
+
+#: Static-CMOS transistor counts: NAND2/NOR2 4, NOT 2, AND2/OR2 a NAND/NOR plus an
+#: inverter (6), ANDNOT/ORNOT likewise 6, XOR2/XNOR2 12 and a MUX2 12 (complementary
+#: gates with input inverters), a D flip-flop 24 (master-slave, two latches + clock buffer).
+TRANSISTORS: dict[str, int] = {
+    "NOT": 2, "NAND": 4, "NOR": 4, "AND": 6, "OR": 6, "ANDNOT": 6, "ORNOT": 6,
+    "XOR": 12, "XNOR": 12, "MUX": 12, "DFF": 24,
+}
+
+
+@dataclass(frozen=True)
+class Gate:
+    """A combinational gate: ``kind`` (a key of :data:`GATE_INPUTS`), input nets, output net."""
+
+    kind: str
+    inputs: tuple[int, ...]
+    output: int
+
+
+@dataclass(frozen=True)
+class Flop:
+    """A rising-edge D flip-flop: ``d`` is sampled into ``q`` on every clock edge."""
+
+    d: int
+    q: int
+
+
+@dataclass(frozen=True)
+class Netlist:
+    """A checked, levelized gate netlist (see the module docstring)."""
+
+    nets: int
+    inputs: Mapping[str, tuple[int, ...]]
+    outputs: Mapping[str, tuple[int, ...]]
+    gates: tuple[Gate, ...]
+    flops: tuple[Flop, ...]
+    registers: Mapping[str, tuple[int, ...]]
+    levels: tuple[int, ...]
+    names: Mapping[str, tuple[int, ...]] = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.names is None:
+            object.__setattr__(self, "names", {**self.inputs, **self.outputs, **self.registers})
+        _sanity_check(self)
+
+    def net(self, name: str, bit: int = 0) -> int:
+        """The net of bit ``bit`` of the wire called ``name`` (ports, registers, internals)."""
+        try:
+            return self.names[name][bit]
+        except KeyError:
+            raise SynthesisError(f"The netlist has no wire {name!r}") from None
+        except IndexError:
+            raise SynthesisError(f"Wire {name!r} has {len(self.names[name])} bits; there is "
+                                 f"no bit {bit!r}") from None
+
+    @property
+    def depth(self) -> int:
+        """Logic depth: gates on the longest path between ports and flip-flops."""
+        return max(self.levels, default=0)
+
+    def gate_counts(self) -> dict[str, int]:
+        """Number of gates of each type, sorted by type."""
+        counts: dict[str, int] = {}
+        for gate in self.gates:
+            counts[gate.kind] = counts.get(gate.kind, 0) + 1
+        return dict(sorted(counts.items()))
+
+    def transistors(self) -> int:
+        """Transistor estimate from :data:`TRANSISTORS`."""
+        return (sum(TRANSISTORS[g.kind] for g in self.gates)
+                + TRANSISTORS["DFF"] * len(self.flops))
+
+    def statistics(self) -> dict[str, Any]:
+        """Flip-flops, gates by type, gate count, logic depth and transistors."""
+        return {"flip_flops": len(self.flops), "gates": self.gate_counts(),
+                "gate_count": len(self.gates), "logic_depth": self.depth,
+                "transistors": self.transistors()}
+
+
+def _sanity_check(netlist: Netlist) -> None:
+    """Every net driven exactly once where used, gates in evaluation order, known types."""
+    driven = [False] * netlist.nets
+    driven[0] = driven[1] = True
+    for bits in netlist.inputs.values():
+        for b in bits:
+            _drive(driven, b, "an input port")
+    for flop in netlist.flops:
+        _drive(driven, flop.q, "a flip-flop")
+    for gate in netlist.gates:
+        if gate.kind not in GATE_INPUTS or len(gate.inputs) != len(GATE_INPUTS[gate.kind]):
+            raise SynthesisError(f"Gate {gate!r} is not in the gate library")
+        for b in gate.inputs:
+            if not 0 <= b < netlist.nets or not driven[b]:
+                raise SynthesisError(f"Gate {gate!r} reads net {b}, which nothing before it "
+                                     f"drives (a combinational loop or a dangling net)")
+        _drive(driven, gate.output, "a gate")
+    used = [b for bits in netlist.outputs.values() for b in bits] + [f.d for f in netlist.flops]
+    for b in used:
+        if not driven[b]:
+            raise SynthesisError(f"Net {b} is read by an output or flip-flop but never driven")
+    if len(netlist.levels) != len(netlist.gates):
+        raise SynthesisError("Every gate needs a level")
+
+
+def _drive(driven: list[bool], net: int, what: str) -> None:
+    if driven[net]:
+        raise SynthesisError(f"Net {net} is driven twice (again by {what})")
+    driven[net] = True
+
+
+def read_netlist(path: str | Path, top: str = TOP) -> Netlist:
+    """The netlist in the Yosys JSON file at ``path`` (``cellsynth compile``'s
+    ``netlist.json``); an unreadable file raises :class:`SynthesisError`."""
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise SynthesisError(f"Cannot read netlist {str(path)!r}: "
+                             f"{getattr(error, 'strerror', None) or error}") from None
+    return parse_netlist(text, top)
+
+
+def parse_netlist(text: str, top: str = TOP) -> Netlist:
+    """Read the gate netlist of module ``top`` from Yosys JSON, levelize and check it."""
+    try:
+        module = json.loads(text)["modules"][top]
+    except (ValueError, KeyError, TypeError):
+        raise SynthesisError(f"Not a Yosys JSON netlist with module {top!r}") from None
+    numbering = _Numbering()
+    inputs, outputs = {}, {}
+    for name, port in module["ports"].items():
+        bits = tuple(numbering(b) for b in port["bits"])
+        (inputs if port["direction"] == "input" else outputs)[name] = bits
+    raw_gates, flops = [], []
+    for name, cell in module["cells"].items():
+        kind = cell["type"].strip("$_")
+        conn = cell["connections"]
+        if kind == "DFF_P":
+            flops.append(Flop(numbering(conn["D"][0]), numbering(conn["Q"][0])))
+        elif kind in GATE_INPUTS:
+            raw_gates.append(Gate(kind, tuple(numbering(conn[p][0]) for p in GATE_INPUTS[kind]),
+                                  numbering(conn["Y"][0])))
+        else:
+            raise SynthesisError(f"Cell {name!r} has type {cell['type']!r}, which is not in "
+                                 f"the gate library")
+    names = {name: tuple(numbering(b) for b in net["bits"])
+             for name, net in sorted(module["netnames"].items())}
+    registers = {name: names[name] for name in ("policy", "success") if name in names}
+    gates, levels = _levelize(raw_gates, numbering.count)
+    return Netlist(numbering.count, inputs, outputs, tuple(gates), tuple(flops), registers,
+                   tuple(levels), names)
+
+
+class _Numbering:
+    """Yosys numbers nets from 2 and writes constants as strings; we number densely."""
+
+    def __init__(self) -> None:
+        self.ids: dict[Any, int] = {"0": 0, "1": 1, "x": 0, "z": 0}
+        self.count = 2
+
+    def __call__(self, bit: Any) -> int:
+        if bit not in self.ids:
+            self.ids[bit] = self.count
+            self.count += 1
+        return self.ids[bit]
+
+
+def _levelize(gates: list[Gate], nets: int) -> tuple[list[Gate], list[int]]:
+    """Gates sorted so that each follows its drivers, with each gate's logic level."""
+    driver = {g.output: g for g in gates}
+    level: dict[int, int] = {}   # output net -> level
+    visiting: set[int] = set()
+    order: list[Gate] = []
+    for root in gates:
+        stack = [(root, False)]
+        while stack:
+            gate, expanded = stack.pop()
+            if gate.output in level:
+                continue
+            if expanded:
+                visiting.discard(gate.output)
+                level[gate.output] = 1 + max((level.get(b, 0) for b in gate.inputs), default=0)
+                order.append(gate)
+                continue
+            visiting.add(gate.output)
+            stack.append((gate, True))
+            for b in gate.inputs:
+                if b in driver and b not in level:
+                    if b in visiting:
+                        raise SynthesisError(f"Combinational loop through net {b}")
+                    stack.append((driver[b], False))
+    return order, [level[g.output] for g in order]

@@ -1,0 +1,49 @@
+"""cellsynth.sim.analysis: what ensembles are checked against and what is made of them.
+
+The fourth layer, above the engine: SPEC §6's references (the
+:func:`particle_filter` and its exact :func:`bayes_limit`), metrics
+(:func:`tv_distance`, :func:`on_target`, :func:`convergence_loop`),
+:func:`compare` (an ensemble against both, per ρ), :func:`defect_sweep`
+(manufacturing faults at gate level), the paper's experiments
+(:func:`run_paper`), sweeps into SQLite (:func:`run_sweep`), the bench
+(:func:`run_bench`), the whole chain (:func:`run_chain`) and the figures.
+
+>>> from cellsynth.compiler import compile_maze, load_maze
+>>> from cellsynth.sim.engine import Params
+>>> trace = bayes_limit(compile_maze(load_maze("two-path")), Params(loops=2, p_fp=0.2,
+...                                                                 p_fn=0.2))
+>>> trace.distribution[-1].round(3).tolist()
+[0.941, 0.059]
+"""
+
+from ._bench import bench_report, cache_dir, count_against_ppsim, run_bench, stimulus, stimulus_ports
+from ._chain import chain_report, run_chain
+from ._compare import Comparison, compare, comparison_report, save_comparison_plot
+from ._faults import DefectRow, defect_report, defect_sweep, random_defects
+from ._figures import (edge_usage, plot_density, plot_rho_comparison, plot_state_counts,
+                       save_figure, subplots)
+from ._filter import PolicyTrace, bayes_limit, particle_filter
+from ._metrics import (convergence_loop, field_marginals, mean_ci, median_range, on_target,
+                       target_policies, tv_distance)
+from ._paper import EXPERIMENTS, Claim, claims_report, run_paper
+from ._simulate_report import simulate_report
+from ._sweep import SCHEMA, Sweep, load_sweep, run_one, run_sweep, sweep_report
+
+__all__ = [
+    # references
+    "particle_filter", "bayes_limit", "PolicyTrace",
+    # metrics
+    "tv_distance", "field_marginals", "target_policies", "on_target", "convergence_loop",
+    "mean_ci", "median_range",
+    # comparisons, faults, reports
+    "compare", "Comparison", "comparison_report", "save_comparison_plot",
+    "defect_sweep", "random_defects", "DefectRow", "defect_report", "simulate_report",
+    # studies
+    "run_paper", "Claim", "claims_report", "EXPERIMENTS",
+    "Sweep", "load_sweep", "run_sweep", "run_one", "sweep_report", "SCHEMA",
+    "run_bench", "bench_report", "stimulus", "stimulus_ports", "count_against_ppsim",
+    "cache_dir", "run_chain", "chain_report",
+    # figures
+    "plot_state_counts", "plot_density", "plot_rho_comparison", "edge_usage", "subplots",
+    "save_figure",
+]

@@ -1,0 +1,79 @@
+"""``cellsynth chain``: the whole mission on one maze, from graph to gate-level ensemble.
+
+1. compile the cell: Amaranth → Yosys gates, proved equivalent (``cell/``);
+2. read back the written ``netlist.json`` and run the gate-level ensemble;
+   cross-check it bit for bit against the behavioural model;
+3. compare the gate-level ensemble with the particle filter and the Bayes
+   limit for ρ = 0.1, 1, 10;
+4. write figures and ``report.md`` saying what was measured.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Callable
+
+from cellsynth.compiler import CompiledMaze, budget_report, check_format
+from cellsynth.hdl import compile_cell, write_artifacts
+from cellsynth.sim.engine import Params, gate_backend, simulate
+
+from ._compare import Comparison, compare, comparison_report, save_comparison_plot
+from ._figures import plot_density, plot_state_counts
+
+__all__ = ["run_chain", "chain_report"]
+
+
+def run_chain(compiled: CompiledMaze, out: Path, *, params: Params, seeds: int = 5,
+              progress: Callable[[int], None] | None = None
+              ) -> tuple[dict[str, str], dict[str, Any]]:
+    """Run the chain into folder ``out``; returns the report as text and as Markdown (by
+    format name), and its JSON."""
+    step = progress or (lambda done: None)
+    synthesis, cell_report = compile_cell(compiled)
+    write_artifacts(compiled, synthesis, cell_report, out / "cell")
+    step(1)
+    gate = gate_backend(out / "cell" / "netlist.json")
+    history = simulate(compiled, params, gate)
+    agrees = history.same(simulate(compiled, params))
+    plot_state_counts(history, out / "states.png")
+    plot_density(history, [0, 2, 5, params.loops], out / "density.png")
+    step(2)
+    comparison = compare(compiled, params, gate, (0.1, 1.0, 10.0), seeds)
+    save_comparison_plot(comparison, out / "rho.png")
+    step(3)
+    data = {"maze": compiled.maze.name, "B": compiled.B, "cell": {
+                k: cell_report[k] for k in ("flip_flops", "gate_count", "logic_depth",
+                                            "transistors", "equivalence")},
+            "gate_equals_model": agrees, "comparison": comparison.as_json()}
+    reports = {fmt: chain_report(compiled, cell_report, agrees, comparison, fmt)
+               for fmt in ("text", "markdown")}
+    (out / "report.md").write_text(reports["markdown"])
+    (out / "report.json").write_text(json.dumps(data, indent=2) + "\n")
+    step(4)
+    return reports, data
+
+
+def chain_report(compiled: CompiledMaze, cell: dict[str, Any], agrees: bool,
+                 comparison: Comparison, format: str = "markdown") -> str:
+    """The chain's report (``report.md`` is its Markdown form)."""
+    md = check_format(format) == "markdown"
+    verdict = "identical" if agrees else "DIFFERENT (a bug: please report it)"
+    h1, h2 = ("# ", "## ") if md else ("", "")
+    strong = "**" if md else ""
+    return "\n".join([
+        f"{h1}cellsynth: the {compiled.maze.name} maze, from graph to gate-level ensemble", "",
+        f"{h2}1. The bit budget", "", budget_report(compiled, format).split("\n", 2)[2], "",
+        f"{h2}2. The cell in gates", "",
+        f"{cell['flip_flops']} flip-flops (B = {compiled.B}), {cell['gate_count']} gates, "
+        f"logic depth {cell['logic_depth']}, about {cell['transistors']} transistors. "
+        f"Gate netlist equivalent to the Amaranth RTL: {strong}{cell['equivalence']}{strong}. "
+        f"Files in `cell/`.", "",
+        f"{h2}3. The gate-level ensemble", "",
+        f"Histories of the gate-level ensemble and the behavioural model for the same seed: "
+        f"{strong}{verdict}{strong}. Figures: `states.png` (cells per state), `density.png` "
+        f"(where the cells walk).", "",
+        f"{h2}4. Against the particle filter", "",
+        comparison_report(comparison, format).split("\n", 2)[2], "",
+        "Figure: `rho.png` (policy shares per loop for each ρ beside the filter; dotted lines "
+        "are the Bayes limit).", ""])

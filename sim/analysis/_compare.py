@@ -1,0 +1,143 @@
+"""``cellsynth compare``: an ensemble backend against the particle filter and the Bayes limit.
+
+For each ρ and seed the ensemble runs with M cells; an M-particle filter runs
+with an independent seed; the Bayes limit is exact. Three figures per ρ, each
+the total-variation distance averaged over loops 1..T and then over seeds:
+
+- ``to_filter``: ensemble against the filter, the paper's claim;
+- ``to_bayes``: ensemble against the limit;
+- the ``floor``: two independent filters against each other, the pure
+  sampling error at this M, which is what "nearly identical" is judged by.
+
+The same distances are given per field (its marginal distribution): where a
+field carries no information (the circulatory maze's node 2 with the target
+in the leg) its value drifts at random in every finite ensemble, and that
+neutral drift dominates the distance between whole policy words.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from cellsynth.compiler import CompiledMaze, format_table
+from cellsynth.sim.engine import BackendFactory, History, Params, simulate, simulator
+
+from ._filter import PolicyTrace, bayes_limit, particle_filter
+from ._metrics import field_marginals, mean_ci, tv_distance
+
+__all__ = ["Comparison", "compare", "comparison_report"]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Per ρ: mean TV distances per seed; plus the floor and the filter's own error."""
+
+    compiled: CompiledMaze
+    params: Params
+    backend: str
+    to_filter: dict[float, list[float]]
+    to_bayes: dict[float, list[float]]
+    floor: list[float]
+    filter_to_bayes: list[float]
+    field_to_filter: dict[float, list[list[float]]]
+    field_floor: list[list[float]]
+    first: dict[float, History] = field(repr=False)
+    filter: PolicyTrace = field(repr=False)
+    bayes: PolicyTrace = field(repr=False)
+
+    def as_json(self) -> dict[str, Any]:
+        def summary(values: list[float]) -> dict[str, Any]:
+            mean, low, high = mean_ci(values)
+            return {"mean": mean, "ci95": [low, high], "per_seed": values}
+        return {"maze": self.compiled.maze.name, "backend": self.backend,
+                "params": self.params.as_dict(), "seeds": len(self.floor),
+                "floor": summary(self.floor), "filter_to_bayes": summary(self.filter_to_bayes),
+                "field_floor": [summary(list(v)) for v in zip(*self.field_floor)],
+                "rho": [{"rho": rho, "to_filter": summary(self.to_filter[rho]),
+                         "to_bayes": summary(self.to_bayes[rho]),
+                         "fields_to_filter": [summary(list(v))
+                                              for v in zip(*self.field_to_filter[rho])]}
+                        for rho in self.to_filter]}
+
+
+def _mean_tv(a: np.ndarray, b: np.ndarray) -> float:
+    return round(float(tv_distance(a, b)[1:].mean()), 6)
+
+
+def _field_tv(compiled: CompiledMaze, a: np.ndarray, b: np.ndarray) -> list[float]:
+    return [_mean_tv(x, y) for x, y in zip(field_marginals(compiled, a),
+                                            field_marginals(compiled, b))]
+
+
+def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | str,
+            rhos: Sequence[float], seeds: int) -> Comparison:
+    """Run the comparison (see the module docstring); seeds are params.seed + 0..seeds−1.
+
+    ``backend`` is a backend factory or a name (``count`` included)."""
+    bayes = bayes_limit(compiled, params)
+    filters = [particle_filter(compiled, params.with_(seed=params.seed + 1000 + s))
+               for s in range(seeds)]
+    others = [particle_filter(compiled, params.with_(seed=params.seed + 2000 + s))
+              for s in range(seeds)]
+    floor = [_mean_tv(f.distribution, g.distribution) for f, g in zip(filters, others)]
+    field_floor = [_field_tv(compiled, f.distribution, g.distribution)
+                   for f, g in zip(filters, others)]
+    field_to_filter: dict[float, list[list[float]]] = {}
+    to_filter: dict[float, list[float]] = {}
+    to_bayes: dict[float, list[float]] = {}
+    first: dict[float, History] = {}
+    for rho in rhos:
+        to_filter[rho], to_bayes[rho], field_to_filter[rho] = [], [], []
+        for s in range(seeds):
+            run = params.with_(rho=rho, seed=params.seed + s)
+            history = (simulator(backend)(compiled, run) if isinstance(backend, str)
+                       else simulate(compiled, run, backend))
+            dist = history.policy_distribution()
+            to_filter[rho].append(_mean_tv(dist, filters[s].distribution))
+            to_bayes[rho].append(_mean_tv(dist, bayes.distribution))
+            field_to_filter[rho].append(_field_tv(compiled, dist, filters[s].distribution))
+            first.setdefault(rho, history)
+    name = backend if isinstance(backend, str) else getattr(backend, "name", str(backend))
+    return Comparison(compiled, params, name, to_filter,
+                      to_bayes, floor, [_mean_tv(f.distribution, bayes.distribution)
+                                        for f in filters], field_to_filter, field_floor,
+                      first, filters[0], bayes)
+
+
+def comparison_report(c: Comparison, format: str = "text") -> str:
+    """A table of the distances, with 95 % intervals over seeds."""
+    if format == "json":
+        return json.dumps(c.as_json(), indent=2)
+    fields = [f"field {k + 1} to filter" for k in range(c.compiled.I)]
+    rows = [("rho", "TV to filter", "95% CI", "TV to Bayes", "95% CI", *fields)]
+    for rho in c.to_filter:
+        f, b = mean_ci(c.to_filter[rho]), mean_ci(c.to_bayes[rho])
+        per_field = [f"{np.mean(v):.4f}" for v in zip(*c.field_to_filter[rho])]
+        rows.append((f"{rho:g}", f"{f[0]:.4f}", f"{f[1]:.4f}..{f[2]:.4f}", f"{b[0]:.4f}",
+                     f"{b[1]:.4f}..{b[2]:.4f}", *per_field))
+    rows.append(("floor", f"{np.mean(c.floor):.4f}", "", "", "",
+                 *[f"{np.mean(v):.4f}" for v in zip(*c.field_floor)]))
+    floor, pf = mean_ci(c.floor), mean_ci(c.filter_to_bayes)
+    p = c.params
+    head = (f"{c.backend} ensemble of {p.cells} cells on maze {c.compiled.maze.name!r} against "
+            f"the particle filter ({p.cells} particles) and the Bayes limit; {len(c.floor)} "
+            f"seed{'s' * (len(c.floor) != 1)}, {p.loops} loops, p_fp {p.p_fp}, p_fn {p.p_fn}")
+    tail = (f"Mean TV distance over loops 1..{p.loops}. The floor row is two independent "
+            f"filters against each other (sampling error; 95% CI {floor[1]:.4f}..{floor[2]:.4f}); "
+            f"filter to Bayes: {pf[0]:.4f}.")
+    table = format_table(rows[0], rows[1:], format == "markdown")
+    if format == "markdown":
+        return f"# {head}\n\n{table}\n\n{tail}"
+    return f"{head}\n\n{table}\n\n{tail}"
+
+
+def save_comparison_plot(c: Comparison, path: Path) -> Path:
+    """The ρ panels beside the filter (Fig. diff_rho) for the first seed."""
+    from ._figures import plot_rho_comparison
+
+    return plot_rho_comparison(c.compiled, c.first, c.filter, c.bayes, path)

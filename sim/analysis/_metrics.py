@@ -1,0 +1,124 @@
+"""Comparing ensembles: total-variation distance, convergence loops, confidence intervals.
+
+- tv(P, Q) = ½ Σ_p |P(p) − Q(p)|, row by row (one row per loop);
+- the convergence loop of a run is the first loop after which every alive
+  cell holds a target policy (one whose walk passes a target);
+- mean_ci gives the mean over seeds with a Student-t confidence interval.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from cellsynth.compiler import CompiledMaze, NodeId
+from cellsynth.sim.engine import History, StateLayout, WalkTables, walk_tables
+
+
+__all__ = ["tv_distance", "field_marginals", "target_policies", "on_target", "convergence_loop",
+           "mean_ci", "median_range"]
+
+# Two-sided 95 % Student-t quantiles by degrees of freedom (1..30); 1.96 beyond.
+_T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
+        2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064,
+        2.060, 2.056, 2.052, 2.048, 2.045, 2.042]
+
+
+def tv_distance(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Total-variation distance between distributions, along the last axis.
+
+    >>> tv_distance(np.array([0.5, 0.5]), np.array([1.0, 0.0])).item()
+    0.5
+    """
+    return 0.5 * np.abs(np.asarray(p) - np.asarray(q)).sum(axis=-1)
+
+
+def field_marginals(compiled: CompiledMaze, distribution: np.ndarray) -> list[np.ndarray]:
+    """Per field k, the distribution of its value: rows of shape (…, 2^w_k).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> cm = compile_maze(load_maze("circulatory"))
+    >>> [m.shape for m in field_marginals(cm, np.full(32, 1 / 32))]
+    [(8,), (4,)]
+    """
+    widths = [1 << i.bits for i in compiled.intersections]
+    tensor = np.asarray(distribution).reshape(np.shape(distribution)[:-1] + tuple(widths))
+    lead = tensor.ndim - len(widths)
+    return [tensor.sum(axis=tuple(lead + j for j in range(len(widths)) if j != k))
+            for k in range(len(widths))]
+
+
+def target_policies(compiled: CompiledMaze, targets: Sequence[NodeId],
+                    tables: WalkTables | None = None) -> np.ndarray:
+    """Boolean mask over policy words: does the word's walk pass a target?
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> target_policies(compile_maze(load_maze("four-path")), ["T"]).tolist()
+    [False, True, False, False]
+    """
+    tables = walk_tables(compiled) if tables is None else tables
+    wanted = frozenset(targets)
+    passes = np.array([any(nodes & wanted for nodes in walk) for walk in tables.region_nodes])
+    return passes[tables.raw_index(StateLayout(compiled))]
+
+
+def on_target(history: History, tables: WalkTables | None = None) -> np.ndarray:
+    """Alive cells per loop whose policy's walk passes a target of that loop.
+
+    The walk tables are built once and each target set's mask once, however many
+    loops share it (loop 0 uses loop 1's targets).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> from cellsynth.sim import Params, simulate
+    >>> h = simulate(compile_maze(load_maze("two-path")), Params(cells=100, loops=12,
+    ...                                                         p_fp=0.2, p_fn=0.2))
+    >>> int(on_target(h)[-1])
+    100
+    """
+    cm, p = history.compiled, history.params
+    tables = walk_tables(cm) if tables is None else tables
+    policies = history.policy_counts()
+    masks: dict[tuple, np.ndarray] = {}
+    counts = np.zeros(len(policies), dtype=np.int64)
+    for t, row in enumerate(policies):
+        targets = p.targets_at(max(t, 1), cm.maze.targets)
+        if targets not in masks:
+            masks[targets] = target_policies(cm, targets, tables)
+        counts[t] = row[masks[targets]].sum()
+    return counts
+
+
+def convergence_loop(policy_counts: np.ndarray, targets: np.ndarray) -> int | None:
+    """First loop t ≥ 1 from which on every alive cell holds a target policy (None: never)."""
+    off = policy_counts[:, ~targets].sum(axis=1)
+    alive = policy_counts.sum(axis=1)
+    good = (off == 0) & (alive > 0)
+    for t in range(1, len(good)):
+        if good[t:].all():
+            return t
+    return None
+
+
+def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float, float]:
+    """(mean, low, high): a Student-t interval for the mean (95 % only).
+
+    >>> mean_ci([1.0, 2.0, 3.0])
+    (2.0, -0.484338, 4.484338)
+    """
+    if level != 0.95:
+        raise ValueError("only 95 % intervals are tabulated")
+    x = np.asarray(values, dtype=float)
+    mean = float(x.mean())
+    if len(x) < 2:
+        return mean, mean, mean
+    t = _T95[len(x) - 2] if len(x) - 1 <= len(_T95) else 1.96
+    half = t * float(x.std(ddof=1)) / math.sqrt(len(x))
+    return round(mean, 6), round(mean - half, 6), round(mean + half, 6)
+
+
+def median_range(values: Sequence[float]) -> tuple[float, float, float]:
+    """(median, min, max)."""
+    x = np.asarray(values, dtype=float)
+    return float(np.median(x)), float(x.min()), float(x.max())

@@ -1,0 +1,291 @@
+"""``cellsynth sweep``: a grid of parameters × seeds over any backend, resumable, in SQLite.
+
+A sweep file (TOML)::
+
+    maze = "four-path"          # a maze (name or path relative to this file) ...
+    # scenario = "rho-sweep"    # ... or a scenario whose parameters are the base
+    backend = "model"           # model, gate, rtl or count
+    seeds = 5                   # seeds seed..seed+4, or a list [0, 7, 9]
+    cells = 1000                # any other SPEC section 5 parameter: fixed for every run
+    loops = 15
+    [grid]                      # every combination of these values is run
+    rho = [0.1, 1.0, 10.0]
+    p_fp = [0.1, 0.2]
+
+Every run has an id: a digest of the maze, the backend and its parameters. A
+finished run is written in one transaction, its row in ``runs`` (parameters
+and summary: alive at the end, share on target policies at the end, the loop
+from which every alive cell is on one) and its trajectory in
+``trajectories`` (alive and on-target counts per loop). A sweep killed at any
+point and started again with the same command skips the runs already written
+and loses none: an interrupted transaction leaves nothing behind, and the id
+is the primary key.
+
+Runs go to a local process pool, or with ``dask`` to a dask.distributed
+cluster (an address, or ``local`` for a LocalCluster of two workers).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import itertools
+import json
+import os
+import sqlite3
+import time
+import tomllib
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+from cellsynth.compiler import (CellsynthError, MazeError, check_format, compile_maze,
+                                dump_maze_json, format_table, load_maze, parse_maze_json)
+from cellsynth.sim.engine import SIMULATORS, Params, ScenarioError, load_scenario, simulator
+
+from ._figures import save_figure, subplots
+from ._metrics import convergence_loop, on_target, target_policies
+
+__all__ = ["Sweep", "load_sweep", "run_sweep", "sweep_report", "run_one", "SCHEMA"]
+
+_PARAM_KEYS = [f.name for f in fields(Params) if f.name != "schedule"]
+_KEYS = set(_PARAM_KEYS) | {"maze", "scenario", "backend", "seeds", "grid", "description"}
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS runs (
+    id TEXT PRIMARY KEY, maze TEXT NOT NULL, backend TEXT NOT NULL, params TEXT NOT NULL,
+    cells INTEGER, loops INTEGER, seed INTEGER, rho REAL, p_fp REAL, p_fn REAL,
+    p_lost REAL, p_decay REAL, p_flip REAL, scheduler TEXT, init_success TEXT,
+    final_alive INTEGER, final_on_target REAL, convergence_loop INTEGER, seconds REAL
+);
+CREATE TABLE IF NOT EXISTS trajectories (
+    run_id TEXT NOT NULL REFERENCES runs(id), loop INTEGER NOT NULL,
+    alive INTEGER NOT NULL, on_target INTEGER NOT NULL, PRIMARY KEY (run_id, loop)
+);
+"""
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A parsed sweep: the maze (as JSON text, so workers need no files), the backend, the
+    base parameters and the grid."""
+
+    maze_json: str
+    backend: str
+    base: Params
+    grid: dict[str, list[Any]]
+    seeds: tuple[int, ...]
+
+    def tasks(self) -> Iterator[dict[str, Any]]:
+        """One task per run, with its id."""
+        keys = sorted(self.grid)
+        for values in itertools.product(*(self.grid[k] for k in keys)):
+            for seed in self.seeds:
+                params = self.base.with_(**dict(zip(keys, values)), seed=seed)
+                data = params.as_dict()
+                text = json.dumps({"maze": self.maze_json, "backend": self.backend,
+                                   "params": data}, sort_keys=True)
+                yield {"id": hashlib.sha256(text.encode()).hexdigest()[:24],
+                       "maze_json": self.maze_json, "backend": self.backend, "params": data}
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read and check a sweep file; errors are one line, prefixed with the file name."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        return _sweep(data, path.parent)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: not valid TOML: {error}") from None
+    except OSError as error:
+        raise ScenarioError(f"{path}: cannot be read: {error.strerror}") from None
+    except (ScenarioError, MazeError) as error:
+        raise ScenarioError(f"{path}: {error}") from None
+
+
+def _sweep(data: dict[str, Any], folder: Path) -> Sweep:
+    for key in data:
+        if key not in _KEYS:
+            raise ScenarioError(f"Unknown key {key!r}; expected some of {', '.join(sorted(_KEYS))}")
+    if ("maze" in data) == ("scenario" in data):
+        raise ScenarioError("Give exactly one of 'maze' and 'scenario'")
+    if "scenario" in data:
+        local = folder / str(data["scenario"])
+        scenario = load_scenario(local if local.is_file() else str(data["scenario"]))
+        compiled, base = scenario.compiled, scenario.params
+    else:
+        local = folder / str(data["maze"])
+        compiled = compile_maze(load_maze(local if local.is_file() else str(data["maze"])))
+        base = Params()
+    base = base.with_(**{k: data[k] for k in _PARAM_KEYS if k in data})
+    backend = str(data.get("backend", "model"))
+    if backend not in SIMULATORS:
+        raise ScenarioError(f"Unknown backend {backend!r}; expected one of "
+                            f"{', '.join(SIMULATORS)}")
+    grid = data.get("grid", {})
+    if not isinstance(grid, dict):
+        raise ScenarioError("[grid] must be a table of parameter = [values]")
+    for key, values in grid.items():
+        if key not in _PARAM_KEYS or key == "seed":
+            raise ScenarioError(f"Grid key {key!r} is not a parameter (seeds go in 'seeds')")
+        if not isinstance(values, list) or not values:
+            raise ScenarioError(f"Grid key {key!r} needs a non-empty list of values")
+        for value in values:
+            base.with_(**{key: value})        # validates every value up front
+    seeds = data.get("seeds", 1)
+    if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 1:
+        seeds = list(range(base.seed, base.seed + seeds))
+    if not isinstance(seeds, list) or not seeds or not all(
+            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+        raise ScenarioError(f"'seeds' must be a positive count or a list of seeds, not {seeds!r}")
+    return Sweep(dump_maze_json(compiled.maze), backend, base, grid, tuple(seeds))
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(maze_json: str):
+    return compile_maze(parse_maze_json(maze_json))
+
+
+def run_one(task: dict[str, Any]) -> dict[str, Any]:
+    """Run one task (in a worker): its summary and trajectory."""
+    compiled = _compiled(task["maze_json"])
+    params = Params.from_dict(task["params"])
+    start = time.perf_counter()
+    history = simulator(task["backend"])(compiled, params)
+    seconds = time.perf_counter() - start
+    on = on_target(history)
+    alive = history.alive
+    final = float(on[-1] / alive[-1]) if alive[-1] else 0.0
+    last = target_policies(compiled, params.targets_at(params.loops, compiled.maze.targets))
+    return {**task, "final_alive": int(alive[-1]), "final_on_target": final,
+            "convergence_loop": convergence_loop(history.policy_counts(), last),
+            "seconds": seconds,
+            "trajectory": [(t, int(a), int(o)) for t, (a, o) in enumerate(zip(alive, on))]}
+
+
+def _open(db: Path) -> sqlite3.Connection:
+    connection = sqlite3.connect(db, timeout=30)
+    connection.executescript(SCHEMA)
+    return connection
+
+
+def _write(connection: sqlite3.Connection, result: dict[str, Any]) -> None:
+    p = result["params"]
+    cm_name = json.loads(result["maze_json"])["name"]
+    with connection:   # one transaction: the run and its trajectory, or nothing
+        inserted = connection.execute(
+            "INSERT OR IGNORE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+            "?, ?, ?)",
+            (result["id"], cm_name, result["backend"], json.dumps(p, sort_keys=True),
+             p["cells"], p["loops"], p["seed"], p["rho"], p["p_fp"], p["p_fn"], p["p_lost"],
+             p["p_decay"], p["p_flip"], p["scheduler"], p["init_success"],
+             result["final_alive"], result["final_on_target"], result["convergence_loop"],
+             result["seconds"])).rowcount
+        if inserted:
+            connection.executemany("INSERT INTO trajectories VALUES (?, ?, ?, ?)",
+                                   [(result["id"], *row) for row in result["trajectory"]])
+
+
+def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int | None = None,
+              progress: Callable[[int, int], None] | None = None) -> dict[str, int]:
+    """Run every task not yet in ``db``; returns how many ran and how many were there."""
+    connection = _open(db)
+    done = {row[0] for row in connection.execute("SELECT id FROM runs")}
+    tasks = [t for t in sweep.tasks() if t["id"] not in done]
+    total = len(tasks) + len(done & {t["id"] for t in sweep.tasks()})
+    report = progress or (lambda finished, of: None)
+    finished = total - len(tasks)
+    report(finished, total)
+    results = _dask_results(tasks, dask) if dask else _pool_results(tasks, workers)
+    for result in results:
+        _write(connection, result)
+        finished += 1
+        report(finished, total)
+    connection.close()
+    return {"ran": len(tasks), "already": total - len(tasks), "total": total}
+
+
+def _pool_results(tasks: list[dict[str, Any]], workers: int | None) -> Iterator[dict[str, Any]]:
+    if not tasks:
+        return
+    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        for future in as_completed([pool.submit(run_one, t) for t in tasks]):
+            yield future.result()
+
+
+def _dask_results(tasks: list[dict[str, Any]], address: str) -> Iterator[dict[str, Any]]:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+    except ImportError:
+        raise CellsynthError("--dask needs dask.distributed: pip install 'dask[distributed]'") \
+            from None
+    cluster = None
+    if address == "local":
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(address, timeout=10)
+        except OSError as error:
+            raise CellsynthError(f"Cannot reach the Dask scheduler at {address!r}: {error}") \
+                from None
+    try:
+        if tasks:
+            for future in dask_completed(client.map(run_one, tasks, pure=False)):
+                yield future.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def sweep_report(db: Path, plot: Path | None = None,
+                 format: str = "text") -> tuple[str, dict[str, Any]]:
+    """Summaries per parameter combination (means over seeds) and, with ``plot``, the
+    convergence loop against ρ; returns the report in ``format`` and its JSON."""
+    check_format(format)
+    if not db.exists():
+        raise ScenarioError(f"No sweep database at {str(db)!r}")
+    connection = sqlite3.connect(db)
+    rows = connection.execute(
+        "SELECT maze, backend, rho, p_fp, p_fn, p_lost, cells, COUNT(*), AVG(convergence_loop), "
+        "SUM(convergence_loop IS NULL), AVG(final_on_target), AVG(final_alive), AVG(seconds) "
+        "FROM runs GROUP BY maze, backend, rho, p_fp, p_fn, p_lost, cells "
+        "ORDER BY maze, backend, p_fp, p_fn, p_lost, cells, rho").fetchall()
+    connection.close()
+    names = ("maze", "backend", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs",
+             "mean convergence loop", "never converged", "mean on target", "mean alive",
+             "mean seconds")
+    data = {"db": str(db), "rows": [dict(zip(names, r)) for r in rows]}
+    header = ("maze", "backend", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs", "conv. loop",
+              "never", "on target", "alive")
+    cells = [(str(r[0]), str(r[1]), f"{r[2]:g}", f"{r[3]:g}", f"{r[4]:g}", f"{r[5]:g}",
+              str(r[6]), str(r[7]), "-" if r[8] is None else f"{r[8]:.2f}", str(r[9]),
+              f"{r[10]:.3f}", f"{r[11]:.1f}") for r in rows]
+    text = format_table(header, cells, format == "markdown")
+    if plot is not None and rows:
+        _plot(rows, plot)
+        text += f"\n\nFigure: {plot}"
+    head = f"Sweep {db}: {sum(r[7] for r in rows)} runs"
+    if format == "json":
+        return json.dumps(data, indent=2), data
+    return f"{'# ' * (format == 'markdown')}{head}\n\n{text}", data
+
+
+def _plot(rows: list[tuple], path: Path) -> None:
+    fig, ax = subplots(figsize=(6, 4))
+    groups: dict[tuple, list[tuple[float, float]]] = {}
+    for r in rows:
+        if r[8] is not None:
+            groups.setdefault((r[0], r[1], r[3], r[4], r[5], r[6]), []).append((r[2], r[8]))
+    for (maze, backend, p_fp, p_fn, p_lost, cells), points in groups.items():
+        xs, ys = zip(*sorted(points))
+        ax.plot(xs, ys, marker="o", label=f"{maze} {backend} p_fp={p_fp:g} p_fn={p_fn:g} "
+                                          f"M={cells}")
+    ax.set_xscale("log")
+    ax.set_xlabel("ρ")
+    ax.set_ylabel("mean convergence loop")
+    ax.legend(fontsize="small")
+    save_figure(fig, path)

@@ -1,0 +1,58 @@
+"""cellsynth.sim.engine: the simulation engine (the third layer, above hdl).
+
+The harness (:func:`simulate`) alone draws the randomness of a run; the
+backends answer only what the cell's circuit would. Every per-cell backend
+implements :class:`CellBackend` in full: :class:`ModelBackend` (the
+behavioural model, numpy on state words), :class:`GateBackend` (the
+synthesized netlist, 64 cells a machine word) and :class:`RtlBackend`
+(Amaranth's simulator, a few cells). Given a seed they give identical
+histories. :func:`simulate_counts` runs the same ensemble in count space for
+populations of 10^12 cells, its transition tables enumerated from the gate
+netlist. :func:`simulator` gives any of them by name, for text interfaces.
+
+>>> from cellsynth.compiler import compile_maze, load_maze
+>>> cm = compile_maze(load_maze("two-path"))
+>>> p = Params(cells=200, loops=4)
+>>> simulate(cm, p, GateBackend).same(simulate(cm, p, ModelBackend))
+True
+"""
+
+from ._count import (MAX_COUNT_BITS, MAX_SEQUENTIAL_BATCHES, TransitionTables, pair_rule,
+                     physics_matrix, simulate_counts, transition_tables, communicate_counts)
+from ._errors import ScenarioError
+from ._gate import GateBackend, GatePlan, StuckAt, gate_backend
+from ._harness import initial_states, pair_levels, simulate
+from ._history import History
+from ._lanes import pack, unpack, words_for
+from ._model import ModelBackend
+from ._params import INIT_SUCCESS, SCHEDULERS, Params, resolve_nodes
+from ._protocol import BackendFactory, CellBackend
+from ._registry import BACKENDS, CAPABILITIES, SIMULATORS, Simulator, simulator
+from ._rtl import MAX_RTL_CELLS, RtlBackend, rtl_backend
+from ._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
+from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
+from ._state import MAX_STATE_BITS, StateLayout, state_dtype
+from ._vcd import SIGNALS, CellTrace
+from ._walk_tables import MAX_WALK_INDEX, WalkTables, walk_tables
+
+__all__ = [
+    "ScenarioError",
+    # parameters, scenarios, records
+    "Params", "SCHEDULERS", "INIT_SUCCESS", "resolve_nodes",
+    "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "History",
+    # state words and walk tables
+    "StateLayout", "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables",
+    "MAX_WALK_INDEX",
+    # the harness and the backend protocol
+    "simulate", "initial_states", "pair_levels", "CellBackend", "BackendFactory",
+    # backends
+    "ModelBackend", "GateBackend", "GatePlan", "StuckAt", "gate_backend",
+    "RtlBackend", "rtl_backend", "MAX_RTL_CELLS", "CellTrace", "SIGNALS",
+    "pack", "unpack", "words_for",
+    # count space
+    "simulate_counts", "transition_tables", "TransitionTables", "pair_rule", "physics_matrix",
+    "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES", "communicate_counts",
+    "hypergeometric", "multivariate_hypergeometric", "NUMPY_LIMIT",
+    # by name
+    "BACKENDS", "SIMULATORS", "CAPABILITIES", "Simulator", "simulator",
+]

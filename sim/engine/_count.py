@@ -1,0 +1,341 @@
+"""The ``count`` backend: the ensemble as counts of the 2^B states, for any M up to 10^12+.
+
+The cell's behaviour is not re-implemented here. :func:`transition_tables`
+evaluates the gate netlist exhaustively (with the gate backend, one lane per
+combination): ``direction`` in every region, the state after a ``detect``
+pulse in every region, and the state after an encounter for every (own
+state, partner state, listen). A loop then runs in distribution:
+
+1. physics: per state, a multinomial over the states reachable by decay and
+   flips (a Kronecker product of per-bit 2×2 matrices);
+2. execution: per state, its walk from its ``direction`` codes; survivors
+   Binomial(n_s, S); the survivors' detection patterns (one bit per region)
+   multinomial; each pattern moves them through the detect table;
+3. communication, ``matching``: per round, the left-out cell of an odd
+   population is drawn first; the first members of the pairs are a
+   multivariate hypergeometric draw of half the cells, and their partners,
+   type by type, multivariate hypergeometric draws from the rest, so the
+   pair-type counts come from a uniformly random matching in O(K²) draws for
+   K occupied states, independent of M. Each pair type's meetings are
+   Binomial(n_ij, ρ/R) and the pairs where the first member listens
+   Binomial(·, ½). Large populations use :mod:`._sampling`.
+
+``sequential`` runs ⌊ρn/2 + 0.5⌋ random ordered pairs in collision-free
+batches (Berenbrink et al.'s batching, as ppsim does): the number L of
+interactions before one first meets an agent already used in the batch is
+drawn from P(L ≥ l) = Π_{i<l} (n−2i)(n−2i−1)/(n(n−1)); the 2L agents of those
+interactions are a multivariate hypergeometric draw, split into initiators
+and responders and paired like a matching round; the colliding interaction
+then draws its agents from the used and unused pools with their exact
+weights. A batch costs O(K) vectorized draws and there are about
+0.8·ρ·√n batches per loop, so the sequential scheduler is refused past
+:data:`MAX_SEQUENTIAL_BATCHES` expected batches (about 6·10^8 cells at ρ = 1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from cellsynth.compiler import CompiledMaze
+from cellsynth.hdl import Netlist, synthesized_netlist
+
+from ._errors import ScenarioError
+from ._gate import GateBackend
+
+from ._history import History
+from ._lanes import pack
+from ._params import Params
+from ._sampling import multivariate_hypergeometric
+from ._state import StateLayout
+from ._walk_tables import WalkTables, walk_tables
+
+__all__ = ["TransitionTables", "transition_tables", "simulate_counts", "MAX_COUNT_BITS",
+           "physics_matrix", "pair_rule", "MAX_SEQUENTIAL_BATCHES", "communicate_counts"]
+
+#: The encounter table has 2^(2B+1) entries.
+MAX_COUNT_BITS = 10
+#: Expected collision-free batches per loop past which ``sequential`` is refused.
+MAX_SEQUENTIAL_BATCHES = 20_000
+
+
+@dataclass(frozen=True)
+class TransitionTables:
+    """The cell as tables over state words, enumerated from the gate netlist."""
+
+    direction: np.ndarray   # (S, I): direction output in region k
+    detect: np.ndarray      # (S, I): state after a detect pulse in region k
+    encounter: np.ndarray   # (S, S, 2): own state after meeting a partner, by listen
+
+
+def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
+    """Evaluate the gate netlist on every (state, input) combination."""
+    if compiled.B > MAX_COUNT_BITS:
+        raise ScenarioError(f"The count backend tabulates states of at most {MAX_COUNT_BITS} "
+                            f"bits; maze {compiled.maze.name!r} has B = {compiled.B}")
+    netlist = synthesized_netlist(compiled) if netlist is None else netlist
+    S, I, pw = 1 << compiled.B, compiled.I, compiled.policy_bits
+    states = np.arange(S, dtype=np.uint64)
+    gate = GateBackend(compiled, S, netlist)
+    gate.load(states)
+    direction = gate.directions().T.copy()
+    detect = np.empty((S, I), dtype=np.int64)
+    for k in range(I):
+        gate.load(states)
+        hits = np.zeros((S, I), dtype=bool)
+        hits[:, k] = True
+        gate.detect(hits)
+        detect[:, k] = gate.read()
+    own, partner, listen = np.meshgrid(np.arange(S), np.arange(S), [0, 1], indexing="ij")
+    own, partner, listen = own.ravel(), partner.ravel(), listen.ravel()
+    lanes = len(own)
+    pairs = GateBackend(compiled, lanes, netlist)
+    pairs.load(own.astype(np.uint64))
+    bits = lambda values, n, shift: ((values[None, :] >> (np.arange(n)[:, None] + shift)) & 1)
+    pairs.step({"rx_valid": pack(np.ones((1, lanes), bool), lanes),
+                "rx_policy": pack(bits(partner, pw, I).astype(bool), lanes),
+                "rx_success": pack(bits(partner, I, 0).astype(bool), lanes),
+                "listen": pack(listen[None, :].astype(bool), lanes),
+                "region": pack(np.zeros((compiled.region_bits, lanes), bool), lanes),
+                "detect": pack(np.zeros((1, lanes), bool), lanes)})
+    encounter = pairs.read().astype(np.int64).reshape(S, S, 2)
+    return TransitionTables(direction.astype(np.int64), detect, encounter)
+
+
+def pair_rule(tables: TransitionTables) -> dict:
+    """The encounter as a population-protocol rule for ordered pairs (initiator, responder):
+    the fair listen coin becomes two outcomes of probability ½ (ppsim's format)."""
+    S = tables.encounter.shape[0]
+    rule = {}
+    for a in range(S):
+        for b in range(S):
+            hear = (int(tables.encounter[a, b, 1]), int(tables.encounter[b, a, 0]))
+            tell = (int(tables.encounter[a, b, 0]), int(tables.encounter[b, a, 1]))
+            rule[(a, b)] = hear if hear == tell else {hear: 0.5, tell: 0.5}
+    return rule
+
+
+def physics_matrix(compiled: CompiledMaze, p_decay: float, p_flip: float) -> np.ndarray:
+    """P[s, s']: the chance that decay then flips take state s to s' (rows sum to 1)."""
+    B, I = compiled.B, compiled.I
+    flip = np.array([[1 - p_flip, p_flip], [p_flip, 1 - p_flip]])
+    decay = np.array([[1.0, 0.0], [p_decay, 1 - p_decay]])
+    matrix = np.ones((1, 1))
+    for bit in reversed(range(B)):          # Kronecker order: the most significant bit first
+        per_bit = (decay @ flip) if bit < I else flip
+        matrix = np.kron(matrix, per_bit)
+    return matrix
+
+
+def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
+                    tables: WalkTables | None = None,
+                    progress: Callable[[int], None] | None = None) -> History:
+    """Run the ensemble in count space; returns the same :class:`History` as simulate().
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> h = simulate_counts(compile_maze(load_maze("two-path")), Params(cells=10**12, loops=3))
+    >>> int(h.alive[-1] + h.lost[-1]) == 10**12
+    True
+    """
+    if params.scheduler == "sequential":
+        batches = _expected_batches(params.cells, params.rho)
+        if batches > MAX_SEQUENTIAL_BATCHES:
+            raise ScenarioError(f"The sequential scheduler in count space needs about "
+                                f"{batches:,.0f} batches a loop for {params.cells} cells; use "
+                                f"the matching scheduler or at most about 6e8 cells")
+    cell = transition_tables(compiled, netlist)
+    walks = walk_tables(compiled) if tables is None else tables
+    layout = StateLayout(compiled)
+    S = 1 << compiled.B
+    streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
+    counts = np.zeros((params.loops + 1, S), dtype=np.int64)
+    counts[0] = _initial(compiled, params, np.random.default_rng(streams[0]))
+    physics = physics_matrix(compiled, params.p_decay, params.p_flip)
+    raw = np.zeros(S, dtype=np.int64)
+    for k, shift in enumerate(layout.shifts):
+        raw |= cell.direction[:, k] << (shift - layout.I)
+    walk = walks.raw_index(layout)[raw]
+    survive = walks.survive[walk] * (1.0 - params.p_lost)
+    after_detect = _detect_outcomes(cell, compiled.I)
+    for t in range(1, params.loops + 1):
+        phys, exe, comm = (np.random.default_rng(s) for s in streams[t].spawn(3))
+        current = _multinomial_step(counts[t - 1], physics, phys)
+        targets = params.targets_at(t, compiled.maze.targets)
+        detect = walks.detect_probability(targets, params.p_fp, params.p_fn)[walk]
+        current = _execute(current, survive, detect, after_detect, exe)
+        step = _sequential if params.scheduler == "sequential" else communicate_counts
+        counts[t] = step(current, cell.encounter, params, comm)
+        if progress is not None:
+            progress(t)
+    return History(compiled, params, "count", counts)
+
+
+def _initial(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -> np.ndarray:
+    """Fields uniform over 0..P_i − 1, success bits uniform or zero, as counts."""
+    layout = StateLayout(compiled)
+    probs = np.ones(1)
+    for inter, width in zip(compiled.intersections, layout.widths):
+        field = np.zeros(1 << width)
+        field[:inter.P] = 1.0 / inter.P
+        probs = np.kron(probs, field)
+    success = np.full(1 << compiled.I, 1.0 / (1 << compiled.I))
+    if params.init_success == "zero":
+        success = np.eye(1 << compiled.I)[0]
+    return rng.multinomial(params.cells, np.kron(probs, success))
+
+
+def _multinomial_step(counts: np.ndarray, matrix: np.ndarray,
+                      rng: np.random.Generator) -> np.ndarray:
+    out = np.zeros_like(counts)
+    for s in np.flatnonzero(counts):
+        row = matrix[s]
+        if row[s] == 1.0:
+            out[s] += counts[s]
+        else:
+            out += rng.multinomial(int(counts[s]), row / row.sum())
+    return out
+
+
+def _detect_outcomes(cell: TransitionTables, I: int) -> np.ndarray:
+    """next[s, h]: the state after detect pulses in the regions whose bit is set in h
+    (bit I−k for region k), in region order, as the harness pulses them."""
+    S = cell.detect.shape[0]
+    nxt = np.empty((S, 1 << I), dtype=np.int64)
+    for h in range(1 << I):
+        state = np.arange(S)
+        for k in range(I):
+            if h >> (I - 1 - k) & 1:
+                state = cell.detect[state, k]
+        nxt[:, h] = state
+    return nxt
+
+
+def _execute(counts: np.ndarray, survive: np.ndarray, detect: np.ndarray, after: np.ndarray,
+             rng: np.random.Generator) -> np.ndarray:
+    out = np.zeros_like(counts)
+    I = detect.shape[1]
+    patterns = np.arange(1 << I)
+    hit = ((patterns[:, None] >> (I - 1 - np.arange(I))[None, :]) & 1).astype(bool)
+    for s in np.flatnonzero(counts):
+        alive = int(rng.binomial(int(counts[s]), min(1.0, survive[s])))
+        if alive == 0:
+            continue
+        p = np.where(hit, detect[s][None, :], 1.0 - detect[s][None, :]).prod(axis=1)
+        split = rng.multinomial(alive, p / p.sum())
+        np.add.at(out, after[s], split)
+    return out
+
+
+def communicate_counts(counts: np.ndarray, encounter: np.ndarray, params: Params,
+                       rng: np.random.Generator) -> np.ndarray:
+    """One loop's ``matching`` communication in count space: the counts after ⌈ρ⌉ rounds
+    of uniformly random matchings (see the module docstring); ``encounter`` is
+    :attr:`TransitionTables.encounter`."""
+    counts = counts.copy()
+    if params.rho == 0.0:
+        return counts
+    meet = params.rho / params.rounds
+    for _ in range(params.rounds):
+        n = int(counts.sum())
+        if n < 2:
+            return counts
+        pool = counts.copy()
+        if n % 2:
+            left = multivariate_hypergeometric(rng, pool, 1)
+            pool -= left
+        first = multivariate_hypergeometric(rng, pool, int(pool.sum()) // 2)
+        # Every cell is in exactly one pair but the left-out one.
+        counts = (counts - pool) + _pair_up(first, pool - first, encounter, rng, meet)
+    return counts
+
+
+def _expected_batches(n: int, rho: float) -> float:
+    # A collision-free run among n agents lasts about sqrt(pi n / 8) interactions.
+    return (rho * n / 2) / max(1.0, math.sqrt(math.pi * n / 8))
+
+
+def _collision_free_run(n: int, rng: np.random.Generator) -> int:
+    """L: interactions before one first involves an agent already used (L >= 1)."""
+    log_u = math.log(rng.random())
+    log_pairs = math.log(n) + math.log(n - 1)
+
+    def log_survival(l: int) -> float:   # log P(L >= l)
+        return math.lgamma(n + 1) - math.lgamma(n - 2 * l + 1) - l * log_pairs
+    low, high = 1, n // 2                 # log_survival(1) = 0 >= log_u always
+    while low < high:
+        mid = (low + high + 1) // 2
+        if log_survival(mid) >= log_u:
+            low = mid
+        else:
+            high = mid - 1
+    return low
+
+
+def _pair_up(first: np.ndarray, second: np.ndarray, encounter: np.ndarray,
+             rng: np.random.Generator, meet: float = 1.0) -> np.ndarray:
+    """Counts after pairing ``first`` with ``second`` (equal totals) at random; each pair
+    meets with probability ``meet``, its first member listening with probability 1/2."""
+    out = np.zeros_like(first)
+    second = second.copy()
+    for i in np.flatnonzero(first):
+        partners = multivariate_hypergeometric(rng, second, int(first[i]))
+        second -= partners
+        for j in np.flatnonzero(partners):
+            pairs = int(partners[j])
+            met = pairs if meet == 1.0 else int(rng.binomial(pairs, meet))
+            out[i] += pairs - met            # pairs that did not meet stay as they were
+            out[j] += pairs - met
+            if met == 0:
+                continue
+            listen = int(rng.binomial(met, 0.5))
+            out[encounter[i, j, 1]] += listen
+            out[encounter[i, j, 0]] += met - listen
+            out[encounter[j, i, 0]] += listen
+            out[encounter[j, i, 1]] += met - listen
+    return out
+
+
+def _pick(pool: np.ndarray, rng: np.random.Generator) -> int:
+    return int(np.flatnonzero(multivariate_hypergeometric(rng, pool, 1))[0])
+
+
+def _sequential(counts: np.ndarray, encounter: np.ndarray, params: Params,
+                rng: np.random.Generator) -> np.ndarray:
+    """⌊ρn/2 + 0.5⌋ random ordered pairs, in collision-free batches (module docstring)."""
+    n = int(counts.sum())
+    if params.rho == 0.0 or n < 2:
+        return counts.copy()
+    remaining = math.floor(params.rho * n / 2 + 0.5)
+    current = counts.copy()
+    while remaining > 0:
+        run = min(_collision_free_run(n, rng), remaining)
+        agents = multivariate_hypergeometric(rng, current, 2 * run)
+        initiators = multivariate_hypergeometric(rng, agents, run)
+        used = _pair_up(initiators, agents - initiators, encounter, rng)
+        unused = current - agents
+        remaining -= run
+        if remaining > 0:
+            _collide(unused, used, encounter, rng)
+            remaining -= 1
+        current = unused + used
+    return current
+
+
+def _collide(unused: np.ndarray, used: np.ndarray, encounter: np.ndarray,
+             rng: np.random.Generator) -> None:
+    """The interaction that ends a batch: a random ordered pair with at least one agent
+    already used; both end up in ``used`` (updated in place)."""
+    u, f = int(used.sum()), int(unused.sum())
+    weights = np.array([u * f, f * u, u * (u - 1)], dtype=float)
+    case = int(rng.choice(3, p=weights / weights.sum()))
+    pools = {0: (used, unused), 1: (unused, used), 2: (used, used)}[case]
+    a = _pick(pools[0], rng)
+    pools[0][a] -= 1
+    b = _pick(pools[1], rng)
+    pools[1][b] -= 1
+    listen = rng.random() < 0.5
+    used[encounter[a, b, int(listen)]] += 1
+    used[encounter[b, a, int(not listen)]] += 1

@@ -1,0 +1,287 @@
+"""The ``gate`` backend: the synthesized netlist evaluated bit-parallel over all cells.
+
+The netlist (Yosys JSON, as ``cellsynth compile`` writes it) is read into the
+checked :class:`~cellsynth.hdl.Netlist` and
+compiled once into an evaluation plan: its gates, already in evaluation
+order, become straight-line in-place numpy operations, one to three per gate.
+Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word (:mod:`._lanes`); flip-flops are rows too, and a clock edge copies
+every D row into its Q row at once. Nothing here knows the cell's rule: every
+output bit comes from evaluating gates.
+
+Faults are manufacturing defects: a :class:`StuckAt` holds one net at 0 or 1
+in a chosen set of cells; it is forced wherever the net is written (by its
+gate, a load or a clock edge), so every gate downstream sees it. Flip-flop upsets are the harness's ``p_flip``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from cellsynth.compiler import CompiledMaze
+from cellsynth.hdl import Netlist, read_netlist, synthesized_netlist
+
+from ._errors import ScenarioError
+from ._lanes import pack, unpack, words_for
+from ._vcd import CellTrace
+
+__all__ = ["GateBackend", "StuckAt", "GatePlan", "gate_backend"]
+
+_ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+
+
+@dataclass(frozen=True)
+class StuckAt:
+    """Net ``net`` of the netlist stuck at ``value`` (0 or 1) in the cells of ``cells``."""
+
+    net: int
+    value: int
+    cells: np.ndarray
+
+    def __post_init__(self) -> None:
+        if self.value not in (0, 1):
+            raise ScenarioError(f"A stuck-at fault holds 0 or 1, not {self.value!r}")
+
+
+# Each gate as in-place numpy operations on lane rows; ``t`` is a scratch row. No gate's
+# output is one of its inputs (the netlist is checked loop-free), so nothing aliases.
+_OPS: dict[str, tuple[str, ...]] = {
+    "NOT": ("np.invert({a}, out={y})",),
+    "AND": ("np.bitwise_and({a}, {b}, out={y})",),
+    "NAND": ("np.bitwise_and({a}, {b}, out={y})", "np.invert({y}, out={y})"),
+    "OR": ("np.bitwise_or({a}, {b}, out={y})",),
+    "NOR": ("np.bitwise_or({a}, {b}, out={y})", "np.invert({y}, out={y})"),
+    "XOR": ("np.bitwise_xor({a}, {b}, out={y})",),
+    "XNOR": ("np.bitwise_xor({a}, {b}, out={y})", "np.invert({y}, out={y})"),
+    "ANDNOT": ("np.invert({b}, out=t)", "np.bitwise_and({a}, t, out={y})"),
+    "ORNOT": ("np.invert({b}, out=t)", "np.bitwise_or({a}, t, out={y})"),
+    # MUX, S ? B : A, as A ^ ((A ^ B) & S).
+    "MUX": ("np.bitwise_xor({a}, {b}, out=t)", "np.bitwise_and(t, {s}, out=t)",
+            "np.bitwise_xor({a}, t, out={y})"),
+}
+
+
+@dataclass(frozen=True)
+class GatePlan:
+    """The netlist compiled once into straight-line numpy code over lane rows.
+
+    ``source`` is a Python function ``evaluate(r, t, clear, set)``: ``r[n]`` is
+    net n's row of lane words, ``t`` a scratch row; a faulted net is forced
+    right after it is computed (``clear``/``set`` hold each fault's lanes).
+    Straight-line code costs one numpy call per gate and no gathers, which
+    keeps small ensembles from drowning in per-call overhead.
+    """
+
+    source: str
+    flop_d: np.ndarray
+    flop_q: np.ndarray
+
+    @classmethod
+    def of(cls, netlist: Netlist, faulted: Sequence[int] = ()) -> "GatePlan":
+        slot = {net: j for j, net in enumerate(faulted)}
+        lines = ["def evaluate(r, t, clear, set):"]
+        lines += [f"    force(r[{n}], clear[{j}], set[{j}])" for n, j in slot.items()]
+        for gate in netlist.gates:
+            names = dict(zip("abs", (f"r[{i}]" for i in gate.inputs)), y=f"r[{gate.output}]")
+            lines += ["    " + op.format(**names) for op in _OPS[gate.kind]]
+            if gate.output in slot:
+                j = slot[gate.output]
+                lines.append(f"    force(r[{gate.output}], clear[{j}], set[{j}])")
+        lines.append("    return None")
+        return cls("\n".join(lines), np.array([f.d for f in netlist.flops], dtype=np.int64),
+                   np.array([f.q for f in netlist.flops], dtype=np.int64))
+
+    @property
+    def word_operations(self) -> int:
+        """Word operations per evaluation of the netlist (the benchmark's unit of work)."""
+        return sum(line.startswith("    np.") for line in self.source.splitlines())
+
+    def compile(self):
+        """The ``evaluate`` function (generated code, compiled once per backend)."""
+        namespace = {"np": np, "force": _force}
+        exec(compile(self.source, "<cellsynth gate plan>", "exec"), namespace)
+        return namespace["evaluate"]
+
+
+def _force(row: np.ndarray, clear: np.ndarray, set_: np.ndarray) -> None:
+    np.bitwise_and(row, clear, out=row)
+    np.bitwise_or(row, set_, out=row)
+
+
+def gate_backend(netlist: Netlist | str | Path | None = None, *,
+                 faults: Sequence[StuckAt] = (), trace: tuple[Path, Sequence[int]] | None = None):
+    """A backend factory for :func:`~cellsynth.sim.simulate` bound to a netlist (a
+    :class:`Netlist`, or a path to ``netlist.json``), faults and a VCD trace."""
+    if isinstance(netlist, (str, Path)):
+        netlist = read_netlist(netlist)
+
+    def factory(compiled: CompiledMaze, cells: int) -> "GateBackend":
+        return GateBackend(compiled, cells, netlist, faults=faults, trace=trace)
+    factory.name = "gate"  # type: ignore[attr-defined]
+    return factory
+
+
+class GateBackend:
+    """M cells as one bit-parallel gate netlist (see the module docstring).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> gate = GateBackend(compile_maze(load_maze("two-path")), 3)
+    >>> gate.load(np.array([0b01, 0b10, 0b00], dtype=np.uint8))
+    >>> gate.encounter(np.array([1]), np.array([0]), np.array([False]))
+    >>> gate.read().tolist()
+    [1, 0, 0]
+    """
+
+    name = "gate"
+
+    def __init__(self, compiled: CompiledMaze, cells: int, netlist: Netlist | None = None, *,
+                 faults: Sequence[StuckAt] = (), trace: tuple[Path, Sequence[int]] | None = None
+                 ) -> None:
+        self.compiled, self.cells = compiled, cells
+        self.netlist = synthesized_netlist(compiled) if netlist is None else netlist
+        self._check_ports()
+        self.nets = np.zeros((self.netlist.nets, words_for(cells)), dtype=np.uint64)
+        self.nets[1] = _ONES
+        self.rows = list(self.nets)          # views: row n is net n
+        self.scratch = np.zeros(words_for(cells), dtype=np.uint64)
+        self.state_nets = np.array(self.netlist.registers["success"]
+                                   + self.netlist.registers["policy"], dtype=np.int64)
+        # Net numbers of every named wire, as index arrays, looked up once: edges use them.
+        self.wires = {name: np.array(bits, dtype=np.int64)
+                      for name, bits in self.netlist.names.items()}
+        self._faults(faults)
+        self.plan = GatePlan.of(self.netlist, self.fault_nets.tolist())
+        self.kernel = self.plan.compile()
+        self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
+
+    def _check_ports(self) -> None:
+        n, cm = self.netlist, self.compiled
+        want = {"policy": cm.policy_bits, "success": cm.I, "rx_policy": cm.policy_bits,
+                "region": cm.region_bits, "direction": cm.direction_bits}
+        for name, width in want.items():
+            if len(n.names.get(name, ())) != width:
+                raise ScenarioError(f"The netlist's {name!r} is {len(n.names.get(name, ()))} "
+                                    f"bits wide; maze {cm.maze.name!r} needs {width}")
+
+    def _faults(self, faults: Sequence[StuckAt]) -> None:
+        masks: dict[int, list[np.ndarray]] = {}
+        for fault in faults:
+            lanes = pack(np.asarray(fault.cells, dtype=bool)[None, :], self.cells)[0]
+            pair = masks.setdefault(fault.net, [np.zeros_like(lanes), np.zeros_like(lanes)])
+            pair[fault.value] |= lanes
+        self.fault_nets = np.array(sorted(masks), dtype=np.int64)
+        self.fault_clear = [~(masks[n][0] | masks[n][1]) for n in sorted(masks)]
+        self.fault_set = [masks[n][1] for n in sorted(masks)]
+
+    def _apply_faults(self) -> None:
+        """Force every faulted net (after writes that bypass the gates: loads, clock edges)."""
+        for net, clear, set_ in zip(self.fault_nets.tolist(), self.fault_clear, self.fault_set):
+            _force(self.rows[net], clear, set_)
+
+    # -- evaluation -------------------------------------------------------------
+
+    def _drive(self, **ports: np.ndarray | int) -> None:
+        """Set input ports: an int drives every cell alike, a (bits, M) bool array per cell."""
+        for name in ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen",
+                     "rst", "clk"):
+            nets = self.wires.get(name) if name in self.netlist.inputs else None
+            if nets is None or not len(nets):
+                continue
+            value = ports.get(name, 0)
+            if isinstance(value, (int, np.integer)):
+                self.nets[nets] = np.where(((int(value) >> np.arange(len(nets))) & 1)[:, None]
+                                           .astype(bool), _ONES, np.uint64(0))
+            else:
+                self.nets[nets] = pack(value, self.cells)
+
+    def _evaluate(self) -> None:
+        self.kernel(self.rows, self.scratch, self.fault_clear, self.fault_set)
+
+    def _clock(self) -> None:
+        self.nets[self.plan.flop_q] = self.nets[self.plan.flop_d]
+        self._apply_faults()
+
+    def _port(self, name: str) -> np.ndarray:
+        """An output or register as integers per cell."""
+        bits = unpack(self.nets[self.wires[name]], self.cells)
+        weights = (1 << np.arange(len(bits), dtype=np.int64))[:, None]
+        return (bits * weights).sum(axis=0)
+
+    def _edge(self, **ports) -> None:
+        self._drive(**ports)
+        self._evaluate()
+        outputs = None
+        if self.trace is not None:
+            outputs = {n: self._port(n)[self.trace.cells] for n in ("direction", "tx_policy",
+                                                                     "tx_success")}
+        self._clock()
+        if self.trace is not None:
+            self._sample(ports, outputs)
+
+    def _sample(self, ports: dict, outputs: dict) -> None:
+        cells = self.trace.cells
+        values = dict(outputs)
+        for name in ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen"):
+            value = ports.get(name, 0)
+            if isinstance(value, (int, np.integer)):
+                values[name] = np.full(len(cells), int(value))
+            else:
+                weights = (1 << np.arange(value.shape[0], dtype=np.int64))[:, None]
+                values[name] = (value[:, cells] * weights).sum(axis=0)
+        values["policy"], values["success"] = (self._port("policy")[cells],
+                                               self._port("success")[cells])
+        self.trace.sample(values)
+
+    def step(self, lanes: dict[str, np.ndarray]) -> None:
+        """One clock edge with inputs given as ready lane words, (bits, W) per port
+        (the benchmark's path: no packing, no tracing)."""
+        for name, words in lanes.items():
+            self.nets[self.wires[name]] = words
+        self._evaluate()
+        self._clock()
+
+    # -- the backend protocol -----------------------------------------------------
+
+    def load(self, states: np.ndarray) -> None:
+        states = np.asarray(states, dtype=np.uint64)
+        bits = ((states[None, :] >> np.arange(self.compiled.B, dtype=np.uint64)[:, None]) & 1)
+        self.nets[self.state_nets] = pack(bits.astype(bool), self.cells)
+        self._apply_faults()
+
+    def read(self) -> np.ndarray:
+        bits = unpack(self.nets[self.state_nets], self.cells).astype(np.uint64)
+        return (bits << np.arange(self.compiled.B, dtype=np.uint64)[:, None]).sum(
+            axis=0, dtype=np.uint64)
+
+    def directions(self) -> np.ndarray:
+        out = np.empty((self.compiled.I, self.cells), dtype=np.int64)
+        for k in range(1, self.compiled.I + 1):
+            self._drive(region=k)
+            self._evaluate()
+            out[k - 1] = self._port("direction")
+        return out
+
+    def detect(self, hits: np.ndarray) -> None:
+        for k in range(1, self.compiled.I + 1):
+            self._edge(region=k, detect=hits[:, k - 1][None, :])
+
+    def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
+        self._drive()
+        self._evaluate()
+        tx_p = unpack(self.nets[self.wires["tx_policy"]], self.cells)
+        tx_s = unpack(self.nets[self.wires["tx_success"]], self.cells)
+        rx_p, rx_s = np.zeros_like(tx_p), np.zeros_like(tx_s)
+        rx_p[:, a], rx_p[:, b] = tx_p[:, b], tx_p[:, a]
+        rx_s[:, a], rx_s[:, b] = tx_s[:, b], tx_s[:, a]
+        valid = np.zeros((1, self.cells), dtype=bool)
+        valid[0, a] = valid[0, b] = True
+        listen = np.zeros((1, self.cells), dtype=bool)
+        listen[0, a], listen[0, b] = listen_a, ~np.asarray(listen_a, dtype=bool)
+        self._edge(rx_valid=valid, rx_policy=rx_p, rx_success=rx_s, listen=listen)
+
+    def close(self) -> None:
+        if self.trace is not None:
+            self.trace.close()

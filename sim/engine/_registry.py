@@ -1,0 +1,97 @@
+"""Simulators by name, for the command line, scenario and sweep files.
+
+From Python, pass a backend class or factory to :func:`simulate` (or call
+:func:`simulate_counts`); names exist for text interfaces only. Each name
+gives a :class:`Simulator`, a callable ``(compiled, params, progress=None) ->
+History``: ``model``, ``gate`` and ``rtl`` are per-cell backends under the
+shared harness, ``count`` runs the ensemble in count space. What each one
+takes besides the parameters is declared in :data:`CAPABILITIES`, and asking
+a simulator for something it does not take is refused with one line, never
+silently ignored.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+from cellsynth.compiler import CompiledMaze
+from cellsynth.hdl import Netlist, read_netlist
+
+from ._count import simulate_counts
+from ._errors import ScenarioError
+from ._gate import GateBackend, StuckAt, gate_backend
+from ._harness import simulate
+from ._history import History
+from ._model import ModelBackend
+from ._params import Params
+from ._protocol import BackendFactory
+from ._rtl import RtlBackend, rtl_backend
+
+__all__ = ["BACKENDS", "SIMULATORS", "CAPABILITIES", "Simulator", "simulator"]
+
+#: The per-cell backends by the name ``--backend`` takes.
+BACKENDS: dict[str, BackendFactory] = {"model": ModelBackend, "gate": GateBackend,
+                                        "rtl": RtlBackend}
+
+#: Every name ``--backend`` takes.
+SIMULATORS = (*BACKENDS, "count")
+
+#: What each simulator takes besides the parameters.
+CAPABILITIES: dict[str, frozenset[str]] = {
+    "model": frozenset(), "gate": frozenset({"netlist", "trace", "faults"}),
+    "rtl": frozenset({"trace"}), "count": frozenset({"netlist"}),
+}
+
+_WHAT = {"netlist": "netlist", "trace": "VCD trace", "faults": "faults"}
+
+Progress = Callable[[int], None] | None
+
+
+@dataclass(frozen=True)
+class Simulator:
+    """A named simulator: call it with a compiled maze and parameters."""
+
+    name: str
+    run: Callable[..., History]
+
+    def __call__(self, compiled: CompiledMaze, params: Params, *,
+                 progress: Progress = None) -> History:
+        return self.run(compiled, params, progress=progress)
+
+
+def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
+              trace: tuple[Path, Sequence[int]] | None = None,
+              faults: Sequence[StuckAt] = ()) -> Simulator:
+    """The simulator called ``name``, bound to a netlist, a VCD trace and faults.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> run = simulator("count")
+    >>> history = run(compile_maze(load_maze("two-path")), Params(cells=10**9, loops=2))
+    >>> history.backend, int(history.alive[-1])
+    ('count', 1000000000)
+    >>> simulator("model", netlist="netlist.json")
+    Traceback (most recent call last):
+    ...
+    cellsynth.sim.engine._errors.ScenarioError: The model backend takes no netlist (only gate, count do)
+    """
+    if name not in CAPABILITIES:
+        raise ScenarioError(f"Unknown backend {name!r}; expected one of "
+                            f"{', '.join(SIMULATORS)}")
+    asked = {"netlist": netlist is not None, "trace": trace is not None, "faults": bool(faults)}
+    for what, given in asked.items():
+        if given and what not in CAPABILITIES[name]:
+            able = ", ".join(n for n, c in CAPABILITIES.items() if what in c)
+            raise ScenarioError(f"The {name} backend takes no {_WHAT[what]} (only {able} do)")
+    if isinstance(netlist, (str, Path)):
+        netlist = read_netlist(netlist)
+    if name == "count":
+        return Simulator(name, functools.partial(simulate_counts, netlist=netlist))
+    factory = BACKENDS[name]
+    if name == "gate" and (netlist is not None or trace is not None or faults):
+        factory = gate_backend(netlist, faults=faults, trace=trace)
+    elif name == "rtl" and trace is not None:
+        factory = rtl_backend(trace=trace)
+    return Simulator(name, functools.partial(simulate, backend=factory))

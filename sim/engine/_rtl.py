@@ -1,0 +1,163 @@
+"""The ``rtl`` backend: Amaranth's own simulator running M instances of the cell.
+
+Slow (it interprets every signal of every instance) and meant for a few cells:
+it cross-checks the gate netlist and the behavioural model against the
+Amaranth design itself. The protocol calls become commands executed by one
+long-lived testbench, so the simulation advances only when the harness asks
+for a clock edge; between commands all inputs are quiet and the idle clock
+edges change nothing.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from pathlib import Path
+from typing import Awaitable, Callable, Sequence
+
+import numpy as np
+from amaranth.hdl import Module
+from amaranth.sim import Simulator
+
+from cellsynth.compiler import CompiledMaze
+from cellsynth.hdl import Cell
+
+from ._errors import ScenarioError
+
+from ._vcd import CellTrace
+
+__all__ = ["RtlBackend", "rtl_backend", "MAX_RTL_CELLS"]
+
+#: Past this many instances Amaranth's simulator is too slow to be worth it.
+MAX_RTL_CELLS = 4096
+
+
+def rtl_backend(*, trace: tuple[Path, Sequence[int]] | None = None):
+    """A backend factory for :func:`~cellsynth.sim.simulate` with a VCD trace."""
+    def factory(compiled: CompiledMaze, cells: int) -> "RtlBackend":
+        return RtlBackend(compiled, cells, trace=trace)
+    factory.name = "rtl"  # type: ignore[attr-defined]
+    return factory
+
+
+class RtlBackend:
+    """M Amaranth cells in one simulation.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> rtl = RtlBackend(compile_maze(load_maze("two-path")), 2)
+    >>> rtl.load(np.array([0b01, 0b10], dtype=np.uint8))
+    >>> rtl.encounter(np.array([1]), np.array([0]), np.array([False]))
+    >>> rtl.read().tolist()
+    [1, 0]
+    """
+
+    name = "rtl"
+
+    def __init__(self, compiled: CompiledMaze, cells: int, *,
+                 trace: tuple[Path, Sequence[int]] | None = None) -> None:
+        if cells > MAX_RTL_CELLS:
+            raise ScenarioError(f"The rtl backend simulates at most {MAX_RTL_CELLS} cells, "
+                                f"not {cells}")
+        self.compiled, self.I = compiled, compiled.I
+        self.cell = [Cell(compiled) for _ in range(cells)]
+        top = Module()
+        for i, cell in enumerate(self.cell):
+            top.submodules[f"cell{i}"] = cell
+        self.sim = Simulator(top)
+        self.sim.add_clock(1e-6)
+        self.commands: deque = deque()
+        self.busy = False
+        self.sim.add_testbench(self._serve, background=True)
+        self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
+
+    async def _serve(self, ctx) -> None:
+        while True:
+            if self.commands:
+                await self.commands.popleft()(ctx)
+                self.busy = False
+            else:
+                await ctx.tick()
+
+    def _run(self, command: Callable[[object], Awaitable[None]]) -> None:
+        self.commands.append(command)
+        self.busy = True
+        while self.busy:
+            self.sim.advance()
+
+    async def _edge(self, ctx, inputs: dict[str, Sequence[int]]) -> None:
+        """Drive ``inputs`` (per cell), take one clock edge, quiet the inputs again."""
+        for name, values in inputs.items():
+            for cell, value in zip(self.cell, values):
+                ctx.set(cell.port(name), int(value))
+        outputs = {n: [ctx.get(self.cell[c].port(n)) for c in self._traced()]
+                   for n in ("direction", "tx_policy", "tx_success")}
+        await ctx.tick()
+        if self.trace is not None:
+            values = {n: [int(inputs.get(n, [0] * len(self.cell))[c]) for c in self._traced()]
+                      for n in ("region", "detect", "rx_valid", "rx_policy", "rx_success",
+                                "listen")}
+            values.update(outputs)
+            values["policy"] = [ctx.get(self.cell[c].policy) for c in self._traced()]
+            values["success"] = [ctx.get(self.cell[c].success) for c in self._traced()]
+            self.trace.sample(values)
+        for name in inputs:
+            for cell in self.cell:
+                ctx.set(cell.port(name), 0)
+
+    def _traced(self) -> list[int]:
+        return [] if self.trace is None else self.trace.cells
+
+    # -- the backend protocol -----------------------------------------------------
+
+    def load(self, states: np.ndarray) -> None:
+        words = [int(s) for s in np.asarray(states).tolist()]
+
+        async def command(ctx) -> None:
+            for cell, word in zip(self.cell, words):
+                ctx.set(cell.policy, word >> self.I)
+                ctx.set(cell.success, word & ((1 << self.I) - 1))
+        self._run(command)
+
+    def read(self) -> np.ndarray:
+        out: list[int] = []
+
+        async def command(ctx) -> None:
+            out.extend((ctx.get(c.policy) << self.I) | ctx.get(c.success) for c in self.cell)
+        self._run(command)
+        return np.array(out, dtype=np.uint64)
+
+    def directions(self) -> np.ndarray:
+        out = np.zeros((self.I, len(self.cell)), dtype=np.int64)
+
+        async def command(ctx) -> None:
+            for k in range(1, self.I + 1):
+                for cell in self.cell:
+                    ctx.set(cell.region, k)
+                out[k - 1] = [ctx.get(cell.direction) for cell in self.cell]
+            for cell in self.cell:
+                ctx.set(cell.region, 0)
+        self._run(command)
+        return out
+
+    def detect(self, hits: np.ndarray) -> None:
+        async def command(ctx) -> None:
+            for k in range(1, self.I + 1):
+                await self._edge(ctx, {"region": [k] * len(self.cell),
+                                       "detect": hits[:, k - 1].tolist()})
+        self._run(command)
+
+    def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
+        async def command(ctx) -> None:
+            tx = [(ctx.get(c.tx.policy), ctx.get(c.tx.success)) for c in self.cell]
+            n = len(self.cell)
+            inputs = {k: [0] * n for k in ("rx_valid", "rx_policy", "rx_success", "listen")}
+            for x, y, listen in zip(a.tolist(), b.tolist(), np.asarray(listen_a).tolist()):
+                for me, other, hears in ((x, y, listen), (y, x, not listen)):
+                    inputs["rx_valid"][me] = 1
+                    inputs["rx_policy"][me], inputs["rx_success"][me] = tx[other]
+                    inputs["listen"][me] = int(hears)
+            await self._edge(ctx, inputs)
+        self._run(command)
+
+    def close(self) -> None:
+        if self.trace is not None:
+            self.trace.close()

@@ -1,0 +1,114 @@
+"""The command line: output, exit codes, and one-line errors for every bad input."""
+
+import importlib.metadata
+import json
+import subprocess
+import sys
+
+import pytest
+
+import cellsynth
+from cellsynth._main import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_budget_json(capsys):
+    code, out, err = run(capsys, "budget", "circulatory", "--format", "json")
+    assert code == 0 and err == ""
+    data = json.loads(out)
+    assert (data["B"], data["loops"], data["trapped_policies"]) == (7, 28, 0)
+
+
+@pytest.mark.parametrize("maze, b", [("two-path", 2), ("four-path", 3), ("circulatory", 7)])
+def test_budget_b(capsys, maze, b):
+    code, out, _ = run(capsys, "budget", maze, "--format", "json")
+    assert code == 0 and json.loads(out)["B"] == b
+
+
+def test_json_file_beside_text(capsys, tmp_path):
+    target = tmp_path / "b.json"
+    code, out, _ = run(capsys, "budget", "two-path", "--json", str(target))
+    assert code == 0 and out.startswith("Maze 'two-path'")
+    assert json.loads(target.read_text())["B"] == 2
+
+
+MALFORMED = {
+    "empty.json": "",
+    "text.json": "hello",
+    "list.json": "[1, 2]",
+    "types.json": '{"start": 1, "nodes": "abc", "edges": []}',
+    # Python refuses to parse integers of more than 4300 digits by default.
+    "huge.json": '{"start": 1, "nodes": [{"id": 1}, {"id": 1%s}], "edges": []}' % ("0" * 5000),
+    "hugeedge.json": '{"start": 1, "nodes": [{"id": 1}], "edges": [[1, %d]]}' % 10**400,
+    "nokeys.json": "{}",
+    "dangling.json": '{"start": 0, "nodes": [{"id": 0}, {"id": 1}], "edges": [[0, 1], [0, 2]]}',
+    "noway.json": '{"start": 0, "nodes": [{"id": 0}, {"id": 1}, {"id": 2}], '
+                  '"edges": [[0, 1], [0, 2], [1, 0], [2, 2]]}',
+    "float.json": '{"start": 0.5, "nodes": [{"id": 0.5}], "edges": []}',
+    "deep.json": "[" * 50000,
+    "bad.graphml": "<graphml><graph edgedefault='directed'><node id='a'/></graph>",
+    "bad.gml": "graph [ directed 1 node [ id 0 label",
+    "binary.json": b"\x00\x01\xff",
+}
+
+
+@pytest.mark.parametrize("name", sorted(MALFORMED))
+def test_malformed_files_give_one_line_and_exit_2(capsys, tmp_path, name):
+    path = tmp_path / name
+    content = MALFORMED[name]
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
+    code, out, err = run(capsys, "budget", str(path))
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("cellsynth: error: ")
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv", [[], ["nosuch"], ["budget"], ["budget", "x", "--format", "xml"],
+                                  ["budget", "two-path", "--max-steps", "many"],
+                                  ["budget", "two-path", "--max-steps", "0"],
+                                  ["budget", "two-path", "--json", "/nonexistent/dir/f.json"]])
+def test_bad_command_lines_give_one_line_and_exit_2(capsys, argv):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and err.count("\n") == 1 and err.startswith("cellsynth: error: ")
+
+
+def test_console_script_entry_point():
+    # The installed module runs as a program and keeps stderr to one line.
+    proc = subprocess.run([sys.executable, "-m", "cellsynth", "budget", "nope"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr == ("cellsynth: error: No maze file or bundled maze named 'nope' "
+                           "(bundled: circulatory, four-path, two-path)\n")
+
+
+def test_version_matches_the_distribution():
+    proc = subprocess.run([sys.executable, "-m", "cellsynth", "--version"], capture_output=True,
+                          text=True)
+    assert proc.returncode == 0
+    assert proc.stdout == f"cellsynth {cellsynth.__version__}\n"
+    assert cellsynth.__version__ == importlib.metadata.version("cellsynth")
+
+
+def test_compile_writes_spec_files(capsys, tmp_path):
+    code, out, err = run(capsys, "compile", "circulatory", "-o", str(tmp_path / "c"),
+                         "--encodings", "fields")
+    assert code == 0 and err == ""
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == [
+        "cell.il", "cell.v", "netlist.json", "report.json", "report.md", "yosys.log"]
+    assert "Equivalence successfully proven" in (tmp_path / "c" / "yosys.log").read_text()
+    report = json.loads((tmp_path / "c" / "report.json").read_text())
+    assert {"B", "flip_flops", "gates", "gate_count", "transistors", "equivalence"} <= set(report)
+    assert (report["B"], report["flip_flops"], report["equivalence"]) == (7, 7, "proved")
+    assert "## The synthesized cell" in (tmp_path / "c" / "report.md").read_text()
+    assert out.startswith("Cell for maze 'circulatory': B = 7, 7 flip-flops")
+
+
+def test_compile_rejects_unknown_encoding(capsys, tmp_path):
+    code, _, err = run(capsys, "compile", "two-path", "-o", str(tmp_path), "--encodings", "gray")
+    assert code == 2 and err == ("cellsynth: error: Unknown encoding 'gray'; expected some of "
+                                 "fields, packed, one-hot\n")
