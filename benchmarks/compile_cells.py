@@ -12,8 +12,7 @@ from __future__ import annotations
 import time
 
 from cellsynth.compiler import compile_maze, load_maze, random_maze
-from cellsynth.compiler._build import compile_cell
-from cellsynth.compiler._yosys import yosys_version
+from cellsynth.hdl import compile_cell, yosys_version
 
 
 def timed(action):

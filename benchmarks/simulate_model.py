@@ -14,11 +14,16 @@ import os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 from cellsynth.compiler import compile_maze, load_maze  # noqa: E402
 from cellsynth.sim import ModelBackend, Params, simulate  # noqa: E402
-from cellsynth.sim._naive import NaiveBackend  # noqa: E402
+
+# The naive per-cell backend is the tests' independent reference of the cell's rule.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from naive_cell import NaiveBackend  # noqa: E402
 
 
 def rate(cm, backend, cells: int, loops: int) -> float:

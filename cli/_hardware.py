@@ -6,8 +6,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import (ENCODING_NAMES, CellsynthError, budget_json, budget_report,
-                                compile_maze, load_maze)
+from cellsynth.compiler import (
+    ENCODING_NAMES,
+    CellsynthError,
+    budget_json,
+    budget_report,
+    compile_maze,
+    load_maze,
+)
 from cellsynth.hdl import compile_cell, compile_report, write_artifacts
 
 from ._options import add_report_options

@@ -12,7 +12,8 @@ import argparse
 import json
 import sys
 import traceback
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from cellsynth.compiler import CellsynthError
 

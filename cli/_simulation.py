@@ -15,12 +15,29 @@ from typing import Any
 
 from cellsynth.compiler import CellsynthError
 from cellsynth.hdl import synthesized_netlist
-from cellsynth.sim import (Params, Scenario, ScenarioError, Simulator, compare,
-                           comparison_report, defect_report, defect_sweep, run_chain,
-                           save_comparison_plot, simulate_report, simulator)
+from cellsynth.sim import (
+    Params,
+    Scenario,
+    ScenarioError,
+    Simulator,
+    compare,
+    comparison_report,
+    defect_report,
+    defect_sweep,
+    run_chain,
+    save_comparison_plot,
+    simulate_report,
+    simulator,
+)
 
-from ._options import (ProgressBar, add_report_options, add_sim_params, numbers, positive,
-                       scenario_from_args)
+from ._options import (
+    ProgressBar,
+    add_report_options,
+    add_sim_params,
+    numbers,
+    positive,
+    scenario_from_args,
+)
 
 __all__ = ["add_simulate", "add_compare", "add_chain", "add_faults"]
 

@@ -8,8 +8,17 @@ from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.sim import (EXPERIMENTS, ScenarioError, bench_report, claims_report, load_sweep,
-                           run_bench, run_paper, run_sweep, sweep_report)
+from cellsynth.sim import (
+    EXPERIMENTS,
+    ScenarioError,
+    bench_report,
+    claims_report,
+    load_sweep,
+    run_bench,
+    run_paper,
+    run_sweep,
+    sweep_report,
+)
 
 from ._options import ProgressBar, add_report_options, numbers, positive
 

@@ -16,10 +16,8 @@ from it.
 """
 
 from ._budget import budget_json, budget_report
-from ._compile import (CompiledMaze, Intersection, LoopCounts, Walk, compile_maze,
-                       field_bits)
-from ._encoding_bits import (ENCODING_NAMES, Encoding, compare_encodings, encoding_of,
-                             packing_note)
+from ._compile import CompiledMaze, Intersection, LoopCounts, Walk, compile_maze, field_bits
+from ._encoding_bits import ENCODING_NAMES, Encoding, compare_encodings, encoding_of, packing_note
 from ._errors import CellsynthError, MazeError
 from ._layout import maze_layout
 from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json

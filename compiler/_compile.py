@@ -12,8 +12,8 @@ the policy word followed by the I success bits.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 from ._errors import MazeError
 from ._maze import Maze, NodeId

@@ -21,6 +21,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import networkx as nx
+
 from ._errors import MazeError
 from ._maze import Maze, RawEdge, RawNode, build_maze
 
@@ -191,7 +193,6 @@ def _load_networkx(path: Path, suffix: str) -> Maze:
 
 
 def _read_networkx(path: Path, suffix: str) -> Any:
-    import networkx as nx  # deferred: only GraphML and GML users pay for the import
 
     try:
         if suffix == ".graphml":

@@ -9,8 +9,9 @@ JSON, GraphML or GML file is held to exactly the same rules.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
+from typing import TypeGuard
 
 import networkx as nx
 
@@ -145,7 +146,7 @@ def build_maze(name: object, start: object, nodes: Sequence[RawNode],
                 tuple(raw.label for raw in nodes))
 
 
-def _valid_id(node: object) -> bool:
+def _valid_id(node: object) -> TypeGuard[NodeId]:
     # bool is an int subclass, but `true` as a node id is a typo, not an id.
     return isinstance(node, (str, int)) and not isinstance(node, bool)
 
@@ -153,15 +154,15 @@ def _valid_id(node: object) -> bool:
 def _check_nodes(nodes: Sequence[RawNode]) -> tuple[NodeId, ...]:
     if not nodes:
         raise MazeError("Field 'nodes' is empty: a maze needs at least one node")
-    seen: set[NodeId] = set()
+    seen: dict[NodeId, None] = {}
     for position, raw in enumerate(nodes):
         if not _valid_id(raw.id):
             raise MazeError(f"Node #{position} has id {raw.id!r}, which is neither a "
                             f"string nor an integer")
         if raw.id in seen:
             raise MazeError(f"Node {raw.id!r} is listed more than once")
-        seen.add(raw.id)
-    return tuple(raw.id for raw in nodes)
+        seen[raw.id] = None
+    return tuple(seen)
 
 
 def _check_start(start: object, index: dict) -> NodeId:
@@ -178,7 +179,7 @@ def _check_p_lost(raw: RawNode) -> float:
           and math.isfinite(p) and 0.0 <= p <= 1.0)
     if not ok:
         raise MazeError(f"Node {raw.id!r} has p_lost {p!r}, which is not a number in [0, 1]")
-    return float(p)
+    return float(p)  # type: ignore[arg-type]  # checked to be a finite int or float above
 
 
 def _check_edges(ids: tuple[NodeId, ...], index: dict,
@@ -194,9 +195,11 @@ def _check_edges(ids: tuple[NodeId, ...], index: dict,
 
 
 def _order_branches(node: NodeId, edges: list[RawEdge]) -> tuple[NodeId, ...]:
+    # Every end was checked to be a node id by _check_edges.
+    targets: list[NodeId] = [e.target for e in edges]  # type: ignore[misc]
     coded = [e for e in edges if e.code is not None]
     if not coded:
-        return tuple(e.target for e in edges)
+        return tuple(targets)
     if len(coded) != len(edges):
         raise MazeError(f"Node {node!r} gives a code on some of its out-edges but not on "
                         f"all of them")
@@ -204,7 +207,7 @@ def _order_branches(node: NodeId, edges: list[RawEdge]) -> tuple[NodeId, ...]:
     if not _is_permutation(codes):
         raise MazeError(f"Node {node!r} has branch codes {codes!r}; they must be exactly "
                         f"0..{len(edges) - 1}")
-    by_code = {e.code: e.target for e in edges}
+    by_code = dict(zip(codes, targets))
     return tuple(by_code[k] for k in range(len(edges)))
 
 
@@ -214,7 +217,7 @@ def _is_permutation(codes: list[object]) -> bool:
 
 
 def _check_targets(targets: Iterable[object], index: dict) -> tuple[NodeId, ...]:
-    found = []
+    found: list[NodeId] = []
     for target in targets:
         if not _valid_id(target) or target not in index:
             raise MazeError(f"Target {target!r} is not a node of the maze")

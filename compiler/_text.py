@@ -7,7 +7,7 @@ other name with one line, so a typo never falls back silently to text.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from ._errors import CellsynthError
 
@@ -25,7 +25,7 @@ def check_format(format: str) -> str:
     >>> check_format("html")
     Traceback (most recent call last):
     ...
-    cellsynth.compiler._errors.CellsynthError: Unknown format 'html'; expected one of text, markdown, json
+    cellsynth.compiler._errors.CellsynthError: Unknown format 'html'; expected one of ...
     """
     if format not in FORMATS:
         raise CellsynthError(f"Unknown format {format!r}; expected one of "

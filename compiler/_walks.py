@@ -20,9 +20,9 @@ without start is acyclic (SPEC §3's easy case) no enumeration happens at all.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Iterator
 
 import networkx as nx
 

@@ -13,11 +13,19 @@ from __future__ import annotations
 
 import functools
 import json
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
-from cellsynth.compiler import (CellsynthError, CompiledMaze, budget_json, budget_report,
-                                check_format, encoding_of, format_table)
+from cellsynth.compiler import (
+    CellsynthError,
+    CompiledMaze,
+    budget_json,
+    budget_report,
+    check_format,
+    encoding_of,
+    format_table,
+)
 
 from ._cell import policy_layout
 from ._cell_encodings import make_cell
@@ -25,7 +33,8 @@ from ._emit import generate_rtlil
 from ._netlist import Netlist
 from ._synth import Synthesis, synthesize
 
-__all__ = ["build_cell", "synthesized_netlist", "compile_cell", "write_artifacts", "compile_report", "PACKED_LIMIT"]
+__all__ = ["build_cell", "synthesized_netlist", "compile_cell", "write_artifacts",
+           "compile_report", "PACKED_LIMIT"]
 
 #: The packed encoding divides by constants up to Π P_i; past this many policy bits
 #: that logic is too large to be worth synthesizing, and the comparison skips it.
@@ -99,7 +108,7 @@ def _stable_log(log: str) -> str:
 
 
 def _encoding_rows(report: dict[str, Any]) -> list[tuple[str, ...]]:
-    rows = []
+    rows: list[tuple[str, ...]] = []
     for row in report["encodings"]:
         if "skipped" in row:
             rows.append((row["encoding"], "-", "-", "-", "-", f"skipped: {row['skipped']}"))

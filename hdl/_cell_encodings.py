@@ -17,7 +17,6 @@ success bits, ``direction`` and the encounter rule are unchanged. The paper's
 from __future__ import annotations
 
 import math
-
 from typing import Any
 
 from amaranth.hdl import Cat, Module, Mux, Value

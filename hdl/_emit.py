@@ -8,6 +8,7 @@ locations, so the text depends only on the maze and the tool versions.
 from __future__ import annotations
 
 from amaranth.back import rtlil, verilog
+
 from ._cell import Cell
 
 __all__ = ["generate_rtlil", "generate_verilog", "TOP"]

@@ -14,9 +14,10 @@ flip-flop. :data:`TRANSISTORS` gives each a static-CMOS transistor cost.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from ._emit import TOP
 from ._errors import SynthesisError
@@ -158,7 +159,8 @@ def parse_netlist(text: str, top: str = TOP) -> Netlist:
     except (ValueError, KeyError, TypeError):
         raise SynthesisError(f"Not a Yosys JSON netlist with module {top!r}") from None
     numbering = _Numbering()
-    inputs, outputs = {}, {}
+    inputs: dict[str, tuple[int, ...]] = {}
+    outputs: dict[str, tuple[int, ...]] = {}
     for name, port in module["ports"].items():
         bits = tuple(numbering(b) for b in port["bits"])
         (inputs if port["direction"] == "input" else outputs)[name] = bits

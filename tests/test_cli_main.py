@@ -44,7 +44,7 @@ MALFORMED = {
     "types.json": '{"start": 1, "nodes": "abc", "edges": []}',
     # Python refuses to parse integers of more than 4300 digits by default.
     "huge.json": '{"start": 1, "nodes": [{"id": 1}, {"id": 1%s}], "edges": []}' % ("0" * 5000),
-    "hugeedge.json": '{"start": 1, "nodes": [{"id": 1}], "edges": [[1, %d]]}' % 10**400,
+    "hugeedge.json": f'{{"start": 1, "nodes": [{{"id": 1}}], "edges": [[1, {10**400}]]}}',
     "nokeys.json": "{}",
     "dangling.json": '{"start": 0, "nodes": [{"id": 0}, {"id": 1}], "edges": [[0, 1], [0, 2]]}',
     "noway.json": '{"start": 0, "nodes": [{"id": 0}, {"id": 1}, {"id": 2}], '

@@ -11,9 +11,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from cellsynth.compiler import (MazeError, RawEdge, RawNode, build_maze, compile_maze,
-                                load_maze)
-from cellsynth.compiler import random_maze
+from cellsynth.compiler import (
+    MazeError,
+    RawEdge,
+    RawNode,
+    build_maze,
+    compile_maze,
+    load_maze,
+    random_maze,
+)
 
 
 def test_circulatory_figures(circulatory):

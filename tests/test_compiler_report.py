@@ -4,8 +4,14 @@ import json
 
 import pytest
 
-from cellsynth.compiler import (CellsynthError, budget_json, budget_report, compare_encodings,
-                                compile_maze, parse_maze_json)
+from cellsynth.compiler import (
+    CellsynthError,
+    budget_json,
+    budget_report,
+    compare_encodings,
+    compile_maze,
+    parse_maze_json,
+)
 
 
 def test_circulatory_json_is_specs(circulatory):

@@ -3,8 +3,7 @@
 from pathlib import Path
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.sim import Params, load_scenario, simulate
-from cellsynth.sim import load_sweep
+from cellsynth.sim import Params, load_scenario, load_sweep, simulate
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 

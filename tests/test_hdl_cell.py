@@ -8,8 +8,7 @@ from amaranth.lib.wiring import Out
 from amaranth.sim import Simulator
 
 from cellsynth.compiler import CellsynthError, compile_maze, load_maze
-from cellsynth.hdl import (ENCODINGS, PORTS, Cell, OneHotCell, PackedCell, make_cell,
-                           policy_layout)
+from cellsynth.hdl import ENCODINGS, PORTS, Cell, OneHotCell, PackedCell, make_cell, policy_layout
 
 MAZES = ["two-path", "four-path", "circulatory"]
 
@@ -73,7 +72,7 @@ def test_encounter_truth_table_per_field(maze):
                           "rx_valid": valid})
             adopt = valid and told and (not mine or listen)
             expected.append(((own_policy | field_mask(cm, k)) if adopt else own_policy, success))
-    for (before, policy, success), (want_policy, want_success) in zip(simulate(cell, steps),
+    for (_, policy, success), (want_policy, want_success) in zip(simulate(cell, steps),
                                                                       expected):
         assert (policy, success) == (want_policy, want_success)
 

@@ -5,13 +5,22 @@ import subprocess
 
 import pytest
 
-from cellsynth.hdl import EquivalenceError, SynthesisError
-from cellsynth.compiler import (compile_maze, load_maze,
-                                random_maze)
-from cellsynth.hdl import build_cell, compile_cell
-from cellsynth.hdl import Flop, Gate, Netlist, parse_netlist
-from cellsynth.hdl import prove_equivalent, synthesize
-from cellsynth.hdl import find_verilator, run_yosys, yosys_version
+from cellsynth.compiler import compile_maze, load_maze, random_maze
+from cellsynth.hdl import (
+    EquivalenceError,
+    Flop,
+    Gate,
+    Netlist,
+    SynthesisError,
+    build_cell,
+    compile_cell,
+    find_verilator,
+    parse_netlist,
+    prove_equivalent,
+    run_yosys,
+    synthesize,
+    yosys_version,
+)
 
 
 @pytest.fixture(scope="module")

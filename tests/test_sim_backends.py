@@ -7,11 +7,18 @@ import pytest
 from vcd.reader import TokenKind, tokenize
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.hdl import build_cell
-from cellsynth.hdl import parse_netlist
-from cellsynth.sim import BACKENDS, ModelBackend, Params, simulate
-from cellsynth.sim import GateBackend, StuckAt, gate_backend
-from cellsynth.sim import RtlBackend, rtl_backend
+from cellsynth.hdl import build_cell, parse_netlist
+from cellsynth.sim import (
+    BACKENDS,
+    GateBackend,
+    ModelBackend,
+    Params,
+    RtlBackend,
+    StuckAt,
+    gate_backend,
+    rtl_backend,
+    simulate,
+)
 
 MAZES = ["two-path", "four-path", "circulatory"]
 

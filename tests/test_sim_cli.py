@@ -5,8 +5,7 @@ import json
 import pytest
 
 from cellsynth._main import main
-from cellsynth.sim import load_scenario
-from cellsynth.sim import bundled_scenarios
+from cellsynth.sim import bundled_scenarios, load_scenario
 
 
 def run(capsys, *argv):

@@ -5,13 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from cellsynth.compiler import compile_maze, load_maze
 from cellsynth._main import main
-from cellsynth.sim import Params
-from cellsynth.sim import compare
-from cellsynth.sim import random_defects
+from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.hdl import synthesized_netlist
-from cellsynth.sim import GateBackend
+from cellsynth.sim import GateBackend, Params, compare, random_defects
 
 
 @pytest.fixture(scope="module")

@@ -7,15 +7,26 @@ import numpy as np
 import pytest
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.sim import ScenarioError
-from cellsynth.sim import ModelBackend, Params, simulate
+
 # Count space's private batching pieces, tested on purpose.
-from cellsynth.sim import pair_rule, physics_matrix, simulate_counts, transition_tables
+from cellsynth.sim import (
+    NUMPY_LIMIT,
+    GateBackend,
+    ModelBackend,
+    Params,
+    ScenarioError,
+    hypergeometric,
+    multivariate_hypergeometric,
+    pair_rule,
+    physics_matrix,
+    simulate,
+    simulate_counts,
+    transition_tables,
+)
 from cellsynth.sim.engine._count import _collision_free_run, _sequential
-from cellsynth.sim import GateBackend
+
 # The harness's own communication step, tested on purpose against count space.
 from cellsynth.sim.engine._harness import _communicate
-from cellsynth.sim import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 
 
 @pytest.fixture(scope="module")

@@ -7,9 +7,16 @@ import numpy as np
 import pytest
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.sim import Params, simulate
-from cellsynth.sim import bayes_limit, particle_filter
-from cellsynth.sim import convergence_loop, mean_ci, target_policies, tv_distance
+from cellsynth.sim import (
+    Params,
+    bayes_limit,
+    convergence_loop,
+    mean_ci,
+    particle_filter,
+    simulate,
+    target_policies,
+    tv_distance,
+)
 
 
 @pytest.fixture(scope="module")

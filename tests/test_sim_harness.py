@@ -2,12 +2,10 @@
 
 import numpy as np
 import pytest
+from naive_cell import NaiveBackend
 
 from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
-from cellsynth.sim import ScenarioError
-from cellsynth.sim import ModelBackend, Params, simulate
-from cellsynth.sim import pair_levels
-from naive_cell import NaiveBackend
+from cellsynth.sim import ModelBackend, Params, ScenarioError, pair_levels, simulate
 
 
 @pytest.fixture(scope="module")

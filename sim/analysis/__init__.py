@@ -16,15 +16,35 @@ The fourth layer, above the engine: SPEC §6's references (the
 [0.941, 0.059]
 """
 
-from ._bench import bench_report, cache_dir, count_against_ppsim, run_bench, stimulus, stimulus_ports
+from ._bench import (
+                       bench_report,
+                       cache_dir,
+                       count_against_ppsim,
+                       run_bench,
+                       stimulus,
+                       stimulus_ports,
+)
 from ._chain import chain_report, run_chain
 from ._compare import Comparison, compare, comparison_report, save_comparison_plot
 from ._faults import DefectRow, defect_report, defect_sweep, random_defects
-from ._figures import (edge_usage, plot_density, plot_rho_comparison, plot_state_counts,
-                       save_figure, subplots)
+from ._figures import (
+                       edge_usage,
+                       plot_density,
+                       plot_rho_comparison,
+                       plot_state_counts,
+                       save_figure,
+                       subplots,
+)
 from ._filter import PolicyTrace, bayes_limit, particle_filter
-from ._metrics import (convergence_loop, field_marginals, mean_ci, median_range, on_target,
-                       target_policies, tv_distance)
+from ._metrics import (
+                       convergence_loop,
+                       field_marginals,
+                       mean_ci,
+                       median_range,
+                       on_target,
+                       target_policies,
+                       tv_distance,
+)
 from ._paper import EXPERIMENTS, Claim, claims_report, run_paper
 from ._simulate_report import simulate_report
 from ._sweep import SCHEMA, Sweep, load_sweep, run_one, run_sweep, sweep_report

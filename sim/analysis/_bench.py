@@ -33,9 +33,18 @@ from amaranth.sim import Simulator
 
 from cellsynth.compiler import CompiledMaze, check_format, format_table
 from cellsynth.hdl import Cell, build_cell, find_verilator, synthesized_netlist
-from cellsynth.sim.engine import (GateBackend, GatePlan, ModelBackend, Params, ScenarioError,
-                                  communicate_counts, pack, pair_rule, transition_tables,
-                                  words_for)
+from cellsynth.sim.engine import (
+    GateBackend,
+    GatePlan,
+    ModelBackend,
+    Params,
+    ScenarioError,
+    communicate_counts,
+    pack,
+    pair_rule,
+    transition_tables,
+    words_for,
+)
 
 __all__ = ["run_bench", "stimulus", "stimulus_ports", "bench_report", "count_against_ppsim",
            "cache_dir"]

@@ -11,8 +11,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from cellsynth.compiler import CompiledMaze, budget_report, check_format
 from cellsynth.hdl import compile_cell, write_artifacts

@@ -18,15 +18,17 @@ neutral drift dominates the distance between whole policy words.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, format_table
 from cellsynth.sim.engine import BackendFactory, History, Params, simulate, simulator
 
+from ._figures import plot_rho_comparison
 from ._filter import PolicyTrace, bayes_limit, particle_filter
 from ._metrics import field_marginals, mean_ci, tv_distance
 
@@ -138,6 +140,4 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
 
 def save_comparison_plot(c: Comparison, path: Path) -> Path:
     """The ρ panels beside the filter (Fig. diff_rho) for the first seed."""
-    from ._figures import plot_rho_comparison
-
     return plot_rho_comparison(c.compiled, c.first, c.filter, c.bayes, path)

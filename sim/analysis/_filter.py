@@ -27,7 +27,6 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze
 from cellsynth.sim.engine import Params, StateLayout, WalkTables, initial_states, walk_tables
 
-
 __all__ = ["PolicyTrace", "particle_filter", "bayes_limit"]
 
 

@@ -9,13 +9,12 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId
 from cellsynth.sim.engine import History, StateLayout, WalkTables, walk_tables
-
 
 __all__ = ["tv_distance", "field_marginals", "target_policies", "on_target", "convergence_loop",
            "mean_ci", "median_range"]

@@ -9,9 +9,10 @@ believe explains it; nothing is tuned to make a claim pass.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,6 @@ from cellsynth.sim.engine import Scenario, load_scenario, simulate
 from ._figures import plot_density, plot_rho_comparison, plot_state_counts
 from ._filter import bayes_limit, particle_filter
 from ._metrics import convergence_loop, median_range, target_policies, tv_distance
-
 
 __all__ = ["Claim", "run_paper", "claims_report"]
 
@@ -127,7 +127,7 @@ def _multiple(out: Path, seeds: int) -> list[Claim]:
 
 def _most_targets(sc: Scenario, targets: tuple) -> np.ndarray:
     cm = sc.compiled
-    passed = sum(target_policies(cm, [t]).astype(int) for t in targets)
+    passed = np.sum([target_policies(cm, [t]).astype(int) for t in targets], axis=0)
     return passed == passed.max()
 
 

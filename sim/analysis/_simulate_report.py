@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import json
 
-
-from cellsynth.compiler import check_format, format_table
+from cellsynth.compiler import format_table
 from cellsynth.sim.engine import History
 
 from ._metrics import on_target
-
 
 __all__ = ["simulate_report"]
 

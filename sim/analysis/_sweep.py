@@ -35,13 +35,22 @@ import os
 import sqlite3
 import time
 import tomllib
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
-from cellsynth.compiler import (CellsynthError, MazeError, check_format, compile_maze,
-                                dump_maze_json, format_table, load_maze, parse_maze_json)
+from cellsynth.compiler import (
+    CellsynthError,
+    MazeError,
+    check_format,
+    compile_maze,
+    dump_maze_json,
+    format_table,
+    load_maze,
+    parse_maze_json,
+)
 from cellsynth.sim.engine import SIMULATORS, Params, ScenarioError, load_scenario, simulator
 
 from ._figures import save_figure, subplots
@@ -216,7 +225,8 @@ def _pool_results(tasks: list[dict[str, Any]], workers: int | None) -> Iterator[
 
 def _dask_results(tasks: list[dict[str, Any]], address: str) -> Iterator[dict[str, Any]]:
     try:
-        from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
     except ImportError:
         raise CellsynthError("--dask needs dask.distributed: pip install 'dask[distributed]'") \
             from None
@@ -280,7 +290,7 @@ def _plot(rows: list[tuple], path: Path) -> None:
     for r in rows:
         if r[8] is not None:
             groups.setdefault((r[0], r[1], r[3], r[4], r[5], r[6]), []).append((r[2], r[8]))
-    for (maze, backend, p_fp, p_fn, p_lost, cells), points in groups.items():
+    for (maze, backend, p_fp, p_fn, _, cells), points in groups.items():
         xs, ys = zip(*sorted(points))
         ax.plot(xs, ys, marker="o", label=f"{maze} {backend} p_fp={p_fp:g} p_fn={p_fn:g} "
                                           f"M={cells}")

@@ -17,8 +17,16 @@ netlist. :func:`simulator` gives any of them by name, for text interfaces.
 True
 """
 
-from ._count import (MAX_COUNT_BITS, MAX_SEQUENTIAL_BATCHES, TransitionTables, pair_rule,
-                     physics_matrix, simulate_counts, transition_tables, communicate_counts)
+from ._count import (
+                     MAX_COUNT_BITS,
+                     MAX_SEQUENTIAL_BATCHES,
+                     TransitionTables,
+                     communicate_counts,
+                     pair_rule,
+                     physics_matrix,
+                     simulate_counts,
+                     transition_tables,
+)
 from ._errors import ScenarioError
 from ._gate import GateBackend, GatePlan, StuckAt, gate_backend
 from ._harness import initial_states, pair_levels, simulate

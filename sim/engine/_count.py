@@ -35,17 +35,16 @@ weights. A batch costs O(K) vectorized draws and there are about
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
-from cellsynth.hdl import Netlist, synthesized_netlist
+from cellsynth.hdl import synthesized_netlist
 
 from ._errors import ScenarioError
 from ._gate import GateBackend
-
 from ._history import History
 from ._lanes import pack
 from ._params import Params
@@ -89,12 +88,14 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
         hits[:, k] = True
         gate.detect(hits)
         detect[:, k] = gate.read()
-    own, partner, listen = np.meshgrid(np.arange(S), np.arange(S), [0, 1], indexing="ij")
-    own, partner, listen = own.ravel(), partner.ravel(), listen.ravel()
+    own, partner, listen = (grid.ravel() for grid in np.meshgrid(np.arange(S), np.arange(S),
+                                                                 [0, 1], indexing="ij"))
     lanes = len(own)
     pairs = GateBackend(compiled, lanes, netlist)
     pairs.load(own.astype(np.uint64))
-    bits = lambda values, n, shift: ((values[None, :] >> (np.arange(n)[:, None] + shift)) & 1)
+
+    def bits(values: np.ndarray, n: int, shift: int) -> np.ndarray:
+        return (values[None, :] >> (np.arange(n)[:, None] + shift)) & 1
     pairs.step({"rx_valid": pack(np.ones((1, lanes), bool), lanes),
                 "rx_policy": pack(bits(partner, pw, I).astype(bool), lanes),
                 "rx_success": pack(bits(partner, I, 0).astype(bool), lanes),
@@ -176,7 +177,7 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
 def _initial(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -> np.ndarray:
     """Fields uniform over 0..P_i − 1, success bits uniform or zero, as counts."""
     layout = StateLayout(compiled)
-    probs = np.ones(1)
+    probs: np.ndarray = np.ones(1)
     for inter, width in zip(compiled.intersections, layout.widths):
         field = np.zeros(1 << width)
         field[:inter.P] = 1.0 / inter.P

@@ -4,20 +4,23 @@ The netlist (Yosys JSON, as ``cellsynth compile`` writes it) is read into the
 checked :class:`~cellsynth.hdl.Netlist` and
 compiled once into an evaluation plan: its gates, already in evaluation
 order, become straight-line in-place numpy operations, one to three per gate.
-Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word (:mod:`._lanes`); flip-flops are rows too, and a clock edge copies
-every D row into its Q row at once. Nothing here knows the cell's rule: every
-output bit comes from evaluating gates.
+Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word (:mod:`._lanes`);
+flip-flops are rows too, and a clock edge copies every D row into its Q row at
+once. Nothing here knows the cell's rule: every output bit comes from evaluating
+gates.
 
 Faults are manufacturing defects: a :class:`StuckAt` holds one net at 0 or 1
 in a chosen set of cells; it is forced wherever the net is written (by its
-gate, a load or a clock edge), so every gate downstream sees it. Flip-flop upsets are the harness's ``p_flip``.
+gate, a load or a clock edge), so every gate downstream sees it. Flip-flop upsets
+are the harness's ``p_flip``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -80,7 +83,7 @@ class GatePlan:
     flop_q: np.ndarray
 
     @classmethod
-    def of(cls, netlist: Netlist, faulted: Sequence[int] = ()) -> "GatePlan":
+    def of(cls, netlist: Netlist, faulted: Sequence[int] = ()) -> GatePlan:
         slot = {net: j for j, net in enumerate(faulted)}
         lines = ["def evaluate(r, t, clear, set):"]
         lines += [f"    force(r[{n}], clear[{j}], set[{j}])" for n, j in slot.items()]
@@ -118,7 +121,7 @@ def gate_backend(netlist: Netlist | str | Path | None = None, *,
     if isinstance(netlist, (str, Path)):
         netlist = read_netlist(netlist)
 
-    def factory(compiled: CompiledMaze, cells: int) -> "GateBackend":
+    def factory(compiled: CompiledMaze, cells: int) -> GateBackend:
         return GateBackend(compiled, cells, netlist, faults=faults, trace=trace)
     factory.name = "gate"  # type: ignore[attr-defined]
     return factory
@@ -213,16 +216,17 @@ class GateBackend:
     def _edge(self, **ports) -> None:
         self._drive(**ports)
         self._evaluate()
-        outputs = None
-        if self.trace is not None:
-            outputs = {n: self._port(n)[self.trace.cells] for n in ("direction", "tx_policy",
-                                                                     "tx_success")}
+        if self.trace is None:
+            self._clock()
+            return
+        outputs = {n: self._port(n)[self.trace.cells] for n in ("direction", "tx_policy",
+                                                                 "tx_success")}
         self._clock()
-        if self.trace is not None:
-            self._sample(ports, outputs)
+        self._sample(self.trace, ports, outputs)
 
-    def _sample(self, ports: dict, outputs: dict) -> None:
-        cells = self.trace.cells
+    def _sample(self, trace: CellTrace, ports: dict[str, Any],
+                outputs: dict[str, np.ndarray]) -> None:
+        cells = trace.cells
         values = dict(outputs)
         for name in ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen"):
             value = ports.get(name, 0)
@@ -233,7 +237,7 @@ class GateBackend:
                 values[name] = (value[:, cells] * weights).sum(axis=0)
         values["policy"], values["success"] = (self._port("policy")[cells],
                                                self._port("success")[cells])
-        self.trace.sample(values)
+        trace.sample(values)
 
     def step(self, lanes: dict[str, np.ndarray]) -> None:
         """One clock edge with inputs given as ready lane words, (bits, W) per port

@@ -46,7 +46,7 @@ class History:
         total = counts.sum(axis=1, keepdims=True)
         return np.divide(counts, total, out=np.zeros_like(counts), where=total > 0)
 
-    def same(self, other: "History") -> bool:
+    def same(self, other: History) -> bool:
         """Identical counts in every loop (what bit-exact backends must give)."""
         return self.counts.shape == other.counts.shape and bool((self.counts == other.counts).all())
 

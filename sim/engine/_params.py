@@ -9,8 +9,9 @@ the maze's own default targets apply.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any
 
 from cellsynth.compiler import CompiledMaze, NodeId
 
@@ -75,7 +76,7 @@ class Params:
         """R = ⌈ρ⌉, the matching scheduler's rounds per loop."""
         return math.ceil(self.rho)
 
-    def with_(self, **changes: Any) -> "Params":
+    def with_(self, **changes: Any) -> Params:
         """A copy with some parameters changed (and validated again)."""
         return replace(self, **changes)
 
@@ -88,7 +89,7 @@ class Params:
         return current
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "Params":
+    def from_dict(cls, data: dict[str, Any]) -> Params:
         """The inverse of :meth:`as_dict`.
 
         >>> p = Params(rho=2.0, schedule=((1, (13,)),))
@@ -126,9 +127,9 @@ def _check_schedule(schedule: object) -> None:
 def resolve_nodes(compiled: CompiledMaze, names: Sequence[object], what: str) -> tuple[NodeId, ...]:
     """Node ids of ``compiled`` named by ``names`` (ids, or their text as on a command line)."""
     by_text = {str(n): n for n in compiled.maze.nodes}
-    found = []
+    found: list[NodeId] = []
     for name in names:
-        if name in compiled.maze:
+        if isinstance(name, (str, int)) and name in compiled.maze:
             found.append(name)
         elif str(name) in by_text:
             found.append(by_text[str(name)])

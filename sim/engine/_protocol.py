@@ -22,7 +22,8 @@ answer. The protocol is the cell's ports, vectorized:
 
 from __future__ import annotations
 
-from typing import Callable, Protocol
+from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 

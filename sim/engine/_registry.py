@@ -13,9 +13,9 @@ silently ignored.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
 
 from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import Netlist, read_netlist
@@ -75,7 +75,7 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
     >>> simulator("model", netlist="netlist.json")
     Traceback (most recent call last):
     ...
-    cellsynth.sim.engine._errors.ScenarioError: The model backend takes no netlist (only gate, count do)
+    cellsynth.sim.engine._errors.ScenarioError: The model backend takes no netlist (only ...)
     """
     if name not in CAPABILITIES:
         raise ScenarioError(f"Unknown backend {name!r}; expected one of "

@@ -11,8 +11,9 @@ edges change nothing.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Awaitable, Callable, Sequence
 from pathlib import Path
-from typing import Awaitable, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from amaranth.hdl import Module
@@ -22,7 +23,6 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import Cell
 
 from ._errors import ScenarioError
-
 from ._vcd import CellTrace
 
 __all__ = ["RtlBackend", "rtl_backend", "MAX_RTL_CELLS"]
@@ -33,7 +33,7 @@ MAX_RTL_CELLS = 4096
 
 def rtl_backend(*, trace: tuple[Path, Sequence[int]] | None = None):
     """A backend factory for :func:`~cellsynth.sim.simulate` with a VCD trace."""
-    def factory(compiled: CompiledMaze, cells: int) -> "RtlBackend":
+    def factory(compiled: CompiledMaze, cells: int) -> RtlBackend:
         return RtlBackend(compiled, cells, trace=trace)
     factory.name = "rtl"  # type: ignore[attr-defined]
     return factory
@@ -83,22 +83,22 @@ class RtlBackend:
         while self.busy:
             self.sim.advance()
 
-    async def _edge(self, ctx, inputs: dict[str, Sequence[int]]) -> None:
+    async def _edge(self, ctx: Any, inputs: dict[str, list[int]]) -> None:
         """Drive ``inputs`` (per cell), take one clock edge, quiet the inputs again."""
-        for name, values in inputs.items():
-            for cell, value in zip(self.cell, values):
+        for name, driven in inputs.items():
+            for cell, value in zip(self.cell, driven):
                 ctx.set(cell.port(name), int(value))
         outputs = {n: [ctx.get(self.cell[c].port(n)) for c in self._traced()]
                    for n in ("direction", "tx_policy", "tx_success")}
         await ctx.tick()
         if self.trace is not None:
-            values = {n: [int(inputs.get(n, [0] * len(self.cell))[c]) for c in self._traced()]
-                      for n in ("region", "detect", "rx_valid", "rx_policy", "rx_success",
-                                "listen")}
+            values: dict[str, list[int]] = {
+                n: [int(inputs.get(n, [0] * len(self.cell))[c]) for c in self._traced()]
+                for n in ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen")}
             values.update(outputs)
             values["policy"] = [ctx.get(self.cell[c].policy) for c in self._traced()]
             values["success"] = [ctx.get(self.cell[c].success) for c in self._traced()]
-            self.trace.sample(values)
+            self.trace.sample({n: np.asarray(v) for n, v in values.items()})
         for name in inputs:
             for cell in self.cell:
                 ctx.set(cell.port(name), 0)

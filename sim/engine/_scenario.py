@@ -16,15 +16,14 @@ Keys (all optional except ``maze``; anything else is refused)::
 from __future__ import annotations
 
 import tomllib
-from importlib import resources
 from dataclasses import dataclass, fields
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import CompiledMaze, MazeError, compile_maze, load_maze
 
 from ._errors import ScenarioError
-
 from ._params import Params, resolve_nodes
 
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios"]

@@ -7,8 +7,8 @@ that edge, the outputs seen before it, and the registers after it.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 from vcd import VCDWriter
@@ -39,8 +39,8 @@ class CellTrace:
         # No date: the same run writes the same file.
         self.writer = VCDWriter(self.file, timescale="1 ns", date="", version="cellsynth")
         widths = _widths(compiled)
-        self.vars = {(c, name): self.writer.register_var(f"cell{c}", name, "wire", size=widths[name],
-                                                         init=0)
+        self.vars = {(c, name): self.writer.register_var(f"cell{c}", name, "wire",
+                                                         size=widths[name], init=0)
                      for c in self.cells for name in SIGNALS}
         self.time = 0
 

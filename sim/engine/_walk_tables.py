@@ -21,15 +21,14 @@ tables only record its answers as integers and floats.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId
 
 from ._errors import ScenarioError
-from ._state import StateLayout
 
 __all__ = ["WalkTables", "walk_tables", "MAX_WALK_INDEX"]
 

@@ -1,0 +1,113 @@
+"""The layers import downwards only, through public APIs, with no cycles and no lazy imports.
+
+compiler (graph reasoning) <- hdl (hardware) <- sim.engine (simulation engine) <-
+sim.analysis (references, metrics, studies) <- sim (the facade of both) <- cellsynth (the
+command line). Each source file is parsed, never imported, so the test sees exactly what
+the code says.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+from pathlib import Path
+
+import networkx as nx
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Folder in the checkout -> package name; longest prefix first when ranking.
+FOLDERS = {"compiler": "cellsynth.compiler", "hdl": "cellsynth.hdl", "sim": "cellsynth.sim",
+           "cli": "cellsynth"}
+LAYERS = ["cellsynth.compiler", "cellsynth.hdl", "cellsynth.sim.engine",
+          "cellsynth.sim.analysis", "cellsynth.sim", "cellsynth"]
+
+
+def layer(module: str) -> str:
+    """The layer a module belongs to: the longest layer name that prefixes it."""
+    return max((name for name in LAYERS if module == name or module.startswith(name + ".")),
+               key=len)
+
+
+def rank(module: str) -> int:
+    return LAYERS.index(layer(module))
+
+
+def modules() -> dict[str, Path]:
+    found = {}
+    for folder, package in FOLDERS.items():
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            parts = list(path.relative_to(ROOT / folder).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            found[".".join([package, *parts])] = path
+    return found
+
+
+MODULES = modules()
+
+
+def imports(name: str, path: Path) -> list[tuple[str, list[str], int, bool]]:
+    """(imported module, names taken from it, line, at module level) for each cellsynth
+    import of a module."""
+    tree = ast.parse(path.read_text(), str(path))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    top = {id(node) for node in tree.body}
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.Import):
+            target, names = node.names[0].name, []
+        else:
+            continue
+        if target == "cellsynth" or target.startswith("cellsynth."):
+            found.append((target, names, node.lineno, id(node) in top))
+    return found
+
+
+EDGES = [(name, target, names, line, top) for name, path in MODULES.items()
+         for target, names, line, top in imports(name, path)]
+
+
+def test_every_source_file_is_seen():
+    assert {"cellsynth.compiler._maze", "cellsynth.hdl._cell", "cellsynth.sim.engine._harness",
+            "cellsynth.sim.analysis._filter", "cellsynth._main"} <= set(MODULES)
+
+
+@pytest.mark.parametrize("edge", EDGES, ids=lambda e: f"{e[0]}:{e[3]}->{e[1]}")
+def test_imports_point_down_through_public_apis(edge):
+    source, target, names, line, top = edge
+    where = f"{MODULES[source].relative_to(ROOT)}:{line}"
+    assert top, f"{where}: imports {target} inside a function (no lazy imports)"
+    if layer(source) == layer(target):
+        return   # a layer's own modules
+    assert rank(target) < rank(source), f"{where}: {layer(source)} imports up into {target}"
+    assert not any(part.startswith("_") for part in target.split(".")), (
+        f"{where}: imports the private module {target}")
+    public = getattr(importlib.import_module(target), "__all__", [])
+    private = [n for n in names if n not in public and n not in ("engine", "analysis")]
+    assert not private, f"{where}: takes {private} from {target}, not in its __all__"
+
+
+def test_no_import_cycles():
+    graph = nx.DiGraph()
+    graph.add_nodes_from(MODULES)
+    for source, target, names, _, _ in EDGES:
+        # "from .pkg import name" may name a submodule; otherwise it is the package itself.
+        for n in names:
+            if f"{target}.{n}" in MODULES:
+                graph.add_edge(source, f"{target}.{n}")
+        if target in MODULES and target != source:
+            graph.add_edge(source, target)
+    # A package's __init__ imports its own modules; that is the one edge type allowed both
+    # ways (a module importing its package's public names would close a loop through it).
+    cycles = list(nx.simple_cycles(graph))
+    assert cycles == [], f"import cycles: {cycles[:3]}"
