@@ -13,7 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import CellsynthError
+from cellsynth.compiler import SCHEMA_VERSION, CellsynthError
 from cellsynth.hdl import synthesized_netlist
 from cellsynth.sim import (
     Params,
@@ -173,7 +173,8 @@ def run_faults(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         fault = f"{args.net} stuck at {args.value if args.value is not None else 'random'}"
     rows = defect_sweep(scenario.compiled, scenario.params, netlist, fractions, seeds, net,
                         args.value)
-    data = {"maze": scenario.compiled.maze.name, "params": scenario.params.as_dict(),
+    data = {"schema_version": SCHEMA_VERSION, "maze": scenario.compiled.maze.name,
+            "params": scenario.params.as_dict(),
             "fault": fault, "rows": [asdict(r) for r in rows]}
     if args.format == "json":
         return json.dumps(data, indent=2), data

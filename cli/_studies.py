@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.compiler import SCHEMA_VERSION, compile_maze, load_maze
 from cellsynth.sim import (
     EXPERIMENTS,
     ScenarioError,
@@ -89,7 +89,7 @@ def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         counts = run_sweep(sweep, db, dask=args.dask, workers=args.workers, progress=bar)
     finally:
         bar.close()
-    data = {"db": str(db), **counts}
+    data = {"schema_version": SCHEMA_VERSION, "db": str(db), **counts}
     text = (f"Sweep {args.sweep}: {counts['ran']} runs done now, {counts['already']} found "
             f"done before, {counts['total']} in all; results in {db}")
     if args.format == "json":
@@ -107,7 +107,8 @@ def run_paper_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         claims = run_paper(args.output, seeds, progress=bar)
     finally:
         bar.close()
-    data = {"seeds": seeds, "claims": [c.as_json() for c in claims]}
+    data = {"schema_version": SCHEMA_VERSION, "seeds": seeds,
+            "claims": [c.as_json() for c in claims]}
     text = claims_report(claims, seeds, args.format)
     if args.format != "json":
         text += f"\nFigures and claims written to {args.output}"

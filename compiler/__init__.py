@@ -23,7 +23,7 @@ from ._layout import maze_layout
 from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
 from ._random import random_maze
-from ._text import FORMATS, check_format, format_table
+from ._text import FORMATS, SCHEMA_VERSION, check_format, format_table
 
 __all__ = [
     # errors
@@ -36,5 +36,5 @@ __all__ = [
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",
-    "budget_report", "budget_json", "FORMATS", "check_format", "format_table",
+    "budget_report", "budget_json", "FORMATS", "SCHEMA_VERSION", "check_format", "format_table",
 ]

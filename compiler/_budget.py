@@ -13,7 +13,7 @@ from typing import Any
 
 from ._compile import CompiledMaze, Walk
 from ._encoding_bits import compare_encodings, packing_note
-from ._text import check_format, format_table
+from ._text import SCHEMA_VERSION, check_format, format_table
 
 __all__ = ["budget_json", "budget_report"]
 
@@ -31,6 +31,7 @@ def budget_json(compiled: CompiledMaze) -> dict[str, Any]:
     """
     counts = compiled.counts
     return {
+        "schema_version": SCHEMA_VERSION,
         "maze": compiled.maze.name,
         "intersections": [
             {"node": i.node, "branches": i.P, "bits": i.bits, "offset": i.offset,

@@ -11,7 +11,11 @@ from collections.abc import Sequence
 
 from ._errors import CellsynthError
 
-__all__ = ["FORMATS", "check_format", "format_table"]
+__all__ = ["FORMATS", "SCHEMA_VERSION", "check_format", "format_table"]
+
+#: The version of every JSON report's layout (``docs/formats.md``); it changes when a key
+#: is removed or changes meaning, never when one is added.
+SCHEMA_VERSION = 1
 
 #: The report formats every reporting command takes.
 FORMATS = ("text", "markdown", "json")

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import (
+    SCHEMA_VERSION,
     CellsynthError,
     CompiledMaze,
     budget_json,
@@ -74,8 +75,9 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
             synthesis = build_cell(compiled, encoding, prove=prove)
         compared.append({"encoding": encoding, **synthesis.netlist.statistics(),
                          "equivalence": synthesis.equivalence})
-    report = {"maze": compiled.maze.name, "B": compiled.B, "encoding": "fields",
-              **main.report(), "encodings": compared, "budget": budget_json(compiled)}
+    report = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
+              "encoding": "fields", **main.report(), "encodings": compared,
+              "budget": budget_json(compiled)}
     return main, report
 
 

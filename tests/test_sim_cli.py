@@ -5,6 +5,7 @@ import json
 import pytest
 
 from cellsynth._main import main
+from cellsynth.compiler import SCHEMA_VERSION
 from cellsynth.sim import bundled_scenarios, load_scenario
 
 
@@ -19,7 +20,8 @@ def test_simulate_json_follows_spec(capsys):
                          "--format", "json", "--p-lost", "0.05")
     assert code == 0 and err == ""
     data = json.loads(out)
-    assert set(data) == {"maze", "backend", "params", "history"}
+    assert set(data) == {"schema_version", "maze", "backend", "params", "history"}
+    assert data["schema_version"] == SCHEMA_VERSION == 1
     assert data["backend"] == "model" and data["params"]["p_lost"] == 0.05
     assert [h["loop"] for h in data["history"]] == [0, 1, 2, 3, 4]
     for h in data["history"]:

@@ -31,8 +31,8 @@ import numpy as np
 from amaranth.hdl import Module
 from amaranth.sim import Simulator
 
-from cellsynth.compiler import CompiledMaze, check_format, format_table
-from cellsynth.hdl import Cell, build_cell, find_verilator, synthesized_netlist
+from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, check_format, format_table
+from cellsynth.hdl import TOP, Cell, build_cell, find_verilator, synthesized_netlist
 from cellsynth.sim.engine import (
     GateBackend,
     GatePlan,
@@ -142,13 +142,13 @@ def _verilator_binary(compiled: CompiledMaze, verilog: str) -> Path | None:
              f"-DSUCCESS_BITS={compiled.I}")
     key = hashlib.sha256((verilog + source + flags).encode()).hexdigest()[:16]
     folder = cache_dir() / f"verilator-{key}"
-    binary = folder / "obj_dir" / "Vcellsynth_cell"
+    binary = folder / "obj_dir" / f"V{TOP}"
     if binary.exists():
         return binary
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "cell.v").write_text(verilog)
     (folder / "harness.cpp").write_text(source)
-    proc = subprocess.run([tool, "--cc", "cell.v", "--top-module", "cellsynth_cell", "--exe",
+    proc = subprocess.run([tool, "--cc", "cell.v", "--top-module", TOP, "--exe",
                            "harness.cpp", "--build", "-j", "2", "-O3", "-Wno-fatal",
                            "-CFLAGS", f"-O3 {flags}"], cwd=folder, capture_output=True, text=True)
     if proc.returncode != 0 or not binary.exists():
@@ -231,7 +231,8 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
         row["model"] = cells * cycles / _model(compiled, cells, cycles)
         row["limit"] = 64 * _word_rate(words_for(cells)) / ops
         rows.append(row)
-    return {"maze": compiled.maze.name, "gates": len(synthesized_netlist(compiled).gates),
+    return {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name,
+            "gates": len(synthesized_netlist(compiled).gates),
             "word_ops_per_cycle": ops, "amaranth": amaranth, "rows": rows,
             "ppsim": count_against_ppsim(compiled, ppsim_n) if ppsim_n else None}
 

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import CompiledMaze, budget_report, check_format
+from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, budget_report, check_format
 from cellsynth.hdl import compile_cell, write_artifacts
 from cellsynth.sim.engine import Params, gate_backend, simulate
 
@@ -43,7 +43,8 @@ def run_chain(compiled: CompiledMaze, out: Path, *, params: Params, seeds: int =
     comparison = compare(compiled, params, gate, (0.1, 1.0, 10.0), seeds)
     save_comparison_plot(comparison, out / "rho.png")
     step(3)
-    data = {"maze": compiled.maze.name, "B": compiled.B, "cell": {
+    data = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
+            "cell": {
                 k: cell_report[k] for k in ("flip_flops", "gate_count", "logic_depth",
                                             "transistors", "equivalence")},
             "gate_equals_model": agrees, "comparison": comparison.as_json()}

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from cellsynth.compiler import CompiledMaze, format_table
+from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, format_table
 from cellsynth.sim.engine import BackendFactory, History, Params, simulate, simulator
 
 from ._figures import plot_rho_comparison
@@ -56,7 +56,8 @@ class Comparison:
         def summary(values: list[float]) -> dict[str, Any]:
             mean, low, high = mean_ci(values)
             return {"mean": mean, "ci95": [low, high], "per_seed": values}
-        return {"maze": self.compiled.maze.name, "backend": self.backend,
+        return {"schema_version": SCHEMA_VERSION, "maze": self.compiled.maze.name,
+                "backend": self.backend,
                 "params": self.params.as_dict(), "seeds": len(self.floor),
                 "floor": summary(self.floor), "filter_to_bayes": summary(self.filter_to_bayes),
                 "field_floor": [summary(list(v)) for v in zip(*self.field_floor)],

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from cellsynth.compiler import check_format, format_table
+from cellsynth.compiler import SCHEMA_VERSION, check_format, format_table
 from cellsynth.sim.engine import Scenario, load_scenario, simulate
 
 from ._figures import plot_density, plot_rho_comparison, plot_state_counts
@@ -169,7 +169,8 @@ def run_paper(out: Path, seeds: int = 5, progress: Callable[[int], None] | None 
 def claims_report(claims: list[Claim], seeds: int, format: str = "markdown") -> str:
     """The claims table for people (``claims.md`` is its Markdown form), or JSON."""
     if check_format(format) == "json":
-        return json.dumps({"seeds": seeds, "claims": [c.as_json() for c in claims]}, indent=2)
+        return json.dumps({"schema_version": SCHEMA_VERSION, "seeds": seeds,
+                           "claims": [c.as_json() for c in claims]}, indent=2)
     md = format == "markdown"
     rows = [(c.experiment, c.claim, c.measure, f"{c.median:.4g} ({c.low:.4g}–{c.high:.4g})",
              "yes" if c.holds else "no", c.note) for c in claims]

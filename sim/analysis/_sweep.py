@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import (
+    SCHEMA_VERSION,
     CellsynthError,
     MazeError,
     check_format,
@@ -268,7 +269,8 @@ def sweep_report(db: Path, plot: Path | None = None,
     names = ("maze", "backend", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs",
              "mean convergence loop", "never converged", "mean on target", "mean alive",
              "mean seconds")
-    data = {"db": str(db), "rows": [dict(zip(names, r)) for r in rows]}
+    data = {"schema_version": SCHEMA_VERSION, "db": str(db),
+            "rows": [dict(zip(names, r)) for r in rows]}
     header = ("maze", "backend", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs", "conv. loop",
               "never", "on target", "alive")
     cells = [(str(r[0]), str(r[1]), f"{r[2]:g}", f"{r[3]:g}", f"{r[4]:g}", f"{r[5]:g}",

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from cellsynth.compiler import CompiledMaze
+from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze
 
 from ._params import Params
 
@@ -60,5 +60,5 @@ class History:
             alive = int(row.sum())
             history.append({"loop": t, "alive": alive, "lost": self.params.cells - alive,
                             "states": states, "policies": pols})
-        return {"maze": cm.maze.name, "backend": self.backend, "params": self.params.as_dict(),
-                "history": history}
+        return {"schema_version": SCHEMA_VERSION, "maze": cm.maze.name, "backend": self.backend,
+                "params": self.params.as_dict(), "history": history}
