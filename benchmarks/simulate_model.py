@@ -1,7 +1,7 @@
 """Cell-loops per second of the ``model`` backend beside a naive per-cell Python loop.
 
 Run: ``python benchmarks/simulate_model.py``. Both backends run under the same
-harness on the circulatory maze (defaults of SPEC §5); the naive backend at a
+harness on the circulatory maze (defaults of docs/ensemble.md); the naive backend at a
 small M (it is slow), the model at 10^4 and 10^6 cells. Target: at least 10
 million cell-loops per second for the model on one core. Printed, never
 asserted. Thread pools are pinned to one thread so that "one core" holds.

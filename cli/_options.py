@@ -1,4 +1,4 @@
-"""Option plumbing every subcommand shares: report formats, SPEC §5's parameters,
+"""Option plumbing every subcommand shares: report formats, docs/ensemble.md's parameters,
 scenarios built from options, number lists, and a progress bar for terminals."""
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class UsageError(CellsynthError):
 
 
 class Parser(argparse.ArgumentParser):
-    # argparse prints usage plus a message and exits; SPEC §8 wants one line and exit 2.
+    # argparse prints usage plus a message and exits; docs/formats.md wants one line and exit 2.
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
@@ -43,7 +43,7 @@ def add_report_options(parser: argparse.ArgumentParser) -> None:
 
 
 def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) -> None:
-    """SPEC §5's parameters as options; unset ones keep the scenario's value."""
+    """docs/ensemble.md's parameters as options; unset ones keep the scenario's value."""
     for flag, kind, what in (("--cells", int, "M"), ("--loops", int, "loops"),
                              ("--seed", int, "seed"), ("--rho", float, "rho"),
                              ("--p-fp", float, "false-positive probability"),

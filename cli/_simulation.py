@@ -1,6 +1,6 @@
 """The simulation subcommands: ``simulate``, ``compare``, ``chain`` and ``faults``.
 
-Each takes a maze or a scenario file, with SPEC §5's parameters on the
+Each takes a maze or a scenario file, with docs/ensemble.md's parameters on the
 command line overriding the scenario's; long runs show a progress bar when
 standard error is a terminal.
 """

@@ -1,6 +1,6 @@
 """The bit-budget report (``cellsynth budget``) as text, Markdown or JSON.
 
-The JSON form is SPEC §8's and stable; extra keys (``policies``,
+The JSON form is docs/formats.md's and stable; extra keys (``policies``,
 ``counting``, ``encodings``, ``walks``) only add to it. Numbers that do not fit
 a glance (more than 12 digits) are shortened in text and Markdown and kept
 exact in JSON.
@@ -22,7 +22,7 @@ _SHOWN_TRAPPED = 10
 
 
 def budget_json(compiled: CompiledMaze) -> dict[str, Any]:
-    """The budget as a JSON-ready dict (SPEC §8's keys first).
+    """The budget as a JSON-ready dict (docs/formats.md's keys first).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> report = budget_json(compile_maze(load_maze("four-path")))

@@ -2,7 +2,7 @@
 
 :func:`compile_maze` turns a :class:`Maze` into a :class:`CompiledMaze`, the
 one frozen description of a cell that :mod:`cellsynth.hdl` and
-:mod:`cellsynth.sim` consume. Notation follows the paper and SPEC §2:
+:mod:`cellsynth.sim` consume. Notation follows the paper and docs/mazes.md:
 intersection i (numbered 1..I in node-file order) has P_i branches and a
 policy field of w_i = ⌈log₂ P_i⌉ bits; B = Σ w_i + I. The policy word holds
 the fields with intersection 1 in the most significant bits; the state word is
@@ -45,7 +45,7 @@ class Intersection:
     """One intersection: a node with P ≥ 2 branches and its policy field.
 
     ``offset`` counts bits from the most significant end of the policy word
-    (SPEC §8); ``lsb`` is the position of the field's least significant bit
+    (docs/formats.md); ``lsb`` is the position of the field's least significant bit
     when the word is read as an unsigned integer.
     """
 

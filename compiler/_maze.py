@@ -1,7 +1,7 @@
 """The maze as given: a validated directed multigraph with one start node.
 
-A :class:`Maze` is what a maze file says, checked against every rule of SPEC
-§1 and frozen. It knows nothing of policies or bits; :mod:`._compile` derives
+A :class:`Maze` is what a maze file says, checked against every rule of
+``docs/mazes.md`` and frozen. It knows nothing of policies or bits; :mod:`._compile` derives
 those. Validation lives in :func:`build_maze`, which every loader calls, so a
 JSON, GraphML or GML file is held to exactly the same rules.
 """
@@ -127,7 +127,7 @@ def build_maze(name: object, start: object, nodes: Sequence[RawNode],
     Raises
     ------
     MazeError
-        Naming the node, edge or field at fault, for every rejection of SPEC §1.
+        Naming the node, edge or field at fault, for every rejection of docs/mazes.md.
     """
     if not isinstance(name, str) or not name:
         raise MazeError(f"Field 'name' must be a non-empty string, not {name!r}")

@@ -1,4 +1,4 @@
-"""Walks, loops and trapped policies (SPEC §3).
+"""Walks, loops and trapped policies (docs/mazes.md).
 
 A policy fixes a branch at every intersection, so from start a cell's walk is
 determined. All functions here work on a :class:`Graph`: the maze as integer
@@ -15,7 +15,7 @@ strongly connected components; a walk leaves a component for good, so both
 quantities are a dynamic programme over the condensation in reverse
 topological order. Only inside a cyclic component does the history matter, and
 there the simple paths are enumerated, within a step budget. When the maze
-without start is acyclic (SPEC §3's easy case) no enumeration happens at all.
+without start is acyclic (docs/mazes.md's easy case) no enumeration happens at all.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 :func:`build_cell` runs the whole chain for one encoding: the Amaranth cell
 from :mod:`cellsynth.hdl`, RTLIL, Yosys synthesis to gates, the equivalence
-proof. :func:`write_artifacts` writes SPEC §8's files (``cell.il``,
+proof. :func:`write_artifacts` writes docs/formats.md's files (``cell.il``,
 ``cell.v``, ``netlist.json``, ``report.json``), ``report.md`` for people and
 ``yosys.log``, the log of the synthesis and of the proof.
 Every file depends only on the maze and the tool versions: compiling twice

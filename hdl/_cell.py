@@ -18,7 +18,7 @@ What a cell tells its partner travels on a link (:func:`link_signature`):
 wired with ``wiring.connect(m, a.tx, b.rx)`` and ``wiring.connect(m, b.tx,
 a.rx)``. The environment drives ``rx_valid`` (the two cells meet this cycle)
 and ``listen`` (opposite values for the two partners). Generated files name
-the link's ports as SPEC spells them (``rx_policy``, ``tx_success``);
+the link's ports as docs/cell.md spells them (``rx_policy``, ``tx_success``);
 Amaranth's own converters join the path with ``__`` (``rx__policy``).
 
 Initial states, decay and bit flips are physics: simulators write the
@@ -39,7 +39,7 @@ from cellsynth.compiler import CompiledMaze, encoding_of, format_table
 
 __all__ = ["Cell", "cell_signature", "link_signature", "policy_layout", "PORTS"]
 
-#: The cell's ports by the flat names of SPEC §4, each with its direction and meaning.
+#: The cell's ports by the flat names of docs/cell.md, each with its direction and meaning.
 PORTS: dict[str, tuple[str, str]] = {
     "region": ("in", "where the cell is: 0 = no region, k = at or after intersection k"),
     "direction": ("out", "field k of policy while region = k (0 in region 0)"),
@@ -63,7 +63,7 @@ def link_signature(policy_bits: int, success_bits: int) -> wiring.Signature:
 
 
 def cell_signature(compiled: CompiledMaze, policy_bits: int | None = None) -> wiring.Signature:
-    """The ports of SPEC §4 for ``compiled``; ``policy_bits`` overrides the policy width
+    """The ports of docs/cell.md for ``compiled``; ``policy_bits`` overrides the policy width
     (for the alternative encodings).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
@@ -136,7 +136,7 @@ class Cell(wiring.Component):
         The success register, intersection 1 in the most significant bit.
 
     Bit order: each register and port, read as an unsigned integer, equals
-    its word of SPEC §2. The instance's ``__doc__`` ends with the register
+    its word of docs/mazes.md. The instance's ``__doc__`` ends with the register
     layout of its maze.
 
     Examples
@@ -163,7 +163,7 @@ class Cell(wiring.Component):
                         "\n".join("        " + line for line in self.layout().splitlines()))
 
     def port(self, name: str) -> Value:
-        """The port called ``name`` as SPEC §4 spells it (``rx_policy`` is ``rx.policy``).
+        """The port called ``name`` as docs/cell.md spells it (``rx_policy`` is ``rx.policy``).
 
         >>> from cellsynth.compiler import compile_maze, load_maze
         >>> cell = Cell(compile_maze(load_maze("two-path")))
@@ -178,7 +178,7 @@ class Cell(wiring.Component):
         return getattr(self, name)
 
     def ports(self) -> dict[str, tuple[Value, str]]:
-        """Every port by its SPEC §4 name, with its direction (``in``/``out``)."""
+        """Every port by its docs/cell.md name, with its direction (``in``/``out``)."""
         return {name: (self.port(name), flow) for name, (flow, _) in PORTS.items()}
 
     def layout(self) -> str:

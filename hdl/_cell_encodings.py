@@ -9,7 +9,7 @@
   field, and the cheapest encoder, at the price of an arbitrary branch for a
   corrupted word.
 
-Ports are SPEC §4's with the policy ports as wide as the encoding needs; the
+Ports are docs/cell.md's with the policy ports as wide as the encoding needs; the
 success bits, ``direction`` and the encounter rule are unchanged. The paper's
 :class:`Cell` stays the default everywhere; simulators use only it.
 """

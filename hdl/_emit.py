@@ -1,6 +1,6 @@
 """Text forms of a cell: RTLIL for Yosys (the gate-level flow's input) and Verilog.
 
-Both name the top module :data:`TOP` and the ports as SPEC §4 spells them
+Both name the top module :data:`TOP` and the ports as docs/cell.md spells them
 (``rx_policy``, not Amaranth's default ``rx__policy``), and carry no source
 locations, so the text depends only on the maze and the tool versions.
 """

@@ -6,9 +6,8 @@ input and output ports as tuples of nets (least significant bit first),
 drive its inputs) and :class:`Flop` records. Registers are named as in the
 RTL (``policy``, ``success``), so simulators can find and write them.
 
-The gate library is small and documented (SPEC §8, issue "The cell as an
-Amaranth circuit"): two-input gates, NOT, a 2:1 MUX and a plain rising-edge D
-flip-flop. :data:`TRANSISTORS` gives each a static-CMOS transistor cost.
+The gate library is small and documented (docs/cell.md): two-input gates,
+NOT, a 2:1 MUX and a plain rising-edge D flip-flop. :data:`TRANSISTORS` gives each a static-CMOS transistor cost.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ figures). Everything either exports is here too.
 >>> h = simulate(cm, p, GateBackend)              # the gate-level ensemble
 >>> h.same(simulate(cm, p, ModelBackend))         # bit-exact with the behavioural model
 True
->>> pf = particle_filter(cm, p)                   # SPEC §6's reference
+>>> pf = particle_filter(cm, p)                   # docs/ensemble.md's reference
 >>> float(tv_distance(h.policy_distribution()[-1], pf.distribution[-1])) < 0.1
 True
 """

@@ -1,4 +1,4 @@
-"""A per-cell Python backend: SPEC §4's rule written out literally, one cell at a time.
+"""A per-cell Python backend: docs/cell.md's rule written out literally, one cell at a time.
 
 It is the yardstick for the vectorized :class:`ModelBackend`: tests require
 identical histories from both, and ``benchmarks/simulate_model.py`` measures

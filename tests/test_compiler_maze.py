@@ -1,4 +1,4 @@
-"""SPEC §1 rejections: each one pinned to its message."""
+"""docs/mazes.md rejections: each one pinned to its message."""
 
 import json
 

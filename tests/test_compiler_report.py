@@ -1,4 +1,4 @@
-"""The budget report: SPEC §8's JSON, and the text and Markdown forms."""
+"""The budget report: docs/formats.md's JSON, and the text and Markdown forms."""
 
 import json
 

@@ -1,5 +1,8 @@
 """The files in examples/ stay valid: they load, compile and run."""
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 from cellsynth.compiler import compile_maze, load_maze
@@ -26,3 +29,20 @@ def test_rho_sweep_file():
     sweep = load_sweep(EXAMPLES / "rho-sweep.toml")
     assert len(list(sweep.tasks())) == 5 * 3 * 5
     assert sweep.base == Params(cells=1000, loops=15, p_fn=0.1)
+
+
+def test_two_cells_in_a_users_design(tmp_path):
+    # A clean environment: no YOSYS or AMARANTH_USE_YOSYS, and only the interpreter's own
+    # folder on PATH, so no system Yosys can be what makes amaranth.back.verilog work.
+    env = {k: v for k, v in os.environ.items() if k not in ("YOSYS", "AMARANTH_USE_YOSYS")}
+    env["PATH"] = str(Path(sys.executable).parent)
+    proc = subprocess.run([sys.executable, str(EXAMPLES / "two_cells.py"), str(tmp_path)],
+                          capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    # b starts on policy 00, a on the target policy 01; after a detects and they meet with
+    # b listening, b holds 01 and its own success bit is still clear.
+    assert lines[0].endswith("a: policy 01 success 0   b: policy 00 success 0")
+    assert lines[2].endswith("a: policy 01 success 1   b: policy 01 success 0")
+    text = (tmp_path / "pair.v").read_text()
+    assert "module pair(" in text and "module \\pair.a " in text and "module \\pair.b " in text

@@ -1,5 +1,5 @@
 # amaranth: UnusedElaboratable=no
-"""The cell in Amaranth's simulator: every port, against SPEC §4 written out by hand."""
+"""The cell in Amaranth's simulator: every port, against docs/cell.md written out by hand."""
 
 import itertools
 
@@ -14,7 +14,7 @@ MAZES = ["two-path", "four-path", "circulatory"]
 
 
 def signal(cell, name):
-    """A port by its SPEC name, or a register."""
+    """A port by its flat name (docs/cell.md), or a register."""
     return cell.port(name) if name in PORTS else getattr(cell, name)
 
 

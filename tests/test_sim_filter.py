@@ -1,4 +1,4 @@
-"""The references (SPEC §6) and the paper's statistical claims about the ensemble.
+"""The references (docs/ensemble.md) and the paper's statistical claims about the ensemble.
 
 Thresholds come from the sampling error, never from tuning; each test says how.
 """

@@ -1,4 +1,4 @@
-"""SPEC §5 rule by rule on small hand-checked cases, and the harness's invariants."""
+"""docs/ensemble.md rule by rule on small hand-checked cases, and the harness's invariants."""
 
 import numpy as np
 import pytest

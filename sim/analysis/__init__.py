@@ -1,6 +1,6 @@
 """cellsynth.sim.analysis: what ensembles are checked against and what is made of them.
 
-The fourth layer, above the engine: SPEC §6's references (the
+The fourth layer, above the engine: docs/ensemble.md's references (the
 :func:`particle_filter` and its exact :func:`bayes_limit`), metrics
 (:func:`tv_distance`, :func:`on_target`, :func:`convergence_loop`),
 :func:`compare` (an ensemble against both, per ρ), :func:`defect_sweep`

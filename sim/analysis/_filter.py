@@ -1,8 +1,8 @@
-"""SPEC §6's references: the particle filter and its M → ∞ limit.
+"""docs/ensemble.md's references: the particle filter and its M → ∞ limit.
 
 Notation (the paper's Algorithm Comparison): a particle is a policy word p
 with fields f_k(p). Each loop every alive particle executes exactly as a cell
-does in SPEC §5.2 (walk, loss, detection per visited region) with fresh
+does in docs/ensemble.md (walk, loss, detection per visited region) with fresh
 success bits s_k; then, for every field k independently, every alive particle
 draws f_k from an alive particle chosen uniformly among those with s_k = 1
 (none: f_k unchanged). For one intersection this is the bootstrap filter with

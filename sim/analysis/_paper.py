@@ -104,7 +104,8 @@ def _circulatory(out: Path, seeds: int) -> list[Claim]:
     med, lo, hi = median_range(loops)
     note = ("faster than the paper: only field 2 (node 12) decides whether a walk passes node "
             "13, and every field 1 value is correct; the paper may count convergence of the "
-            "whole 5-bit policy, which under SPEC's rule field 1 never needs") if med < 20 else ""
+            "whole 5-bit policy, which under the cell's rule field 1 never needs"
+            ) if med < 20 else ""
     return [Claim("circulatory", "all cells not lost converge to the correct policy by about "
                   "the twenty-sixth iteration", "first loop with every alive cell on a policy "
                   "through node 13", med, lo, hi, med <= 26, note, "circulatory-density.png")]

@@ -1,4 +1,5 @@
-"""The ``cellsynth simulate`` report: a per-loop table for people, SPEC §8's JSON for machines."""
+"""The ``cellsynth simulate`` report: a per-loop table for people, JSON for machines
+(``docs/formats.md``)."""
 
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ A sweep file (TOML)::
     # scenario = "rho-sweep"    # ... or a scenario whose parameters are the base
     backend = "model"           # model, gate, rtl or count
     seeds = 5                   # seeds seed..seed+4, or a list [0, 7, 9]
-    cells = 1000                # any other SPEC section 5 parameter: fixed for every run
+    cells = 1000                # any other docs/ensemble.md parameter: fixed for every run
     loops = 15
     [grid]                      # every combination of these values is run
     rho = [0.1, 1.0, 10.0]

@@ -1,4 +1,4 @@
-"""The shared harness: it alone draws the randomness of a run (SPEC §5).
+"""The shared harness: it alone draws the randomness of a run (docs/ensemble.md).
 
 Given a seed, :func:`simulate` derives independent sub-streams with
 :class:`numpy.random.SeedSequence`: one for the initial states and, for every

@@ -51,7 +51,7 @@ class History:
         return self.counts.shape == other.counts.shape and bool((self.counts == other.counts).all())
 
     def as_json(self) -> dict[str, Any]:
-        """SPEC §8's ``simulate`` JSON."""
+        """docs/formats.md's ``simulate`` JSON."""
         cm = self.compiled
         history = []
         for t, (row, policies) in enumerate(zip(self.counts, self.policy_counts())):

@@ -1,6 +1,6 @@
-"""Simulation parameters (SPEC §5) and their validation.
+"""Simulation parameters (docs/ensemble.md) and their validation.
 
-:class:`Params` holds every knob of an ensemble run with SPEC §5's defaults.
+:class:`Params` holds every knob of an ensemble run with docs/ensemble.md's defaults.
 A target schedule is a tuple of (first loop, target nodes) entries in
 increasing loop order; before its first entry (and with no schedule at all)
 the maze's own default targets apply.

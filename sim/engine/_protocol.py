@@ -1,6 +1,6 @@
 """The one protocol every per-cell backend implements in full.
 
-A backend holds the state words of M cells (SPEC §2: policy word, then the I
+A backend holds the state words of M cells (docs/mazes.md: policy word, then the I
 success bits) and evaluates the cell's logic on all of them at once. It draws
 no randomness: the harness (:func:`~cellsynth.sim.engine.simulate`) decides
 every physical event and asks the backend only what the cell's circuit would

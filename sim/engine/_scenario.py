@@ -6,7 +6,7 @@ Keys (all optional except ``maze``; anything else is refused)::
     description = "..."
     backend = "model"
     cells = 1000                # and loops, seed, rho, p_fp, p_fn, p_lost, p_decay,
-                                # p_flip, scheduler, init_success as in SPEC section 5
+                                # p_flip, scheduler, init_success as in docs/ensemble.md
     targets = [13]              # overrides the maze's default targets
     [[schedule]]                # moving targets: from this loop on, these targets
     from = 11

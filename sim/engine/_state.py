@@ -1,4 +1,4 @@
-"""Where each field and success bit sits in a state word (SPEC §2), as integers.
+"""Where each field and success bit sits in a state word (docs/mazes.md), as integers.
 
 A state word is the policy word followed by the I success bits. Every
 simulator reads and writes cells' states as such words; :class:`StateLayout`

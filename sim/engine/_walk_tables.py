@@ -7,7 +7,7 @@ maps the raw codes, packed as a policy word, to j. Every per-walk fact a
 simulator needs is an array over j:
 
 - ``survive[j]``: probability of not being lost at the nodes walk j enters,
-  Π (1 − p_lost(node)); 0 for a trapped walk (SPEC §3: lost in that loop);
+  Π (1 − p_lost(node)); 0 for a trapped walk (docs/mazes.md: lost in that loop);
 - ``visits[j, k−1]``: walk j passes through region k;
 - ``region_nodes[j][k−1]``: the nodes walk j enters in region k, from which
   :meth:`WalkTables.detect_probability` builds the per-target-set table of

@@ -1,0 +1,57 @@
+"""The behavioural model's statement of the encounter rule, against an independent truth table.
+
+The table is docs/cell.md's sentence applied literally, field by field, to state words split by
+hand (policy in the high bits, success bits below, intersection 1 most significant); it
+shares no code with :class:`~cellsynth.sim.StateLayout` or the model.
+"""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.sim import ModelBackend
+
+
+def rule(cm, own: int, other: int, listen: bool) -> int:
+    """docs/cell.md, literally: for every k, take the partner's field k when its success bit k is
+    set and (own bit k is clear or listening); success bits never change."""
+    I = cm.I
+    policy, success = own >> I, own & ((1 << I) - 1)
+    other_policy, other_success = other >> I, other & ((1 << I) - 1)
+    for inter in cm.intersections:
+        bit = 1 << (I - inter.number)
+        mask = ((1 << inter.bits) - 1) << inter.lsb
+        if other_success & bit and (not success & bit or listen):
+            policy = (policy & ~mask) | (other_policy & mask)
+    return (policy << I) | success
+
+
+@pytest.mark.parametrize("maze", ["two-path", "four-path", "circulatory"])
+def test_encounter_on_every_pair_of_states(maze):
+    cm = compile_maze(load_maze(maze))
+    S = 1 << cm.B
+    pairs = list(itertools.product(range(S), range(S), (False, True)))
+    own = np.array([p[0] for p in pairs], dtype=np.uint64)
+    other = np.array([p[1] for p in pairs], dtype=np.uint64)
+    listen = np.array([p[2] for p in pairs])
+    n = len(pairs)
+    model = ModelBackend(cm, 2 * n)
+    model.load(np.concatenate([own, other]))
+    model.encounter(np.arange(n), np.arange(n, 2 * n), listen)
+    after = model.read().astype(int)
+    want_a = [rule(cm, a, b, hear) for a, b, hear in pairs]
+    want_b = [rule(cm, b, a, not hear) for a, b, hear in pairs]
+    assert after[:n].tolist() == want_a and after[n:].tolist() == want_b
+
+
+def test_rule_table_is_the_papers_on_one_field():
+    # The table itself, checked by hand on two-path (state = policy bit, success bit):
+    # a successful partner tells an unsuccessful cell; of two successful ones the listener
+    # takes the partner's field; an unsuccessful partner says nothing.
+    cm = compile_maze(load_maze("two-path"))
+    assert rule(cm, 0b00, 0b11, False) == 0b10
+    assert rule(cm, 0b01, 0b11, False) == 0b01
+    assert rule(cm, 0b01, 0b11, True) == 0b11
+    assert rule(cm, 0b00, 0b10, True) == 0b00
