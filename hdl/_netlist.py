@@ -7,7 +7,8 @@ drive its inputs) and :class:`Flop` records. Registers are named as in the
 RTL (``policy``, ``success``), so simulators can find and write them.
 
 The gate library is small and documented (docs/cell.md): two-input gates,
-NOT, a 2:1 MUX and a plain rising-edge D flip-flop. :data:`TRANSISTORS` gives each a static-CMOS transistor cost.
+NOT, a 2:1 MUX and a plain rising-edge D flip-flop. :data:`TRANSISTORS` gives
+each a static-CMOS transistor cost.
 """
 
 from __future__ import annotations
