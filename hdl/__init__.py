@@ -27,7 +27,7 @@ from ._artifacts import (
                          synthesized_netlist,
                          write_artifacts,
 )
-from ._cell import PORTS, Cell, cell_signature, link_signature, policy_layout
+from ._cell import INPUTS, PORTS, Cell, cell_signature, link_signature, policy_layout, port_widths
 from ._cell_encodings import ENCODINGS, OneHotCell, PackedCell, make_cell
 from ._emit import TOP, generate_rtlil, generate_verilog
 from ._errors import EquivalenceError, SynthesisError
@@ -39,8 +39,8 @@ __all__ = [
     # errors
     "SynthesisError", "EquivalenceError",
     # the cell
-    "Cell", "PackedCell", "OneHotCell", "ENCODINGS", "make_cell", "PORTS",
-    "cell_signature", "link_signature", "policy_layout",
+    "Cell", "PackedCell", "OneHotCell", "ENCODINGS", "make_cell", "PORTS", "INPUTS",
+    "cell_signature", "link_signature", "policy_layout", "port_widths",
     # text forms
     "TOP", "generate_rtlil", "generate_verilog",
     # synthesis, the netlist IR and the proof

@@ -37,7 +37,8 @@ from amaranth.lib.wiring import In, Out
 
 from cellsynth.compiler import CompiledMaze, encoding_of, format_table
 
-__all__ = ["Cell", "cell_signature", "link_signature", "policy_layout", "PORTS"]
+__all__ = ["Cell", "cell_signature", "link_signature", "port_widths", "policy_layout", "PORTS",
+           "INPUTS"]
 
 #: The cell's ports by the flat names of docs/cell.md, each with its direction and meaning.
 PORTS: dict[str, tuple[str, str]] = {
@@ -51,6 +52,24 @@ PORTS: dict[str, tuple[str, str]] = {
     "tx_policy": ("out", "this cell's policy register (tx.policy)"),
     "tx_success": ("out", "this cell's success register (tx.success)"),
 }
+
+
+#: The input ports, in :data:`PORTS` order.
+INPUTS = tuple(name for name, (flow, _) in PORTS.items() if flow == "in")
+
+
+def port_widths(compiled: CompiledMaze, policy_bits: int | None = None) -> dict[str, int]:
+    """The width of every port (by its flat name) and register of ``compiled``'s cell.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> port_widths(compile_maze(load_maze("circulatory")))["rx_policy"]
+    5
+    """
+    pw = compiled.policy_bits if policy_bits is None else policy_bits
+    I = compiled.I
+    return {"region": compiled.region_bits, "direction": compiled.direction_bits, "detect": 1,
+            "rx_valid": 1, "rx_policy": pw, "rx_success": I, "listen": 1, "tx_policy": pw,
+            "tx_success": I, "policy": pw, "success": I}
 
 
 def link_signature(policy_bits: int, success_bits: int) -> wiring.Signature:
@@ -71,11 +90,11 @@ def cell_signature(compiled: CompiledMaze, policy_bits: int | None = None) -> wi
     >>> list(sig.members)
     ['region', 'direction', 'detect', 'rx_valid', 'rx', 'listen', 'tx']
     """
-    pw = compiled.policy_bits if policy_bits is None else policy_bits
-    link = link_signature(pw, compiled.I)
+    width = port_widths(compiled, policy_bits)
+    link = link_signature(width["policy"], compiled.I)
     return wiring.Signature({
-        "region": In(compiled.region_bits),
-        "direction": Out(compiled.direction_bits),
+        "region": In(width["region"]),
+        "direction": Out(width["direction"]),
         "detect": In(1),
         "rx_valid": In(1),
         "rx": In(link),

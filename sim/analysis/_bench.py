@@ -32,7 +32,14 @@ from amaranth.hdl import Module
 from amaranth.sim import Simulator
 
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, check_format, format_table
-from cellsynth.hdl import TOP, Cell, build_cell, find_verilator, synthesized_netlist
+from cellsynth.hdl import (
+    TOP,
+    Cell,
+    build_cell,
+    find_verilator,
+    port_widths,
+    synthesized_netlist,
+)
 from cellsynth.sim.engine import (
     GateBackend,
     GatePlan,
@@ -53,8 +60,8 @@ _FIELDS = ("region", "detect", "rx_valid", "listen", "rx_policy", "rx_success")
 
 
 def _widths(compiled: CompiledMaze) -> dict[str, int]:
-    return {"region": compiled.region_bits, "detect": 1, "rx_valid": 1, "listen": 1,
-            "rx_policy": compiled.policy_bits, "rx_success": compiled.I}
+    width = port_widths(compiled)
+    return {name: width[name] for name in _FIELDS}
 
 
 def stimulus(compiled: CompiledMaze, cells: int, cycles: int, seed: int = 0) -> np.ndarray:

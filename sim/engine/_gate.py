@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
-from cellsynth.hdl import Netlist, read_netlist, synthesized_netlist
+from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist, synthesized_netlist
 
 from ._errors import ScenarioError
 from ._lanes import pack, unpack, words_for
@@ -162,9 +162,7 @@ class GateBackend:
 
     def _check_ports(self) -> None:
         n, cm = self.netlist, self.compiled
-        want = {"policy": cm.policy_bits, "success": cm.I, "rx_policy": cm.policy_bits,
-                "region": cm.region_bits, "direction": cm.direction_bits}
-        for name, width in want.items():
+        for name, width in port_widths(cm).items():
             if len(n.names.get(name, ())) != width:
                 raise ScenarioError(f"The netlist's {name!r} is {len(n.names.get(name, ()))} "
                                     f"bits wide; maze {cm.maze.name!r} needs {width}")
@@ -188,8 +186,7 @@ class GateBackend:
 
     def _drive(self, **ports: np.ndarray | int) -> None:
         """Set input ports: an int drives every cell alike, a (bits, M) bool array per cell."""
-        for name in ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen",
-                     "rst", "clk"):
+        for name in (*INPUTS, "rst", "clk"):
             nets = self.wires.get(name) if name in self.netlist.inputs else None
             if nets is None or not len(nets):
                 continue
@@ -228,7 +225,7 @@ class GateBackend:
                 outputs: dict[str, np.ndarray]) -> None:
         cells = trace.cells
         values = dict(outputs)
-        for name in ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen"):
+        for name in INPUTS:
             value = ports.get(name, 0)
             if isinstance(value, (int, np.integer)):
                 values[name] = np.full(len(cells), int(value))

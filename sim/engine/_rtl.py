@@ -20,7 +20,7 @@ from amaranth.hdl import Module
 from amaranth.sim import Simulator
 
 from cellsynth.compiler import CompiledMaze
-from cellsynth.hdl import Cell
+from cellsynth.hdl import INPUTS, Cell
 
 from ._errors import ScenarioError
 from ._vcd import CellTrace
@@ -94,7 +94,7 @@ class RtlBackend:
         if self.trace is not None:
             values: dict[str, list[int]] = {
                 n: [int(inputs.get(n, [0] * len(self.cell))[c]) for c in self._traced()]
-                for n in ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen")}
+                for n in INPUTS}
             values.update(outputs)
             values["policy"] = [ctx.get(self.cell[c].policy) for c in self._traced()]
             values["success"] = [ctx.get(self.cell[c].success) for c in self._traced()]

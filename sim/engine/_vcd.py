@@ -14,20 +14,13 @@ import numpy as np
 from vcd import VCDWriter
 
 from cellsynth.compiler import CompiledMaze
+from cellsynth.hdl import PORTS, port_widths
 
 __all__ = ["CellTrace", "SIGNALS"]
 
 
-def _widths(compiled: CompiledMaze) -> dict[str, int]:
-    pw, I = compiled.policy_bits, compiled.I
-    return {"region": compiled.region_bits, "detect": 1, "rx_valid": 1, "rx_policy": pw,
-            "rx_success": I, "listen": 1, "direction": compiled.direction_bits,
-            "tx_policy": pw, "tx_success": I, "policy": pw, "success": I}
-
-
-#: The signals traced per cell, in file order.
-SIGNALS = ("region", "detect", "rx_valid", "rx_policy", "rx_success", "listen", "direction",
-           "tx_policy", "tx_success", "policy", "success")
+#: The signals traced per cell, in file order: the cell's ports, then its registers.
+SIGNALS = (*PORTS, "policy", "success")
 
 
 class CellTrace:
@@ -38,7 +31,7 @@ class CellTrace:
         self.file = open(path, "w")
         # No date: the same run writes the same file.
         self.writer = VCDWriter(self.file, timescale="1 ns", date="", version="cellsynth")
-        widths = _widths(compiled)
+        widths = port_widths(compiled)
         self.vars = {(c, name): self.writer.register_var(f"cell{c}", name, "wire",
                                                          size=widths[name], init=0)
                      for c in self.cells for name in SIGNALS}
