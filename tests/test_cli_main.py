@@ -8,7 +8,7 @@ import sys
 import pytest
 
 import cellsynth
-from cellsynth._main import main
+from cellsynth.cli import main
 
 
 def run(capsys, *argv):

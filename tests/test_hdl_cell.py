@@ -2,13 +2,24 @@
 """The cell in Amaranth's simulator: every port, against docs/cell.md written out by hand."""
 
 import itertools
+import pydoc
+import re
 
 import pytest
 from amaranth.lib.wiring import Out
 from amaranth.sim import Simulator
 
 from cellsynth.compiler import CellsynthError, compile_maze, load_maze
-from cellsynth.hdl import ENCODINGS, PORTS, Cell, OneHotCell, PackedCell, make_cell, policy_layout
+from cellsynth.hdl import (
+    ENCODINGS,
+    PORTS,
+    Cell,
+    OneHotCell,
+    PackedCell,
+    cell_signature,
+    make_cell,
+    policy_layout,
+)
 
 MAZES = ["two-path", "four-path", "circulatory"]
 
@@ -184,3 +195,12 @@ def test_encoding_classes():
     with pytest.raises(CellsynthError, match=r"^Unknown encoding 'gray'; expected one of "
                                              r"fields, packed, one-hot$"):
         make_cell(compile_maze(load_maze("two-path")), "gray")
+
+
+def test_help_lists_every_port_with_its_width_and_meaning(circulatory):
+    text = pydoc.render_doc(Cell, renderer=pydoc.plaintext)
+    for member in cell_signature(circulatory).members:
+        assert re.search(rf"^\s*{member} : (In|Out)\(", text, re.M), member
+    for name in PORTS:   # the flat names, as generated files spell them
+        flow, meaning = PORTS[name]
+        assert flow in ("in", "out") and meaning

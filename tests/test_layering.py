@@ -79,7 +79,7 @@ EDGES = [(name, target, names, line, top) for name, path in MODULES.items()
 
 def test_every_source_file_is_seen():
     assert {"cellsynth.compiler._maze", "cellsynth.hdl._cell", "cellsynth.sim.engine._harness",
-            "cellsynth.sim.analysis._filter", "cellsynth._main"} <= set(MODULES)
+            "cellsynth.sim.analysis._filter", "cellsynth.cli"} <= set(MODULES)
 
 
 @pytest.mark.parametrize("edge", EDGES, ids=lambda e: f"{e[0]}:{e[3]}->{e[1]}")

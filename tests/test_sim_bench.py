@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from cellsynth._main import main
+from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.sim import stimulus, stimulus_ports
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from cellsynth._main import main
+from cellsynth.cli import main
 from cellsynth.compiler import SCHEMA_VERSION
 from cellsynth.sim import bundled_scenarios, load_scenario
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from cellsynth._main import main
+from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.hdl import synthesized_netlist
 from cellsynth.sim import GateBackend, Params, compare, random_defects

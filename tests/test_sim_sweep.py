@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from cellsynth._main import main
+from cellsynth.cli import main
 
 SWEEP = """
 maze = "four-path"
