@@ -200,7 +200,7 @@ def test_encoding_classes():
 def test_help_lists_every_port_with_its_width_and_meaning(circulatory):
     text = pydoc.render_doc(Cell, renderer=pydoc.plaintext)
     for member in cell_signature(circulatory).members:
-        assert re.search(rf"^\s*{member} : (In|Out)\(", text, re.M), member
+        assert re.search(rf"^[ |]*{member} : (In|Out)\(", text, re.M), member
     for name in PORTS:   # the flat names, as generated files spell them
         flow, meaning = PORTS[name]
         assert flow in ("in", "out") and meaning
