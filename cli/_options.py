@@ -11,7 +11,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from cellsynth.compiler import FORMATS, CellsynthError, compile_maze, load_maze
+from cellsynth.compiler import CREDIT_RULES, FORMATS, CellsynthError, compile_maze, load_maze
 from cellsynth.sim import Params, Scenario, ScenarioError, load_scenario, resolve_nodes
 
 __all__ = ["Handler", "add_report_options", "add_sim_params", "scenario_from_args",
@@ -21,7 +21,7 @@ __all__ = ["Handler", "add_report_options", "add_sim_params", "scenario_from_arg
 Handler = Callable[[argparse.Namespace], tuple[str, dict[str, Any]]]
 
 _FLAGS = ("cells", "loops", "seed", "rho", "p_fp", "p_fn", "p_lost", "p_decay", "p_flip",
-          "scheduler", "init_success")
+          "scheduler", "init_success", "credit")
 
 
 class UsageError(CellsynthError):
@@ -56,6 +56,9 @@ def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) 
                                 help=f"{what} (default: the scenario's, else docs/ensemble.md)")
     parser.add_argument("--scheduler", choices=("matching", "sequential"), default=None)
     parser.add_argument("--init-success", choices=("random", "zero"), default=None)
+    parser.add_argument("--credit", choices=CREDIT_RULES, default=None,
+                        help="which decisions a detection credits: scope (every open "
+                             "decision, the default) or region (the last one only)")
     parser.add_argument("--targets", default=None, help="target nodes, comma-separated")
 
 

@@ -17,6 +17,7 @@ from it.
 
 from ._budget import budget_json, budget_report
 from ._compile import CompiledMaze, Intersection, LoopCounts, Walk, compile_maze, field_bits
+from ._credit import CREDIT_RULES, CreditMap, Segment, check_credit
 from ._encoding_bits import ENCODING_NAMES, Encoding, compare_encodings, encoding_of, packing_note
 from ._errors import CellsynthError, MazeError
 from ._layout import maze_layout
@@ -34,6 +35,8 @@ __all__ = [
     "maze_layout",
     # compilation
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",
+    # credit
+    "CREDIT_RULES", "Segment", "CreditMap", "check_credit",
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",
     "budget_report", "budget_json", "FORMATS", "SCHEMA_VERSION", "check_format", "format_table",

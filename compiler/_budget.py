@@ -30,13 +30,14 @@ def budget_json(compiled: CompiledMaze) -> dict[str, Any]:
     (3, 4, 4)
     """
     counts = compiled.counts
+    credit = compiled.credit_map()
     return {
         "schema_version": SCHEMA_VERSION,
         "maze": compiled.maze.name,
         "intersections": [
             {"node": i.node, "branches": i.P, "bits": i.bits, "offset": i.offset,
-             "number": i.number, "unused_codes": i.unused_codes}
-            for i in compiled.intersections],
+             "number": i.number, "unused_codes": i.unused_codes, "merge_node": m}
+            for i, m in zip(compiled.intersections, compiled.merge_nodes)],
         "policy_bits": compiled.policy_bits,
         "success_bits": compiled.success_bits,
         "B": compiled.B,
@@ -45,6 +46,9 @@ def budget_json(compiled: CompiledMaze) -> dict[str, Any]:
         "policies": counts.total_policies,
         "counting": {"method": counts.method, "complete": counts.complete,
                      "steps": counts.steps},
+        "credit": {"rule": "scope", "fixed": credit.fixed,
+                   "walk_dependent": list(credit.walk_dependent()), "exact": credit.exact,
+                   "complete": credit.complete},
         "encodings": [{"name": e.name, "policy_bits": e.policy_bits, "B": e.B}
                       for e in compare_encodings(compiled)],
         "walks": {"complete": compiled.listing_complete,
@@ -65,8 +69,8 @@ def budget_report(compiled: CompiledMaze, format: str = "text") -> str:
     >>> print(budget_report(compile_maze(load_maze("two-path"))))  # doctest: +ELLIPSIS
     Maze 'two-path': 3 nodes, 4 edges, start 'hub', targets 'L'
     <BLANKLINE>
-    #  node   branches  bits  offset  unused codes
-    1  'hub'         2     1       0             0
+    #  node   branches  bits  offset  unused codes  merge node
+    1  'hub'         2     1       0             0  'hub'
     <BLANKLINE>
     policy bits   1  (Σ ⌈log₂ P_i⌉)
     success bits  1  (I, one per intersection)
@@ -77,7 +81,7 @@ def budget_report(compiled: CompiledMaze, format: str = "text") -> str:
         return json.dumps(budget_json(compiled), indent=2)
     md = format == "markdown"
     parts = [_heading(compiled, md), _intersection_table(compiled, md),
-             _totals(compiled, md), _encoding_table(compiled, md)]
+             _totals(compiled, md), _credit_line(compiled), _encoding_table(compiled, md)]
     trapped = _trapped_list(compiled, md)
     if trapped:
         parts.append(trapped)
@@ -98,9 +102,27 @@ def _heading(compiled: CompiledMaze, md: bool) -> str:
 
 def _intersection_table(compiled: CompiledMaze, md: bool) -> str:
     rows = [[str(i.number), repr(i.node), str(i.P), str(i.bits), str(i.offset),
-             str(i.unused_codes)] for i in compiled.intersections]
-    return format_table(["#", "node", "branches", "bits", "offset", "unused codes"], rows, md,
-                  "llrrrr")
+             str(i.unused_codes), repr(m)]
+            for i, m in zip(compiled.intersections, compiled.merge_nodes)]
+    return format_table(["#", "node", "branches", "bits", "offset", "unused codes",
+                         "merge node"], rows, md, "llrrrrl")
+
+
+def _credit_line(compiled: CompiledMaze) -> str:
+    """Whether a detection's credit set is a fixed function of the node (docs/mazes.md)."""
+    cmap = compiled.credit_map()
+    if not cmap.complete:
+        return ("Credit sets (scope): not determined; the maze has more (node, open scopes) "
+                "states than cellsynth explores.")
+    if cmap.fixed:
+        return ("Credit sets (scope): a fixed function of the node, so a marker per vessel "
+                "segment can signal them.")
+    nodes = cmap.walk_dependent()
+    shown = ", ".join(repr(n) for n in nodes[:10]) + (", …" if len(nodes) > 10 else "")
+    caveat = "" if cmap.exact else (" (at most: the maze without start has cycles, and "
+                                    "paths that revisit a node are counted)")
+    return (f"Credit sets (scope): depend on the walk at {len(nodes)} node"
+            f"{'s' * (len(nodes) != 1)}{caveat}: {shown}.")
 
 
 def _totals(compiled: CompiledMaze, md: bool) -> str:

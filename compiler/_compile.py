@@ -15,6 +15,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from ._credit import CreditMap, Segment, credit_by_node, merge_nodes, segments
 from ._errors import MazeError
 from ._maze import Maze, NodeId
 from ._walks import Graph, WalkTrace, count_walks, iter_walks, trace_walk
@@ -129,6 +130,10 @@ class CompiledMaze:
     (2, 3, 10, 11, 12, 13, 14, 15, 1)
     >>> walk.regions
     (0, 1, 1, 1, 1, 2, 2, 2, 2)
+    >>> cm.merge_nodes                          # node 2's fan merges at 10, node 12's at start
+    (10, 1)
+    >>> [(s.nodes, s.credit) for s in cm.segments(walk)]
+    [((2,), ()), ((3,), (1,)), ((10, 11, 12), ()), ((13, 14, 15), (2,)), ((1,), ())]
     """
 
     maze: Maze
@@ -137,6 +142,7 @@ class CompiledMaze:
     loops: tuple[Walk, ...]
     trapped: tuple[Walk, ...]
     listing_complete: bool
+    merge_nodes: tuple[NodeId, ...]
     graph: Graph = field(repr=False, compare=False)
 
     @property
@@ -237,6 +243,25 @@ class CompiledMaze:
             previous = node
         return tuple(result)
 
+    def segments(self, walk: Walk, credit: str = "scope") -> tuple[Segment, ...]:
+        """``walk`` cut into segments, each with its credit set under rule ``credit``
+        (``scope`` or ``region``; docs/mazes.md)."""
+        numbers = {i.node: i.number for i in self.intersections}
+        merge = {i.number: m for i, m in zip(self.intersections, self.merge_nodes)}
+        return segments(self.maze, numbers, merge, walk.nodes, credit)
+
+    def credit_map(self) -> CreditMap:
+        """Every ``scope`` credit set each node can have (is it a fixed function of the node?).
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cmap = compile_maze(load_maze("circulatory")).credit_map()
+        >>> cmap.fixed, sorted(cmap.sets[13]), sorted(cmap.sets[10])
+        (True, [(2,)], [()])
+        """
+        numbers = {i.node: i.number for i in self.intersections}
+        merge = {i.number: m for i, m in zip(self.intersections, self.merge_nodes)}
+        return credit_by_node(self.maze, numbers, merge)
+
     def policies_taking(self, walk: Walk) -> int:
         """Number of valid policies (codes below P_i) whose walk is ``walk``."""
         decided = {k for k, _ in walk.choices}
@@ -281,12 +306,13 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
     graph = _integer_graph(maze)
     counts = _loop_counts(graph, intersections, max_steps)
     listed = _list_walks(graph, max_listed, max_steps)
-    draft = CompiledMaze(maze, intersections, counts, (), (), False, graph)
+    merges = merge_nodes(maze, [i.node for i in intersections])
+    draft = CompiledMaze(maze, intersections, counts, (), (), False, merges, graph)
     loops = tuple(draft._walk(t) for t in listed if not t.trapped)
     trapped = tuple(draft._walk(t) for t in listed if t.trapped)
     complete = counts.complete and len(loops) == counts.loops and (
         sum(draft.policies_taking(w) for w in trapped) == counts.trapped_policies)
-    return CompiledMaze(maze, intersections, counts, loops, trapped, complete, graph)
+    return CompiledMaze(maze, intersections, counts, loops, trapped, complete, merges, graph)
 
 
 def _intersections(maze: Maze) -> tuple[Intersection, ...]:

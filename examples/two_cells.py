@@ -28,15 +28,17 @@ from cellsynth.hdl import Cell, link_signature
 class Pair(wiring.Component):
     """Two cells of one maze that meet whenever ``meet`` is high.
 
-    ``a_listens`` arbitrates (cell ``b`` gets the opposite), ``region`` and ``a_detect``
-    drive cell ``a``'s sensor, and ``a_state``/``b_state`` show what each cell holds.
+    ``a_listens`` arbitrates (cell ``b`` gets the opposite), ``region``, ``a_detect`` and
+    ``a_credit`` (the decisions a detection credits, docs/mazes.md) drive cell ``a``, and
+    ``a_state``/``b_state`` show what each cell holds.
     """
 
     def __init__(self, compiled: CompiledMaze) -> None:
         self.a, self.b = Cell(compiled), Cell(compiled)
         link = link_signature(compiled.policy_bits, compiled.I)
         super().__init__({"meet": In(1), "a_listens": In(1), "region": In(compiled.region_bits),
-                          "a_detect": In(1), "a_state": Out(link), "b_state": Out(link)})
+                          "a_detect": In(1), "a_credit": In(compiled.I),
+                          "a_state": Out(link), "b_state": Out(link)})
 
     def elaborate(self, platform: object) -> Module:
         m = Module()
@@ -48,6 +50,7 @@ class Pair(wiring.Component):
             self.a.rx_valid.eq(self.meet), self.b.rx_valid.eq(self.meet),
             self.a.listen.eq(self.a_listens), self.b.listen.eq(~self.a_listens),
             self.a.region.eq(self.region), self.a.detect.eq(self.a_detect),
+            self.a.credit.eq(self.a_credit),
             self.a_state.policy.eq(self.a.tx.policy), self.a_state.success.eq(self.a.tx.success),
             self.b_state.policy.eq(self.b.tx.policy), self.b_state.success.eq(self.b.tx.success),
         ]
@@ -69,6 +72,7 @@ def demo(compiled: CompiledMaze, policy: int) -> list[tuple[str, int, int, int, 
         record("start")
         ctx.set(pair.region, 1)
         ctx.set(pair.a_detect, 1)
+        ctx.set(pair.a_credit, 1 << (compiled.I - 1))     # the segment credits intersection 1
         await ctx.tick()
         ctx.set(pair.a_detect, 0)
         record("a detected the target in region 1")

@@ -44,7 +44,8 @@ __all__ = ["Cell", "cell_signature", "link_signature", "port_widths", "policy_la
 PORTS: dict[str, tuple[str, str]] = {
     "region": ("in", "where the cell is: 0 = no region, k = at or after intersection k"),
     "direction": ("out", "field k of policy while region = k (0 in region 0)"),
-    "detect": ("in", "sensor fired: on the clock edge, success bit `region` <- 1"),
+    "detect": ("in", "sensor fired: on the clock edge, the success bits set in `credit` <- 1"),
+    "credit": ("in", "the credit set of the segment the cell is in, laid out as `success`"),
     "rx_valid": ("in", "an encounter this cycle"),
     "rx_policy": ("in", "the partner's policy word (rx.policy)"),
     "rx_success": ("in", "the partner's success bits (rx.success)"),
@@ -68,8 +69,8 @@ def port_widths(compiled: CompiledMaze, policy_bits: int | None = None) -> dict[
     pw = compiled.policy_bits if policy_bits is None else policy_bits
     I = compiled.I
     return {"region": compiled.region_bits, "direction": compiled.direction_bits, "detect": 1,
-            "rx_valid": 1, "rx_policy": pw, "rx_success": I, "listen": 1, "tx_policy": pw,
-            "tx_success": I, "policy": pw, "success": I}
+            "credit": I, "rx_valid": 1, "rx_policy": pw, "rx_success": I, "listen": 1,
+            "tx_policy": pw, "tx_success": I, "policy": pw, "success": I}
 
 
 def link_signature(policy_bits: int, success_bits: int) -> wiring.Signature:
@@ -88,7 +89,7 @@ def cell_signature(compiled: CompiledMaze, policy_bits: int | None = None) -> wi
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> sig = cell_signature(compile_maze(load_maze("circulatory")))
     >>> list(sig.members)
-    ['region', 'direction', 'detect', 'rx_valid', 'rx', 'listen', 'tx']
+    ['region', 'direction', 'detect', 'credit', 'rx_valid', 'rx', 'listen', 'tx']
     """
     width = port_widths(compiled, policy_bits)
     link = link_signature(width["policy"], compiled.I)
@@ -96,6 +97,7 @@ def cell_signature(compiled: CompiledMaze, policy_bits: int | None = None) -> wi
         "region": In(width["region"]),
         "direction": Out(width["direction"]),
         "detect": In(1),
+        "credit": In(compiled.I),
         "rx_valid": In(1),
         "rx": In(link),
         "listen": In(1),
@@ -137,7 +139,10 @@ class Cell(wiring.Component):
     direction : Out(max w_i)
         Combinational: field k of ``policy`` while ``region`` = k (0 in region 0).
     detect : In(1)
-        The sensor fired: on the clock edge, success bit ``region`` is set.
+        The sensor fired: on the clock edge, the success bits set in ``credit`` are set.
+    credit : In(I)
+        The credit set of the segment the cell is in (docs/mazes.md), a mask laid out
+        as ``success``.
     rx_valid : In(1)
         An encounter this cycle.
     rx : In(link_signature(Σ w_i, I))
@@ -232,10 +237,10 @@ class Cell(wiring.Component):
         selected = [Mux(here[k], self.decode(self.policy, k), 0)
                     for k in range(1, self.compiled.I + 1)]
         m.d.comb += self.direction.eq(functools.reduce(operator.or_, selected))
+        with m.If(self.detect):
+            m.d.sync += self.success.eq(self.success | self.credit)
         adopt = []
         for k in range(1, self.compiled.I + 1):
-            with m.If(self.detect & here[k]):
-                m.d.sync += self.success_bit(self.success, k).eq(1)
             told = self.success_bit(self.rx.success, k)
             mine = self.success_bit(self.success, k)
             adopt.append(self.rx_valid & told & (~mine | self.listen))

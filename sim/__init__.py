@@ -110,6 +110,7 @@ from .engine import (
     simulate_counts,
     simulator,
     state_dtype,
+    tables_for,
     transition_tables,
     unpack,
     walk_tables,
@@ -120,7 +121,7 @@ __all__ = [
     # engine
     "ScenarioError", "Params", "SCHEDULERS", "INIT_SUCCESS", "resolve_nodes", "Scenario",
     "load_scenario", "scenario_from_dict", "bundled_scenarios", "History", "StateLayout",
-    "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables", "MAX_WALK_INDEX",
+    "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX",
     "simulate", "initial_states", "pair_levels", "CellBackend", "BackendFactory",
     "ModelBackend", "GateBackend", "GatePlan", "StuckAt", "gate_backend", "RtlBackend",
     "rtl_backend", "MAX_RTL_CELLS", "CellTrace", "SIGNALS", "pack", "unpack", "words_for",

@@ -44,11 +44,13 @@ class NaiveBackend:
         return np.array([[fields[k] for fields in self.fields] for k in range(self.compiled.I)],
                         dtype=np.int64).reshape(self.compiled.I, len(self.fields))
 
-    def detect(self, hits: np.ndarray) -> None:
-        for c, row in enumerate(hits.tolist()):
-            for k, hit in enumerate(row):
-                if hit:
-                    self.success[c][k] = 1
+    def detect(self, credits: np.ndarray) -> None:
+        I = self.compiled.I
+        for slot in credits.tolist():
+            for c, mask in enumerate(slot):
+                for k in range(1, I + 1):
+                    if mask >> (I - k) & 1:
+                        self.success[c][k - 1] = 1
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         for x, y, listen in zip(a.tolist(), b.tolist(), listen_a.tolist()):

@@ -47,9 +47,9 @@ def test_packing_saves_a_bit_for_three_three_way_intersections():
 def test_text_report_reads_at_a_glance(circulatory):
     lines = budget_report(circulatory).splitlines()
     assert lines[0] == "Maze 'circulatory': 24 nodes, 33 edges, start 1, targets 13"
-    assert lines[2:5] == ["#  node  branches  bits  offset  unused codes",
-                          "1  2            7     3       0             1",
-                          "2  12           4     2       3             0"]
+    assert lines[2:5] == ["#  node  branches  bits  offset  unused codes  merge node",
+                          "1  2            7     3       0             1  10",
+                          "2  12           4     2       3             0  1"]
     assert "B             7   (the paper's Eq. 1)" in lines
     assert "loops         28  (exact: dynamic programming)" in lines
 

@@ -54,8 +54,8 @@ def simulate(cell, steps):
 
 
 def quiet(cm):
-    return {"detect": 0, "rx_valid": 0, "listen": 0, "rx_policy": 0, "rx_success": 0,
-            "region": 0}
+    return {"detect": 0, "credit": 0, "rx_valid": 0, "listen": 0, "rx_policy": 0,
+            "rx_success": 0, "region": 0}
 
 
 def field_mask(cm, k):
@@ -99,16 +99,17 @@ def test_all_fields_update_at_once_and_success_is_untouched(maze):
 
 
 @pytest.mark.parametrize("maze", MAZES)
-def test_detect_in_every_region(maze):
+def test_detect_sets_the_credited_bits_in_every_region(maze):
+    # docs/cell.md: on an edge with detect set, success |= credit; region plays no part.
     cm = compile_maze(load_maze(maze))
     regions = range(0, 1 << cm.region_bits)   # includes region 0 and values past I
-    steps = [{**quiet(cm), "policy": 0, "success": 0, "region": r, "detect": d}
-             for r in regions for d in (0, 1)]
+    steps = [{**quiet(cm), "policy": 0, "success": s, "region": r, "detect": d, "credit": c}
+             for r in regions for d in (0, 1) for c in range(1 << cm.I)
+             for s in (0, 1 << (cm.I - 1))]
     results = simulate(Cell(cm), steps)
     for step, (_, policy, success) in zip(steps, results):
-        r, d = step["region"], step["detect"]
         assert policy == 0
-        assert success == (sbit(cm, r) if d and 1 <= r <= cm.I else 0)
+        assert success == step["success"] | (step["credit"] if step["detect"] else 0)
 
 
 @pytest.mark.parametrize("maze", MAZES)
@@ -117,7 +118,8 @@ def test_detect_and_encounter_on_one_edge_do_not_interfere(maze):
     # Own bit 1 clear before the edge: the partner's field 1 is adopted although the
     # same edge's detection sets own bit 1.
     steps = [{**quiet(cm), "policy": 0, "success": 0, "region": 1, "detect": 1,
-              "rx_valid": 1, "rx_policy": (1 << cm.policy_bits) - 1, "rx_success": sbit(cm, 1)}]
+              "credit": sbit(cm, 1), "rx_valid": 1, "rx_policy": (1 << cm.policy_bits) - 1,
+              "rx_success": sbit(cm, 1)}]
     [(_, policy, success)] = simulate(Cell(cm), steps)
     assert policy == field_mask(cm, 1) and success == sbit(cm, 1)
 

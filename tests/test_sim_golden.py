@@ -2,8 +2,12 @@
 
 The cases cover the bundled mazes, a random maze with trapped policies and an inner cycle,
 and the physics that change the draws (flips, decay, loss, both schedulers, a moving target,
-zero initial success bits). Model, gate and rtl must share one hash (bit-exact backends);
-the count backend samples in count space and has hashes of its own.
+zero initial success bits), under both credit rules. Model, gate and rtl must share one hash
+(bit-exact backends); the count backend samples in count space and has hashes of its own.
+
+The ``region`` hashes are the ones pinned before the credit rule existed, unchanged: under
+``credit = "region"`` every backend draws and computes exactly as the earlier rule did. The
+``scope`` hashes were generated once, when ``scope`` became the default.
 
 Regenerate only where an issue changes the semantics on purpose::
 
@@ -61,25 +65,31 @@ def digest(counts: np.ndarray) -> str:
     return hashlib.sha256(repr(data.shape).encode() + data.tobytes()).hexdigest()[:32]
 
 
+CREDITS = ("scope", "region")
+
+
 def cases():
     for maze in MAZES:
         for params in PARAMS:
             for backend, cells in BACKENDS:
-                yield maze, params, backend, cells
+                for credit in CREDITS:
+                    yield maze, params, backend, cells, credit
 
 
 _COMPILED: dict = {}
 
 
-def history_digest(maze: str, params: str, backend: str, cells: int | None) -> str:
+def history_digest(maze: str, params: str, backend: str, cells: int | None,
+                   credit: str) -> str:
     if maze not in _COMPILED:
         _COMPILED[maze] = compile_maze(MAZES[maze]())
     cm = _COMPILED[maze]
-    return digest(simulator(backend)(cm, _params(cm, params, cells)).counts)
+    run = _params(cm, params, cells).with_(credit=credit)
+    return digest(simulator(backend)(cm, run).counts)
 
 
-def _key(maze: str, params: str, backend: str, cells: int | None) -> str:
-    return f"{maze}/{params}/{backend}" + (f"/{cells}" if cells else "")
+def _key(maze: str, params: str, backend: str, cells: int | None, credit: str) -> str:
+    return f"{maze}/{params}/{backend}" + (f"/{cells}" if cells else "") + f"/{credit}"
 
 
 @pytest.fixture(scope="module")
@@ -87,20 +97,33 @@ def golden() -> dict[str, str]:
     return json.loads(GOLDEN.read_text())
 
 
-@pytest.mark.parametrize("maze, params, backend, cells", list(cases()))
-def test_history_matches_golden(golden, maze, params, backend, cells):
-    assert history_digest(maze, params, backend, cells) == golden[_key(maze, params, backend,
-                                                                       cells)]
+@pytest.mark.parametrize("maze, params, backend, cells, credit", list(cases()))
+def test_history_matches_golden(golden, maze, params, backend, cells, credit):
+    key = _key(maze, params, backend, cells, credit)
+    assert history_digest(maze, params, backend, cells, credit) == golden[key]
 
 
 def test_bit_exact_backends_share_the_golden(golden):
     # Model and gate agree at full size, model and rtl at the rtl's few cells.
     for maze in MAZES:
         for params in PARAMS:
-            assert golden[_key(maze, params, "model", None)] == golden[_key(maze, params,
-                                                                            "gate", None)]
-            assert golden[_key(maze, params, "model", 20)] == golden[_key(maze, params,
-                                                                          "rtl", 20)]
+            for credit in CREDITS:
+                model, gate = (golden[_key(maze, params, b, None, credit)]
+                               for b in ("model", "gate"))
+                small, rtl = (golden[_key(maze, params, b, 20, credit)]
+                              for b in ("model", "rtl"))
+                assert model == gate and small == rtl
+
+
+def test_scope_and_region_credit_alike_where_the_paper_looks(golden):
+    # On the paper's mazes with their default targets the two rules credit the same
+    # decisions (docs/mazes.md), so the histories agree; on the random maze, whose
+    # target sits behind reconverging branches, they do not.
+    for maze, params, backend, cells, credit in cases():
+        if credit == "scope" and params != "moving":
+            same = (golden[_key(maze, params, backend, cells, "scope")]
+                    == golden[_key(maze, params, backend, cells, "region")])
+            assert same == (maze != "random-14-3"), (maze, params, backend)
 
 
 if __name__ == "__main__" and "--write" in sys.argv:

@@ -63,7 +63,7 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
                  fractions: Sequence[float], seeds: int, net: int | None = None,
                  value: int | None = None) -> list[DefectRow]:
     """The gate-level ensemble with growing fractions of defective cells."""
-    tables = walk_tables(compiled)
+    tables = walk_tables(compiled, params.credit)
     rows = []
     for fraction in fractions:
         shares, loops = [], []
@@ -71,7 +71,7 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
             p = params.with_(seed=params.seed + s)
             rng = np.random.default_rng(np.random.SeedSequence([p.seed, 7]))
             faults = random_defects(netlist, p.cells, fraction, rng, net, value)
-            history = simulate(compiled, p, gate_backend(netlist, faults=faults))
+            history = simulate(compiled, p, gate_backend(netlist, faults=faults), tables=tables)
             alive = history.alive
             share = np.divide(on_target(history, tables), alive, out=np.zeros(len(alive)),
                               where=alive > 0)

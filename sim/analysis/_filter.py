@@ -2,15 +2,17 @@
 
 Notation (the paper's Algorithm Comparison): a particle is a policy word p
 with fields f_k(p). Each loop every alive particle executes exactly as a cell
-does in docs/ensemble.md (walk, loss, detection per visited region) with fresh
-success bits s_k; then, for every field k independently, every alive particle
+does in docs/ensemble.md (walk, loss, one detection draw per credited segment,
+each setting the success bits of its credit set, under the run's ``credit``
+rule) with fresh success bits s_k; then, for every field k independently, every alive particle
 draws f_k from an alive particle chosen uniformly among those with s_k = 1
 (none: f_k unchanged). For one intersection this is the bootstrap filter with
 0/1 weights.
 
 The Bayes limit is the same map on distributions. With a(p) the distribution
-of alive particles after execution, S(p) the survival and d_k(p) the
-detection probabilities of p's walk,
+of alive particles after execution, S(p) the survival of p's walk and d_k(p)
+the probability that it sets s_k (1 − Π (1 − P(detect)) over its segments
+crediting k),
 
     a(p) ∝ π(p) S(p),    q_k(v) ∝ Σ_{p : f_k(p) = v} a(p) d_k(p),
     π'(p') = Σ_p a(p) Π_{k drawn} q_k(f_k(p')) Π_{k kept} [f_k(p) = f_k(p')],
@@ -25,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
-from cellsynth.sim.engine import Params, StateLayout, WalkTables, initial_states, walk_tables
+from cellsynth.sim.engine import Params, StateLayout, WalkTables, initial_states, tables_for
 
 __all__ = ["PolicyTrace", "particle_filter", "bayes_limit"]
 
@@ -40,7 +42,7 @@ class PolicyTrace:
 
 
 def _tables_for(compiled: CompiledMaze, params: Params, tables: WalkTables | None):
-    tables = walk_tables(compiled) if tables is None else tables
+    tables = tables_for(compiled, params.credit, tables)
     layout = StateLayout(compiled)
     return tables, layout, tables.raw_index(layout)
 
@@ -71,7 +73,9 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
         detect = tables.detect_probability(targets, params.p_fp, params.p_fn)
         walk = walk_of[policy]
         alive &= rng.random(len(walk)) < survive[walk]
-        success = (rng.random((len(walk), compiled.I)) < detect[walk]) & alive[:, None]
+        hits = (rng.random((len(walk), tables.slots)) < detect[walk]) & alive[:, None]
+        credited = np.bitwise_or.reduce(np.where(hits, tables.slot_credit[walk], 0), axis=1)
+        success = (credited[:, None] >> (compiled.I - 1 - np.arange(compiled.I))) & 1 == 1
         ids = np.flatnonzero(alive)
         before = policy.copy()
         for k, mask in enumerate(masks):
@@ -109,7 +113,7 @@ def bayes_limit(compiled: CompiledMaze, params: Params, *,
     rows, alive = [pi.ravel().copy()], [1.0]
     for t in range(1, params.loops + 1):
         targets = params.targets_at(t, compiled.maze.targets)
-        detect = tables.detect_probability(targets, params.p_fp, params.p_fn)[walk_of]
+        detect = tables.success_probability(targets, params.p_fp, params.p_fn)[walk_of]
         a = pi * survive
         total = a.sum()
         alive.append(alive[-1] * total)

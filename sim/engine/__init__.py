@@ -41,7 +41,7 @@ from ._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
 from ._state import MAX_STATE_BITS, StateLayout, state_dtype
 from ._vcd import SIGNALS, CellTrace
-from ._walk_tables import MAX_WALK_INDEX, WalkTables, walk_tables
+from ._walk_tables import MAX_WALK_INDEX, WalkTables, tables_for, walk_tables
 
 __all__ = [
     "ScenarioError",
@@ -49,7 +49,7 @@ __all__ = [
     "Params", "SCHEDULERS", "INIT_SUCCESS", "resolve_nodes",
     "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "History",
     # state words and walk tables
-    "StateLayout", "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables",
+    "StateLayout", "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables", "tables_for",
     "MAX_WALK_INDEX",
     # the harness and the backend protocol
     "simulate", "initial_states", "pair_levels", "CellBackend", "BackendFactory",

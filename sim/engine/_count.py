@@ -3,14 +3,15 @@
 The cell's behaviour is not re-implemented here. :func:`transition_tables`
 evaluates the gate netlist exhaustively (with the gate backend, one lane per
 combination): ``direction`` in every region, the state after a ``detect``
-pulse in every region, and the state after an encounter for every (own
+pulse with every ``credit`` mask, and the state after an encounter for every (own
 state, partner state, listen). A loop then runs in distribution:
 
 1. physics: per state, a multinomial over the states reachable by decay and
    flips (a Kronecker product of per-bit 2×2 matrices);
 2. execution: per state, its walk from its ``direction`` codes; survivors
-   Binomial(n_s, S); the survivors' detection patterns (one bit per region)
-   multinomial; each pattern moves them through the detect table;
+   Binomial(n_s, S); the survivors' detection patterns (one bit per detection
+   slot of the walk) multinomial; each pattern moves them through the detect
+   table, slot by slot with the slot's credit mask;
 3. communication, ``matching``: per round, the left-out cell of an odd
    population is drawn first; the first members of the pairs are a
    multivariate hypergeometric draw of half the cells, and their partners,
@@ -50,7 +51,7 @@ from ._lanes import pack
 from ._params import Params
 from ._sampling import multivariate_hypergeometric
 from ._state import StateLayout
-from ._walk_tables import WalkTables, walk_tables
+from ._walk_tables import WalkTables, tables_for
 
 __all__ = ["TransitionTables", "transition_tables", "simulate_counts", "MAX_COUNT_BITS",
            "physics_matrix", "pair_rule", "MAX_SEQUENTIAL_BATCHES", "communicate_counts"]
@@ -66,7 +67,7 @@ class TransitionTables:
     """The cell as tables over state words, enumerated from the gate netlist."""
 
     direction: np.ndarray   # (S, I): direction output in region k
-    detect: np.ndarray      # (S, I): state after a detect pulse in region k
+    detect: np.ndarray      # (S, 2^I): state after a detect pulse with that credit mask
     encounter: np.ndarray   # (S, S, 2): own state after meeting a partner, by listen
 
 
@@ -81,13 +82,12 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
     gate = GateBackend(compiled, S, netlist)
     gate.load(states)
     direction = gate.directions().T.copy()
-    detect = np.empty((S, I), dtype=np.int64)
-    for k in range(I):
-        gate.load(states)
-        hits = np.zeros((S, I), dtype=bool)
-        hits[:, k] = True
-        gate.detect(hits)
-        detect[:, k] = gate.read()
+    # Every state with every credit mask, one detect pulse each (one mask a slot).
+    masks = np.tile(np.arange(1 << I, dtype=np.int64), S)
+    pulses = GateBackend(compiled, len(masks), netlist)
+    pulses.load(np.repeat(states, 1 << I))
+    pulses.detect(masks[None, :])
+    detect = pulses.read().astype(np.int64).reshape(S, 1 << I)
     own, partner, listen = (grid.ravel() for grid in np.meshgrid(np.arange(S), np.arange(S),
                                                                  [0, 1], indexing="ij"))
     lanes = len(own)
@@ -101,7 +101,8 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
                 "rx_success": pack(bits(partner, I, 0).astype(bool), lanes),
                 "listen": pack(listen[None, :].astype(bool), lanes),
                 "region": pack(np.zeros((compiled.region_bits, lanes), bool), lanes),
-                "detect": pack(np.zeros((1, lanes), bool), lanes)})
+                "detect": pack(np.zeros((1, lanes), bool), lanes),
+                "credit": pack(np.zeros((I, lanes), bool), lanes)})
     encounter = pairs.read().astype(np.int64).reshape(S, S, 2)
     return TransitionTables(direction.astype(np.int64), detect, encounter)
 
@@ -148,7 +149,7 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
                                 f"{batches:,.0f} batches a loop for {params.cells} cells; use "
                                 f"the matching scheduler or at most about 6e8 cells")
     cell = transition_tables(compiled, netlist)
-    walks = walk_tables(compiled) if tables is None else tables
+    walks = tables_for(compiled, params.credit, tables)
     layout = StateLayout(compiled)
     S = 1 << compiled.B
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
@@ -160,7 +161,7 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
         raw |= cell.direction[:, k] << (shift - layout.I)
     walk = walks.raw_index(layout)[raw]
     survive = walks.survive[walk] * (1.0 - params.p_lost)
-    after_detect = _detect_outcomes(cell, compiled.I)
+    after_detect = _detect_outcomes(cell, walks.slot_credit[walk])
     for t in range(1, params.loops + 1):
         phys, exe, comm = (np.random.default_rng(s) for s in streams[t].spawn(3))
         current = _multinomial_step(counts[t - 1], physics, phys)
@@ -200,16 +201,17 @@ def _multinomial_step(counts: np.ndarray, matrix: np.ndarray,
     return out
 
 
-def _detect_outcomes(cell: TransitionTables, I: int) -> np.ndarray:
-    """next[s, h]: the state after detect pulses in the regions whose bit is set in h
-    (bit I−k for region k), in region order, as the harness pulses them."""
-    S = cell.detect.shape[0]
-    nxt = np.empty((S, 1 << I), dtype=np.int64)
-    for h in range(1 << I):
+def _detect_outcomes(cell: TransitionTables, credit: np.ndarray) -> np.ndarray:
+    """next[s, h]: the state after the detect pulses of the slots whose bit is set in h
+    (bit n−1−k for slot k of n), in slot order as the harness pulses them; ``credit[s]``
+    holds the credit masks of state s's walk."""
+    S, n = credit.shape
+    nxt = np.empty((S, 1 << n), dtype=np.int64)
+    for h in range(1 << n):
         state = np.arange(S)
-        for k in range(I):
-            if h >> (I - 1 - k) & 1:
-                state = cell.detect[state, k]
+        for k in range(n):
+            if h >> (n - 1 - k) & 1:
+                state = cell.detect[state, credit[:, k]]
         nxt[:, h] = state
     return nxt
 
@@ -217,9 +219,9 @@ def _detect_outcomes(cell: TransitionTables, I: int) -> np.ndarray:
 def _execute(counts: np.ndarray, survive: np.ndarray, detect: np.ndarray, after: np.ndarray,
              rng: np.random.Generator) -> np.ndarray:
     out = np.zeros_like(counts)
-    I = detect.shape[1]
-    patterns = np.arange(1 << I)
-    hit = ((patterns[:, None] >> (I - 1 - np.arange(I))[None, :]) & 1).astype(bool)
+    n = detect.shape[1]          # detection slots per walk
+    patterns = np.arange(1 << n)
+    hit = ((patterns[:, None] >> (n - 1 - np.arange(n))[None, :]) & 1).astype(bool)
     for s in np.flatnonzero(counts):
         alive = int(rng.binomial(int(counts[s]), min(1.0, survive[s])))
         if alive == 0:

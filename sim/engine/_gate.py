@@ -265,9 +265,10 @@ class GateBackend:
             out[k - 1] = self._port("direction")
         return out
 
-    def detect(self, hits: np.ndarray) -> None:
-        for k in range(1, self.compiled.I + 1):
-            self._edge(region=k, detect=hits[:, k - 1][None, :])
+    def detect(self, credits: np.ndarray) -> None:
+        shifts = np.arange(self.compiled.I, dtype=np.int64)[:, None]
+        for mask in np.asarray(credits, dtype=np.int64):
+            self._edge(detect=(mask != 0)[None, :], credit=(mask[None, :] >> shifts) & 1 == 1)
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         self._drive()

@@ -14,8 +14,10 @@ One loop t:
 2. execution: the walk index of every cell from its ``direction`` outputs
    (each code taken mod P_k);
    loss (global p_lost and every entered node's, one uniform per cell);
-   detections in each visited region with P = 1 − p_fn where a target of loop t
-   lies, else p_fp;
+   one detection draw per slot of the walk (a segment with a non-empty credit
+   set, :mod:`._walk_tables`) with P = 1 − p_fn where a target of loop t lies
+   in it, else p_fp; each detection is one ``detect`` pulse with the slot's
+   ``credit`` mask;
 3. communication among the alive cells, ``matching`` (⌈ρ⌉ rounds of a random
    perfect matching, each pair meeting with probability ρ/⌈ρ⌉) or
    ``sequential`` (⌊ρn/2 + 0.5⌋ random pairs in turn; pairs that share no cell
@@ -38,7 +40,7 @@ from ._model import ModelBackend
 from ._params import Params
 from ._protocol import BackendFactory, CellBackend
 from ._state import StateLayout
-from ._walk_tables import WalkTables, walk_tables
+from ._walk_tables import WalkTables, tables_for
 
 __all__ = ["simulate", "initial_states", "pair_levels"]
 
@@ -53,7 +55,7 @@ def simulate(compiled: CompiledMaze, params: Params,
     >>> h.counts.shape, int(h.alive[-1])
     ((6, 4), 100)
     """
-    tables = walk_tables(compiled) if tables is None else tables
+    tables = tables_for(compiled, params.credit, tables)
     layout = StateLayout(compiled)
     cells = backend(compiled, params.cells)
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
@@ -84,7 +86,8 @@ def _loops(compiled, params, cells, tables, layout, streams, alive, counts, prog
             detect_tables[targets] = tables.detect_probability(
                 targets, params.p_fp, params.p_fn).astype(np.float32)
         walk = walk_of[_raw_directions(cells.directions(), layout)]
-        _execute(cells, walk, survive, detect_tables[targets], alive, execution)
+        _execute(cells, walk, survive, detect_tables[targets], tables.slot_credit, alive,
+                 execution)
         _communicate(cells, params, alive, communication)
         counts[t] = np.bincount(cells.read()[alive].astype(np.int64), minlength=1 << compiled.B)
         if progress is not None:
@@ -137,13 +140,13 @@ def _raw_directions(directions: np.ndarray, layout: StateLayout) -> np.ndarray:
 
 
 def _execute(cells: CellBackend, walk: np.ndarray, survive: np.ndarray, detect: np.ndarray,
-             alive: np.ndarray, rng: np.random.Generator) -> None:
+             credit: np.ndarray, alive: np.ndarray, rng: np.random.Generator) -> None:
     lost = rng.random(len(walk), dtype=np.float32) >= survive[walk]
     alive &= ~lost
     p = detect[walk]
-    hits = rng.random(p.shape, dtype=np.float32) < p
+    hits = rng.random(p.shape, dtype=np.float32) < p     # one draw per slot
     hits &= alive[:, None]
-    cells.detect(hits)
+    cells.detect(np.where(hits, credit[walk], 0).T)
 
 
 def _communicate(cells: CellBackend, params: Params, alive: np.ndarray,

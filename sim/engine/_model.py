@@ -49,9 +49,10 @@ class ModelBackend:
             np.bitwise_and(self.states >> shift, (1 << width) - 1, out=out[k])
         return out
 
-    def detect(self, hits: np.ndarray) -> None:
-        for k, weight in enumerate(self.layout.success_weights()):
-            self.states |= hits[:, k].astype(self.layout.dtype) * weight
+    def detect(self, credits: np.ndarray) -> None:
+        # The credit masks are laid out as the success bits, the low I bits of the word.
+        for mask in credits:
+            self.states |= mask.astype(self.layout.dtype)
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         sa, sb = self.states[a], self.states[b]

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from cellsynth.compiler import CompiledMaze, NodeId
+from cellsynth.compiler import CREDIT_RULES, CompiledMaze, NodeId
 
 from ._errors import ScenarioError
 
@@ -47,6 +47,7 @@ class Params:
     p_flip: float = 0.0
     scheduler: str = "matching"
     init_success: str = "random"
+    credit: str = "scope"
     schedule: tuple[tuple[int, tuple[NodeId, ...]], ...] = field(default=())
 
     def __post_init__(self) -> None:
@@ -66,6 +67,9 @@ class Params:
         if self.scheduler not in SCHEDULERS:
             raise ScenarioError(f"Scheduler {self.scheduler!r} is not one of "
                                 f"{', '.join(SCHEDULERS)}")
+        if self.credit not in CREDIT_RULES:
+            raise ScenarioError(f"Credit rule {self.credit!r} is not one of "
+                                f"{', '.join(CREDIT_RULES)}")
         if self.init_success not in INIT_SUCCESS:
             raise ScenarioError(f"init_success {self.init_success!r} is not one of "
                                 f"{', '.join(INIT_SUCCESS)}")

@@ -11,8 +11,10 @@ answer. The protocol is the cell's ports, vectorized:
     decay, flips);
 ``directions()``
     the ``direction`` output in each region k = 1..I, shape (I, M);
-``detect(hits)``
-    one ``detect`` pulse in region k for each cell with ``hits[cell, k−1]``;
+``detect(credits)``
+    for each detection slot s in order, one clock edge on which every cell with
+    ``credits[s, cell]`` ≠ 0 sees ``detect`` = 1 and ``credit`` = that mask
+    (laid out as the success bits), and every other cell ``detect`` = 0;
 ``encounter(a, b, listen_a)``
     one clock edge on which cells ``a[i]`` and ``b[i]`` (all distinct) meet,
     ``a[i]`` with ``listen`` = ``listen_a[i]`` and ``b[i]`` with the opposite;
@@ -43,7 +45,7 @@ class CellBackend(Protocol):
 
     def directions(self) -> np.ndarray: ...
 
-    def detect(self, hits: np.ndarray) -> None: ...
+    def detect(self, credits: np.ndarray) -> None: ...
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None: ...
 

@@ -138,11 +138,10 @@ class RtlBackend:
         self._run(command)
         return out
 
-    def detect(self, hits: np.ndarray) -> None:
+    def detect(self, credits: np.ndarray) -> None:
         async def command(ctx) -> None:
-            for k in range(1, self.I + 1):
-                await self._edge(ctx, {"region": [k] * len(self.cell),
-                                       "detect": hits[:, k - 1].tolist()})
+            for mask in np.asarray(credits, dtype=np.int64).tolist():
+                await self._edge(ctx, {"detect": [int(m != 0) for m in mask], "credit": mask})
         self._run(command)
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:

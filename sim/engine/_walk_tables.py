@@ -8,14 +8,22 @@ simulator needs is an array over j:
 
 - ``survive[j]``: probability of not being lost at the nodes walk j enters,
   Π (1 − p_lost(node)); 0 for a trapped walk (docs/mazes.md: lost in that loop);
-- ``visits[j, k−1]``: walk j passes through region k;
-- ``region_nodes[j][k−1]``: the nodes walk j enters in region k, from which
-  :meth:`WalkTables.detect_probability` builds the per-target-set table of
-  P(detect in region k) = 1 − p_fn if a target is among them, else p_fp (0 for
-  a region not visited).
+- ``region_nodes[j][k−1]``: the nodes walk j enters in region k (which walks pass
+  a target);
+- the detection **slots** of walk j, one per segment with a non-empty credit
+  set (docs/mazes.md): ``slot_credit[j, s]`` is slot s's credit set as a mask
+  laid out as the success bits (0: no such slot), ``slot_nodes[j][s]`` its
+  nodes. Under ``credit = "region"`` slot k−1 is region k, so a run draws
+  exactly as before the credit rule existed; under ``scope`` the slots are the
+  walk's credited segments in order. Every walk has :attr:`WalkTables.slots`
+  slots, so a run's draws have a shape fixed by the maze.
+  :meth:`WalkTables.detect_probability` gives P(detect in slot s) = 1 − p_fn if
+  a target is among its nodes, else p_fp (0 for an absent slot), and
+  :meth:`WalkTables.success_probability` P(success bit k set after the walk).
 
-The graph reasoning stays in the compiler (:meth:`CompiledMaze.walk`); these
-tables only record its answers as integers and floats.
+The graph reasoning stays in the compiler (:meth:`CompiledMaze.walk`,
+:meth:`CompiledMaze.segments`); these tables only record its answers as
+integers and floats.
 """
 
 from __future__ import annotations
@@ -26,11 +34,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cellsynth.compiler import CompiledMaze, NodeId
+from cellsynth.compiler import CompiledMaze, NodeId, Walk, check_credit
 
 from ._errors import ScenarioError
+from ._state import StateLayout
 
-__all__ = ["WalkTables", "walk_tables", "MAX_WALK_INDEX"]
+__all__ = ["WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX"]
 
 #: Simulators tabulate every valid policy; past this many the tables would not fit.
 MAX_WALK_INDEX = 1 << 20
@@ -38,21 +47,29 @@ MAX_WALK_INDEX = 1 << 20
 
 @dataclass(frozen=True)
 class WalkTables:
-    """Per-walk-index arrays for one compiled maze (see the module docstring)."""
+    """Per-walk-index arrays for one compiled maze and credit rule (see the module
+    docstring)."""
 
+    credit: str
     radix: np.ndarray          # P_k per intersection
     weights: np.ndarray        # W_k per intersection
     survive: np.ndarray        # float64, per walk index
-    visits: np.ndarray         # bool, (walks, I)
     edges: tuple[tuple[tuple[NodeId, NodeId, int], ...], ...]   # per walk: (u, v, code) taken
-    region_nodes: tuple[tuple[frozenset, ...], ...]
+    region_nodes: tuple[tuple[frozenset[NodeId], ...], ...]
+    slot_credit: np.ndarray    # int64, (walks, slots): credit masks, success layout
+    slot_nodes: tuple[tuple[frozenset[NodeId], ...], ...]
 
     @property
     def walks(self) -> int:
         """Number of walk indices, Π P_i."""
         return len(self.survive)
 
-    def raw_index(self, layout) -> np.ndarray:
+    @property
+    def slots(self) -> int:
+        """Detection slots per walk (the most credited segments any walk has)."""
+        return self.slot_credit.shape[1]
+
+    def raw_index(self, layout: StateLayout) -> np.ndarray:
         """Walk index of every policy word (fields read raw, each code taken mod P_k)."""
         words = np.arange(1 << int(sum(layout.widths)), dtype=np.int64)
         j = np.zeros_like(words)
@@ -63,21 +80,48 @@ class WalkTables:
 
     def detect_probability(self, targets: Sequence[NodeId], p_fp: float,
                            p_fn: float) -> np.ndarray:
-        """P(detect in region k) per walk index, shape (walks, I), float64."""
+        """P(detect in slot s) per walk index, shape (walks, slots), float64."""
         wanted = frozenset(targets)
-        hit = np.array([[bool(nodes & wanted) for nodes in walk] for walk in self.region_nodes],
-                       dtype=bool).reshape(self.walks, len(self.radix))
-        return np.where(self.visits, np.where(hit, 1.0 - p_fn, p_fp), 0.0)
+        hit = np.array([[bool(nodes & wanted) for nodes in walk] for walk in self.slot_nodes],
+                       dtype=bool).reshape(self.walks, self.slots)
+        return np.where(self.slot_credit != 0, np.where(hit, 1.0 - p_fn, p_fp), 0.0)
+
+    def success_probability(self, targets: Sequence[NodeId], p_fp: float,
+                            p_fn: float) -> np.ndarray:
+        """P(success bit k set by the walk) per walk index, shape (walks, I): slots draw
+        independently, and a bit is set when any slot crediting it detects."""
+        p = self.detect_probability(targets, p_fp, p_fn)
+        I = len(self.radix)
+        miss = np.ones((self.walks, I))
+        for k in range(I):
+            credits = (self.slot_credit >> (I - 1 - k)) & 1 == 1
+            miss[:, k] = np.where(credits, 1.0 - p, 1.0).prod(axis=1)
+        return 1.0 - miss
 
 
-def walk_tables(compiled: CompiledMaze) -> WalkTables:
-    """Tabulate every walk of ``compiled`` by walk index.
+def _slots(compiled: CompiledMaze, walk: Walk, credit: str) -> list[tuple[int, frozenset]]:
+    """(credit mask, nodes) per detection slot of ``walk``."""
+    I = compiled.I
+    if credit == "region":
+        mask = [0] * I
+        nodes: list[frozenset[NodeId]] = [frozenset()] * I
+        for segment in compiled.segments(walk, "region"):
+            for k in segment.credit:
+                mask[k - 1], nodes[k - 1] = 1 << (I - k), frozenset(segment.nodes)
+        return list(zip(mask, nodes))
+    return [(sum(1 << (I - k) for k in s.credit), frozenset(s.nodes))
+            for s in compiled.segments(walk, "scope") if s.credit]
+
+
+def walk_tables(compiled: CompiledMaze, credit: str = "scope") -> WalkTables:
+    """Tabulate every walk of ``compiled`` by walk index, with its slots under ``credit``.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> t = walk_tables(compile_maze(load_maze("four-path")))
-    >>> t.walks, t.survive.tolist()
-    (4, [1.0, 1.0, 0.5, 1.0])
+    >>> t.walks, t.survive.tolist(), t.slots
+    (4, [1.0, 1.0, 0.5, 1.0], 1)
     """
+    check_credit(credit)
     radix = [i.P for i in compiled.intersections]
     total = math.prod(radix)
     if total > MAX_WALK_INDEX:
@@ -85,15 +129,32 @@ def walk_tables(compiled: CompiledMaze) -> WalkTables:
                             f"tabulates at most {MAX_WALK_INDEX}")
     weights = [math.prod(radix[k + 1:]) for k in range(len(radix))]
     p_lost = dict(zip(compiled.maze.nodes, compiled.maze.p_lost))
-    survive, visits, edges, region_nodes = [], [], [], []
+    survive, edges, region_nodes, slots = [], [], [], []
     for j in range(total):
         codes = [(j // w) % p for w, p in zip(weights, radix)]
         walk = compiled.walk(compiled.policy_word(codes))
         survive.append(0.0 if walk.trapped else math.prod(1.0 - p_lost[n] for n in walk.nodes))
-        visits.append([k in walk.visited_regions() for k in range(1, len(radix) + 1)])
         region_nodes.append(tuple(frozenset(walk.nodes_in_region(k))
                                   for k in range(1, len(radix) + 1)))
         edges.append(compiled.edges(walk))
-    return WalkTables(np.array(radix, dtype=np.int64), np.array(weights, dtype=np.int64),
-                      np.array(survive), np.array(visits, dtype=bool).reshape(total, len(radix)),
-                      tuple(edges), tuple(region_nodes))
+        slots.append(_slots(compiled, walk, credit))
+    width = max(len(s) for s in slots)
+    masks = np.zeros((total, width), dtype=np.int64)
+    nodes = []
+    for j, walk_slots in enumerate(slots):
+        masks[j, :len(walk_slots)] = [m for m, _ in walk_slots]
+        padded = [n for _, n in walk_slots] + [frozenset()] * (width - len(walk_slots))
+        nodes.append(tuple(padded))
+    return WalkTables(credit, np.array(radix, dtype=np.int64),
+                      np.array(weights, dtype=np.int64), np.array(survive), tuple(edges),
+                      tuple(region_nodes), masks, tuple(nodes))
+
+
+def tables_for(compiled: CompiledMaze, credit: str, tables: WalkTables | None) -> WalkTables:
+    """``tables`` when given (checked to be built for ``credit``), else new ones."""
+    if tables is None:
+        return walk_tables(compiled, credit)
+    if tables.credit != credit:
+        raise ScenarioError(f"The walk tables were built for credit {tables.credit!r}, the "
+                            f"run asks for {credit!r}")
+    return tables

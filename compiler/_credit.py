@@ -1,0 +1,151 @@
+"""Credit: which decisions a detection teaches (docs/mazes.md, "Credit").
+
+Every intersection k has a **merge node** m(k): the nearest node through which
+every path from k back to start passes, its immediate post-dominator towards
+start (start itself when there is none nearer). On the reversed maze rooted at
+start this is k's immediate dominator, which networkx computes.
+
+On a walk, the **open scopes** at a node are the intersections the walk has
+left in this loop and whose merge node it has not entered since. The walk is
+cut into **segments** at every intersection it leaves and at every node where
+an open scope closes; the nodes of a segment share one **credit set**:
+
+- ``scope`` (the default): the open scopes, so a target deep in a tree credits
+  every decision that led to it, and a target behind one branch of a
+  reconverging fan credits only that fan's decision;
+- ``region`` (the earlier rule): the most recent intersection left, so only the
+  last decision before the target is taught.
+
+A merge node of a scope that is not open cuts nothing: a cut there would split
+a segment into two with the same credit set, and so double its false
+positives. In a series-parallel maze (trees, the bundled mazes) the credit set
+of a node is the same on every walk through it; :func:`credit_by_node` checks
+that, exactly when the maze without start is acyclic.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import networkx as nx
+
+from ._errors import MazeError
+from ._maze import Maze, NodeId
+
+__all__ = ["CREDIT_RULES", "Segment", "merge_nodes", "segments", "credit_by_node",
+           "CreditMap", "check_credit"]
+
+#: The credit rules, the default first.
+CREDIT_RULES = ("scope", "region")
+
+#: Most (node, open scopes) states :func:`credit_by_node` explores before giving up.
+MAX_CREDIT_STATES = 200_000
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A run of a walk's nodes that share one credit set (intersection numbers, ascending)."""
+
+    nodes: tuple[NodeId, ...]
+    credit: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class CreditMap:
+    """Per node, every credit set a walk through it can have (``scope`` rule).
+
+    ``exact`` is false when the maze without start has cycles (states reached
+    only along a path that revisits a node are included) or when the
+    exploration stopped at :data:`MAX_CREDIT_STATES` (``complete`` false).
+    """
+
+    sets: dict[NodeId, frozenset[tuple[int, ...]]]
+    exact: bool
+    complete: bool
+
+    @property
+    def fixed(self) -> bool:
+        """The credit set is a fixed function of the node."""
+        return all(len(s) <= 1 for s in self.sets.values())
+
+    def walk_dependent(self) -> tuple[NodeId, ...]:
+        """Nodes whose credit set depends on the walk, in the maze's node order."""
+        return tuple(n for n, s in self.sets.items() if len(s) > 1)
+
+
+def check_credit(credit: str) -> str:
+    """``credit`` itself when it is one of :data:`CREDIT_RULES`; raises otherwise."""
+    if credit not in CREDIT_RULES:
+        raise MazeError(f"Credit rule {credit!r} is not one of {', '.join(CREDIT_RULES)}")
+    return credit
+
+
+def merge_nodes(maze: Maze, intersections: Sequence[NodeId]) -> tuple[NodeId, ...]:
+    """m(k) for each intersection node, in order.
+
+    >>> from cellsynth.compiler import load_maze
+    >>> merge_nodes(load_maze("circulatory"), [2, 12])
+    (10, 1)
+    """
+    reverse = maze.graph().reverse(copy=False)
+    dominator = nx.immediate_dominators(reverse, maze.start)
+    # Start is the root: newer networkx leaves it out, older maps it to itself.
+    return tuple(dominator.get(node, maze.start) for node in intersections)
+
+
+def segments(maze: Maze, numbers: dict[NodeId, int], merge: dict[int, NodeId],
+             nodes: Sequence[NodeId], credit: str = "scope") -> tuple[Segment, ...]:
+    """Cut the walk entering ``nodes`` in turn (from start) into segments.
+
+    ``numbers`` maps intersection nodes to their numbers, ``merge`` numbers to
+    merge nodes.
+    """
+    check_credit(credit)
+    result: list[Segment] = []
+    run: list[NodeId] = []
+    open_scopes: list[int] = []
+    previous = maze.start
+    for node in nodes:
+        left = numbers.get(previous, 0)
+        closing = [k for k in open_scopes if merge[k] == node] if credit == "scope" else []
+        if (left or closing) and run:
+            result.append(Segment(tuple(run), tuple(sorted(open_scopes))))
+            run = []
+        if left:
+            open_scopes = [*open_scopes, left] if credit == "scope" else [left]
+        open_scopes = [k for k in open_scopes if k not in closing]
+        if credit == "scope" and left and merge[left] == node:
+            open_scopes.remove(left)        # a branch straight into its own merge node
+        run.append(node)
+        previous = node
+    if run:
+        result.append(Segment(tuple(run), tuple(sorted(open_scopes))))
+    return tuple(result)
+
+
+def credit_by_node(maze: Maze, numbers: dict[NodeId, int],
+                   merge: dict[int, NodeId]) -> CreditMap:
+    """Every ``scope`` credit set each node can have, by exploring (node, open scopes)."""
+    sets: dict[NodeId, set[tuple[int, ...]]] = {n: set() for n in maze.nodes}
+    first = frozenset({numbers[maze.start]}) if maze.start in numbers else frozenset()
+    queue = deque((v, first) for v in dict.fromkeys(maze.branches_of(maze.start)))
+    seen = set(queue)
+    while queue and len(seen) <= MAX_CREDIT_STATES:
+        node, opened = queue.popleft()
+        here = frozenset(k for k in opened if merge[k] != node)
+        sets[node].add(tuple(sorted(here)))
+        if node == maze.start:
+            continue
+        k = numbers.get(node, 0)
+        after = here | {k} if k else here
+        for v in dict.fromkeys(maze.branches_of(node)):
+            state = (v, frozenset(after))
+            if state not in seen:
+                seen.add(state)
+                queue.append(state)
+    acyclic = nx.is_directed_acyclic_graph(maze.graph().subgraph(
+        [n for n in maze.nodes if n != maze.start]))
+    return CreditMap({n: frozenset(s) for n, s in sets.items()}, acyclic,
+                     not queue)
