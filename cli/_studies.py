@@ -10,10 +10,15 @@ from typing import Any
 from cellsynth.compiler import SCHEMA_VERSION, compile_maze, load_maze
 from cellsynth.sim import (
     EXPERIMENTS,
+    ROUTE_MAZES,
+    Params,
     ScenarioError,
     bench_report,
     claims_report,
     load_sweep,
+    plot_routes,
+    route_study,
+    routes_report,
     run_bench,
     run_paper,
     run_sweep,
@@ -22,7 +27,7 @@ from cellsynth.sim import (
 
 from ._options import ProgressBar, add_report_options, numbers, positive
 
-__all__ = ["add_bench", "add_sweep", "add_paper"]
+__all__ = ["add_bench", "add_sweep", "add_paper", "add_routes"]
 
 
 def add_bench(sub: Any) -> None:
@@ -62,6 +67,41 @@ def add_paper(sub: Any) -> None:
     paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")
     add_report_options(paper)
     paper.set_defaults(handler=run_paper_command)
+
+
+def add_routes(sub: Any) -> None:
+    routes = sub.add_parser("routes", help="do ensembles learn routes several decisions deep? "
+                            "Both credit rules on vascular trees and random networks")
+    routes.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
+    routes.add_argument("--seeds", type=int, default=10, help="seeds per maze (default 10)")
+    routes.add_argument("--cells", type=int, default=1000)
+    routes.add_argument("--loops", type=int, default=30)
+    add_report_options(routes)
+    routes.set_defaults(handler=run_routes_command)
+
+
+def run_routes_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth routes``: the credit study into ``args.output``."""
+    seeds = positive(args.seeds, "--seeds")
+    params = Params(cells=args.cells, loops=args.loops)
+    bar = ProgressBar(len(ROUTE_MAZES), "routes")
+    try:
+        rows, curves = route_study(seeds, params, progress=bar)
+    finally:
+        bar.close()
+    try:
+        args.output.mkdir(parents=True, exist_ok=True)
+        (args.output / "routes.md").write_text(routes_report(rows, seeds, "markdown"))
+        (args.output / "routes.json").write_text(routes_report(rows, seeds, "json") + "\n")
+    except OSError as error:
+        raise ScenarioError(f"Cannot write into {str(args.output)!r}: "
+                            f"{error.strerror}") from None
+    plot_routes(curves, args.output / "routes.png")
+    data = json.loads(routes_report(rows, seeds, "json"))
+    text = routes_report(rows, seeds, args.format)
+    if args.format != "json":
+        text += f"\nTable and figure written to {args.output}"
+    return text, data
 
 
 def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:

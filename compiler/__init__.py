@@ -23,8 +23,9 @@ from ._errors import CellsynthError, MazeError
 from ._layout import maze_layout
 from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
-from ._random import random_maze
+from ._random import random_maze, random_network
 from ._text import FORMATS, SCHEMA_VERSION, check_format, format_table
+from ._vascular import vascular_tree
 
 __all__ = [
     # errors
@@ -32,6 +33,7 @@ __all__ = [
     # mazes
     "Maze", "NodeId", "RawNode", "RawEdge", "build_maze",
     "load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes", "random_maze",
+    "random_network", "vascular_tree",
     "maze_layout",
     # compilation
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",

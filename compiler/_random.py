@@ -14,7 +14,7 @@ import numpy as np
 from ._errors import MazeError
 from ._maze import Maze, RawEdge, RawNode, build_maze
 
-__all__ = ["random_maze"]
+__all__ = ["random_maze", "random_network"]
 
 
 def random_maze(n: int, intersections: int, seed: int | np.random.Generator = 0, *,
@@ -71,3 +71,30 @@ def random_maze(n: int, intersections: int, seed: int | np.random.Generator = 0,
     nodes = [RawNode(i) for i in range(n)]
     raw_edges = [RawEdge(i, u, v) for i, (u, v) in enumerate(edges)]
     return build_maze(f"random-{n}-{intersections}", 0, nodes, raw_edges)
+
+
+def random_network(n: int, successors: int = 2, seed: int | np.random.Generator = 0) -> Maze:
+    """A random strongly connected network shaped like the paper's authors' own: node 0 is
+    start; every other node links forward to the next node (a spine that keeps the maze
+    connected) and to ``successors − 1`` more nodes drawn from the nodes further on and
+    start; the last node links back to start. Links only go forward or back to start, so
+    nothing is trapped.
+
+    >>> from cellsynth.compiler import compile_maze
+    >>> cm = compile_maze(random_network(10, 2, seed=1))
+    >>> cm.I, cm.counts.trapped_policies
+    (8, 0)
+    """
+    if n < 3 or successors < 2:
+        raise MazeError(f"A random network needs n >= 3 and successors >= 2, not n={n!r}, "
+                        f"successors={successors!r}")
+    rng = np.random.default_rng(seed)
+    edges: list[tuple[int, int]] = [(0, 1)]
+    for u in range(1, n - 1):
+        ahead = [0, *range(u + 2, n)]
+        extra = rng.choice(ahead, min(successors - 1, len(ahead)), replace=False)
+        edges += [(u, u + 1)] + [(u, int(v)) for v in extra]
+    edges.append((n - 1, 0))
+    nodes = [RawNode(i) for i in range(n)]
+    raw_edges = [RawEdge(i, u, v) for i, (u, v) in enumerate(edges)]
+    return build_maze(f"network-n{n}-s{successors}-{seed}", 0, nodes, raw_edges)

@@ -46,6 +46,15 @@ from ._metrics import (
                        tv_distance,
 )
 from ._paper import EXPERIMENTS, Claim, claims_report, run_paper
+from ._routes import (
+                       ROUTE_MAZES,
+                       RouteRow,
+                       chance,
+                       hardest_target,
+                       plot_routes,
+                       route_study,
+                       routes_report,
+)
 from ._simulate_report import simulate_report
 from ._sweep import SCHEMA, Sweep, load_sweep, run_one, run_sweep, sweep_report
 
@@ -63,6 +72,8 @@ __all__ = [
     "Sweep", "load_sweep", "run_sweep", "run_one", "sweep_report", "SCHEMA",
     "run_bench", "bench_report", "stimulus", "stimulus_ports", "count_against_ppsim",
     "cache_dir", "run_chain", "chain_report",
+    "route_study", "routes_report", "plot_routes", "RouteRow", "ROUTE_MAZES", "chance",
+    "hardest_target",
     # figures
     "plot_state_counts", "plot_density", "plot_rho_comparison", "edge_usage", "subplots",
     "save_figure",

@@ -30,7 +30,7 @@ __all__ = ["plot_state_counts", "plot_density", "plot_rho_comparison", "edge_usa
 def subplots(*grid: int, figsize: tuple[float, float], **kwargs: Any) -> tuple[Figure, Any]:
     """A new figure and its axes, without pyplot: no global figure state, and the user's
     matplotlib backend is left as it is (saving needs none)."""
-    fig = Figure(figsize=figsize)
+    fig = Figure(figsize=figsize, layout="constrained")
     return fig, fig.subplots(*grid, **kwargs)
 
 
