@@ -55,3 +55,16 @@ def test_rule_table_is_the_papers_on_one_field():
     assert rule(cm, 0b01, 0b11, False) == 0b01
     assert rule(cm, 0b01, 0b11, True) == 0b11
     assert rule(cm, 0b00, 0b10, True) == 0b00
+
+
+@pytest.mark.parametrize("maze", ["four-path", "circulatory"])
+def test_detect_sets_the_credited_success_bits(maze):
+    # docs/cell.md: each slot's pulse sets the success bits of its credit mask, nothing else.
+    cm = compile_maze(load_maze(maze))
+    S, masks = 1 << cm.B, 1 << cm.I
+    states = np.repeat(np.arange(S, dtype=np.uint64), masks)
+    credit = np.tile(np.arange(masks, dtype=np.int64), S)
+    model = ModelBackend(cm, len(states))
+    model.load(states)
+    model.detect(np.stack([credit, np.zeros_like(credit)]))     # a second, empty slot
+    assert model.read().astype(int).tolist() == [int(s) | int(c) for s, c in zip(states, credit)]

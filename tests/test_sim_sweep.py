@@ -117,3 +117,15 @@ def test_bad_sweep_files(capsys, tmp_path, text, message):
     code = main(["sweep", str(path)])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and message in err
+
+
+def test_credit_rule_as_a_grid_key(capsys, tmp_path):
+    path = tmp_path / "credit.toml"
+    path.write_text('maze = "four-path"\nseeds = 2\ncells = 200\nloops = 6\n'
+                    '[grid]\ncredit = ["scope", "region"]\n')
+    assert main(["sweep", str(path)]) == 0
+    capsys.readouterr()
+    assert main(["sweep", "--report", str(tmp_path / "credit.db"), "--format", "json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert sorted((r["credit"], r["runs"]) for r in data["rows"]) == [("region", 2),
+                                                                      ("scope", 2)]

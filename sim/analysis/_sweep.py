@@ -260,20 +260,23 @@ def sweep_report(db: Path, plot: Path | None = None,
     if not db.exists():
         raise ScenarioError(f"No sweep database at {str(db)!r}")
     connection = sqlite3.connect(db)
+    # Runs stored before the credit rule existed have no 'credit' parameter: they ran under
+    # what is now called 'region'.
     rows = connection.execute(
         "SELECT maze, backend, rho, p_fp, p_fn, p_lost, cells, COUNT(*), AVG(convergence_loop), "
-        "SUM(convergence_loop IS NULL), AVG(final_on_target), AVG(final_alive), AVG(seconds) "
-        "FROM runs GROUP BY maze, backend, rho, p_fp, p_fn, p_lost, cells "
-        "ORDER BY maze, backend, p_fp, p_fn, p_lost, cells, rho").fetchall()
+        "SUM(convergence_loop IS NULL), AVG(final_on_target), AVG(final_alive), AVG(seconds), "
+        "COALESCE(json_extract(params, '$.credit'), 'region') AS credit "
+        "FROM runs GROUP BY maze, backend, credit, rho, p_fp, p_fn, p_lost, cells "
+        "ORDER BY maze, backend, credit, p_fp, p_fn, p_lost, cells, rho").fetchall()
     connection.close()
     names = ("maze", "backend", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs",
              "mean convergence loop", "never converged", "mean on target", "mean alive",
-             "mean seconds")
+             "mean seconds", "credit")
     data = {"schema_version": SCHEMA_VERSION, "db": str(db),
             "rows": [dict(zip(names, r)) for r in rows]}
-    header = ("maze", "backend", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs", "conv. loop",
-              "never", "on target", "alive")
-    cells = [(str(r[0]), str(r[1]), f"{r[2]:g}", f"{r[3]:g}", f"{r[4]:g}", f"{r[5]:g}",
+    header = ("maze", "backend", "credit", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs",
+              "conv. loop", "never", "on target", "alive")
+    cells = [(str(r[0]), str(r[1]), str(r[13]), f"{r[2]:g}", f"{r[3]:g}", f"{r[4]:g}", f"{r[5]:g}",
               str(r[6]), str(r[7]), "-" if r[8] is None else f"{r[8]:.2f}", str(r[9]),
               f"{r[10]:.3f}", f"{r[11]:.1f}") for r in rows]
     text = format_table(header, cells, format == "markdown")
@@ -291,11 +294,11 @@ def _plot(rows: list[tuple], path: Path) -> None:
     groups: dict[tuple, list[tuple[float, float]]] = {}
     for r in rows:
         if r[8] is not None:
-            groups.setdefault((r[0], r[1], r[3], r[4], r[5], r[6]), []).append((r[2], r[8]))
-    for (maze, backend, p_fp, p_fn, _, cells), points in groups.items():
+            groups.setdefault((r[0], r[1], r[13], r[3], r[4], r[6]), []).append((r[2], r[8]))
+    for (maze, backend, credit, p_fp, p_fn, cells), points in groups.items():
         xs, ys = zip(*sorted(points))
-        ax.plot(xs, ys, marker="o", label=f"{maze} {backend} p_fp={p_fp:g} p_fn={p_fn:g} "
-                                          f"M={cells}")
+        ax.plot(xs, ys, marker="o", label=f"{maze} {backend} {credit} p_fp={p_fp:g} "
+                                          f"p_fn={p_fn:g} M={cells}")
     ax.set_xscale("log")
     ax.set_xlabel("ρ")
     ax.set_ylabel("mean convergence loop")
