@@ -46,3 +46,13 @@ def test_two_cells_in_a_users_design(tmp_path):
     assert lines[2].endswith("a: policy 01 success 1   b: policy 01 success 0")
     text = (tmp_path / "pair.v").read_text()
     assert "module pair(" in text and "module \\pair.a " in text and "module \\pair.b " in text
+
+
+def test_readme_python_example_runs():
+    # The README's "From Python" block is what a new user copies first: it must run.
+    text = (EXAMPLES.parent / "README.md").read_text()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    namespace: dict = {}
+    exec(compile(block, "README.md", "exec"), namespace)
+    assert namespace["synthesis"].equivalence == "proved"
+    assert namespace["history"].same(namespace["simulate"](namespace["cm"], namespace["p"]))
