@@ -37,7 +37,7 @@ def bundled_mazes() -> tuple[str, ...]:
     """Names of the mazes that ship with cellsynth.
 
     >>> bundled_mazes()
-    ('circulatory', 'four-path', 'two-path')
+    ('circulatory', 'four-path', 'two-path', 'vascular')
     """
     folder = resources.files("cellsynth.compiler") / "mazes"
     return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")))

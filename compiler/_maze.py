@@ -8,6 +8,7 @@ JSON, GraphML or GML file is held to exactly the same rules.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -100,6 +101,30 @@ class Maze:
     def branches_of(self, node: NodeId) -> tuple[NodeId, ...]:
         """Out-neighbours of ``node`` by branch code."""
         return self.branches[self.index(node)]
+
+    def with_targets(self, targets: Iterable[object]) -> Maze:
+        """The same maze with other default targets: node ids, or their text as on a
+        command line (``"5"`` names node 5).
+
+        >>> from cellsynth.compiler import load_maze
+        >>> load_maze("four-path").with_targets(["A"]).targets
+        ('A',)
+        """
+        by_text = {str(n): n for n in self.nodes}
+        found: list[NodeId] = []
+        for target in targets:
+            node = by_text.get(str(target))
+            if _valid_id(target) and target in self:
+                node = target
+            if node is None:
+                raise MazeError(f"Target {target!r} is not a node of maze {self.name!r}")
+            if node not in found:
+                found.append(node)
+        return dataclasses.replace(self, targets=tuple(found))
+
+    def with_name(self, name: str) -> Maze:
+        """The same maze under another name."""
+        return dataclasses.replace(self, name=str(name))
 
     def graph(self) -> nx.MultiDiGraph:
         """The maze as a networkx multigraph: one edge per branch, keyed by its code.

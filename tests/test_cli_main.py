@@ -83,7 +83,7 @@ def test_console_script_entry_point():
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr == ("cellsynth: error: No maze file or bundled maze named 'nope' "
-                           "(bundled: circulatory, four-path, two-path)\n")
+                           "(bundled: circulatory, four-path, two-path, vascular)\n")
 
 
 def test_version_matches_the_distribution():

@@ -7,7 +7,7 @@ from cellsynth.compiler import MazeError, bundled_mazes, compile_maze, load_maze
 
 
 def test_bundled_names():
-    assert bundled_mazes() == ("circulatory", "four-path", "two-path")
+    assert bundled_mazes() == ("circulatory", "four-path", "two-path", "vascular")
 
 
 def test_bundled_mazes_follow_spec_section_7():
@@ -33,7 +33,7 @@ def test_json_file_errors_are_prefixed_with_the_path(tmp_path):
 
 def test_unknown_name():
     with pytest.raises(MazeError, match=r"^No maze file or bundled maze named 'nowhere' "
-                                        r"\(bundled: circulatory, four-path, two-path\)$"):
+                       r"\(bundled: circulatory, four-path, two-path, vascular\)$"):
         load_maze("nowhere")
 
 

@@ -31,7 +31,7 @@ from cellsynth.compiler import (
     random_network,
     vascular_tree,
 )
-from cellsynth.sim.engine import Params, simulate
+from cellsynth.sim.engine import Params, ScenarioError, simulate
 
 from ._figures import save_figure, subplots
 from ._filter import bayes_limit
@@ -79,7 +79,11 @@ def chance(compiled: CompiledMaze, target: NodeId) -> float:
 def hardest_target(compiled: CompiledMaze) -> NodeId:
     """The node (not start) that the fewest valid policies pass, ties by node order."""
     shares = {n: chance(compiled, n) for n in compiled.maze.nodes if n != compiled.maze.start}
-    return min((s, i, n) for i, (n, s) in enumerate(shares.items()) if s > 0)[2]
+    found = [(s, i, n) for i, (n, s) in enumerate(shares.items()) if s > 0]
+    if not found:
+        raise ScenarioError(f"Maze {compiled.maze.name!r} has no node past an intersection: "
+                            f"nothing a cell could learn to reach")
+    return min(found)[2]
 
 
 def _network(seed: int) -> tuple[CompiledMaze, NodeId]:

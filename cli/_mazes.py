@@ -1,0 +1,84 @@
+"""``cellsynth maze``: mazes a user has, generated as files in cellsynth's JSON format."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from cellsynth.compiler import (
+    Maze,
+    MazeError,
+    compile_maze,
+    dump_maze_json,
+    random_maze,
+    random_network,
+    vascular_tree,
+)
+
+from ._options import numbers
+
+__all__ = ["add_maze"]
+
+
+def add_maze(sub: Any) -> None:
+    maze = sub.add_parser("maze", help="generate a maze: a vascular tree, a random network "
+                          "or a random maze, as a JSON file")
+    kinds = maze.add_subparsers(dest="kind", metavar="KIND", parser_class=type(maze))
+    kinds.required = True
+    tree = kinds.add_parser("vascular", help="arteries splitting DEPTH times, capillary beds, "
+                            "veins merging back")
+    tree.add_argument("depth", type=int)
+    tree.add_argument("--branching", default="2",
+                      help="branches per artery: one number, or one per level (2,3,2)")
+    tree.add_argument("--p-lost", type=float, default=0.0,
+                      help="loss probability in each capillary bed")
+    network = kinds.add_parser("network", help="links forward and back to start, like the "
+                               "paper's authors' random networks")
+    network.add_argument("nodes", type=int)
+    network.add_argument("--successors", type=int, default=2)
+    network.add_argument("--seed", type=int, default=0)
+    rand = kinds.add_parser("random", help="forward jumps and optional inner cycles")
+    rand.add_argument("nodes", type=int)
+    rand.add_argument("intersections", type=int)
+    rand.add_argument("--seed", type=int, default=0)
+    rand.add_argument("--inner-cycles", type=int, default=0)
+    rand.add_argument("--max-branches", type=int, default=4)
+    for parser in (tree, network, rand):
+        parser.add_argument("--targets", default=None, help="default target nodes, "
+                            "comma-separated")
+        parser.add_argument("--name", default=None, help="the maze's name")
+        parser.add_argument("-o", "--output", metavar="FILE", type=Path, default=None,
+                            help="write the maze here (default: standard output)")
+        parser.set_defaults(handler=run_maze, json=None)
+
+
+def _build(args: argparse.Namespace) -> Maze:
+    if args.kind == "vascular":
+        levels = [int(b) for b in numbers(args.branching, "--branching")]
+        branching = levels[0] if len(levels) == 1 else levels
+        return vascular_tree(args.depth, branching, p_lost=args.p_lost)
+    if args.kind == "network":
+        return random_network(args.nodes, args.successors, seed=args.seed)
+    return random_maze(args.nodes, args.intersections, seed=args.seed,
+                       inner_cycles=args.inner_cycles, max_branches=args.max_branches)
+
+
+def run_maze(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth maze``."""
+    maze = _build(args)
+    if args.targets is not None:
+        maze = maze.with_targets(t.strip() for t in args.targets.split(",") if t.strip())
+    if args.name is not None:
+        maze = maze.with_name(args.name)
+    text = dump_maze_json(maze)
+    cm = compile_maze(maze)
+    data = {"maze": maze.name, "nodes": len(maze.nodes), "intersections": cm.I, "B": cm.B}
+    if args.output is None:
+        return text, data
+    try:
+        args.output.write_text(text + "\n")
+    except OSError as error:
+        raise MazeError(f"Cannot write {str(args.output)!r}: {error.strerror}") from None
+    return (f"Wrote maze {maze.name!r} to {args.output}: {len(maze.nodes)} nodes, "
+            f"{cm.I} intersections, B = {cm.B}"), data
