@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import (
@@ -16,7 +15,7 @@ from cellsynth.compiler import (
 )
 from cellsynth.hdl import compile_cell, compile_report, write_artifacts
 
-from ._options import add_report_options
+from ._options import add_report_options, output_dir
 
 __all__ = ["add_budget", "add_compile"]
 
@@ -35,7 +34,7 @@ def add_compile(sub: Any) -> None:
     compile_ = sub.add_parser("compile", help="generate the cell, synthesize it to gates and "
                               "prove the two equivalent")
     compile_.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
-    compile_.add_argument("-o", "--output", metavar="DIR", type=Path, required=True,
+    compile_.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
                           help="folder for cell.il, cell.v, netlist.json, report.json, "
                                "report.md, yosys.log")
     compile_.add_argument("--encodings", default=",".join(ENCODING_NAMES),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import (
@@ -16,7 +15,7 @@ from cellsynth.compiler import (
     vascular_tree,
 )
 
-from ._options import numbers
+from ._options import numbers, output_file
 
 __all__ = ["add_maze"]
 
@@ -48,7 +47,7 @@ def add_maze(sub: Any) -> None:
         parser.add_argument("--targets", default=None, help="default target nodes, "
                             "comma-separated")
         parser.add_argument("--name", default=None, help="the maze's name")
-        parser.add_argument("-o", "--output", metavar="FILE", type=Path, default=None,
+        parser.add_argument("-o", "--output", metavar="FILE", type=output_file, default=None,
                             help="write the maze here (default: standard output)")
         parser.set_defaults(handler=run_maze, json=None)
 
@@ -77,6 +76,7 @@ def run_maze(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     if args.output is None:
         return text, data
     try:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
         args.output.write_text(text + "\n")
     except OSError as error:
         raise MazeError(f"Cannot write {str(args.output)!r}: {error.strerror}") from None

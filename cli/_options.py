@@ -4,7 +4,9 @@ scenarios built from options, number lists, and a progress bar for terminals."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -15,7 +17,8 @@ from cellsynth.compiler import CREDIT_RULES, FORMATS, CellsynthError, compile_ma
 from cellsynth.sim import Params, Scenario, ScenarioError, load_scenario, resolve_nodes
 
 __all__ = ["Handler", "add_report_options", "add_sim_params", "scenario_from_args",
-           "numbers", "positive", "ProgressBar", "UsageError", "Parser"]
+           "numbers", "positive", "ProgressBar", "UsageError", "Parser", "output_file",
+           "output_dir"]
 
 #: A subcommand: parsed options in, (what to print, the JSON report) out.
 Handler = Callable[[argparse.Namespace], tuple[str, dict[str, Any]]]
@@ -34,11 +37,61 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
+def _writable_folder(folder: Path) -> bool:
+    # Permission bits say nothing for root or on a read-only file system: try it.
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            return True
+    except OSError:
+        return False
+
+
+def _creatable(path: Path) -> str | None:
+    """Why ``path`` could not be created as a file or folder, or None when it could: its
+    nearest existing ancestor must be a folder that takes a new file."""
+    for parent in path.absolute().parents:
+        if parent.exists():
+            if not parent.is_dir():
+                return f"{str(parent)!r} is a file, not a folder"
+            if not _writable_folder(parent):
+                return f"the folder {str(parent)!r} is not writable"
+            return None
+    return None
+
+
+def output_file(text: str) -> Path:
+    """An argparse type for a file cellsynth will write: checked before any work starts, so a
+    bad path costs one line and no computation. Missing folders are created on writing."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise argparse.ArgumentTypeError(f"{text!r} is not writable")
+    why = None if path.exists() else _creatable(path)
+    if why is not None:
+        raise argparse.ArgumentTypeError(f"cannot write {text!r}: {why}")
+    return path
+
+
+def output_dir(text: str) -> Path:
+    """An argparse type for a folder cellsynth will write into (created if missing),
+    checked before any work starts."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a file, not a folder")
+    if path.is_dir() and not _writable_folder(path):
+        raise argparse.ArgumentTypeError(f"the folder {text!r} is not writable")
+    why = None if path.exists() else _creatable(path)
+    if why is not None:
+        raise argparse.ArgumentTypeError(f"cannot create {text!r}: {why}")
+    return path
+
+
 def add_report_options(parser: argparse.ArgumentParser) -> None:
     """``--format`` and ``--json``, which every reporting subcommand takes."""
     parser.add_argument("--format", choices=FORMATS, default="text",
                         help="report format on standard output (default: text)")
-    parser.add_argument("--json", metavar="FILE", type=Path,
+    parser.add_argument("--json", metavar="FILE", type=output_file,
                         help="also write the JSON report to FILE")
 
 

@@ -35,6 +35,8 @@ from ._options import (
     add_report_options,
     add_sim_params,
     numbers,
+    output_dir,
+    output_file,
     positive,
     scenario_from_args,
 )
@@ -51,7 +53,8 @@ def add_simulate(sub: Any) -> None:
     sim.add_argument("--netlist", type=Path, default=None,
                      help="gate or count backend: the netlist.json to run (default: "
                           "synthesize)")
-    sim.add_argument("--vcd", type=Path, default=None, help="write a VCD waveform (gate, rtl)")
+    sim.add_argument("--vcd", type=output_file, default=None,
+                     help="write a VCD waveform (gate, rtl)")
     sim.add_argument("--trace-cells", default="0", help="cells traced in the VCD, e.g. 0,17")
     add_sim_params(sim)
     add_report_options(sim)
@@ -66,7 +69,7 @@ def add_compare(sub: Any) -> None:
     comp.add_argument("--rho", dest="rhos", default="0.1,1,10", help="rho values, "
                       "comma-separated (default: 0.1,1,10)")
     comp.add_argument("--seeds", type=int, default=5)
-    comp.add_argument("--plot", type=Path, default=None, help="write the rho figure here")
+    comp.add_argument("--plot", type=output_file, default=None, help="write the rho figure here")
     add_sim_params(comp, skip=("--rho",))
     add_report_options(comp)
     comp.set_defaults(handler=run_compare)
@@ -76,7 +79,7 @@ def add_chain(sub: Any) -> None:
     chain = sub.add_parser("chain", help="the whole chain: compile, prove, gate-level "
                            "ensemble, particle-filter check, report")
     chain.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
-    chain.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
+    chain.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
     chain.add_argument("--seeds", type=int, default=5)
     add_sim_params(chain)
     add_report_options(chain)

@@ -25,7 +25,7 @@ from cellsynth.sim import (
     sweep_report,
 )
 
-from ._options import ProgressBar, add_report_options, numbers, positive
+from ._options import ProgressBar, add_report_options, numbers, output_dir, output_file, positive
 
 __all__ = ["add_bench", "add_sweep", "add_paper", "add_routes"]
 
@@ -49,21 +49,21 @@ def add_bench(sub: Any) -> None:
 def add_sweep(sub: Any) -> None:
     sweep = sub.add_parser("sweep", help="a grid of parameters x seeds into SQLite, resumable")
     sweep.add_argument("sweep", metavar="SWEEP.toml", nargs="?", default=None)
-    sweep.add_argument("--db", type=Path, default=None,
+    sweep.add_argument("--db", type=output_file, default=None,
                        help="results database (default: SWEEP.db beside the sweep file)")
     sweep.add_argument("--dask", metavar="ADDRESS", default=None,
                        help="run on a Dask cluster at ADDRESS ('local': a 2-worker LocalCluster)")
     sweep.add_argument("--workers", type=int, default=None, help="local pool size")
     sweep.add_argument("--report", metavar="DB", type=Path, default=None,
                        help="summarize a sweep database instead of running")
-    sweep.add_argument("--plot", type=Path, default=None, help="with --report: a figure")
+    sweep.add_argument("--plot", type=output_file, default=None, help="with --report: a figure")
     add_report_options(sweep)
     sweep.set_defaults(handler=run_sweep_command)
 
 
 def add_paper(sub: Any) -> None:
     paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
-    paper.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
+    paper.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
     paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")
     add_report_options(paper)
     paper.set_defaults(handler=run_paper_command)
@@ -72,7 +72,7 @@ def add_paper(sub: Any) -> None:
 def add_routes(sub: Any) -> None:
     routes = sub.add_parser("routes", help="do ensembles learn routes several decisions deep? "
                             "Both credit rules on vascular trees and random networks")
-    routes.add_argument("-o", "--output", metavar="DIR", type=Path, required=True)
+    routes.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
     routes.add_argument("--seeds", type=int, default=10, help="seeds per maze (default 10)")
     routes.add_argument("--cells", type=int, default=1000)
     routes.add_argument("--loops", type=int, default=30)

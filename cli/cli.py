@@ -43,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _emit(args: argparse.Namespace, text: str, data: dict[str, Any]) -> None:
     if args.json is not None:
         try:
+            args.json.parent.mkdir(parents=True, exist_ok=True)
             args.json.write_text(json.dumps(data, indent=2) + "\n")
         except OSError as error:
             raise CellsynthError(f"Cannot write {str(args.json)!r}: {error.strerror}") from None
@@ -65,6 +66,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as error:
+        # The machine refused a file operation (a full disk, a path that changed since the
+        # options were checked): the user's to fix, so one line, not a traceback.
+        where = f" {str(error.filename)!r}" if error.filename else ""
+        print(f"cellsynth: error: Cannot use{where}: {_one_line(error.strerror or str(error))}",
+              file=sys.stderr)
+        return 2
     except Exception:  # a bug: say so, with the traceback for the report
         traceback.print_exc()
         print("cellsynth: internal error (a bug; please report it with the traceback above)",

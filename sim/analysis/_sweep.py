@@ -175,6 +175,7 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def _open(db: Path) -> sqlite3.Connection:
+    db.parent.mkdir(parents=True, exist_ok=True)
     connection = sqlite3.connect(db, timeout=30)
     connection.executescript(SCHEMA)
     return connection

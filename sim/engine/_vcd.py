@@ -28,6 +28,7 @@ class CellTrace:
 
     def __init__(self, path: str | Path, compiled: CompiledMaze, cells: Sequence[int]) -> None:
         self.cells = list(cells)
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
         self.file = open(path, "w")
         # No date: the same run writes the same file.
         self.writer = VCDWriter(self.file, timescale="1 ns", date="", version="cellsynth")
