@@ -13,8 +13,22 @@ from typing import Any
 
 from tqdm import tqdm
 
-from cellsynth.compiler import CREDIT_RULES, FORMATS, CellsynthError, compile_maze, load_maze
-from cellsynth.sim import Params, Scenario, ScenarioError, load_scenario, resolve_nodes
+from cellsynth.compiler import (
+    CREDIT_RULES,
+    FORMATS,
+    CellsynthError,
+    bundled_mazes,
+    compile_maze,
+    load_maze,
+)
+from cellsynth.sim import (
+    Params,
+    Scenario,
+    ScenarioError,
+    bundled_scenarios,
+    load_scenario,
+    resolve_nodes,
+)
 
 __all__ = ["Handler", "add_report_options", "add_sim_params", "scenario_from_args",
            "numbers", "positive", "ProgressBar", "UsageError", "Parser", "output_file",
@@ -117,10 +131,11 @@ def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) 
 
 def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> Scenario:
     """The scenario a maze or scenario file names, with the options' parameters applied."""
-    if str(args.source).endswith(".toml"):
-        scenario = load_scenario(args.source)
+    source = str(args.source)
+    if _names_scenario(source):
+        scenario = load_scenario(source.removeprefix("scenario:"))
     else:
-        scenario = Scenario(compile_maze(load_maze(args.source)), base or Params())
+        scenario = Scenario(compile_maze(load_maze(source)), base or Params())
     changes: dict[str, Any] = {flag: getattr(args, flag) for flag in _FLAGS
                                if getattr(args, flag, None) is not None}
     if args.targets is not None:
@@ -129,6 +144,16 @@ def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> 
     backend = getattr(args, "backend", None) or scenario.backend
     return Scenario(scenario.compiled, scenario.params.with_(**changes), backend,
                     scenario.description)
+
+
+def _names_scenario(source: str) -> bool:
+    """The rule for MAZE-or-SCENARIO: a ``.toml`` file or ``scenario:NAME`` is a scenario;
+    a bundled maze's name is that maze (``circulatory``), even where a bundled scenario
+    shares it; a name only a bundled scenario has (``moving-target``) is that scenario."""
+    if source.endswith(".toml") or source.startswith("scenario:"):
+        return True
+    return source in bundled_scenarios() and source not in bundled_mazes() and not (
+        Path(source).exists())
 
 
 def numbers(text: str, what: str) -> list[float]:

@@ -115,3 +115,19 @@ def test_paper_writes_figures_and_claims(capsys, tmp_path):
     assert "two-path          every cell has the target policy by the ninth iterate" in out
     assert ("| two-path | every cell has the target policy by the ninth iterate"
             in (tmp_path / "claims.md").read_text())
+
+
+def test_bundled_scenarios_by_name(capsys):
+    # A name only a bundled scenario has is that scenario; a bundled maze's name is the
+    # maze; scenario:NAME forces the scenario (README, "Ensembles").
+    code, out, _ = run(capsys, "simulate", "moving-target", "--loops", "2", "--format", "json")
+    assert code == 0 and json.loads(out)["params"]["schedule"][0]["targets"] == [13]
+    code, out, _ = run(capsys, "simulate", "circulatory", "--loops", "2", "--format", "json")
+    assert json.loads(out)["params"]["schedule"] == []
+    code, out, _ = run(capsys, "simulate", "scenario:circulatory", "--loops", "2", "--format",
+                       "json")
+    assert code == 0 and json.loads(out)["params"]["schedule"] != []
+    code, out, err = run(capsys, "simulate", "scenario:nope")
+    assert code == 2 and err == ("cellsynth: error: No scenario file or bundled scenario named "
+                                 "'nope' (bundled: circulatory, four-path, moving-target, "
+                                 "multiple-targets, rho-sweep, two-path)\n")

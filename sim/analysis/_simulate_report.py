@@ -19,8 +19,9 @@ def simulate_report(history: History, format: str = "text") -> str:
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> from cellsynth.sim import Params, simulate
     >>> h = simulate(compile_maze(load_maze("two-path")), Params(cells=100, loops=2))
-    >>> print(simulate_report(h).splitlines()[0])
-    Maze 'two-path', backend model: 100 cells, 2 loops, seed 0, rho 1.0, scheduler matching
+    >>> print(simulate_report(h).splitlines()[0])  # doctest: +NORMALIZE_WHITESPACE
+    Maze 'two-path', backend model: 100 cells, 2 loops, seed 0, rho 1.0, scheduler matching,
+    credit scope
     """
     if format == "json":
         return json.dumps(history.as_json(), indent=2)
@@ -36,6 +37,6 @@ def simulate_report(history: History, format: str = "text") -> str:
         rows.append((str(t), str(alive), str(p.cells - alive), cm.format_policy(top),
                      f"{share:.3f}", f"{on:.3f}"))
     head = (f"Maze {cm.maze.name!r}, backend {history.backend}: {p.cells} cells, {p.loops} "
-            f"loops, seed {p.seed}, rho {p.rho}, scheduler {p.scheduler}")
+            f"loops, seed {p.seed}, rho {p.rho}, scheduler {p.scheduler}, credit {p.credit}")
     table = format_table(rows[0], rows[1:], format == "markdown")
     return f"# {head}\n\n{table}" if format == "markdown" else f"{head}\n\n{table}"

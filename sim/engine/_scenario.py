@@ -58,6 +58,9 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     if not path.exists() and str(path) in bundled_scenarios():
         path = Path(str(resources.files("cellsynth.sim.engine") / "scenarios" / f"{path}.toml"))
+    elif not path.exists():
+        raise ScenarioError(f"No scenario file or bundled scenario named {str(path)!r} "
+                            f"(bundled: {', '.join(bundled_scenarios())})")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as error:
