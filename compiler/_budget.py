@@ -89,7 +89,20 @@ def budget_report(compiled: CompiledMaze, format: str = "text") -> str:
 
 
 def _big(n: int) -> str:
-    return str(n) if n < 10**12 else f"≈ {float(n):.3e}"
+    """``n`` in full up to 12 digits, else as ≈ d.ddde+N from its digits (loop counts can
+    exceed what a float holds).
+
+    >>> _big(123), _big(6786 * 10**109), _big(10**400)
+    ('123', '≈ 6.786e+112', '≈ 1.000e+400')
+    """
+    if n < 10**12:
+        return str(n)
+    digits = str(n)
+    mantissa = round(int(digits[:5]) / 10**4, 3)
+    exponent = len(digits) - 1
+    if mantissa >= 10:        # 9.9996 rounds up to 10.000
+        mantissa, exponent = mantissa / 10, exponent + 1
+    return f"≈ {mantissa:.3f}e+{exponent}"
 
 
 def _heading(compiled: CompiledMaze, md: bool) -> str:

@@ -27,8 +27,8 @@ Initial states, decay and bit flips are physics: simulators write the
 
 from __future__ import annotations
 
-import functools
 import operator
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from amaranth.hdl import Const, Module, Mux, Signal, Value
@@ -57,6 +57,23 @@ PORTS: dict[str, tuple[str, str]] = {
 
 #: The input ports, in :data:`PORTS` order.
 INPUTS = tuple(name for name, (flow, _) in PORTS.items() if flow == "in")
+
+
+def balanced(op: Callable[[Any, Any], Any], items: Sequence[Any]) -> Any:
+    """``items`` combined with ``op`` as a balanced tree, not a chain: the expression is
+    log₂ n deep, so a maze of thousands of intersections stays within Python's recursion
+    limit (and the logic before synthesis is shallow).
+
+    >>> balanced(lambda a, b: f"({a}|{b})", ["a", "b", "c", "d", "e"])
+    '(((a|b)|(c|d))|e)'
+    """
+    if not items:
+        raise ValueError("balanced() needs at least one item")
+    layer = list(items)
+    while len(layer) > 1:
+        paired = [op(layer[j], layer[j + 1]) for j in range(0, len(layer) - 1, 2)]
+        layer = paired + ([layer[-1]] if len(layer) % 2 else [])
+    return layer[0]
 
 
 def port_widths(compiled: CompiledMaze, policy_bits: int | None = None) -> dict[str, int]:
@@ -236,7 +253,7 @@ class Cell(wiring.Component):
         here = [self.region == Const(k, len(self.region)) for k in range(self.compiled.I + 1)]
         selected = [Mux(here[k], self.decode(self.policy, k), 0)
                     for k in range(1, self.compiled.I + 1)]
-        m.d.comb += self.direction.eq(functools.reduce(operator.or_, selected))
+        m.d.comb += self.direction.eq(balanced(operator.or_, selected))
         with m.If(self.detect):
             m.d.sync += self.success.eq(self.success | self.credit)
         adopt = []

@@ -83,3 +83,21 @@ def test_unknown_format(circulatory):
     with pytest.raises(CellsynthError, match=r"^Unknown format 'yaml'; expected one of text, "
                                              r"markdown, json$"):
         budget_report(circulatory, "yaml")
+
+
+def test_series_of_2000_intersections_reports_and_generates():
+    # 2 000 two-way intersections in a row (parallel edges): 2^2000 loops, far past a float;
+    # the text report shortens the count from its digits, and the cell's direction logic is
+    # a balanced tree, so Amaranth does not recurse 2 000 deep.
+    from cellsynth.hdl import Cell, generate_rtlil
+
+    n = 2000
+    edges = [[f"n{i}", f"n{i + 1}"] for i in range(n) for _ in range(2)] + [[f"n{n}", "n0"]]
+    maze = parse_maze_json(json.dumps({"name": "series", "start": "n0",
+                                       "nodes": [{"id": f"n{i}"} for i in range(n + 1)],
+                                       "edges": edges}))
+    cm = compile_maze(maze)
+    assert cm.counts.loops == 2**2000
+    text = budget_report(cm)
+    assert "≈ 1.148e+602" in text and budget_report(cm, "markdown")
+    assert "module \\cellsynth_cell" in generate_rtlil(Cell(cm))

@@ -88,3 +88,11 @@ def test_vcd_option(capsys, tmp_path):
     _, err = capsys.readouterr()
     assert code == 2 and err == ("cellsynth: error: The model backend takes no VCD trace (only "
                                  "gate, rtl do)\n")
+
+
+def test_chain_with_fewer_than_five_loops(capsys, tmp_path):
+    code = main(["chain", "two-path", "-o", str(tmp_path), "--seeds", "1", "--cells", "100",
+                 "--loops", "3"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert (tmp_path / "density.png").exists()
