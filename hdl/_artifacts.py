@@ -35,11 +35,14 @@ from ._netlist import Netlist
 from ._synth import Synthesis, synthesize
 
 __all__ = ["build_cell", "synthesized_netlist", "compile_cell", "write_artifacts",
-           "compile_report", "PACKED_LIMIT"]
+           "compile_report", "PACKED_LIMIT", "ONE_HOT_LIMIT"]
 
 #: The packed encoding divides by constants up to Π P_i; past this many policy bits
 #: that logic is too large to be worth synthesizing, and the comparison skips it.
 PACKED_LIMIT = 24
+#: One-hot stores one flip-flop per branch; past this many the comparison is skipped (a
+#: 4 096-way intersection alone would need 4 096).
+ONE_HOT_LIMIT = 1024
 
 
 def build_cell(compiled: CompiledMaze, encoding: str = "fields", *,
@@ -67,9 +70,8 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
     for encoding in encodings:
         if encoding == "fields":
             synthesis = main
-        elif encoding == "packed" and _packed_bits(compiled) > PACKED_LIMIT:
-            compared.append({"encoding": encoding, "skipped": f"the packed word would be "
-                             f"{_packed_bits(compiled)} bits, over {PACKED_LIMIT}"})
+        elif (why := _too_large(compiled, encoding)) is not None:
+            compared.append({"encoding": encoding, "skipped": why})
             continue
         else:
             synthesis = build_cell(compiled, encoding, prove=prove)
@@ -81,8 +83,14 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
     return main, report
 
 
-def _packed_bits(compiled: CompiledMaze) -> int:
-    return encoding_of(compiled, "packed").policy_bits
+def _too_large(compiled: CompiledMaze, encoding: str) -> str | None:
+    """Why a comparison encoding is not synthesized, estimated before any Yosys run: the
+    packed word's dividers grow with its width, one-hot's flip-flops with Σ P_i."""
+    bits = encoding_of(compiled, encoding).policy_bits
+    limit = {"packed": PACKED_LIMIT, "one-hot": ONE_HOT_LIMIT}.get(encoding)
+    if limit is None or bits <= limit:
+        return None
+    return f"the {encoding} word would be {bits} bits, over {limit}"
 
 
 def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[str, Any],

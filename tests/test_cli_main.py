@@ -71,7 +71,7 @@ def test_malformed_files_give_one_line_and_exit_2(capsys, tmp_path, name):
 @pytest.mark.parametrize("argv", [[], ["nosuch"], ["budget"], ["budget", "x", "--format", "xml"],
                                   ["budget", "two-path", "--max-steps", "many"],
                                   ["budget", "two-path", "--max-steps", "0"],
-                                  ["budget", "two-path", "--json", "/nonexistent/dir/f.json"]])
+                                  ["budget", "two-path", "--json", "/proc/nonexistent/f.json"]])
 def test_bad_command_lines_give_one_line_and_exit_2(capsys, argv):
     code, out, err = run(capsys, *argv)
     assert code == 2 and err.count("\n") == 1 and err.startswith("cellsynth: error: ")

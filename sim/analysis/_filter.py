@@ -27,7 +27,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
-from cellsynth.sim.engine import Params, StateLayout, WalkTables, initial_states, tables_for
+from cellsynth.sim.engine import (
+    Params,
+    StateLayout,
+    WalkTables,
+    check_resources,
+    initial_states,
+    tables_for,
+)
 
 __all__ = ["PolicyTrace", "particle_filter", "bayes_limit"]
 
@@ -58,6 +65,7 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
     1.0
     """
     tables, layout, walk_of = _tables_for(compiled, params, tables)
+    check_resources(compiled, params, "model", tables.slots)   # a particle costs as a cell
     streams = np.random.SeedSequence([params.seed, 6]).spawn(params.loops + 1)
     policy = (initial_states(compiled, params, np.random.default_rng(streams[0]))
               >> layout.I).astype(np.int64)

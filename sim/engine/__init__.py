@@ -33,9 +33,10 @@ from ._harness import initial_states, pair_levels, simulate
 from ._history import History
 from ._lanes import pack, unpack, words_for
 from ._model import ModelBackend
-from ._params import INIT_SUCCESS, SCHEDULERS, Params, resolve_nodes
+from ._params import INIT_SUCCESS, MAX_COUNT, SCHEDULERS, Params, resolve_nodes
 from ._protocol import BackendFactory, CellBackend
 from ._registry import BACKENDS, CAPABILITIES, SIMULATORS, Simulator, simulator
+from ._resources import MAX_SECONDS, Estimate, available_memory, check_resources, estimate
 from ._rtl import MAX_RTL_CELLS, RtlBackend, rtl_backend
 from ._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
@@ -46,7 +47,7 @@ from ._walk_tables import MAX_WALK_INDEX, WalkTables, tables_for, walk_tables
 __all__ = [
     "ScenarioError",
     # parameters, scenarios, records
-    "Params", "SCHEDULERS", "INIT_SUCCESS", "resolve_nodes",
+    "Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "resolve_nodes",
     "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "History",
     # state words and walk tables
     "StateLayout", "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables", "tables_for",
@@ -61,6 +62,8 @@ __all__ = [
     "simulate_counts", "transition_tables", "TransitionTables", "pair_rule", "physics_matrix",
     "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES", "communicate_counts",
     "hypergeometric", "multivariate_hypergeometric", "NUMPY_LIMIT",
+    # resources
+    "Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
     # by name
     "BACKENDS", "SIMULATORS", "CAPABILITIES", "Simulator", "simulator",
 ]

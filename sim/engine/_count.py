@@ -49,6 +49,7 @@ from ._gate import GateBackend
 from ._history import History
 from ._lanes import pack
 from ._params import Params
+from ._resources import check_resources
 from ._sampling import multivariate_hypergeometric
 from ._state import StateLayout
 from ._walk_tables import WalkTables, tables_for
@@ -148,8 +149,9 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
             raise ScenarioError(f"The sequential scheduler in count space needs about "
                                 f"{batches:,.0f} batches a loop for {params.cells} cells; use "
                                 f"the matching scheduler or at most about 6e8 cells")
-    cell = transition_tables(compiled, netlist)
     walks = tables_for(compiled, params.credit, tables)
+    check_resources(compiled, params, "count", walks.slots)
+    cell = transition_tables(compiled, netlist)
     layout = StateLayout(compiled)
     S = 1 << compiled.B
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)

@@ -39,6 +39,7 @@ from ._history import History
 from ._model import ModelBackend
 from ._params import Params
 from ._protocol import BackendFactory, CellBackend
+from ._resources import check_resources
 from ._state import StateLayout
 from ._walk_tables import WalkTables, tables_for
 
@@ -56,6 +57,7 @@ def simulate(compiled: CompiledMaze, params: Params,
     ((6, 4), 100)
     """
     tables = tables_for(compiled, params.credit, tables)
+    check_resources(compiled, params, getattr(backend, "name", "model"), tables.slots)
     layout = StateLayout(compiled)
     cells = backend(compiled, params.cells)
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)

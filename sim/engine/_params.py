@@ -17,7 +17,10 @@ from cellsynth.compiler import CREDIT_RULES, CompiledMaze, NodeId
 
 from ._errors import ScenarioError
 
-__all__ = ["Params", "SCHEDULERS", "INIT_SUCCESS", "resolve_nodes"]
+__all__ = ["Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "resolve_nodes"]
+
+#: Largest number of cells or loops: counts are 64-bit integers, with headroom for sums.
+MAX_COUNT = 2**62
 
 SCHEDULERS = ("matching", "sequential")
 INIT_SUCCESS = ("random", "zero")
@@ -55,6 +58,9 @@ class Params:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ScenarioError(f"Parameter {name!r} is {value!r}, not a positive integer")
+            if value > MAX_COUNT:
+                raise ScenarioError(f"Parameter {name!r} is {value!r}; simulators count in "
+                                    f"64-bit integers, so at most {MAX_COUNT} (2^62)")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
             raise ScenarioError(f"Parameter 'seed' is {self.seed!r}, not a non-negative integer")
         for name in _PROBABILITIES:

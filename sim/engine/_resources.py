@@ -1,0 +1,115 @@
+"""Resources of a run, estimated before it starts, so that a run that would not fit this
+machine is refused with one line instead of being killed.
+
+Memory per cell was measured with tracemalloc on the bundled and generated mazes (model:
+54–190 bytes a cell, gate: 137–302) and the formulas below bound every measurement from
+above: the model holds a state word, the alive flag, the walk index, the I ``direction``
+codes (8 bytes each) and, per detection slot, a uniform, a hit and a credit mask; the gate
+backend adds a bit per net and the unpacked ports of a clock edge. On top come the history
+(one count per state word and loop) and the walk tables (per policy word). Time is the
+work (cell-loops times the encounter rounds) over a rate each backend sustains on one core
+of this machine, deliberately on the fast side, so that only runs that are clearly too long
+are refused.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from cellsynth.compiler import CompiledMaze
+
+from ._errors import ScenarioError
+from ._params import Params
+
+__all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS"]
+
+#: Longest estimated run accepted, in seconds (a working day).
+MAX_SECONDS = 8 * 3600
+#: Cell-loops per second each backend sustains at least (one core); count: rounds a second.
+_RATE = {"model": 2e7, "gate": 5e6, "rtl": 2e3, "count": 2e3}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a run needs: bytes of memory, and seconds at the backend's rate."""
+
+    bytes: float
+    seconds: float
+    per_cell: float
+    history: float
+
+
+def available_memory() -> float:
+    """Bytes this process may still take: MemAvailable of /proc/meminfo where there is one,
+    else the machine's physical memory."""
+    meminfo = Path("/proc/meminfo")
+    if meminfo.exists():
+        for line in meminfo.read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return float(line.split()[1]) * 1024
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int) -> Estimate:
+    """The memory and time a run of ``backend`` (``model``, ``gate``, ``rtl``, ``count``) with
+    ``slots`` detection slots per walk needs."""
+    I, B = compiled.I, compiled.B
+    history = 8.0 * (params.loops + 1) * 2.0 ** B
+    tables = 2.0 ** compiled.policy_bits * (16 + 8 * slots)
+    if backend == "count":
+        per_cell = 0.0
+        fixed = 8.0 * 2.0 ** (2 * B + 1) + 8.0 * 2.0 ** B * 2.0 ** slots
+        work = float(params.loops) * params.rounds
+    else:
+        per_cell = 24 + 8 * I + 14 * slots
+        if backend in ("gate", "rtl"):
+            per_cell += _nets(compiled) / 8 + 8 * B + 16
+        fixed = 0.0
+        work = float(params.cells) * params.loops * max(1, params.rounds)
+    total = per_cell * params.cells + history + tables + fixed
+    return Estimate(total, work / _RATE.get(backend, _RATE["model"]), per_cell, history)
+
+
+def _nets(compiled: CompiledMaze) -> float:
+    # About 8 nets per state bit in the synthesized cells (57 for circulatory's 7 bits).
+    return 10.0 * compiled.B + 16
+
+
+def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots: int) -> None:
+    """Raise :class:`ScenarioError` with the estimate, the limit and what to do instead when
+    the run would not fit this machine's memory or a working day."""
+    need = estimate(compiled, params, backend, slots)
+    have = 0.8 * available_memory()
+    if need.bytes > have:
+        instead = ("fewer loops" if need.history > have / 2 else
+                   "the count backend, or fewer cells" if backend != "count" else "fewer loops")
+        raise ScenarioError(
+            f"This run needs about {_gb(need.bytes)} of memory ({params.cells} cells at "
+            f"{need.per_cell:.0f} bytes each, {_gb(need.history)} of history over "
+            f"{params.loops} loops); this machine has {_gb(have)} to spare. Use {instead}")
+    if need.seconds > MAX_SECONDS:
+        instead = ("a smaller rho or fewer loops" if params.rounds > 100 else
+                   "the count backend, fewer cells or fewer loops")
+        raise ScenarioError(
+            f"This run would take about {_duration(need.seconds)} on the {backend} backend "
+            f"({params.cells} cells x {params.loops} loops x {params.rounds} encounter "
+            f"rounds); the limit is {_duration(MAX_SECONDS)}. Use {instead}")
+
+
+def _gb(n: float) -> str:
+    """Bytes in the unit that reads best: 32.1 kB, 68 GB, 6.8e+12 TB."""
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} bytes"
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 3600:
+        return f"{seconds / 60:.0f} minutes"
+    hours = seconds / 3600
+    return f"{hours:.3g} hours" if hours < 48 else f"{hours / 24:.3g} days" if (
+        hours < 24 * 3650) else f"10^{math.log10(hours / 24 / 365):.0f} years"

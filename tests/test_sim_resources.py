@@ -1,0 +1,79 @@
+"""Runs that would not fit this machine are refused before they start, from an estimate; no
+test here allocates more than a few megabytes."""
+
+import json
+
+import pytest
+
+from cellsynth.cli import main
+from cellsynth.compiler import compile_maze, parse_maze_json
+from cellsynth.hdl import ONE_HOT_LIMIT, compile_cell
+from cellsynth.sim import (
+    MAX_SECONDS,
+    ModelBackend,
+    Params,
+    ScenarioError,
+    available_memory,
+    estimate,
+    particle_filter,
+    simulate,
+    simulate_counts,
+)
+
+
+def test_estimates_bound_what_a_run_measures(circulatory):
+    # tracemalloc measured 54 bytes a cell for the model and 137 for the gate backend on
+    # this maze (sim/engine/_resources.py); the estimate must lie above, within 2x.
+    model = estimate(circulatory, Params(cells=10**6), "model", 2)
+    gate = estimate(circulatory, Params(cells=10**6), "gate", 2)
+    assert 54 <= model.per_cell <= 108 and 137 <= gate.per_cell <= 274
+    assert estimate(circulatory, Params(loops=10**9), "model", 2).history == 8 * (10**9 + 1) * 128
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"cells": 10**9}, r"^This run needs about 68 GB of memory \(1000000000 cells at 68 bytes"),
+    ({"loops": 10**9}, r"1\.02 TB of history over 1000000000 loops\); this machine has .* "
+                       r"Use fewer loops$"),
+    ({"rho": 1e9}, r"^This run would take about 17\.4 days on the model backend .* Use a "
+                   r"smaller rho or fewer loops$"),
+])
+def test_refused_with_the_estimate_and_what_to_do(circulatory, changes, message):
+    with pytest.raises(ScenarioError, match=message):
+        simulate(circulatory, Params(**changes), ModelBackend)
+
+
+def test_count_backend_and_filter_are_checked_too(circulatory):
+    with pytest.raises(ScenarioError, match="on the count backend"):
+        simulate_counts(circulatory, Params(rho=1e9))
+    with pytest.raises(ScenarioError, match="of memory"):
+        particle_filter(circulatory, Params(cells=10**10))
+    with pytest.raises(ScenarioError, match=r"at most 4611686018427387904 \(2\^62\)"):
+        Params(cells=10**20)
+
+
+def test_limits_are_this_machines():
+    assert available_memory() > 1e8 and MAX_SECONDS == 8 * 3600
+
+
+@pytest.mark.parametrize("argv", [
+    ["simulate", "circulatory", "--cells", "1000000000"],
+    ["simulate", "circulatory", "--backend", "gate", "--cells", "1000000000"],
+    ["simulate", "circulatory", "--backend", "count", "--cells", "100000000000000000000"],
+    ["compare", "circulatory", "--cells", "10000000000", "--seeds", "1"],
+])
+def test_command_line_refusals_are_one_line(capsys, argv):
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+
+
+def test_one_hot_of_a_huge_fan_is_skipped_not_synthesized():
+    # A 2 048-way intersection: one-hot would need 2 048 flip-flops and their decoders; the
+    # comparison says so and synthesizes the paper's 11-bit field alone.
+    fan = parse_maze_json(json.dumps({"start": "s", "nodes": [{"id": "s"}, {"id": "x"}],
+                                      "edges": [["s", "x"]] * 2048 + [["x", "s"]]}))
+    _, report = compile_cell(compile_maze(fan), encodings=("fields", "one-hot"), prove=False)
+    assert report["encodings"][1] == {
+        "encoding": "one-hot", "skipped": f"the one-hot word would be 2048 bits, over "
+                                          f"{ONE_HOT_LIMIT}"}
+    assert report["flip_flops"] == 12
