@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import SCHEMA_VERSION, CellsynthError
-from cellsynth.hdl import synthesized_netlist
+from cellsynth.hdl import prove_netlist, read_netlist, synthesized_netlist
 from cellsynth.sim import (
     Params,
     Scenario,
@@ -53,6 +53,8 @@ def add_simulate(sub: Any) -> None:
     sim.add_argument("--netlist", type=Path, default=None,
                      help="gate or count backend: the netlist.json to run (default: "
                           "synthesize)")
+    sim.add_argument("--unproved", action="store_true",
+                     help="run a --netlist without proving it equivalent to the maze's cell")
     sim.add_argument("--vcd", type=output_file, default=None,
                      help="write a VCD waveform (gate, rtl)")
     sim.add_argument("--trace-cells", default="0", help="cells traced in the VCD, e.g. 0,17")
@@ -118,16 +120,42 @@ def _simulator(scenario: Scenario, args: argparse.Namespace) -> Simulator:
     return simulator(scenario.backend, netlist=args.netlist, trace=trace)
 
 
+def _netlist_check(scenario: Scenario, args: argparse.Namespace) -> dict[str, str] | None:
+    """A ``--netlist`` is untrusted: proved equivalent to the maze's cell before it runs,
+    unless ``--unproved`` says to run it as it is."""
+    if args.netlist is None:
+        if args.unproved:
+            raise ScenarioError("--unproved goes with --netlist")
+        return None
+    if args.unproved:
+        read_netlist(args.netlist)                # malformed: still one line
+        return {"file": str(args.netlist), "equivalence": "not checked"}
+    try:
+        text = args.netlist.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"Cannot read netlist {str(args.netlist)!r}: {error}") from None
+    prove_netlist(scenario.compiled, text)        # parses first: malformed is one line
+    return {"file": str(args.netlist), "equivalence": "proved"}
+
+
 def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth simulate``."""
     scenario = scenario_from_args(args)
+    checked = _netlist_check(scenario, args)
     run = _simulator(scenario, args)
     bar = ProgressBar(scenario.params.loops, f"{scenario.backend} x{scenario.params.cells}")
     try:
         history = run(scenario.compiled, scenario.params, progress=bar)
     finally:
         bar.close()
-    return simulate_report(history, args.format), history.as_json()
+    data = history.as_json()
+    text = simulate_report(history, args.format)
+    if checked is not None:
+        data["netlist"] = checked
+        if args.format != "json":
+            text += (f"\n\nNetlist {checked['file']}: equivalence to the maze's cell "
+                     f"{checked['equivalence']}")
+    return (json.dumps(data, indent=2) if args.format == "json" else text), data
 
 
 def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:

@@ -25,6 +25,7 @@ from ._artifacts import (
     build_cell,
     compile_cell,
     compile_report,
+    prove_netlist,
     synthesized_netlist,
     write_artifacts,
 )
@@ -49,6 +50,7 @@ __all__ = [
     "Netlist", "Gate", "Flop", "parse_netlist", "read_netlist", "GATE_INPUTS", "TRANSISTORS",
     "run_yosys", "yosys_version", "find_verilator", "MIN_YOSYS",
     # compile artifacts
-    "build_cell", "synthesized_netlist", "compile_cell", "compile_report", "write_artifacts",
+    "build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "compile_report",
+    "write_artifacts",
     "PACKED_LIMIT", "ONE_HOT_LIMIT",
 ]

@@ -31,10 +31,11 @@ from cellsynth.compiler import (
 from ._cell import policy_layout
 from ._cell_encodings import make_cell
 from ._emit import generate_rtlil
-from ._netlist import Netlist
-from ._synth import Synthesis, synthesize
+from ._errors import EquivalenceError
+from ._netlist import Netlist, parse_netlist
+from ._synth import Synthesis, prove_equivalent, synthesize
 
-__all__ = ["build_cell", "synthesized_netlist", "compile_cell", "write_artifacts",
+__all__ = ["build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "write_artifacts",
            "compile_report", "PACKED_LIMIT", "ONE_HOT_LIMIT"]
 
 #: The packed encoding divides by constants up to Π P_i; past this many policy bits
@@ -60,6 +61,17 @@ def synthesized_netlist(compiled: CompiledMaze) -> Netlist:
     2
     """
     return build_cell(compiled).netlist
+
+
+def prove_netlist(compiled: CompiledMaze, netlist_json: str) -> None:
+    """Prove a gate netlist given as Yosys JSON (a file a user passes, maybe hand-edited or
+    stale) equivalent to ``compiled``'s cell, or raise :class:`EquivalenceError` saying so."""
+    parse_netlist(netlist_json)          # malformed text: a one-line SynthesisError first
+    try:
+        prove_equivalent(generate_rtlil(make_cell(compiled)), netlist_json)
+    except EquivalenceError as error:
+        raise EquivalenceError(f"The netlist is not the cell of maze {compiled.maze.name!r}: "
+                               f"{error}") from None
 
 
 def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields", "packed",

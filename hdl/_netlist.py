@@ -153,35 +153,88 @@ def read_netlist(path: str | Path, top: str = TOP) -> Netlist:
 
 
 def parse_netlist(text: str, top: str = TOP) -> Netlist:
-    """Read the gate netlist of module ``top`` from Yosys JSON, levelize and check it."""
+    """Read the gate netlist of module ``top`` from Yosys JSON, levelize and check it.
+
+    The text is untrusted (a user may pass any file): every way it can be malformed ends
+    in one :class:`SynthesisError`.
+
+    >>> parse_netlist('{"modules": {"cellsynth_cell": {"ports": {"a": {"bits": [[2]]}}}}}')
+    Traceback (most recent call last):
+    ...
+    cellsynth.hdl._errors.SynthesisError: Malformed Yosys JSON netlist: port 'a': ...
+    """
     try:
         module = json.loads(text)["modules"][top]
-    except (ValueError, KeyError, TypeError):
+    except (ValueError, KeyError, TypeError, RecursionError):
         raise SynthesisError(f"Not a Yosys JSON netlist with module {top!r}") from None
+    if not isinstance(module, dict):
+        raise SynthesisError(f"Not a Yosys JSON netlist with module {top!r}")
+    try:
+        return _parse_module(module)
+    except _Malformed as error:
+        raise SynthesisError(f"Malformed Yosys JSON netlist: {error}") from None
+
+
+class _Malformed(Exception):
+    """Where a netlist's structure is not Yosys JSON's."""
+
+
+def _section(module: dict[str, Any], key: str) -> dict[str, Any]:
+    value = module.get(key)
+    if not isinstance(value, dict):
+        raise _Malformed(f"{key!r} is missing or not an object")
+    return value
+
+
+def _bits(where: str, value: Any) -> list[Any]:
+    if not isinstance(value, list) or not all(
+            (isinstance(b, int) and not isinstance(b, bool) and b >= 0)
+            or b in ("0", "1", "x", "z") for b in value):
+        raise _Malformed(f"{where}: bits must be a list of net numbers or '0', '1', 'x', 'z'")
+    return value
+
+
+def _parse_module(module: dict[str, Any]) -> Netlist:
     numbering = _Numbering()
     inputs: dict[str, tuple[int, ...]] = {}
     outputs: dict[str, tuple[int, ...]] = {}
-    for name, port in module["ports"].items():
-        bits = tuple(numbering(b) for b in port["bits"])
+    for name, port in _section(module, "ports").items():
+        if not isinstance(port, dict) or port.get("direction") not in ("input", "output"):
+            raise _Malformed(f"port {name!r}: not an object with direction input or output")
+        bits = tuple(numbering(b) for b in _bits(f"port {name!r}", port.get("bits")))
         (inputs if port["direction"] == "input" else outputs)[name] = bits
     raw_gates, flops = [], []
-    for name, cell in module["cells"].items():
+    for name, cell in _section(module, "cells").items():
+        if not isinstance(cell, dict) or not isinstance(cell.get("type"), str):
+            raise _Malformed(f"cell {name!r}: not an object with a type")
         kind = cell["type"].strip("$_")
-        conn = cell["connections"]
-        if kind == "DFF_P":
-            flops.append(Flop(numbering(conn["D"][0]), numbering(conn["Q"][0])))
-        elif kind in GATE_INPUTS:
-            raw_gates.append(Gate(kind, tuple(numbering(conn[p][0]) for p in GATE_INPUTS[kind]),
-                                  numbering(conn["Y"][0])))
-        else:
+        pins = ("D", "Q") if kind == "DFF_P" else (*GATE_INPUTS.get(kind, ()), "Y")
+        if kind != "DFF_P" and kind not in GATE_INPUTS:
             raise SynthesisError(f"Cell {name!r} has type {cell['type']!r}, which is not in "
                                  f"the gate library")
-    names = {name: tuple(numbering(b) for b in net["bits"])
-             for name, net in sorted(module["netnames"].items())}
-    registers = {name: names[name] for name in ("policy", "success") if name in names}
+        conn = cell.get("connections")
+        if not isinstance(conn, dict):
+            raise _Malformed(f"cell {name!r}: 'connections' is missing or not an object")
+        net = {p: _pin(name, p, conn, numbering) for p in pins}
+        if kind == "DFF_P":
+            flops.append(Flop(net["D"], net["Q"]))
+        else:
+            raw_gates.append(Gate(kind, tuple(net[p] for p in GATE_INPUTS[kind]), net["Y"]))
+    names = {name: tuple(numbering(b) for b in _bits(f"netname {name!r}", net.get("bits")
+                                                     if isinstance(net, dict) else None))
+             for name, net in sorted(_section(module, "netnames").items())}
+    registers: dict[str, tuple[int, ...]] = {
+        name: names[name] for name in ("policy", "success") if name in names}
     gates, levels = _levelize(raw_gates, numbering.count)
     return Netlist(numbering.count, inputs, outputs, tuple(gates), tuple(flops), registers,
                    tuple(levels), names)
+
+
+def _pin(cell: str, pin: str, conn: dict[str, Any], numbering: _Numbering) -> int:
+    bits = _bits(f"cell {cell!r} pin {pin!r}", conn.get(pin))
+    if len(bits) != 1:
+        raise _Malformed(f"cell {cell!r} pin {pin!r}: one bit expected, not {len(bits)}")
+    return numbering(bits[0])
 
 
 class _Numbering:

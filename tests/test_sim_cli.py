@@ -131,3 +131,47 @@ def test_bundled_scenarios_by_name(capsys):
     assert code == 2 and err == ("cellsynth: error: No scenario file or bundled scenario named "
                                  "'nope' (bundled: circulatory, four-path, moving-target, "
                                  "multiple-targets, rho-sweep, two-path)\n")
+
+
+def test_a_given_netlist_is_proved_or_refused(capsys, tmp_path):
+    # A netlist passed with --netlist is untrusted: it runs only once proved equivalent to
+    # the maze's cell, unless --unproved says to run it as it is (and the output says so).
+    assert main(["compile", "two-path", "-o", str(tmp_path), "--encodings", "fields"]) == 0
+    good = tmp_path / "netlist.json"
+    text = good.read_text()
+    bad = tmp_path / "bad.json"
+    bad.write_text(text.replace('"$_AND_"', '"$_OR_"', 1))
+    capsys.readouterr()
+    code, out, err = run(capsys, "simulate", "two-path", "--backend", "gate", "--netlist",
+                         str(good), "--loops", "2", "--format", "json")
+    assert code == 0 and json.loads(out)["netlist"]["equivalence"] == "proved"
+    code, out, err = run(capsys, "simulate", "two-path", "--backend", "gate", "--netlist",
+                         str(bad), "--loops", "2")
+    assert code == 2 and err.startswith("cellsynth: error: The netlist is not the cell of "
+                                        "maze 'two-path': Yosys failed: ERROR: Found ")
+    code, out, err = run(capsys, "simulate", "two-path", "--backend", "gate", "--netlist",
+                         str(bad), "--loops", "2", "--unproved")
+    assert code == 0 and out.rstrip().endswith("equivalence to the maze's cell not checked")
+    code, _, err = run(capsys, "simulate", "four-path", "--backend", "gate", "--netlist",
+                       str(good))
+    assert code == 2 and "not the cell of maze 'four-path'" in err
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"\xde\xad\xbe\xef", "Cannot read netlist"),
+    (b"[]", "Not a Yosys JSON netlist with module 'cellsynth_cell'"),
+    (b'{"modules": {"cellsynth_cell": []}}', "Not a Yosys JSON netlist"),
+    (b'{"modules": {"cellsynth_cell": {"ports": [1]}}}', "'ports' is missing or not an object"),
+    (b'{"modules": {"cellsynth_cell": {"ports": {"a": {"direction": "input", "bits": [[2]]}}}}}',
+     "port 'a': bits must be a list of net numbers"),
+    (b'{"modules": {"cellsynth_cell": {"ports": {}, "cells": {"g": {"type": "$_AND_", '
+     b'"connections": {"A": [2]}}}}}}', "cell 'g' pin 'B': bits must be"),
+    (b"[" * 100_000 + b"]" * 100_000, "Not a Yosys JSON netlist"),
+])
+def test_malformed_netlists_are_one_line(capsys, tmp_path, content, message):
+    path = tmp_path / "n.json"
+    path.write_bytes(content)
+    for extra in ([], ["--unproved"]):
+        code, out, err = run(capsys, "simulate", "two-path", "--backend", "gate", "--netlist",
+                             str(path), *extra)
+        assert code == 2 and out == "" and err.count("\n") == 1 and message in err
