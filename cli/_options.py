@@ -140,8 +140,11 @@ def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> 
                                if getattr(args, flag, None) is not None}
     if args.targets is not None:
         names = [t.strip() for t in args.targets.split(",") if t.strip()]
+        if not names:
+            raise ScenarioError(f"--targets names no node: {args.targets!r}")
         changes["schedule"] = ((1, resolve_nodes(scenario.compiled, names, "Target")),)
-    backend = getattr(args, "backend", None) or scenario.backend
+    backend = getattr(args, "backend", None)
+    backend = scenario.backend if backend is None else backend
     return Scenario(scenario.compiled, scenario.params.with_(**changes), backend,
                     scenario.description)
 

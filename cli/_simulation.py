@@ -57,7 +57,8 @@ def add_simulate(sub: Any) -> None:
                      help="run a --netlist without proving it equivalent to the maze's cell")
     sim.add_argument("--vcd", type=output_file, default=None,
                      help="write a VCD waveform (gate, rtl)")
-    sim.add_argument("--trace-cells", default="0", help="cells traced in the VCD, e.g. 0,17")
+    sim.add_argument("--trace-cells", default=None,
+                     help="with --vcd: the cells traced, e.g. 0,17 (default 0)")
     add_sim_params(sim)
     add_report_options(sim)
     sim.set_defaults(handler=run_simulate)
@@ -106,9 +107,11 @@ def add_faults(sub: Any) -> None:
 def _simulator(scenario: Scenario, args: argparse.Namespace) -> Simulator:
     """The scenario's simulator, bound to a netlist file and a VCD trace where asked."""
     trace = None
+    if args.trace_cells is not None and args.vcd is None:
+        raise ScenarioError("--trace-cells goes with --vcd")
     if args.vcd is not None:
         try:
-            cells = [int(c) for c in str(args.trace_cells).split(",") if c.strip()]
+            cells = [int(c) for c in str(args.trace_cells or "0").split(",") if c.strip()]
         except ValueError:
             raise ScenarioError(f"--trace-cells must be cell numbers separated by commas, "
                                 f"not {args.trace_cells!r}") from None

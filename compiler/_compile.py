@@ -15,7 +15,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from ._credit import CreditMap, Segment, credit_by_node, merge_nodes, segments
+from ._credit import CreditMap, Segment, credit_by_node, credited_nodes, merge_nodes, segments
 from ._errors import MazeError
 from ._maze import Maze, NodeId
 from ._walks import Graph, WalkTrace, count_walks, iter_walks, trace_walk
@@ -261,6 +261,19 @@ class CompiledMaze:
         numbers = {i.node: i.number for i in self.intersections}
         merge = {i.number: m for i, m in zip(self.intersections, self.merge_nodes)}
         return credit_by_node(self.maze, numbers, merge)
+
+    def learnable(self, credit: str = "scope") -> frozenset[NodeId]:
+        """The nodes a target can be learned at: where some walk's detection credits a
+        decision under rule ``credit``.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cm = compile_maze(load_maze("circulatory"))
+        >>> 13 in cm.learnable(), 10 in cm.learnable(), 10 in cm.learnable("region")
+        (True, False, True)
+        """
+        numbers = {i.node: i.number for i in self.intersections}
+        merge = {i.number: m for i, m in zip(self.intersections, self.merge_nodes)}
+        return credited_nodes(self.maze, numbers, merge, credit)
 
     def policies_taking(self, walk: Walk) -> int:
         """Number of valid policies (codes below P_i) whose walk is ``walk``."""

@@ -35,7 +35,7 @@ from ._errors import MazeError
 from ._maze import Maze, NodeId
 
 __all__ = ["CREDIT_RULES", "Segment", "merge_nodes", "segments", "credit_by_node",
-           "CreditMap", "check_credit"]
+           "credited_nodes", "CreditMap", "check_credit"]
 
 #: The credit rules, the default first.
 CREDIT_RULES = ("scope", "region")
@@ -123,6 +123,27 @@ def segments(maze: Maze, numbers: dict[NodeId, int], merge: dict[int, NodeId],
     if run:
         result.append(Segment(tuple(run), tuple(sorted(open_scopes))))
     return tuple(result)
+
+
+def credited_nodes(maze: Maze, numbers: dict[NodeId, int], merge: dict[int, NodeId],
+                   credit: str = "scope") -> frozenset[NodeId]:
+    """The nodes where a detection credits something on at least one walk: the targets a
+    cell can learn. Under ``region`` every node entered after leaving an intersection;
+    under ``scope`` every node with a non-empty credit set (docs/mazes.md)."""
+    check_credit(credit)
+    if credit == "scope":
+        cmap = credit_by_node(maze, numbers, merge)
+        return frozenset(n for n, sets in cmap.sets.items() if any(sets))
+    seen: set[NodeId] = set()
+    queue = deque(v for node in numbers for v in maze.branches_of(node))
+    while queue:
+        node = queue.popleft()
+        if node in seen:
+            continue
+        seen.add(node)
+        if node != maze.start:
+            queue.extend(maze.branches_of(node))
+    return frozenset(seen)
 
 
 def credit_by_node(maze: Maze, numbers: dict[NodeId, int],

@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import networkx as nx
 
@@ -181,6 +183,8 @@ def _load_networkx(path: Path, suffix: str) -> Maze:
     graph = _read_networkx(path, suffix)
     if not graph.is_directed():
         raise MazeError("the graph is undirected; a maze is a directed graph")
+    if suffix == ".graphml":
+        _check_declared(path)
     ids = list(graph.nodes)
     nodes = [RawNode(n, _number(graph.nodes[n].get("p_lost", 0.0)),
                      _text(graph.nodes[n].get("label"))) for n in ids]
@@ -190,6 +194,19 @@ def _load_networkx(path: Path, suffix: str) -> Maze:
     raw_targets = graph.graph.get("targets", "")
     targets = [_match_id(t.strip(), ids) for t in str(raw_targets).split(",") if t.strip()]
     return build_maze(str(graph.graph.get("name", path.stem)), start, nodes, edges, targets)
+
+
+def _check_declared(path: Path) -> None:
+    """docs/mazes.md refuses an edge to an unknown node; networkx would add the node."""
+    root = ElementTree.parse(path).getroot()
+    local = {element: element.tag.rpartition("}")[2] for element in root.iter()}
+    declared = {e.get("id") for e, tag in local.items() if tag == "node"}
+    edges = [e for e, tag in local.items() if tag == "edge"]
+    for position, edge in enumerate(edges):
+        for end in (edge.get("source"), edge.get("target")):
+            if end not in declared:
+                raise MazeError(f"Edge #{position} ({edge.get('source')!r} -> "
+                                f"{edge.get('target')!r}) names unknown node {end!r}")
 
 
 def _read_networkx(path: Path, suffix: str) -> Any:
@@ -203,6 +220,12 @@ def _read_networkx(path: Path, suffix: str) -> Any:
             return nx.read_gml(path, label="id")
     except Exception as error:  # networkx and its XML parser raise many kinds
         message = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        if (suffix == ".gml" and "duplicated" in message
+                and not re.search(rb"\bdirected\s+1\b", path.read_bytes())):
+            # networkx read the file as undirected, where a second parallel edge is a
+            # "duplicate": say what is wrong instead.
+            raise MazeError("the GML graph is undirected ('directed 1' is missing); a maze "
+                            "is a directed graph") from None
         raise MazeError(f"not a readable {suffix[1:].upper()} file: {message}") from None
 
 

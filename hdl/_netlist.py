@@ -79,6 +79,8 @@ class Netlist:
     def net(self, name: str, bit: int = 0) -> int:
         """The net of bit ``bit`` of the wire called ``name`` (ports, registers, internals)."""
         try:
+            if bit < 0:
+                raise IndexError(bit)
             return self.names[name][bit]
         except KeyError:
             raise SynthesisError(f"The netlist has no wire {name!r}") from None

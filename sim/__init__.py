@@ -105,6 +105,7 @@ from .engine import (
     available_memory,
     bundled_scenarios,
     check_resources,
+    check_targets,
     communicate_counts,
     estimate,
     gate_backend,
@@ -133,7 +134,8 @@ from .engine import (
 __all__ = [
     # engine
     "ScenarioError", "Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "MAX_SECONDS",
-    "Estimate", "estimate", "check_resources", "available_memory", "resolve_nodes", "Scenario",
+    "Estimate", "estimate", "check_resources", "available_memory", "check_targets",
+    "resolve_nodes", "Scenario",
     "load_scenario", "scenario_from_dict", "bundled_scenarios", "History", "StateLayout",
     "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX",
     "simulate", "initial_states", "pair_levels", "CellBackend", "BackendFactory",

@@ -21,7 +21,7 @@ def test_bifurcation_maze():
 def test_bifurcation_scenario_runs():
     scenario = load_scenario(EXAMPLES / "bifurcation.toml")
     assert scenario.params.schedule == ((1, ("bed-c",)), (16, ("lower",)))
-    h = simulate(scenario.compiled, scenario.params.with_(cells=300, loops=3))
+    h = simulate(scenario.compiled, scenario.params.with_(cells=300, loops=17))
     assert ((h.alive + h.lost) == 300).all()
 
 

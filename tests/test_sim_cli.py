@@ -120,7 +120,8 @@ def test_paper_writes_figures_and_claims(capsys, tmp_path):
 def test_bundled_scenarios_by_name(capsys):
     # A name only a bundled scenario has is that scenario; a bundled maze's name is the
     # maze; scenario:NAME forces the scenario (README, "Ensembles").
-    code, out, _ = run(capsys, "simulate", "moving-target", "--loops", "2", "--format", "json")
+    code, out, _ = run(capsys, "simulate", "moving-target", "--cells", "200", "--format",
+                       "json")
     assert code == 0 and json.loads(out)["params"]["schedule"][0]["targets"] == [13]
     code, out, _ = run(capsys, "simulate", "circulatory", "--loops", "2", "--format", "json")
     assert json.loads(out)["params"]["schedule"] == []
@@ -175,3 +176,51 @@ def test_malformed_netlists_are_one_line(capsys, tmp_path, content, message):
         code, out, err = run(capsys, "simulate", "two-path", "--backend", "gate", "--netlist",
                              str(path), *extra)
         assert code == 2 and out == "" and err.count("\n") == 1 and message in err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "two-path", "--targets", ","], "--targets names no node: ','"),
+    (["simulate", "two-path", "--backend", ""], "Unknown backend ''; expected one of"),
+    (["simulate", "two-path", "--trace-cells", "0,1"], "--trace-cells goes with --vcd"),
+    (["simulate", "two-path", "--unproved"], "--unproved goes with --netlist"),
+    (["faults", "two-path", "--net", "success[-1]"], "there is no bit -1"),
+    (["simulate", "moving-target", "--loops", "40"],
+     "Target schedule entry from loop 61 comes after the last loop (40): it would never apply"),
+    (["simulate", "circulatory", "--targets", "10"],
+     "Target 10 can never be learned under credit 'scope'"),
+    (["simulate", "circulatory", "--targets", "2", "--credit", "region"],
+     "Target 2 can never be learned under credit 'region'"),
+])
+def test_inputs_that_mean_nothing_are_refused(capsys, argv, message):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == "" and err.count("\n") == 1 and message in err
+
+
+def test_python_params_naming_no_node_are_refused(circulatory):
+    from cellsynth.sim import Params, ScenarioError, particle_filter, simulate
+
+    p = Params(cells=10, loops=2, schedule=((1, ("heart",)),))
+    for run_ in (simulate, particle_filter):
+        with pytest.raises(ScenarioError, match=r"^Target 'heart' is not a node of maze "
+                                                r"'circulatory'$"):
+            run_(circulatory, p)
+
+
+def test_graph_files_that_a_maze_cannot_be(tmp_path):
+    from cellsynth.compiler import MazeError, load_maze
+
+    graphml = tmp_path / "undeclared.graphml"
+    graphml.write_text(
+        '<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">'
+        '<key id="s" for="graph" attr.name="start" attr.type="string"/>'
+        '<graph edgedefault="directed"><data key="s">a</data><node id="a"/><node id="b"/>'
+        '<edge source="a" target="b"/><edge source="a" target="b"/>'
+        '<edge source="b" target="c"/><edge source="c" target="a"/></graph></graphml>')
+    with pytest.raises(MazeError, match=r"Edge #2 \('b' -> 'c'\) names unknown node 'c'$"):
+        load_maze(graphml)
+    gml = tmp_path / "undirected.gml"
+    gml.write_text("graph [ node [ id 0 ] node [ id 1 ] edge [ source 0 target 1 ] "
+                   "edge [ source 0 target 1 ] edge [ source 1 target 0 ] start 0 ]")
+    with pytest.raises(MazeError, match=r"the GML graph is undirected \('directed 1' is "
+                                        r"missing\); a maze is a directed graph$"):
+        load_maze(gml)

@@ -32,6 +32,7 @@ from cellsynth.sim.engine import (
     StateLayout,
     WalkTables,
     check_resources,
+    check_targets,
     initial_states,
     tables_for,
 )
@@ -49,6 +50,7 @@ class PolicyTrace:
 
 
 def _tables_for(compiled: CompiledMaze, params: Params, tables: WalkTables | None):
+    check_targets(compiled, params)
     tables = tables_for(compiled, params.credit, tables)
     layout = StateLayout(compiled)
     return tables, layout, tables.raw_index(layout)

@@ -33,7 +33,7 @@ from ._harness import initial_states, pair_levels, simulate
 from ._history import History
 from ._lanes import pack, unpack, words_for
 from ._model import ModelBackend
-from ._params import INIT_SUCCESS, MAX_COUNT, SCHEDULERS, Params, resolve_nodes
+from ._params import INIT_SUCCESS, MAX_COUNT, SCHEDULERS, Params, check_targets, resolve_nodes
 from ._protocol import BackendFactory, CellBackend
 from ._registry import BACKENDS, CAPABILITIES, SIMULATORS, Simulator, simulator
 from ._resources import MAX_SECONDS, Estimate, available_memory, check_resources, estimate
@@ -47,7 +47,7 @@ from ._walk_tables import MAX_WALK_INDEX, WalkTables, tables_for, walk_tables
 __all__ = [
     "ScenarioError",
     # parameters, scenarios, records
-    "Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "resolve_nodes",
+    "Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "resolve_nodes", "check_targets",
     "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "History",
     # state words and walk tables
     "StateLayout", "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables", "tables_for",

@@ -48,7 +48,7 @@ from ._errors import ScenarioError
 from ._gate import GateBackend
 from ._history import History
 from ._lanes import pack
-from ._params import Params
+from ._params import Params, check_targets
 from ._resources import check_resources
 from ._sampling import multivariate_hypergeometric
 from ._state import StateLayout
@@ -149,6 +149,7 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
             raise ScenarioError(f"The sequential scheduler in count space needs about "
                                 f"{batches:,.0f} batches a loop for {params.cells} cells; use "
                                 f"the matching scheduler or at most about 6e8 cells")
+    check_targets(compiled, params)
     walks = tables_for(compiled, params.credit, tables)
     check_resources(compiled, params, "count", walks.slots)
     cell = transition_tables(compiled, netlist)

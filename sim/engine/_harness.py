@@ -37,7 +37,7 @@ from cellsynth.compiler import CompiledMaze
 
 from ._history import History
 from ._model import ModelBackend
-from ._params import Params
+from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
 from ._resources import check_resources
 from ._state import StateLayout
@@ -56,6 +56,7 @@ def simulate(compiled: CompiledMaze, params: Params,
     >>> h.counts.shape, int(h.alive[-1])
     ((6, 4), 100)
     """
+    check_targets(compiled, params)
     tables = tables_for(compiled, params.credit, tables)
     check_resources(compiled, params, getattr(backend, "name", "model"), tables.slots)
     layout = StateLayout(compiled)

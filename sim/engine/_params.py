@@ -17,7 +17,8 @@ from cellsynth.compiler import CREDIT_RULES, CompiledMaze, NodeId
 
 from ._errors import ScenarioError
 
-__all__ = ["Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "resolve_nodes"]
+__all__ = ["Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "resolve_nodes",
+           "check_targets"]
 
 #: Largest number of cells or loops: counts are 64-bit integers, with headroom for sums.
 MAX_COUNT = 2**62
@@ -79,7 +80,7 @@ class Params:
         if self.init_success not in INIT_SUCCESS:
             raise ScenarioError(f"init_success {self.init_success!r} is not one of "
                                 f"{', '.join(INIT_SUCCESS)}")
-        _check_schedule(self.schedule)
+        _check_schedule(self.schedule, self.loops)
 
     @property
     def rounds(self) -> int:
@@ -122,7 +123,7 @@ def _is_number(value: object) -> bool:
             and not math.isnan(value))
 
 
-def _check_schedule(schedule: object) -> None:
+def _check_schedule(schedule: object, loops: int) -> None:
     previous = 0
     for entry in schedule:  # type: ignore[attr-defined]
         start, targets = entry
@@ -131,7 +132,20 @@ def _check_schedule(schedule: object) -> None:
         if start <= previous:
             raise ScenarioError(f"Target schedule is out of order: loop {start} comes after "
                                 f"loop {previous}")
+        if start > loops:
+            raise ScenarioError(f"Target schedule entry from loop {start} comes after the last "
+                                f"loop ({loops}): it would never apply")
         previous = start
+
+
+def check_targets(compiled: CompiledMaze, params: Params) -> None:
+    """Every target the schedule names is a node of ``compiled``'s maze (a Python caller may
+    build :class:`Params` with any names)."""
+    for _, targets in params.schedule:
+        for target in targets:
+            if target not in compiled.maze:
+                raise ScenarioError(f"Target {target!r} is not a node of maze "
+                                    f"{compiled.maze.name!r}")
 
 
 def resolve_nodes(compiled: CompiledMaze, names: Sequence[object], what: str) -> tuple[NodeId, ...]:

@@ -24,7 +24,7 @@ from typing import Any
 from cellsynth.compiler import CompiledMaze, MazeError, compile_maze, load_maze
 
 from ._errors import ScenarioError
-from ._params import Params, resolve_nodes
+from ._params import Params, check_targets, resolve_nodes
 
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios"]
 
@@ -41,6 +41,19 @@ class Scenario:
     backend: str = "model"
     description: str = ""
 
+    def __post_init__(self) -> None:
+        check_targets(self.compiled, self.params)
+        learnable = self.compiled.learnable(self.params.credit)
+        schedule = self.params.schedule
+        named = [t for _, targets in schedule for t in targets]
+        if not schedule or schedule[0][0] > 1:
+            named = [*self.compiled.maze.targets, *named]
+        for target in dict.fromkeys(named):
+            if target not in learnable:
+                raise ScenarioError(
+                    f"Target {target!r} can never be learned under credit "
+                    f"{self.params.credit!r}: no walk's detection there credits a decision (it "
+                    f"lies before the first intersection, or after every fan's merge node)")
 
 def bundled_scenarios() -> tuple[str, ...]:
     """Names of the scenarios that ship with cellsynth (the paper's experiments).
