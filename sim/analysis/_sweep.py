@@ -31,6 +31,7 @@ import functools
 import hashlib
 import itertools
 import json
+import math
 import os
 import sqlite3
 import time
@@ -61,6 +62,9 @@ __all__ = ["Sweep", "load_sweep", "run_sweep", "sweep_report", "run_one", "SCHEM
 
 _PARAM_KEYS = [f.name for f in fields(Params) if f.name != "schedule"]
 _KEYS = set(_PARAM_KEYS) | {"maze", "scenario", "backend", "seeds", "grid", "description"}
+
+#: Most runs one sweep holds.
+MAX_RUNS = 1_000_000
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
@@ -144,11 +148,16 @@ def _sweep(data: dict[str, Any], folder: Path) -> Sweep:
         for value in values:
             base.with_(**{key: value})        # validates every value up front
     seeds = data.get("seeds", 1)
-    if isinstance(seeds, int) and not isinstance(seeds, bool) and seeds >= 1:
+    if isinstance(seeds, int) and not isinstance(seeds, bool) and 1 <= seeds <= MAX_RUNS:
         seeds = list(range(base.seed, base.seed + seeds))
     if not isinstance(seeds, list) or not seeds or not all(
             isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
-        raise ScenarioError(f"'seeds' must be a positive count or a list of seeds, not {seeds!r}")
+        raise ScenarioError(f"'seeds' must be a positive count (at most {MAX_RUNS}) or a list "
+                            f"of seeds, not {seeds!r}")
+    runs = len(seeds) * math.prod(len(v) for v in grid.values())
+    if runs > MAX_RUNS:
+        raise ScenarioError(f"The sweep has {runs} runs; at most {MAX_RUNS} are kept in one "
+                            f"database (split it, or use fewer seeds or grid values)")
     return Sweep(dump_maze_json(compiled.maze), backend, base, grid, tuple(seeds))
 
 

@@ -30,6 +30,9 @@ __all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_S
 MAX_SECONDS = 8 * 3600
 #: Cell-loops per second each backend sustains at least (one core); count: rounds a second.
 _RATE = {"model": 2e7, "gate": 5e6, "rtl": 2e3, "count": 2e3}
+#: Seconds an encounter round costs whatever the number of cells (drawing a matching,
+#: dispatching to the backend): what dominates small ensembles at a large rho.
+_ROUND = 2e-5
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,8 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int) -
         fixed = 0.0
         work = float(params.cells) * params.loops * max(1, params.rounds)
     total = per_cell * params.cells + history + tables + fixed
-    return Estimate(total, work / _RATE.get(backend, _RATE["model"]), per_cell, history)
+    seconds = work / _RATE.get(backend, _RATE["model"]) + params.loops * params.rounds * _ROUND
+    return Estimate(total, seconds, per_cell, history)
 
 
 def _nets(compiled: CompiledMaze) -> float:

@@ -1,0 +1,148 @@
+"""The command line against generated hostile input: for every input, exit status 2 with
+exactly one line on standard error and no traceback, or exit 0 with a result that makes
+sense. Values include 0, negatives, NaN, infinities, 10^20, wrong types and bad text."""
+
+import contextlib
+import io
+import json
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cellsynth.cli import main
+
+NUMBERS = ["0", "-1", "1", "2", "0.5", "nan", "inf", "-inf", "1e20",
+           "100000000000000000000", "", "x", "1e-300", "3"]
+SETTINGS = settings(max_examples=150, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+def run(argv: list[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(argv)
+    return code, out.getvalue(), err.getvalue()
+
+
+def judge(code: int, out: str, err: str) -> None:
+    assert "Traceback" not in err, err
+    if code == 2:
+        assert out == "" and err.count("\n") == 1 and err.startswith("cellsynth: error: "), err
+    else:
+        assert code == 0 and err == "", (code, err)
+
+
+def sensible_history(out: str) -> None:
+    data = json.loads(out)
+    cells = data["params"]["cells"]
+    for row in data["history"]:
+        assert row["alive"] + row["lost"] == cells
+        assert sum(row["states"].values()) == row["alive"] >= 0
+
+
+@SETTINGS
+@given(flags=st.lists(st.tuples(st.sampled_from(["--cells", "--loops", "--rho", "--p-fp",
+                                                 "--p-fn", "--p-lost", "--p-decay",
+                                                 "--p-flip", "--seed"]),
+                                st.sampled_from(NUMBERS)), max_size=4),
+       backend=st.sampled_from(["model", "gate", "count", "", "fpga"]))
+def test_simulate_options(flags, backend):
+    argv = ["simulate", "two-path", "--backend", backend, "--format", "json"]
+    for flag, value in flags:
+        argv += [flag, value]
+    # Keep legitimately large runs short: a small default ensemble unless the draw says.
+    if "--cells" not in argv:
+        argv += ["--cells", "50"]
+    if "--loops" not in argv:
+        argv += ["--loops", "3"]
+    code, out, err = run(argv)
+    judge(code, out, err)
+    if code == 0:
+        sensible_history(out)
+
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-3, 10**20) | st.floats(allow_nan=True)
+    | st.text(max_size=5),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=6), inner,
+                                                               max_size=4),
+    max_leaves=12)
+
+maze_like = st.fixed_dictionaries(
+    {}, optional={"name": json_values, "start": st.sampled_from([0, 1, "a", None, [], 1.5]),
+                  "nodes": st.lists(st.one_of(st.fixed_dictionaries(
+                      {"id": st.sampled_from([0, 1, 2, "a", True, None, 1.5, []])},
+                      optional={"p_lost": json_values, "label": json_values}), json_values),
+                      max_size=4),
+                  "edges": st.lists(st.one_of(
+                      st.lists(st.sampled_from([0, 1, 2, "a", None]), max_size=3),
+                      st.fixed_dictionaries({"from": st.sampled_from([0, 1, 2]),
+                                             "to": st.sampled_from([0, 1, 2])},
+                                            optional={"code": json_values}),
+                      json_values), max_size=6),
+                  "targets": json_values, "extra": json_values})
+
+
+@SETTINGS
+@given(maze=st.one_of(maze_like, json_values),
+       command=st.sampled_from([["budget"], ["simulate", "--cells", "20", "--loops", "2"]]))
+def test_malformed_maze_files(tmp_path_factory, maze, command):
+    path = tmp_path_factory.mktemp("m") / "maze.json"
+    path.write_text(json.dumps(maze))
+    code, out, err = run([command[0], str(path), *command[1:], "--format", "json"])
+    judge(code, out, err)
+    if code == 0 and command[0] == "budget":
+        assert json.loads(out)["B"] >= 2
+
+
+def toml_value(value) -> str:
+    if isinstance(value, float) and value != value:
+        return "nan"
+    if isinstance(value, float) and value in (float("inf"), float("-inf")):
+        return "inf" if value > 0 else "-inf"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return json.dumps(value)
+
+
+scenario_values = st.one_of(st.integers(-2, 10**20), st.floats(allow_nan=True),
+                            st.sampled_from(["x", "", "matching", "zero", "region", "gate"]),
+                            st.booleans(), st.lists(st.sampled_from([13, 3, "x", -1]),
+                                                    max_size=2))
+
+
+@SETTINGS
+@given(entries=st.dictionaries(
+    st.sampled_from(["maze", "cells", "loops", "seed", "rho", "p_fp", "p_fn", "p_lost",
+                     "p_decay", "p_flip", "scheduler", "init_success", "credit", "backend",
+                     "targets", "bogus"]), scenario_values, max_size=6),
+       maze=st.sampled_from(["circulatory", "two-path", "nowhere", None]))
+def test_hostile_scenario_files(tmp_path_factory, entries, maze):
+    lines = [f"maze = {json.dumps(maze)}"] if maze else []
+    # A legitimately huge ensemble is not what this test is about: keep the defaults small.
+    entries = {"cells": 40, "loops": 3, **entries}
+    lines += [f"{k} = {toml_value(v)}" for k, v in entries.items() if k != "maze"]
+    path = tmp_path_factory.mktemp("s") / "scenario.toml"
+    path.write_text("\n".join(lines) + "\n")
+    code, out, err = run(["simulate", str(path), "--format", "json"])
+    judge(code, out, err)
+    if code == 0:
+        sensible_history(out)
+
+
+@SETTINGS
+@given(grid=st.dictionaries(st.sampled_from(["rho", "p_fp", "cells", "credit", "seed", "x"]),
+                            st.lists(scenario_values, max_size=3), max_size=2),
+       seeds=st.sampled_from([0, 1, 2, -1, "x", 10**20]))
+def test_hostile_sweep_files(tmp_path_factory, grid, seeds):
+    folder = tmp_path_factory.mktemp("w")
+    lines = ['maze = "two-path"', "cells = 30", "loops = 2", f"seeds = {toml_value(seeds)}",
+             "[grid]"] + [f"{k} = [{', '.join(toml_value(v) for v in vs)}]"
+                          for k, vs in grid.items()]
+    path = folder / "sweep.toml"
+    path.write_text("\n".join(lines) + "\n")
+    code, out, err = run(["sweep", str(path), "--workers", "1", "--format", "json"])
+    judge(code, out, err)
+    if code == 0:
+        data = json.loads(out)
+        assert data["ran"] + data["already"] == data["total"]
