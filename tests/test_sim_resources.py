@@ -34,7 +34,7 @@ def test_estimates_bound_what_a_run_measures(circulatory):
     ({"cells": 10**9}, r"^This run needs about 68 GB of memory \(1000000000 cells at 68 bytes"),
     ({"loops": 10**9}, r"1\.02 TB of history over 1000000000 loops\); this machine has .* "
                        r"Use fewer loops$"),
-    ({"rho": 1e9}, r"^This run would take about 17\.4 days on the model backend .* Use a "
+    ({"rho": 1e9}, r"^This run would take about 24\.3 days on the model backend .* Use a "
                    r"smaller rho or fewer loops$"),
 ])
 def test_refused_with_the_estimate_and_what_to_do(circulatory, changes, message):
