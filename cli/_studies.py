@@ -132,6 +132,12 @@ def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     data = {"schema_version": SCHEMA_VERSION, "db": str(db), **counts}
     text = (f"Sweep {args.sweep}: {counts['ran']} runs done now, {counts['already']} found "
             f"done before, {counts['total']} in all; results in {db}")
+    if counts["held"]:
+        text += f" ({counts['held']} held by another process sweeping into it)"
+    if counts["duplicates"]:
+        text += (f" ({counts['duplicates']} duplicate grid point"
+                 f"{'s' * (counts['duplicates'] != 1)} or seed{'s' * (counts['duplicates'] != 1)} "
+                 f"collapsed)")
     if args.format == "json":
         text = json.dumps(data, indent=2)
     elif args.format == "markdown":

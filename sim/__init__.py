@@ -19,7 +19,9 @@ True
 """
 
 from .analysis import (
+    DB_SCHEMA,
     EXPERIMENTS,
+    MAX_RUNS,
     ROUTE_MAZES,
     SCHEMA,
     Claim,
@@ -151,7 +153,8 @@ __all__ = [
     "Comparison", "comparison_report", "save_comparison_plot", "defect_sweep",
     "random_defects", "DefectRow", "defect_report", "simulate_report", "run_paper", "Claim",
     "claims_report", "EXPERIMENTS", "Sweep", "load_sweep", "run_sweep", "run_one",
-    "sweep_report", "SCHEMA", "run_bench", "bench_report", "stimulus", "stimulus_ports",
+    "sweep_report", "SCHEMA", "DB_SCHEMA", "MAX_RUNS", "run_bench", "bench_report", "stimulus",
+    "stimulus_ports",
     "count_against_ppsim", "cache_dir", "run_chain", "chain_report", "route_study",
     "routes_report", "plot_routes", "RouteRow", "ROUTE_MAZES", "chance", "hardest_target",
     "plot_state_counts",

@@ -56,7 +56,8 @@ from ._routes import (
                        routes_report,
 )
 from ._simulate_report import simulate_report
-from ._sweep import SCHEMA, Sweep, load_sweep, run_one, run_sweep, sweep_report
+from ._sweep import MAX_RUNS, Sweep, load_sweep, run_one, run_sweep, sweep_report
+from ._sweep_store import DB_SCHEMA, SCHEMA
 
 __all__ = [
     # references
@@ -69,7 +70,8 @@ __all__ = [
     "defect_sweep", "random_defects", "DefectRow", "defect_report", "simulate_report",
     # studies
     "run_paper", "Claim", "claims_report", "EXPERIMENTS",
-    "Sweep", "load_sweep", "run_sweep", "run_one", "sweep_report", "SCHEMA",
+    "Sweep", "load_sweep", "run_sweep", "run_one", "sweep_report", "SCHEMA", "DB_SCHEMA",
+    "MAX_RUNS",
     "run_bench", "bench_report", "stimulus", "stimulus_ports", "count_against_ppsim",
     "cache_dir", "run_chain", "chain_report",
     "route_study", "routes_report", "plot_routes", "RouteRow", "ROUTE_MAZES", "chance",

@@ -29,15 +29,16 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.metadata
 import itertools
 import json
 import math
+import multiprocessing
 import os
-import sqlite3
+import signal
 import time
 import tomllib
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -57,28 +58,15 @@ from cellsynth.sim.engine import SIMULATORS, Params, ScenarioError, load_scenari
 
 from ._figures import save_figure, subplots
 from ._metrics import convergence_loop, on_target, target_policies
+from ._sweep_store import claim, open_store, read_store, release, write_run
 
-__all__ = ["Sweep", "load_sweep", "run_sweep", "sweep_report", "run_one", "SCHEMA"]
+__all__ = ["Sweep", "load_sweep", "run_sweep", "sweep_report", "run_one", "MAX_RUNS"]
 
 _PARAM_KEYS = [f.name for f in fields(Params) if f.name != "schedule"]
 _KEYS = set(_PARAM_KEYS) | {"maze", "scenario", "backend", "seeds", "grid", "description"}
 
 #: Most runs one sweep holds.
 MAX_RUNS = 1_000_000
-
-SCHEMA = """
-CREATE TABLE IF NOT EXISTS runs (
-    id TEXT PRIMARY KEY, maze TEXT NOT NULL, backend TEXT NOT NULL, params TEXT NOT NULL,
-    cells INTEGER, loops INTEGER, seed INTEGER, rho REAL, p_fp REAL, p_fn REAL,
-    p_lost REAL, p_decay REAL, p_flip REAL, scheduler TEXT, init_success TEXT,
-    final_alive INTEGER, final_on_target REAL, convergence_loop INTEGER, seconds REAL
-);
-CREATE TABLE IF NOT EXISTS trajectories (
-    run_id TEXT NOT NULL REFERENCES runs(id), loop INTEGER NOT NULL,
-    alive INTEGER NOT NULL, on_target INTEGER NOT NULL, PRIMARY KEY (run_id, loop)
-);
-"""
-
 
 @dataclass(frozen=True)
 class Sweep:
@@ -91,8 +79,22 @@ class Sweep:
     grid: dict[str, list[Any]]
     seeds: tuple[int, ...]
 
-    def tasks(self) -> Iterator[dict[str, Any]]:
-        """One task per run, with its id."""
+    def tasks(self) -> list[dict[str, Any]]:
+        """One task per run, with its id; grid values or seeds that name the same run (a
+        duplicate, or 1 beside 1.0) give one task."""
+        return list({t["id"]: t for t in self._all_tasks()}.values())
+
+    @property
+    def duplicates(self) -> int:
+        """Grid points or seeds that repeat another run (collapsed by :meth:`tasks`)."""
+        return sum(1 for _ in self._all_tasks()) - len(self.tasks())
+
+    def identity(self) -> str:
+        """The sweep as its set of runs: the same sweep however its values are spelled."""
+        ids = sorted(t["id"] for t in self.tasks())
+        return hashlib.sha256("\n".join(ids).encode()).hexdigest()[:24]
+
+    def _all_tasks(self) -> Iterator[dict[str, Any]]:
         keys = sorted(self.grid)
         for values in itertools.product(*(self.grid[k] for k in keys)):
             for seed in self.seeds:
@@ -183,55 +185,64 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
             "trajectory": [(t, int(a), int(o)) for t, (a, o) in enumerate(zip(alive, on))]}
 
 
-def _open(db: Path) -> sqlite3.Connection:
-    db.parent.mkdir(parents=True, exist_ok=True)
-    connection = sqlite3.connect(db, timeout=30)
-    connection.executescript(SCHEMA)
-    return connection
-
-
-def _write(connection: sqlite3.Connection, result: dict[str, Any]) -> None:
-    p = result["params"]
-    cm_name = json.loads(result["maze_json"])["name"]
-    with connection:   # one transaction: the run and its trajectory, or nothing
-        inserted = connection.execute(
-            "INSERT OR IGNORE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-            "?, ?, ?)",
-            (result["id"], cm_name, result["backend"], json.dumps(p, sort_keys=True),
-             p["cells"], p["loops"], p["seed"], p["rho"], p["p_fp"], p["p_fn"], p["p_lost"],
-             p["p_decay"], p["p_flip"], p["scheduler"], p["init_success"],
-             result["final_alive"], result["final_on_target"], result["convergence_loop"],
-             result["seconds"])).rowcount
-        if inserted:
-            connection.executemany("INSERT INTO trajectories VALUES (?, ?, ?, ?)",
-                                   [(result["id"], *row) for row in result["trajectory"]])
-
-
 def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int | None = None,
               progress: Callable[[int, int], None] | None = None) -> dict[str, int]:
-    """Run every task not yet in ``db``; returns how many ran and how many were there."""
-    connection = _open(db)
+    """Run every task of ``sweep`` that ``db`` does not hold yet and no other live process
+    has claimed (docs/formats.md). Returns how many ran now, were there before, are held
+    by another process, and how many duplicate grid points were collapsed. An interrupt
+    stops at once, keeping every finished run and giving back the other claims."""
+    version = _version()
+    connection = open_store(db, sweep.identity(), version)
+    tasks = sweep.tasks()
     done = {row[0] for row in connection.execute("SELECT id FROM runs")}
-    tasks = [t for t in sweep.tasks() if t["id"] not in done]
-    total = len(tasks) + len(done & {t["id"] for t in sweep.tasks()})
+    mine = set(claim(connection, [t["id"] for t in tasks]))
+    todo = [t for t in tasks if t["id"] in mine]
+    total, already = len(tasks), sum(t["id"] in done for t in tasks)
     report = progress or (lambda finished, of: None)
-    finished = total - len(tasks)
+    finished = already
     report(finished, total)
-    results = _dask_results(tasks, dask) if dask else _pool_results(tasks, workers)
-    for result in results:
-        _write(connection, result)
-        finished += 1
-        report(finished, total)
-    connection.close()
-    return {"ran": len(tasks), "already": total - len(tasks), "total": total}
+    written: set[str] = set()
+    try:
+        results = _dask_results(todo, dask) if dask else _pool_results(todo, workers)
+        for result in results:
+            write_run(connection, result, version)
+            written.add(result["id"])
+            finished += 1
+            report(finished, total)
+    except KeyboardInterrupt:
+        release(connection, mine - written)
+        raise
+    finally:
+        connection.close()
+    return {"ran": len(todo), "already": already, "held": total - already - len(todo),
+            "total": total, "duplicates": sweep.duplicates}
+
+
+def _version() -> str:
+    try:
+        return importlib.metadata.version("cellsynth")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _quiet_worker() -> None:
+    # Ctrl-C reaches every process of the terminal's group; the parent alone handles it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _pool_results(tasks: list[dict[str, Any]], workers: int | None) -> Iterator[dict[str, Any]]:
     if not tasks:
         return
-    with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        for future in as_completed([pool.submit(run_one, t) for t in tasks]):
-            yield future.result()
+    pool = multiprocessing.get_context("spawn").Pool(workers or os.cpu_count() or 1,
+                                                     initializer=_quiet_worker)
+    try:
+        yield from pool.imap_unordered(run_one, tasks)
+        pool.close()
+    except BaseException:
+        pool.terminate()          # an interrupt: stop the workers now, not after their runs
+        raise
+    finally:
+        pool.join()
 
 
 def _dask_results(tasks: list[dict[str, Any]], address: str) -> Iterator[dict[str, Any]]:
@@ -267,9 +278,7 @@ def sweep_report(db: Path, plot: Path | None = None,
     """Summaries per parameter combination (means over seeds) and, with ``plot``, the
     convergence loop against ρ; returns the report in ``format`` and its JSON."""
     check_format(format)
-    if not db.exists():
-        raise ScenarioError(f"No sweep database at {str(db)!r}")
-    connection = sqlite3.connect(db)
+    connection = read_store(db)
     # Runs stored before the credit rule existed have no 'credit' parameter: they ran under
     # what is now called 'region'.
     rows = connection.execute(

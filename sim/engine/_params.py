@@ -71,6 +71,9 @@ class Params:
                                     f"[0, 1]")
         if not _is_number(self.rho) or not 0.0 <= self.rho < math.inf:
             raise ScenarioError(f"Parameter 'rho' is {self.rho!r}, not a non-negative number")
+        # One spelling per value: rho = 1 and rho = 1.0 are one run (sweep ids, JSON).
+        for name in ("rho", *_PROBABILITIES):
+            object.__setattr__(self, name, float(getattr(self, name)))
         if self.scheduler not in SCHEDULERS:
             raise ScenarioError(f"Scheduler {self.scheduler!r} is not one of "
                                 f"{', '.join(SCHEDULERS)}")

@@ -1,0 +1,167 @@
+"""The SQLite store of a sweep: checked before it is resumed, claimed run by run.
+
+A sweep's database holds its **identity** (a digest of the set of its run ids, so one
+sweep however its values are spelled) and the cellsynth version that created it, in table
+``sweep``; ``PRAGMA user_version`` holds :data:`DB_SCHEMA`. Before a sweep resumes, the
+file must be an SQLite database (its header), pass ``PRAGMA quick_check``, carry this
+schema and this sweep's identity: a damaged, truncated, foreign or non-database file is
+refused with one line and never read as "complete".
+
+A finished run is written in one transaction: its row in ``runs`` (parameters, summary,
+the cellsynth version that computed it), its trajectory in ``trajectories``, and the
+release of its claim. Before a process computes a run it **claims** it in ``claims``
+(host and process id), so two processes sweeping into one database never compute the same
+run; a claim whose process is gone (same host, pid not alive) is stale and taken over.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import sqlite3
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from cellsynth.sim.engine import ScenarioError
+
+__all__ = ["DB_SCHEMA", "SCHEMA", "open_store", "read_store", "claim", "release", "write_run"]
+
+#: The layout of a sweep database, in ``PRAGMA user_version``.
+DB_SCHEMA = 2
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS sweep (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    id TEXT PRIMARY KEY, maze TEXT NOT NULL, backend TEXT NOT NULL, params TEXT NOT NULL,
+    cells INTEGER, loops INTEGER, seed INTEGER, rho REAL, p_fp REAL, p_fn REAL,
+    p_lost REAL, p_decay REAL, p_flip REAL, scheduler TEXT, init_success TEXT,
+    final_alive INTEGER, final_on_target REAL, convergence_loop INTEGER, seconds REAL,
+    version TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS trajectories (
+    run_id TEXT NOT NULL REFERENCES runs(id), loop INTEGER NOT NULL,
+    alive INTEGER NOT NULL, on_target INTEGER NOT NULL, PRIMARY KEY (run_id, loop)
+);
+CREATE TABLE IF NOT EXISTS claims (
+    id TEXT PRIMARY KEY, host TEXT NOT NULL, pid INTEGER NOT NULL, since REAL NOT NULL
+);
+"""
+
+_HEADER = b"SQLite format 3\x00"
+
+
+def _checked(db: Path) -> sqlite3.Connection:
+    """Open an existing database after checking it is a healthy one of this schema."""
+    with open(db, "rb") as f:
+        header = f.read(len(_HEADER))
+    if header != _HEADER:
+        raise ScenarioError(f"{str(db)!r} is not an SQLite database (truncated, or another "
+                            f"kind of file); refusing to use it")
+    connection = sqlite3.connect(db, timeout=30)
+    try:
+        health = connection.execute("PRAGMA quick_check").fetchone()[0]
+        if health != "ok":
+            raise ScenarioError(f"The database {str(db)!r} is damaged ({health}); it is not "
+                                f"resumed: move it away and run the sweep again")
+        version = connection.execute("PRAGMA user_version").fetchone()[0]
+    except sqlite3.DatabaseError as error:
+        connection.close()
+        raise ScenarioError(f"The database {str(db)!r} is damaged ({error}); it is not "
+                            f"resumed: move it away and run the sweep again") from None
+    except ScenarioError:
+        connection.close()
+        raise
+    if version != DB_SCHEMA:
+        connection.close()
+        raise ScenarioError(f"The database {str(db)!r} has schema {version}, not this "
+                            f"cellsynth's {DB_SCHEMA} (not a sweep database of this version)")
+    return connection
+
+
+def open_store(db: Path, identity: str, version: str) -> sqlite3.Connection:
+    """The database of the sweep with ``identity``, created if missing, else checked."""
+    if db.exists() and db.stat().st_size > 0:
+        connection = _checked(db)
+        row = connection.execute("SELECT value FROM sweep WHERE key = 'identity'").fetchone()
+        if row is None or row[0] != identity:
+            connection.close()
+            raise ScenarioError(f"The database {str(db)!r} holds another sweep; give this "
+                                f"one its own --db")
+        return connection
+    db.parent.mkdir(parents=True, exist_ok=True)
+    connection = sqlite3.connect(db, timeout=30)
+    with connection:
+        connection.executescript(SCHEMA)
+        connection.execute(f"PRAGMA user_version = {DB_SCHEMA}")
+        connection.executemany("INSERT OR REPLACE INTO sweep VALUES (?, ?)",
+                               [("identity", identity), ("created_by", version)])
+    return connection
+
+
+def read_store(db: Path) -> sqlite3.Connection:
+    """An existing sweep database, checked, for reading its results."""
+    if not db.exists():
+        raise ScenarioError(f"No sweep database at {str(db)!r}")
+    return _checked(db)
+
+
+def _alive(host: str, pid: int) -> bool:
+    if host != socket.gethostname():
+        return True               # another machine's claim: trust it
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def claim(connection: sqlite3.Connection, ids: Iterable[str]) -> list[str]:
+    """Claim the runs of ``ids`` nobody has finished or holds; returns those now ours."""
+    host, pid = socket.gethostname(), os.getpid()
+    mine = []
+    with connection:   # one transaction: no other process interleaves its claims
+        connection.execute("BEGIN IMMEDIATE")
+        done = {r[0] for r in connection.execute("SELECT id FROM runs")}
+        held = {r[0]: (r[1], r[2]) for r in connection.execute(
+            "SELECT id, host, pid FROM claims")}
+        for run in ids:
+            if run in done:
+                continue
+            if run in held and _alive(*held[run]):
+                continue
+            connection.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?, ?)",
+                               (run, host, pid, time.time()))
+            mine.append(run)
+    return mine
+
+
+def release(connection: sqlite3.Connection, ids: Iterable[str]) -> None:
+    """Give back claims on runs this process will not finish (an interrupted sweep)."""
+    with connection:
+        connection.executemany("DELETE FROM claims WHERE id = ? AND pid = ?",
+                               [(run, os.getpid()) for run in ids])
+
+
+def write_run(connection: sqlite3.Connection, result: dict[str, Any], version: str) -> None:
+    """Store one finished run: its row, its trajectory and the release of its claim, in one
+    transaction."""
+    p = result["params"]
+    name = json.loads(result["maze_json"])["name"]
+    with connection:
+        inserted = connection.execute(
+            "INSERT OR IGNORE INTO runs VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
+            "?, ?, ?, ?)",
+            (result["id"], name, result["backend"], json.dumps(p, sort_keys=True),
+             p["cells"], p["loops"], p["seed"], p["rho"], p["p_fp"], p["p_fn"], p["p_lost"],
+             p["p_decay"], p["p_flip"], p["scheduler"], p["init_success"],
+             result["final_alive"], result["final_on_target"], result["convergence_loop"],
+             result["seconds"], version)).rowcount
+        if inserted:
+            connection.executemany("INSERT INTO trajectories VALUES (?, ?, ?, ?)",
+                                   [(result["id"], *row) for row in result["trajectory"]])
+        connection.execute("DELETE FROM claims WHERE id = ?", (result["id"],))
