@@ -5,9 +5,12 @@ and the physics that change the draws (flips, decay, loss, both schedulers, a mo
 zero initial success bits), under both credit rules. Model, gate and rtl must share one hash
 (bit-exact backends); the count backend samples in count space and has hashes of its own.
 
-The ``region`` hashes are the ones pinned before the credit rule existed, unchanged: under
-``credit = "region"`` every backend draws and computes exactly as the earlier rule did. The
-``scope`` hashes were generated once, when ``scope`` became the default.
+History of the file: the ``region`` hashes were first the ones pinned before the credit rule
+existed, unchanged when ``scope`` became the default (under ``credit = "region"`` every
+backend drew and computed exactly as the earlier rule did; commit "Credit rule ..."). They
+were regenerated once since, with the ``scope`` ones, when the harness moved from float32 to
+float64 uniforms so that every probability is honoured to 2^-53 (the count backend, which
+always drew in float64, kept its hashes).
 
 Regenerate only where an issue changes the semantics on purpose::
 

@@ -183,3 +183,43 @@ def test_schedule_validation():
     with pytest.raises(ScenarioError, match=r"^Target schedule is out of order: loop 3 comes "
                                             r"after loop 5$"):
         Params(schedule=((5, (1,)), (3, (2,))))
+
+
+class _Uniforms:
+    """A stand-in generator whose uniforms are chosen by the test (float64 asked for)."""
+
+    def __init__(self, *values: float) -> None:
+        self.values = list(values)
+
+    def random(self, shape, dtype=None):
+        assert dtype in (None, np.float64), "the harness draws float64 uniforms"
+        return np.full(shape, self.values.pop(0))
+
+
+def test_probabilities_far_below_float32_resolution_are_honoured(two):
+    # float32 uniforms are multiples of 2^-24 (6e-8): a p of 1e-9 or 1e-12 would fire 60 or
+    # 60 000 times too often. float64 uniforms resolve 2^-53 (1.1e-16) on both sides of p.
+    from cellsynth.sim.engine._harness import _execute   # the harness's draw, on purpose
+
+    survive = np.array([1 - 1e-9, 1 - 1e-9])
+    detect = np.array([[1e-12], [1e-12]])
+    credit = np.array([[1], [1]])
+    for u_loss, u_hit, lost, hit in ((1 - 0.5e-9, 0.5e-12, True, False),
+                                     (1 - 2e-9, 0.5e-12, False, True),
+                                     (1 - 2e-9, 2e-12, False, False)):
+        model = ModelBackend(two, 1)
+        model.load(np.array([0], dtype=np.uint8))
+        alive = np.ones(1, dtype=bool)
+        _execute(model, np.array([0]), survive, detect, credit, alive, _Uniforms(u_loss, u_hit))
+        assert (not alive[0], bool(model.read()[0] & 1)) == (lost, hit)
+
+
+def test_count_backend_honours_a_one_in_a_billion_loss():
+    # 10^12 cells, p_lost 1e-9 a loop: about 1000 +- 32 lost a loop (binomial); each loop's
+    # count within 5 SDs (a false alarm once in 1.7 million loops).
+    from cellsynth.sim import simulate_counts
+
+    cm = compile_maze(load_maze("two-path"))
+    h = simulate_counts(cm, Params(cells=10**12, loops=8, p_lost=1e-9))
+    per_loop = np.diff(h.lost)
+    assert (np.abs(per_loop - 1000) < 5 * np.sqrt(1000)).all()

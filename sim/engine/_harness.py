@@ -77,8 +77,9 @@ def simulate(compiled: CompiledMaze, params: Params,
 
 def _loops(compiled, params, cells, tables, layout, streams, alive, counts, progress):
     detect_tables: dict[tuple, np.ndarray] = {}
-    # float32 uniforms are compared with float32 probabilities: half the random bits.
-    survive = (tables.survive * (1.0 - params.p_lost)).astype(np.float32)
+    # float64 uniforms (multiples of 2^-53) against float64 probabilities: every
+    # probability is honoured to 2^-53, as the count backend's float64 draws honour it.
+    survive = tables.survive * (1.0 - params.p_lost)
     walk_of = tables.raw_index(layout)
     for t in range(1, params.loops + 1):
         physics, execution, communication = (np.random.default_rng(s)
@@ -86,8 +87,7 @@ def _loops(compiled, params, cells, tables, layout, streams, alive, counts, prog
         _physics(cells, layout, params, physics)
         targets = params.targets_at(t, compiled.maze.targets)
         if targets not in detect_tables:
-            detect_tables[targets] = tables.detect_probability(
-                targets, params.p_fp, params.p_fn).astype(np.float32)
+            detect_tables[targets] = tables.detect_probability(targets, params.p_fp, params.p_fn)
         walk = walk_of[_raw_directions(cells.directions(), layout)]
         _execute(cells, walk, survive, detect_tables[targets], tables.slot_credit, alive,
                  execution)
@@ -144,10 +144,10 @@ def _raw_directions(directions: np.ndarray, layout: StateLayout) -> np.ndarray:
 
 def _execute(cells: CellBackend, walk: np.ndarray, survive: np.ndarray, detect: np.ndarray,
              credit: np.ndarray, alive: np.ndarray, rng: np.random.Generator) -> None:
-    lost = rng.random(len(walk), dtype=np.float32) >= survive[walk]
+    lost = rng.random(len(walk)) >= survive[walk]
     alive &= ~lost
     p = detect[walk]
-    hits = rng.random(p.shape, dtype=np.float32) < p     # one draw per slot
+    hits = rng.random(p.shape) < p     # one draw per slot
     hits &= alive[:, None]
     cells.detect(np.where(hits, credit[walk], 0).T)
 
