@@ -199,8 +199,6 @@ class _Uniforms:
 def test_probabilities_far_below_float32_resolution_are_honoured(two):
     # float32 uniforms are multiples of 2^-24 (6e-8): a p of 1e-9 or 1e-12 would fire 60 or
     # 60 000 times too often. float64 uniforms resolve 2^-53 (1.1e-16) on both sides of p.
-    from cellsynth.sim.engine._harness import _execute   # the harness's draw, on purpose
-
     survive = np.array([1 - 1e-9, 1 - 1e-9])
     detect = np.array([[1e-12], [1e-12]])
     credit = np.array([[1], [1]])
