@@ -6,6 +6,7 @@ from naive_cell import NaiveBackend
 
 from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
 from cellsynth.sim import ModelBackend, Params, ScenarioError, pair_levels, simulate
+from cellsynth.sim.engine._harness import _execute  # the harness's own draw, on purpose
 
 
 @pytest.fixture(scope="module")
