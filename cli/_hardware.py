@@ -35,8 +35,8 @@ def add_compile(sub: Any) -> None:
                               "prove the two equivalent")
     compile_.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
     compile_.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
-                          help="folder for cell.il, cell.v, netlist.json, report.json, "
-                               "report.md, yosys.log")
+                          help="folder for the RTL, the gate netlist (JSON, Verilog, BLIF), "
+                               "the Yosys scripts and log, and the reports")
     compile_.add_argument("--encodings", default=",".join(ENCODING_NAMES),
                           help="encodings synthesized side by side (default: all three)")
     compile_.add_argument("--no-prove", action="store_true",
@@ -60,9 +60,8 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
                                  f"{', '.join(ENCODING_NAMES)}")
     compiled = compile_maze(load_maze(args.maze))
     synthesis, report = compile_cell(compiled, encodings=encodings, prove=not args.no_prove)
-    write_artifacts(compiled, synthesis, report, args.output)
+    written = write_artifacts(compiled, synthesis, report, args.output)
     text = compile_report(compiled, report, args.format)
     if args.format == "text":
-        text += (f"\n\nWrote cell.il, cell.v, netlist.json, report.json, report.md, yosys.log "
-                 f"to {args.output}")
+        text += f"\n\nWrote {', '.join(p.name for p in written)} to {args.output}"
     return text, report

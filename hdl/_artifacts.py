@@ -2,9 +2,10 @@
 
 :func:`build_cell` runs the whole chain for one encoding: the Amaranth cell
 from :mod:`cellsynth.hdl`, RTLIL, Yosys synthesis to gates, the equivalence
-proof. :func:`write_artifacts` writes docs/formats.md's files (``cell.il``,
-``cell.v``, ``netlist.json``, ``report.json``), ``report.md`` for people and
-``yosys.log``, the log of the synthesis and of the proof.
+proof. :func:`write_artifacts` writes the RTL (``cell.il``, ``cell.v``), the gate
+netlist (``netlist.json``, and as gate-level Verilog ``cell_gates.v`` and BLIF
+``cell.blif``), the exact Yosys scripts (``synth.ys``, ``equiv.ys``) and their log
+(``yosys.log``), ``report.json`` and ``report.md`` (docs/cell.md).
 Every file depends only on the maze and the tool versions: compiling twice
 gives byte-identical files.
 """
@@ -33,7 +34,7 @@ from ._cell_encodings import make_cell
 from ._emit import generate_rtlil
 from ._errors import EquivalenceError
 from ._netlist import Netlist, parse_netlist
-from ._synth import Synthesis, prove_equivalent, synthesize
+from ._synth import EQUIV_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
 
 __all__ = ["build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "write_artifacts",
            "compile_report", "PACKED_LIMIT", "ONE_HOT_LIMIT"]
@@ -109,7 +110,8 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
                     out: Path) -> list[Path]:
     """Write the compile artifacts into folder ``out`` (created if needed)."""
     files = {"cell.il": synthesis.rtlil, "cell.v": synthesis.verilog,
-             "netlist.json": synthesis.netlist_json,
+             "netlist.json": synthesis.netlist_json, "cell_gates.v": synthesis.gates_verilog,
+             "cell.blif": synthesis.blif, "synth.ys": SYNTH_SCRIPT, "equiv.ys": EQUIV_SCRIPT,
              "report.json": json.dumps(report, indent=2) + "\n",
              "report.md": compile_report(compiled, report, "markdown") + "\n",
              "yosys.log": _stable_log(synthesis.log)}

@@ -42,6 +42,9 @@ abc -g {_ABC_GATES}
 opt_clean
 check -assert
 write_json netlist.json
+attrmap -remove init
+write_verilog -noattr cell_gates.v
+write_blif cell.blif
 """
 
 EQUIV_SCRIPT = f"""\
@@ -69,6 +72,8 @@ class Synthesis:
     equivalence: str
     yosys: str
     log: str = ""
+    gates_verilog: str = ""
+    blif: str = ""
 
     def report(self) -> dict[str, Any]:
         """Gate statistics, equivalence and the Yosys version, JSON-ready."""
@@ -82,7 +87,8 @@ def synthesize(rtlil: str, *, prove: bool = True) -> Synthesis:
     With ``prove`` (the default) the gate netlist is then proved equivalent to
     the RTL; a failed proof raises :class:`EquivalenceError`.
     """
-    outputs, log = run_yosys(SYNTH_SCRIPT, {"cell.il": rtlil}, ("cell.v", "netlist.json"))
+    outputs, log = run_yosys(SYNTH_SCRIPT, {"cell.il": rtlil},
+                             ("cell.v", "netlist.json", "cell_gates.v", "cell.blif"))
     netlist = parse_netlist(outputs["netlist.json"], TOP)
     equivalence = "not checked"
     if prove:
@@ -90,7 +96,8 @@ def synthesize(rtlil: str, *, prove: bool = True) -> Synthesis:
         equivalence = "proved"
     major, minor = yosys_version()
     return Synthesis(rtlil, outputs["cell.v"], outputs["netlist.json"], netlist,
-                     equivalence, f"{major}.{minor}", log)
+                     equivalence, f"{major}.{minor}", log, outputs["cell_gates.v"],
+                     outputs["cell.blif"])
 
 
 def prove_equivalent(rtlil: str, netlist_json: str) -> str:
