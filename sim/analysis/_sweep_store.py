@@ -53,20 +53,63 @@ CREATE TABLE IF NOT EXISTS claims (
 _HEADER = b"SQLite format 3\x00"
 
 
-def _checked(db: Path) -> sqlite3.Connection:
-    """Open an existing database after checking it is a healthy one of this schema."""
-    with open(db, "rb") as f:
-        header = f.read(len(_HEADER))
-    if header != _HEADER:
-        raise ScenarioError(f"{str(db)!r} is not an SQLite database (truncated, or another "
-                            f"kind of file); refusing to use it")
-    connection = sqlite3.connect(db, timeout=30)
+def _header_ok(db: Path) -> None:
+    if db.exists() and db.stat().st_size > 0:
+        with open(db, "rb") as f:
+            if f.read(len(_HEADER)) != _HEADER:
+                raise ScenarioError(f"{str(db)!r} is not an SQLite database (truncated, or "
+                                    f"another kind of file); refusing to use it")
+
+
+def _check(connection: sqlite3.Connection, db: Path) -> None:
+    """A healthy database of this schema, or a one-line refusal."""
     try:
         health = connection.execute("PRAGMA quick_check").fetchone()[0]
-        if health != "ok":
-            raise ScenarioError(f"The database {str(db)!r} is damaged ({health}); it is not "
-                                f"resumed: move it away and run the sweep again")
         version = connection.execute("PRAGMA user_version").fetchone()[0]
+    except sqlite3.DatabaseError as error:
+        health, version = str(error), None
+    if health != "ok":
+        raise ScenarioError(f"The database {str(db)!r} is damaged ({health}); it is not "
+                            f"resumed: move it away and run the sweep again")
+    if version != DB_SCHEMA:
+        raise ScenarioError(f"The database {str(db)!r} has schema {version}, not this "
+                            f"cellsynth's {DB_SCHEMA} (not a sweep database of this version)")
+
+
+def _checked(db: Path) -> sqlite3.Connection:
+    """Open an existing database after checking it is a healthy one of this schema."""
+    _header_ok(db)
+    connection = sqlite3.connect(db, timeout=30)
+    try:
+        _check(connection, db)
+    except ScenarioError:
+        connection.close()
+        raise
+    return connection
+
+
+def open_store(db: Path, identity: str, version: str) -> sqlite3.Connection:
+    """The database of the sweep with ``identity``, created if missing, else checked.
+
+    Creation happens under SQLite's write lock, so two processes starting one sweep at the
+    same moment find one database: the second waits, then checks what the first made."""
+    _header_ok(db)
+    db.parent.mkdir(parents=True, exist_ok=True)
+    connection = sqlite3.connect(db, timeout=30)
+    try:
+        with connection:
+            connection.execute("BEGIN IMMEDIATE")
+            empty = (connection.execute("PRAGMA user_version").fetchone()[0] == 0 and
+                     connection.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()[0] == 0)
+            if empty:
+                for statement in SCHEMA.split(";"):
+                    if statement.strip():
+                        connection.execute(statement)
+                connection.execute(f"PRAGMA user_version = {DB_SCHEMA}")
+                connection.executemany("INSERT OR REPLACE INTO sweep VALUES (?, ?)",
+                                       [("identity", identity), ("created_by", version)])
+        _check(connection, db)
+        row = connection.execute("SELECT value FROM sweep WHERE key = 'identity'").fetchone()
     except sqlite3.DatabaseError as error:
         connection.close()
         raise ScenarioError(f"The database {str(db)!r} is damaged ({error}); it is not "
@@ -74,30 +117,10 @@ def _checked(db: Path) -> sqlite3.Connection:
     except ScenarioError:
         connection.close()
         raise
-    if version != DB_SCHEMA:
+    if row is None or row[0] != identity:
         connection.close()
-        raise ScenarioError(f"The database {str(db)!r} has schema {version}, not this "
-                            f"cellsynth's {DB_SCHEMA} (not a sweep database of this version)")
-    return connection
-
-
-def open_store(db: Path, identity: str, version: str) -> sqlite3.Connection:
-    """The database of the sweep with ``identity``, created if missing, else checked."""
-    if db.exists() and db.stat().st_size > 0:
-        connection = _checked(db)
-        row = connection.execute("SELECT value FROM sweep WHERE key = 'identity'").fetchone()
-        if row is None or row[0] != identity:
-            connection.close()
-            raise ScenarioError(f"The database {str(db)!r} holds another sweep; give this "
-                                f"one its own --db")
-        return connection
-    db.parent.mkdir(parents=True, exist_ok=True)
-    connection = sqlite3.connect(db, timeout=30)
-    with connection:
-        connection.executescript(SCHEMA)
-        connection.execute(f"PRAGMA user_version = {DB_SCHEMA}")
-        connection.executemany("INSERT OR REPLACE INTO sweep VALUES (?, ?)",
-                               [("identity", identity), ("created_by", version)])
+        raise ScenarioError(f"The database {str(db)!r} holds another sweep; give this one "
+                            f"its own --db")
     return connection
 
 
