@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import SCHEMA_VERSION, CellsynthError
-from cellsynth.hdl import prove_netlist, read_netlist, synthesized_netlist
+from cellsynth.hdl import Netlist, parse_netlist, prove_netlist, synthesized_netlist
 from cellsynth.sim import (
     Params,
     Scenario,
@@ -104,8 +104,9 @@ def add_faults(sub: Any) -> None:
     faults.set_defaults(handler=run_faults)
 
 
-def _simulator(scenario: Scenario, args: argparse.Namespace) -> Simulator:
-    """The scenario's simulator, bound to a netlist file and a VCD trace where asked."""
+def _simulator(scenario: Scenario, args: argparse.Namespace,
+               netlist: Netlist | None) -> Simulator:
+    """The scenario's simulator, bound to the checked netlist and a VCD trace where asked."""
     trace = None
     if args.trace_cells is not None and args.vcd is None:
         raise ScenarioError("--trace-cells goes with --vcd")
@@ -120,45 +121,50 @@ def _simulator(scenario: Scenario, args: argparse.Namespace) -> Simulator:
             raise ScenarioError(f"Traced cell {bad[0]!r} is not among the "
                                 f"{scenario.params.cells} cells")
         trace = (args.vcd, cells)
-    return simulator(scenario.backend, netlist=args.netlist, trace=trace)
+    return simulator(scenario.backend, netlist=netlist, trace=trace)
 
 
-def _netlist_check(scenario: Scenario, args: argparse.Namespace) -> dict[str, str] | None:
-    """A ``--netlist`` is untrusted: proved equivalent to the maze's cell before it runs,
-    unless ``--unproved`` says to run it as it is."""
+def _netlist_check(scenario: Scenario, args: argparse.Namespace
+                   ) -> tuple[Netlist | None, dict[str, str] | None]:
+    """A ``--netlist`` is untrusted: read and parsed once (malformed is one line), and proved
+    equivalent to the maze's cell before it runs, unless ``--unproved`` says to run it as it
+    is. Returns the netlist and what the output says of it."""
     if args.netlist is None:
         if args.unproved:
             raise ScenarioError("--unproved goes with --netlist")
-        return None
-    if args.unproved:
-        read_netlist(args.netlist)                # malformed: still one line
-        return {"file": str(args.netlist), "equivalence": "not checked"}
+        return None, None
     try:
         text = args.netlist.read_text()
     except (OSError, UnicodeDecodeError) as error:
-        raise ScenarioError(f"Cannot read netlist {str(args.netlist)!r}: {error}") from None
-    prove_netlist(scenario.compiled, text)        # parses first: malformed is one line
-    return {"file": str(args.netlist), "equivalence": "proved"}
+        raise ScenarioError(f"Cannot read netlist {str(args.netlist)!r}: "
+                            f"{getattr(error, 'strerror', None) or error}") from None
+    netlist = parse_netlist(text)
+    if not args.unproved:
+        prove_netlist(scenario.compiled, text)
+    return netlist, {"file": str(args.netlist),
+                     "equivalence": "not checked" if args.unproved else "proved"}
 
 
 def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth simulate``."""
     scenario = scenario_from_args(args)
-    checked = _netlist_check(scenario, args)
-    run = _simulator(scenario, args)
+    netlist, checked = _netlist_check(scenario, args)
+    run = _simulator(scenario, args, netlist)
     bar = ProgressBar(scenario.params.loops, f"{scenario.backend} x{scenario.params.cells}")
     try:
         history = run(scenario.compiled, scenario.params, progress=bar)
     finally:
         bar.close()
     data = history.as_json()
-    text = simulate_report(history, args.format)
     if checked is not None:
         data["netlist"] = checked
-        if args.format != "json":
-            text += (f"\n\nNetlist {checked['file']}: equivalence to the maze's cell "
-                     f"{checked['equivalence']}")
-    return (json.dumps(data, indent=2) if args.format == "json" else text), data
+    if args.format == "json":
+        return json.dumps(data, indent=2), data
+    text = simulate_report(history, args.format)
+    if checked is not None:
+        text += (f"\n\nNetlist {checked['file']}: equivalence to the maze's cell "
+                 f"{checked['equivalence']}")
+    return text, data
 
 
 def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:

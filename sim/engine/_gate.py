@@ -81,6 +81,8 @@ class GatePlan:
     source: str
     flop_d: np.ndarray
     flop_q: np.ndarray
+    #: Word operations per evaluation (the benchmark's unit of work), faults not counted.
+    word_operations: int = 0
 
     @classmethod
     def of(cls, netlist: Netlist, faulted: Sequence[int] = ()) -> GatePlan:
@@ -95,12 +97,8 @@ class GatePlan:
                 lines.append(f"    force(r[{gate.output}], clear[{j}], set[{j}])")
         lines.append("    return None")
         return cls("\n".join(lines), np.array([f.d for f in netlist.flops], dtype=np.int64),
-                   np.array([f.q for f in netlist.flops], dtype=np.int64))
-
-    @property
-    def word_operations(self) -> int:
-        """Word operations per evaluation of the netlist (the benchmark's unit of work)."""
-        return sum(line.startswith("    np.") for line in self.source.splitlines())
+                   np.array([f.q for f in netlist.flops], dtype=np.int64),
+                   sum(len(_OPS[g.kind]) for g in netlist.gates))
 
     def compile(self):
         """The ``evaluate`` function (generated code, compiled once per backend)."""

@@ -50,6 +50,3 @@ class StateLayout:
             expand[s] = mask
         self.expand = expand
 
-    def success_weights(self) -> np.ndarray:
-        """Value of success bit k (column k−1) in the state word."""
-        return np.array([1 << (self.I - k) for k in range(1, self.I + 1)], dtype=self.dtype)
