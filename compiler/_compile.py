@@ -15,7 +15,16 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from ._credit import CreditMap, Segment, credit_by_node, credited_nodes, merge_nodes, segments
+from ._credit import (
+    CreditMap,
+    Segment,
+    check_credit,
+    credit_by_node,
+    credited_nodes,
+    merge_nodes,
+    most_credited_segments,
+    segments,
+)
 from ._errors import MazeError
 from ._maze import Maze, NodeId
 from ._walks import Graph, WalkTrace, count_walks, iter_walks, trace_walk
@@ -274,6 +283,33 @@ class CompiledMaze:
         numbers = {i.node: i.number for i in self.intersections}
         merge = {i.number: m for i, m in zip(self.intersections, self.merge_nodes)}
         return credited_nodes(self.maze, numbers, merge, credit)
+
+    def detection_slots(self, credit: str = "scope") -> int:
+        """Detection slots a simulator gives every walk under rule ``credit``: the most
+        segments with a non-empty credit set any walk has (``region``: one per region, I).
+
+        Exact by dynamic programming when the maze without start is acyclic, else from the
+        listed walks when the listing is complete; otherwise the bound 1 + I + the number
+        of distinct merge nodes (a walk is cut only where it leaves an intersection or
+        enters a merge node, each at most once).
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cm = compile_maze(load_maze("circulatory"))
+        >>> cm.detection_slots(), cm.detection_slots("region")
+        (2, 2)
+        """
+        check_credit(credit)
+        if credit == "region":
+            return self.I
+        numbers = {i.node: i.number for i in self.intersections}
+        merge = {i.number: m for i, m in zip(self.intersections, self.merge_nodes)}
+        most = most_credited_segments(self.maze, numbers, merge)
+        if most is None and self.listing_complete:
+            most = max((sum(1 for s in self.segments(w) if s.credit)
+                        for w in self.loops + self.trapped), default=0)
+        if most is None:
+            most = 1 + self.I + len(set(self.merge_nodes))
+        return most
 
     def policies_taking(self, walk: Walk) -> int:
         """Number of valid policies (codes below P_i) whose walk is ``walk``."""

@@ -35,7 +35,7 @@ from ._errors import MazeError
 from ._maze import Maze, NodeId
 
 __all__ = ["CREDIT_RULES", "Segment", "merge_nodes", "segments", "credit_by_node",
-           "credited_nodes", "CreditMap", "check_credit"]
+           "credited_nodes", "CreditMap", "check_credit", "most_credited_segments"]
 
 #: The credit rules, the default first.
 CREDIT_RULES = ("scope", "region")
@@ -170,3 +170,57 @@ def credit_by_node(maze: Maze, numbers: dict[NodeId, int],
         [n for n in maze.nodes if n != maze.start]))
     return CreditMap({n: frozenset(s) for n, s in sets.items()}, acyclic,
                      not queue)
+
+
+def most_credited_segments(maze: Maze, numbers: dict[NodeId, int],
+                           merge: dict[int, NodeId]) -> int | None:
+    """The most segments with a non-empty ``scope`` credit set any walk has, by dynamic
+    programming over (node, open scopes) when the maze without start is acyclic; None when
+    it is not (or the states exceed :data:`MAX_CREDIT_STATES`), and callers fall back.
+
+    f(v, O) is the most credited segments a walk adds after entering v with open scopes O:
+    stepping to w opens v's scope, closes those merging at w, and starts a segment when v
+    is an intersection or a scope closed; that segment counts when its set is non-empty.
+    """
+    rest = maze.graph().subgraph([n for n in maze.nodes if n != maze.start])
+    if not nx.is_directed_acyclic_graph(rest):
+        return None
+    closes: dict[NodeId, frozenset[int]] = {}
+    for k, m in merge.items():
+        closes[m] = closes.get(m, frozenset()) | {k}
+
+    def step(v: NodeId, opened: frozenset[int], w: NodeId) -> tuple[int, frozenset[int]]:
+        k = numbers.get(v, 0)
+        shut = closes.get(w, frozenset())
+        after = (opened | {k} if k else opened) - shut
+        return int(bool((k or opened & shut) and after)), after
+
+    best: dict[tuple[NodeId, frozenset[int]], int] = {}
+    # Iterative post-order: a state's value needs its successors' values first.
+    stack: list[tuple[NodeId, frozenset[int]]] = []
+    firsts = []
+    for w in dict.fromkeys(maze.branches_of(maze.start)):
+        k = numbers.get(maze.start, 0)
+        after = (frozenset({k}) if k else frozenset()) - closes.get(w, frozenset())
+        firsts.append((int(bool(after)), (w, after)))
+        stack.append((w, after))
+    while stack:
+        state = stack[-1]
+        if state in best:
+            stack.pop()
+            continue
+        v, opened = state
+        if v == maze.start:
+            best[state] = 0
+            stack.pop()
+            continue
+        moves = [step(v, opened, w) + (w,) for w in dict.fromkeys(maze.branches_of(v))]
+        pending = [(w, after) for _, after, w in moves if (w, after) not in best]
+        if pending:
+            if len(best) + len(stack) > MAX_CREDIT_STATES:
+                return None
+            stack.extend(pending)
+            continue
+        best[state] = max(gain + best[(w, after)] for gain, after, w in moves)
+        stack.pop()
+    return max(gain + best[state] for gain, state in firsts)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
+from cellsynth.sim import States
 
 __all__ = ["NaiveBackend"]
 
@@ -24,33 +25,24 @@ class NaiveBackend:
         self.fields = [[0] * compiled.I for _ in range(cells)]
         self.success = [[0] * compiled.I for _ in range(cells)]
 
-    def load(self, states: np.ndarray) -> None:
-        cm, I = self.compiled, self.compiled.I
-        for c, word in enumerate(states.tolist()):
-            self.fields[c] = list(cm.fields(word >> I))
-            self.success[c] = [(word >> (I - k)) & 1 for k in range(1, I + 1)]
+    def load(self, states: States) -> None:
+        self.fields = [[int(c) for c in row] for row in states.fields.tolist()]
+        self.success = [[int(b) for b in row] for row in states.success.tolist()]
 
-    def read(self) -> np.ndarray:
-        cm, I = self.compiled, self.compiled.I
-        words = []
-        for fields, success in zip(self.fields, self.success):
-            word = cm.policy_word(fields) << I
-            for k, bit in enumerate(success, start=1):
-                word |= bit << (I - k)
-            words.append(word)
-        return np.array(words, dtype=np.uint64)
+    def read(self) -> States:
+        I, M = self.compiled.I, len(self.fields)
+        return States(np.array(self.fields, dtype=np.int64).reshape(M, I),
+                      np.array(self.success, dtype=bool).reshape(M, I))
 
-    def directions(self) -> np.ndarray:
-        return np.array([[fields[k] for fields in self.fields] for k in range(self.compiled.I)],
-                        dtype=np.int64).reshape(self.compiled.I, len(self.fields))
+    def direction(self, region: np.ndarray) -> np.ndarray:
+        return np.array([fields[r - 1] if r else 0
+                         for fields, r in zip(self.fields, region.tolist())], dtype=np.int64)
 
-    def detect(self, credits: np.ndarray) -> None:
-        I = self.compiled.I
-        for slot in credits.tolist():
-            for c, mask in enumerate(slot):
-                for k in range(1, I + 1):
-                    if mask >> (I - k) & 1:
-                        self.success[c][k - 1] = 1
+    def detect(self, credit: np.ndarray) -> None:
+        for c, row in enumerate(credit.tolist()):
+            for k, bit in enumerate(row):
+                if bit:
+                    self.success[c][k] = 1
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         for x, y, listen in zip(a.tolist(), b.tolist(), listen_a.tolist()):

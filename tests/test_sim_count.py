@@ -15,6 +15,7 @@ from cellsynth.sim import (
     ModelBackend,
     Params,
     ScenarioError,
+    StateLayout,
     hypergeometric,
     multivariate_hypergeometric,
     pair_rule,
@@ -40,11 +41,13 @@ def test_tables_match_the_model_on_every_pair(circ):
     own, other = np.meshgrid(np.arange(S), np.arange(S), indexing="ij")
     own, other = own.ravel(), other.ravel()
     for listen in (0, 1):
+        layout = StateLayout(circ)
         model = ModelBackend(circ, 2 * len(own))
-        model.load(np.concatenate([own, other]).astype(np.uint8))
+        model.load(layout.from_words(np.concatenate([own, other])))
         a, b = np.arange(len(own)), np.arange(len(own), 2 * len(own))
         model.encounter(a, b, np.full(len(own), bool(listen)))
-        assert (model.read()[:len(own)] == tables.encounter[own, other, listen]).all()
+        after = layout.words(model.read())[:len(own)]
+        assert (after == tables.encounter[own, other, listen]).all()
 
 
 def test_physics_matrix_rows_are_distributions(circ):
@@ -178,10 +181,11 @@ def test_ppsim_agrees_with_our_sequential_scheduler(ours):
         if ours == "count":
             mine.append(_sequential(start, encounter, params, rng))
         else:
+            layout = StateLayout(cm)
             model = ModelBackend(cm, n)
-            model.load(states)
+            model.load(layout.from_words(states))
             _communicate(model, params, np.ones(n, bool), rng)
-            mine.append(np.bincount(model.read(), minlength=S))
+            mine.append(np.bincount(layout.words(model.read()).astype(np.int64), minlength=S))
         sim = ppsim.Simulation({s: int(c) for s, c in enumerate(start)}, rule,
                                transition_order="asymmetric", seed=rep)
         sim.run(math.floor(rho * n / 2 + 0.5) / n, timer=False)

@@ -83,12 +83,12 @@ _COMPILED: dict = {}
 
 
 def history_digest(maze: str, params: str, backend: str, cells: int | None,
-                   credit: str) -> str:
+                   credit: str, walks: str = "auto") -> str:
     if maze not in _COMPILED:
         _COMPILED[maze] = compile_maze(MAZES[maze]())
     cm = _COMPILED[maze]
     run = _params(cm, params, cells).with_(credit=credit)
-    return digest(simulator(backend)(cm, run).counts)
+    return digest(simulator(backend, walks=walks)(cm, run).counts)
 
 
 def _key(maze: str, params: str, backend: str, cells: int | None, credit: str) -> str:
@@ -104,6 +104,15 @@ def golden() -> dict[str, str]:
 def test_history_matches_golden(golden, maze, params, backend, cells, credit):
     key = _key(maze, params, backend, cells, credit)
     assert history_digest(maze, params, backend, cells, credit) == golden[key]
+
+
+@pytest.mark.parametrize("maze, params, backend, cells, credit",
+                         [c for c in cases() if c[2] != "count"])
+def test_node_by_node_walks_match_the_tables(golden, maze, params, backend, cells, credit):
+    # The golden hashes were made with walk tables; walking node by node (how every maze
+    # past TABLE_POLICIES policies runs) must give the same history to the bit.
+    key = _key(maze, params, backend, cells, credit)
+    assert history_digest(maze, params, backend, cells, credit, walks="nodes") == golden[key]
 
 
 def test_bit_exact_backends_share_the_golden(golden):

@@ -5,7 +5,15 @@ import pytest
 from naive_cell import NaiveBackend
 
 from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
-from cellsynth.sim import ModelBackend, Params, ScenarioError, pair_levels, simulate
+from cellsynth.sim import (
+    Execution,
+    ModelBackend,
+    Params,
+    ScenarioError,
+    StateLayout,
+    pair_levels,
+    simulate,
+)
 from cellsynth.sim.engine._harness import _execute  # the harness's own draw, on purpose
 
 
@@ -200,17 +208,17 @@ class _Uniforms:
 def test_probabilities_far_below_float32_resolution_are_honoured(two):
     # float32 uniforms are multiples of 2^-24 (6e-8): a p of 1e-9 or 1e-12 would fire 60 or
     # 60 000 times too often. float64 uniforms resolve 2^-53 (1.1e-16) on both sides of p.
-    survive = np.array([1 - 1e-9, 1 - 1e-9])
-    detect = np.array([[1e-12], [1e-12]])
-    credit = np.array([[1], [1]])
+    walked = Execution(np.array([1 - 1e-9]), np.array([[1e-12]]), np.array([[1]]),
+                       np.array([[False], [True]]))
+    layout = StateLayout(two)
     for u_loss, u_hit, lost, hit in ((1 - 0.5e-9, 0.5e-12, True, False),
                                      (1 - 2e-9, 0.5e-12, False, True),
                                      (1 - 2e-9, 2e-12, False, False)):
         model = ModelBackend(two, 1)
-        model.load(np.array([0], dtype=np.uint8))
+        model.load(layout.from_words(np.array([0])))
         alive = np.ones(1, dtype=bool)
-        _execute(model, np.array([0]), survive, detect, credit, alive, _Uniforms(u_loss, u_hit))
-        assert (not alive[0], bool(model.read()[0] & 1)) == (lost, hit)
+        _execute(model, walked, 0.0, alive, _Uniforms(u_loss, u_hit))
+        assert (not alive[0], bool(model.read().success[0, 0])) == (lost, hit)
 
 
 def test_count_backend_honours_a_one_in_a_billion_loss():

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.sim import ModelBackend
+from cellsynth.sim import ModelBackend, StateLayout
 
 
 def rule(cm, own: int, other: int, listen: bool) -> int:
@@ -37,10 +37,11 @@ def test_encounter_on_every_pair_of_states(maze):
     other = np.array([p[1] for p in pairs], dtype=np.uint64)
     listen = np.array([p[2] for p in pairs])
     n = len(pairs)
+    layout = StateLayout(cm)
     model = ModelBackend(cm, 2 * n)
-    model.load(np.concatenate([own, other]))
+    model.load(layout.from_words(np.concatenate([own, other])))
     model.encounter(np.arange(n), np.arange(n, 2 * n), listen)
-    after = model.read().astype(int)
+    after = layout.words(model.read()).astype(int)
     want_a = [rule(cm, a, b, hear) for a, b, hear in pairs]
     want_b = [rule(cm, b, a, not hear) for a, b, hear in pairs]
     assert after[:n].tolist() == want_a and after[n:].tolist() == want_b
@@ -64,7 +65,11 @@ def test_detect_sets_the_credited_success_bits(maze):
     S, masks = 1 << cm.B, 1 << cm.I
     states = np.repeat(np.arange(S, dtype=np.uint64), masks)
     credit = np.tile(np.arange(masks, dtype=np.int64), S)
+    layout = StateLayout(cm)
     model = ModelBackend(cm, len(states))
-    model.load(states)
-    model.detect(np.stack([credit, np.zeros_like(credit)]))     # a second, empty slot
-    assert model.read().astype(int).tolist() == [int(s) | int(c) for s, c in zip(states, credit)]
+    model.load(layout.from_words(states))
+    rows = (credit[:, None] >> (cm.I - 1 - np.arange(cm.I))) & 1 == 1
+    model.detect(rows)
+    model.detect(np.zeros_like(rows))                           # a second, empty slot
+    after = layout.words(model.read()).astype(int).tolist()
+    assert after == [int(s) | int(c) for s, c in zip(states, credit)]

@@ -25,23 +25,30 @@ from ._bench import (
                        stimulus_ports,
 )
 from ._chain import chain_report, run_chain
-from ._compare import Comparison, compare, comparison_report, save_comparison_plot
-from ._faults import DefectRow, defect_report, defect_sweep, random_defects
-from ._figures import (
-                       edge_usage,
-                       plot_density,
-                       plot_rho_comparison,
-                       plot_state_counts,
-                       save_figure,
-                       subplots,
+from ._compare import (
+                       MAX_FIELD_COLUMNS,
+                       Comparison,
+                       compare,
+                       comparison_report,
+                       save_comparison_plot,
 )
-from ._filter import PolicyTrace, bayes_limit, particle_filter
+from ._density import ANIMATIONS, LABELLED_NODES, animate_density, edge_usage, plot_density
+from ._faults import DefectRow, defect_report, defect_sweep, random_defects
+from ._figures import plot_rho_comparison, plot_state_counts, save_figure, subplots
+from ._filter import (
+                       APPROXIMATE_PARTICLES,
+                       EXACT_POLICIES,
+                       PolicyTrace,
+                       bayes_limit,
+                       particle_filter,
+)
 from ._metrics import (
                        convergence_loop,
                        field_marginals,
                        mean_ci,
                        median_range,
                        on_target,
+                       on_target_tallies,
                        target_policies,
                        tv_distance,
 )
@@ -61,12 +68,13 @@ from ._sweep_store import DB_SCHEMA, SCHEMA
 
 __all__ = [
     # references
-    "particle_filter", "bayes_limit", "PolicyTrace",
+    "particle_filter", "bayes_limit", "PolicyTrace", "EXACT_POLICIES", "APPROXIMATE_PARTICLES",
     # metrics
-    "tv_distance", "field_marginals", "target_policies", "on_target", "convergence_loop",
+    "tv_distance", "field_marginals", "target_policies", "on_target", "on_target_tallies",
+    "convergence_loop",
     "mean_ci", "median_range",
     # comparisons, faults, reports
-    "compare", "Comparison", "comparison_report", "save_comparison_plot",
+    "compare", "Comparison", "comparison_report", "save_comparison_plot", "MAX_FIELD_COLUMNS",
     "defect_sweep", "random_defects", "DefectRow", "defect_report", "simulate_report",
     # studies
     "run_paper", "Claim", "claims_report", "EXPERIMENTS",
@@ -78,5 +86,5 @@ __all__ = [
     "hardest_target",
     # figures
     "plot_state_counts", "plot_density", "plot_rho_comparison", "edge_usage", "subplots",
-    "save_figure",
+    "save_figure", "animate_density", "ANIMATIONS", "LABELLED_NODES",
 ]

@@ -46,6 +46,7 @@ from cellsynth.sim.engine import (
     ModelBackend,
     Params,
     ScenarioError,
+    StateLayout,
     communicate_counts,
     pack,
     pair_rule,
@@ -103,7 +104,7 @@ def _gate(compiled: CompiledMaze, words: np.ndarray) -> tuple[float, np.ndarray]
     start = time.perf_counter()
     for step in lanes:
         backend.step(step)
-    return time.perf_counter() - start, backend.read()
+    return time.perf_counter() - start, StateLayout(compiled).words(backend.read())
 
 
 def _amaranth(compiled: CompiledMaze, words: np.ndarray) -> tuple[float, np.ndarray]:

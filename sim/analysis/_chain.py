@@ -20,7 +20,8 @@ from cellsynth.hdl import compile_cell, write_artifacts
 from cellsynth.sim.engine import Params, gate_backend, simulate
 
 from ._compare import Comparison, compare, comparison_report, save_comparison_plot
-from ._figures import plot_density, plot_state_counts
+from ._density import plot_density
+from ._figures import plot_state_counts
 
 __all__ = ["run_chain", "chain_report"]
 

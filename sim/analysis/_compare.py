@@ -12,7 +12,11 @@ the total-variation distance averaged over loops 1..T and then over seeds:
 The same distances are given per field (its marginal distribution): where a
 field carries no information (the circulatory maze's node 2 with the target
 in the leg) its value drifts at random in every finite ensemble, and that
-neutral drift dominates the distance between whole policy words.
+neutral drift dominates the distance between whole policy words. Where the
+policy word is too long for a dense distribution (more than
+:data:`~cellsynth.sim.engine.DENSE_BITS` bits) only the per-field distances
+exist and the whole-word ones are reported as absent; the Bayes limit is then
+the approximation :func:`~._filter.bayes_limit` states.
 """
 
 from __future__ import annotations
@@ -26,13 +30,23 @@ from typing import Any
 import numpy as np
 
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, format_table
-from cellsynth.sim.engine import BackendFactory, History, Params, simulate, simulator
+from cellsynth.sim.engine import (
+    DENSE_BITS,
+    BackendFactory,
+    History,
+    Params,
+    simulate,
+    simulator,
+)
 
 from ._figures import plot_rho_comparison
 from ._filter import PolicyTrace, bayes_limit, particle_filter
-from ._metrics import field_marginals, mean_ci, tv_distance
+from ._metrics import mean_ci, tv_distance
 
-__all__ = ["Comparison", "compare", "comparison_report"]
+__all__ = ["Comparison", "compare", "comparison_report", "MAX_FIELD_COLUMNS"]
+
+#: Past this many intersections the report summarizes the per-field distances.
+MAX_FIELD_COLUMNS = 8
 
 
 @dataclass(frozen=True)
@@ -53,12 +67,15 @@ class Comparison:
     bayes: PolicyTrace = field(repr=False)
 
     def as_json(self) -> dict[str, Any]:
-        def summary(values: list[float]) -> dict[str, Any]:
+        def summary(values: list[float]) -> dict[str, Any] | None:
+            if any(np.isnan(values)):
+                return None            # no whole-word distance: the word is too long
             mean, low, high = mean_ci(values)
             return {"mean": mean, "ci95": [low, high], "per_seed": values}
         return {"schema_version": SCHEMA_VERSION, "maze": self.compiled.maze.name,
                 "backend": self.backend,
                 "params": self.params.as_dict(), "seeds": len(self.floor),
+                "bayes_method": self.bayes.method,
                 "floor": summary(self.floor), "filter_to_bayes": summary(self.filter_to_bayes),
                 "field_floor": [summary(list(v)) for v in zip(*self.field_floor)],
                 "rho": [{"rho": rho, "to_filter": summary(self.to_filter[rho]),
@@ -68,13 +85,20 @@ class Comparison:
                         for rho in self.to_filter]}
 
 
-def _mean_tv(a: np.ndarray, b: np.ndarray) -> float:
+def _mean_tv(a: np.ndarray | None, b: np.ndarray | None) -> float:
+    """Mean TV over loops 1..T; NaN where a dense distribution is absent."""
+    if a is None or b is None:
+        return float("nan")
     return round(float(tv_distance(a, b)[1:].mean()), 6)
 
 
-def _field_tv(compiled: CompiledMaze, a: np.ndarray, b: np.ndarray) -> list[float]:
-    return [_mean_tv(x, y) for x, y in zip(field_marginals(compiled, a),
-                                            field_marginals(compiled, b))]
+def _field_tv(a: np.ndarray, b: np.ndarray) -> list[float]:
+    """Per field, the mean TV of its code shares (arrays (loops + 1, I, V))."""
+    return [_mean_tv(a[:, k], b[:, k]) for k in range(a.shape[1])]
+
+
+def _dense(history: History) -> np.ndarray | None:
+    return history.policy_distribution() if history.dense else None
 
 
 def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | str,
@@ -87,9 +111,8 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
                for s in range(seeds)]
     others = [particle_filter(compiled, params.with_(seed=params.seed + 2000 + s))
               for s in range(seeds)]
-    floor = [_mean_tv(f.distribution, g.distribution) for f, g in zip(filters, others)]
-    field_floor = [_field_tv(compiled, f.distribution, g.distribution)
-                   for f, g in zip(filters, others)]
+    floor = [_mean_tv(f.dense, g.dense) for f, g in zip(filters, others)]
+    field_floor = [_field_tv(f.fields, g.fields) for f, g in zip(filters, others)]
     field_to_filter: dict[float, list[list[float]]] = {}
     to_filter: dict[float, list[float]] = {}
     to_bayes: dict[float, list[float]] = {}
@@ -100,14 +123,15 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
             run = params.with_(rho=rho, seed=params.seed + s)
             history = (simulator(backend)(compiled, run) if isinstance(backend, str)
                        else simulate(compiled, run, backend))
-            dist = history.policy_distribution()
-            to_filter[rho].append(_mean_tv(dist, filters[s].distribution))
-            to_bayes[rho].append(_mean_tv(dist, bayes.distribution))
-            field_to_filter[rho].append(_field_tv(compiled, dist, filters[s].distribution))
+            dist = _dense(history)
+            to_filter[rho].append(_mean_tv(dist, filters[s].dense))
+            to_bayes[rho].append(_mean_tv(dist, bayes.dense))
+            field_to_filter[rho].append(_field_tv(history.field_distribution(),
+                                                  filters[s].fields))
             first.setdefault(rho, history)
     name = backend if isinstance(backend, str) else getattr(backend, "name", str(backend))
     return Comparison(compiled, params, name, to_filter,
-                      to_bayes, floor, [_mean_tv(f.distribution, bayes.distribution)
+                      to_bayes, floor, [_mean_tv(f.dense, bayes.dense)
                                         for f in filters], field_to_filter, field_floor,
                       first, filters[0], bayes)
 
@@ -116,27 +140,46 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
     """A table of the distances, with 95 % intervals over seeds."""
     if format == "json":
         return json.dumps(c.as_json(), indent=2)
-    fields = [f"field {k + 1} to filter" for k in range(c.compiled.I)]
+    many = c.compiled.I > MAX_FIELD_COLUMNS
+    fields = (["fields to filter (mean)", "worst field"] if many else
+              [f"field {k + 1} to filter" for k in range(c.compiled.I)])
+
+    def per_field(runs: list[list[float]]) -> list[str]:
+        means = [float(np.mean(v)) for v in zip(*runs)]
+        if not many:
+            return [f"{m:.4f}" for m in means]
+        worst = int(np.argmax(means))
+        node = c.compiled.intersections[worst].node
+        return [f"{np.mean(means):.4f}", f"{means[worst]:.4f} (node {node})"]
+
     rows = [("rho", "TV to filter", "95% CI", "TV to Bayes", "95% CI", *fields)]
     for rho in c.to_filter:
-        f, b = mean_ci(c.to_filter[rho]), mean_ci(c.to_bayes[rho])
-        per_field = [f"{np.mean(v):.4f}" for v in zip(*c.field_to_filter[rho])]
-        rows.append((f"{rho:g}", f"{f[0]:.4f}", f"{f[1]:.4f}..{f[2]:.4f}", f"{b[0]:.4f}",
-                     f"{b[1]:.4f}..{b[2]:.4f}", *per_field))
-    rows.append(("floor", f"{np.mean(c.floor):.4f}", "", "", "",
-                 *[f"{np.mean(v):.4f}" for v in zip(*c.field_floor)]))
-    floor, pf = mean_ci(c.floor), mean_ci(c.filter_to_bayes)
+        f, b = _ci(c.to_filter[rho]), _ci(c.to_bayes[rho])
+        rows.append((f"{rho:g}", f[0], f[1], b[0], b[1], *per_field(c.field_to_filter[rho])))
+    rows.append(("floor", _ci(c.floor)[0], "", "", "", *per_field(c.field_floor)))
     p = c.params
     head = (f"{c.backend} ensemble of {p.cells} cells on maze {c.compiled.maze.name!r} against "
             f"the particle filter ({p.cells} particles) and the Bayes limit; {len(c.floor)} "
             f"seed{'s' * (len(c.floor) != 1)}, {p.loops} loops, p_fp {p.p_fp}, p_fn {p.p_fn}")
+    floor, pf = _ci(c.floor), _ci(c.filter_to_bayes)
     tail = (f"Mean TV distance over loops 1..{p.loops}. The floor row is two independent "
-            f"filters against each other (sampling error; 95% CI {floor[1]:.4f}..{floor[2]:.4f}); "
-            f"filter to Bayes: {pf[0]:.4f}.")
+            f"filters against each other (sampling error; 95% CI {floor[1]}); "
+            f"filter to Bayes: {pf[0]}. Bayes limit: {c.bayes.method}.")
+    if c.compiled.policy_bits > DENSE_BITS:
+        tail += (f" The policy word has {c.compiled.policy_bits} bits, too many for whole-word "
+                 f"distances (–); the fields are compared one by one.")
     table = format_table(rows[0], rows[1:], format == "markdown")
     if format == "markdown":
         return f"# {head}\n\n{table}\n\n{tail}"
     return f"{head}\n\n{table}\n\n{tail}"
+
+
+def _ci(values: list[float]) -> tuple[str, str]:
+    """(mean, "low..high") as text, dashes where the distance does not exist."""
+    if any(np.isnan(values)):
+        return "–", ""
+    mean, low, high = mean_ci(values)
+    return f"{mean:.4f}", f"{low:.4f}..{high:.4f}"
 
 
 def save_comparison_plot(c: Comparison, path: Path) -> Path:

@@ -1,30 +1,29 @@
 """The paper's figures, drawn with matplotlib's object API (no pyplot, no display needed).
 
-- :func:`plot_state_counts`: cells per state word over loops (Fig. 2bit, top);
-- :func:`plot_density`: the maze with each edge's width and colour set by the
-  number of cells whose walk uses it, targets as stars, at chosen loops
-  (Fig. 2bit bottom, Figs. 7bit, multiple, moving);
+- :func:`plot_state_counts`: cells per state word over loops (Fig. 2bit, top),
+  from the history's tallies, so at any B;
 - :func:`plot_rho_comparison`: policy shares over loops for several ρ beside the
-  particle filter and the Bayes limit (Fig. diff_rho).
+  particle filter and the Bayes limit (Fig. diff_rho); where the policy word is
+  too long for dense shares, the share of cells on a target route instead;
+- the density plots and their animation are in :mod:`._density`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from cellsynth.compiler import CompiledMaze, maze_layout
-from cellsynth.sim.engine import History, StateLayout, WalkTables, walk_tables
+from cellsynth.compiler import CompiledMaze
+from cellsynth.sim.engine import History
 
 from ._filter import PolicyTrace
+from ._metrics import on_target, on_target_tallies
 
-__all__ = ["plot_state_counts", "plot_density", "plot_rho_comparison", "edge_usage",
-           "subplots", "save_figure"]
+__all__ = ["plot_state_counts", "plot_rho_comparison", "subplots", "save_figure"]
 
 
 def subplots(*grid: int, figsize: tuple[float, float], **kwargs: Any) -> tuple[Figure, Any]:
@@ -38,15 +37,22 @@ def plot_state_counts(history: History, path: Path, *, min_share: float = 0.02,
                       most: int = 10) -> Path:
     """Cells per state word over loops: the ``most`` states with the highest peak that reach
     ``min_share`` of the cells; the others are pooled."""
-    counts = history.counts
-    peak = counts.max(axis=0)
-    shown = [s for s in np.argsort(-peak, kind="stable")[:most]
-             if peak[s] >= min_share * history.params.cells]
+    series: dict[bytes, np.ndarray] = {}
+    loops = np.arange(len(history.alive))
+    for t, tally in enumerate(history.states):
+        for key, n in zip(map(bytes, tally.keys), tally.counts.tolist()):
+            series.setdefault(key, np.zeros(len(loops), dtype=np.int64))[t] = n
+    keys = list(series)
+    peak = np.array([series[k].max() for k in keys])
+    shown = [keys[j] for j in np.argsort(-peak, kind="stable")[:most]
+             if peak[j] >= min_share * history.params.cells]
     fig, ax = subplots(figsize=(8, 4))
-    loops = np.arange(len(counts))
-    for s in shown:
-        ax.plot(loops, counts[:, s], marker=".", label=history.compiled.format_state(int(s)))
-    rest = counts.sum(axis=1) - counts[:, shown].sum(axis=1)
+    bits = history.compiled.B
+    for key in shown:
+        word = format(int.from_bytes(key, "big"), f"0{bits}b")
+        label = word if bits <= 24 else f"{word[:10]}…{word[-6:]}"
+        ax.plot(loops, series[key], marker=".", label=label)
+    rest = history.alive - sum((series[k] for k in shown), np.zeros(len(loops), np.int64))
     if rest.any():
         ax.plot(loops, rest, color="grey", linestyle=":", label="other states")
     if history.lost.any():
@@ -58,53 +64,12 @@ def plot_state_counts(history: History, path: Path, *, min_share: float = 0.02,
     return save_figure(fig, path)
 
 
-def edge_usage(compiled: CompiledMaze, policy_counts: np.ndarray,
-               tables: WalkTables | None = None) -> dict[tuple, float]:
-    """Cells whose walk takes each edge (u, v), from counts per policy word."""
-    tables = walk_tables(compiled) if tables is None else tables
-    walk_of = tables.raw_index(StateLayout(compiled))
-    per_walk = np.bincount(walk_of, weights=policy_counts, minlength=tables.walks)
-    usage: dict[tuple, float] = {}
-    for j in np.flatnonzero(per_walk):
-        for u, v, _ in tables.edges[j]:
-            usage[(u, v)] = usage.get((u, v), 0.0) + per_walk[j]
-    return usage
-
-
-def plot_density(history: History, loops: Sequence[int], path: Path,
-                 targets: Sequence | None = None) -> Path:
-    """The maze at each of ``loops``: edge width and colour by the cells walking it."""
-    cm = history.compiled
-    pos = maze_layout(cm.maze)
-    tables = walk_tables(cm)
-    policies = history.policy_counts()
-    fig, axes = subplots(1, len(loops), figsize=(3.2 * len(loops), 3.4), squeeze=False)
-    cmap = colormaps["viridis"]
-    for ax, t in zip(axes[0], loops):
-        usage = edge_usage(cm, policies[t], tables)
-        peak = max(usage.values(), default=1.0) or 1.0
-        for u, succ in zip(cm.maze.nodes, cm.maze.branches):
-            for v in set(succ):
-                share = usage.get((u, v), 0.0) / peak
-                (x0, y0), (x1, y1) = pos[u], pos[v]
-                ax.annotate("", xy=(x1, y1), xytext=(x0, y0),
-                            arrowprops=dict(arrowstyle="-|>", lw=0.5 + 6 * share,
-                                            color=cmap(share), alpha=0.35 + 0.65 * share,
-                                            connectionstyle="arc3,rad=0.15"))
-        xs, ys = zip(*pos.values())
-        ax.scatter(xs, ys, s=12, color="black", zorder=3)
-        here = history.params.targets_at(max(t, 1), cm.maze.targets) if targets is None else targets
-        for node in here:
-            ax.scatter(*pos[node], marker="*", s=220, color="gold", edgecolor="black", zorder=4)
-        ax.set_title(f"loop {t}: {int(policies[t].sum())} cells")
-        ax.set_axis_off()
-    fig.suptitle(f"{cm.maze.name}: where the cells walk")
-    return save_figure(fig, path)
-
-
 def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, History],
                         pf: PolicyTrace, bayes: PolicyTrace, path: Path) -> Path:
-    """One panel per ρ, then the particle filter: share of each policy over loops."""
+    """One panel per ρ, then the particle filter: share of each policy over loops (the
+    share on a target route where the policy word is too long for dense shares)."""
+    if bayes.dense is None or not all(h.dense for h in ensembles.values()):
+        return _plot_on_target(compiled, ensembles, pf, bayes, path)
     panels = [(f"ρ = {rho:g}", h.policy_distribution()) for rho, h in ensembles.items()]
     panels.append(("particle filter", pf.distribution))
     fig, axes = subplots(1, len(panels), figsize=(3.4 * len(panels), 3.2), sharey=True)
@@ -123,6 +88,31 @@ def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, Histor
     np.atleast_1d(axes)[-1].legend(fontsize="small", title="policy", loc="upper left",
                                    bbox_to_anchor=(1.0, 1.0))
     return save_figure(fig, path)
+
+
+def _plot_on_target(compiled: CompiledMaze, ensembles: Mapping[float, History],
+                    pf: PolicyTrace, bayes: PolicyTrace, path: Path) -> Path:
+    fig, ax = subplots(figsize=(7, 4))
+    params = next(iter(ensembles.values())).params
+    for rho, h in ensembles.items():
+        ax.plot(np.arange(len(h.alive)), _share(on_target(h), h.alive), marker=".",
+                label=f"ensemble, ρ = {rho:g}")
+    for trace, name, style in ((pf, "particle filter", "--"), (bayes, "Bayes limit", ":")):
+        if trace.policies:
+            hits = on_target_tallies(compiled, params, trace.policies)
+            alive = np.array([t.counts.sum() for t in trace.policies])
+            ax.plot(np.arange(len(alive)), _share(hits, alive), color="black",
+                    linestyle=style, label=name)
+    ax.set_xlabel("loop")
+    ax.set_ylabel("share of alive cells on a target route")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(f"{compiled.maze.name}: {compiled.policy_bits}-bit policies, shares on target")
+    ax.legend(fontsize="small", loc="lower right")
+    return save_figure(fig, path)
+
+
+def _share(count: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    return np.divide(count, alive, out=np.zeros(len(alive)), where=np.asarray(alive) > 0)
 
 
 def save_figure(fig: Figure, path: Path) -> Path:

@@ -18,46 +18,74 @@ crediting k),
     π'(p') = Σ_p a(p) Π_{k drawn} q_k(f_k(p')) Π_{k kept} [f_k(p) = f_k(p')],
 
 where field k is kept only when no particle can succeed there (Σ a d_k = 0).
+
+Both run at any size. The filter holds particles, not tables: field codes
+(M, I), walked node by node past the engine's table bound, and records what a
+:class:`~cellsynth.sim.engine.History` records (field shares, the occupied
+policy words). The Bayes limit is exact where the policy space can be
+enumerated (at most :data:`EXACT_POLICIES` valid policies); beyond it
+:func:`bayes_limit` returns a large-particle filter (:data:`APPROXIMATE_PARTICLES`
+particles) and says so in :attr:`PolicyTrace.method`: a share's sampling error is
+then at most 1/(2√N), about 0.0016.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
 from cellsynth.sim.engine import (
+    DENSE_BITS,
+    HistoryBuilder,
     Params,
+    ScenarioError,
     StateLayout,
+    States,
+    Tally,
     WalkTables,
     check_resources,
     check_targets,
     initial_states,
-    tables_for,
+    walks_for,
 )
 
-__all__ = ["PolicyTrace", "particle_filter", "bayes_limit"]
+__all__ = ["PolicyTrace", "particle_filter", "bayes_limit", "EXACT_POLICIES",
+           "APPROXIMATE_PARTICLES"]
+
+#: The Bayes limit is computed exactly up to this many valid policies (Π P_i).
+EXACT_POLICIES = 1 << 16
+#: Particles of the filter that stands in for the Bayes limit beyond that.
+APPROXIMATE_PARTICLES = 100_000
 
 
 @dataclass(frozen=True)
 class PolicyTrace:
-    """Per loop t (0 = start): the distribution of alive particles over policy words,
-    shape (loops + 1, 2^policy_bits), and the alive fraction."""
+    """Per loop t (0 = start): the alive fraction, each field's code shares
+    ``fields`` (loops + 1, I, 2^max w), the occupied policy words (``policies``, counts
+    of particles; empty for the exact limit) and, where the policy word has at most
+    :data:`~cellsynth.sim.engine.DENSE_BITS` bits, the ``dense`` distribution over
+    policy words. ``method`` says how it was computed."""
 
-    distribution: np.ndarray
     alive: np.ndarray
+    fields: np.ndarray
+    policies: tuple[Tally, ...]
+    dense: np.ndarray | None
+    method: str
 
-
-def _tables_for(compiled: CompiledMaze, params: Params, tables: WalkTables | None):
-    check_targets(compiled, params)
-    tables = tables_for(compiled, params.credit, tables)
-    layout = StateLayout(compiled)
-    return tables, layout, tables.raw_index(layout)
+    @property
+    def distribution(self) -> np.ndarray:
+        """Shares of policy words, shape (loops + 1, 2^policy_bits)."""
+        if self.dense is None:
+            raise ScenarioError("This trace has no dense policy distribution (the policy "
+                                "word is too long); use its field shares")
+        return self.dense
 
 
 def particle_filter(compiled: CompiledMaze, params: Params, *,
-                    tables: WalkTables | None = None) -> PolicyTrace:
+                    tables: WalkTables | None = None, walks: str = "auto") -> PolicyTrace:
     """Run the particle filter with ``params.cells`` particles, seeded by ``params.seed``.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
@@ -66,55 +94,84 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
     >>> round(float(trace.distribution[-1, 0]), 2)   # the target policy 0 has taken over
     1.0
     """
-    tables, layout, walk_of = _tables_for(compiled, params, tables)
-    check_resources(compiled, params, "model", tables.slots)   # a particle costs as a cell
+    check_targets(compiled, params)
+    how = walks_for(compiled, params.credit, walks, tables)
+    check_resources(compiled, params, "model", how.slots)   # a particle costs as a cell
     streams = np.random.SeedSequence([params.seed, 6]).spawn(params.loops + 1)
-    policy = (initial_states(compiled, params, np.random.default_rng(streams[0]))
-              >> layout.I).astype(np.int64)
-    alive = np.ones(params.cells, dtype=bool)
-    size = 1 << compiled.policy_bits
-    counts = np.zeros((params.loops + 1, size))
-    counts[0] = np.bincount(policy, minlength=size)
-    survive = tables.survive * (1.0 - params.p_lost)
-    masks = [((1 << w) - 1) << (s - layout.I) for s, w in zip(layout.shifts, layout.widths)]
+    fields = initial_states(compiled, params, np.random.default_rng(streams[0])).fields
+    M, I = params.cells, compiled.I
+    alive = np.ones(M, dtype=bool)
+    record = HistoryBuilder(compiled)
+    none = np.zeros((M, I), dtype=bool)
+    record.add(States(fields, none), alive)
+    rows = np.arange(M)
     for t in range(1, params.loops + 1):
         rng = np.random.default_rng(streams[t])
         targets = params.targets_at(t, compiled.maze.targets)
-        detect = tables.detect_probability(targets, params.p_fp, params.p_fn)
-        walk = walk_of[policy]
-        alive &= rng.random(len(walk)) < survive[walk]
-        hits = (rng.random((len(walk), tables.slots)) < detect[walk]) & alive[:, None]
-        credited = np.bitwise_or.reduce(np.where(hits, tables.slot_credit[walk], 0), axis=1)
-        success = (credited[:, None] >> (compiled.I - 1 - np.arange(compiled.I))) & 1 == 1
+
+        def direction(region: np.ndarray) -> np.ndarray:
+            return np.where(region > 0, fields[rows, np.maximum(region, 1) - 1], 0)
+        walked = how.execute(direction, M, targets, params.p_fp, params.p_fn)
+        alive &= rng.random(M) < walked.survive * (1.0 - params.p_lost)
+        hits = (rng.random(walked.detect.shape) < walked.detect) & alive[:, None]
+        success = none.copy()
+        for slot in range(walked.detect.shape[1]):
+            success |= walked.credit_mask(slot) & hits[:, slot, None]
         ids = np.flatnonzero(alive)
-        before = policy.copy()
-        for k, mask in enumerate(masks):
+        before = fields.copy()
+        for k in range(I):
             donors = np.flatnonzero(success[:, k])
             if len(donors) == 0 or len(ids) == 0:
                 continue
             chosen = donors[rng.integers(0, len(donors), len(ids))]
-            policy[ids] = (policy[ids] & ~mask) | (before[chosen] & mask)
-        counts[t] = np.bincount(policy[alive], minlength=size)
-    return _trace(counts, params.cells)
+            fields[ids, k] = before[chosen, k]
+        record.add(States(fields, none), alive)
+    return _trace(record, M, f"particle filter, {M} particles")
 
 
-def _trace(counts: np.ndarray, total: float) -> PolicyTrace:
-    alive = counts.sum(axis=1)
-    dist = np.divide(counts, alive[:, None], out=np.zeros_like(counts), where=alive[:, None] > 0)
-    return PolicyTrace(dist, alive / total)
+def _trace(record: HistoryBuilder, total: int, method: str) -> PolicyTrace:
+    alive = np.array(record.alive, dtype=float)
+    counts = np.array(record.fields, dtype=float).sum(axis=3)
+    shares = np.divide(counts, alive[:, None, None], out=np.zeros_like(counts),
+                       where=alive[:, None, None] > 0)
+    policies = tuple(record.policies)
+    dense = None
+    pw = record.compiled.policy_bits
+    if pw <= DENSE_BITS and all(t.exact for t in policies):
+        dense = np.zeros((len(policies), 1 << pw))
+        for t, tally in enumerate(policies):
+            if alive[t] > 0:
+                dense[t, tally.words().astype(np.int64)] = tally.counts / alive[t]
+    return PolicyTrace(alive / total, shares, policies, dense, method)
 
 
 def bayes_limit(compiled: CompiledMaze, params: Params, *,
                 tables: WalkTables | None = None) -> PolicyTrace:
-    """The particle filter's M → ∞ limit, computed exactly (no randomness).
+    """The particle filter's M → ∞ limit: exact (no randomness) up to
+    :data:`EXACT_POLICIES` policies, else a filter of :data:`APPROXIMATE_PARTICLES`
+    particles (see the module docstring).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> trace = bayes_limit(compile_maze(load_maze("two-path")), Params(loops=2, p_fp=0.2,
     ...                                                                 p_fn=0.2))
-    >>> trace.distribution.round(3).tolist()
-    [[0.5, 0.5], [0.8, 0.2], [0.941, 0.059]]
+    >>> trace.distribution.round(3).tolist(), trace.method
+    ([[0.5, 0.5], [0.8, 0.2], [0.941, 0.059]], 'exact')
     """
-    tables, layout, walk_of = _tables_for(compiled, params, tables)
+    check_targets(compiled, params)
+    if compiled.counts.total_policies > EXACT_POLICIES or compiled.policy_bits > DENSE_BITS:
+        trace = particle_filter(compiled, params.with_(cells=APPROXIMATE_PARTICLES,
+                                                       seed=params.seed + 7919))
+        error = 0.5 / math.sqrt(APPROXIMATE_PARTICLES)
+        return PolicyTrace(trace.alive, trace.fields, trace.policies, trace.dense,
+                           f"approximated by a particle filter of {APPROXIMATE_PARTICLES} "
+                           f"particles (a share's sampling error at most {error:.4f}), "
+                           f"{compiled.counts.total_policies} policies being too many to "
+                           f"enumerate")
+    how = walks_for(compiled, params.credit, "tables", tables)
+    tables = how.tables
+    assert tables is not None
+    layout = StateLayout(compiled)
+    walk_of = tables.raw_index(layout)
     shape = tuple(1 << w for w in layout.widths)
     pi = np.zeros(shape)
     pi[tuple(slice(0, i.P) for i in compiled.intersections)] = 1.0
@@ -134,7 +191,20 @@ def bayes_limit(compiled: CompiledMaze, params: Params, *,
         a /= total
         pi = _resample(a, detect, shape)
         rows.append(pi.ravel().copy())
-    return PolicyTrace(np.array(rows), np.array(alive))
+    dense = np.array(rows)
+    return PolicyTrace(np.array(alive), _field_shares(compiled, dense), (), dense, "exact")
+
+
+def _field_shares(compiled: CompiledMaze, dense: np.ndarray) -> np.ndarray:
+    """(loops + 1, I, 2^max w) field shares of dense policy distributions."""
+    widths = [i.bits for i in compiled.intersections]
+    V = 1 << max(widths, default=0)
+    out = np.zeros((len(dense), len(widths), V))
+    tensor = dense.reshape((len(dense),) + tuple(1 << w for w in widths))
+    for k, w in enumerate(widths):
+        other = tuple(1 + j for j in range(len(widths)) if j != k)
+        out[:, k, :1 << w] = tensor.sum(axis=other)
+    return out
 
 
 def _resample(a: np.ndarray, detect: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:

@@ -14,10 +14,22 @@ from collections.abc import Sequence
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId
-from cellsynth.sim.engine import History, StateLayout, WalkTables, walk_tables
+from cellsynth.sim.engine import (
+    MAX_TALLY,
+    TABLE_POLICIES,
+    History,
+    Params,
+    ScenarioError,
+    StateLayout,
+    Tally,
+    WalkTables,
+    maze_arrays,
+    passes_targets,
+    walk_tables,
+)
 
-__all__ = ["tv_distance", "field_marginals", "target_policies", "on_target", "convergence_loop",
-           "mean_ci", "median_range"]
+__all__ = ["tv_distance", "field_marginals", "target_policies", "on_target",
+           "on_target_tallies", "convergence_loop", "mean_ci", "median_range"]
 
 # Two-sided 95 % Student-t quantiles by degrees of freedom (1..30); 1.96 beyond.
 _T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -66,8 +78,9 @@ def target_policies(compiled: CompiledMaze, targets: Sequence[NodeId],
 def on_target(history: History, tables: WalkTables | None = None) -> np.ndarray:
     """Alive cells per loop whose policy's walk passes a target of that loop.
 
-    The walk tables are built once and each target set's mask once, however many
-    loops share it (loop 0 uses loop 1's targets).
+    Small mazes use the walk tables (built once, each target set's mask once,
+    however many loops share it; loop 0 uses loop 1's targets); larger ones walk
+    every occupied policy word node by node, which needs every loop's tally exact.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> from cellsynth.sim import Params, simulate
@@ -77,6 +90,8 @@ def on_target(history: History, tables: WalkTables | None = None) -> np.ndarray:
     100
     """
     cm, p = history.compiled, history.params
+    if not history.dense or cm.counts.total_policies > TABLE_POLICIES:
+        return on_target_tallies(cm, p, history.policies)
     tables = walk_tables(cm) if tables is None else tables
     policies = history.policy_counts()
     masks: dict[tuple, np.ndarray] = {}
@@ -86,6 +101,24 @@ def on_target(history: History, tables: WalkTables | None = None) -> np.ndarray:
         if targets not in masks:
             masks[targets] = target_policies(cm, targets, tables)
         counts[t] = row[masks[targets]].sum()
+    return counts
+
+
+def on_target_tallies(compiled: CompiledMaze, params: Params,
+                      tallies: Sequence[Tally]) -> np.ndarray:
+    """:func:`on_target` from policy tallies (each occupied word walked once per target
+    set); refused when a tally is not exact."""
+    if not all(t.exact for t in tallies):
+        raise ScenarioError(f"The run kept only the {MAX_TALLY} most common policy words of "
+                            f"some loop, so the share on target is unknown; run fewer cells")
+    arrays = maze_arrays(compiled)
+    layout = StateLayout(compiled)
+    counts = np.zeros(len(tallies), dtype=np.int64)
+    for t, tally in enumerate(tallies):
+        if len(tally.counts):
+            targets = params.targets_at(max(t, 1), compiled.maze.targets)
+            passes = passes_targets(arrays, layout.policy_fields(tally.keys), targets)
+            counts[t] = tally.counts[passes].sum()
     return counts
 
 

@@ -19,7 +19,8 @@ import numpy as np
 from cellsynth.compiler import SCHEMA_VERSION, check_format, format_table
 from cellsynth.sim.engine import Scenario, load_scenario, simulate
 
-from ._figures import plot_density, plot_rho_comparison, plot_state_counts
+from ._density import plot_density
+from ._figures import plot_rho_comparison, plot_state_counts
 from ._filter import bayes_limit, particle_filter
 from ._metrics import convergence_loop, median_range, target_policies, tv_distance
 

@@ -3,7 +3,7 @@
 The harness (:func:`simulate`) alone draws the randomness of a run; the
 backends answer only what the cell's circuit would. Every per-cell backend
 implements :class:`CellBackend` in full: :class:`ModelBackend` (the
-behavioural model, numpy on state words), :class:`GateBackend` (the
+behavioural model, numpy on field codes), :class:`GateBackend` (the
 synthesized netlist, 64 cells a machine word) and :class:`RtlBackend`
 (Amaranth's simulator, a few cells). Given a seed they give identical
 histories. :func:`simulate_counts` runs the same ensemble in count space for
@@ -29,8 +29,8 @@ from ._count import (
 )
 from ._errors import ScenarioError
 from ._gate import GateBackend, GatePlan, StuckAt, gate_backend
-from ._harness import initial_states, pair_levels, simulate
-from ._history import History
+from ._harness import TABLE_POLICIES, WALKS, Walks, initial_states, pair_levels, simulate, walks_for
+from ._history import DENSE_BITS, LISTED, MAX_TALLY, History, HistoryBuilder, Tally
 from ._lanes import pack, unpack, words_for
 from ._model import ModelBackend
 from ._params import INIT_SUCCESS, MAX_COUNT, SCHEDULERS, Params, check_targets, resolve_nodes
@@ -40,18 +40,31 @@ from ._resources import MAX_SECONDS, Estimate, available_memory, check_resources
 from ._rtl import MAX_RTL_CELLS, RtlBackend, rtl_backend
 from ._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
-from ._state import MAX_STATE_BITS, StateLayout, state_dtype
+from ._state import WORD_BITS, StateLayout, States, state_dtype
 from ._vcd import SIGNALS, CellTrace
 from ._walk_tables import MAX_WALK_INDEX, WalkTables, tables_for, walk_tables
+from ._walker import (
+    CreditSets,
+    Execution,
+    MazeArrays,
+    maze_arrays,
+    passes_targets,
+    walk_cells,
+    walk_edges,
+)
 
 __all__ = [
     "ScenarioError",
     # parameters, scenarios, records
     "Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "resolve_nodes", "check_targets",
-    "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "History",
-    # state words and walk tables
-    "StateLayout", "state_dtype", "MAX_STATE_BITS", "WalkTables", "walk_tables", "tables_for",
-    "MAX_WALK_INDEX",
+    "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios",
+    "History", "HistoryBuilder", "Tally", "MAX_TALLY", "DENSE_BITS", "LISTED",
+    # states, walks and walk tables
+    "States", "StateLayout", "state_dtype", "WORD_BITS",
+    "MazeArrays", "maze_arrays", "Execution", "CreditSets", "walk_cells", "walk_edges",
+    "passes_targets",
+    "Walks", "walks_for", "WALKS", "TABLE_POLICIES",
+    "WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX",
     # the harness and the backend protocol
     "simulate", "initial_states", "pair_levels", "CellBackend", "BackendFactory",
     # backends

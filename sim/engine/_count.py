@@ -46,7 +46,7 @@ from cellsynth.hdl import synthesized_netlist
 
 from ._errors import ScenarioError
 from ._gate import GateBackend
-from ._history import History
+from ._history import History, HistoryBuilder
 from ._lanes import pack
 from ._params import Params, check_targets
 from ._resources import check_resources
@@ -80,20 +80,21 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
     netlist = synthesized_netlist(compiled) if netlist is None else netlist
     S, I, pw = 1 << compiled.B, compiled.I, compiled.policy_bits
     states = np.arange(S, dtype=np.uint64)
+    layout = StateLayout(compiled)
     gate = GateBackend(compiled, S, netlist)
-    gate.load(states)
-    direction = gate.directions().T.copy()
+    gate.load(layout.from_words(states))
+    direction = np.stack([gate.direction(np.full(S, k)) for k in range(1, I + 1)], axis=1)
     # Every state with every credit mask, one detect pulse each (one mask a slot).
     masks = np.tile(np.arange(1 << I, dtype=np.int64), S)
     pulses = GateBackend(compiled, len(masks), netlist)
-    pulses.load(np.repeat(states, 1 << I))
-    pulses.detect(masks[None, :])
-    detect = pulses.read().astype(np.int64).reshape(S, 1 << I)
+    pulses.load(layout.from_words(np.repeat(states, 1 << I)))
+    pulses.detect((masks[:, None] >> (I - 1 - np.arange(I))) & 1 == 1)
+    detect = layout.words(pulses.read()).astype(np.int64).reshape(S, 1 << I)
     own, partner, listen = (grid.ravel() for grid in np.meshgrid(np.arange(S), np.arange(S),
                                                                  [0, 1], indexing="ij"))
     lanes = len(own)
     pairs = GateBackend(compiled, lanes, netlist)
-    pairs.load(own.astype(np.uint64))
+    pairs.load(layout.from_words(own.astype(np.uint64)))
 
     def bits(values: np.ndarray, n: int, shift: int) -> np.ndarray:
         return (values[None, :] >> (np.arange(n)[:, None] + shift)) & 1
@@ -104,7 +105,7 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
                 "region": pack(np.zeros((compiled.region_bits, lanes), bool), lanes),
                 "detect": pack(np.zeros((1, lanes), bool), lanes),
                 "credit": pack(np.zeros((I, lanes), bool), lanes)})
-    encounter = pairs.read().astype(np.int64).reshape(S, S, 2)
+    encounter = layout.words(pairs.read()).astype(np.int64).reshape(S, S, 2)
     return TransitionTables(direction.astype(np.int64), detect, encounter)
 
 
@@ -153,29 +154,26 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
     walks = tables_for(compiled, params.credit, tables)
     check_resources(compiled, params, "count", walks.slots)
     cell = transition_tables(compiled, netlist)
-    layout = StateLayout(compiled)
-    S = 1 << compiled.B
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
-    counts = np.zeros((params.loops + 1, S), dtype=np.int64)
-    counts[0] = _initial(compiled, params, np.random.default_rng(streams[0]))
+    record = HistoryBuilder(compiled)
+    current = _initial(compiled, params, np.random.default_rng(streams[0]))
+    record.add_dense(current)
     physics = physics_matrix(compiled, params.p_decay, params.p_flip)
-    raw = np.zeros(S, dtype=np.int64)
-    for k, shift in enumerate(layout.shifts):
-        raw |= cell.direction[:, k] << (shift - layout.I)
-    walk = walks.raw_index(layout)[raw]
+    walk = walks.index(cell.direction)
     survive = walks.survive[walk] * (1.0 - params.p_lost)
     after_detect = _detect_outcomes(cell, walks.slot_credit[walk])
     for t in range(1, params.loops + 1):
         phys, exe, comm = (np.random.default_rng(s) for s in streams[t].spawn(3))
-        current = _multinomial_step(counts[t - 1], physics, phys)
+        current = _multinomial_step(current, physics, phys)
         targets = params.targets_at(t, compiled.maze.targets)
         detect = walks.detect_probability(targets, params.p_fp, params.p_fn)[walk]
         current = _execute(current, survive, detect, after_detect, exe)
         step = _sequential if params.scheduler == "sequential" else communicate_counts
-        counts[t] = step(current, cell.encounter, params, comm)
+        current = step(current, cell.encounter, params, comm)
+        record.add_dense(current)
         if progress is not None:
             progress(t)
-    return History(compiled, params, "count", counts)
+    return record.build(params, "count")
 
 
 def _initial(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -> np.ndarray:

@@ -29,6 +29,7 @@ from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist, synthesize
 
 from ._errors import ScenarioError
 from ._lanes import pack, unpack, words_for
+from ._state import StateLayout, States
 from ._vcd import CellTrace
 
 __all__ = ["GateBackend", "StuckAt", "GatePlan", "gate_backend"]
@@ -129,10 +130,11 @@ class GateBackend:
     """M cells as one bit-parallel gate netlist (see the module docstring).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
-    >>> gate = GateBackend(compile_maze(load_maze("two-path")), 3)
-    >>> gate.load(np.array([0b01, 0b10, 0b00], dtype=np.uint8))
+    >>> cm = compile_maze(load_maze("two-path"))
+    >>> gate = GateBackend(cm, 3)
+    >>> gate.load(StateLayout(cm).from_words(np.array([0b01, 0b10, 0b00])))
     >>> gate.encounter(np.array([1]), np.array([0]), np.array([False]))
-    >>> gate.read().tolist()
+    >>> StateLayout(cm).words(gate.read()).tolist()
     [1, 0, 0]
     """
 
@@ -142,6 +144,7 @@ class GateBackend:
                  faults: Sequence[StuckAt] = (), trace: tuple[Path, Sequence[int]] | None = None
                  ) -> None:
         self.compiled, self.cells = compiled, cells
+        self.layout = StateLayout(compiled)
         self.netlist = synthesized_netlist(compiled) if netlist is None else netlist
         self._check_ports()
         self.nets = np.zeros((self.netlist.nets, words_for(cells)), dtype=np.uint64)
@@ -244,29 +247,28 @@ class GateBackend:
 
     # -- the backend protocol -----------------------------------------------------
 
-    def load(self, states: np.ndarray) -> None:
-        states = np.asarray(states, dtype=np.uint64)
-        bits = ((states[None, :] >> np.arange(self.compiled.B, dtype=np.uint64)[:, None]) & 1)
-        self.nets[self.state_nets] = pack(bits.astype(bool), self.cells)
+    def load(self, states: States) -> None:
+        # Net rows of the state word's bits, least significant first (success, then policy).
+        bits = self.layout.bits(self.layout.coerce(states))[:, ::-1].T
+        self.nets[self.state_nets] = pack(bits, self.cells)
         self._apply_faults()
 
-    def read(self) -> np.ndarray:
-        bits = unpack(self.nets[self.state_nets], self.cells).astype(np.uint64)
-        return (bits << np.arange(self.compiled.B, dtype=np.uint64)[:, None]).sum(
-            axis=0, dtype=np.uint64)
+    def read(self) -> States:
+        bits = unpack(self.nets[self.state_nets], self.cells)
+        return self.layout.from_bits(bits[::-1].T)
 
-    def directions(self) -> np.ndarray:
-        out = np.empty((self.compiled.I, self.cells), dtype=np.int64)
-        for k in range(1, self.compiled.I + 1):
-            self._drive(region=k)
-            self._evaluate()
-            out[k - 1] = self._port("direction")
-        return out
+    def direction(self, region: np.ndarray) -> np.ndarray:
+        region = np.asarray(region, dtype=np.int64)
+        shifts = np.arange(self.compiled.region_bits, dtype=np.int64)[:, None]
+        self._drive(region=(region[None, :] >> shifts) & 1 == 1)
+        self._evaluate()
+        return self._port("direction")
 
-    def detect(self, credits: np.ndarray) -> None:
-        shifts = np.arange(self.compiled.I, dtype=np.int64)[:, None]
-        for mask in np.asarray(credits, dtype=np.int64):
-            self._edge(detect=(mask != 0)[None, :], credit=(mask[None, :] >> shifts) & 1 == 1)
+    def detect(self, credit: np.ndarray) -> None:
+        rows = np.asarray(credit, dtype=bool)
+        fired: np.ndarray = np.any(rows, axis=1)
+        # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
+        self._edge(detect=fired[None, :], credit=rows[:, ::-1].T)
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         self._drive()

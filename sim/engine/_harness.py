@@ -3,27 +3,28 @@
 Given a seed, :func:`simulate` derives independent sub-streams with
 :class:`numpy.random.SeedSequence`: one for the initial states and, for every
 loop, one each for physics, execution and communication. Every random draw
-has a shape fixed by M and the maze, never by the backend, so two backends
-that answer the protocol identically produce identical histories.
+has a shape fixed by M and the maze, never by the backend or by how the walks
+are computed, so two backends that answer the protocol identically produce
+identical histories.
 
 One loop t:
 
 1. physics: each set success bit cleared with probability p_decay (no draw
    when p_decay is 0 or 1), each of the B bits flipped with probability p_flip
    (no draw when 0); written into the flip-flops;
-2. execution: the walk index of every cell from its ``direction`` outputs
-   (each code taken mod P_k);
+2. execution: every cell's walk, from its ``direction`` outputs (each code
+   taken mod P_k): node by node (:mod:`._walker`), or for a small maze by walk
+   index from tables (:mod:`._walk_tables`), which give the same numbers;
    loss (global p_lost and every entered node's, one uniform per cell);
    one detection draw per slot of the walk (a segment with a non-empty credit
-   set, :mod:`._walk_tables`) with P = 1 − p_fn where a target of loop t lies
-   in it, else p_fp; each detection is one ``detect`` pulse with the slot's
-   ``credit`` mask;
+   set) with P = 1 − p_fn where a target of loop t lies in it, else p_fp; each
+   slot is one ``detect`` clock edge carrying every cell's credit set;
 3. communication among the alive cells, ``matching`` (⌈ρ⌉ rounds of a random
    perfect matching, each pair meeting with probability ρ/⌈ρ⌉) or
    ``sequential`` (⌊ρn/2 + 0.5⌋ random pairs in turn; pairs that share no cell
    are applied on one clock edge, in an order that keeps every cell's
    encounters in sequence); a fair coin per meeting gives ``listen``;
-4. record the count of every state word among the alive cells.
+4. record the alive cells' states (:class:`~._history.History`).
 """
 
 from __future__ import annotations
@@ -33,23 +34,64 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from cellsynth.compiler import CompiledMaze
+from cellsynth.compiler import CompiledMaze, NodeId
 
-from ._history import History
+from ._errors import ScenarioError
+from ._history import History, HistoryBuilder
 from ._model import ModelBackend
 from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
 from ._resources import check_resources
-from ._state import StateLayout
+from ._state import StateLayout, States
 from ._walk_tables import WalkTables, tables_for
+from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
 
-__all__ = ["simulate", "initial_states", "pair_levels"]
+__all__ = ["simulate", "initial_states", "pair_levels", "Walks", "walks_for", "WALKS",
+           "TABLE_POLICIES"]
+
+#: How a run computes its walks: ``auto`` (tables for small mazes), ``tables``, ``nodes``.
+WALKS = ("auto", "tables", "nodes")
+#: ``auto`` tabulates walks up to this many policies (Π P_i); past it cells walk node by node.
+TABLE_POLICIES = 1 << 12
+
+
+class Walks:
+    """How one run turns cells' ``direction`` outputs into an :class:`Execution`: by
+    table look-up (``tables`` given) or node by node."""
+
+    def __init__(self, compiled: CompiledMaze, credit: str, tables: WalkTables | None,
+                 arrays: MazeArrays | None) -> None:
+        self.compiled, self.tables, self.arrays = compiled, tables, arrays
+        self.slots = tables.slots if tables is not None else arrays.slots  # type: ignore
+
+    def execute(self, direction: Callable[[np.ndarray], np.ndarray], cells: int,
+                targets: tuple[NodeId, ...], p_fp: float, p_fn: float) -> Execution:
+        if self.tables is None:
+            assert self.arrays is not None
+            return walk_cells(self.arrays, direction, cells, targets, p_fp, p_fn)
+        codes = np.stack([np.asarray(direction(np.full(cells, k, dtype=np.int64)))
+                          for k in range(1, self.compiled.I + 1)], axis=1)
+        return self.tables.execution(self.tables.index(codes.reshape(cells, -1)), targets,
+                                     p_fp, p_fn)
+
+
+def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
+              tables: WalkTables | None = None) -> Walks:
+    """The :class:`Walks` of a run: ``tables`` when given, else per ``walks``."""
+    if walks not in WALKS:
+        raise ScenarioError(f"Walks {walks!r} is not one of {', '.join(WALKS)}")
+    if tables is not None or walks == "tables" or (
+            walks == "auto" and compiled.counts.total_policies <= TABLE_POLICIES):
+        return Walks(compiled, credit, tables_for(compiled, credit, tables), None)
+    return Walks(compiled, credit, None, maze_arrays(compiled, credit))
 
 
 def simulate(compiled: CompiledMaze, params: Params,
              backend: BackendFactory = ModelBackend, *, tables: WalkTables | None = None,
-             progress: Callable[[int], None] | None = None) -> History:
+             walks: str = "auto", progress: Callable[[int], None] | None = None) -> History:
     """Run an ensemble of ``params.cells`` cells for ``params.loops`` loops.
+
+    ``walks`` chooses how walks are computed (:data:`WALKS`; the history is the same).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> h = simulate(compile_maze(load_maze("two-path")), Params(cells=100, loops=5))
@@ -57,57 +99,58 @@ def simulate(compiled: CompiledMaze, params: Params,
     ((6, 4), 100)
     """
     check_targets(compiled, params)
-    tables = tables_for(compiled, params.credit, tables)
-    check_resources(compiled, params, getattr(backend, "name", "model"), tables.slots)
-    layout = StateLayout(compiled)
+    how = walks_for(compiled, params.credit, walks, tables)
+    check_resources(compiled, params, getattr(backend, "name", "model"), how.slots)
     cells = backend(compiled, params.cells)
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
-    states = initial_states(compiled, params, np.random.default_rng(streams[0]))
-    cells.load(states)
+    cells.load(initial_states(compiled, params, np.random.default_rng(streams[0])))
     alive = np.ones(params.cells, dtype=bool)
-    counts = np.zeros((params.loops + 1, 1 << compiled.B), dtype=np.int64)
+    record = HistoryBuilder(compiled)
     # What the cells hold, not what was written: a stuck flip-flop shows from the start.
-    counts[0] = np.bincount(cells.read().astype(np.int64), minlength=1 << compiled.B)
+    record.add(cells.read(), alive)
     try:
-        counts = _loops(compiled, params, cells, tables, layout, streams, alive, counts, progress)
+        _loops(compiled, params, cells, how, streams, alive, record, progress)
     finally:
         cells.close()
-    return History(compiled, params, getattr(backend, "name", str(backend)), counts)
+    return record.build(params, getattr(backend, "name", str(backend)))
 
 
-def _loops(compiled, params, cells, tables, layout, streams, alive, counts, progress):
-    detect_tables: dict[tuple, np.ndarray] = {}
+def _loops(compiled, params, cells, how, streams, alive, record, progress) -> None:
     # float64 uniforms (multiples of 2^-53) against float64 probabilities: every
     # probability is honoured to 2^-53, as the count backend's float64 draws honour it.
-    survive = tables.survive * (1.0 - params.p_lost)
-    walk_of = tables.raw_index(layout)
+    layout = StateLayout(compiled)
     for t in range(1, params.loops + 1):
         physics, execution, communication = (np.random.default_rng(s)
                                              for s in streams[t].spawn(3))
         _physics(cells, layout, params, physics)
         targets = params.targets_at(t, compiled.maze.targets)
-        if targets not in detect_tables:
-            detect_tables[targets] = tables.detect_probability(targets, params.p_fp, params.p_fn)
-        walk = walk_of[_raw_directions(cells.directions(), layout)]
-        _execute(cells, walk, survive, detect_tables[targets], tables.slot_credit, alive,
-                 execution)
+        walked = how.execute(cells.direction, params.cells, targets, params.p_fp, params.p_fn)
+        _execute(cells, walked, params.p_lost, alive, execution)
         _communicate(cells, params, alive, communication)
-        counts[t] = np.bincount(cells.read()[alive].astype(np.int64), minlength=1 << compiled.B)
+        record.add(cells.read(), alive)
         if progress is not None:
             progress(t)
-    return counts
 
 
-def initial_states(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -> np.ndarray:
-    """Fields uniform over 0..P_i − 1; success bits uniform or zero (``init_success``)."""
+def initial_states(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -> States:
+    """Fields uniform over 0..P_i − 1; success bits uniform or zero (``init_success``).
+
+    The draws, in order: each field's M codes, then (``random``) M patterns of I
+    success bits, intersection 1 the most significant, drawn as integers while
+    I < 63 and bit by bit beyond.
+    """
     layout = StateLayout(compiled)
-    M = params.cells
-    states = np.zeros(M, dtype=np.uint64)
-    for inter, shift in zip(compiled.intersections, layout.shifts):
-        states |= rng.integers(0, inter.P, M).astype(np.uint64) << np.uint64(shift)
-    if params.init_success == "random":
-        states |= rng.integers(0, 1 << compiled.I, M).astype(np.uint64)
-    return states.astype(layout.dtype)
+    M, I = params.cells, compiled.I
+    states = layout.empty(M)
+    for k, inter in enumerate(compiled.intersections):
+        states.fields[:, k] = rng.integers(0, inter.P, M)
+    if params.init_success == "random" and I:
+        if I < 63:
+            pattern = rng.integers(0, 1 << I, M).astype(np.int64)
+            states.success[...] = (pattern[:, None] >> (I - 1 - np.arange(I))) & 1 == 1
+        else:
+            states.success[...] = rng.integers(0, 2, (M, I)) == 1
+    return states
 
 
 def _physics(cells: CellBackend, layout: StateLayout, params: Params,
@@ -115,41 +158,25 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
     if params.p_decay == 0.0 and params.p_flip == 0.0:
         return
     states = cells.read()
-    M, smask = len(states), layout.success_mask
+    M = states.cells
     if params.p_decay == 1.0:
-        states &= layout.dtype.type(~smask & ((1 << layout.B) - 1))
+        states.success[...] = False
     elif params.p_decay > 0.0:
-        clear = _bits(rng.random((M, layout.I)) < params.p_decay, layout.dtype)
-        states &= ~clear
+        states.success[...] &= ~(rng.random((M, layout.I)) < params.p_decay)
     if params.p_flip > 0.0:
-        states ^= _bits(rng.random((M, layout.B)) < params.p_flip, layout.dtype)
+        flips = rng.random((M, layout.B)) < params.p_flip
+        states = layout.from_bits(layout.bits(states) ^ flips)
     cells.load(states)
 
 
-def _bits(mask: np.ndarray, dtype: np.dtype) -> np.ndarray:
-    """Pack a boolean (M, n) array into words, column 0 the most significant of n bits."""
-    n = mask.shape[1]
-    weights = np.array([1 << (n - 1 - j) for j in range(n)], dtype=dtype)
-    return (mask.astype(dtype) * weights).sum(axis=1, dtype=dtype)
-
-
-def _raw_directions(directions: np.ndarray, layout: StateLayout) -> np.ndarray:
-    """The ``direction`` codes of every region packed as a policy word (the key of the
-    walk lookup, which takes each code mod P_k)."""
-    raw = np.zeros(directions.shape[1], dtype=np.int64)
-    for k, shift in enumerate(layout.shifts):
-        raw |= directions[k].astype(np.int64) << (shift - layout.I)
-    return raw
-
-
-def _execute(cells: CellBackend, walk: np.ndarray, survive: np.ndarray, detect: np.ndarray,
-             credit: np.ndarray, alive: np.ndarray, rng: np.random.Generator) -> None:
-    lost = rng.random(len(walk)) >= survive[walk]
+def _execute(cells: CellBackend, walked: Execution, p_lost: float, alive: np.ndarray,
+             rng: np.random.Generator) -> None:
+    lost = rng.random(len(alive)) >= walked.survive * (1.0 - p_lost)
     alive &= ~lost
-    p = detect[walk]
-    hits = rng.random(p.shape) < p     # one draw per slot
+    hits = rng.random(walked.detect.shape) < walked.detect     # one draw per slot
     hits &= alive[:, None]
-    cells.detect(np.where(hits, credit[walk], 0).T)
+    for s in range(walked.detect.shape[1]):
+        cells.detect(walked.credit_mask(s) & hits[:, s, None])
 
 
 def _communicate(cells: CellBackend, params: Params, alive: np.ndarray,

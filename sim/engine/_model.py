@@ -1,10 +1,10 @@
-"""The behavioural ``model`` backend: the cell's rule as numpy operations on state words.
+"""The behavioural ``model`` backend: the cell's rule as numpy operations on its fields.
 
-It implements :class:`~cellsynth.sim.engine.CellBackend` with integer
-operations over all cells at once (no Python loop over cells). The encounter
-rule is stated here once for the model, as a table over success-bit
-patterns: "partner's bit k set and (own bit k clear or listening)" expands
-into the mask of the fields to take (:attr:`StateLayout.expand`).
+It implements :class:`~cellsynth.sim.engine.CellBackend` over all cells at once
+(no Python loop over cells), holding :class:`~._state.States`: field codes and
+success bits, (M, I) each. The encounter rule is stated here once for the
+model: field k is taken from the partner where "partner's bit k set and (own
+bit k clear or listening)".
 """
 
 from __future__ import annotations
@@ -13,20 +13,20 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze
 
-from ._state import StateLayout
+from ._state import StateLayout, States
 
 __all__ = ["ModelBackend"]
 
 
 class ModelBackend:
-    """The behavioural model: the cell's rule as numpy operations on state words.
+    """The behavioural model: the cell's rule as numpy operations on field codes.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> cm = compile_maze(load_maze("two-path"))
     >>> model = ModelBackend(cm, 2)
-    >>> model.load(np.array([0b01, 0b10], dtype=np.uint8))   # (policy 0, success) and (1, none)
+    >>> model.load(StateLayout(cm).from_words(np.array([0b01, 0b10])))  # (0, success), (1, none)
     >>> model.encounter(np.array([1]), np.array([0]), np.array([False]))
-    >>> model.read().tolist()                                 # cell 1 took cell 0's policy
+    >>> StateLayout(cm).words(model.read()).tolist()                  # cell 1 took cell 0's
     [1, 0]
     """
 
@@ -34,37 +34,31 @@ class ModelBackend:
 
     def __init__(self, compiled: CompiledMaze, cells: int) -> None:
         self.layout = StateLayout(compiled)
-        self.states = np.zeros(cells, dtype=self.layout.dtype)
+        self.states = self.layout.empty(cells)
+        self._cells = np.arange(cells)
 
-    def load(self, states: np.ndarray) -> None:
-        self.states = np.asarray(states, dtype=self.layout.dtype).copy()
+    def load(self, states: States) -> None:
+        self.states = self.layout.coerce(states).copy()
 
-    def read(self) -> np.ndarray:
+    def read(self) -> States:
         return self.states.copy()
 
-    def directions(self) -> np.ndarray:
-        lay = self.layout
-        out = np.empty((lay.I, len(self.states)), dtype=self.layout.dtype)
-        for k, (shift, width) in enumerate(zip(lay.shifts, lay.widths)):
-            np.bitwise_and(self.states >> shift, (1 << width) - 1, out=out[k])
-        return out
+    def direction(self, region: np.ndarray) -> np.ndarray:
+        region = np.asarray(region, dtype=np.int64)
+        if self.layout.I == 0:
+            return np.zeros(len(region), dtype=np.int64)
+        codes = self.states.fields[self._cells, np.maximum(region, 1) - 1]
+        return np.where(region > 0, codes, 0).astype(np.int64)
 
-    def detect(self, credits: np.ndarray) -> None:
-        # The credit masks are laid out as the success bits, the low I bits of the word.
-        for mask in credits:
-            self.states |= mask.astype(self.layout.dtype)
+    def detect(self, credit: np.ndarray) -> None:
+        self.states.success[...] |= credit
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
-        sa, sb = self.states[a], self.states[b]
-        self.states[a] = self._adopt(sa, sb, listen_a)
-        self.states[b] = self._adopt(sb, sa, ~listen_a)
-
-    def _adopt(self, own: np.ndarray, other: np.ndarray, listen: np.ndarray) -> np.ndarray:
-        smask = self.layout.dtype.type(self.layout.success_mask)
-        listening = np.where(listen, smask, self.layout.dtype.type(0))
-        take = (other & smask) & (~own | listening) & smask
-        fields = self.layout.expand[take]
-        return (own & ~fields) | (other & fields)
+        fields, success = self.states
+        fa, fb, sa, sb = fields[a], fields[b], success[a], success[b]
+        listen = np.asarray(listen_a, dtype=bool)[:, None]
+        fields[a] = np.where(sb & (~sa | listen), fb, fa)
+        fields[b] = np.where(sa & (~sb | ~listen), fa, fb)
 
     def close(self) -> None:
         pass

@@ -1,20 +1,22 @@
 """The one protocol every per-cell backend implements in full.
 
-A backend holds the state words of M cells (docs/mazes.md: policy word, then the I
-success bits) and evaluates the cell's logic on all of them at once. It draws
-no randomness: the harness (:func:`~cellsynth.sim.engine.simulate`) decides
-every physical event and asks the backend only what the cell's circuit would
-answer. The protocol is the cell's ports, vectorized:
+A backend holds the states of M cells (:class:`~._state.States`: per cell its I
+field codes and I success bits, docs/mazes.md) and evaluates the cell's logic
+on all of them at once. It draws no randomness: the harness
+(:func:`~cellsynth.sim.engine.simulate`) decides every physical event and asks
+the backend only what the cell's circuit would answer. The protocol is the
+cell's ports, vectorized:
 
 ``load(states)`` / ``read()``
     write or read the B flip-flops of every cell (physics: initial states,
     decay, flips);
-``directions()``
-    the ``direction`` output in each region k = 1..I, shape (I, M);
-``detect(credits)``
-    for each detection slot s in order, one clock edge on which every cell with
-    ``credits[s, cell]`` ≠ 0 sees ``detect`` = 1 and ``credit`` = that mask
-    (laid out as the success bits), and every other cell ``detect`` = 0;
+``direction(region)``
+    the combinational ``direction`` output of every cell with its ``region``
+    input driven to ``region[cell]``, shape (M,) (no clock edge);
+``detect(credit)``
+    one clock edge on which every cell whose row of ``credit`` (M, I) bool is
+    not all 0 sees ``detect`` = 1 and ``credit`` = that row (laid out as the
+    success bits), and every other cell ``detect`` = 0;
 ``encounter(a, b, listen_a)``
     one clock edge on which cells ``a[i]`` and ``b[i]`` (all distinct) meet,
     ``a[i]`` with ``listen`` = ``listen_a[i]`` and ``b[i]`` with the opposite;
@@ -31,6 +33,8 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze
 
+from ._state import States
+
 __all__ = ["CellBackend", "BackendFactory"]
 
 
@@ -39,13 +43,13 @@ class CellBackend(Protocol):
 
     name: str
 
-    def load(self, states: np.ndarray) -> None: ...
+    def load(self, states: States) -> None: ...
 
-    def read(self) -> np.ndarray: ...
+    def read(self) -> States: ...
 
-    def directions(self) -> np.ndarray: ...
+    def direction(self, region: np.ndarray) -> np.ndarray: ...
 
-    def detect(self, credits: np.ndarray) -> None: ...
+    def detect(self, credit: np.ndarray) -> None: ...
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None: ...
 

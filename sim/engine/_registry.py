@@ -23,7 +23,7 @@ from cellsynth.hdl import Netlist, read_netlist
 from ._count import simulate_counts
 from ._errors import ScenarioError
 from ._gate import GateBackend, StuckAt, gate_backend
-from ._harness import simulate
+from ._harness import WALKS, simulate
 from ._history import History
 from ._model import ModelBackend
 from ._params import Params
@@ -64,8 +64,11 @@ class Simulator:
 
 def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
               trace: tuple[Path, Sequence[int]] | None = None,
-              faults: Sequence[StuckAt] = ()) -> Simulator:
+              faults: Sequence[StuckAt] = (), walks: str = "auto") -> Simulator:
     """The simulator called ``name``, bound to a netlist, a VCD trace and faults.
+
+    ``walks`` is how the per-cell backends compute walks (:data:`WALKS`; the
+    history does not depend on it); the count backend always tabulates them.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> run = simulator("count")
@@ -87,11 +90,16 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
             raise ScenarioError(f"The {name} backend takes no {_WHAT[what]} (only {able} do)")
     if isinstance(netlist, (str, Path)):
         netlist = read_netlist(netlist)
+    if walks not in WALKS:
+        raise ScenarioError(f"Walks {walks!r} is not one of {', '.join(WALKS)}")
     if name == "count":
+        if walks == "nodes":
+            raise ScenarioError("The count backend tabulates walks; it cannot walk node by "
+                                "node (use model, gate or rtl)")
         return Simulator(name, functools.partial(simulate_counts, netlist=netlist))
     factory = BACKENDS[name]
     if name == "gate" and (netlist is not None or trace is not None or faults):
         factory = gate_backend(netlist, faults=faults, trace=trace)
     elif name == "rtl" and trace is not None:
         factory = rtl_backend(trace=trace)
-    return Simulator(name, functools.partial(simulate, backend=factory))
+    return Simulator(name, functools.partial(simulate, backend=factory, walks=walks))

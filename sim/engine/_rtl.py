@@ -23,6 +23,7 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import INPUTS, Cell
 
 from ._errors import ScenarioError
+from ._state import StateLayout, States
 from ._vcd import CellTrace
 
 __all__ = ["RtlBackend", "rtl_backend", "MAX_RTL_CELLS"]
@@ -43,10 +44,11 @@ class RtlBackend:
     """M Amaranth cells in one simulation.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
-    >>> rtl = RtlBackend(compile_maze(load_maze("two-path")), 2)
-    >>> rtl.load(np.array([0b01, 0b10], dtype=np.uint8))
+    >>> cm = compile_maze(load_maze("two-path"))
+    >>> rtl = RtlBackend(cm, 2)
+    >>> rtl.load(StateLayout(cm).from_words(np.array([0b01, 0b10])))
     >>> rtl.encounter(np.array([1]), np.array([0]), np.array([False]))
-    >>> rtl.read().tolist()
+    >>> StateLayout(cm).words(rtl.read()).tolist()
     [1, 0]
     """
 
@@ -58,6 +60,7 @@ class RtlBackend:
             raise ScenarioError(f"The rtl backend simulates at most {MAX_RTL_CELLS} cells, "
                                 f"not {cells}")
         self.compiled, self.I = compiled, compiled.I
+        self.layout = StateLayout(compiled)
         self.cell = [Cell(compiled) for _ in range(cells)]
         top = Module()
         for i, cell in enumerate(self.cell):
@@ -108,40 +111,55 @@ class RtlBackend:
 
     # -- the backend protocol -----------------------------------------------------
 
-    def load(self, states: np.ndarray) -> None:
-        words = [int(s) for s in np.asarray(states).tolist()]
+    def load(self, states: States) -> None:
+        states = self.layout.coerce(states)
+        # Python integers: the registers of a large maze are wider than 64 bits.
+        policies = [self._policy(row) for row in states.fields.tolist()]
+        successes = [self._bits(row) for row in states.success.tolist()]
 
         async def command(ctx) -> None:
-            for cell, word in zip(self.cell, words):
-                ctx.set(cell.policy, word >> self.I)
-                ctx.set(cell.success, word & ((1 << self.I) - 1))
+            for cell, policy, success in zip(self.cell, policies, successes):
+                ctx.set(cell.policy, policy)
+                ctx.set(cell.success, success)
         self._run(command)
 
-    def read(self) -> np.ndarray:
-        out: list[int] = []
+    def read(self) -> States:
+        out: list[tuple[int, int]] = []
 
         async def command(ctx) -> None:
-            out.extend((ctx.get(c.policy) << self.I) | ctx.get(c.success) for c in self.cell)
+            out.extend((ctx.get(c.policy), ctx.get(c.success)) for c in self.cell)
         self._run(command)
-        return np.array(out, dtype=np.uint64)
+        states = self.layout.empty(len(self.cell))
+        for j, (policy, success) in enumerate(out):
+            states.fields[j] = [(policy >> i.lsb) & ((1 << i.bits) - 1)
+                                for i in self.compiled.intersections]
+            states.success[j] = [(success >> (self.I - 1 - k)) & 1 for k in range(self.I)]
+        return states
 
-    def directions(self) -> np.ndarray:
-        out = np.zeros((self.I, len(self.cell)), dtype=np.int64)
+    def _policy(self, codes: list[int]) -> int:
+        return sum(int(c) << i.lsb for c, i in zip(codes, self.compiled.intersections))
+
+    def _bits(self, row: list[bool]) -> int:
+        return sum(int(bit) << (self.I - 1 - k) for k, bit in enumerate(row))
+
+    def direction(self, region: np.ndarray) -> np.ndarray:
+        regions = [int(r) for r in np.asarray(region).tolist()]
+        out = np.zeros(len(self.cell), dtype=np.int64)
 
         async def command(ctx) -> None:
-            for k in range(1, self.I + 1):
-                for cell in self.cell:
-                    ctx.set(cell.region, k)
-                out[k - 1] = [ctx.get(cell.direction) for cell in self.cell]
+            for cell, r in zip(self.cell, regions):
+                ctx.set(cell.region, r)
+            out[:] = [ctx.get(cell.direction) for cell in self.cell]
             for cell in self.cell:
                 ctx.set(cell.region, 0)
         self._run(command)
         return out
 
-    def detect(self, credits: np.ndarray) -> None:
+    def detect(self, credit: np.ndarray) -> None:
+        masks = [self._bits(row) for row in np.asarray(credit, dtype=bool).tolist()]
+
         async def command(ctx) -> None:
-            for mask in np.asarray(credits, dtype=np.int64).tolist():
-                await self._edge(ctx, {"detect": [int(m != 0) for m in mask], "credit": mask})
+            await self._edge(ctx, {"detect": [int(m != 0) for m in masks], "credit": masks})
         self._run(command)
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:

@@ -1,12 +1,23 @@
-"""Where each field and success bit sits in a state word (docs/mazes.md), as integers.
+"""Cells' states (docs/mazes.md): field codes and success bits, and the words they spell.
 
-A state word is the policy word followed by the I success bits. Every
-simulator reads and writes cells' states as such words; :class:`StateLayout`
-holds the shifts and masks, computed once per maze, and the ``expand`` table
-that turns a pattern of success bits into the mask of the fields they cover.
+The backend protocol's unit is :class:`States`: for each of M cells its I field
+codes and its I success bits, as cell-major arrays of shape (M, I). Nothing in
+it grows with 2^B, so a maze of hundreds of intersections costs a few hundred
+bytes a cell. Reports name a state by its **state word** (policy word, then the
+success bits); :class:`StateLayout` converts, computed once per maze:
+
+- :meth:`~StateLayout.words` and :meth:`~StateLayout.from_words`: state words as
+  unsigned integers, for B <= 64;
+- :meth:`~StateLayout.bits` and :meth:`~StateLayout.from_bits`: the B bits of
+  every word, column 0 the most significant (how the harness draws flips);
+- :meth:`~StateLayout.keys`: every word as ⌈B/8⌉ big-endian bytes, right-aligned,
+  so that comparing keys byte by byte compares the words as numbers (histories
+  count states of any B by their keys).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -14,10 +25,24 @@ from cellsynth.compiler import CompiledMaze
 
 from ._errors import ScenarioError
 
-__all__ = ["StateLayout", "state_dtype", "MAX_STATE_BITS"]
+__all__ = ["States", "StateLayout", "state_dtype", "WORD_BITS"]
 
-#: Histories count every state word densely, so B is bounded.
-MAX_STATE_BITS = 24
+#: States up to this many bits also have integer words (:meth:`StateLayout.words`).
+WORD_BITS = 64
+
+
+class States(NamedTuple):
+    """Field codes (M, I), unsigned, and success bits (M, I), bool, of M cells."""
+
+    fields: np.ndarray
+    success: np.ndarray
+
+    @property
+    def cells(self) -> int:
+        return len(self.fields)
+
+    def copy(self) -> States:
+        return States(self.fields.copy(), self.success.copy())
 
 
 def state_dtype(bits: int) -> np.dtype:
@@ -25,28 +50,114 @@ def state_dtype(bits: int) -> np.dtype:
     for dtype in (np.uint8, np.uint16, np.uint32, np.uint64):
         if bits <= np.iinfo(dtype).bits:
             return np.dtype(dtype)
-    raise ScenarioError(f"A state of {bits} bits does not fit a 64-bit word")
+    raise ScenarioError(f"A value of {bits} bits does not fit a 64-bit word")
 
 
 class StateLayout:
-    """Where each field and success bit sits in a state word of ``compiled``."""
+    """Where each field and success bit of ``compiled`` sits in a state word.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> layout = StateLayout(compile_maze(load_maze("circulatory")))
+    >>> s = layout.from_words(np.array([0b1010111], dtype=np.uint64))
+    >>> s.fields.tolist(), s.success.tolist(), layout.words(s).tolist()
+    ([[5, 1]], [[True, True]], [87])
+    >>> layout.keys(s).tolist()
+    [[87]]
+    """
 
     def __init__(self, compiled: CompiledMaze) -> None:
-        if compiled.B > MAX_STATE_BITS:
-            raise ScenarioError(f"Maze {compiled.maze.name!r} has B = {compiled.B}; "
-                                f"simulation supports B <= {MAX_STATE_BITS}")
         self.I, self.B = compiled.I, compiled.B
-        self.dtype = state_dtype(compiled.B)
-        self.shifts = [self.I + i.lsb for i in compiled.intersections]
         self.widths = [i.bits for i in compiled.intersections]
-        self.success_mask = (1 << self.I) - 1
-        # expand[s]: mask of the state-word field bits of every intersection whose bit is set in s.
-        expand = np.zeros(1 << self.I, dtype=self.dtype)
-        for s in range(1 << self.I):
-            mask = 0
-            for k in range(1, self.I + 1):
-                if s >> (self.I - k) & 1:
-                    mask |= ((1 << self.widths[k - 1]) - 1) << self.shifts[k - 1]
-            expand[s] = mask
-        self.expand = expand
+        self.radix = np.array([i.P for i in compiled.intersections], dtype=np.int64)
+        #: Bit position of each field's least significant bit in the state word.
+        self.shifts = [self.I + i.lsb for i in compiled.intersections]
+        self.field_dtype = state_dtype(max(self.widths, default=1))
+        self.key_bytes = max(1, -(-self.B // 8))
+        # Policy-word columns (most significant first): their field and bit within it.
+        self._field_of = np.repeat(np.arange(self.I), self.widths)
+        self._bit_of = np.concatenate([np.arange(w - 1, -1, -1) for w in self.widths]
+                                      or [np.zeros(0, dtype=np.int64)]).astype(np.int64)
+        self._starts = np.concatenate([[0], np.cumsum(self.widths)[:-1]]).astype(np.int64)
 
+    def empty(self, cells: int) -> States:
+        """M cells with every field and success bit 0."""
+        return States(np.zeros((cells, self.I), dtype=self.field_dtype),
+                      np.zeros((cells, self.I), dtype=bool))
+
+    def coerce(self, states: States) -> States:
+        """``states`` as arrays of this layout's types and shapes (checked)."""
+        fields = np.asarray(states.fields)
+        success = np.asarray(states.success, dtype=bool)
+        if fields.ndim != 2 or fields.shape[1] != self.I or success.shape != fields.shape:
+            raise ScenarioError(f"States need fields and success bits of shape (cells, "
+                                f"{self.I}), not {fields.shape} and {success.shape}")
+        return States(fields.astype(self.field_dtype), success)
+
+    def words(self, states: States) -> np.ndarray:
+        """Every cell's state word as a uint64 (B <= 64)."""
+        if self.B > WORD_BITS:
+            raise ScenarioError(f"A state of B = {self.B} bits has no integer word; "
+                                f"use its key")
+        out = np.zeros(states.cells, dtype=np.uint64)
+        for k, shift in enumerate(self.shifts):
+            out |= states.fields[:, k].astype(np.uint64) << np.uint64(shift)
+            out |= states.success[:, k].astype(np.uint64) << np.uint64(self.I - 1 - k)
+        return out
+
+    def from_words(self, words: np.ndarray) -> States:
+        """The states whose words are ``words`` (B <= 64)."""
+        words = np.asarray(words, dtype=np.uint64)
+        states = self.empty(len(words))
+        for k, (shift, width) in enumerate(zip(self.shifts, self.widths)):
+            states.fields[:, k] = (words >> np.uint64(shift)) & np.uint64((1 << width) - 1)
+            states.success[:, k] = (words >> np.uint64(self.I - 1 - k)) & np.uint64(1) == 1
+        return states
+
+    def bits(self, states: States) -> np.ndarray:
+        """(M, B) bool: the bits of every state word, column 0 the most significant."""
+        policy = (states.fields[:, self._field_of] >> self._bit_of.astype(self.field_dtype)) & 1
+        return np.concatenate([policy.astype(bool), states.success], axis=1)
+
+    def from_bits(self, bits: np.ndarray) -> States:
+        """The states whose word bits are ``bits`` (as :meth:`bits` gives them)."""
+        pw = len(self._field_of)
+        weighted = bits[:, :pw].astype(np.int64) << self._bit_of
+        fields = (np.add.reduceat(weighted, self._starts, axis=1) if self.I else
+                  np.zeros((len(bits), 0), dtype=np.int64))
+        return States(fields.astype(self.field_dtype), bits[:, pw:].astype(bool).copy())
+
+    def keys(self, states: States) -> np.ndarray:
+        """(M, ⌈B/8⌉) uint8: every state word as big-endian bytes, right-aligned."""
+        if self.B <= WORD_BITS:
+            return words_to_keys(self.words(states), self.key_bytes)
+        bits = self.bits(states)
+        pad = np.zeros((len(bits), 8 * self.key_bytes - self.B), dtype=bool)
+        return np.packbits(np.concatenate([pad, bits], axis=1), axis=1)
+
+    def policy_keys(self, states: States) -> np.ndarray:
+        """(M, ⌈policy bits/8⌉) uint8: every policy word as big-endian bytes."""
+        pw = len(self._field_of)
+        nbytes = max(1, -(-pw // 8))
+        bits = self.bits(states)[:, :pw]
+        pad = np.zeros((len(bits), 8 * nbytes - pw), dtype=bool)
+        return np.packbits(np.concatenate([pad, bits], axis=1), axis=1)
+
+    def policy_fields(self, keys: np.ndarray) -> np.ndarray:
+        """(n, I) field codes of the policy words whose keys are ``keys``
+        (:meth:`policy_keys`)."""
+        pw = len(self._field_of)
+        bits = np.unpackbits(np.asarray(keys, dtype=np.uint8), axis=1)[:, -pw:] if pw else \
+            np.zeros((len(keys), 0), dtype=np.uint8)
+        success = np.zeros((len(keys), self.I), dtype=bool)
+        return self.from_bits(np.concatenate([bits.astype(bool), success], axis=1)).fields
+
+
+def words_to_keys(words: np.ndarray, nbytes: int) -> np.ndarray:
+    """uint64 words as (n, nbytes) big-endian byte rows (the low ``nbytes`` bytes)."""
+    raw = np.asarray(words, dtype=">u8").view(np.uint8).reshape(-1, 8)
+    return np.ascontiguousarray(raw[:, 8 - nbytes:])
+
+
+def key_value(key: np.ndarray) -> int:
+    """The word a key row spells, as a Python integer (any size)."""
+    return int.from_bytes(bytes(np.asarray(key, dtype=np.uint8)), "big")

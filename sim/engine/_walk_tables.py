@@ -28,6 +28,7 @@ integers and floats.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -38,6 +39,7 @@ from cellsynth.compiler import CompiledMaze, NodeId, Walk, check_credit
 
 from ._errors import ScenarioError
 from ._state import StateLayout
+from ._walker import Execution
 
 __all__ = ["WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX"]
 
@@ -69,6 +71,12 @@ class WalkTables:
         """Detection slots per walk (the most credited segments any walk has)."""
         return self.slot_credit.shape[1]
 
+    def index(self, codes: np.ndarray) -> np.ndarray:
+        """Walk index of cells whose ``direction`` codes are ``codes`` (M, I), each taken
+        mod P_k."""
+        codes = np.asarray(codes, dtype=np.int64)
+        return ((codes % self.radix) * self.weights).sum(axis=1)
+
     def raw_index(self, layout: StateLayout) -> np.ndarray:
         """Walk index of every policy word (fields read raw, each code taken mod P_k)."""
         words = np.arange(1 << int(sum(layout.widths)), dtype=np.int64)
@@ -85,6 +93,23 @@ class WalkTables:
         hit = np.array([[bool(nodes & wanted) for nodes in walk] for walk in self.slot_nodes],
                        dtype=bool).reshape(self.walks, self.slots)
         return np.where(self.slot_credit != 0, np.where(hit, 1.0 - p_fn, p_fp), 0.0)
+
+    def execution(self, walk: np.ndarray, targets: Sequence[NodeId], p_fp: float,
+                  p_fn: float) -> Execution:
+        """The :class:`~._walker.Execution` of cells whose walk indices are ``walk``."""
+        masks, index = self._credit_sets
+        detect = self.detect_probability(targets, p_fp, p_fn)[walk]
+        return Execution(self.survive[walk], detect, index[walk], masks)
+
+    @functools.cached_property
+    def _credit_sets(self) -> tuple[np.ndarray, np.ndarray]:
+        """The distinct credit masks as (K, I) bool rows (row 0 empty) and every slot's
+        row index, (walks, slots)."""
+        I = len(self.radix)
+        values, index = np.unique(np.concatenate([[0], self.slot_credit.ravel()]),
+                                  return_inverse=True)
+        masks = (values[:, None] >> (I - 1 - np.arange(I))) & 1 == 1
+        return masks, index.ravel()[1:].reshape(self.slot_credit.shape).astype(np.int64)
 
     def success_probability(self, targets: Sequence[NodeId], p_fp: float,
                             p_fn: float) -> np.ndarray:
