@@ -16,14 +16,18 @@ from typing import Any
 from cellsynth.compiler import SCHEMA_VERSION, CellsynthError
 from cellsynth.hdl import Netlist, parse_netlist, prove_netlist, synthesized_netlist
 from cellsynth.sim import (
+    ANIMATIONS,
+    WALKS,
     Params,
     Scenario,
     ScenarioError,
     Simulator,
+    animate_density,
     compare,
     comparison_report,
     defect_report,
     defect_sweep,
+    plot_density,
     run_chain,
     save_comparison_plot,
     simulate_report,
@@ -59,6 +63,15 @@ def add_simulate(sub: Any) -> None:
                      help="write a VCD waveform (gate, rtl)")
     sim.add_argument("--trace-cells", default=None,
                      help="with --vcd: the cells traced, e.g. 0,17 (default 0)")
+    sim.add_argument("--walks", choices=WALKS, default="auto",
+                     help="how walks are computed: tables for small mazes (auto), always "
+                          "tables, or node by node; the history is the same")
+    sim.add_argument("--density", type=output_file, default=None,
+                     help="write the density plot (where the cells walk) at loops 0, T/4, "
+                          "T/2 and T here (.png)")
+    sim.add_argument("--animate", type=output_file, default=None,
+                     help="write the density over every loop as an animation here (.gif, "
+                          "or .mp4 where ffmpeg is installed)")
     add_sim_params(sim)
     add_report_options(sim)
     sim.set_defaults(handler=run_simulate)
@@ -121,7 +134,7 @@ def _simulator(scenario: Scenario, args: argparse.Namespace,
             raise ScenarioError(f"Traced cell {bad[0]!r} is not among the "
                                 f"{scenario.params.cells} cells")
         trace = (args.vcd, cells)
-    return simulator(scenario.backend, netlist=netlist, trace=trace)
+    return simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks)
 
 
 def _netlist_check(scenario: Scenario, args: argparse.Namespace
@@ -148,6 +161,9 @@ def _netlist_check(scenario: Scenario, args: argparse.Namespace
 def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth simulate``."""
     scenario = scenario_from_args(args)
+    if args.animate is not None and args.animate.suffix not in ANIMATIONS:
+        raise ScenarioError(f"--animate writes {' or '.join(ANIMATIONS)}, not "
+                            f"{args.animate.name!r}")
     netlist, checked = _netlist_check(scenario, args)
     run = _simulator(scenario, args, netlist)
     bar = ProgressBar(scenario.params.loops, f"{scenario.backend} x{scenario.params.cells}")
@@ -155,6 +171,11 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         history = run(scenario.compiled, scenario.params, progress=bar)
     finally:
         bar.close()
+    loops = scenario.params.loops
+    if args.density is not None:
+        plot_density(history, sorted({0, loops // 4, loops // 2, loops}), args.density)
+    if args.animate is not None:
+        animate_density(history, args.animate)
     data = history.as_json()
     if checked is not None:
         data["netlist"] = checked

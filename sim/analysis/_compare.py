@@ -162,8 +162,9 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
             f"the particle filter ({p.cells} particles) and the Bayes limit; {len(c.floor)} "
             f"seed{'s' * (len(c.floor) != 1)}, {p.loops} loops, p_fp {p.p_fp}, p_fn {p.p_fn}")
     floor, pf = _ci(c.floor), _ci(c.filter_to_bayes)
+    interval = f"; 95% CI {floor[1]}" if floor[1] else ""
     tail = (f"Mean TV distance over loops 1..{p.loops}. The floor row is two independent "
-            f"filters against each other (sampling error; 95% CI {floor[1]}); "
+            f"filters against each other (sampling error{interval}); "
             f"filter to Bayes: {pf[0]}. Bayes limit: {c.bayes.method}.")
     if c.compiled.policy_bits > DENSE_BITS:
         tail += (f" The policy word has {c.compiled.policy_bits} bits, too many for whole-word "

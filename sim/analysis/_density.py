@@ -71,10 +71,12 @@ def _draw(ax, cm: CompiledMaze, pos: dict, usage: dict, peak: float, targets, ti
                                         color=cmap(share), alpha=0.35 + 0.65 * share,
                                         connectionstyle="arc3,rad=0.15"))
     else:
-        ax.add_collection(LineCollection(segments, colors=cmap(shares_a),
-                                         linewidths=0.3 + 4 * shares_a, alpha=0.9))
+        ax.add_collection(LineCollection([_arc(a, b, pos) for a, b in segments],
+                                         colors=cmap(shares_a), linewidths=0.3 + 4 * shares_a,
+                                         alpha=0.9))
     xs, ys = zip(*pos.values())
-    ax.scatter(xs, ys, s=12 if small else 2, color="black", zorder=3)
+    ax.scatter(xs, ys, s=12 if small else 0.5, color="black", alpha=1.0 if small else 0.4,
+               zorder=3)
     if small:
         for node, (x, y) in pos.items():
             ax.annotate(str(node), (x, y), xytext=(3, 3), textcoords="offset points",
@@ -85,6 +87,20 @@ def _draw(ax, cm: CompiledMaze, pos: dict, usage: dict, peak: float, targets, ti
     ax.set_title(title)
     ax.set_axis_off()
     ax.autoscale_view()
+
+
+def _arc(a: tuple[float, float], b: tuple[float, float], pos: dict) -> np.ndarray:
+    """An edge as a polyline: straight forward, and a return edge (right to left, veins back
+    to the heart) as an arc under the drawing, so that it does not hide the arteries."""
+    x0, x1 = a[0], b[0]
+    if x1 >= x0:
+        return np.array([a, b])
+    low = min(y for _, y in pos.values())
+    bottom = low - 0.06 * (max(y for _, y in pos.values()) - low) - 0.5
+    # A quadratic Bézier curve reaches halfway to its control point.
+    control = np.array([(x0 + x1) / 2, 2 * bottom - (a[1] + b[1]) / 2])
+    t = np.linspace(0.0, 1.0, 24)[:, None]
+    return (1 - t) ** 2 * np.array(a) + 2 * t * (1 - t) * control + t ** 2 * np.array(b)
 
 
 def _usages(history: History, loops: Sequence[int]) -> list[dict]:

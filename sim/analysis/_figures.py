@@ -21,7 +21,7 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.sim.engine import History
 
 from ._filter import PolicyTrace
-from ._metrics import on_target, on_target_tallies
+from ._metrics import on_target
 
 __all__ = ["plot_state_counts", "plot_rho_comparison", "subplots", "save_figure"]
 
@@ -93,16 +93,12 @@ def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, Histor
 def _plot_on_target(compiled: CompiledMaze, ensembles: Mapping[float, History],
                     pf: PolicyTrace, bayes: PolicyTrace, path: Path) -> Path:
     fig, ax = subplots(figsize=(7, 4))
-    params = next(iter(ensembles.values())).params
     for rho, h in ensembles.items():
         ax.plot(np.arange(len(h.alive)), _share(on_target(h), h.alive), marker=".",
                 label=f"ensemble, ρ = {rho:g}")
     for trace, name, style in ((pf, "particle filter", "--"), (bayes, "Bayes limit", ":")):
-        if trace.policies:
-            hits = on_target_tallies(compiled, params, trace.policies)
-            alive = np.array([t.counts.sum() for t in trace.policies])
-            ax.plot(np.arange(len(alive)), _share(hits, alive), color="black",
-                    linestyle=style, label=name)
+        ax.plot(np.arange(len(trace.on_target)), trace.on_target, color="black",
+                linestyle=style, label=name)
     ax.set_xlabel("loop")
     ax.set_ylabel("share of alive cells on a target route")
     ax.set_ylim(0, 1.02)

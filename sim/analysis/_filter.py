@@ -49,8 +49,12 @@ from cellsynth.sim.engine import (
     check_resources,
     check_targets,
     initial_states,
+    maze_arrays,
+    passes_targets,
     walks_for,
 )
+
+from ._metrics import target_policies
 
 __all__ = ["PolicyTrace", "particle_filter", "bayes_limit", "EXACT_POLICIES",
            "APPROXIMATE_PARTICLES"]
@@ -65,15 +69,17 @@ APPROXIMATE_PARTICLES = 100_000
 class PolicyTrace:
     """Per loop t (0 = start): the alive fraction, each field's code shares
     ``fields`` (loops + 1, I, 2^max w), the occupied policy words (``policies``, counts
-    of particles; empty for the exact limit) and, where the policy word has at most
-    :data:`~cellsynth.sim.engine.DENSE_BITS` bits, the ``dense`` distribution over
-    policy words. ``method`` says how it was computed."""
+    of particles; empty for the exact limit), the share on target and, where the
+    policy word has at most :data:`~cellsynth.sim.engine.DENSE_BITS` bits, the
+    ``dense`` distribution over policy words. ``method`` says how it was computed."""
 
     alive: np.ndarray
     fields: np.ndarray
     policies: tuple[Tally, ...]
     dense: np.ndarray | None
     method: str
+    #: Per loop, the share of alive particles whose policy's walk passes a target.
+    on_target: np.ndarray
 
     @property
     def distribution(self) -> np.ndarray:
@@ -104,6 +110,8 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
     record = HistoryBuilder(compiled)
     none = np.zeros((M, I), dtype=bool)
     record.add(States(fields, none), alive)
+    arrays = maze_arrays(compiled)
+    on = [_on_target(arrays, fields, alive, params.targets_at(1, compiled.maze.targets))]
     rows = np.arange(M)
     for t in range(1, params.loops + 1):
         rng = np.random.default_rng(streams[t])
@@ -126,10 +134,16 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
             chosen = donors[rng.integers(0, len(donors), len(ids))]
             fields[ids, k] = before[chosen, k]
         record.add(States(fields, none), alive)
-    return _trace(record, M, f"particle filter, {M} particles")
+        on.append(_on_target(arrays, fields, alive, targets))
+    return _trace(record, M, f"particle filter, {M} particles", np.array(on))
 
 
-def _trace(record: HistoryBuilder, total: int, method: str) -> PolicyTrace:
+def _on_target(arrays, fields: np.ndarray, alive: np.ndarray, targets) -> float:
+    ids = np.flatnonzero(alive)
+    return float(passes_targets(arrays, fields[ids], targets).mean()) if len(ids) else 0.0
+
+
+def _trace(record: HistoryBuilder, total: int, method: str, on: np.ndarray) -> PolicyTrace:
     alive = np.array(record.alive, dtype=float)
     counts = np.array(record.fields, dtype=float).sum(axis=3)
     shares = np.divide(counts, alive[:, None, None], out=np.zeros_like(counts),
@@ -142,7 +156,7 @@ def _trace(record: HistoryBuilder, total: int, method: str) -> PolicyTrace:
         for t, tally in enumerate(policies):
             if alive[t] > 0:
                 dense[t, tally.words().astype(np.int64)] = tally.counts / alive[t]
-    return PolicyTrace(alive / total, shares, policies, dense, method)
+    return PolicyTrace(alive / total, shares, policies, dense, method, on)
 
 
 def bayes_limit(compiled: CompiledMaze, params: Params, *,
@@ -166,7 +180,7 @@ def bayes_limit(compiled: CompiledMaze, params: Params, *,
                            f"approximated by a particle filter of {APPROXIMATE_PARTICLES} "
                            f"particles (a share's sampling error at most {error:.4f}), "
                            f"{compiled.counts.total_policies} policies being too many to "
-                           f"enumerate")
+                           f"enumerate", trace.on_target)
     how = walks_for(compiled, params.credit, "tables", tables)
     tables = how.tables
     assert tables is not None
@@ -192,7 +206,11 @@ def bayes_limit(compiled: CompiledMaze, params: Params, *,
         pi = _resample(a, detect, shape)
         rows.append(pi.ravel().copy())
     dense = np.array(rows)
-    return PolicyTrace(np.array(alive), _field_shares(compiled, dense), (), dense, "exact")
+    on = [float(dense[t][target_policies(compiled, params.targets_at(max(t, 1),
+                                                                     compiled.maze.targets),
+                                         tables)].sum()) for t in range(len(dense))]
+    return PolicyTrace(np.array(alive), _field_shares(compiled, dense), (), dense, "exact",
+                       np.array(on))
 
 
 def _field_shares(compiled: CompiledMaze, dense: np.ndarray) -> np.ndarray:

@@ -5,12 +5,23 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from cellsynth.compiler import format_table
-from cellsynth.sim.engine import History
+from cellsynth.sim.engine import MAX_TALLY, History, key_value
 
 from ._metrics import on_target
 
-__all__ = ["simulate_report"]
+__all__ = ["simulate_report", "ABRIDGED_BITS"]
+
+#: Longer policy words are abridged in the text table.
+ABRIDGED_BITS = 32
+_HEAD, _TAIL = 12, 8
+
+
+def _abridged(word: int, bits: int) -> str:
+    text = format(word, f"0{bits}b")
+    return text if bits <= ABRIDGED_BITS else f"{text[:_HEAD]}…{text[-_TAIL:]}"
 
 
 def simulate_report(history: History, format: str = "text") -> str:
@@ -26,17 +37,26 @@ def simulate_report(history: History, format: str = "text") -> str:
     if format == "json":
         return json.dumps(history.as_json(), indent=2)
     cm, p = history.compiled, history.params
-    policies = history.policy_counts()
-    on_targets = on_target(history)
+    exact = all(t.exact for t in history.policies)
+    on_targets = on_target(history) if exact else None
     rows = [("loop", "alive", "lost", "top policy", "share", "on target")]
-    for t in range(len(policies)):
-        alive = int(policies[t].sum())
-        top = int(policies[t].argmax())
-        share = policies[t][top] / alive if alive else 0.0
-        on = on_targets[t] / alive if alive else 0.0
-        rows.append((str(t), str(alive), str(p.cells - alive), cm.format_policy(top),
-                     f"{share:.3f}", f"{on:.3f}"))
+    for t, tally in enumerate(history.policies):
+        alive = int(history.alive[t])
+        if len(tally.counts):
+            j = int(np.argmax(tally.counts))     # ties: the smaller word, as the keys sort
+            word, share = _abridged(key_value(tally.keys[j]), cm.policy_bits), (
+                tally.counts[j] / alive)
+        else:
+            word, share = "-", 0.0
+        on = "?" if on_targets is None else f"{on_targets[t] / alive if alive else 0.0:.3f}"
+        rows.append((str(t), str(alive), str(p.cells - alive), word, f"{share:.3f}", on))
     head = (f"Maze {cm.maze.name!r}, backend {history.backend}: {p.cells} cells, {p.loops} "
             f"loops, seed {p.seed}, rho {p.rho}, scheduler {p.scheduler}, credit {p.credit}")
     table = format_table(rows[0], rows[1:], format == "markdown")
+    if cm.policy_bits > ABRIDGED_BITS:
+        table += (f"\n\nPolicy words of {cm.policy_bits} bits are shown by their first "
+                  f"{_HEAD} and last {_TAIL} bits; the JSON has them whole.")
+    if on_targets is None:
+        table += (f"\n\nSome loop had more than {MAX_TALLY} distinct policy words, so the "
+                  f"share on target (?) is not known.")
     return f"# {head}\n\n{table}" if format == "markdown" else f"{head}\n\n{table}"

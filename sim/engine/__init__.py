@@ -29,7 +29,7 @@ from ._count import (
 )
 from ._errors import ScenarioError
 from ._gate import GateBackend, GatePlan, StuckAt, gate_backend
-from ._harness import TABLE_POLICIES, WALKS, Walks, initial_states, pair_levels, simulate, walks_for
+from ._harness import WALKS, Walks, initial_states, pair_levels, simulate, walks_for
 from ._history import DENSE_BITS, LISTED, MAX_TALLY, History, HistoryBuilder, Tally
 from ._lanes import pack, unpack, words_for
 from ._model import ModelBackend
@@ -40,9 +40,9 @@ from ._resources import MAX_SECONDS, Estimate, available_memory, check_resources
 from ._rtl import MAX_RTL_CELLS, RtlBackend, rtl_backend
 from ._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
-from ._state import WORD_BITS, StateLayout, States, state_dtype
+from ._state import WORD_BITS, StateLayout, States, key_value, state_dtype
 from ._vcd import SIGNALS, CellTrace
-from ._walk_tables import MAX_WALK_INDEX, WalkTables, tables_for, walk_tables
+from ._walk_tables import MAX_WALK_INDEX, TABLE_POLICIES, WalkTables, tables_for, walk_tables
 from ._walker import (
     CreditSets,
     Execution,
@@ -60,7 +60,7 @@ __all__ = [
     "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios",
     "History", "HistoryBuilder", "Tally", "MAX_TALLY", "DENSE_BITS", "LISTED",
     # states, walks and walk tables
-    "States", "StateLayout", "state_dtype", "WORD_BITS",
+    "States", "StateLayout", "state_dtype", "WORD_BITS", "key_value",
     "MazeArrays", "maze_arrays", "Execution", "CreditSets", "walk_cells", "walk_edges",
     "passes_targets",
     "Walks", "walks_for", "WALKS", "TABLE_POLICIES",

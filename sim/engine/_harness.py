@@ -43,7 +43,7 @@ from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
 from ._resources import check_resources
 from ._state import StateLayout, States
-from ._walk_tables import WalkTables, tables_for
+from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
 from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
 
 __all__ = ["simulate", "initial_states", "pair_levels", "Walks", "walks_for", "WALKS",
@@ -51,8 +51,6 @@ __all__ = ["simulate", "initial_states", "pair_levels", "Walks", "walks_for", "W
 
 #: How a run computes its walks: ``auto`` (tables for small mazes), ``tables``, ``nodes``.
 WALKS = ("auto", "tables", "nodes")
-#: ``auto`` tabulates walks up to this many policies (Π P_i); past it cells walk node by node.
-TABLE_POLICIES = 1 << 12
 
 
 class Walks:

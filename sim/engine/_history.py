@@ -28,6 +28,7 @@ from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze
 from ._errors import ScenarioError
 from ._params import Params
 from ._state import WORD_BITS, StateLayout, States, key_value, words_to_keys
+from ._walker import unique_rows
 
 __all__ = ["History", "Tally", "HistoryBuilder", "MAX_TALLY", "DENSE_BITS", "LISTED"]
 
@@ -76,7 +77,7 @@ def tally_keys(keys: np.ndarray) -> Tally:
     """Count the rows of ``keys`` (n, bytes)."""
     if len(keys) == 0:
         return Tally(keys.reshape(0, keys.shape[1]), np.zeros(0, dtype=np.int64))
-    unique, counts = np.unique(keys, axis=0, return_counts=True)
+    unique, counts = unique_rows(keys, counts=True)
     return Tally(unique, counts.astype(np.int64), 0, len(unique)).top(MAX_TALLY)
 
 

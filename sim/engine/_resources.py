@@ -22,7 +22,9 @@ from pathlib import Path
 from cellsynth.compiler import CompiledMaze
 
 from ._errors import ScenarioError
+from ._history import DENSE_BITS, MAX_TALLY
 from ._params import Params
+from ._walk_tables import TABLE_POLICIES
 
 __all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS"]
 
@@ -59,17 +61,26 @@ def available_memory() -> float:
 def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int) -> Estimate:
     """The memory and time a run of ``backend`` (``model``, ``gate``, ``rtl``, ``count``) with
     ``slots`` detection slots per walk needs."""
-    I, B = compiled.I, compiled.B
-    history = 8.0 * (params.loops + 1) * 2.0 ** B
-    tables = 2.0 ** compiled.policy_bits * (16 + 8 * slots)
+    I, B, loops = compiled.I, compiled.B, params.loops + 1
+    key = 8 + max(1, -(-B // 8))
+    distinct = min(float(params.cells), 2.0 ** B, float(MAX_TALLY))
+    # Two tallies (states, policies) a loop, and the per-field counts.
+    history = loops * (2 * distinct * key + 16.0 * I * 2 ** max(
+        (i.bits for i in compiled.intersections), default=0))
+    if B <= DENSE_BITS:
+        history = max(history, 8.0 * 2 ** B)          # a dense count vector, one at a time
+    tables = (16.0 + 8 * slots) * compiled.counts.total_policies if (
+        compiled.counts.total_policies <= TABLE_POLICIES) else 0.0
     if backend == "count":
         per_cell = 0.0
         fixed = 8.0 * 2.0 ** (2 * B + 1) + 8.0 * 2.0 ** B * 2.0 ** slots
         work = float(params.loops) * params.rounds
     else:
-        per_cell = 24 + 8 * I + 14 * slots
+        # States (field codes and success bits), the walk's per-cell rows (open scopes,
+        # position, slot), the execution's draws per slot, and the history's bit rows.
+        per_cell = 64 + 6 * I + 3 * B + 33 * slots
         if backend in ("gate", "rtl"):
-            per_cell += _nets(compiled) / 8 + 8 * B + 16
+            per_cell += _nets(compiled) / 8 + 4 * B + 16
         fixed = 0.0
         work = float(params.cells) * params.loops * max(1, params.rounds)
     total = per_cell * params.cells + history + tables + fixed

@@ -25,7 +25,7 @@ from cellsynth.compiler import CompiledMaze
 
 from ._errors import ScenarioError
 
-__all__ = ["States", "StateLayout", "state_dtype", "WORD_BITS"]
+__all__ = ["States", "StateLayout", "state_dtype", "WORD_BITS", "key_value", "words_to_keys"]
 
 #: States up to this many bits also have integer words (:meth:`StateLayout.words`).
 WORD_BITS = 64

@@ -41,10 +41,12 @@ from ._errors import ScenarioError
 from ._state import StateLayout
 from ._walker import Execution
 
-__all__ = ["WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX"]
+__all__ = ["WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX", "TABLE_POLICIES"]
 
 #: Simulators tabulate every valid policy; past this many the tables would not fit.
 MAX_WALK_INDEX = 1 << 20
+#: Runs tabulate walks up to this many policies (Π P_i); past it cells walk node by node.
+TABLE_POLICIES = 1 << 12
 
 
 @dataclass(frozen=True)

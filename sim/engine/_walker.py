@@ -34,7 +34,8 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId, check_credit
 
-__all__ = ["MazeArrays", "maze_arrays", "Execution", "CreditSets", "walk_cells"]
+__all__ = ["MazeArrays", "maze_arrays", "Execution", "CreditSets", "walk_cells", "unique_rows",
+           "walk_edges", "passes_targets"]
 
 
 @dataclass(frozen=True)
@@ -113,8 +114,7 @@ class CreditSets:
         """The id of every row of ``rows`` (n, I) bool, numbering new sets."""
         if len(rows) == 0:
             return np.zeros(0, dtype=np.int64)
-        packed = np.packbits(rows, axis=1)
-        unique, inverse = np.unique(packed, axis=0, return_inverse=True)
+        unique, inverse = unique_rows(np.packbits(rows, axis=1))
         ids = np.empty(len(unique), dtype=np.int64)
         for j, (key, row) in enumerate(zip(map(bytes, unique), np.unpackbits(
                 unique, axis=1, count=self.I).astype(bool))):
@@ -126,6 +126,18 @@ class CreditSets:
 
     def masks(self) -> np.ndarray:
         return np.array(self._rows, dtype=bool).reshape(len(self._rows), self.I)
+
+
+def unique_rows(rows: np.ndarray, counts: bool = False):
+    """np.unique over the rows of a uint8 array (n, bytes), through a void view (many times
+    faster than ``axis=0``): the sorted distinct rows, then the inverse or the counts."""
+    rows = np.ascontiguousarray(rows, dtype=np.uint8)
+    flat = rows.view(np.dtype((np.void, rows.shape[1]))).ravel()
+    if counts:
+        unique, extra = np.unique(flat, return_counts=True)
+    else:
+        unique, extra = np.unique(flat, return_inverse=True)
+    return unique.view(np.uint8).reshape(-1, rows.shape[1]), extra.ravel()
 
 
 def walk_cells(arrays: MazeArrays, direction: Callable[[np.ndarray], np.ndarray],
