@@ -224,3 +224,27 @@ def test_graph_files_that_a_maze_cannot_be(tmp_path):
     with pytest.raises(MazeError, match=r"the GML graph is undirected \('directed 1' is "
                                         r"missing\); a maze is a directed graph$"):
         load_maze(gml)
+
+
+def test_simulate_draws_the_density_and_animates_it(capsys, tmp_path):
+    code, _, err = run(capsys, "simulate", "circulatory", "--cells", "200", "--loops", "4",
+                       "--density", str(tmp_path / "d.png"), "--animate",
+                       str(tmp_path / "a.gif"), "--walks", "nodes")
+    assert code == 0, err
+    assert (tmp_path / "d.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "a.gif").read_bytes()[:6] == b"GIF89a"
+
+
+def test_animation_formats_are_checked_first(capsys, tmp_path):
+    code, _, err = run(capsys, "simulate", "two-path", "--animate", str(tmp_path / "a.avi"))
+    assert code == 2 and err == "cellsynth: error: --animate writes .gif or .mp4, not 'a.avi'\n"
+
+
+def test_a_large_maze_reports_abridged_policies(capsys, tmp_path):
+    maze = tmp_path / "v.json"
+    assert run(capsys, "maze", "vascular", "4", "--branching", "3,3,3,2", "--targets",
+               "C1201", "-o", str(maze))[0] == 0
+    code, out, err = run(capsys, "simulate", str(maze), "--cells", "300", "--loops", "2")
+    assert code == 0, err
+    assert "Policy words of 53 bits are shown by their first 12 and last 8 bits" in out
+    assert "…" in out.splitlines()[3]

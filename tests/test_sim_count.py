@@ -195,3 +195,35 @@ def test_ppsim_agrees_with_our_sequential_scheduler(ours):
     z = np.divide(mine.mean(axis=0) - theirs.mean(axis=0), se, out=np.zeros(S), where=se > 0)
     assert (np.abs(z) < 4).all(), z
     assert not np.allclose(mine.mean(axis=0), start)   # the step did change the counts
+
+
+def test_past_ten_bits_the_count_backend_follows_the_occupied_states():
+    # B = 14 (a depth-3 binary vascular tree): 10^9 cells over at most 896 occupied states.
+    # Against the per-cell model at 20 000 cells: the share on target per loop agrees
+    # within 6 binomial SDs of the model's share (SD <= 0.0035; the count backend's own
+    # error is 1000x smaller), a bound that also covers the drift between runs.
+    from cellsynth.compiler import vascular_tree
+    from cellsynth.sim import on_target
+
+    cm = compile_maze(vascular_tree(3, (2, 2, 2), targets=("C010",)))
+    p = Params(cells=10**9, loops=6, init_success="zero")
+    count = simulate_counts(cm, p)
+    assert count.backend == "count" and (count.alive == 10**9).all()
+    assert max(len(t.counts) for t in count.states) <= 896
+    model = simulate(cm, p.with_(cells=20000))
+    share_count = on_target(count) / count.alive
+    share_model = on_target(model) / model.alive
+    assert np.abs(share_count - share_model).max() < 6 * 0.0035
+
+
+def test_the_occupied_count_backend_refuses_what_it_cannot_follow():
+    from cellsynth.compiler import vascular_tree
+
+    cm = compile_maze(vascular_tree(3, (2, 2, 2), targets=("C010",)))
+    with pytest.raises(ScenarioError, match=r"^The count backend follows at most 2048 occupied "
+                                            r"states; this ensemble occupies \d+ \(use a "
+                                            r"per-cell backend\)$"):
+        simulate_counts(cm, Params(cells=10**9, loops=2))         # random success bits
+    with pytest.raises(ScenarioError, match=r"^Past B = 10 the count backend runs the "
+                                            r"matching scheduler only"):
+        simulate_counts(cm, Params(cells=10**6, scheduler="sequential"))

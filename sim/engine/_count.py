@@ -46,6 +46,7 @@ from cellsynth.hdl import synthesized_netlist
 
 from ._errors import ScenarioError
 from ._gate import GateBackend
+from ._count_sparse import simulate_occupied
 from ._history import History, HistoryBuilder
 from ._lanes import pack
 from ._params import Params, check_targets
@@ -139,11 +140,16 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
                     progress: Callable[[int], None] | None = None) -> History:
     """Run the ensemble in count space; returns the same :class:`History` as simulate().
 
+    Past :data:`MAX_COUNT_BITS` state bits it follows the occupied states only
+    (:mod:`._count_sparse`).
+
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> h = simulate_counts(compile_maze(load_maze("two-path")), Params(cells=10**12, loops=3))
     >>> int(h.alive[-1] + h.lost[-1]) == 10**12
     True
     """
+    if compiled.B > MAX_COUNT_BITS:          # the occupied states only
+        return simulate_occupied(compiled, params, netlist=netlist, progress=progress)
     if params.scheduler == "sequential":
         batches = _expected_batches(params.cells, params.rho)
         if batches > MAX_SEQUENTIAL_BATCHES:

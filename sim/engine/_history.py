@@ -117,11 +117,14 @@ class HistoryBuilder:
             words = lay.words(states)[alive].astype(np.int64)
             self.add_dense(np.bincount(words, minlength=1 << lay.B))
             return
-        f, s = states.fields[alive].astype(np.int64), states.success[alive]
-        index = (np.arange(I) * 2 * V)[None, :] + 2 * f + s
-        self.fields.append(np.bincount(index.ravel(), minlength=I * 2 * V).reshape(I, V, 2))
+        chosen = States(states.fields[alive], states.success[alive])
+        # One field at a time: memory a few bytes a cell, whatever I is.
+        counts = np.zeros((I, 2 * V), dtype=np.int64)
+        for k in range(I):
+            code = 2 * chosen.fields[:, k].astype(np.int32) + chosen.success[:, k]
+            counts[k] = np.bincount(code, minlength=2 * V)
+        self.fields.append(counts.reshape(I, V, 2))
         self.alive.append(int(alive.sum()))
-        chosen = States(states.fields[alive], s)
         if lay.B <= WORD_BITS:
             words = lay.words(chosen)
             self.states.append(tally_words(words, lay.B))
@@ -144,6 +147,26 @@ class HistoryBuilder:
         weights = np.repeat(counts[occupied], I)
         self.fields.append(np.bincount(index.ravel(), weights=weights, minlength=I * 2 * V)
                            .round().astype(np.int64).reshape(I, V, 2))
+
+    def add_words(self, words: np.ndarray, counts: np.ndarray) -> None:
+        """Record distinct state words (B <= 64, ascending) with their counts."""
+        cm, I, V = self.compiled, self.compiled.I, self.values
+        words, counts = np.asarray(words, dtype=np.uint64), np.asarray(counts, dtype=np.int64)
+        self.alive.append(int(counts.sum()))
+        nbytes = max(1, -(-cm.B // 8))
+        self.states.append(Tally(words_to_keys(words, nbytes), counts, 0, len(words))
+                           .top(MAX_TALLY))
+        policy, inverse = np.unique(words >> np.uint64(I), return_inverse=True)
+        per_policy = np.zeros(len(policy), dtype=np.int64)
+        np.add.at(per_policy, inverse.ravel(), counts)
+        self.policies.append(Tally(words_to_keys(policy, max(1, -(-cm.policy_bits // 8))),
+                                   per_policy, 0, len(policy)).top(MAX_TALLY))
+        chosen = self.layout.from_words(words)
+        fields = np.zeros((I, 2 * V), dtype=np.int64)
+        for k in range(I):
+            code = 2 * chosen.fields[:, k].astype(np.int64) + chosen.success[:, k]
+            np.add.at(fields[k], code, counts)
+        self.fields.append(fields.reshape(I, V, 2))
 
     def build(self, params: Params, backend: str) -> History:
         return History(self.compiled, params, backend, np.array(self.alive, dtype=np.int64),
