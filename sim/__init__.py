@@ -45,6 +45,7 @@ from .analysis import (
     compare,
     comparison_report,
     convergence_loop,
+    convergence_of,
     count_against_ppsim,
     defect_report,
     defect_sweep,
@@ -176,7 +177,8 @@ __all__ = [
     "Simulator", "simulator",
     # analysis
     "particle_filter", "bayes_limit", "PolicyTrace", "tv_distance", "field_marginals",
-    "target_policies", "on_target", "convergence_loop", "mean_ci", "median_range", "compare",
+    "target_policies", "on_target", "convergence_loop", "convergence_of", "mean_ci",
+    "median_range", "compare",
     "Comparison", "comparison_report", "save_comparison_plot", "defect_sweep",
     "random_defects", "DefectRow", "defect_report", "simulate_report", "run_paper", "Claim",
     "claims_report", "EXPERIMENTS", "Sweep", "load_sweep", "run_sweep", "run_one",

@@ -2,14 +2,16 @@
 test here allocates more than a few megabytes."""
 
 import json
+import tracemalloc
 
 import pytest
 
 from cellsynth.cli import main
-from cellsynth.compiler import compile_maze, parse_maze_json
+from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
 from cellsynth.hdl import ONE_HOT_LIMIT, compile_cell
 from cellsynth.sim import (
     MAX_SECONDS,
+    GateBackend,
     ModelBackend,
     Params,
     ScenarioError,
@@ -21,18 +23,32 @@ from cellsynth.sim import (
 )
 
 
-def test_estimates_bound_what_a_run_measures(circulatory):
-    # tracemalloc measured 54 bytes a cell for the model and 137 for the gate backend on
-    # this maze (sim/engine/_resources.py); the estimate must lie above, within 2x.
-    model = estimate(circulatory, Params(cells=10**6), "model", 2)
-    gate = estimate(circulatory, Params(cells=10**6), "gate", 2)
-    assert 54 <= model.per_cell <= 108 and 137 <= gate.per_cell <= 274
-    assert estimate(circulatory, Params(loops=10**9), "model", 2).history == 8 * (10**9 + 1) * 128
+@pytest.mark.parametrize("maze", ["circulatory", "vascular"])
+@pytest.mark.parametrize("backend", [ModelBackend, GateBackend])
+def test_estimates_bound_what_a_run_measures(maze, backend):
+    # The estimate lies above what tracemalloc measures, and within 3x of it.
+    cm = compile_maze(load_maze(maze))
+    p = Params(cells=5000, loops=6)
+    simulate(cm, p.with_(cells=50, loops=1), backend)       # caches (the netlist) built first
+    tracemalloc.start()
+    simulate(cm, p, backend)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    need = estimate(cm, p, backend.name, cm.detection_slots()).bytes
+    assert peak <= need <= 3 * peak
+
+
+def test_history_estimate_counts_tallies_not_every_word(circulatory):
+    # Two tallies of at most 128 words (9-byte keys and counts), and 2 x 8 x 2 field counts
+    # of 8 bytes, a loop.
+    history = estimate(circulatory, Params(loops=10**9), "model", 2).history
+    assert history == (10**9 + 1) * (2 * 128 * 9 + 16 * 2 * 8)
 
 
 @pytest.mark.parametrize("changes, message", [
-    ({"cells": 10**9}, r"^This run needs about 68 GB of memory \(1000000000 cells at 68 bytes"),
-    ({"loops": 10**9}, r"1\.02 TB of history over 1000000000 loops\); this machine has .* "
+    ({"cells": 10**9}, r"^This run needs about 163 GB of memory \(1000000000 cells at 163 "
+                       r"bytes"),
+    ({"loops": 10**9}, r"2\.56 TB of history over 1000000000 loops\); this machine has .* "
                        r"Use fewer loops$"),
     ({"rho": 1e9}, r"^This run would take about 24\.3 days on the model backend .* Use a "
                    r"smaller rho or fewer loops$"),

@@ -128,7 +128,7 @@ def test_tallies_keep_the_most_common_words_past_the_bound(monkeypatch):
     entry = h.as_json()["history"][0]
     assert entry["states_other"] == first.other and entry["states_distinct"] == first.distinct
     with pytest.raises(ScenarioError, match=r"^A state word of 7 bits has no dense table"):
-        h.counts
+        _ = h.counts
     with pytest.raises(ScenarioError, match=r"most common policy words of some loop"):
         on_target(h)
 

@@ -44,6 +44,7 @@ from ._filter import (
 )
 from ._metrics import (
                        convergence_loop,
+                       convergence_of,
                        field_marginals,
                        mean_ci,
                        median_range,
@@ -71,7 +72,7 @@ __all__ = [
     "particle_filter", "bayes_limit", "PolicyTrace", "EXACT_POLICIES", "APPROXIMATE_PARTICLES",
     # metrics
     "tv_distance", "field_marginals", "target_policies", "on_target", "on_target_tallies",
-    "convergence_loop",
+    "convergence_loop", "convergence_of",
     "mean_ci", "median_range",
     # comparisons, faults, reports
     "compare", "Comparison", "comparison_report", "save_comparison_plot", "MAX_FIELD_COLUMNS",

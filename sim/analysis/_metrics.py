@@ -29,7 +29,7 @@ from cellsynth.sim.engine import (
 )
 
 __all__ = ["tv_distance", "field_marginals", "target_policies", "on_target",
-           "on_target_tallies", "convergence_loop", "mean_ci", "median_range"]
+           "on_target_tallies", "convergence_loop", "convergence_of", "mean_ci", "median_range"]
 
 # Two-sided 95 % Student-t quantiles by degrees of freedom (1..30); 1.96 beyond.
 _T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -104,10 +104,10 @@ def on_target(history: History, tables: WalkTables | None = None) -> np.ndarray:
     return counts
 
 
-def on_target_tallies(compiled: CompiledMaze, params: Params,
-                      tallies: Sequence[Tally]) -> np.ndarray:
+def on_target_tallies(compiled: CompiledMaze, params: Params, tallies: Sequence[Tally],
+                      targets: Sequence[NodeId] | None = None) -> np.ndarray:
     """:func:`on_target` from policy tallies (each occupied word walked once per target
-    set); refused when a tally is not exact."""
+    set; ``targets`` fixes one set for every loop); refused when a tally is not exact."""
     if not all(t.exact for t in tallies):
         raise ScenarioError(f"The run kept only the {MAX_TALLY} most common policy words of "
                             f"some loop, so the share on target is unknown; run fewer cells")
@@ -116,8 +116,9 @@ def on_target_tallies(compiled: CompiledMaze, params: Params,
     counts = np.zeros(len(tallies), dtype=np.int64)
     for t, tally in enumerate(tallies):
         if len(tally.counts):
-            targets = params.targets_at(max(t, 1), compiled.maze.targets)
-            passes = passes_targets(arrays, layout.policy_fields(tally.keys), targets)
+            here = params.targets_at(max(t, 1), compiled.maze.targets) if targets is None \
+                else targets
+            passes = passes_targets(arrays, layout.policy_fields(tally.keys), here)
             counts[t] = tally.counts[passes].sum()
     return counts
 
@@ -131,6 +132,16 @@ def convergence_loop(policy_counts: np.ndarray, targets: np.ndarray) -> int | No
         if good[t:].all():
             return t
     return None
+
+
+def convergence_of(history: History, targets: Sequence[NodeId]) -> int | None:
+    """:func:`convergence_loop` of a history against fixed ``targets``, at any size."""
+    cm = history.compiled
+    if history.dense and cm.counts.total_policies <= TABLE_POLICIES:
+        return convergence_loop(history.policy_counts(), target_policies(cm, targets))
+    on = on_target_tallies(cm, history.params, history.policies, targets)
+    good = (on == history.alive) & (history.alive > 0)
+    return next((t for t in range(1, len(good)) if good[t:].all()), None)
 
 
 def mean_ci(values: Sequence[float], level: float = 0.95) -> tuple[float, float, float]:

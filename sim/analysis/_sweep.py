@@ -57,7 +57,7 @@ from cellsynth.compiler import (
 from cellsynth.sim.engine import SIMULATORS, Params, ScenarioError, load_scenario, simulator
 
 from ._figures import save_figure, subplots
-from ._metrics import convergence_loop, on_target, target_policies
+from ._metrics import convergence_of, on_target
 from ._sweep_store import claim, open_store, read_store, release, write_run
 
 __all__ = ["Sweep", "load_sweep", "run_sweep", "sweep_report", "run_one", "MAX_RUNS"]
@@ -178,9 +178,9 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
     on = on_target(history)
     alive = history.alive
     final = float(on[-1] / alive[-1]) if alive[-1] else 0.0
-    last = target_policies(compiled, params.targets_at(params.loops, compiled.maze.targets))
+    last = params.targets_at(params.loops, compiled.maze.targets)
     return {**task, "final_alive": int(alive[-1]), "final_on_target": final,
-            "convergence_loop": convergence_loop(history.policy_counts(), last),
+            "convergence_loop": convergence_of(history, last),
             "seconds": seconds,
             "trajectory": [(t, int(a), int(o)) for t, (a, o) in enumerate(zip(alive, on))]}
 

@@ -44,9 +44,9 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import synthesized_netlist
 
+from ._count_sparse import simulate_occupied
 from ._errors import ScenarioError
 from ._gate import GateBackend
-from ._count_sparse import simulate_occupied
 from ._history import History, HistoryBuilder
 from ._lanes import pack
 from ._params import Params, check_targets

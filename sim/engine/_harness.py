@@ -67,10 +67,12 @@ class Walks:
         if self.tables is None:
             assert self.arrays is not None
             return walk_cells(self.arrays, direction, cells, targets, p_fp, p_fn)
-        codes = np.stack([np.asarray(direction(np.full(cells, k, dtype=np.int64)))
-                          for k in range(1, self.compiled.I + 1)], axis=1)
-        return self.tables.execution(self.tables.index(codes.reshape(cells, -1)), targets,
-                                     p_fp, p_fn)
+        tables = self.tables
+        walk = np.zeros(cells, dtype=np.int64)
+        for k in range(self.compiled.I):     # j = sum of (code_k mod P_k) * W_k
+            code = np.asarray(direction(np.full(cells, k + 1, dtype=np.int64)), dtype=np.int64)
+            walk += (code % int(tables.radix[k])) * int(tables.weights[k])
+        return tables.execution(walk, targets, p_fp, p_fn)
 
 
 def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",

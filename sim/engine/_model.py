@@ -55,7 +55,9 @@ class ModelBackend:
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         fields, success = self.states
-        fa, fb, sa, sb = fields[a], fields[b], success[a], success[b]
+        # np.take gathers rows several times faster than fancy indexing does.
+        fa, fb = np.take(fields, a, axis=0), np.take(fields, b, axis=0)
+        sa, sb = np.take(success, a, axis=0), np.take(success, b, axis=0)
         listen = np.asarray(listen_a, dtype=bool)[:, None]
         fields[a] = np.where(sb & (~sa | listen), fb, fa)
         fields[b] = np.where(sa & (~sb | ~listen), fa, fb)

@@ -1,12 +1,14 @@
 """Resources of a run, estimated before it starts, so that a run that would not fit this
 machine is refused with one line instead of being killed.
 
-Memory per cell was measured with tracemalloc on the bundled and generated mazes (model:
-54–190 bytes a cell, gate: 137–302) and the formulas below bound every measurement from
-above: the model holds a state word, the alive flag, the walk index, the I ``direction``
-codes (8 bytes each) and, per detection slot, a uniform, a hit and a credit mask; the gate
-backend adds a bit per net and the unpacked ports of a clock edge. On top come the history
-(one count per state word and loop) and the walk tables (per policy word). Time is the
+Memory per cell was measured with tracemalloc at 10^4 cells on the bundled and generated
+mazes up to B = 201 (model: 120–1 800 bytes a cell, gate: 140–3 150) and the formulas below
+bound every measurement from above: the model holds the field codes and success bits, the
+walk's rows (open scopes, position, slot), per detection slot a uniform, a hit, a
+probability and a credit set, and the history's bit rows; the gate backend adds a bit per
+net and the unpacked ports of a clock edge. On top come the history (two tallies of at
+most min(M, 2^B, 65 536) words a loop, and the per-field counts) and, for mazes small
+enough to tabulate, the walk tables. Time is the
 work (cell-loops times the encounter rounds) over a rate each backend sustains on one core
 of this machine, deliberately on the fast side, so that only runs that are clearly too long
 are refused.

@@ -100,8 +100,17 @@ class WalkTables:
                   p_fn: float) -> Execution:
         """The :class:`~._walker.Execution` of cells whose walk indices are ``walk``."""
         masks, index = self._credit_sets
-        detect = self.detect_probability(targets, p_fp, p_fn)[walk]
-        return Execution(self.survive[walk], detect, index[walk], masks)
+        key = (tuple(targets), p_fp, p_fn)
+        if key not in self._detect:          # a run asks again every loop its targets hold
+            self._detect.clear()
+            self._detect[key] = self.detect_probability(targets, p_fp, p_fn)
+        # np.take gathers rows several times faster than fancy indexing does.
+        detect = np.take(self._detect[key], walk, axis=0)
+        return Execution(self.survive[walk], detect, np.take(index, walk, axis=0), masks)
+
+    @functools.cached_property
+    def _detect(self) -> dict[tuple, np.ndarray]:
+        return {}
 
     @functools.cached_property
     def _credit_sets(self) -> tuple[np.ndarray, np.ndarray]:

@@ -98,7 +98,7 @@ class Execution:
 
     def credit_mask(self, slot: int) -> np.ndarray:
         """(M, I) bool: every cell's credit set in ``slot``."""
-        return self.masks[self.credit[:, slot]]
+        return np.take(self.masks, self.credit[:, slot], axis=0)
 
 
 class CreditSets:
@@ -183,7 +183,7 @@ def walk_cells(arrays: MazeArrays, direction: Callable[[np.ndarray], np.ndarray]
         survive[idx] *= arrays.keep[v]
         cut = k > 0
         if scope:
-            shut = arrays.closes[v]
+            shut = np.take(arrays.closes, v, axis=0)
             cut |= (opened & shut).any(axis=1)
             opened[at, k[at] - 1] = True
             opened &= ~shut
