@@ -23,7 +23,14 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze, check_format, format_table
 from cellsynth.hdl import Netlist
-from cellsynth.sim.engine import Params, StuckAt, gate_backend, simulate, walk_tables
+from cellsynth.sim.engine import (
+    TABLE_POLICIES,
+    Params,
+    StuckAt,
+    gate_backend,
+    simulate,
+    walk_tables,
+)
 
 from ._metrics import median_range, on_target
 
@@ -63,7 +70,8 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
                  fractions: Sequence[float], seeds: int, net: int | None = None,
                  value: int | None = None) -> list[DefectRow]:
     """The gate-level ensemble with growing fractions of defective cells."""
-    tables = walk_tables(compiled, params.credit)
+    small = compiled.counts.total_policies <= TABLE_POLICIES
+    tables = walk_tables(compiled, params.credit) if small else None   # built once
     rows = []
     for fraction in fractions:
         shares, loops = [], []
@@ -73,8 +81,8 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
             faults = random_defects(netlist, p.cells, fraction, rng, net, value)
             history = simulate(compiled, p, gate_backend(netlist, faults=faults), tables=tables)
             alive = history.alive
-            share = np.divide(on_target(history, tables), alive, out=np.zeros(len(alive)),
-                              where=alive > 0)
+            share = np.divide(on_target(history, tables if small else None), alive,
+                              out=np.zeros(len(alive)), where=alive > 0)
             shares.append(float(share[-1]))
             reached = np.flatnonzero(share >= 0.9)
             loops.append(float(reached[0]) if len(reached) else float("inf"))
