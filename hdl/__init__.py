@@ -34,7 +34,14 @@ from ._cell_encodings import ENCODINGS, OneHotCell, PackedCell, make_cell
 from ._emit import TOP, generate_rtlil, generate_verilog
 from ._errors import EquivalenceError, SynthesisError
 from ._netlist import GATE_INPUTS, TRANSISTORS, Flop, Gate, Netlist, parse_netlist, read_netlist
-from ._synth import EQUIV_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
+from ._synth import (
+    EQUIV_SCRIPT,
+    SYNTH_SCRIPT,
+    Synthesis,
+    prove_equivalent,
+    synthesize,
+    yosys_transistors,
+)
 from ._yosys import MIN_YOSYS, find_verilator, run_yosys, yosys_version
 
 __all__ = [
@@ -46,7 +53,8 @@ __all__ = [
     # text forms
     "TOP", "generate_rtlil", "generate_verilog",
     # synthesis, the netlist IR and the proof
-    "Synthesis", "synthesize", "prove_equivalent", "SYNTH_SCRIPT", "EQUIV_SCRIPT",
+    "Synthesis", "synthesize", "prove_equivalent", "yosys_transistors", "SYNTH_SCRIPT",
+    "EQUIV_SCRIPT",
     "Netlist", "Gate", "Flop", "parse_netlist", "read_netlist", "GATE_INPUTS", "TRANSISTORS",
     "run_yosys", "yosys_version", "find_verilator", "MIN_YOSYS",
     # compile artifacts

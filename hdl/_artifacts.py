@@ -160,12 +160,12 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
     cell = format_table(("quantity", "value"), [
         ("flip-flops", str(report["flip_flops"])), ("gates", str(report["gate_count"])),
         ("logic depth", str(report["logic_depth"])),
-        ("transistors (static CMOS estimate)", str(report["transistors"])),
+        ("transistors (Yosys stat -tech cmos)", str(report["transistors"])),
         ("equivalence RTL = gates", report["equivalence"])], True, "lr")
     return "\n".join([
         budget_report(compiled, "markdown"), "", "## Register layout", "", "```",
         policy_layout(compiled), "```", "", "## The synthesized cell (paper's encoding)", "",
         cell, "", f"Gates by type: {gates}.", "", "## Encodings in hardware", "", encodings,
         "", f"Synthesized with Yosys {report['yosys']} onto 2-input gates, NOT, MUX and "
-        "plain D flip-flops; transistor costs: NOT 2, NAND/NOR 4, AND/OR/ANDNOT/ORNOT 6, "
-        "XOR/XNOR/MUX 12, DFF 24."])
+        "plain D flip-flops; transistors as Yosys' `stat -tech cmos` counts them: NOT 2, "
+        "NAND/NOR 4, AND/OR/ANDNOT/ORNOT 6, XOR/XNOR/MUX 12, DFF 16."])

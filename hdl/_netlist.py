@@ -32,12 +32,13 @@ GATE_INPUTS: dict[str, tuple[str, ...]] = {
     "ORNOT": ("A", "B"), "MUX": ("A", "B", "S"),
 }
 
-#: Static-CMOS transistor counts: NAND2/NOR2 4, NOT 2, AND2/OR2 a NAND/NOR plus an
-#: inverter (6), ANDNOT/ORNOT likewise 6, XOR2/XNOR2 12 and a MUX2 12 (complementary
-#: gates with input inverters), a D flip-flop 24 (master-slave, two latches + clock buffer).
+#: Static-CMOS transistor counts, Yosys' own (``stat -tech cmos``, CellCosts::cmos_gate_cost):
+#: NAND2/NOR2 4, NOT 2, AND2/OR2 a NAND/NOR plus an inverter (6), ANDNOT/ORNOT likewise 6,
+#: XOR2/XNOR2 and MUX2 12, a D flip-flop 16. Synthesis reads Yosys' figure for its own
+#: netlist and checks that it equals this table's.
 TRANSISTORS: dict[str, int] = {
     "NOT": 2, "NAND": 4, "NOR": 4, "AND": 6, "OR": 6, "ANDNOT": 6, "ORNOT": 6,
-    "XOR": 12, "XNOR": 12, "MUX": 12, "DFF": 24,
+    "XOR": 12, "XNOR": 12, "MUX": 12, "DFF": 16,
 }
 
 

@@ -15,15 +15,17 @@ next-state function is proved equal for all inputs and all reachable states.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Any
 
 from ._emit import TOP
-from ._errors import EquivalenceError
+from ._errors import EquivalenceError, SynthesisError
 from ._netlist import GATE_INPUTS, Netlist, parse_netlist
 from ._yosys import run_yosys, yosys_version
 
-__all__ = ["Synthesis", "synthesize", "prove_equivalent", "SYNTH_SCRIPT", "EQUIV_SCRIPT"]
+__all__ = ["Synthesis", "synthesize", "prove_equivalent", "yosys_transistors", "SYNTH_SCRIPT",
+           "EQUIV_SCRIPT"]
 
 _ABC_GATES = ",".join(k for k in GATE_INPUTS if k != "NOT")  # ABC adds NOT by itself
 
@@ -41,6 +43,7 @@ dfflegalize -cell $_DFF_P_ 01
 abc -g {_ABC_GATES}
 opt_clean
 check -assert
+tee -q -o stat.txt stat -tech cmos
 write_json netlist.json
 attrmap -remove init
 write_verilog -noattr cell_gates.v
@@ -88,8 +91,12 @@ def synthesize(rtlil: str, *, prove: bool = True) -> Synthesis:
     the RTL; a failed proof raises :class:`EquivalenceError`.
     """
     outputs, log = run_yosys(SYNTH_SCRIPT, {"cell.il": rtlil},
-                             ("cell.v", "netlist.json", "cell_gates.v", "cell.blif"))
+                             ("cell.v", "netlist.json", "cell_gates.v", "cell.blif", "stat.txt"))
     netlist = parse_netlist(outputs["netlist.json"], TOP)
+    counted = yosys_transistors(outputs["stat.txt"])
+    if counted != netlist.transistors():
+        raise SynthesisError(f"Yosys counts {counted} transistors in the netlist, the gate "
+                             f"library's table {netlist.transistors()}")
     equivalence = "not checked"
     if prove:
         log += prove_equivalent(rtlil, outputs["netlist.json"])
@@ -98,6 +105,14 @@ def synthesize(rtlil: str, *, prove: bool = True) -> Synthesis:
     return Synthesis(rtlil, outputs["cell.v"], outputs["netlist.json"], netlist,
                      equivalence, f"{major}.{minor}", log, outputs["cell_gates.v"],
                      outputs["cell.blif"])
+
+
+def yosys_transistors(stat: str) -> int:
+    """The transistor count in the output of Yosys' ``stat -tech cmos``."""
+    match = re.search(r"Estimated number of transistors:\s+(\d+)", stat)
+    if match is None:
+        raise SynthesisError("Yosys' stat -tech cmos gave no transistor count")
+    return int(match.group(1))
 
 
 def prove_equivalent(rtlil: str, netlist_json: str) -> str:

@@ -20,6 +20,7 @@ from cellsynth.hdl import (
     prove_equivalent,
     run_yosys,
     synthesize,
+    yosys_transistors,
     yosys_version,
 )
 
@@ -189,3 +190,15 @@ def test_gate_level_verilog_is_proved_equal_to_the_rtl(synthesized):
         assert s.gates_verilog.count("always @(posedge clk)") >= 1
         run_yosys(script, {"cell.il": s.rtlil, "cell_gates.v": s.gates_verilog})
         assert ".model cellsynth_cell" in s.blif and ".end" in s.blif
+
+
+@pytest.mark.parametrize("maze", ["two-path", "four-path", "circulatory", "vascular"])
+def test_transistors_are_what_yosys_counts(maze):
+    # A fresh Yosys reads the written netlist and counts with stat -tech cmos; the report's
+    # figure must be that number (the circulatory cell: 318).
+    synthesis = build_cell(compile_maze(load_maze(maze)), prove=False)
+    _, log = run_yosys("read_json netlist.json\ntee -o stat.txt stat -tech cmos\n",
+                       {"netlist.json": synthesis.netlist_json})
+    assert synthesis.report()["transistors"] == yosys_transistors(log)
+    if maze == "circulatory":
+        assert synthesis.report()["transistors"] == 318
