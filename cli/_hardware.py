@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import (
@@ -13,7 +14,7 @@ from cellsynth.compiler import (
     compile_maze,
     load_maze,
 )
-from cellsynth.hdl import compile_cell, compile_report, write_artifacts
+from cellsynth.hdl import add_liberty, compile_cell, compile_report, write_artifacts
 
 from ._options import add_report_options, output_dir
 
@@ -41,6 +42,9 @@ def add_compile(sub: Any) -> None:
                           help="encodings synthesized side by side (default: all three)")
     compile_.add_argument("--no-prove", action="store_true",
                           help="skip the equivalence proof (equivalence: 'not checked')")
+    compile_.add_argument("--liberty", metavar="FILE", type=Path, default=None,
+                          help="also map the cell onto this standard-cell library (Liberty): "
+                               "area, cells, longest path, proved equivalent")
     add_report_options(compile_)
     compile_.set_defaults(handler=run_compile)
 
@@ -49,6 +53,16 @@ def run_budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth budget``."""
     compiled = compile_maze(load_maze(args.maze), max_steps=args.max_steps)
     return budget_report(compiled, args.format), budget_json(compiled)
+
+
+def _read_liberty(path: Path) -> str:
+    try:
+        return path.read_text()
+    except OSError as error:
+        raise CellsynthError(f"Cannot read Liberty file {str(path)!r}: "
+                             f"{error.strerror}") from None
+    except UnicodeDecodeError:
+        raise CellsynthError(f"Liberty file {str(path)!r} is not text") from None
 
 
 def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
@@ -60,7 +74,11 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
                                  f"{', '.join(ENCODING_NAMES)}")
     compiled = compile_maze(load_maze(args.maze))
     synthesis, report = compile_cell(compiled, encodings=encodings, prove=not args.no_prove)
-    written = write_artifacts(compiled, synthesis, report, args.output)
+    mapping = None
+    if args.liberty is not None:
+        mapping = add_liberty(synthesis, report, _read_liberty(args.liberty), args.liberty.name,
+                              prove=not args.no_prove)
+    written = write_artifacts(compiled, synthesis, report, args.output, mapping)
     text = compile_report(compiled, report, args.format)
     if args.format == "text":
         text += f"\n\nWrote {', '.join(p.name for p in written)} to {args.output}"

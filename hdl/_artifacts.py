@@ -33,11 +33,12 @@ from ._cell import policy_layout
 from ._cell_encodings import make_cell
 from ._emit import generate_rtlil
 from ._errors import EquivalenceError
+from ._liberty import LIBERTY_EQUIV_SCRIPT, LIBERTY_SCRIPT, LibraryMapping, map_to_liberty
 from ._netlist import Netlist, parse_netlist
 from ._synth import EQUIV_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
 
 __all__ = ["build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "write_artifacts",
-           "compile_report", "PACKED_LIMIT", "ONE_HOT_LIMIT"]
+           "compile_report", "add_liberty", "PACKED_LIMIT", "ONE_HOT_LIMIT"]
 
 #: The packed encoding divides by constants up to Π P_i; past this many policy bits
 #: that logic is too large to be worth synthesizing, and the comparison skips it.
@@ -106,15 +107,29 @@ def _too_large(compiled: CompiledMaze, encoding: str) -> str | None:
     return f"the {encoding} word would be {bits} bits, over {limit}"
 
 
+def add_liberty(synthesis: Synthesis, report: dict[str, Any], liberty: str, file: str, *,
+                prove: bool = True) -> LibraryMapping:
+    """Map the synthesized cell onto the Liberty library ``liberty`` (text, read from
+    ``file``) and add its figures to ``report`` as ``liberty``."""
+    mapping = map_to_liberty(synthesis.rtlil, liberty, prove=prove)
+    report["liberty"] = {"file": file, **mapping.report()}
+    return mapping
+
+
 def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[str, Any],
-                    out: Path) -> list[Path]:
-    """Write the compile artifacts into folder ``out`` (created if needed)."""
+                    out: Path, mapping: LibraryMapping | None = None) -> list[Path]:
+    """Write the compile artifacts into folder ``out`` (created if needed); with a
+    ``mapping`` onto a Liberty library also ``cell_<library>.v``, its JSON and scripts."""
     files = {"cell.il": synthesis.rtlil, "cell.v": synthesis.verilog,
              "netlist.json": synthesis.netlist_json, "cell_gates.v": synthesis.gates_verilog,
              "cell.blif": synthesis.blif, "synth.ys": SYNTH_SCRIPT, "equiv.ys": EQUIV_SCRIPT,
              "report.json": json.dumps(report, indent=2) + "\n",
              "report.md": compile_report(compiled, report, "markdown") + "\n",
-             "yosys.log": _stable_log(synthesis.log)}
+             "yosys.log": _stable_log(synthesis.log + (mapping.log if mapping else ""))}
+    if mapping is not None:
+        files.update({f"cell_{mapping.library}.v": mapping.verilog,
+                      f"cell_{mapping.library}.json": mapping.netlist_json,
+                      "liberty.ys": LIBERTY_SCRIPT, "liberty_equiv.ys": LIBERTY_EQUIV_SCRIPT})
     try:
         out.mkdir(parents=True, exist_ok=True)
         for name, text in files.items():
@@ -122,6 +137,21 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
     except OSError as error:
         raise CellsynthError(f"Cannot write into {str(out)!r}: {error.strerror}") from None
     return [out / name for name in files]
+
+
+def _liberty_section(report: dict[str, Any]) -> list[str]:
+    lib = report.get("liberty")
+    if lib is None:
+        return []
+    cells = ", ".join(f"{name} {n}" for name, n in lib["cells"].items())
+    return [f"## In library {lib['library']!r} ({lib['file']})", "",
+            format_table(("quantity", "value"), [
+                ("area (library units, µm² by convention)", f"{lib['area']:g}"),
+                ("of which sequential", f"{lib['sequential_area']:g}"),
+                ("library cells", str(lib["cell_count"])),
+                ("longest path (library cells)", str(lib["depth"])),
+                ("equivalence RTL = mapped cells", lib["equivalence"])], True, "lr"),
+            "", f"Cells: {cells}. Netlist: `cell_{lib['library']}.v`.", ""]
 
 
 def _stable_log(log: str) -> str:
@@ -153,9 +183,15 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
     encodings = format_table(_ENCODING_HEADERS, _encoding_rows(report), format == "markdown",
                              "lrrrrl")
     if format == "text":
-        return (f"Cell for maze {report['maze']!r}: B = {report['B']}, "
+        text = (f"Cell for maze {report['maze']!r}: B = {report['B']}, "
                 f"{report['flip_flops']} flip-flops, {report['gate_count']} gates, "
                 f"equivalence {report['equivalence']}\n\n{encodings}")
+        if "liberty" in report:
+            lib = report["liberty"]
+            text += (f"\n\nIn library {lib['library']!r}: area {lib['area']:g} "
+                     f"({lib['sequential_area']:g} sequential), {lib['cell_count']} cells, "
+                     f"longest path {lib['depth']} cells, equivalence {lib['equivalence']}")
+        return text
     gates = ", ".join(f"{kind} {n}" for kind, n in report["gates"].items())
     cell = format_table(("quantity", "value"), [
         ("flip-flops", str(report["flip_flops"])), ("gates", str(report["gate_count"])),
@@ -165,7 +201,8 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
     return "\n".join([
         budget_report(compiled, "markdown"), "", "## Register layout", "", "```",
         policy_layout(compiled), "```", "", "## The synthesized cell (paper's encoding)", "",
-        cell, "", f"Gates by type: {gates}.", "", "## Encodings in hardware", "", encodings,
+        cell, "", f"Gates by type: {gates}.", "", *_liberty_section(report),
+        "## Encodings in hardware", "", encodings,
         "", f"Synthesized with Yosys {report['yosys']} onto 2-input gates, NOT, MUX and "
         "plain D flip-flops; transistors as Yosys' `stat -tech cmos` counts them: NOT 2, "
         "NAND/NOR 4, AND/OR/ANDNOT/ORNOT 6, XOR/XNOR/MUX 12, DFF 16."])

@@ -1,0 +1,125 @@
+"""The cell mapped onto a user's standard-cell library (a Liberty file), and proved.
+
+:func:`map_to_liberty` synthesizes the cell's RTLIL as :mod:`._synth` does, then
+maps the flip-flops with ``dfflibmap`` and the logic with ``abc -liberty`` onto
+the library's cells, and reads back what Yosys reports: the area by
+``stat -liberty`` (the library's own units, µm² by convention), the count of
+every library cell, and the longest topological path in library cells
+(``ltp -noff``, what a timing analysis walks; the library's delays are not
+modelled). A fresh Yosys then proves the mapped netlist equivalent to the RTL,
+the library's cells read with their Liberty functions (``read_liberty``).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from ._emit import TOP
+from ._errors import EquivalenceError, SynthesisError
+from ._yosys import run_yosys
+
+__all__ = ["LibraryMapping", "map_to_liberty", "liberty_name", "LIBERTY_SCRIPT",
+           "LIBERTY_EQUIV_SCRIPT"]
+
+LIBERTY_SCRIPT = f"""\
+read_rtlil cell.il
+hierarchy -check -top {TOP}
+proc
+synth -flatten -top {TOP} -noabc
+dfflegalize -cell $_DFF_P_ 01
+dfflibmap -liberty cells.lib
+abc -liberty cells.lib
+opt_clean
+write_json mapped.json
+attrmap -remove init
+write_verilog -noattr mapped.v
+tee -q -o stat.txt stat -liberty cells.lib
+read_liberty -lib cells.lib
+check -assert
+tee -q -o ltp.txt ltp -noff
+"""
+
+LIBERTY_EQUIV_SCRIPT = f"""\
+read_rtlil cell.il
+proc
+rename {TOP} gold
+read_liberty cells.lib
+read_json mapped.json
+rename {TOP} gate
+flatten gate
+equiv_make gold gate equiv
+hierarchy -top equiv
+equiv_simple -seq 2
+equiv_induct -seq 2
+equiv_status -assert
+"""
+
+
+@dataclass(frozen=True)
+class LibraryMapping:
+    """The cell in a library's cells: netlist, area, cells by name, depth and proof."""
+
+    library: str
+    verilog: str
+    netlist_json: str
+    area: float
+    sequential_area: float
+    cells: dict[str, int]
+    depth: int
+    equivalence: str
+    log: str
+
+    def report(self) -> dict[str, Any]:
+        """JSON-ready figures (``report.json``'s ``liberty``)."""
+        return {"library": self.library, "area": self.area,
+                "sequential_area": self.sequential_area, "cells": self.cells,
+                "cell_count": sum(self.cells.values()), "depth": self.depth,
+                "equivalence": self.equivalence}
+
+
+def liberty_name(liberty: str) -> str:
+    """The ``library(NAME)`` a Liberty text declares; raises when it declares none."""
+    match = re.search(r"^\s*library\s*\(\s*\"?([\w.\-]+)\"?\s*\)", liberty, re.MULTILINE)
+    if match is None:
+        raise SynthesisError("The Liberty file declares no library(NAME) group")
+    return match.group(1)
+
+
+def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMapping:
+    """Map the cell onto the Liberty library ``liberty`` (its text); see the module docstring.
+
+    A failed proof raises :class:`EquivalenceError`; a library Yosys cannot map onto (no
+    inverter, no flip-flop, a parse error) raises :class:`SynthesisError` with Yosys' error.
+    """
+    name = liberty_name(liberty)
+    outputs, log = run_yosys(LIBERTY_SCRIPT, {"cell.il": rtlil, "cells.lib": liberty},
+                             ("mapped.json", "mapped.v", "stat.txt", "ltp.txt"))
+    area, sequential, cells = _stat(outputs["stat.txt"])
+    depth = re.search(r"Longest topological path in \S+ \(length=(\d+)\)", outputs["ltp.txt"])
+    equivalence = "not checked"
+    if prove:
+        _, proof = run_yosys(LIBERTY_EQUIV_SCRIPT, {"cell.il": rtlil, "cells.lib": liberty,
+                                                   "mapped.json": outputs["mapped.json"]},
+                             error=EquivalenceError)
+        log += proof
+        equivalence = "proved"
+    return LibraryMapping(name, outputs["mapped.v"], outputs["mapped.json"], area, sequential,
+                          cells, int(depth.group(1)) if depth else 0, equivalence, log)
+
+
+def _stat(text: str) -> tuple[float, float, dict[str, int]]:
+    """Chip area, its sequential part and the count of each library cell, from Yosys'
+    ``stat -liberty`` output."""
+    area = re.search(r"Chip area for module '[^']*': ([\d.]+)", text)
+    if area is None:
+        raise SynthesisError("Yosys' stat -liberty reported no chip area (is the library "
+                             "empty of combinational cells?)")
+    sequential = re.search(r"used for sequential elements: ([\d.]+)", text)
+    cells: dict[str, int] = {}
+    for count, _, cell in re.findall(r"^\s+(\d+)\s+([\d.]+)\s+(\S+)\s*$", text, re.MULTILINE):
+        if cell != "cells":
+            cells[cell] = int(count)
+    return (float(area.group(1)), float(sequential.group(1)) if sequential else 0.0,
+            dict(sorted(cells.items())))
