@@ -35,7 +35,7 @@ from ._emit import generate_rtlil
 from ._errors import EquivalenceError
 from ._liberty import LIBERTY_EQUIV_SCRIPT, LIBERTY_SCRIPT, LibraryMapping, map_to_liberty
 from ._netlist import Netlist, parse_netlist
-from ._synth import EQUIV_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
+from ._synth import PROVE_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
 
 __all__ = ["build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "write_artifacts",
            "compile_report", "add_liberty", "PACKED_LIMIT", "ONE_HOT_LIMIT"]
@@ -122,7 +122,7 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
     ``mapping`` onto a Liberty library also ``cell_<library>.v``, its JSON and scripts."""
     files = {"cell.il": synthesis.rtlil, "cell.v": synthesis.verilog,
              "netlist.json": synthesis.netlist_json, "cell_gates.v": synthesis.gates_verilog,
-             "cell.blif": synthesis.blif, "synth.ys": SYNTH_SCRIPT, "equiv.ys": EQUIV_SCRIPT,
+             "cell.blif": synthesis.blif, "synth.ys": SYNTH_SCRIPT, "equiv.ys": PROVE_SCRIPT,
              "report.json": json.dumps(report, indent=2) + "\n",
              "report.md": compile_report(compiled, report, "markdown") + "\n",
              "yosys.log": _stable_log(synthesis.log + (mapping.log if mapping else ""))}
@@ -137,6 +137,16 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
     except OSError as error:
         raise CellsynthError(f"Cannot write into {str(out)!r}: {error.strerror}") from None
     return [out / name for name in files]
+
+
+def _candidates_section(report: dict[str, Any]) -> list[str]:
+    rows = [(c["script"], str(c["gate_count"]), str(c["transistors"]),
+             "kept" if c["chosen"] else "") for c in report.get("abc_candidates", [])]
+    if not rows:
+        return []
+    return ["## The logic search", "", "Every ABC script below mapped the same logic; the "
+            "smallest proved netlist is kept.", "",
+            format_table(("ABC script", "gates", "transistors", ""), rows, True, "lrrl"), ""]
 
 
 def _liberty_section(report: dict[str, Any]) -> list[str]:
@@ -201,7 +211,8 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
     return "\n".join([
         budget_report(compiled, "markdown"), "", "## Register layout", "", "```",
         policy_layout(compiled), "```", "", "## The synthesized cell (paper's encoding)", "",
-        cell, "", f"Gates by type: {gates}.", "", *_liberty_section(report),
+        cell, "", f"Gates by type: {gates}.", "", *_candidates_section(report),
+        *_liberty_section(report),
         "## Encodings in hardware", "", encodings,
         "", f"Synthesized with Yosys {report['yosys']} onto 2-input gates, NOT, MUX and "
         "plain D flip-flops; transistors as Yosys' `stat -tech cmos` counts them: NOT 2, "

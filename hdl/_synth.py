@@ -3,9 +3,13 @@
 :func:`synthesize` takes the cell's RTLIL (from :mod:`cellsynth.hdl`) and runs
 one Yosys script: elaborate processes, write the RTL as Verilog, synthesize
 flat, turn every flip-flop with enable or reset into a plain D flip-flop plus
-logic (``dfflegalize``), and map the logic onto the gate library with ABC. The
-result is written as Yosys JSON and read back into a checked
-:class:`Netlist`.
+logic (``dfflegalize``), and map the logic onto the gate library with ABC, once
+per script of :data:`ABC_SCRIPTS` (Yosys' default, ``resyn2``-style rewriting,
+choice-based mapping, a deeper rewrite-and-remap), counting each candidate's
+transistors with ``stat -tech cmos``. Each result is written as Yosys JSON and
+read back into a checked :class:`Netlist`; the smallest (transistors, then gates)
+that is proved equivalent is kept, and a second Yosys run (:data:`PROVE_SCRIPT`)
+writes it as gate-level Verilog and BLIF and proves it.
 
 :func:`prove_equivalent` reads the RTLIL and the *written* JSON netlist in a
 fresh Yosys and proves them equivalent with ``equiv_make``, ``equiv_simple``
@@ -25,9 +29,26 @@ from ._netlist import GATE_INPUTS, Netlist, parse_netlist
 from ._yosys import run_yosys, yosys_version
 
 __all__ = ["Synthesis", "synthesize", "prove_equivalent", "yosys_transistors", "SYNTH_SCRIPT",
-           "EQUIV_SCRIPT"]
+           "EQUIV_SCRIPT", "PROVE_SCRIPT", "ABC_SCRIPTS"]
 
 _ABC_GATES = ",".join(k for k in GATE_INPUTS if k != "NOT")  # ABC adds NOT by itself
+
+#: The ABC scripts synthesis tries, by name (Yosys' own for gate mapping first); the
+#: smallest proved netlist is kept. All are deterministic: no time-limited search.
+ABC_SCRIPTS: dict[str, str] = {
+    "default": "",
+    "resyn2": "+strash;balance;rewrite;refactor;balance;rewrite;rewrite,-z;balance;"
+              "refactor,-z;rewrite,-z;balance;map,-a",
+    "choices": "+strash;dch,-f;map,-a",
+    "deep": "+strash;dc2;dc2;dch,-f;map,-a;strash;dch,-f;map,-a",
+}
+
+
+def _candidate(name: str, script: str) -> str:
+    option = f" -script {script}" if script else ""
+    return (f"design -load mapped\nabc -g {_ABC_GATES}{option}\nopt_clean\ncheck -assert\n"
+            f"tee -q -o {name}.stat stat -tech cmos\nwrite_json {name}.json\n")
+
 
 SYNTH_SCRIPT = f"""\
 read_rtlil cell.il
@@ -40,14 +61,16 @@ write_verilog -noattr cell.v
 design -load rtl
 synth -flatten -top {TOP} -noabc
 dfflegalize -cell $_DFF_P_ 01
-abc -g {_ABC_GATES}
-opt_clean
-check -assert
-tee -q -o stat.txt stat -tech cmos
-write_json netlist.json
+design -save mapped
+""" + "".join(_candidate(name, script) for name, script in ABC_SCRIPTS.items())
+
+# The chosen netlist written as gate-level Verilog and BLIF, then proved equal to the RTL.
+_WRITE = """\
+read_json netlist.json
 attrmap -remove init
 write_verilog -noattr cell_gates.v
 write_blif cell.blif
+design -reset
 """
 
 EQUIV_SCRIPT = f"""\
@@ -64,6 +87,10 @@ equiv_status -assert
 """
 
 
+#: What runs on the chosen candidate: its Verilog and BLIF written, then the proof.
+PROVE_SCRIPT = _WRITE + EQUIV_SCRIPT
+
+
 @dataclass(frozen=True)
 class Synthesis:
     """The outcome of synthesizing one cell."""
@@ -77,34 +104,52 @@ class Synthesis:
     log: str = ""
     gates_verilog: str = ""
     blif: str = ""
+    #: Every ABC script tried: {script, gate_count, transistors, chosen}.
+    candidates: tuple[dict[str, Any], ...] = ()
 
     def report(self) -> dict[str, Any]:
-        """Gate statistics, equivalence and the Yosys version, JSON-ready."""
+        """Gate statistics, equivalence, the Yosys version and the ABC candidates."""
         return {**self.netlist.statistics(), "equivalence": self.equivalence,
-                "yosys": self.yosys}
+                "yosys": self.yosys, "abc_candidates": list(self.candidates)}
 
 
 def synthesize(rtlil: str, *, prove: bool = True) -> Synthesis:
     """Synthesize a cell's RTLIL (top module :data:`TOP`) to the gate library.
 
-    With ``prove`` (the default) the gate netlist is then proved equivalent to
-    the RTL; a failed proof raises :class:`EquivalenceError`.
+    Every script of :data:`ABC_SCRIPTS` maps the logic in one Yosys run; the candidates
+    are ranked by transistors, then gates (then the order of the table), and with
+    ``prove`` (the default) the smallest that is proved equivalent to the RTL is kept
+    (none proved raises :class:`EquivalenceError`).
     """
+    names = tuple(ABC_SCRIPTS)
     outputs, log = run_yosys(SYNTH_SCRIPT, {"cell.il": rtlil},
-                             ("cell.v", "netlist.json", "cell_gates.v", "cell.blif", "stat.txt"))
-    netlist = parse_netlist(outputs["netlist.json"], TOP)
-    counted = yosys_transistors(outputs["stat.txt"])
-    if counted != netlist.transistors():
-        raise SynthesisError(f"Yosys counts {counted} transistors in the netlist, the gate "
-                             f"library's table {netlist.transistors()}")
-    equivalence = "not checked"
-    if prove:
-        log += prove_equivalent(rtlil, outputs["netlist.json"])
-        equivalence = "proved"
-    major, minor = yosys_version()
-    return Synthesis(rtlil, outputs["cell.v"], outputs["netlist.json"], netlist,
-                     equivalence, f"{major}.{minor}", log, outputs["cell_gates.v"],
-                     outputs["cell.blif"])
+                             ("cell.v",) + tuple(f"{n}.{x}" for n in names
+                                                  for x in ("json", "stat")))
+    found = []
+    for rank, name in enumerate(names):
+        netlist = parse_netlist(outputs[f"{name}.json"], TOP)
+        counted = yosys_transistors(outputs[f"{name}.stat"])
+        if counted != netlist.transistors():
+            raise SynthesisError(f"Yosys counts {counted} transistors in the {name} netlist, "
+                                 f"the gate library's table {netlist.transistors()}")
+        found.append((counted, len(netlist.gates), rank, name, netlist))
+    error: EquivalenceError | None = None
+    for _, _, _, name, netlist in sorted(found, key=lambda c: c[:3]):
+        try:
+            written, more = run_yosys(PROVE_SCRIPT if prove else _WRITE,
+                                      {"cell.il": rtlil, "netlist.json": outputs[f"{name}.json"]},
+                                      ("cell_gates.v", "cell.blif"), error=EquivalenceError)
+        except EquivalenceError as failed:
+            error = failed
+            continue
+        candidates = tuple({"script": n, "gate_count": g, "transistors": t, "chosen": n == name}
+                           for t, g, _, n, _ in found)
+        major, minor = yosys_version()
+        return Synthesis(rtlil, outputs["cell.v"], outputs[f"{name}.json"], netlist,
+                         "proved" if prove else "not checked", f"{major}.{minor}", log + more,
+                         written["cell_gates.v"], written["cell.blif"], candidates)
+    assert error is not None
+    raise error
 
 
 def yosys_transistors(stat: str) -> int:

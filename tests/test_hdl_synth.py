@@ -202,3 +202,20 @@ def test_transistors_are_what_yosys_counts(maze):
     assert synthesis.report()["transistors"] == yosys_transistors(log)
     if maze == "circulatory":
         assert synthesis.report()["transistors"] == 318
+
+
+def test_the_search_keeps_the_smallest_proved_candidate():
+    # docs/cell.md: every ABC script maps the same logic; the smallest by transistors, then
+    # gates, is kept and proved. The circulatory cell is no larger than 32 gates, 318
+    # transistors and 7 flip-flops.
+    synthesis = build_cell(compile_maze(load_maze("circulatory")))
+    candidates = synthesis.report()["abc_candidates"]
+    assert [c["script"] for c in candidates] == ["default", "resyn2", "choices", "deep"]
+    [kept] = [c for c in candidates if c["chosen"]]
+    assert (kept["transistors"], kept["gate_count"]) == min(
+        (c["transistors"], c["gate_count"]) for c in candidates)
+    stats = synthesis.netlist.statistics()
+    assert (stats["transistors"], stats["gate_count"]) == (kept["transistors"],
+                                                          kept["gate_count"])
+    assert stats["gate_count"] <= 32 and stats["transistors"] <= 318
+    assert stats["flip_flops"] == 7 and synthesis.equivalence == "proved"
