@@ -14,7 +14,14 @@ from cellsynth.compiler import (
     compile_maze,
     load_maze,
 )
-from cellsynth.hdl import add_liberty, compile_cell, compile_report, write_artifacts
+from cellsynth.hdl import (
+    add_liberty,
+    cell_testbench,
+    compile_cell,
+    compile_report,
+    write_artifacts,
+)
+from cellsynth.sim import cell_test_vectors
 
 from ._options import add_report_options, output_dir
 
@@ -78,7 +85,9 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     if args.liberty is not None:
         mapping = add_liberty(synthesis, report, _read_liberty(args.liberty), args.liberty.name,
                               prove=not args.no_prove)
-    written = write_artifacts(compiled, synthesis, report, args.output, mapping)
+    # The testbench's vectors come from the behavioural model, one layer up from hdl.
+    bench = cell_testbench(compiled, cell_test_vectors(compiled))
+    written = write_artifacts(compiled, synthesis, report, args.output, mapping, bench)
     text = compile_report(compiled, report, args.format)
     if args.format == "text":
         text += f"\n\nWrote {', '.join(p.name for p in written)} to {args.output}"

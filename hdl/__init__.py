@@ -52,6 +52,7 @@ from ._synth import (
     synthesize,
     yosys_transistors,
 )
+from ._testbench import TESTBENCH_TOP, Vector, cell_testbench
 from ._yosys import MIN_YOSYS, find_verilator, run_yosys, yosys_version
 
 __all__ = [
@@ -72,6 +73,8 @@ __all__ = [
     "build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "compile_report",
     "write_artifacts",
     "PACKED_LIMIT", "ONE_HOT_LIMIT",
+    # the testbench
+    "Vector", "cell_testbench", "TESTBENCH_TOP",
     # standard-cell libraries
     "LibraryMapping", "map_to_liberty", "liberty_name", "LIBERTY_SCRIPT", "LIBERTY_EQUIV_SCRIPT",
     "add_liberty",

@@ -117,15 +117,19 @@ def add_liberty(synthesis: Synthesis, report: dict[str, Any], liberty: str, file
 
 
 def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[str, Any],
-                    out: Path, mapping: LibraryMapping | None = None) -> list[Path]:
+                    out: Path, mapping: LibraryMapping | None = None,
+                    testbench: str | None = None) -> list[Path]:
     """Write the compile artifacts into folder ``out`` (created if needed); with a
-    ``mapping`` onto a Liberty library also ``cell_<library>.v``, its JSON and scripts."""
+    ``mapping`` onto a Liberty library also ``cell_<library>.v``, its JSON and scripts;
+    with a ``testbench`` (:func:`cell_testbench`'s text) ``cell_tb.v``."""
     files = {"cell.il": synthesis.rtlil, "cell.v": synthesis.verilog,
              "netlist.json": synthesis.netlist_json, "cell_gates.v": synthesis.gates_verilog,
              "cell.blif": synthesis.blif, "synth.ys": SYNTH_SCRIPT, "equiv.ys": PROVE_SCRIPT,
              "report.json": json.dumps(report, indent=2) + "\n",
              "report.md": compile_report(compiled, report, "markdown") + "\n",
              "yosys.log": _stable_log(synthesis.log + (mapping.log if mapping else ""))}
+    if testbench is not None:
+        files["cell_tb.v"] = testbench
     if mapping is not None:
         files.update({f"cell_{mapping.library}.v": mapping.verilog,
                       f"cell_{mapping.library}.json": mapping.netlist_json,

@@ -126,6 +126,7 @@ from .engine import (
     WalkTables,
     available_memory,
     bundled_scenarios,
+    cell_test_vectors,
     check_resources,
     check_targets,
     communicate_counts,
@@ -172,7 +173,8 @@ __all__ = [
     "ModelBackend", "GateBackend", "GatePlan", "StuckAt", "gate_backend", "RtlBackend",
     "rtl_backend", "MAX_RTL_CELLS", "CellTrace", "SIGNALS", "pack", "unpack", "words_for",
     "simulate_counts", "transition_tables", "TransitionTables", "pair_rule", "physics_matrix",
-    "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES", "communicate_counts", "hypergeometric",
+    "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES", "communicate_counts", "cell_test_vectors",
+    "hypergeometric",
     "multivariate_hypergeometric", "NUMPY_LIMIT", "BACKENDS", "SIMULATORS", "CAPABILITIES",
     "Simulator", "simulator",
     # analysis

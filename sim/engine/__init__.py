@@ -42,6 +42,7 @@ from ._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
 from ._state import WORD_BITS, StateLayout, States, key_value, state_dtype
 from ._vcd import SIGNALS, CellTrace
+from ._vectors import cell_test_vectors
 from ._walk_tables import MAX_WALK_INDEX, TABLE_POLICIES, WalkTables, tables_for, walk_tables
 from ._walker import (
     CreditSets,
@@ -75,6 +76,8 @@ __all__ = [
     "simulate_counts", "transition_tables", "TransitionTables", "pair_rule", "physics_matrix",
     "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES", "communicate_counts",
     "hypergeometric", "multivariate_hypergeometric", "NUMPY_LIMIT",
+    # the testbench's vectors
+    "cell_test_vectors",
     # resources
     "Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
     # by name
