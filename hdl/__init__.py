@@ -44,6 +44,7 @@ from ._liberty import (
 from ._netlist import GATE_INPUTS, TRANSISTORS, Flop, Gate, Netlist, parse_netlist, read_netlist
 from ._synth import (
     ABC_SCRIPTS,
+    CMOS_SETS,
     EQUIV_SCRIPT,
     PROVE_SCRIPT,
     SYNTH_SCRIPT,
@@ -65,7 +66,7 @@ __all__ = [
     "TOP", "generate_rtlil", "generate_verilog",
     # synthesis, the netlist IR and the proof
     "Synthesis", "synthesize", "prove_equivalent", "yosys_transistors", "SYNTH_SCRIPT",
-    "ABC_SCRIPTS", "PROVE_SCRIPT",
+    "ABC_SCRIPTS", "PROVE_SCRIPT", "CMOS_SETS",
     "EQUIV_SCRIPT",
     "Netlist", "Gate", "Flop", "parse_netlist", "read_netlist", "GATE_INPUTS", "TRANSISTORS",
     "run_yosys", "yosys_version", "find_verilator", "MIN_YOSYS",

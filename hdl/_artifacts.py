@@ -49,9 +49,10 @@ ONE_HOT_LIMIT = 1024
 
 
 def build_cell(compiled: CompiledMaze, encoding: str = "fields", *,
-               prove: bool = True) -> Synthesis:
-    """Generate, synthesize and (with ``prove``) prove the cell in one encoding."""
-    return synthesize(generate_rtlil(make_cell(compiled, encoding)), prove=prove)
+               prove: bool = True, cmos: bool = True) -> Synthesis:
+    """Generate, synthesize and (with ``prove``) prove the cell in one encoding (with
+    ``cmos``, also its CMOS complex-gate mapping)."""
+    return synthesize(generate_rtlil(make_cell(compiled, encoding)), prove=prove, cmos=cmos)
 
 
 @functools.lru_cache(maxsize=16)
@@ -62,7 +63,7 @@ def synthesized_netlist(compiled: CompiledMaze) -> Netlist:
     >>> synthesized_netlist(compile_maze(load_maze("two-path"))).statistics()["flip_flops"]
     2
     """
-    return build_cell(compiled).netlist
+    return build_cell(compiled, cmos=False).netlist
 
 
 def prove_netlist(compiled: CompiledMaze, netlist_json: str) -> None:
@@ -88,7 +89,7 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
             compared.append({"encoding": encoding, "skipped": why})
             continue
         else:
-            synthesis = build_cell(compiled, encoding, prove=prove)
+            synthesis = build_cell(compiled, encoding, prove=prove, cmos=False)
         compared.append({"encoding": encoding, **synthesis.netlist.statistics(),
                          "equivalence": synthesis.equivalence})
     report = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
@@ -124,7 +125,9 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
     with a ``testbench`` (:func:`cell_testbench`'s text) ``cell_tb.v``."""
     files = {"cell.il": synthesis.rtlil, "cell.v": synthesis.verilog,
              "netlist.json": synthesis.netlist_json, "cell_gates.v": synthesis.gates_verilog,
-             "cell.blif": synthesis.blif, "synth.ys": SYNTH_SCRIPT, "equiv.ys": PROVE_SCRIPT,
+             "cell.blif": synthesis.blif, **({"cell_cmos.v": synthesis.cmos_verilog}
+                                             if synthesis.cmos_verilog else {}),
+             "synth.ys": SYNTH_SCRIPT, "equiv.ys": PROVE_SCRIPT,
              "report.json": json.dumps(report, indent=2) + "\n",
              "report.md": compile_report(compiled, report, "markdown") + "\n",
              "yosys.log": _stable_log(synthesis.log + (mapping.log if mapping else ""))}
@@ -151,6 +154,19 @@ def _candidates_section(report: dict[str, Any]) -> list[str]:
     return ["## The logic search", "", "Every ABC script below mapped the same logic; the "
             "smallest proved netlist is kept.", "",
             format_table(("ABC script", "gates", "transistors", ""), rows, True, "lrrl"), ""]
+
+
+def _cmos_section(report: dict[str, Any]) -> list[str]:
+    cmos = report.get("cmos")
+    if not cmos:
+        return []
+    gates = ", ".join(f"{kind} {n}" for kind, n in cmos["gates"].items())
+    sets = ", ".join(f"{name} {t}" for name, t in cmos["sets"].items())
+    return ["## In CMOS complex gates", "", f"For a designer with no cell library: the same "
+            f"logic mapped onto static-CMOS gates (Yosys' `abc -g {cmos['set']}`), "
+            f"{cmos['gate_count']} gates ({gates}) and the flip-flops, "
+            f"{cmos['transistors']} transistors by `stat -tech cmos` (gate sets: {sets}); "
+            f"equivalence {cmos['equivalence']}. Netlist: `cell_cmos.v`.", ""]
 
 
 def _liberty_section(report: dict[str, Any]) -> list[str]:
@@ -216,6 +232,7 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
         budget_report(compiled, "markdown"), "", "## Register layout", "", "```",
         policy_layout(compiled), "```", "", "## The synthesized cell (paper's encoding)", "",
         cell, "", f"Gates by type: {gates}.", "", *_candidates_section(report),
+        *_cmos_section(report),
         *_liberty_section(report),
         "## Encodings in hardware", "", encodings,
         "", f"Synthesized with Yosys {report['yosys']} onto 2-input gates, NOT, MUX and "

@@ -29,7 +29,7 @@ from ._netlist import GATE_INPUTS, Netlist, parse_netlist
 from ._yosys import run_yosys, yosys_version
 
 __all__ = ["Synthesis", "synthesize", "prove_equivalent", "yosys_transistors", "SYNTH_SCRIPT",
-           "EQUIV_SCRIPT", "PROVE_SCRIPT", "ABC_SCRIPTS"]
+           "EQUIV_SCRIPT", "PROVE_SCRIPT", "ABC_SCRIPTS", "CMOS_SETS"]
 
 _ABC_GATES = ",".join(k for k in GATE_INPUTS if k != "NOT")  # ABC adds NOT by itself
 
@@ -50,6 +50,16 @@ def _candidate(name: str, script: str) -> str:
             f"tee -q -o {name}.stat stat -tech cmos\nwrite_json {name}.json\n")
 
 
+#: Yosys' CMOS gate sets for designers with no cell library: NAND/NOR/NOT (cmos2), with
+#: AOI3/OAI3 (cmos3), with AOI4/OAI4 too (cmos4); the fewest transistors is reported.
+CMOS_SETS = ("cmos2", "cmos3", "cmos4")
+
+
+def _cmos(name: str) -> str:
+    return (f"design -load mapped\nabc -g {name}\nopt_clean\n"
+            f"tee -q -o {name}.stat stat -tech cmos\nwrite_json {name}.json\n")
+
+
 SYNTH_SCRIPT = f"""\
 read_rtlil cell.il
 hierarchy -check -top {TOP}
@@ -62,7 +72,8 @@ design -load rtl
 synth -flatten -top {TOP} -noabc
 dfflegalize -cell $_DFF_P_ 01
 design -save mapped
-""" + "".join(_candidate(name, script) for name, script in ABC_SCRIPTS.items())
+""" + "".join(_candidate(name, script) for name, script in ABC_SCRIPTS.items()) + "".join(
+    _cmos(name) for name in CMOS_SETS)
 
 # The chosen netlist written as gate-level Verilog and BLIF, then proved equal to the RTL.
 _WRITE = """\
@@ -87,8 +98,30 @@ equiv_status -assert
 """
 
 
-#: What runs on the chosen candidate: its Verilog and BLIF written, then the proof.
-PROVE_SCRIPT = _WRITE + EQUIV_SCRIPT
+_CMOS_WRITE = """\
+design -reset
+read_json cmos.json
+attrmap -remove init
+write_verilog -noattr cell_cmos.v
+"""
+
+_CMOS_EQUIV = f"""\
+design -reset
+read_rtlil cell.il
+proc
+rename {TOP} gold
+read_json cmos.json
+rename {TOP} gate
+equiv_make gold gate equiv
+hierarchy -top equiv
+equiv_simple -seq 2
+equiv_induct -seq 2
+equiv_status -assert
+"""
+
+#: What runs on the chosen candidates: the gate netlist's Verilog and BLIF written and
+#: proved, then the CMOS mapping's Verilog written and proved.
+PROVE_SCRIPT = _WRITE + EQUIV_SCRIPT + _CMOS_WRITE + _CMOS_EQUIV
 
 
 @dataclass(frozen=True)
@@ -106,25 +139,35 @@ class Synthesis:
     blif: str = ""
     #: Every ABC script tried: {script, gate_count, transistors, chosen}.
     candidates: tuple[dict[str, Any], ...] = ()
+    #: The CMOS complex-gate mapping: {gates, gate_count, transistors, sets, equivalence}.
+    cmos: dict[str, Any] | None = None
+    cmos_verilog: str = ""
 
     def report(self) -> dict[str, Any]:
-        """Gate statistics, equivalence, the Yosys version and the ABC candidates."""
+        """Gate statistics, equivalence, the Yosys version, the ABC candidates and the CMOS
+        mapping."""
         return {**self.netlist.statistics(), "equivalence": self.equivalence,
-                "yosys": self.yosys, "abc_candidates": list(self.candidates)}
+                "yosys": self.yosys, "abc_candidates": list(self.candidates),
+                "cmos": self.cmos}
 
 
-def synthesize(rtlil: str, *, prove: bool = True) -> Synthesis:
+def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesis:
     """Synthesize a cell's RTLIL (top module :data:`TOP`) to the gate library.
 
     Every script of :data:`ABC_SCRIPTS` maps the logic in one Yosys run; the candidates
     are ranked by transistors, then gates (then the order of the table), and with
     ``prove`` (the default) the smallest that is proved equivalent to the RTL is kept
-    (none proved raises :class:`EquivalenceError`).
+    (none proved raises :class:`EquivalenceError`). With ``cmos`` the logic is also mapped
+    onto Yosys' CMOS gate sets (:data:`CMOS_SETS`) and the fewest-transistor one proved.
     """
     names = tuple(ABC_SCRIPTS)
-    outputs, log = run_yosys(SYNTH_SCRIPT, {"cell.il": rtlil},
-                             ("cell.v",) + tuple(f"{n}.{x}" for n in names
+    sets = CMOS_SETS if cmos else ()
+    script = SYNTH_SCRIPT if cmos else SYNTH_SCRIPT.split("design -load mapped\nabc -g cmos")[0]
+    outputs, log = run_yosys(script, {"cell.il": rtlil},
+                             ("cell.v",) + tuple(f"{n}.{x}" for n in names + sets
                                                   for x in ("json", "stat")))
+    chosen_set = min(sets, key=lambda n: (yosys_transistors(outputs[f"{n}.stat"]),
+                                          sets.index(n))) if cmos else None
     found = []
     for rank, name in enumerate(names):
         netlist = parse_netlist(outputs[f"{name}.json"], TOP)
@@ -136,9 +179,13 @@ def synthesize(rtlil: str, *, prove: bool = True) -> Synthesis:
     error: EquivalenceError | None = None
     for _, _, _, name, netlist in sorted(found, key=lambda c: c[:3]):
         try:
-            written, more = run_yosys(PROVE_SCRIPT if prove else _WRITE,
-                                      {"cell.il": rtlil, "netlist.json": outputs[f"{name}.json"]},
-                                      ("cell_gates.v", "cell.blif"), error=EquivalenceError)
+            files = {"cell.il": rtlil, "netlist.json": outputs[f"{name}.json"]}
+            steps = _WRITE + (EQUIV_SCRIPT if prove else "")
+            if chosen_set is not None:
+                files["cmos.json"] = outputs[f"{chosen_set}.json"]
+                steps += _CMOS_WRITE + (_CMOS_EQUIV if prove else "")
+            written, more = run_yosys(steps, files, ("cell_gates.v", "cell.blif") + (
+                ("cell_cmos.v",) if chosen_set else ()), error=EquivalenceError)
         except EquivalenceError as failed:
             error = failed
             continue
@@ -147,9 +194,24 @@ def synthesize(rtlil: str, *, prove: bool = True) -> Synthesis:
         major, minor = yosys_version()
         return Synthesis(rtlil, outputs["cell.v"], outputs[f"{name}.json"], netlist,
                          "proved" if prove else "not checked", f"{major}.{minor}", log + more,
-                         written["cell_gates.v"], written["cell.blif"], candidates)
+                         written["cell_gates.v"], written["cell.blif"], candidates,
+                         _cmos_report(chosen_set, outputs, prove) if chosen_set else None,
+                         written.get("cell_cmos.v", ""))
     assert error is not None
     raise error
+
+
+def _cmos_report(chosen: str, outputs: dict[str, str], prove: bool) -> dict[str, Any]:
+    """The kept CMOS mapping's gates by kind (flip-flops apart) and transistors, and every
+    gate set's transistors."""
+    gates = {kind: int(n) for n, kind in re.findall(r"^\s+(\d+)\s+\$_(\w+)_\s*$",
+                                                     outputs[f"{chosen}.stat"], re.MULTILINE)
+             if kind != "DFF_P"}
+    return {"set": chosen, "gates": dict(sorted(gates.items())),
+            "gate_count": sum(gates.values()),
+            "transistors": yosys_transistors(outputs[f"{chosen}.stat"]),
+            "sets": {n: yosys_transistors(outputs[f"{n}.stat"]) for n in CMOS_SETS},
+            "equivalence": "proved" if prove else "not checked"}
 
 
 def yosys_transistors(stat: str) -> int:

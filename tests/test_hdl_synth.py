@@ -219,3 +219,15 @@ def test_the_search_keeps_the_smallest_proved_candidate():
                                                           kept["gate_count"])
     assert stats["gate_count"] <= 32 and stats["transistors"] <= 318
     assert stats["flip_flops"] == 7 and synthesis.equivalence == "proved"
+
+
+def test_cmos_complex_gates_for_designers_with_no_library():
+    # Yosys' CMOS gate sets: the fewest transistors kept, proved, and cheaper than the gate
+    # library here (AOI/OAI gates absorb inverters); the circulatory cell: 292 in cmos4.
+    synthesis = build_cell(compile_maze(load_maze("circulatory")))
+    cmos = synthesis.report()["cmos"]
+    assert cmos["equivalence"] == "proved" and cmos["transistors"] == min(cmos["sets"].values())
+    assert set(cmos["gates"]) <= {"NOT", "NAND", "NOR", "AOI3", "OAI3", "AOI4", "OAI4"}
+    assert cmos["transistors"] < synthesis.netlist.transistors()
+    assert (cmos["set"], cmos["transistors"]) == ("cmos4", 292)
+    assert "module cellsynth_cell(" in synthesis.cmos_verilog
