@@ -121,8 +121,9 @@ def test_vcd_traces_of_gate_and_rtl_are_identical(tmp_path, circulatory):
         tokens = list(tokenize(f))
     scopes = {t.scope.ident for t in tokens if t.kind is TokenKind.SCOPE}
     names = {t.var.reference for t in tokens if t.kind is TokenKind.VAR}
-    assert scopes == {"cell0", "cell17"}
-    assert {"region", "detect", "direction", "rx_policy", "policy", "success"} <= names
+    assert scopes == {"ensemble", "cell0", "cell17"}
+    assert {"clk", "rst", "region", "detect", "direction", "rx_policy", "policy",
+            "success"} <= names
     changes = [t for t in tokens if t.kind is TokenKind.CHANGE_TIME]
     assert len(changes) > 10
 

@@ -2,7 +2,11 @@
 rtl backends so that their traces can be compared line by line.
 
 Every clock edge of the cell is one sample 10 ns apart: the inputs driven on
-that edge, the outputs seen before it, and the registers after it.
+that edge, the outputs seen before it, and the registers after it. The file's
+hierarchy is the design's: a top scope ``ensemble`` with the shared ``clk``
+(rising on every edge, falling 5 ns later) and ``rst``, and under it one scope per
+traced cell (``ensemble.cell17``), an instance of ``cellsynth_cell`` holding its
+ports and its two registers.
 """
 
 from __future__ import annotations
@@ -33,20 +37,24 @@ class CellTrace:
         # No date: the same run writes the same file.
         self.writer = VCDWriter(self.file, timescale="1 ns", date="", version="cellsynth")
         widths = port_widths(compiled)
-        self.vars = {(c, name): self.writer.register_var(f"cell{c}", name, "wire",
-                                                         size=widths[name], init=0)
-                     for c in self.cells for name in SIGNALS}
+        self.clock = self.writer.register_var("ensemble", "clk", "wire", size=1, init=0)
+        self.reset = self.writer.register_var("ensemble", "rst", "wire", size=1, init=0)
+        self.vars = {(c, name): self.writer.register_var(
+            f"ensemble.cell{c}", name, "reg" if name in ("policy", "success") else "wire",
+            size=widths[name], init=0) for c in self.cells for name in SIGNALS}
         self.time = 0
 
     def sample(self, values: Mapping[str, np.ndarray]) -> None:
         """Record one clock edge; ``values[name][i]`` belongs to traced cell ``cells[i]``."""
         self.time += 10
+        self.writer.change(self.clock, self.time, 1)
         for name in SIGNALS:
             row = values.get(name)
             if row is None:
                 continue
             for c, value in zip(self.cells, np.asarray(row).tolist()):
                 self.writer.change(self.vars[(c, name)], self.time, int(value))
+        self.writer.change(self.clock, self.time + 5, 0)
 
     def close(self) -> None:
         self.writer.close(self.time + 10)
