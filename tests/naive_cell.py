@@ -25,6 +25,9 @@ class NaiveBackend:
         self.fields = [[0] * compiled.I for _ in range(cells)]
         self.success = [[0] * compiled.I for _ in range(cells)]
 
+    def initialize(self, states: States) -> None:
+        self.load(states)
+
     def load(self, states: States) -> None:
         self.fields = [[int(c) for c in row] for row in states.fields.tolist()]
         self.success = [[int(b) for b in row] for row in states.success.tolist()]

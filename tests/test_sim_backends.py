@@ -14,6 +14,7 @@ from cellsynth.sim import (
     ModelBackend,
     Params,
     RtlBackend,
+    StateLayout,
     StuckAt,
     gate_backend,
     rtl_backend,
@@ -141,3 +142,18 @@ def test_backends_agree_on_random_mazes_with_trapped_policies(seed):
     assert simulate(cm, p, GateBackend).same(simulate(cm, p))
     small = p.with_(cells=20)
     assert simulate(cm, small, RtlBackend).same(simulate(cm, small))
+
+
+@pytest.mark.parametrize("backend", [GateBackend, RtlBackend])
+def test_initialization_through_the_ports_reaches_any_state_twice(backend, circulatory):
+    # docs/cell.md, "Initialization": reset, a programming encounter and a detect pulse.
+    # Programming a second state over a first one needs the reset to clear the success
+    # bits (nothing else can), and invalid field codes (7 of field 1) load too.
+    layout = StateLayout(circulatory)
+    first = np.array([0b1111111, 0b0000011, 0b1110101])
+    second = np.array([0b0000000, 0b1101110, 0b0110001])
+    cells = backend(circulatory, 3)
+    cells.initialize(layout.from_words(first))
+    assert layout.words(cells.read()).tolist() == first.tolist()
+    cells.initialize(layout.from_words(second))
+    assert layout.words(cells.read()).tolist() == second.tolist()

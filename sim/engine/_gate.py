@@ -233,6 +233,7 @@ class GateBackend:
             else:
                 weights = (1 << np.arange(value.shape[0], dtype=np.int64))[:, None]
                 values[name] = (value[:, cells] * weights).sum(axis=0)
+        values["rst"] = np.full(len(cells), int(ports.get("rst", 0)))
         values["policy"], values["success"] = (self._port("policy")[cells],
                                                self._port("success")[cells])
         trace.sample(values)
@@ -246,6 +247,19 @@ class GateBackend:
         self._clock()
 
     # -- the backend protocol -----------------------------------------------------
+
+    def initialize(self, states: States) -> None:
+        # Through the ports, as hardware starts a cell (docs/cell.md): reset; an encounter
+        # with a partner claiming success on every field, listening, so the whole policy
+        # word is taken (invalid codes too); a detect pulse with the success bits as credit.
+        states = self.layout.coerce(states)
+        bits = self.layout.bits(states)
+        M, I, pw = self.cells, self.compiled.I, self.compiled.policy_bits
+        ones = np.ones((1, M), dtype=bool)
+        self._edge(rst=1)
+        self._edge(rx_valid=ones, listen=ones, rx_success=np.ones((I, M), dtype=bool),
+                   rx_policy=bits[:, :pw][:, ::-1].T)
+        self._edge(detect=ones, credit=states.success[:, ::-1].T)
 
     def load(self, states: States) -> None:
         # Net rows of the state word's bits, least significant first (success, then policy).

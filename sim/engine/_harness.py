@@ -103,7 +103,7 @@ def simulate(compiled: CompiledMaze, params: Params,
     check_resources(compiled, params, getattr(backend, "name", "model"), how.slots)
     cells = backend(compiled, params.cells)
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
-    cells.load(initial_states(compiled, params, np.random.default_rng(streams[0])))
+    cells.initialize(initial_states(compiled, params, np.random.default_rng(streams[0])))
     alive = np.ones(params.cells, dtype=bool)
     record = HistoryBuilder(compiled)
     # What the cells hold, not what was written: a stuck flip-flop shows from the start.

@@ -37,6 +37,9 @@ class ModelBackend:
         self.states = self.layout.empty(cells)
         self._cells = np.arange(cells)
 
+    def initialize(self, states: States) -> None:
+        self.load(states)
+
     def load(self, states: States) -> None:
         self.states = self.layout.coerce(states).copy()
 

@@ -7,9 +7,14 @@ on all of them at once. It draws no randomness: the harness
 the backend only what the cell's circuit would answer. The protocol is the
 cell's ports, vectorized:
 
+``initialize(states)``
+    bring every cell to its initial state the way hardware can (docs/cell.md,
+    "Initialization"): the gate and rtl backends reset the cell, program its
+    policy word by one encounter with a partner claiming success on every
+    field (``listen`` = 1) and set its success bits by one ``detect`` pulse,
+    three clock edges through the cell's own ports; the model writes them;
 ``load(states)`` / ``read()``
-    write or read the B flip-flops of every cell (physics: initial states,
-    decay, flips);
+    write or read the B flip-flops of every cell (physics: decay, flips);
 ``direction(region)``
     the combinational ``direction`` output of every cell with its ``region``
     input driven to ``region[cell]``, shape (M,) (no clock edge);
@@ -42,6 +47,8 @@ class CellBackend(Protocol):
     """What the harness needs of a backend (see the module docstring)."""
 
     name: str
+
+    def initialize(self, states: States) -> None: ...
 
     def load(self, states: States) -> None: ...
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from amaranth.hdl import Module
+from amaranth.hdl import ClockDomain, Module
 from amaranth.sim import Simulator
 
 from cellsynth.compiler import CompiledMaze
@@ -65,6 +65,9 @@ class RtlBackend:
         top = Module()
         for i, cell in enumerate(self.cell):
             top.submodules[f"cell{i}"] = cell
+        # The sync domain made explicit, so that initialization can assert its reset.
+        top.domains.sync = sync = ClockDomain("sync")
+        self.reset = sync.rst
         self.sim = Simulator(top)
         self.sim.add_clock(1e-6)
         self.commands: deque = deque()
@@ -87,7 +90,11 @@ class RtlBackend:
             self.sim.advance()
 
     async def _edge(self, ctx: Any, inputs: dict[str, list[int]]) -> None:
-        """Drive ``inputs`` (per cell), take one clock edge, quiet the inputs again."""
+        """Drive ``inputs`` (per cell; ``rst`` is the shared domain's reset, asserted when
+        any cell asks), take one clock edge, quiet the inputs again."""
+        reset = any(inputs.pop("rst", []))
+        if reset:
+            ctx.set(self.reset, 1)
         for name, driven in inputs.items():
             for cell, value in zip(self.cell, driven):
                 ctx.set(cell.port(name), int(value))
@@ -99,17 +106,34 @@ class RtlBackend:
                 n: [int(inputs.get(n, [0] * len(self.cell))[c]) for c in self._traced()]
                 for n in INPUTS}
             values.update(outputs)
+            values["rst"] = [int(reset)] * len(self._traced())
             values["policy"] = [ctx.get(self.cell[c].policy) for c in self._traced()]
             values["success"] = [ctx.get(self.cell[c].success) for c in self._traced()]
             self.trace.sample({n: np.asarray(v) for n, v in values.items()})
         for name in inputs:
             for cell in self.cell:
                 ctx.set(cell.port(name), 0)
+        if reset:
+            ctx.set(self.reset, 0)
 
     def _traced(self) -> list[int]:
         return [] if self.trace is None else self.trace.cells
 
     # -- the backend protocol -----------------------------------------------------
+
+    def initialize(self, states: States) -> None:
+        # Through the ports, as the gate backend does (docs/cell.md, "Initialization").
+        states = self.layout.coerce(states)
+        n, full = len(self.cell), (1 << self.I) - 1
+        policies = [self._policy(row) for row in states.fields.tolist()]
+        successes = [self._bits(row) for row in states.success.tolist()]
+
+        async def command(ctx) -> None:
+            await self._edge(ctx, {"rst": [1] * n})
+            await self._edge(ctx, {"rx_valid": [1] * n, "listen": [1] * n,
+                                   "rx_success": [full] * n, "rx_policy": policies})
+            await self._edge(ctx, {"detect": [1] * n, "credit": successes})
+        self._run(command)
 
     def load(self, states: States) -> None:
         states = self.layout.coerce(states)

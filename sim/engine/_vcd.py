@@ -48,6 +48,9 @@ class CellTrace:
         """Record one clock edge; ``values[name][i]`` belongs to traced cell ``cells[i]``."""
         self.time += 10
         self.writer.change(self.clock, self.time, 1)
+        rst = values.get("rst")
+        self.writer.change(self.reset, self.time, int(np.asarray(rst).any()) if rst is not None
+                           else 0)
         for name in SIGNALS:
             row = values.get(name)
             if row is None:
