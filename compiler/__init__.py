@@ -16,6 +16,7 @@ from it.
 """
 
 from ._budget import budget_json, budget_report
+from ._cache import cache_dir
 from ._compile import CompiledMaze, Intersection, LoopCounts, Walk, compile_maze, field_bits
 from ._credit import CREDIT_RULES, CreditMap, Segment, check_credit
 from ._encoding_bits import ENCODING_NAMES, Encoding, compare_encodings, encoding_of, packing_note
@@ -42,4 +43,6 @@ __all__ = [
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",
     "budget_report", "budget_json", "FORMATS", "SCHEMA_VERSION", "check_format", "format_table",
+    # the cache
+    "cache_dir",
 ]

@@ -34,6 +34,14 @@ from ._cell import INPUTS, PORTS, Cell, cell_signature, link_signature, policy_l
 from ._cell_encodings import ENCODINGS, OneHotCell, PackedCell, make_cell
 from ._emit import TOP, generate_rtlil, generate_verilog
 from ._errors import EquivalenceError, SynthesisError
+from ._exact import (
+    CONFLICT_BUDGET,
+    MAX_EXACT_INPUTS,
+    Cone,
+    exact_minimum,
+    exact_report,
+    output_cones,
+)
 from ._liberty import (
     LIBERTY_EQUIV_SCRIPT,
     LIBERTY_SCRIPT,
@@ -74,6 +82,9 @@ __all__ = [
     "build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "compile_report",
     "write_artifacts",
     "PACKED_LIMIT", "ONE_HOT_LIMIT",
+    # how far from minimal
+    "Cone", "output_cones", "exact_minimum", "exact_report", "MAX_EXACT_INPUTS",
+    "CONFLICT_BUDGET",
     # the testbench
     "Vector", "cell_testbench", "TESTBENCH_TOP",
     # standard-cell libraries

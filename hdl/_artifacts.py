@@ -33,6 +33,7 @@ from ._cell import policy_layout
 from ._cell_encodings import make_cell
 from ._emit import generate_rtlil
 from ._errors import EquivalenceError
+from ._exact import MAX_EXACT_INPUTS, exact_report
 from ._liberty import LIBERTY_EQUIV_SCRIPT, LIBERTY_SCRIPT, LibraryMapping, map_to_liberty
 from ._netlist import Netlist, parse_netlist
 from ._synth import PROVE_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
@@ -93,8 +94,8 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
         compared.append({"encoding": encoding, **synthesis.netlist.statistics(),
                          "equivalence": synthesis.equivalence})
     report = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
-              "encoding": "fields", **main.report(), "encodings": compared,
-              "budget": budget_json(compiled)}
+              "encoding": "fields", **main.report(), "exact": exact_report(main.netlist),
+              "encodings": compared, "budget": budget_json(compiled)}
     return main, report
 
 
@@ -154,6 +155,22 @@ def _candidates_section(report: dict[str, Any]) -> list[str]:
     return ["## The logic search", "", "Every ABC script below mapped the same logic; the "
             "smallest proved netlist is kept.", "",
             format_table(("ABC script", "gates", "transistors", ""), rows, True, "lrrl"), ""]
+
+
+def _exact_section(report: dict[str, Any]) -> list[str]:
+    cones = report.get("exact")
+    if not cones:
+        return []
+    rows = [(c["output"], str(c["inputs"]), str(c["netlist"]),
+             "-" if c["bound"] is None else ("" if c["exact"] else ">= ") + str(c["bound"]),
+             "-" if c["gap"] is None else str(c["gap"])) for c in cones]
+    return ["## How far from minimal", "", "Per output of the logic: its inputs, its gates in "
+            "the netlist as two-input gates (MUX 3, NOT 0), and the fewest two-input gates "
+            "that can compute it by SAT-based exact synthesis (`>=`: a lower bound, the search "
+            f"stopped at its budget; `-`: more than {MAX_EXACT_INPUTS} inputs). Cones share "
+            "gates, so the rows do not add up to the cell.", "",
+            format_table(("output", "inputs", "netlist", "exact minimum", "gap"), rows, True,
+                         "lrrrr"), ""]
 
 
 def _cmos_section(report: dict[str, Any]) -> list[str]:
@@ -232,7 +249,7 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
         budget_report(compiled, "markdown"), "", "## Register layout", "", "```",
         policy_layout(compiled), "```", "", "## The synthesized cell (paper's encoding)", "",
         cell, "", f"Gates by type: {gates}.", "", *_candidates_section(report),
-        *_cmos_section(report),
+        *_exact_section(report), *_cmos_section(report),
         *_liberty_section(report),
         "## Encodings in hardware", "", encodings,
         "", f"Synthesized with Yosys {report['yosys']} onto 2-input gates, NOT, MUX and "

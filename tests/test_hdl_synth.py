@@ -3,6 +3,7 @@
 import json
 import subprocess
 
+import numpy as np
 import pytest
 
 from cellsynth.compiler import compile_maze, load_maze, random_maze
@@ -231,3 +232,27 @@ def test_cmos_complex_gates_for_designers_with_no_library():
     assert cmos["transistors"] < synthesis.netlist.transistors()
     assert (cmos["set"], cmos["transistors"]) == ("cmos4", 292)
     assert "module cellsynth_cell(" in synthesis.cmos_verilog
+
+
+def test_exact_synthesis_knows_small_functions():
+    # Known minima over two-input gates: x0 ^ x1 ^ x2 needs 2, the 3-input majority 4
+    # (Knuth TAOCP 7.1.2, Table 1 gives C(f) for every 3-input function), x0 & x1 1,
+    # x0 0 (a wire) and ~x0 1 (an inverter).
+    from cellsynth.hdl import exact_minimum
+    t = np.arange(8)
+    x = [(t >> j) & 1 == 1 for j in range(3)]
+    assert exact_minimum(x[0] ^ x[1] ^ x[2], 6) == (2, True)
+    majority = (x[0] & x[1]) | (x[0] & x[2]) | (x[1] & x[2])
+    assert exact_minimum(majority, 6) == (4, True)
+    assert exact_minimum(x[0] & x[1], 6) == (1, True)
+    assert exact_minimum(x[0], 6) == (0, True) and exact_minimum(~x[0], 6) == (1, True)
+
+
+def test_the_report_bounds_every_small_cone(synthesized):
+    cones = compile_cell(compile_maze(load_maze("circulatory")),
+                         encodings=("fields",))[1]["exact"]
+    assert len(cones) == 3 + 7                 # direction bits, then every flip-flop
+    for cone in cones:
+        assert cone["bound"] is not None and 0 <= cone["bound"] <= cone["netlist"]
+        assert cone["gap"] == cone["netlist"] - cone["bound"]
+    assert {c["output"]: c["bound"] for c in cones if c["exact"]}["direction[0]"] == 5

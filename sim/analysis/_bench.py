@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import subprocess
 import tempfile
 import time
@@ -31,7 +30,7 @@ import numpy as np
 from amaranth.hdl import Module
 from amaranth.sim import Simulator
 
-from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, check_format, format_table
+from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, cache_dir, check_format, format_table
 from cellsynth.hdl import (
     TOP,
     Cell,
@@ -132,12 +131,6 @@ def _amaranth(compiled: CompiledMaze, words: np.ndarray) -> tuple[float, np.ndar
     sim.add_testbench(bench)
     sim.run()
     return timing["stop"] - timing["start"], np.array(final, dtype=np.uint64)
-
-
-def cache_dir() -> Path:
-    """Where built benchmark harnesses are kept: ``$XDG_CACHE_HOME/cellsynth`` (by default
-    ``~/.cache/cellsynth``), as the XDG base-directory convention has it."""
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "cellsynth"
 
 
 def _verilator_binary(compiled: CompiledMaze, verilog: str) -> Path | None:
