@@ -129,6 +129,17 @@ def test_compiling_twice_is_byte_identical():
     assert json.dumps(report1) == json.dumps(report2)
 
 
+def test_every_written_file_is_byte_identical_run_to_run(tmp_path, capsys):
+    from cellsynth.cli import main
+    for folder in ("a", "b"):
+        assert main(["compile", "circulatory", "-o", str(tmp_path / folder)]) == 0
+    capsys.readouterr()
+    names = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert {"cell_tb.v", "cell_cmos.v", "yosys.log", "report.md"} <= set(names)
+    for name in names:
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
+
+
 def test_encodings_side_by_side():
     _, report = compile_cell(compile_maze(load_maze("circulatory")))
     rows = {r["encoding"]: r for r in report["encodings"]}
