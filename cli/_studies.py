@@ -40,6 +40,10 @@ def add_bench(sub: Any) -> None:
                        help="most Amaranth instances simulated (default 10000)")
     bench.add_argument("--amaranth-cycles", type=int, default=2,
                        help="cycles Amaranth runs (default 2: it is slow)")
+    bench.add_argument("--e2e-sizes", default="10000,1000000,10000000",
+                       help="ensemble sizes of the end-to-end section (simulate, model and "
+                            "gate); 0 leaves it out")
+    bench.add_argument("--e2e-loops", type=int, default=3)
     bench.add_argument("--ppsim-n", type=int, default=10**9,
                        help="population for count backend against ppsim (0: skip)")
     add_report_options(bench)
@@ -112,7 +116,9 @@ def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     data = run_bench(compile_maze(load_maze(args.source)), sizes,
                      positive(args.cycles, "--cycles"),
                      positive(args.amaranth_cells, "--amaranth-cells"),
-                     positive(args.amaranth_cycles, "--amaranth-cycles"), max(args.ppsim_n, 0))
+                     positive(args.amaranth_cycles, "--amaranth-cycles"), max(args.ppsim_n, 0),
+                     tuple(int(v) for v in numbers(args.e2e_sizes, "--e2e-sizes") if v > 0),
+                     positive(args.e2e_loops, "--e2e-loops"))
     return bench_report(data, args.format), data
 
 

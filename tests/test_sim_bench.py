@@ -22,7 +22,8 @@ def test_stimulus_round_trips_through_the_packing():
 
 def test_bench_agrees_across_simulators(capsys):
     code = main(["bench", "four-path", "--sizes", "130", "--cycles", "3", "--amaranth-cells",
-                 "40", "--ppsim-n", "100000", "--format", "json"])
+                 "40", "--ppsim-n", "100000", "--e2e-sizes", "300", "--e2e-loops", "2",
+                 "--format", "json"])
     out, err = capsys.readouterr()
     assert code == 0, err
     data = json.loads(out)
@@ -31,3 +32,6 @@ def test_bench_agrees_across_simulators(capsys):
     assert row.get("verilator_agrees", True) is True
     assert {"gate", "amaranth", "model", "limit"} <= set(row)
     assert data["ppsim"]["interactions"] == 50000 and data["ppsim"]["count"] > 0
+    [e2e] = data["end_to_end"]
+    assert (e2e["cells"], e2e["loops"], e2e["threads"]) == (300, 2, 1)
+    assert e2e["model"] > 0 and e2e["gate"] > 0 and e2e["gate_bytes_per_cell"] > 0

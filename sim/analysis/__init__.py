@@ -17,9 +17,12 @@ The fourth layer, above the engine: docs/ensemble.md's references (the
 """
 
 from ._bench import (
+                       TARGET_BYTES_PER_CELL,
+                       TARGET_GATE_RATE,
                        bench_report,
                        cache_dir,
                        count_against_ppsim,
+                       end_to_end,
                        run_bench,
                        stimulus,
                        stimulus_ports,
@@ -81,7 +84,8 @@ __all__ = [
     "run_paper", "Claim", "claims_report", "EXPERIMENTS",
     "Sweep", "load_sweep", "run_sweep", "run_one", "sweep_report", "SCHEMA", "DB_SCHEMA",
     "MAX_RUNS",
-    "run_bench", "bench_report", "stimulus", "stimulus_ports", "count_against_ppsim",
+    "run_bench", "bench_report", "end_to_end", "TARGET_GATE_RATE", "TARGET_BYTES_PER_CELL",
+    "stimulus", "stimulus_ports", "count_against_ppsim",
     "cache_dir", "run_chain", "chain_report",
     "route_study", "routes_report", "plot_routes", "RouteRow", "ROUTE_MAZES", "chance",
     "hardest_target",

@@ -22,6 +22,7 @@ import json
 import subprocess
 import tempfile
 import time
+import tracemalloc
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -49,12 +50,13 @@ from cellsynth.sim.engine import (
     communicate_counts,
     pack,
     pair_rule,
+    simulate,
     transition_tables,
     words_for,
 )
 
 __all__ = ["run_bench", "stimulus", "stimulus_ports", "bench_report", "count_against_ppsim",
-           "cache_dir"]
+           "cache_dir", "end_to_end", "TARGET_GATE_RATE", "TARGET_BYTES_PER_CELL"]
 
 _FIELDS = ("region", "detect", "rx_valid", "listen", "rx_policy", "rx_success")
 
@@ -201,9 +203,37 @@ def _ops_per_cycle(compiled: CompiledMaze) -> int:
     return GatePlan.of(netlist).word_operations + len(netlist.flops) + inputs
 
 
+#: What issue-level targets the end-to-end section is read against (printed, not asserted).
+TARGET_GATE_RATE = 1e8
+TARGET_BYTES_PER_CELL = 24
+
+
+def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int) -> list[dict]:
+    """Cell-loops per second of ``simulate`` (defaults but cells and loops) with the model
+    and the gate backend at each size, and peak traced memory per cell (tracemalloc,
+    which numpy reports its buffers to). The netlist is synthesized before timing."""
+    synthesized_netlist(compiled)
+    rows = []
+    for cells in sizes:
+        row: dict[str, Any] = {"cells": cells, "loops": loops, "threads": 1}
+        for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
+            params = Params(cells=cells, loops=loops)
+            tracemalloc.start()
+            start = time.perf_counter()
+            simulate(compiled, params, backend)
+            seconds = time.perf_counter() - start
+            peak = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+            row[name] = cells * loops / seconds
+            row[f"{name}_bytes_per_cell"] = peak / cells
+        rows.append(row)
+    return rows
+
+
 def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_000),
               cycles: int = 8, amaranth_cells: int = 10_000,
-              amaranth_cycles: int = 2, ppsim_n: int = 10**9) -> dict[str, Any]:
+              amaranth_cycles: int = 2, ppsim_n: int = 10**9,
+              e2e_sizes: tuple[int, ...] = (), e2e_loops: int = 3) -> dict[str, Any]:
     """Measure every simulator at every size; returns the figures (see the module docstring).
 
     One stimulus is drawn for the largest size; a smaller ensemble runs its first
@@ -235,7 +265,29 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
     return {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name,
             "gates": len(synthesized_netlist(compiled).gates),
             "word_ops_per_cycle": ops, "amaranth": amaranth, "rows": rows,
-            "ppsim": count_against_ppsim(compiled, ppsim_n) if ppsim_n else None}
+            "ppsim": count_against_ppsim(compiled, ppsim_n) if ppsim_n else None,
+            "end_to_end": end_to_end(compiled, e2e_sizes, e2e_loops) if e2e_sizes else []}
+
+
+def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
+    if not rows:
+        return []
+    table = format_table(
+        ("cells", "loops", "threads", "model", "gate", "gate/model", "model B/cell",
+         "gate B/cell"),
+        [(f"{r['cells']:,}", str(r["loops"]), str(r["threads"]), f"{r['model']:,.0f}",
+          f"{r['gate']:,.0f}", f"{r['gate'] / r['model']:.2f}",
+          f"{r['model_bytes_per_cell']:,.0f}", f"{r['gate_bytes_per_cell']:,.0f}")
+         for r in rows], md)
+    best = max(rows, key=lambda r: r["cells"])
+    return ["", "End to end: cell-loops per second of `simulate` (defaults, the circulatory "
+            "cell's harness and backends), peak traced memory per cell:", "", table, "",
+            f"Targets (issue: performance): gate >= {TARGET_GATE_RATE:.0e} cell-loops/s at "
+            f"10^6 cells on one core, gate >= model at every size, <= "
+            f"{TARGET_BYTES_PER_CELL} bytes a cell. Measured at {best['cells']:,} cells: gate "
+            f"{best['gate']:.2e} ({best['gate'] / TARGET_GATE_RATE:.1%} of the target), "
+            f"{best['gate_bytes_per_cell']:,.0f} bytes a cell. One thread: the ensemble is "
+            f"not split across cores yet."]
 
 
 def count_against_ppsim(compiled: CompiledMaze, n: int = 10**9) -> dict[str, Any]:
@@ -285,6 +337,7 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
              "The model column is an encounter edge with every cell paired (the model has no "
              "per-port interface); limit = 64 lanes x numpy word rate / word operations per "
              "cycle."]
+    lines += _end_to_end_lines(data.get("end_to_end", []), md)
     pp = data.get("ppsim")
     if pp is not None:
         theirs = "ppsim not installed" if pp["ppsim"] is None else (
