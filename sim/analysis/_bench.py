@@ -211,17 +211,20 @@ TARGET_BYTES_PER_CELL = 24
 def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int) -> list[dict]:
     """Cell-loops per second of ``simulate`` (defaults but cells and loops) with the model
     and the gate backend at each size, and peak traced memory per cell (tracemalloc,
-    which numpy reports its buffers to). The netlist is synthesized before timing."""
+    which numpy reports its buffers to, in a second one-loop run so that tracing does not
+    slow the timed one). The netlist is synthesized before timing."""
     synthesized_netlist(compiled)
     rows = []
     for cells in sizes:
         row: dict[str, Any] = {"cells": cells, "loops": loops, "threads": 1}
         for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
             params = Params(cells=cells, loops=loops)
-            tracemalloc.start()
             start = time.perf_counter()
             simulate(compiled, params, backend)
             seconds = time.perf_counter() - start
+            # Memory in a second run: tracing allocations slows numpy down.
+            tracemalloc.start()
+            simulate(compiled, params.with_(loops=1), backend)
             peak = tracemalloc.get_traced_memory()[1]
             tracemalloc.stop()
             row[name] = cells * loops / seconds
@@ -279,9 +282,10 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
           f"{r['gate']:,.0f}", f"{r['gate'] / r['model']:.2f}",
           f"{r['model_bytes_per_cell']:,.0f}", f"{r['gate_bytes_per_cell']:,.0f}")
          for r in rows], md)
-    best = max(rows, key=lambda r: r["cells"])
-    return ["", "End to end: cell-loops per second of `simulate` (defaults, the circulatory "
-            "cell's harness and backends), peak traced memory per cell:", "", table, "",
+    at = [r for r in rows if r["cells"] == 10**6]
+    best = at[0] if at else max(rows, key=lambda r: r["cells"])
+    return ["", "End to end: cell-loops per second of `simulate` (default parameters on this "
+            "maze, the whole harness), peak traced memory per cell:", "", table, "",
             f"Targets (issue: performance): gate >= {TARGET_GATE_RATE:.0e} cell-loops/s at "
             f"10^6 cells on one core, gate >= model at every size, <= "
             f"{TARGET_BYTES_PER_CELL} bytes a cell. Measured at {best['cells']:,} cells: gate "
