@@ -42,6 +42,7 @@ from cellsynth.sim.engine import (
 from ._figures import plot_rho_comparison
 from ._filter import PolicyTrace, bayes_limit, particle_filter
 from ._metrics import mean_ci, tv_distance
+from ._twosample import LEVEL, PERMUTATIONS, TwoSample, shares_of, two_sample
 
 __all__ = ["Comparison", "compare", "comparison_report", "MAX_FIELD_COLUMNS"]
 
@@ -65,6 +66,10 @@ class Comparison:
     first: dict[float, History] = field(repr=False)
     filter: PolicyTrace = field(repr=False)
     bayes: PolicyTrace = field(repr=False)
+    #: The two-sample test per ρ (ensemble runs against filter runs), and the calibration:
+    #: filter runs against independent filter runs (None with fewer than 3 seeds).
+    tests: dict[float, TwoSample] | None = None
+    calibration: TwoSample | None = None
 
     def as_json(self) -> dict[str, Any]:
         def summary(values: list[float]) -> dict[str, Any] | None:
@@ -78,6 +83,9 @@ class Comparison:
                 "bayes_method": self.bayes.method,
                 "floor": summary(self.floor), "filter_to_bayes": summary(self.filter_to_bayes),
                 "field_floor": [summary(list(v)) for v in zip(*self.field_floor)],
+                "two_sample": None if self.calibration is None or self.tests is None else {
+                    "calibration": self.calibration.as_json(),
+                    "rho": [{"rho": rho, **t.as_json()} for rho, t in self.tests.items()]},
                 "rho": [{"rho": rho, "to_filter": summary(self.to_filter[rho]),
                          "to_bayes": summary(self.to_bayes[rho]),
                          "fields_to_filter": [summary(list(v))
@@ -117,8 +125,9 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
     to_filter: dict[float, list[float]] = {}
     to_bayes: dict[float, list[float]] = {}
     first: dict[float, History] = {}
+    shares: dict[float, list[np.ndarray]] = {}
     for rho in rhos:
-        to_filter[rho], to_bayes[rho], field_to_filter[rho] = [], [], []
+        to_filter[rho], to_bayes[rho], field_to_filter[rho], shares[rho] = [], [], [], []
         for s in range(seeds):
             run = params.with_(rho=rho, seed=params.seed + s)
             history = (simulator(backend)(compiled, run) if isinstance(backend, str)
@@ -128,12 +137,19 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
             to_bayes[rho].append(_mean_tv(dist, bayes.dense))
             field_to_filter[rho].append(_field_tv(history.field_distribution(),
                                                   filters[s].fields))
+            shares[rho].append(shares_of(history.field_distribution()))
             first.setdefault(rho, history)
+    tests, calibration = None, None
+    if seeds >= 3:
+        reference = [shares_of(f.fields) for f in filters]
+        calibration = two_sample([shares_of(g.fields) for g in others], reference,
+                                 params.seed)
+        tests = {rho: two_sample(shares[rho], reference, params.seed) for rho in rhos}
     name = backend if isinstance(backend, str) else getattr(backend, "name", str(backend))
     return Comparison(compiled, params, name, to_filter,
                       to_bayes, floor, [_mean_tv(f.dense, bayes.dense)
                                         for f in filters], field_to_filter, field_floor,
-                      first, filters[0], bayes)
+                      first, filters[0], bayes, tests, calibration)
 
 
 def comparison_report(c: Comparison, format: str = "text") -> str:
@@ -170,9 +186,32 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
         tail += (f" The policy word has {c.compiled.policy_bits} bits, too many for whole-word "
                  f"distances (–); the fields are compared one by one.")
     table = format_table(rows[0], rows[1:], format == "markdown")
+    table += _two_sample_section(c, format == "markdown")
     if format == "markdown":
         return f"# {head}\n\n{table}\n\n{tail}"
     return f"{head}\n\n{table}\n\n{tail}"
+
+
+def _two_sample_section(c: Comparison, md: bool) -> str:
+    if c.tests is None or c.calibration is None:
+        return ("\n\nTwo-sample test: needs at least 3 seeds (runs per side).")
+    nodes = [str(i.node) for i in c.compiled.intersections]
+
+    def row(name: str, t: TwoSample) -> tuple[str, ...]:
+        loop, k, v = t.mean_where
+        means = f"{'agree' if t.means_agree else 'DIFFER'} (p {t.mean_p:.3f})"
+        spreads = f"{'agree' if t.spreads_agree else 'DIFFER'} (p {t.spread_p:.3f})"
+        return (name, means, f"{t.mean_z:.1f} at loop {loop}, node {nodes[k]}, code {v}",
+                spreads, f"{t.spread_ratio:.2f}", f"{t.detectable:.4f}")
+    rows = [row("filter vs filter", c.calibration)]
+    rows += [row(f"rho {rho:g}", t) for rho, t in c.tests.items()]
+    table = format_table(("runs", "means", "largest z", "spreads", "SD ratio",
+                          "detectable"), rows, md)
+    return (f"\n\nTwo-sample test, {c.calibration.runs} runs a side, every (loop, field, "
+            f"code) share; max-statistic permutation nulls ({PERMUTATIONS} permutations, "
+            f"family-wise level {LEVEL}); spreads by Brown–Forsythe; detectable: the smallest "
+            f"mean share difference the test finds at this R and M. The filter-vs-filter "
+            f"row is the calibration and should agree.\n\n{table}")
 
 
 def _ci(values: list[float]) -> tuple[str, str]:
