@@ -96,3 +96,17 @@ def test_chain_with_fewer_than_five_loops(capsys, tmp_path):
     out, err = capsys.readouterr()
     assert code == 0, err
     assert (tmp_path / "density.png").exists()
+
+
+def test_a_neutral_field_is_reported_by_its_drift_not_by_whole_words():
+    # Circulatory with the target in the leg: node 2's field carries no information, so the
+    # report shows no whole-word distance and measures the field's drift by homozygosity;
+    # the two-sample test looks at node 12's field only.
+    from cellsynth.sim import comparison_report
+    cm = compile_maze(load_maze("circulatory"))
+    result = compare(cm, Params(cells=300, loops=4), "model", (1.0,), 3)
+    assert result.neutral == (0,) and result.as_json()["neutral_fields"] == ["2"]
+    text = comparison_report(result)
+    assert "field 1 to filter (neutral)" in text and "whole-word distances are not shown" in text
+    assert "homozygosity" in text and "node 2, code" not in text.split("Two-sample")[1]
+    assert all(0 < h <= 1 for h in result.drift[None] + result.drift[1.0])

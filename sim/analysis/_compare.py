@@ -41,7 +41,7 @@ from cellsynth.sim.engine import (
 
 from ._figures import plot_rho_comparison
 from ._filter import PolicyTrace, bayes_limit, particle_filter
-from ._metrics import mean_ci, tv_distance
+from ._metrics import homozygosity, mean_ci, neutral_fields, tv_distance
 from ._twosample import LEVEL, PERMUTATIONS, TwoSample, shares_of, two_sample
 
 __all__ = ["Comparison", "compare", "comparison_report", "MAX_FIELD_COLUMNS"]
@@ -70,6 +70,10 @@ class Comparison:
     #: filter runs against independent filter runs (None with fewer than 3 seeds).
     tests: dict[float, TwoSample] | None = None
     calibration: TwoSample | None = None
+    #: Fields (0-based) carrying no information for the targets, and per ρ (and for the
+    #: filter, key None) the mean homozygosity of each at the last loop: their drift.
+    neutral: tuple[int, ...] = ()
+    drift: dict[float | None, list[float]] = field(default_factory=dict)
 
     def as_json(self) -> dict[str, Any]:
         def summary(values: list[float]) -> dict[str, Any] | None:
@@ -81,6 +85,11 @@ class Comparison:
                 "backend": self.backend,
                 "params": self.params.as_dict(), "seeds": len(self.floor),
                 "bayes_method": self.bayes.method,
+                "neutral_fields": [str(self.compiled.intersections[k].node)
+                                   for k in self.neutral],
+                "drift": {"filter": self.drift.get(None, []),
+                          "rho": [{"rho": rho, "homozygosity": self.drift.get(rho, [])}
+                                  for rho in self.to_filter]},
                 "floor": summary(self.floor), "filter_to_bayes": summary(self.filter_to_bayes),
                 "field_floor": [summary(list(v)) for v in zip(*self.field_floor)],
                 "two_sample": None if self.calibration is None or self.tests is None else {
@@ -139,17 +148,27 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
                                                   filters[s].fields))
             shares[rho].append(shares_of(history.field_distribution()))
             first.setdefault(rho, history)
+    neutral = neutral_fields(compiled, params)
+    drift: dict[float | None, list[float]] = {
+        None: _drift(np.stack([f.fields[-1] for f in filters]), neutral)}
+    for rho in rhos:
+        drift[rho] = _drift(_last(shares[rho]), neutral)
     tests, calibration = None, None
-    if seeds >= 3:
-        reference = [shares_of(f.fields) for f in filters]
-        calibration = two_sample([shares_of(g.fields) for g in others], reference,
+    informative = [k for k in range(compiled.I) if k not in neutral]
+    if seeds >= 3 and informative:
+        # Neutral fields drift in every finite ensemble: they are reported by their drift,
+        # and the test looks at the fields that carry information.
+        def pick(runs: list[np.ndarray]) -> list[np.ndarray]:
+            return [r[:, informative] for r in runs]
+        reference = pick([shares_of(f.fields) for f in filters])
+        calibration = two_sample(pick([shares_of(g.fields) for g in others]), reference,
                                  params.seed)
-        tests = {rho: two_sample(shares[rho], reference, params.seed) for rho in rhos}
+        tests = {rho: two_sample(pick(shares[rho]), reference, params.seed) for rho in rhos}
     name = backend if isinstance(backend, str) else getattr(backend, "name", str(backend))
     return Comparison(compiled, params, name, to_filter,
                       to_bayes, floor, [_mean_tv(f.dense, bayes.dense)
                                         for f in filters], field_to_filter, field_floor,
-                      first, filters[0], bayes, tests, calibration)
+                      first, filters[0], bayes, tests, calibration, neutral, drift)
 
 
 def comparison_report(c: Comparison, format: str = "text") -> str:
@@ -168,23 +187,39 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
         node = c.compiled.intersections[worst].node
         return [f"{np.mean(means):.4f}", f"{means[worst]:.4f} (node {node})"]
 
+    if not many:
+        fields = [f"{name} (neutral)" if k in c.neutral else name
+                  for k, name in enumerate(fields)]
+    whole = not c.neutral           # a neutral field's drift would dominate whole words
     rows = [("rho", "TV to filter", "95% CI", "TV to Bayes", "95% CI", *fields)]
     for rho in c.to_filter:
-        f, b = _ci(c.to_filter[rho]), _ci(c.to_bayes[rho])
+        f, b = ((_ci(c.to_filter[rho]), _ci(c.to_bayes[rho])) if whole else
+                (("–", ""), ("–", "")))
         rows.append((f"{rho:g}", f[0], f[1], b[0], b[1], *per_field(c.field_to_filter[rho])))
-    rows.append(("floor", _ci(c.floor)[0], "", "", "", *per_field(c.field_floor)))
+    rows.append(("floor", _ci(c.floor)[0] if whole else "–", "", "", "",
+                 *per_field(c.field_floor)))
     p = c.params
     head = (f"{c.backend} ensemble of {p.cells} cells on maze {c.compiled.maze.name!r} against "
             f"the particle filter ({p.cells} particles) and the Bayes limit; {len(c.floor)} "
             f"seed{'s' * (len(c.floor) != 1)}, {p.loops} loops, p_fp {p.p_fp}, p_fn {p.p_fn}")
     floor, pf = _ci(c.floor), _ci(c.filter_to_bayes)
-    interval = f"; 95% CI {floor[1]}" if floor[1] else ""
+    interval = f"; 95% CI {floor[1]}" if floor[1] and whole else ""
     tail = (f"Mean TV distance over loops 1..{p.loops}. The floor row is two independent "
             f"filters against each other (sampling error{interval}); "
             f"filter to Bayes: {pf[0]}. Bayes limit: {c.bayes.method}.")
     if c.compiled.policy_bits > DENSE_BITS:
         tail += (f" The policy word has {c.compiled.policy_bits} bits, too many for whole-word "
                  f"distances (–); the fields are compared one by one.")
+    if c.neutral:
+        nodes = ", ".join(str(c.compiled.intersections[k].node) for k in c.neutral)
+        drifts = "; ".join(
+            f"{'filter' if rho is None else f'rho {rho:g}'} "
+            f"{', '.join(f'{h:.3f}' for h in values)}" for rho, values in c.drift.items())
+        tail += (f" The field of node {nodes} carries no information for these targets (every "
+                 f"code is as good), so its codes drift at random in every finite ensemble and "
+                 f"whole-word distances are not shown (–); its drift is measured by "
+                 f"homozygosity (the chance two cells share a code; 1/P while uniform) at "
+                 f"loop {p.loops}: {drifts}.")
     table = format_table(rows[0], rows[1:], format == "markdown")
     table += _two_sample_section(c, format == "markdown")
     if format == "markdown":
@@ -192,10 +227,23 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
     return f"{head}\n\n{table}\n\n{tail}"
 
 
+def _last(runs: list[np.ndarray]) -> np.ndarray:
+    """The last loop's shares of every run, stacked: (runs, I, V)."""
+    return np.stack([r[-1] for r in runs])
+
+
+def _drift(last: np.ndarray, neutral: tuple[int, ...]) -> list[float]:
+    """Mean homozygosity at the last loop of each neutral field over the runs (last:
+    (runs, I, V) shares)."""
+    return [round(float(homozygosity(last)[:, k].mean()), 4) for k in neutral]
+
+
 def _two_sample_section(c: Comparison, md: bool) -> str:
     if c.tests is None or c.calibration is None:
-        return ("\n\nTwo-sample test: needs at least 3 seeds (runs per side).")
-    nodes = [str(i.node) for i in c.compiled.intersections]
+        return ("\n\nTwo-sample test: needs at least 3 seeds (runs per side) and a field that "
+                "carries information.")
+    nodes = [str(i.node) for k, i in enumerate(c.compiled.intersections)
+             if k not in c.neutral]          # the fields the test looked at
 
     def row(name: str, t: TwoSample) -> tuple[str, ...]:
         loop, k, v = t.mean_where

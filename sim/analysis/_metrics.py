@@ -29,7 +29,8 @@ from cellsynth.sim.engine import (
 )
 
 __all__ = ["tv_distance", "field_marginals", "target_policies", "on_target",
-           "on_target_tallies", "convergence_loop", "convergence_of", "mean_ci", "median_range"]
+           "on_target_tallies", "convergence_loop", "convergence_of", "mean_ci", "median_range",
+           "neutral_fields", "homozygosity"]
 
 # Two-sided 95 % Student-t quantiles by degrees of freedom (1..30); 1.96 beyond.
 _T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -132,6 +133,35 @@ def convergence_loop(policy_counts: np.ndarray, targets: np.ndarray) -> int | No
         if good[t:].all():
             return t
     return None
+
+
+def neutral_fields(compiled: CompiledMaze, params: Params) -> tuple[int, ...]:
+    """Fields (0-based) that carry no information for the run's targets: for every value of
+    the other fields, each valid code of the field gives the same survival and the same
+    chance of setting every success bit, in every loop's target set. Checked on the walk
+    tables, so only where the maze has at most TABLE_POLICIES policies (else none).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> neutral_fields(compile_maze(load_maze("circulatory")), Params())   # node 2's fan
+    (0,)
+    """
+    if compiled.counts.total_policies > TABLE_POLICIES:
+        return ()
+    tables = walk_tables(compiled, params.credit)
+    shape = tuple(int(r) for r in tables.radix)
+    outcomes = [tables.survive.reshape(shape + (1,))]
+    for t in sorted({params.targets_at(t, compiled.maze.targets)
+                     for t in range(1, params.loops + 1)}):
+        outcomes.append(tables.success_probability(t, params.p_fp, params.p_fn)
+                        .reshape(shape + (-1,)))
+    table = np.concatenate(outcomes, axis=-1)
+    return tuple(k for k in range(len(shape)) if np.ptp(table, axis=k).max(initial=0) == 0)
+
+
+def homozygosity(shares: np.ndarray) -> np.ndarray:
+    """Per loop and field, Σ_v share², the chance two cells hold the same code: 1/P while a
+    neutral field is uniform, drifting to 1 as chance fixes one code (shares (…, I, V))."""
+    return (np.asarray(shares) ** 2).sum(axis=-1)
 
 
 def convergence_of(history: History, targets: Sequence[NodeId]) -> int | None:
