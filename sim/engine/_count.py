@@ -51,7 +51,7 @@ from ._history import History, HistoryBuilder
 from ._lanes import pack
 from ._params import Params, check_targets
 from ._resources import check_resources
-from ._sampling import multivariate_hypergeometric
+from ._sampling import multivariate_hypergeometric, pair_counts
 from ._state import StateLayout
 from ._walk_tables import WalkTables, tables_for
 
@@ -286,26 +286,8 @@ def _collision_free_run(n: int, rng: np.random.Generator) -> int:
 
 def _pair_up(first: np.ndarray, second: np.ndarray, encounter: np.ndarray,
              rng: np.random.Generator, meet: float = 1.0) -> np.ndarray:
-    """Counts after pairing ``first`` with ``second`` (equal totals) at random; each pair
-    meets with probability ``meet``, its first member listening with probability 1/2."""
-    out = np.zeros_like(first)
-    second = second.copy()
-    for i in np.flatnonzero(first):
-        partners = multivariate_hypergeometric(rng, second, int(first[i]))
-        second -= partners
-        for j in np.flatnonzero(partners):
-            pairs = int(partners[j])
-            met = pairs if meet == 1.0 else int(rng.binomial(pairs, meet))
-            out[i] += pairs - met            # pairs that did not meet stay as they were
-            out[j] += pairs - met
-            if met == 0:
-                continue
-            listen = int(rng.binomial(met, 0.5))
-            out[encounter[i, j, 1]] += listen
-            out[encounter[i, j, 0]] += met - listen
-            out[encounter[j, i, 0]] += listen
-            out[encounter[j, i, 1]] += met - listen
-    return out
+    """:func:`pair_counts` in the dense space of every state."""
+    return pair_counts(first, second, encounter, np.arange(len(first)), len(first), rng, meet)
 
 
 def _pick(pool: np.ndarray, rng: np.random.Generator) -> int:

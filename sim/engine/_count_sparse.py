@@ -32,7 +32,7 @@ from ._harness import walks_for
 from ._history import History, HistoryBuilder
 from ._lanes import pack
 from ._params import Params, check_targets
-from ._sampling import multivariate_hypergeometric
+from ._sampling import multivariate_hypergeometric, pair_counts
 from ._state import WORD_BITS, StateLayout
 
 __all__ = ["simulate_occupied", "MAX_OCCUPIED"]
@@ -200,30 +200,6 @@ def _communicate(cells, params, words, counts, rng):
         first = multivariate_hypergeometric(rng, pool, int(pool.sum()) // 2)
         out = np.zeros(len(space), dtype=np.int64)
         np.add.at(out, index[:K], counts - pool)         # the left-out cell stays as it is
-        out += _pair_up(first, pool - first, encounter, index[:K], len(space), rng, meet)
+        out += pair_counts(first, pool - first, encounter, index[:K], len(space), rng, meet)
         words, counts = _merge(space, out)
     return words, counts
-
-
-def _pair_up(first, second, encounter, position, size, rng, meet):
-    """Counts, over ``size`` words, after pairing ``first`` with ``second`` at random (as
-    :mod:`._count` does, draw for draw): state i is word ``position[i]``, and
-    ``encounter[i, j, listen]`` the word i becomes on meeting j."""
-    out = np.zeros(size, dtype=np.int64)
-    second = second.copy()
-    for i in np.flatnonzero(first):
-        partners = multivariate_hypergeometric(rng, second, int(first[i]))
-        second -= partners
-        for j in np.flatnonzero(partners):
-            pairs = int(partners[j])
-            met = pairs if meet == 1.0 else int(rng.binomial(pairs, meet))
-            out[position[i]] += pairs - met           # pairs that did not meet stay
-            out[position[j]] += pairs - met
-            if met == 0:
-                continue
-            listen = int(rng.binomial(met, 0.5))
-            out[encounter[i, j, 1]] += listen
-            out[encounter[i, j, 0]] += met - listen
-            out[encounter[j, i, 0]] += listen
-            out[encounter[j, i, 1]] += met - listen
-    return out

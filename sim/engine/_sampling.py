@@ -22,7 +22,8 @@ import math
 
 import numpy as np
 
-__all__ = ["hypergeometric", "multivariate_hypergeometric", "NUMPY_LIMIT", "BINOMIAL_TV"]
+__all__ = ["hypergeometric", "multivariate_hypergeometric", "pair_counts", "NUMPY_LIMIT",
+           "BINOMIAL_TV"]
 
 #: numpy's hypergeometric takes populations below this.
 NUMPY_LIMIT = 10**9
@@ -82,4 +83,39 @@ def multivariate_hypergeometric(rng: np.random.Generator, colors: np.ndarray,
         remaining -= c
         out[k] = hypergeometric(rng, c, remaining, left)
         left -= int(out[k])
+    return out
+
+
+def pair_counts(first: np.ndarray, second: np.ndarray, encounter: np.ndarray,
+                position: np.ndarray, size: int, rng: np.random.Generator,
+                meet: float = 1.0) -> np.ndarray:
+    """Counts over ``size`` states after pairing the cells counted in ``first`` with those
+    in ``second`` (equal totals) uniformly at random: type by type, multivariate
+    hypergeometric draws of partners; each pair meets with probability ``meet`` and its
+    first member listens with probability 1/2. State i of the inputs is state
+    ``position[i]`` of the output, and ``encounter[i, j, listen]`` the output state i
+    becomes on meeting j (the count backends' dense and occupied-state spaces alike).
+
+    >>> rng = np.random.default_rng(0)
+    >>> swap = np.array([[[0, 0], [1, 1]], [[0, 0], [1, 1]]])   # everyone becomes the partner
+    >>> pair_counts(np.array([3, 0]), np.array([0, 3]), swap, np.arange(2), 2, rng).tolist()
+    [3, 3]
+    """
+    out = np.zeros(size, dtype=np.int64)
+    second = second.copy()
+    for i in np.flatnonzero(first):
+        partners = multivariate_hypergeometric(rng, second, int(first[i]))
+        second -= partners
+        for j in np.flatnonzero(partners):
+            pairs = int(partners[j])
+            met = pairs if meet == 1.0 else int(rng.binomial(pairs, meet))
+            out[position[i]] += pairs - met           # pairs that did not meet stay
+            out[position[j]] += pairs - met
+            if met == 0:
+                continue
+            listen = int(rng.binomial(met, 0.5))
+            out[encounter[i, j, 1]] += listen
+            out[encounter[i, j, 0]] += met - listen
+            out[encounter[j, i, 0]] += listen
+            out[encounter[j, i, 1]] += met - listen
     return out
