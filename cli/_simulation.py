@@ -23,6 +23,7 @@ from cellsynth.sim import (
     ScenarioError,
     Simulator,
     animate_density,
+    can_write_mp4,
     compare,
     comparison_report,
     defect_report,
@@ -164,6 +165,9 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     if args.animate is not None and args.animate.suffix not in ANIMATIONS:
         raise ScenarioError(f"--animate writes {' or '.join(ANIMATIONS)}, not "
                             f"{args.animate.name!r}")
+    if args.animate is not None and args.animate.suffix == ".mp4" and not can_write_mp4():
+        raise ScenarioError("--animate writes MP4 through ffmpeg, which is not installed; "
+                            "write a .gif")
     netlist, checked = _netlist_check(scenario, args)
     run = _simulator(scenario, args, netlist)
     bar = ProgressBar(scenario.params.loops, f"{scenario.backend} x{scenario.params.cells}")

@@ -39,6 +39,7 @@ from .analysis import (
     bayes_limit,
     bench_report,
     cache_dir,
+    can_write_mp4,
     chain_report,
     chance,
     claims_report,
@@ -190,6 +191,7 @@ __all__ = [
     "routes_report", "plot_routes", "RouteRow", "ROUTE_MAZES", "chance", "hardest_target",
     "plot_state_counts",
     "plot_density", "plot_rho_comparison", "edge_usage", "subplots", "save_figure",
-    "animate_density", "ANIMATIONS", "LABELLED_NODES", "EXACT_POLICIES", "APPROXIMATE_PARTICLES",
+    "animate_density", "can_write_mp4", "ANIMATIONS", "LABELLED_NODES", "EXACT_POLICIES",
+    "APPROXIMATE_PARTICLES",
     "MAX_FIELD_COLUMNS", "on_target_tallies",
 ]

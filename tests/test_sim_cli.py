@@ -235,9 +235,15 @@ def test_simulate_draws_the_density_and_animates_it(capsys, tmp_path):
     assert (tmp_path / "a.gif").read_bytes()[:6] == b"GIF89a"
 
 
-def test_animation_formats_are_checked_first(capsys, tmp_path):
+def test_animation_formats_are_checked_first(capsys, tmp_path, monkeypatch):
     code, _, err = run(capsys, "simulate", "two-path", "--animate", str(tmp_path / "a.avi"))
     assert code == 2 and err == "cellsynth: error: --animate writes .gif or .mp4, not 'a.avi'\n"
+    # MP4 without ffmpeg: refused before the run, not after it.
+    from cellsynth import _simulation
+    monkeypatch.setattr(_simulation, "can_write_mp4", lambda: False)
+    code, _, err = run(capsys, "simulate", "two-path", "--animate", str(tmp_path / "a.mp4"))
+    assert code == 2 and err == ("cellsynth: error: --animate writes MP4 through ffmpeg, which "
+                                 "is not installed; write a .gif\n")
 
 
 def test_a_large_maze_reports_abridged_policies(capsys, tmp_path):

@@ -35,7 +35,14 @@ from ._compare import (
                        comparison_report,
                        save_comparison_plot,
 )
-from ._density import ANIMATIONS, LABELLED_NODES, animate_density, edge_usage, plot_density
+from ._density import (
+                       ANIMATIONS,
+                       LABELLED_NODES,
+                       animate_density,
+                       can_write_mp4,
+                       edge_usage,
+                       plot_density,
+)
 from ._faults import DefectRow, defect_report, defect_sweep, random_defects
 from ._figures import plot_rho_comparison, plot_state_counts, save_figure, subplots
 from ._filter import (
@@ -91,5 +98,5 @@ __all__ = [
     "hardest_target",
     # figures
     "plot_state_counts", "plot_density", "plot_rho_comparison", "edge_usage", "subplots",
-    "save_figure", "animate_density", "ANIMATIONS", "LABELLED_NODES",
+    "save_figure", "animate_density", "can_write_mp4", "ANIMATIONS", "LABELLED_NODES",
 ]

@@ -27,12 +27,18 @@ from cellsynth.sim.engine import History, ScenarioError, StateLayout, Tally, maz
 
 from ._figures import save_figure, subplots
 
-__all__ = ["edge_usage", "plot_density", "animate_density", "LABELLED_NODES", "ANIMATIONS"]
+__all__ = ["edge_usage", "plot_density", "animate_density", "can_write_mp4", "LABELLED_NODES",
+           "ANIMATIONS"]
 
 #: Node labels are drawn for mazes of at most this many nodes.
 LABELLED_NODES = 60
 #: Animation formats by file suffix.
 ANIMATIONS = (".gif", ".mp4")
+
+
+def can_write_mp4() -> bool:
+    """Whether matplotlib finds ffmpeg, which MP4 animations need."""
+    return bool(animation.writers.is_available("ffmpeg"))
 
 
 def edge_usage(compiled: CompiledMaze, policies: Tally) -> dict[tuple[NodeId, NodeId], float]:
@@ -140,7 +146,7 @@ def animate_density(history: History, path: Path, *, fps: int = 3) -> Path:
     if path.suffix not in ANIMATIONS:
         raise ScenarioError(f"An animation is written as {' or '.join(ANIMATIONS)}, not "
                             f"{path.name!r}")
-    if path.suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
+    if path.suffix == ".mp4" and not can_write_mp4():
         raise ScenarioError("Writing MP4 needs ffmpeg, which is not installed; write a .gif")
     cm = history.compiled
     pos = maze_layout(cm.maze)
