@@ -60,7 +60,9 @@ def _cmos(name: str) -> str:
             f"tee -q -o {name}.stat stat -tech cmos\nwrite_json {name}.json\n")
 
 
-SYNTH_SCRIPT = f"""\
+def _synth_script(cmos: bool) -> str:
+    """The synthesis script: every ABC candidate, and with ``cmos`` every CMOS gate set."""
+    return f"""\
 read_rtlil cell.il
 hierarchy -check -top {TOP}
 proc
@@ -73,7 +75,10 @@ synth -flatten -top {TOP} -noabc
 dfflegalize -cell $_DFF_P_ 01
 design -save mapped
 """ + "".join(_candidate(name, script) for name, script in ABC_SCRIPTS.items()) + "".join(
-    _cmos(name) for name in CMOS_SETS)
+        _cmos(name) for name in (CMOS_SETS if cmos else ()))
+
+
+SYNTH_SCRIPT = _synth_script(cmos=True)
 
 # The chosen netlist written as gate-level Verilog and BLIF, then proved equal to the RTL.
 _WRITE = """\
@@ -84,19 +89,14 @@ write_blif cell.blif
 design -reset
 """
 
-EQUIV_SCRIPT = f"""\
-read_rtlil cell.il
-proc
-rename {TOP} gold
-read_json netlist.json
-rename {TOP} gate
-equiv_make gold gate equiv
-hierarchy -top equiv
-equiv_simple -seq 2
-equiv_induct -seq 2
-equiv_status -assert
-"""
+def _equiv(netlist: str) -> str:
+    """Prove the gate netlist in ``netlist`` (Yosys JSON) equal to the RTL in cell.il."""
+    return (f"read_rtlil cell.il\nproc\nrename {TOP} gold\nread_json {netlist}\n"
+            f"rename {TOP} gate\nequiv_make gold gate equiv\nhierarchy -top equiv\n"
+            f"equiv_simple -seq 2\nequiv_induct -seq 2\nequiv_status -assert\n")
 
+
+EQUIV_SCRIPT = _equiv("netlist.json")
 
 _CMOS_WRITE = """\
 design -reset
@@ -105,19 +105,7 @@ attrmap -remove init
 write_verilog -noattr cell_cmos.v
 """
 
-_CMOS_EQUIV = f"""\
-design -reset
-read_rtlil cell.il
-proc
-rename {TOP} gold
-read_json cmos.json
-rename {TOP} gate
-equiv_make gold gate equiv
-hierarchy -top equiv
-equiv_simple -seq 2
-equiv_induct -seq 2
-equiv_status -assert
-"""
+_CMOS_EQUIV = "design -reset\n" + _equiv("cmos.json")
 
 #: What runs on the chosen candidates: the gate netlist's Verilog and BLIF written and
 #: proved, then the CMOS mapping's Verilog written and proved.
@@ -162,8 +150,7 @@ def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesi
     """
     names = tuple(ABC_SCRIPTS)
     sets = CMOS_SETS if cmos else ()
-    script = SYNTH_SCRIPT if cmos else SYNTH_SCRIPT.split("design -load mapped\nabc -g cmos")[0]
-    outputs, log = run_yosys(script, {"cell.il": rtlil},
+    outputs, log = run_yosys(_synth_script(cmos), {"cell.il": rtlil},
                              ("cell.v",) + tuple(f"{n}.{x}" for n in names + sets
                                                   for x in ("json", "stat")))
     chosen_set = min(sets, key=lambda n: (yosys_transistors(outputs[f"{n}.stat"]),

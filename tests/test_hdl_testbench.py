@@ -67,11 +67,8 @@ def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
              "rx_policy": port([v.rx_policy for v in vectors], pw),
              "rx_success": port([v.rx_success for v in vectors], I),
              "listen": port([v.listen for v in vectors], 1)}
-    for name, words_ in lanes.items():
-        gate.nets[gate.wires[name]] = words_
-    gate._evaluate()
-    direction = gate._port("direction")
-    gate._clock()
+    direction = gate.direction(np.array([v.region for v in vectors]))   # before the edge
+    gate.step(lanes)
     after = layout.words(gate.read())
     want = np.array([(v.next_policy << I) | v.next_success for v in vectors], dtype=np.uint64)
     return (np.array_equal(direction, [v.direction for v in vectors])

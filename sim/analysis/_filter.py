@@ -135,7 +135,7 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
             fields[ids, k] = before[chosen, k]
         record.add(States(fields, none), alive)
         on.append(_on_target(arrays, fields, alive, targets))
-    return _trace(record, M, f"particle filter, {M} particles", np.array(on))
+    return _trace(record, params, f"particle filter, {M} particles", np.array(on))
 
 
 def _on_target(arrays, fields: np.ndarray, alive: np.ndarray, targets) -> float:
@@ -143,20 +143,12 @@ def _on_target(arrays, fields: np.ndarray, alive: np.ndarray, targets) -> float:
     return float(passes_targets(arrays, fields[ids], targets).mean()) if len(ids) else 0.0
 
 
-def _trace(record: HistoryBuilder, total: int, method: str, on: np.ndarray) -> PolicyTrace:
-    alive = np.array(record.alive, dtype=float)
-    counts = np.array(record.fields, dtype=float).sum(axis=3)
-    shares = np.divide(counts, alive[:, None, None], out=np.zeros_like(counts),
-                       where=alive[:, None, None] > 0)
-    policies = tuple(record.policies)
-    dense = None
-    pw = record.compiled.policy_bits
-    if pw <= DENSE_BITS and all(t.exact for t in policies):
-        dense = np.zeros((len(policies), 1 << pw))
-        for t, tally in enumerate(policies):
-            if alive[t] > 0:
-                dense[t, tally.words().astype(np.int64)] = tally.counts / alive[t]
-    return PolicyTrace(alive / total, shares, policies, dense, method, on)
+def _trace(record: HistoryBuilder, params: Params, method: str,
+           on: np.ndarray) -> PolicyTrace:
+    """The filter's record read through the views a History has."""
+    run = record.build(params, "particle filter")
+    return PolicyTrace(run.alive / params.cells, run.field_distribution(), run.policies,
+                       run.policy_distribution() if run.dense else None, method, on)
 
 
 def bayes_limit(compiled: CompiledMaze, params: Params, *,

@@ -48,7 +48,6 @@ from ._count_sparse import simulate_occupied
 from ._errors import ScenarioError
 from ._gate import GateBackend
 from ._history import History, HistoryBuilder
-from ._lanes import pack
 from ._params import Params, check_targets
 from ._resources import check_resources
 from ._sampling import multivariate_hypergeometric, pair_counts
@@ -79,7 +78,7 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
         raise ScenarioError(f"The count backend tabulates states of at most {MAX_COUNT_BITS} "
                             f"bits; maze {compiled.maze.name!r} has B = {compiled.B}")
     netlist = synthesized_netlist(compiled) if netlist is None else netlist
-    S, I, pw = 1 << compiled.B, compiled.I, compiled.policy_bits
+    S, I = 1 << compiled.B, compiled.I
     states = np.arange(S, dtype=np.uint64)
     layout = StateLayout(compiled)
     gate = GateBackend(compiled, S, netlist)
@@ -93,19 +92,9 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
     detect = layout.words(pulses.read()).astype(np.int64).reshape(S, 1 << I)
     own, partner, listen = (grid.ravel() for grid in np.meshgrid(np.arange(S), np.arange(S),
                                                                  [0, 1], indexing="ij"))
-    lanes = len(own)
-    pairs = GateBackend(compiled, lanes, netlist)
+    pairs = GateBackend(compiled, len(own), netlist)
     pairs.load(layout.from_words(own.astype(np.uint64)))
-
-    def bits(values: np.ndarray, n: int, shift: int) -> np.ndarray:
-        return (values[None, :] >> (np.arange(n)[:, None] + shift)) & 1
-    pairs.step({"rx_valid": pack(np.ones((1, lanes), bool), lanes),
-                "rx_policy": pack(bits(partner, pw, I).astype(bool), lanes),
-                "rx_success": pack(bits(partner, I, 0).astype(bool), lanes),
-                "listen": pack(listen[None, :].astype(bool), lanes),
-                "region": pack(np.zeros((compiled.region_bits, lanes), bool), lanes),
-                "detect": pack(np.zeros((1, lanes), bool), lanes),
-                "credit": pack(np.zeros((I, lanes), bool), lanes)})
+    pairs.meet(layout.from_words(partner.astype(np.uint64)), listen.astype(bool))
     encounter = layout.words(pairs.read()).astype(np.int64).reshape(S, S, 2)
     return TransitionTables(direction.astype(np.int64), detect, encounter)
 

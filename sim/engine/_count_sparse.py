@@ -30,7 +30,6 @@ from ._errors import ScenarioError
 from ._gate import GateBackend
 from ._harness import walks_for
 from ._history import History, HistoryBuilder
-from ._lanes import pack
 from ._params import Params, check_targets
 from ._sampling import multivariate_hypergeometric, pair_counts
 from ._state import WORD_BITS, StateLayout
@@ -62,18 +61,8 @@ class _Cells:
         return self.layout.words(gate.read())
 
     def encounter(self, own: np.ndarray, other: np.ndarray, listen: np.ndarray) -> np.ndarray:
-        cm, lanes = self.compiled, len(own)
         gate = self._gate(own)
-        partner = self.layout.from_words(other)
-        pw = cm.policy_bits
-        policy = self.layout.bits(partner)[:, :pw][:, ::-1].T     # LSB first, as the port
-        gate.step({"rx_valid": pack(np.ones((1, lanes), bool), lanes),
-                   "rx_policy": pack(policy, lanes),
-                   "rx_success": pack(partner.success[:, ::-1].T, lanes),
-                   "listen": pack(listen[None, :].astype(bool), lanes),
-                   "region": pack(np.zeros((cm.region_bits, lanes), bool), lanes),
-                   "detect": pack(np.zeros((1, lanes), bool), lanes),
-                   "credit": pack(np.zeros((cm.I, lanes), bool), lanes)})
+        gate.meet(self.layout.from_words(other), listen)
         return self.layout.words(gate.read())
 
 

@@ -253,13 +253,21 @@ class GateBackend:
         # with a partner claiming success on every field, listening, so the whole policy
         # word is taken (invalid codes too); a detect pulse with the success bits as credit.
         states = self.layout.coerce(states)
-        bits = self.layout.bits(states)
-        M, I, pw = self.cells, self.compiled.I, self.compiled.policy_bits
-        ones = np.ones((1, M), dtype=bool)
+        M = self.cells
         self._edge(rst=1)
-        self._edge(rx_valid=ones, listen=ones, rx_success=np.ones((I, M), dtype=bool),
-                   rx_policy=bits[:, :pw][:, ::-1].T)
-        self._edge(detect=ones, credit=states.success[:, ::-1].T)
+        self.meet(States(states.fields, np.ones_like(states.success)), np.ones(M, dtype=bool))
+        self._edge(detect=np.ones((1, M), dtype=bool), credit=states.success[:, ::-1].T)
+
+    def meet(self, partner: States, listen: np.ndarray) -> None:
+        """One clock edge on which every cell meets the partner state in its row of
+        ``partner`` (``rx_valid`` = 1), with ``listen``: how a programmer starts a cell,
+        and how count space tabulates encounters."""
+        partner = self.layout.coerce(partner)
+        pw = self.compiled.policy_bits
+        self._edge(rx_valid=np.ones((1, self.cells), dtype=bool),
+                   listen=np.asarray(listen, dtype=bool)[None, :],
+                   rx_policy=self.layout.bits(partner)[:, :pw][:, ::-1].T,   # LSB first
+                   rx_success=partner.success[:, ::-1].T)
 
     def load(self, states: States) -> None:
         # Net rows of the state word's bits, least significant first (success, then policy).

@@ -46,8 +46,8 @@ from ._state import StateLayout, States
 from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
 from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
 
-__all__ = ["simulate", "initial_states", "pair_levels", "Walks", "walks_for", "WALKS",
-           "TABLE_POLICIES"]
+__all__ = ["simulate", "initial_states", "pair_levels", "Walks", "walks_for", "check_walks",
+           "WALKS"]
 
 #: How a run computes its walks: ``auto`` (tables for small mazes), ``tables``, ``nodes``.
 WALKS = ("auto", "tables", "nodes")
@@ -57,7 +57,7 @@ class Walks:
     """How one run turns cells' ``direction`` outputs into an :class:`Execution`: by
     table look-up (``tables`` given) or node by node."""
 
-    def __init__(self, compiled: CompiledMaze, credit: str, tables: WalkTables | None,
+    def __init__(self, compiled: CompiledMaze, tables: WalkTables | None,
                  arrays: MazeArrays | None) -> None:
         self.compiled, self.tables, self.arrays = compiled, tables, arrays
         self.slots = tables.slots if tables is not None else arrays.slots  # type: ignore
@@ -78,12 +78,18 @@ class Walks:
 def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
               tables: WalkTables | None = None) -> Walks:
     """The :class:`Walks` of a run: ``tables`` when given, else per ``walks``."""
-    if walks not in WALKS:
-        raise ScenarioError(f"Walks {walks!r} is not one of {', '.join(WALKS)}")
+    check_walks(walks)
     if tables is not None or walks == "tables" or (
             walks == "auto" and compiled.counts.total_policies <= TABLE_POLICIES):
-        return Walks(compiled, credit, tables_for(compiled, credit, tables), None)
-    return Walks(compiled, credit, None, maze_arrays(compiled, credit))
+        return Walks(compiled, tables_for(compiled, credit, tables), None)
+    return Walks(compiled, None, maze_arrays(compiled, credit))
+
+
+def check_walks(walks: str) -> str:
+    """``walks`` itself when it is one of :data:`WALKS`; raises otherwise."""
+    if walks not in WALKS:
+        raise ScenarioError(f"Walks {walks!r} is not one of {', '.join(WALKS)}")
+    return walks
 
 
 def simulate(compiled: CompiledMaze, params: Params,

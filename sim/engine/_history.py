@@ -135,18 +135,8 @@ class HistoryBuilder:
 
     def add_dense(self, counts: np.ndarray) -> None:
         """Record a dense count vector over every state word (the count backend)."""
-        cm, I, V = self.compiled, self.compiled.I, self.values
-        self.alive.append(int(counts.sum()))
-        self.states.append(tally_dense(counts, cm.B))
-        self.policies.append(tally_dense(counts.reshape(-1, 1 << I).sum(axis=1),
-                                         cm.policy_bits))
         occupied = np.flatnonzero(counts)
-        chosen = self.layout.from_words(occupied.astype(np.uint64))
-        index = (np.arange(I) * 2 * V)[None, :] + 2 * chosen.fields.astype(np.int64) + \
-            chosen.success
-        weights = np.repeat(counts[occupied], I)
-        self.fields.append(np.bincount(index.ravel(), weights=weights, minlength=I * 2 * V)
-                           .round().astype(np.int64).reshape(I, V, 2))
+        self.add_words(occupied.astype(np.uint64), counts[occupied])
 
     def add_words(self, words: np.ndarray, counts: np.ndarray) -> None:
         """Record distinct state words (B <= 64, ascending) with their counts."""

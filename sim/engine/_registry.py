@@ -23,7 +23,7 @@ from cellsynth.hdl import Netlist, read_netlist
 from ._count import simulate_counts
 from ._errors import ScenarioError
 from ._gate import GateBackend, StuckAt, gate_backend
-from ._harness import WALKS, simulate
+from ._harness import check_walks, simulate
 from ._history import History
 from ._model import ModelBackend
 from ._params import Params
@@ -90,8 +90,7 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
             raise ScenarioError(f"The {name} backend takes no {_WHAT[what]} (only {able} do)")
     if isinstance(netlist, (str, Path)):
         netlist = read_netlist(netlist)
-    if walks not in WALKS:
-        raise ScenarioError(f"Walks {walks!r} is not one of {', '.join(WALKS)}")
+    check_walks(walks)
     if name == "count":
         if walks == "nodes":
             raise ScenarioError("The count backend tabulates walks; it cannot walk node by "

@@ -60,7 +60,7 @@ def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
     meet = np.flatnonzero(rx_valid)
     model.encounter(meet, n + meet, listen[meet].astype(bool))
     policy_after = layout.words(model.read())[:n] >> np.uint64(I)
-    pulse = model.__class__(compiled, n)          # the detect pulse, on a second model
+    pulse = ModelBackend(compiled, n)             # the detect pulse, on a second model
     pulse.load(own)
     rows = (credit[:, None] >> (I - 1 - np.arange(I))) & 1 == 1
     pulse.detect(rows & (detect == 1)[:, None])
