@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import (
+    DEFAULT_RULE,
     ENCODING_NAMES,
     CellsynthError,
     budget_json,
@@ -23,7 +24,7 @@ from cellsynth.hdl import (
 )
 from cellsynth.sim import cell_test_vectors
 
-from ._options import add_report_options, output_dir
+from ._options import add_report_options, add_rule, output_dir
 
 __all__ = ["add_budget", "add_compile"]
 
@@ -34,6 +35,7 @@ def add_budget(sub: Any) -> None:
     budget.add_argument("--max-steps", type=int, default=200_000,
                         help="branch decisions to spend enumerating inside cycles "
                              "(default: 200000)")
+    add_rule(budget)
     add_report_options(budget)
     budget.set_defaults(handler=run_budget)
 
@@ -52,13 +54,15 @@ def add_compile(sub: Any) -> None:
     compile_.add_argument("--liberty", metavar="FILE", type=Path, default=None,
                           help="also map the cell onto this standard-cell library (Liberty): "
                                "area, cells, longest path, proved equivalent")
+    add_rule(compile_)
     add_report_options(compile_)
     compile_.set_defaults(handler=run_compile)
 
 
 def run_budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth budget``."""
-    compiled = compile_maze(load_maze(args.maze), max_steps=args.max_steps)
+    compiled = compile_maze(load_maze(args.maze), max_steps=args.max_steps,
+                            rule=args.rule or DEFAULT_RULE)
     return budget_report(compiled, args.format), budget_json(compiled)
 
 
@@ -79,7 +83,7 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         if encoding not in ENCODING_NAMES:
             raise CellsynthError(f"Unknown encoding {encoding!r}; expected some of "
                                  f"{', '.join(ENCODING_NAMES)}")
-    compiled = compile_maze(load_maze(args.maze))
+    compiled = compile_maze(load_maze(args.maze), rule=args.rule or DEFAULT_RULE)
     synthesis, report = compile_cell(compiled, encodings=encodings, prove=not args.no_prove)
     mapping = None
     if args.liberty is not None:

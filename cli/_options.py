@@ -16,6 +16,7 @@ from tqdm import tqdm
 from cellsynth.compiler import (
     CREDIT_RULES,
     FORMATS,
+    RULES,
     CellsynthError,
     bundled_mazes,
     compile_maze,
@@ -30,7 +31,7 @@ from cellsynth.sim import (
     resolve_nodes,
 )
 
-__all__ = ["Handler", "add_report_options", "add_sim_params", "scenario_from_args",
+__all__ = ["Handler", "add_report_options", "add_sim_params", "add_rule", "scenario_from_args",
            "numbers", "positive", "ProgressBar", "UsageError", "Parser", "output_file",
            "output_dir"]
 
@@ -109,6 +110,14 @@ def add_report_options(parser: argparse.ArgumentParser) -> None:
                         help="also write the JSON report to FILE")
 
 
+def add_rule(parser: argparse.ArgumentParser) -> None:
+    """``--rule``: the encounter rule the cell is built with (docs/cell.md)."""
+    parser.add_argument("--rule", choices=tuple(RULES), default=None,
+                        help="the cell's encounter rule: paper (the default), keep "
+                             "(successful cells never listen) or authors (one success bit, "
+                             "the whole policy copied)")
+
+
 def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) -> None:
     """docs/ensemble.md's parameters as options; unset ones keep the scenario's value."""
     for flag, kind, what in (("--cells", int, "M"), ("--loops", int, "loops"),
@@ -127,6 +136,7 @@ def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) 
                         help="which decisions a detection credits: scope (every open "
                              "decision, the default) or region (the last one only)")
     parser.add_argument("--targets", default=None, help="target nodes, comma-separated")
+    add_rule(parser)
 
 
 def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> Scenario:
@@ -145,8 +155,10 @@ def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> 
         changes["schedule"] = ((1, resolve_nodes(scenario.compiled, names, "Target")),)
     backend = getattr(args, "backend", None)
     backend = scenario.backend if backend is None else backend
-    return Scenario(scenario.compiled, scenario.params.with_(**changes), backend,
-                    scenario.description)
+    compiled = scenario.compiled
+    if getattr(args, "rule", None) is not None:
+        compiled = compiled.with_rule(args.rule)
+    return Scenario(compiled, scenario.params.with_(**changes), backend, scenario.description)
 
 
 def _names_scenario(source: str) -> bool:

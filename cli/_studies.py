@@ -3,22 +3,38 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import functools
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import SCHEMA_VERSION, compile_maze, load_maze
+from cellsynth.compiler import (
+    CREDIT_RULES,
+    RULES,
+    SCHEMA_VERSION,
+    CompiledMaze,
+    compile_maze,
+    load_maze,
+)
 from cellsynth.sim import (
     EXPERIMENTS,
     ROUTE_MAZES,
+    RULE_MAZES,
     Params,
+    RuleStudy,
     ScenarioError,
     bench_report,
     claims_report,
     load_sweep,
+    plot_rho_axis,
     plot_routes,
+    rho_axis,
     route_study,
     routes_report,
+    rule_hardware,
+    rules_report,
     run_bench,
     run_paper,
     run_sweep,
@@ -27,7 +43,7 @@ from cellsynth.sim import (
 
 from ._options import ProgressBar, add_report_options, numbers, output_dir, output_file, positive
 
-__all__ = ["add_bench", "add_sweep", "add_paper", "add_routes"]
+__all__ = ["add_bench", "add_sweep", "add_paper", "add_routes", "add_rules"]
 
 
 def add_bench(sub: Any) -> None:
@@ -106,6 +122,84 @@ def run_routes_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     if args.format != "json":
         text += f"\nTable and figure written to {args.output}"
     return text, data
+
+
+def add_rules(sub: Any) -> None:
+    rules = sub.add_parser("rules", help="the encounter rules compared: gates, transistors, "
+                           "and the two-sample test against the particle filter along ρ")
+    rules.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
+    rules.add_argument("--mazes", default=",".join(RULE_MAZES),
+                       help=f"mazes, comma-separated: files or names (default: "
+                            f"{', '.join(RULE_MAZES)})")
+    rules.add_argument("--rules", default=",".join(RULES), help="encounter rules compared")
+    rules.add_argument("--credits", default=",".join(CREDIT_RULES), help="credit rules")
+    rules.add_argument("--schedulers", default="matching", help="schedulers, comma-separated")
+    rules.add_argument("--rhos", default="1,10,100,1000", help="ρ values (default 1,10,100,1000)")
+    rules.add_argument("--runs", type=int, default=30, help="runs a side (default 30)")
+    rules.add_argument("--cells", type=int, default=1000)
+    rules.add_argument("--loops", type=int, default=15)
+    rules.add_argument("--seed", type=int, default=0)
+    rules.add_argument("--backend", choices=("model", "gate", "rtl"), default="model",
+                       help="the ensembles' backend (the same histories; default model)")
+    add_report_options(rules)
+    rules.set_defaults(handler=run_rules_command)
+
+
+def _choices(text: str, allowed: Sequence[str], what: str) -> list[str]:
+    chosen = [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in chosen if v not in allowed]
+    if bad or not chosen:
+        raise ScenarioError(f"{what} must be some of {', '.join(allowed)}, not {text!r}")
+    return chosen
+
+
+def _study_maze(name: str) -> CompiledMaze:
+    return RULE_MAZES[name]() if name in RULE_MAZES else compile_maze(load_maze(name))
+
+
+def _shifted(bar: ProgressBar, offset: int, done: int) -> None:
+    bar(offset + done)
+
+
+def run_rules_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
+    """``cellsynth rules``: the rule study into ``args.output``."""
+    runs = positive(args.runs, "--runs")
+    if runs < 3:
+        raise ScenarioError(f"--runs must be at least 3 for the two-sample test, not {runs}")
+    rules = _choices(args.rules, tuple(RULES), "--rules")
+    credits = _choices(args.credits, CREDIT_RULES, "--credits")
+    schedulers = _choices(args.schedulers, ("matching", "sequential"), "--schedulers")
+    rhos = numbers(args.rhos, "--rhos")
+    mazes = [_study_maze(m.strip()) for m in args.mazes.split(",") if m.strip()]
+    if not mazes:
+        raise ScenarioError(f"--mazes names no maze: {args.mazes!r}")
+    base = Params(cells=args.cells, loops=args.loops, seed=args.seed)
+    per_study = len(rules) * len(schedulers) * len(rhos)
+    bar = ProgressBar(per_study * len(mazes) * len(credits), "rules")
+    studies: list[RuleStudy] = []
+    try:
+        for compiled in mazes:
+            hardware = rule_hardware(compiled, rules)       # once per maze, both credits
+            for credit in credits:
+                offset = len(studies) * per_study
+                study = rho_axis(compiled, base.with_(credit=credit), rhos, runs, rules=rules,
+                                 schedulers=schedulers, backend=args.backend, hardware=False,
+                                 progress=functools.partial(_shifted, bar, offset))
+                studies.append(dataclasses.replace(study, hardware=hardware))
+    finally:
+        bar.close()
+    try:
+        args.output.mkdir(parents=True, exist_ok=True)
+        (args.output / "rules.md").write_text(rules_report(studies, "markdown"))
+        (args.output / "rules.json").write_text(rules_report(studies, "json") + "\n")
+    except OSError as error:
+        raise ScenarioError(f"Cannot write into {str(args.output)!r}: "
+                            f"{error.strerror}") from None
+    plot_rho_axis(studies, args.output / "rules.png")
+    text = rules_report(studies, args.format)
+    if args.format != "json":
+        text += f"\nTable and figure written to {args.output}"
+    return text, json.loads(rules_report(studies, "json"))
 
 
 def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:

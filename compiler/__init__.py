@@ -25,6 +25,7 @@ from ._layout import maze_layout
 from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
 from ._random import random_maze, random_network
+from ._rules import DEFAULT_RULE, RULES, check_rule
 from ._text import FORMATS, SCHEMA_VERSION, check_format, format_table
 from ._vascular import vascular_tree
 
@@ -38,8 +39,9 @@ __all__ = [
     "maze_layout",
     # compilation
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",
-    # credit
-    "CREDIT_RULES", "Segment", "CreditMap", "check_credit",
+    # credit and encounter rules
+    "CREDIT_RULES", "Segment", "CreditMap", "check_credit", "RULES", "DEFAULT_RULE",
+    "check_rule",
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",
     "budget_report", "budget_json", "FORMATS", "SCHEMA_VERSION", "check_format", "format_table",

@@ -41,6 +41,7 @@ def budget_json(compiled: CompiledMaze) -> dict[str, Any]:
         "policy_bits": compiled.policy_bits,
         "success_bits": compiled.success_bits,
         "B": compiled.B,
+        "rule": compiled.rule,
         "loops": counts.loops,
         "trapped_policies": counts.trapped_policies,
         "policies": counts.total_policies,
@@ -143,8 +144,11 @@ def _totals(compiled: CompiledMaze, md: bool) -> str:
     how = f"exact: {c.method}" if c.complete else (
         f"LOWER BOUND: enumeration stopped after {c.steps} steps ({c.method})")
     rows = [["policy bits", str(compiled.policy_bits), "Σ ⌈log₂ P_i⌉"],
-            ["success bits", str(compiled.success_bits), "I, one per intersection"],
-            ["B", str(compiled.B), "the paper's Eq. 1"],
+            ["success bits", str(compiled.success_bits),
+             "one for the whole cell (rule authors)" if compiled.rule == "authors" else
+             "I, one per intersection"],
+            ["B", str(compiled.B), "the paper's Eq. 1" if compiled.rule != "authors" else
+             "Σ ⌈log₂ P_i⌉ + 1"],
             ["loops", _big(c.loops), how],
             ["trapped", _big(c.trapped_policies),
              f"of {_big(c.total_policies)} policies"]]

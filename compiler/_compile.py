@@ -6,14 +6,15 @@ one frozen description of a cell that :mod:`cellsynth.hdl` and
 intersection i (numbered 1..I in node-file order) has P_i branches and a
 policy field of w_i = ⌈log₂ P_i⌉ bits; B = Σ w_i + I. The policy word holds
 the fields with intersection 1 in the most significant bits; the state word is
-the policy word followed by the I success bits.
+the policy word followed by the success bits: I of them, or one under the
+``authors`` encounter rule (:data:`RULES`), which makes B = Σ w_i + 1.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ._credit import (
     CreditMap,
@@ -27,6 +28,7 @@ from ._credit import (
 )
 from ._errors import MazeError
 from ._maze import Maze, NodeId
+from ._rules import DEFAULT_RULE, check_rule
 from ._walks import Graph, WalkTrace, count_walks, iter_walks, trace_walk
 
 __all__ = ["Intersection", "Walk", "LoopCounts", "CompiledMaze", "compile_maze",
@@ -153,6 +155,18 @@ class CompiledMaze:
     listing_complete: bool
     merge_nodes: tuple[NodeId, ...]
     graph: Graph = field(repr=False, compare=False)
+    #: The encounter rule the cell is built with (:data:`~cellsynth.compiler.RULES`).
+    rule: str = DEFAULT_RULE
+
+    def with_rule(self, rule: str) -> CompiledMaze:
+        """The same maze with its cell built for encounter rule ``rule``.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cm = compile_maze(load_maze("circulatory")).with_rule("authors")
+        >>> cm.B, cm.success_bits, cm.success_columns
+        (6, 1, (0, 0))
+        """
+        return replace(self, rule=check_rule(rule))
 
     @property
     def I(self) -> int:  # noqa: E743 - the paper's name
@@ -166,12 +180,25 @@ class CompiledMaze:
 
     @property
     def success_bits(self) -> int:
-        """I, one success bit per intersection."""
-        return self.I
+        """I, one success bit per intersection; 1 under the ``authors`` rule (none when the
+        maze has no intersection)."""
+        return min(self.I, 1) if self.rule == "authors" else self.I
+
+    @property
+    def success_columns(self) -> tuple[int, ...]:
+        """For each intersection, the success bit its field's detections set and its
+        encounters read, as a column of the success register (0 = most significant)."""
+        return (0,) * self.I if self.rule == "authors" else tuple(range(self.I))
+
+    @property
+    def successful_listen(self) -> bool:
+        """Whether a cell whose success bit is set can take a field (the coin decides);
+        false under ``keep``."""
+        return self.rule != "keep"
 
     @property
     def B(self) -> int:
-        """The bit budget Σ⌈log₂ P_i⌉ + I (the paper's Eq. 1)."""
+        """The bit budget Σ⌈log₂ P_i⌉ + I (the paper's Eq. 1; + 1 under ``authors``)."""
         return self.policy_bits + self.success_bits
 
     @property
@@ -333,7 +360,8 @@ def _integer_graph(maze: Maze) -> Graph:
 
 
 def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
-                 max_listed: int = DEFAULT_MAX_LISTED) -> CompiledMaze:
+                 max_listed: int = DEFAULT_MAX_LISTED, rule: str = DEFAULT_RULE
+                 ) -> CompiledMaze:
     """Compile a validated maze: intersections, fields, B, loops, trapped policies.
 
     Parameters
@@ -347,7 +375,10 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
         At most this many walks (loops and trapped) are listed explicitly, and
         fewer when they are long (2^18 node entries in all); the counts do not
         depend on the listing.
+    rule : str
+        The encounter rule the cell is built with (:data:`RULES`; default ``paper``).
     """
+    check_rule(rule)
     if max_steps < 1 or max_listed < 0:
         raise MazeError(f"max_steps must be positive and max_listed non-negative, not "
                         f"{max_steps!r} and {max_listed!r}")
@@ -361,7 +392,8 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
     trapped = tuple(draft._walk(t) for t in listed if t.trapped)
     complete = counts.complete and len(loops) == counts.loops and (
         sum(draft.policies_taking(w) for w in trapped) == counts.trapped_policies)
-    return CompiledMaze(maze, intersections, counts, loops, trapped, complete, merges, graph)
+    return CompiledMaze(maze, intersections, counts, loops, trapped, complete, merges, graph,
+                        rule)
 
 
 def _intersections(maze: Maze) -> tuple[Intersection, ...]:

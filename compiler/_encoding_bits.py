@@ -1,6 +1,7 @@
 """Encodings of the policy compared: is the paper's Σ⌈log₂ P_i⌉ the least?
 
-Three ways to store a policy, each with the same I success bits:
+Three ways to store a policy, each with the same success bits (I, or one under the
+``authors`` rule):
 
 - ``fields`` (the paper's, the default): one binary field per intersection,
   w_i = ⌈log₂ P_i⌉ bits, so Σ w_i policy bits.
@@ -48,7 +49,7 @@ def compare_encodings(compiled: CompiledMaze) -> tuple[Encoding, Encoding, Encod
     [('fields', 7), ('packed', 7), ('one-hot', 13)]
     """
     ps = [i.P for i in compiled.intersections]
-    I = len(ps)
+    I = compiled.success_bits
     return (Encoding("fields", sum(field_bits(p) for p in ps), I),
             Encoding("packed", (math.prod(ps) - 1).bit_length(), I),
             Encoding("one-hot", sum(ps), I))

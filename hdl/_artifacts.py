@@ -94,7 +94,8 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
         compared.append({"encoding": encoding, **synthesis.netlist.statistics(),
                          "equivalence": synthesis.equivalence})
     report = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
-              "encoding": "fields", **main.report(), "exact": exact_report(main.netlist),
+              "rule": compiled.rule, "encoding": "fields", **main.report(),
+              "exact": exact_report(main.netlist),
               "encodings": compared, "budget": budget_json(compiled)}
     return main, report
 

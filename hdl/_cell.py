@@ -6,12 +6,15 @@ Its only state is B flip-flops: ``policy`` (Σ w_i bits, intersection 1 in the
 most significant bits) and ``success`` (I bits, intersection 1 first, so in the
 most significant bit). Everything else is combinational.
 
-The encounter rule lives here and nowhere else in hardware: on a clock edge
-with ``rx_valid`` set, field k is replaced by the partner's field k when the
-partner's success bit k is set and (our own bit k is clear or ``listen`` is
-set). Success bits are never changed by an encounter, and the encounter reads
-the success bits from before the edge, so a detection and an encounter on the
-same edge do not interfere.
+The encounter rule lives here and nowhere else in hardware (the compiled maze's
+``rule``, :data:`~cellsynth.compiler.RULES`): on a clock edge with ``rx_valid``
+set, field k is replaced by the partner's field k when the partner's success bit
+k is set and (our own bit k is clear or ``listen`` is set); under ``keep`` the
+``listen`` term is dropped, and under ``authors`` the success register is one bit
+that every field reads (so the whole policy is copied) and a detection with any
+credit sets. Success bits are never changed by an encounter, and the encounter
+reads the success bits from before the edge, so a detection and an encounter on
+the same edge do not interfere.
 
 What a cell tells its partner travels on a link (:func:`link_signature`):
 ``tx`` is an ``Out`` link, ``rx`` an ``In`` one, so two cells that meet are
@@ -84,10 +87,10 @@ def port_widths(compiled: CompiledMaze, policy_bits: int | None = None) -> dict[
     5
     """
     pw = compiled.policy_bits if policy_bits is None else policy_bits
-    I = compiled.I
+    S = compiled.success_bits
     return {"region": compiled.region_bits, "direction": compiled.direction_bits, "detect": 1,
-            "credit": I, "rx_valid": 1, "rx_policy": pw, "rx_success": I, "listen": 1,
-            "tx_policy": pw, "tx_success": I, "policy": pw, "success": I}
+            "credit": S, "rx_valid": 1, "rx_policy": pw, "rx_success": S, "listen": 1,
+            "tx_policy": pw, "tx_success": S, "policy": pw, "success": S}
 
 
 def link_signature(policy_bits: int, success_bits: int) -> wiring.Signature:
@@ -109,12 +112,12 @@ def cell_signature(compiled: CompiledMaze, policy_bits: int | None = None) -> wi
     ['region', 'direction', 'detect', 'credit', 'rx_valid', 'rx', 'listen', 'tx']
     """
     width = port_widths(compiled, policy_bits)
-    link = link_signature(width["policy"], compiled.I)
+    link = link_signature(width["policy"], width["success"])
     return wiring.Signature({
         "region": In(width["region"]),
         "direction": Out(width["direction"]),
         "detect": In(1),
-        "credit": In(compiled.I),
+        "credit": In(width["credit"]),
         "rx_valid": In(1),
         "rx": In(link),
         "listen": In(1),
@@ -135,8 +138,12 @@ def policy_layout(compiled: CompiledMaze) -> str:
     """
     rows = [("policy", f"[{i.lsb}:{i.lsb + i.bits}]", str(i.number), repr(i.node), str(i.P))
             for i in compiled.intersections]
-    rows += [("success", f"[{compiled.I - i.number}]", str(i.number), repr(i.node), str(i.P))
-             for i in compiled.intersections]
+    S = compiled.success_bits
+    if compiled.rule == "authors":
+        rows += [("success", "[0]", "all", "", "")] if S else []
+    else:
+        rows += [("success", f"[{S - i.number}]", str(i.number), repr(i.node), str(i.P))
+                 for i in compiled.intersections]
     return format_table(("register", "bits", "intersection", "node", "branches"), rows, False,
                         "lllll")
 
@@ -157,23 +164,23 @@ class Cell(wiring.Component):
         Combinational: field k of ``policy`` while ``region`` = k (0 in region 0).
     detect : In(1)
         The sensor fired: on the clock edge, the success bits set in ``credit`` are set.
-    credit : In(I)
+    credit : In(S)
         The credit set of the segment the cell is in (docs/mazes.md), a mask laid out
-        as ``success``.
+        as ``success`` (S = I success bits, or 1 under the ``authors`` rule).
     rx_valid : In(1)
         An encounter this cycle.
-    rx : In(link_signature(Σ w_i, I))
+    rx : In(link_signature(Σ w_i, S))
         The partner's ``policy`` word and ``success`` bits.
     listen : In(1)
         Pair arbitration: the two partners always get opposite values.
-    tx : Out(link_signature(Σ w_i, I))
+    tx : Out(link_signature(Σ w_i, S))
         This cell's own ``policy`` and ``success`` registers.
 
     Attributes
     ----------
     policy : Signal(Σ w_i)
         The policy register, intersection 1 in the most significant bits.
-    success : Signal(I)
+    success : Signal(S)
         The success register, intersection 1 in the most significant bit.
 
     Bit order: each register and port, read as an unsigned integer, equals
@@ -198,7 +205,7 @@ class Cell(wiring.Component):
         width = encoding_of(compiled, self.encoding).policy_bits
         super().__init__(cell_signature(compiled, width))
         self.policy = Signal(width, name="policy")
-        self.success = Signal(compiled.I, name="success")
+        self.success = Signal(compiled.success_bits, name="success")
         self.__doc__ = (f"{type(self).__doc__}\n    Register layout for maze "
                         f"{compiled.maze.name!r}::\n\n" +
                         "\n".join("        " + line for line in self.layout().splitlines()))
@@ -242,8 +249,9 @@ class Cell(wiring.Component):
                 m.d.sync += self.field(self.policy, k).eq(self.field(self.rx.policy, k))
 
     def success_bit(self, word: Value, k: int) -> Value:
-        """Success bit k (1-based) of a success-word signal."""
-        return word[self.compiled.I - k]
+        """The success bit field k (1-based) reads in a success-word signal (bit k; the
+        one bit under ``authors``)."""
+        return word[self.compiled.success_bits - 1 - self.compiled.success_columns[k - 1]]
 
     def elaborate(self, platform: object) -> Module:
         m = Module()
@@ -260,6 +268,8 @@ class Cell(wiring.Component):
         for k in range(1, self.compiled.I + 1):
             told = self.success_bit(self.rx.success, k)
             mine = self.success_bit(self.success, k)
-            adopt.append(self.rx_valid & told & (~mine | self.listen))
+            # keep: a successful cell never listens, so the coin drops out of the logic.
+            free = (~mine | self.listen) if self.compiled.successful_listen else ~mine
+            adopt.append(self.rx_valid & told & free)
         self.update_policy(m, adopt)
         return m

@@ -54,7 +54,7 @@ def cell_testbench(compiled: CompiledMaze, vectors: Sequence[Vector],
                       modules: Sequence[str] = (TOP,)) -> str:
     """The testbench text, checking every module of ``modules`` (cells with the ports of
     ``compiled``'s cell) against ``vectors``."""
-    pw, I, rw, dw = (compiled.policy_bits, compiled.I, compiled.region_bits,
+    pw, I, rw, dw = (compiled.policy_bits, compiled.success_bits, compiled.region_bits,
                      compiled.direction_bits)
     fields = [("policy", pw), ("success", I), ("region", rw), ("detect", 1), ("credit", I),
               ("rx_valid", 1), ("rx_policy", pw), ("rx_success", I), ("listen", 1),

@@ -106,12 +106,16 @@ def test_paper_writes_figures_and_claims(capsys, tmp_path):
     code, out, err = run(capsys, "paper", "-o", str(tmp_path), "--seeds", "2")
     assert code == 0
     claims = json.loads((tmp_path / "claims.json").read_text())
-    assert [c["experiment"] for c in claims] == ["two-path", "four-path", "rho-sweep",
-                                                  "circulatory", "multiple-targets",
-                                                  "moving-target"]
+    assert [c["experiment"] for c in claims] == ["two-path", "four-path", "four-path",
+                                                  "rho-sweep", "circulatory",
+                                                  "multiple-targets", "moving-target"]
     for c in claims:
         assert (tmp_path / c["figure"]).stat().st_size > 10_000
         assert c["low"] <= c["median"] <= c["high"]
+        if c["experiment"] == "rho-sweep":    # one two-sample test over 30 runs a side
+            assert (c["runs"], c["share"]) == (30, None) and "two-sample test" in c["note"]
+        else:                                 # a share of the seeds
+            assert c["runs"] == 2 and c["share"] in (0.0, 0.5, 1.0)
     assert "two-path          every cell has the target policy by the ninth iterate" in out
     assert ("| two-path | every cell has the target policy by the ninth iterate"
             in (tmp_path / "claims.md").read_text())

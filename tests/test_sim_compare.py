@@ -49,7 +49,7 @@ def test_random_defects_hit_the_asked_fraction():
 
 
 def test_chain_command_runs_the_mission(capsys, tmp_path):
-    code = main(["chain", "circulatory", "-o", str(tmp_path), "--seeds", "2", "--cells", "400",
+    code = main(["chain", "circulatory", "-o", str(tmp_path), "--seeds", "3", "--cells", "400",
                  "--loops", "8"])
     out, err = capsys.readouterr()
     assert code == 0, err
@@ -58,6 +58,15 @@ def test_chain_command_runs_the_mission(capsys, tmp_path):
     assert data["gate_equals_model"] is True
     for name in ("states.png", "density.png", "rho.png", "report.md", "cell/netlist.json"):
         assert (tmp_path / name).exists()
+    # Node 2's field is neutral on the circulatory maze: no whole-word distance anywhere,
+    # the two-sample test on field 2 instead, and its drift by homozygosity.
+    comparison = data["comparison"]
+    assert comparison["neutral_fields"] == ["2"] and comparison["floor"] is None
+    assert all(r["to_filter"] is None and r["to_bayes"] is None for r in comparison["rho"])
+    assert [r["rho"] for r in comparison["two_sample"]["rho"]] == [0.1, 1.0, 10.0]
+    report = (tmp_path / "report.md").read_text()
+    assert "Two-sample test, 3 runs a side" in report and "homozygosity" in report
+    assert "field by field" in report
     # Standard output is plain text in the default format; report.md is the Markdown form.
     assert "ensemble and the behavioural model for the same seed: identical." in out
     assert "**" not in out and "**identical**" in (tmp_path / "report.md").read_text()

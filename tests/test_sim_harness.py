@@ -217,7 +217,7 @@ def test_probabilities_far_below_float32_resolution_are_honoured(two):
         model = ModelBackend(two, 1)
         model.load(layout.from_words(np.array([0])))
         alive = np.ones(1, dtype=bool)
-        _execute(model, walked, 0.0, alive, _Uniforms(u_loss, u_hit))
+        _execute(model, layout, walked, 0.0, alive, _Uniforms(u_loss, u_hit))
         assert (not alive[0], bool(model.read().success[0, 0])) == (lost, hit)
 
 

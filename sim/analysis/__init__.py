@@ -73,6 +73,16 @@ from ._routes import (
                        route_study,
                        routes_report,
 )
+from ._rules import (
+                       LOCK_SHARE,
+                       RULE_MAZES,
+                       AxisPoint,
+                       RuleStudy,
+                       plot_rho_axis,
+                       rho_axis,
+                       rule_hardware,
+                       rules_report,
+)
 from ._simulate_report import simulate_report
 from ._sweep import MAX_RUNS, Sweep, load_sweep, run_one, run_sweep, sweep_report
 from ._sweep_store import DB_SCHEMA, SCHEMA
@@ -96,6 +106,8 @@ __all__ = [
     "cache_dir", "run_chain", "chain_report",
     "route_study", "routes_report", "plot_routes", "RouteRow", "ROUTE_MAZES", "chance",
     "hardest_target",
+    "rho_axis", "rule_hardware", "rules_report", "plot_rho_axis", "AxisPoint", "RuleStudy",
+    "RULE_MAZES", "LOCK_SHARE",
     # figures
     "plot_state_counts", "plot_density", "plot_rho_comparison", "edge_usage", "subplots",
     "save_figure", "animate_density", "can_write_mp4", "ANIMATIONS", "LABELLED_NODES",

@@ -79,5 +79,7 @@ def chain_report(compiled: CompiledMaze, cell: dict[str, Any], agrees: bool,
         f"(where the cells walk).", "",
         f"{h2}4. Against the particle filter", "",
         comparison_report(comparison, format).split("\n", 2)[2], "",
-        "Figure: `rho.png` (policy shares per loop for each ρ beside the filter; dotted lines "
-        "are the Bayes limit).", ""])
+        "Figure: `rho.png`, field by field (the fields that carry information): each code's "
+        "share per loop, the ensemble's mean over seeds with ± one run-to-run SD beside the "
+        "filter's (dashed, dotted ± SD), the two-sample verdict in each panel's title; a "
+        "maze with a neutral field gets a last row with its drift (homozygosity).", ""])

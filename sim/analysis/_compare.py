@@ -39,12 +39,13 @@ from cellsynth.sim.engine import (
     simulator,
 )
 
-from ._figures import plot_rho_comparison
+from ._figures import plot_rho_comparison, save_figure, subplots
 from ._filter import PolicyTrace, bayes_limit, particle_filter
 from ._metrics import homozygosity, mean_ci, neutral_fields, tv_distance
 from ._twosample import LEVEL, PERMUTATIONS, TwoSample, shares_of, two_sample
 
-__all__ = ["Comparison", "compare", "comparison_report", "MAX_FIELD_COLUMNS"]
+__all__ = ["Comparison", "compare", "comparison_report", "save_comparison_plot",
+           "plot_field_comparison", "MAX_FIELD_COLUMNS"]
 
 #: Past this many intersections the report summarizes the per-field distances.
 MAX_FIELD_COLUMNS = 8
@@ -74,8 +75,16 @@ class Comparison:
     #: filter, key None) the mean homozygosity of each at the last loop: their drift.
     neutral: tuple[int, ...] = ()
     drift: dict[float | None, list[float]] = field(default_factory=dict)
+    #: Per ρ (and for the filter, key None) every seed's field shares, stacked:
+    #: (seeds, loops + 1, I, V); the per-field figure draws their means and spreads.
+    runs: dict[float | None, np.ndarray] = field(default_factory=dict, repr=False)
 
     def as_json(self) -> dict[str, Any]:
+        whole = not self.neutral       # a neutral field's drift would dominate whole words
+
+        def words(values: list[float]) -> dict[str, Any] | None:
+            return summary(values) if whole else None
+
         def summary(values: list[float]) -> dict[str, Any] | None:
             if any(np.isnan(values)):
                 return None            # no whole-word distance: the word is too long
@@ -90,13 +99,13 @@ class Comparison:
                 "drift": {"filter": self.drift.get(None, []),
                           "rho": [{"rho": rho, "homozygosity": self.drift.get(rho, [])}
                                   for rho in self.to_filter]},
-                "floor": summary(self.floor), "filter_to_bayes": summary(self.filter_to_bayes),
+                "floor": words(self.floor), "filter_to_bayes": words(self.filter_to_bayes),
                 "field_floor": [summary(list(v)) for v in zip(*self.field_floor)],
                 "two_sample": None if self.calibration is None or self.tests is None else {
                     "calibration": self.calibration.as_json(),
                     "rho": [{"rho": rho, **t.as_json()} for rho, t in self.tests.items()]},
-                "rho": [{"rho": rho, "to_filter": summary(self.to_filter[rho]),
-                         "to_bayes": summary(self.to_bayes[rho]),
+                "rho": [{"rho": rho, "to_filter": words(self.to_filter[rho]),
+                         "to_bayes": words(self.to_bayes[rho]),
                          "fields_to_filter": [summary(list(v))
                                               for v in zip(*self.field_to_filter[rho])]}
                         for rho in self.to_filter]}
@@ -135,8 +144,10 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
     to_bayes: dict[float, list[float]] = {}
     first: dict[float, History] = {}
     shares: dict[float, list[np.ndarray]] = {}
+    fields: dict[float, list[np.ndarray]] = {}
     for rho in rhos:
         to_filter[rho], to_bayes[rho], field_to_filter[rho], shares[rho] = [], [], [], []
+        fields[rho] = []
         for s in range(seeds):
             run = params.with_(rho=rho, seed=params.seed + s)
             history = (simulator(backend)(compiled, run) if isinstance(backend, str)
@@ -146,13 +157,16 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
             to_bayes[rho].append(_mean_tv(dist, bayes.dense))
             field_to_filter[rho].append(_field_tv(history.field_distribution(),
                                                   filters[s].fields))
-            shares[rho].append(shares_of(history.field_distribution()))
+            fields[rho].append(history.field_distribution())
+            shares[rho].append(shares_of(fields[rho][-1]))
             first.setdefault(rho, history)
     neutral = neutral_fields(compiled, params)
     drift: dict[float | None, list[float]] = {
         None: _drift(np.stack([f.fields[-1] for f in filters]), neutral)}
     for rho in rhos:
         drift[rho] = _drift(_last(shares[rho]), neutral)
+    runs: dict[float | None, np.ndarray] = {None: np.stack([f.fields for f in filters])}
+    runs.update({rho: np.stack(fields[rho]) for rho in rhos})
     tests, calibration = None, None
     informative = [k for k in range(compiled.I) if k not in neutral]
     if seeds >= 3 and informative:
@@ -168,7 +182,7 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
     return Comparison(compiled, params, name, to_filter,
                       to_bayes, floor, [_mean_tv(f.dense, bayes.dense)
                                         for f in filters], field_to_filter, field_floor,
-                      first, filters[0], bayes, tests, calibration, neutral, drift)
+                      first, filters[0], bayes, tests, calibration, neutral, drift, runs)
 
 
 def comparison_report(c: Comparison, format: str = "text") -> str:
@@ -271,5 +285,75 @@ def _ci(values: list[float]) -> tuple[str, str]:
 
 
 def save_comparison_plot(c: Comparison, path: Path) -> Path:
-    """The ρ panels beside the filter (Fig. diff_rho) for the first seed."""
-    return plot_rho_comparison(c.compiled, c.first, c.filter, c.bayes, path)
+    """The per-field view (:func:`plot_field_comparison`); without the seeds' shares, the
+    ρ panels beside the filter (Fig. diff_rho) for the first seed."""
+    if not c.runs:
+        return plot_rho_comparison(c.compiled, c.first, c.filter, c.bayes, path)
+    return plot_field_comparison(c, path)
+
+
+#: The per-field figure shows at most this many informative fields, and codes per field.
+SHOWN_FIELDS, SHOWN_CODES = 4, 6
+
+
+def plot_field_comparison(c: Comparison, path: Path) -> Path:
+    """One row per informative field (at most :data:`SHOWN_FIELDS`), one column per ρ: each
+    code's share over loops, the ensemble's mean over seeds (solid) with ± one run-to-run SD
+    (band), the filter's mean (dashed) with its ± SD (thin dotted), and the two-sample
+    verdict of that ρ in the title. A maze with neutral fields gets a last row: their
+    homozygosity over loops, the ensemble's beside the filter's (the drift)."""
+    informative = [k for k in range(c.compiled.I) if k not in c.neutral][:SHOWN_FIELDS]
+    rhos = [r for r in c.runs if r is not None]
+    rows = len(informative) + bool(c.neutral)
+    fig, axes = subplots(max(rows, 1), len(rhos), figsize=(3.6 * len(rhos), 2.7 * max(rows, 1)),
+                         squeeze=False, sharex=True)
+    pf = c.runs[None]
+    for row, k in zip(axes, informative):
+        peak = pf[:, :, k].mean(axis=0).max(axis=0)
+        codes = [v for v in np.argsort(-peak, kind="stable")[:SHOWN_CODES] if peak[v] > 0.02]
+        node = c.compiled.intersections[k].node
+        for ax, rho in zip(row, rhos):
+            _field_panel(ax, c.runs[rho][:, :, k], pf[:, :, k], codes)
+            ax.set_title(f"ρ = {rho:g}, node {node}: {_verdict(c, rho)}", fontsize="small")
+        row[0].set_ylabel(f"share, field {k + 1} (node {node})")
+        row[-1].legend(fontsize="x-small", title="code", loc="upper left",
+                       bbox_to_anchor=(1.0, 1.0))
+    if c.neutral:
+        for ax, rho in zip(axes[-1], rhos):
+            loops = np.arange(pf.shape[1])
+            for k in c.neutral:
+                node = c.compiled.intersections[k].node
+                line, = ax.plot(loops, homozygosity(c.runs[rho][:, :, k]).mean(axis=0),
+                                label=f"node {node}")
+                ax.plot(loops, homozygosity(pf[:, :, k]).mean(axis=0), linestyle="--",
+                        color=line.get_color())
+            ax.set_title(f"ρ = {rho:g}: neutral fields' drift", fontsize="small")
+            ax.set_ylim(0, 1.02)
+        axes[-1][0].set_ylabel("homozygosity (dashed: filter)")
+        axes[-1][-1].legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    for ax in axes[-1]:
+        ax.set_xlabel("loop")
+    return save_figure(fig, path)
+
+
+def _field_panel(ax: Any, ens: np.ndarray, pf: np.ndarray, codes: list[int]) -> None:
+    """One field's code shares: ``ens`` and ``pf`` are (seeds, loops + 1, V)."""
+    loops = np.arange(ens.shape[1])
+    for v in codes:
+        mean, sd = ens[:, :, v].mean(axis=0), ens[:, :, v].std(axis=0)
+        line, = ax.plot(loops, mean, label=str(v))
+        ax.fill_between(loops, mean - sd, mean + sd, color=line.get_color(), alpha=0.2,
+                        linewidth=0)
+        f_mean, f_sd = pf[:, :, v].mean(axis=0), pf[:, :, v].std(axis=0)
+        ax.plot(loops, f_mean, linestyle="--", color=line.get_color(), linewidth=1)
+        for edge in (f_mean - f_sd, f_mean + f_sd):
+            ax.plot(loops, edge, linestyle=":", color=line.get_color(), linewidth=0.6)
+    ax.set_ylim(-0.02, 1.02)
+
+
+def _verdict(c: Comparison, rho: float) -> str:
+    if c.tests is None:
+        return "too few seeds to test"
+    t = c.tests[rho]
+    return (f"means {'agree' if t.means_agree else 'differ'}, spreads "
+            f"{'agree' if t.spreads_agree else 'differ'}")

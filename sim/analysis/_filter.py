@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cellsynth.compiler import CompiledMaze
+from cellsynth.compiler import DEFAULT_RULE, CompiledMaze
 from cellsynth.sim.engine import (
     DENSE_BITS,
     HistoryBuilder,
@@ -101,6 +101,7 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
     1.0
     """
     check_targets(compiled, params)
+    compiled = compiled.with_rule(DEFAULT_RULE)   # the filter's own rule, not the cell's
     how = walks_for(compiled, params.credit, walks, tables)
     check_resources(compiled, params, "model", how.slots)   # a particle costs as a cell
     streams = np.random.SeedSequence([params.seed, 6]).spawn(params.loops + 1)
@@ -164,6 +165,7 @@ def bayes_limit(compiled: CompiledMaze, params: Params, *,
     ([[0.5, 0.5], [0.8, 0.2], [0.941, 0.059]], 'exact')
     """
     check_targets(compiled, params)
+    compiled = compiled.with_rule(DEFAULT_RULE)   # the filter's own rule, not the cell's
     if compiled.counts.total_policies > EXACT_POLICIES or compiled.policy_bits > DENSE_BITS:
         trace = particle_filter(compiled, params.with_(cells=APPROXIMATE_PARTICLES,
                                                        seed=params.seed + 7919))

@@ -88,7 +88,7 @@ def _deviations(x: np.ndarray) -> np.ndarray:
     return np.abs(x - np.median(x, axis=0))
 
 
-def two_sample(a: Sequence[np.ndarray], b: Sequence[np.ndarray],
+def two_sample(a: Sequence[np.ndarray] | np.ndarray, b: Sequence[np.ndarray] | np.ndarray,
                rng: np.random.Generator | int = 0) -> TwoSample:
     """Test runs ``a`` against runs ``b`` (each a (T, I, V) array of shares, equally many).
 

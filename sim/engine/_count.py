@@ -68,7 +68,7 @@ class TransitionTables:
     """The cell as tables over state words, enumerated from the gate netlist."""
 
     direction: np.ndarray   # (S, I): direction output in region k
-    detect: np.ndarray      # (S, 2^I): state after a detect pulse with that credit mask
+    detect: np.ndarray      # (S, 2^SB): state after a detect pulse with that credit mask
     encounter: np.ndarray   # (S, S, 2): own state after meeting a partner, by listen
 
 
@@ -78,18 +78,18 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
         raise ScenarioError(f"The count backend tabulates states of at most {MAX_COUNT_BITS} "
                             f"bits; maze {compiled.maze.name!r} has B = {compiled.B}")
     netlist = synthesized_netlist(compiled) if netlist is None else netlist
-    S, I = 1 << compiled.B, compiled.I
+    S, I, SB = 1 << compiled.B, compiled.I, compiled.success_bits
     states = np.arange(S, dtype=np.uint64)
     layout = StateLayout(compiled)
     gate = GateBackend(compiled, S, netlist)
     gate.load(layout.from_words(states))
     direction = np.stack([gate.direction(np.full(S, k)) for k in range(1, I + 1)], axis=1)
     # Every state with every credit mask, one detect pulse each (one mask a slot).
-    masks = np.tile(np.arange(1 << I, dtype=np.int64), S)
+    masks = np.tile(np.arange(1 << SB, dtype=np.int64), S)
     pulses = GateBackend(compiled, len(masks), netlist)
-    pulses.load(layout.from_words(np.repeat(states, 1 << I)))
-    pulses.detect((masks[:, None] >> (I - 1 - np.arange(I))) & 1 == 1)
-    detect = layout.words(pulses.read()).astype(np.int64).reshape(S, 1 << I)
+    pulses.load(layout.from_words(np.repeat(states, 1 << SB)))
+    pulses.detect((masks[:, None] >> (SB - 1 - np.arange(SB))) & 1 == 1)
+    detect = layout.words(pulses.read()).astype(np.int64).reshape(S, 1 << SB)
     own, partner, listen = (grid.ravel() for grid in np.meshgrid(np.arange(S), np.arange(S),
                                                                  [0, 1], indexing="ij"))
     pairs = GateBackend(compiled, len(own), netlist)
@@ -114,7 +114,7 @@ def pair_rule(tables: TransitionTables) -> dict:
 
 def physics_matrix(compiled: CompiledMaze, p_decay: float, p_flip: float) -> np.ndarray:
     """P[s, s']: the chance that decay then flips take state s to s' (rows sum to 1)."""
-    B, I = compiled.B, compiled.I
+    B, I = compiled.B, compiled.success_bits
     flip = np.array([[1 - p_flip, p_flip], [p_flip, 1 - p_flip]])
     decay = np.array([[1.0, 0.0], [p_decay, 1 - p_decay]])
     matrix = np.ones((1, 1))
@@ -156,7 +156,8 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
     physics = physics_matrix(compiled, params.p_decay, params.p_flip)
     walk = walks.index(cell.direction)
     survive = walks.survive[walk] * (1.0 - params.p_lost)
-    after_detect = _detect_outcomes(cell, walks.slot_credit[walk])
+    after_detect = _detect_outcomes(cell, credit_words(StateLayout(compiled),
+                                                       walks.slot_credit[walk]))
     for t in range(1, params.loops + 1):
         phys, exe, comm = (np.random.default_rng(s) for s in streams[t].spawn(3))
         current = _multinomial_step(current, physics, phys)
@@ -179,9 +180,10 @@ def _initial(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -
         field = np.zeros(1 << width)
         field[:inter.P] = 1.0 / inter.P
         probs = np.kron(probs, field)
-    success = np.full(1 << compiled.I, 1.0 / (1 << compiled.I))
+    SB = compiled.success_bits
+    success = np.full(1 << SB, 1.0 / (1 << SB))
     if params.init_success == "zero":
-        success = np.eye(1 << compiled.I)[0]
+        success = np.eye(1 << SB)[0]
     return rng.multinomial(params.cells, np.kron(probs, success))
 
 
@@ -195,6 +197,18 @@ def _multinomial_step(counts: np.ndarray, matrix: np.ndarray,
         else:
             out += rng.multinomial(int(counts[s]), row / row.sum())
     return out
+
+
+def credit_words(layout: StateLayout, masks: np.ndarray) -> np.ndarray:
+    """Credit masks over the I intersections (ints, intersection 1 the most significant
+    bit) laid out as the success bits (:meth:`StateLayout.credit_columns`)."""
+    masks = np.asarray(masks, dtype=np.int64)
+    if layout.S == layout.I:
+        return masks
+    I, S = layout.I, layout.S
+    rows = (masks.reshape(-1, 1) >> (I - 1 - np.arange(I))) & 1 == 1
+    cols = layout.credit_columns(rows).astype(np.int64)
+    return (cols << (S - 1 - np.arange(S))).sum(axis=1).reshape(masks.shape)
 
 
 def _detect_outcomes(cell: TransitionTables, credit: np.ndarray) -> np.ndarray:

@@ -97,7 +97,7 @@ def _initial(compiled: CompiledMaze, params: Params, rng) -> tuple[np.ndarray, n
         codes = np.arange(inter.P, dtype=np.uint64) << np.uint64(shift)
         words, counts = _merge((words[:, None] | codes[None, :]).ravel(), split.ravel())
     if params.init_success == "random":
-        for bit in range(compiled.I):
+        for bit in range(compiled.success_bits):
             words, counts = _split_bit(words, counts, bit, 0.5, rng)
     return words, counts
 
@@ -132,9 +132,9 @@ def simulate_occupied(compiled: CompiledMaze, params: Params, *, netlist=None,
 
 def _physics(compiled, params, words, counts, rng):
     if params.p_decay == 1.0:
-        words, counts = _merge(words & ~np.uint64((1 << compiled.I) - 1), counts)
+        words, counts = _merge(words & ~np.uint64((1 << compiled.success_bits) - 1), counts)
     elif params.p_decay > 0.0:
-        for bit in range(compiled.I):
+        for bit in range(compiled.success_bits):
             words, counts = _split_bit(words, counts, bit, params.p_decay, rng, only_set=True)
     if params.p_flip > 0.0:
         for bit in range(compiled.B):
@@ -149,9 +149,10 @@ def _execute(cells, walks, params, targets, words, counts, rng):
     # Groups: (current word, original state index, cells); each slot splits them by a
     # binomial, and the hit part takes the detect pulse with that state's credit set.
     state, origin, n = words.copy(), np.arange(len(words)), alive
+    masks = cells.layout.credit_columns(walked.masks)     # laid out as the success bits
     for slot in range(walked.detect.shape[1]):
         hit = rng.binomial(n, walked.detect[origin, slot])
-        after = cells.detect(state, walked.masks[walked.credit[origin, slot]])
+        after = cells.detect(state, masks[walked.credit[origin, slot]])
         state = np.concatenate([state, after])
         origin = np.concatenate([origin, origin])
         n = np.concatenate([n - hit, hit])

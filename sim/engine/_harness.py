@@ -131,7 +131,7 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
         _physics(cells, layout, params, physics)
         targets = params.targets_at(t, compiled.maze.targets)
         walked = how.execute(cells.direction, params.cells, targets, params.p_fp, params.p_fn)
-        _execute(cells, walked, params.p_lost, alive, execution)
+        _execute(cells, layout, walked, params.p_lost, alive, execution)
         _communicate(cells, params, alive, communication)
         record.add(cells.read(), alive)
         if progress is not None:
@@ -141,12 +141,12 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
 def initial_states(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -> States:
     """Fields uniform over 0..P_i − 1; success bits uniform or zero (``init_success``).
 
-    The draws, in order: each field's M codes, then (``random``) M patterns of I
-    success bits, intersection 1 the most significant, drawn as integers while
-    I < 63 and bit by bit beyond.
+    The draws, in order: each field's M codes, then (``random``) M patterns of the S
+    success bits (I, or one under ``authors``), intersection 1 the most significant,
+    drawn as integers while S < 63 and bit by bit beyond.
     """
     layout = StateLayout(compiled)
-    M, I = params.cells, compiled.I
+    M, I = params.cells, compiled.success_bits
     states = layout.empty(M)
     for k, inter in enumerate(compiled.intersections):
         states.fields[:, k] = rng.integers(0, inter.P, M)
@@ -168,21 +168,22 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
     if params.p_decay == 1.0:
         states.success[...] = False
     elif params.p_decay > 0.0:
-        states.success[...] &= ~(rng.random((M, layout.I)) < params.p_decay)
+        states.success[...] &= ~(rng.random((M, layout.S)) < params.p_decay)
     if params.p_flip > 0.0:
         flips = rng.random((M, layout.B)) < params.p_flip
         states = layout.from_bits(layout.bits(states) ^ flips)
     cells.load(states)
 
 
-def _execute(cells: CellBackend, walked: Execution, p_lost: float, alive: np.ndarray,
-             rng: np.random.Generator) -> None:
+def _execute(cells: CellBackend, layout: StateLayout, walked: Execution, p_lost: float,
+             alive: np.ndarray, rng: np.random.Generator) -> None:
     lost = rng.random(len(alive)) >= walked.survive * (1.0 - p_lost)
     alive &= ~lost
     hits = rng.random(walked.detect.shape) < walked.detect     # one draw per slot
     hits &= alive[:, None]
+    masks = layout.credit_columns(walked.masks)      # credit sets as the success bits
     for s in range(walked.detect.shape[1]):
-        cells.detect(walked.credit_mask(s) & hits[:, s, None])
+        cells.detect(np.take(masks, walked.credit[:, s], axis=0) & hits[:, s, None])
 
 
 def _communicate(cells: CellBackend, params: Params, alive: np.ndarray,

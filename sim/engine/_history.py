@@ -120,15 +120,16 @@ class HistoryBuilder:
         chosen = States(states.fields[alive], states.success[alive])
         # One field at a time: memory a few bytes a cell, whatever I is.
         counts = np.zeros((I, 2 * V), dtype=np.int64)
-        for k in range(I):
-            code = 2 * chosen.fields[:, k].astype(np.int32) + chosen.success[:, k]
+        for k, column in enumerate(lay.columns.tolist()):
+            code = 2 * chosen.fields[:, k].astype(np.int32) + chosen.success[:, column]
             counts[k] = np.bincount(code, minlength=2 * V)
         self.fields.append(counts.reshape(I, V, 2))
         self.alive.append(int(alive.sum()))
         if lay.B <= WORD_BITS:
             words = lay.words(chosen)
             self.states.append(tally_words(words, lay.B))
-            self.policies.append(tally_words(words >> np.uint64(I), self.compiled.policy_bits))
+            self.policies.append(tally_words(words >> np.uint64(lay.S),
+                                             self.compiled.policy_bits))
         else:
             self.states.append(tally_keys(lay.keys(chosen)))
             self.policies.append(tally_keys(lay.policy_keys(chosen)))
@@ -146,15 +147,15 @@ class HistoryBuilder:
         nbytes = max(1, -(-cm.B // 8))
         self.states.append(Tally(words_to_keys(words, nbytes), counts, 0, len(words))
                            .top(MAX_TALLY))
-        policy, inverse = np.unique(words >> np.uint64(I), return_inverse=True)
+        policy, inverse = np.unique(words >> np.uint64(self.layout.S), return_inverse=True)
         per_policy = np.zeros(len(policy), dtype=np.int64)
         np.add.at(per_policy, inverse.ravel(), counts)
         self.policies.append(Tally(words_to_keys(policy, max(1, -(-cm.policy_bits // 8))),
                                    per_policy, 0, len(policy)).top(MAX_TALLY))
         chosen = self.layout.from_words(words)
         fields = np.zeros((I, 2 * V), dtype=np.int64)
-        for k in range(I):
-            code = 2 * chosen.fields[:, k].astype(np.int64) + chosen.success[:, k]
+        for k, column in enumerate(self.layout.columns.tolist()):
+            code = 2 * chosen.fields[:, k].astype(np.int64) + chosen.success[:, column]
             np.add.at(fields[k], code, counts)
         self.fields.append(fields.reshape(I, V, 2))
 

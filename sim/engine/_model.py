@@ -1,10 +1,11 @@
 """The behavioural ``model`` backend: the cell's rule as numpy operations on its fields.
 
 It implements :class:`~cellsynth.sim.engine.CellBackend` over all cells at once
-(no Python loop over cells), holding :class:`~._state.States`: field codes and
-success bits, (M, I) each. The encounter rule is stated here once for the
-model: field k is taken from the partner where "partner's bit k set and (own
-bit k clear or listening)".
+(no Python loop over cells), holding :class:`~._state.States`: field codes (M, I) and
+success bits (M, S). The encounter rule is stated here once for the model:
+field k is taken from the partner where "partner's bit k set and (own bit k
+clear or listening)"; under ``keep`` without "or listening", and under
+``authors`` every field reads the one success bit (docs/cell.md).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class ModelBackend:
 
     def __init__(self, compiled: CompiledMaze, cells: int) -> None:
         self.layout = StateLayout(compiled)
+        self.listen_when_successful = compiled.successful_listen
         self.states = self.layout.empty(cells)
         self._cells = np.arange(cells)
 
@@ -60,10 +62,15 @@ class ModelBackend:
         fields, success = self.states
         # np.take gathers rows several times faster than fancy indexing does.
         fa, fb = np.take(fields, a, axis=0), np.take(fields, b, axis=0)
-        sa, sb = np.take(success, a, axis=0), np.take(success, b, axis=0)
-        listen = np.asarray(listen_a, dtype=bool)[:, None]
-        fields[a] = np.where(sb & (~sa | listen), fb, fa)
-        fields[b] = np.where(sa & (~sb | ~listen), fa, fb)
+        sa = self.layout.field_success(np.take(success, a, axis=0))
+        sb = self.layout.field_success(np.take(success, b, axis=0))
+        if self.listen_when_successful:
+            listen = np.asarray(listen_a, dtype=bool)[:, None]
+            fields[a] = np.where(sb & (~sa | listen), fb, fa)
+            fields[b] = np.where(sa & (~sb | ~listen), fa, fb)
+        else:                                  # keep: successful cells never listen
+            fields[a] = np.where(sb & ~sa, fb, fa)
+            fields[b] = np.where(sa & ~sb, fa, fb)
 
     def close(self) -> None:
         pass

@@ -59,7 +59,7 @@ class RtlBackend:
         if cells > MAX_RTL_CELLS:
             raise ScenarioError(f"The rtl backend simulates at most {MAX_RTL_CELLS} cells, "
                                 f"not {cells}")
-        self.compiled, self.I = compiled, compiled.I
+        self.compiled, self.S = compiled, compiled.success_bits
         self.layout = StateLayout(compiled)
         self.cell = [Cell(compiled) for _ in range(cells)]
         top = Module()
@@ -124,7 +124,7 @@ class RtlBackend:
     def initialize(self, states: States) -> None:
         # Through the ports, as the gate backend does (docs/cell.md, "Initialization").
         states = self.layout.coerce(states)
-        n, full = len(self.cell), (1 << self.I) - 1
+        n, full = len(self.cell), (1 << self.S) - 1
         policies = [self._policy(row) for row in states.fields.tolist()]
         successes = [self._bits(row) for row in states.success.tolist()]
 
@@ -157,14 +157,14 @@ class RtlBackend:
         for j, (policy, success) in enumerate(out):
             states.fields[j] = [(policy >> i.lsb) & ((1 << i.bits) - 1)
                                 for i in self.compiled.intersections]
-            states.success[j] = [(success >> (self.I - 1 - k)) & 1 for k in range(self.I)]
+            states.success[j] = [(success >> (self.S - 1 - c)) & 1 for c in range(self.S)]
         return states
 
     def _policy(self, codes: list[int]) -> int:
         return sum(int(c) << i.lsb for c, i in zip(codes, self.compiled.intersections))
 
     def _bits(self, row: list[bool]) -> int:
-        return sum(int(bit) << (self.I - 1 - k) for k, bit in enumerate(row))
+        return sum(int(bit) << (self.S - 1 - c) for c, bit in enumerate(row))
 
     def direction(self, region: np.ndarray) -> np.ndarray:
         regions = [int(r) for r in np.asarray(region).tolist()]

@@ -21,7 +21,14 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import CompiledMaze, MazeError, compile_maze, load_maze
+from cellsynth.compiler import (
+    DEFAULT_RULE,
+    RULES,
+    CompiledMaze,
+    MazeError,
+    compile_maze,
+    load_maze,
+)
 
 from ._errors import ScenarioError
 from ._params import Params, check_targets, resolve_nodes
@@ -29,7 +36,7 @@ from ._params import Params, check_targets, resolve_nodes
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios"]
 
 _PARAM_KEYS = {f.name for f in fields(Params)} - {"schedule"}
-_KEYS = _PARAM_KEYS | {"maze", "description", "backend", "targets", "schedule"}
+_KEYS = _PARAM_KEYS | {"maze", "description", "backend", "targets", "schedule", "rule"}
 
 
 @dataclass(frozen=True)
@@ -101,7 +108,10 @@ def scenario_from_dict(data: dict[str, Any], folder: Path = Path(".")) -> Scenar
         raise ScenarioError("Key 'maze' is missing")
     maze_name = str(data["maze"])
     local = folder / maze_name
-    compiled = compile_maze(load_maze(local if local.is_file() else maze_name))
+    rule = data.get("rule", DEFAULT_RULE)
+    if not isinstance(rule, str) or rule not in RULES:
+        raise ScenarioError(f"Key 'rule' must be one of {', '.join(RULES)}, not {rule!r}")
+    compiled = compile_maze(load_maze(local if local.is_file() else maze_name), rule=rule)
     schedule = []
     if "targets" in data:
         schedule.append((1, _targets(compiled, data["targets"], "targets")))

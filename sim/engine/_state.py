@@ -1,7 +1,8 @@
 """Cells' states (docs/mazes.md): field codes and success bits, and the words they spell.
 
 The backend protocol's unit is :class:`States`: for each of M cells its I field
-codes and its I success bits, as cell-major arrays of shape (M, I). Nothing in
+codes and its S success bits, as cell-major arrays of shape (M, I) and (M, S); S
+is I, or 1 under the ``authors`` encounter rule (one bit for the whole cell). Nothing in
 it grows with 2^B, so a maze of hundreds of intersections costs a few hundred
 bytes a cell. Reports name a state by its **state word** (policy word, then the
 success bits); :class:`StateLayout` converts, computed once per maze:
@@ -32,7 +33,7 @@ WORD_BITS = 64
 
 
 class States(NamedTuple):
-    """Field codes (M, I), unsigned, and success bits (M, I), bool, of M cells."""
+    """Field codes (M, I), unsigned, and success bits (M, S), bool, of M cells."""
 
     fields: np.ndarray
     success: np.ndarray
@@ -66,11 +67,13 @@ class StateLayout:
     """
 
     def __init__(self, compiled: CompiledMaze) -> None:
-        self.I, self.B = compiled.I, compiled.B
+        self.I, self.S, self.B = compiled.I, compiled.success_bits, compiled.B
+        #: For each field, the success column it reads (compiled.success_columns).
+        self.columns = np.array(compiled.success_columns, dtype=np.int64)
         self.widths = [i.bits for i in compiled.intersections]
         self.radix = np.array([i.P for i in compiled.intersections], dtype=np.int64)
         #: Bit position of each field's least significant bit in the state word.
-        self.shifts = [self.I + i.lsb for i in compiled.intersections]
+        self.shifts = [self.S + i.lsb for i in compiled.intersections]
         self.field_dtype = state_dtype(max(self.widths, default=1))
         self.key_bytes = max(1, -(-self.B // 8))
         # Policy-word columns (most significant first): their field and bit within it.
@@ -82,15 +85,17 @@ class StateLayout:
     def empty(self, cells: int) -> States:
         """M cells with every field and success bit 0."""
         return States(np.zeros((cells, self.I), dtype=self.field_dtype),
-                      np.zeros((cells, self.I), dtype=bool))
+                      np.zeros((cells, self.S), dtype=bool))
 
     def coerce(self, states: States) -> States:
         """``states`` as arrays of this layout's types and shapes (checked)."""
         fields = np.asarray(states.fields)
         success = np.asarray(states.success, dtype=bool)
-        if fields.ndim != 2 or fields.shape[1] != self.I or success.shape != fields.shape:
-            raise ScenarioError(f"States need fields and success bits of shape (cells, "
-                                f"{self.I}), not {fields.shape} and {success.shape}")
+        if (fields.ndim != 2 or fields.shape[1] != self.I
+                or success.shape != (len(fields), self.S)):
+            raise ScenarioError(f"States need fields of shape (cells, {self.I}) and success "
+                                f"bits of shape (cells, {self.S}), not {fields.shape} and "
+                                f"{success.shape}")
         return States(fields.astype(self.field_dtype), success)
 
     def words(self, states: States) -> np.ndarray:
@@ -101,7 +106,8 @@ class StateLayout:
         out = np.zeros(states.cells, dtype=np.uint64)
         for k, shift in enumerate(self.shifts):
             out |= states.fields[:, k].astype(np.uint64) << np.uint64(shift)
-            out |= states.success[:, k].astype(np.uint64) << np.uint64(self.I - 1 - k)
+        for c in range(self.S):
+            out |= states.success[:, c].astype(np.uint64) << np.uint64(self.S - 1 - c)
         return out
 
     def from_words(self, words: np.ndarray) -> States:
@@ -110,8 +116,24 @@ class StateLayout:
         states = self.empty(len(words))
         for k, (shift, width) in enumerate(zip(self.shifts, self.widths)):
             states.fields[:, k] = (words >> np.uint64(shift)) & np.uint64((1 << width) - 1)
-            states.success[:, k] = (words >> np.uint64(self.I - 1 - k)) & np.uint64(1) == 1
+        for c in range(self.S):
+            states.success[:, c] = (words >> np.uint64(self.S - 1 - c)) & np.uint64(1) == 1
         return states
+
+    def field_success(self, success: np.ndarray) -> np.ndarray:
+        """(M, I) bool: the success bit each field reads (the success bits themselves,
+        or the one bit repeated under ``authors``)."""
+        return success if self.S == self.I else success[:, self.columns]
+
+    def credit_columns(self, credit: np.ndarray) -> np.ndarray:
+        """(n, S) bool: credit rows over the I intersections laid out as the success bits
+        (under ``authors``, any credit sets the one bit)."""
+        if self.S == self.I:
+            return credit
+        out = np.zeros((len(credit), self.S), dtype=bool)
+        for c in range(self.S):
+            out[:, c] = credit[:, self.columns == c].any(axis=1)
+        return out
 
     def bits(self, states: States) -> np.ndarray:
         """(M, B) bool: the bits of every state word, column 0 the most significant."""
@@ -148,7 +170,7 @@ class StateLayout:
         pw = len(self._field_of)
         bits = np.unpackbits(np.asarray(keys, dtype=np.uint8), axis=1)[:, -pw:] if pw else \
             np.zeros((len(keys), 0), dtype=np.uint8)
-        success = np.zeros((len(keys), self.I), dtype=bool)
+        success = np.zeros((len(keys), self.S), dtype=bool)
         return self.from_bits(np.concatenate([bits.astype(bool), success], axis=1)).fields
 
 

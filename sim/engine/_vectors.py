@@ -36,22 +36,23 @@ def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
     """
     rng = np.random.default_rng(seed)
     layout, I, pw = StateLayout(compiled), compiled.I, compiled.policy_bits
-    full = (1 << I) - 1
+    S = compiled.success_bits
+    full = (1 << S) - 1
     corners = [(own, other, listen) for own, other, listen
                in itertools.product((0, full), (0, full), (0, 1))]
     n = len(corners) + count
     word = _words(rng, n, pw)
     partner = _words(rng, n, pw)
-    success = np.concatenate([[c[0] for c in corners], _words(rng, count, I)])
-    rx_success = np.concatenate([[c[1] for c in corners], _words(rng, count, I)])
+    success = np.concatenate([[c[0] for c in corners], _words(rng, count, S)])
+    rx_success = np.concatenate([[c[1] for c in corners], _words(rng, count, S)])
     listen = np.concatenate([[c[2] for c in corners], rng.integers(0, 2, count)])
     rx_valid = np.concatenate([np.ones(len(corners), dtype=np.int64),
                                (rng.random(count) < 0.75).astype(np.int64)])
     region = rng.integers(0, I + 1, n)
     detect = rng.integers(0, 2, n)
-    credit = _words(rng, n, I)
-    own = layout.from_words((word.astype(np.uint64) << np.uint64(I)) | success.astype(np.uint64))
-    other = layout.from_words((partner.astype(np.uint64) << np.uint64(I))
+    credit = _words(rng, n, S)
+    own = layout.from_words((word.astype(np.uint64) << np.uint64(S)) | success.astype(np.uint64))
+    other = layout.from_words((partner.astype(np.uint64) << np.uint64(S))
                               | rx_success.astype(np.uint64))
     model = ModelBackend(compiled, 2 * n)
     model.load(States(np.concatenate([own.fields, other.fields]),
@@ -59,10 +60,10 @@ def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
     direction = model.direction(np.concatenate([region, np.zeros(n, dtype=np.int64)]))[:n]
     meet = np.flatnonzero(rx_valid)
     model.encounter(meet, n + meet, listen[meet].astype(bool))
-    policy_after = layout.words(model.read())[:n] >> np.uint64(I)
+    policy_after = layout.words(model.read())[:n] >> np.uint64(S)
     pulse = ModelBackend(compiled, n)             # the detect pulse, on a second model
     pulse.load(own)
-    rows = (credit[:, None] >> (I - 1 - np.arange(I))) & 1 == 1
+    rows = (credit[:, None] >> (S - 1 - np.arange(S))) & 1 == 1
     pulse.detect(rows & (detect == 1)[:, None])
     success_after = (layout.words(pulse.read()) & np.uint64(full)).astype(np.int64)
     return [Vector(int(word[j]), int(success[j]), int(region[j]), int(detect[j]),

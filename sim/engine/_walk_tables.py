@@ -84,7 +84,7 @@ class WalkTables:
         words = np.arange(1 << int(sum(layout.widths)), dtype=np.int64)
         j = np.zeros_like(words)
         for k, (shift, width) in enumerate(zip(layout.shifts, layout.widths)):
-            code = (words >> (shift - layout.I)) & ((1 << width) - 1)
+            code = (words >> (shift - layout.S)) & ((1 << width) - 1)
             j += (code % int(self.radix[k])) * int(self.weights[k])
         return j
 

@@ -1,0 +1,71 @@
+# amaranth: UnusedElaboratable=no
+"""The encounter rules in hardware: each variant's truth table, its proof and its cost."""
+
+import itertools
+
+import pytest
+from test_hdl_cell import field_mask, quiet, simulate
+
+from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.hdl import Cell, build_cell, make_cell, policy_layout, port_widths
+
+
+@pytest.fixture(scope="module")
+def circulatory():
+    return compile_maze(load_maze("circulatory"))
+
+
+def test_keep_never_lets_a_successful_cell_listen(circulatory):
+    cm = circulatory.with_rule("keep")
+    own, rx = 0, (1 << cm.policy_bits) - 1
+    steps, expected = [], []
+    for k in (1, 2):
+        bit = 1 << (cm.I - k)
+        for mine, told, listen, valid in itertools.product((0, 1), repeat=4):
+            steps.append({**quiet(cm), "policy": own, "success": bit * mine, "rx_policy": rx,
+                          "rx_success": bit * told, "listen": listen, "rx_valid": valid})
+            adopt = valid and told and not mine           # the coin plays no part
+            expected.append((field_mask(cm, k) if adopt else own, bit * mine))
+    got = [(policy, success) for _, policy, success in simulate(Cell(cm), steps)]
+    assert got == expected
+
+
+def test_authors_copies_the_whole_policy_on_one_success_bit(circulatory):
+    cm = circulatory.with_rule("authors")
+    full = (1 << cm.policy_bits) - 1
+    steps, expected = [], []
+    for mine, told, listen in itertools.product((0, 1), repeat=3):
+        steps.append({**quiet(cm), "policy": 0, "success": mine, "rx_policy": full,
+                      "rx_success": told, "listen": listen, "rx_valid": 1})
+        expected.append((full if told and (not mine or listen) else 0, mine))
+    # A detection with any credit sets the one bit.
+    for credit, detect in itertools.product((0, 1), (0, 1)):
+        steps.append({**quiet(cm), "policy": 0, "success": 0, "detect": detect,
+                      "credit": credit})
+        expected.append((0, int(bool(detect and credit))))
+    got = [(policy, success) for _, policy, success in simulate(Cell(cm), steps)]
+    assert got == expected
+
+
+def test_authors_ports_and_layout(circulatory):
+    cm = circulatory.with_rule("authors")
+    widths = port_widths(cm)
+    assert widths["success"] == widths["credit"] == widths["rx_success"] == 1
+    assert len(Cell(cm).success) == 1 and len(make_cell(cm, "packed").success) == 1
+    assert policy_layout(cm).splitlines()[-1].split() == ["success", "[0]", "all"]
+
+
+@pytest.mark.parametrize("rule", ["paper", "keep", "authors"])
+def test_every_rule_synthesizes_to_exactly_b_flip_flops_and_is_proved(circulatory, rule):
+    cm = circulatory.with_rule(rule)
+    synthesis = build_cell(cm, cmos=False)
+    stats = synthesis.report()
+    assert synthesis.equivalence == "proved"
+    assert stats["flip_flops"] == cm.B
+
+
+def test_keep_drops_the_coin_and_authors_the_per_field_bits(circulatory):
+    # Dropping the listen term and the second success bit can only remove logic.
+    cost = {rule: build_cell(circulatory.with_rule(rule), cmos=False).report()["transistors"]
+            for rule in ("paper", "keep", "authors")}
+    assert cost["keep"] < cost["paper"] and cost["authors"] < cost["paper"]
