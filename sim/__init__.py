@@ -57,9 +57,11 @@ from .analysis import (
     edge_usage,
     field_marginals,
     hardest_target,
+    homozygosity,
     load_sweep,
     mean_ci,
     median_range,
+    neutral_fields,
     on_target,
     on_target_tallies,
     particle_filter,
@@ -203,5 +205,5 @@ __all__ = [
     "APPROXIMATE_PARTICLES",
     "MAX_FIELD_COLUMNS", "on_target_tallies",
     "rho_axis", "rule_hardware", "rules_report", "plot_rho_axis", "AxisPoint", "RuleStudy",
-    "RULE_MAZES", "LOCK_SHARE",
+    "RULE_MAZES", "LOCK_SHARE", "neutral_fields", "homozygosity",
 ]

@@ -32,6 +32,8 @@ def test_bench_agrees_across_simulators(capsys):
     assert row.get("verilator_agrees", True) is True
     assert {"gate", "amaranth", "model", "limit"} <= set(row)
     assert data["ppsim"]["interactions"] == 50000 and data["ppsim"]["count"] > 0
-    [e2e] = data["end_to_end"]
-    assert (e2e["cells"], e2e["loops"], e2e["threads"]) == (300, 2, 1)
-    assert e2e["model"] > 0 and e2e["gate"] > 0 and e2e["gate_bytes_per_cell"] > 0
+    e2e = data["end_to_end"]          # one row per thread count the machine has (1, 2)
+    assert [(r["cells"], r["loops"], r["threads"]) for r in e2e][:1] == [(300, 2, 1)]
+    assert {r["threads"] for r in e2e} <= {1, 2} and len(e2e) in (1, 2)
+    assert all(r["model"] > 0 and r["gate"] > 0 and r["gate_bytes_per_cell"] > 0 for r in e2e)
+    assert data["kernel_ceiling"] > 0 and row["ceiling"] == data["kernel_ceiling"]

@@ -119,3 +119,14 @@ def test_a_neutral_field_is_reported_by_its_drift_not_by_whole_words():
     assert "field 1 to filter (neutral)" in text and "whole-word distances are not shown" in text
     assert "homozygosity" in text and "node 2, code" not in text.split("Two-sample")[1]
     assert all(0 < h <= 1 for h in result.drift[None] + result.drift[1.0])
+
+
+def test_a_branch_that_only_leads_to_neutral_fields_is_neutral():
+    # A binary vascular tree, target C010 (heart -> A0 -> A01 -> C010): the fields of A00,
+    # A10 and A11 only choose between capillaries without the target; A1's field chooses
+    # which of those neutral fields' success bits can be set, so it is neutral as well.
+    from cellsynth.compiler import vascular_tree
+    from cellsynth.sim import neutral_fields
+    cm = compile_maze(vascular_tree(3, targets=("C010",)))
+    nodes = [i.node for i in cm.intersections]
+    assert [nodes[k] for k in neutral_fields(cm, Params())] == ["A1", "A00", "A10", "A11"]

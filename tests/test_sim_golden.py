@@ -24,11 +24,13 @@ import json
 import sys
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
 from cellsynth.compiler import compile_maze, load_maze, random_maze
 from cellsynth.sim import Params, simulator
+from cellsynth.sim.engine import _kernels as kernels
 
 GOLDEN = Path(__file__).parent / "golden" / "histories.json"
 
@@ -113,6 +115,25 @@ def test_node_by_node_walks_match_the_tables(golden, maze, params, backend, cell
     # past TABLE_POLICIES policies runs) must give the same history to the bit.
     key = _key(maze, params, backend, cells, credit)
     assert history_digest(maze, params, backend, cells, credit, walks="nodes") == golden[key]
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("maze, params, backend, cells, credit",
+                         [c for c in cases() if c[2] == "gate"])
+def test_gate_histories_do_not_depend_on_threads(golden, monkeypatch, threads, maze, params,
+                                                 backend, cells, credit):
+    # The gate backend's kernels split words across threads; with one-word blocks even
+    # these small ensembles are split, and the history must not change.
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
+    monkeypatch.setattr(kernels, "BLOCK_WORDS", 1)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        key = _key(maze, params, backend, cells, credit)
+        assert history_digest(maze, params, backend, cells, credit) == golden[key]
+    finally:
+        numba.set_num_threads(before)
 
 
 def test_bit_exact_backends_share_the_golden(golden):

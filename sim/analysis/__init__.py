@@ -56,8 +56,10 @@ from ._metrics import (
                        convergence_loop,
                        convergence_of,
                        field_marginals,
+                       homozygosity,
                        mean_ci,
                        median_range,
+                       neutral_fields,
                        on_target,
                        on_target_tallies,
                        target_policies,
@@ -92,7 +94,7 @@ __all__ = [
     "particle_filter", "bayes_limit", "PolicyTrace", "EXACT_POLICIES", "APPROXIMATE_PARTICLES",
     # metrics
     "tv_distance", "field_marginals", "target_policies", "on_target", "on_target_tallies",
-    "convergence_loop", "convergence_of",
+    "convergence_loop", "convergence_of", "neutral_fields", "homozygosity",
     "mean_ci", "median_range",
     # comparisons, faults, reports
     "compare", "Comparison", "comparison_report", "save_comparison_plot", "MAX_FIELD_COLUMNS",

@@ -27,6 +27,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 from amaranth.hdl import Module
 from amaranth.sim import Simulator
@@ -129,7 +130,8 @@ def _amaranth(compiled: CompiledMaze, words: np.ndarray) -> tuple[float, np.ndar
                     ctx.set(cell.port(name), value)
             await ctx.tick()
         timing["stop"] = time.perf_counter()
-        final.extend((ctx.get(c.policy) << compiled.I) | ctx.get(c.success) for c in instances)
+        final.extend((ctx.get(c.policy) << compiled.success_bits) | ctx.get(c.success)
+                     for c in instances)
     sim.add_testbench(bench)
     sim.run()
     return timing["stop"] - timing["start"], np.array(final, dtype=np.uint64)
@@ -142,7 +144,7 @@ def _verilator_binary(compiled: CompiledMaze, verilog: str) -> Path | None:
         return None
     source = (resources.files("cellsynth.sim.analysis") / "bench" / "harness.cpp").read_text()
     flags = (f"-DREGION_BITS={compiled.region_bits} -DPOLICY_BITS={compiled.policy_bits} "
-             f"-DSUCCESS_BITS={compiled.I}")
+             f"-DSUCCESS_BITS={compiled.success_bits}")
     key = hashlib.sha256((verilog + source + flags).encode()).hexdigest()[:16]
     folder = cache_dir() / f"verilator-{key}"
     binary = folder / "obj_dir" / f"V{TOP}"
@@ -208,29 +210,53 @@ TARGET_GATE_RATE = 1e8
 TARGET_BYTES_PER_CELL = 24
 
 
-def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int) -> list[dict]:
+def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
+               threads: tuple[int, ...] = (1, 2)) -> list[dict]:
     """Cell-loops per second of ``simulate`` (defaults but cells and loops) with the model
-    and the gate backend at each size, and peak traced memory per cell (tracemalloc,
-    which numpy reports its buffers to, in a second one-loop run so that tracing does not
-    slow the timed one). The netlist is synthesized before timing."""
-    synthesized_netlist(compiled)
+    and the gate backend at each size and number of threads (the gate backend's compiled
+    kernels split their words across threads; counts past the machine's cores are left
+    out), and peak traced memory per cell (tracemalloc, which numpy reports its buffers
+    to, in a second one-loop run so that tracing does not slow the timed one). The
+    netlist is synthesized and the kernels compiled before timing."""
+    simulate(compiled, Params(cells=64, loops=1), GateBackend)
     rows = []
-    for cells in sizes:
-        row: dict[str, Any] = {"cells": cells, "loops": loops, "threads": 1}
-        for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
-            params = Params(cells=cells, loops=loops)
-            start = time.perf_counter()
-            simulate(compiled, params, backend)
-            seconds = time.perf_counter() - start
-            # Memory in a second run: tracing allocations slows numpy down.
-            tracemalloc.start()
-            simulate(compiled, params.with_(loops=1), backend)
-            peak = tracemalloc.get_traced_memory()[1]
-            tracemalloc.stop()
-            row[name] = cells * loops / seconds
-            row[f"{name}_bytes_per_cell"] = peak / cells
-        rows.append(row)
+    available = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
+    before = numba.get_num_threads()
+    try:
+        for n in [t for t in threads if t <= available]:
+            numba.set_num_threads(n)
+            for cells in sizes:
+                rows.append({"cells": cells, "loops": loops, "threads": n,
+                             **_timed(compiled, cells, loops)})
+    finally:
+        numba.set_num_threads(before)
     return rows
+
+
+def _timed(compiled: CompiledMaze, cells: int, loops: int) -> dict[str, float]:
+    row = {}
+    for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
+        params = Params(cells=cells, loops=loops)
+        start = time.perf_counter()
+        simulate(compiled, params, backend)
+        seconds = time.perf_counter() - start
+        # Memory in a second run: tracing allocations slows numpy down.
+        tracemalloc.start()
+        simulate(compiled, params.with_(loops=1), backend)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        row[name] = cells * loops / seconds
+        row[f"{name}_bytes_per_cell"] = peak / cells
+    return row
+
+
+def kernel_ceiling(compiled: CompiledMaze, words: int = 4, repeats: int = 20_000) -> float:
+    """Cell-cycles per second of the project's own compiled kernel at its blocked,
+    cache-resident ceiling: one block of ``words`` words (256 cells), whose nets stay in
+    L1, evaluated ``repeats`` times in one compiled loop on one thread. The gate
+    backend's kernel is read as a share of this."""
+    gate = GateBackend(compiled, 64 * words, synthesized_netlist(compiled))
+    return 64 * words * repeats / gate.time_evaluations(repeats)
 
 
 def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_000),
@@ -253,6 +279,7 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
     amaranth = {"cells": k, "cycles": amaranth_cycles, "rate": k * amaranth_cycles / t_am,
                 "agree": bool((s_am == _gate(compiled, sample)[1]).all())}
     rows = []
+    ceiling = kernel_ceiling(compiled)
     for cells in sizes:
         block = np.ascontiguousarray(words[:cycles, :cells])
         t_gate, s_gate = _gate(compiled, block)
@@ -264,10 +291,12 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
             row["verilator_agrees"] = bool((s_v == s_gate).all())
         row["model"] = cells * cycles / _model(compiled, cells, cycles)
         row["limit"] = 64 * _word_rate(words_for(cells)) / ops
+        row["ceiling"] = ceiling
         rows.append(row)
     return {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name,
             "gates": len(synthesized_netlist(compiled).gates),
             "word_ops_per_cycle": ops, "amaranth": amaranth, "rows": rows,
+            "kernel_ceiling": ceiling,
             "ppsim": count_against_ppsim(compiled, ppsim_n) if ppsim_n else None,
             "end_to_end": end_to_end(compiled, e2e_sizes, e2e_loops) if e2e_sizes else []}
 
@@ -282,16 +311,24 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
           f"{r['gate']:,.0f}", f"{r['gate'] / r['model']:.2f}",
           f"{r['model_bytes_per_cell']:,.0f}", f"{r['gate_bytes_per_cell']:,.0f}")
          for r in rows], md)
-    at = [r for r in rows if r["cells"] == 10**6]
-    best = at[0] if at else max(rows, key=lambda r: r["cells"])
-    return ["", "End to end: cell-loops per second of `simulate` (default parameters on this "
-            "maze, the whole harness), peak traced memory per cell:", "", table, "",
-            f"Targets (issue: performance): gate >= {TARGET_GATE_RATE:.0e} cell-loops/s at "
-            f"10^6 cells on one core, gate >= model at every size, <= "
-            f"{TARGET_BYTES_PER_CELL} bytes a cell. Measured at {best['cells']:,} cells: gate "
-            f"{best['gate']:.2e} ({best['gate'] / TARGET_GATE_RATE:.1%} of the target), "
-            f"{best['gate_bytes_per_cell']:,.0f} bytes a cell. One thread: the ensemble is "
-            f"not split across cores yet."]
+    one = [r for r in rows if r["threads"] == 1]
+    at = [r for r in one if r["cells"] == 10**6]
+    best = at[0] if at else max(one, key=lambda r: r["cells"])
+    lines = ["", "End to end: cell-loops per second of `simulate` (default parameters on this "
+             "maze, the whole harness), peak traced memory per cell:", "", table, "",
+             f"Targets (issue: performance): gate >= {TARGET_GATE_RATE:.0e} cell-loops/s at "
+             f"10^6 cells on one core, gate >= model at every size, <= "
+             f"{TARGET_BYTES_PER_CELL} bytes a cell, near-linear scaling with threads. "
+             f"Measured at {best['cells']:,} cells, one thread: gate {best['gate']:.2e} "
+             f"({best['gate'] / TARGET_GATE_RATE:.1%} of the target), "
+             f"{best['gate_bytes_per_cell']:,.0f} bytes a cell; gate >= model at "
+             f"{sum(r['gate'] >= r['model'] for r in rows)} of {len(rows)} rows."]
+    two = [r for r in rows if r["threads"] == 2 and r["cells"] == best["cells"]]
+    if two:
+        lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f} (the gate "
+                      f"backend's kernels split words across threads; the harness's random "
+                      f"draws and the model run on one).")
+    return lines
 
 
 def count_against_ppsim(compiled: CompiledMaze, n: int = 10**9) -> dict[str, Any]:
@@ -340,7 +377,12 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
              f"final states as the gate backend at every size: {'yes' if same_v else 'NO'}.",
              "The model column is an encounter edge with every cell paired (the model has no "
              "per-port interface); limit = 64 lanes x numpy word rate / word operations per "
-             "cycle."]
+             "cycle.",
+             f"Kernel ceiling: the project's compiled kernel on one cache-resident block of "
+             f"256 cells, one thread, {data['kernel_ceiling']:.3g} cell-cycles/s; the gate "
+             f"backend's clocked kernel reaches "
+             + ", ".join(f"{r['gate'] / data['kernel_ceiling']:.0%} of it at {r['cells']:,} "
+                         f"cells" for r in data["rows"]) + " (target: 25 %)."]
     lines += _end_to_end_lines(data.get("end_to_end", []), md)
     pp = data.get("ppsim")
     if pp is not None:

@@ -149,13 +149,23 @@ def neutral_fields(compiled: CompiledMaze, params: Params) -> tuple[int, ...]:
         return ()
     tables = walk_tables(compiled, params.credit)
     shape = tuple(int(r) for r in tables.radix)
-    outcomes = [tables.survive.reshape(shape + (1,))]
-    for t in sorted({params.targets_at(t, compiled.maze.targets)
-                     for t in range(1, params.loops + 1)}):
-        outcomes.append(tables.success_probability(t, params.p_fp, params.p_fn)
-                        .reshape(shape + (-1,)))
-    table = np.concatenate(outcomes, axis=-1)
-    return tuple(k for k in range(len(shape)) if np.ptp(table, axis=k).max(initial=0) == 0)
+    survive = tables.survive.reshape(shape + (1,))
+    success = np.concatenate(
+        [tables.success_probability(t, params.p_fp, params.p_fn).reshape(shape + (-1,))
+         for t in sorted({params.targets_at(t, compiled.maze.targets)
+                          for t in range(1, params.loops + 1)})], axis=-1)
+    # Only the success bits of fields that matter count: a field that merely decides
+    # which neutral fields' bits can be set (a vascular tree's branch away from the target)
+    # is neutral too. Dropping bits only adds neutral fields, so iterate to the fixed point.
+    I, neutral = len(shape), None
+    while True:
+        kept = [j for j in range(I) if neutral is None or j not in neutral]
+        bits = np.concatenate([success[..., [j + I * r for r in range(success.shape[-1] // I)
+                                              for j in kept]], survive], axis=-1)
+        found = tuple(k for k in range(I) if np.ptp(bits, axis=k).max(initial=0) == 0)
+        if found == neutral:
+            return found
+        neutral = found
 
 
 def homozygosity(shares: np.ndarray) -> np.ndarray:

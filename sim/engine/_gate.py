@@ -1,13 +1,16 @@
 """The ``gate`` backend: the synthesized netlist evaluated bit-parallel over all cells.
 
 The netlist (Yosys JSON, as ``cellsynth compile`` writes it) is read into the
-checked :class:`~cellsynth.hdl.Netlist` and
-compiled once into an evaluation plan: its gates, already in evaluation
-order, become straight-line in-place numpy operations, one to three per gate.
-Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word (:mod:`._lanes`);
-flip-flops are rows too, and a clock edge copies every D row into its Q row at
-once. Nothing here knows the cell's rule: every output bit comes from evaluating
-gates.
+checked :class:`~cellsynth.hdl.Netlist` and compiled once into an evaluation plan:
+its gates, already in evaluation order, as arrays of gate codes and net numbers
+that a compiled kernel (:mod:`._kernels`) runs block by block over the lanes, on
+several threads. Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word
+(:mod:`._lanes`); flip-flops are rows too, and a clock edge copies every D row
+into its Q row at once. Ports move between integers per cell and rows in
+compiled code too, and an encounter gathers every cell's partner's ``tx`` bits
+word by word. Nothing here knows the cell's rule: every output bit comes from
+evaluating gates. :class:`GatePlan` also gives the same netlist as straight-line
+numpy code (the benchmark's reference).
 
 Faults are manufacturing defects: a :class:`StuckAt` holds one net at 0 or 1
 in a chosen set of cells; it is forced wherever the net is written (by its
@@ -17,6 +20,7 @@ are the harness's ``p_flip``.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +31,7 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist, synthesized_netlist
 
+from . import _kernels as kernels
 from ._errors import ScenarioError
 from ._lanes import pack, unpack, words_for
 from ._state import StateLayout, States
@@ -84,6 +89,9 @@ class GatePlan:
     flop_q: np.ndarray
     #: Word operations per evaluation (the benchmark's unit of work), faults not counted.
     word_operations: int = 0
+    #: The gates as arrays for the compiled kernel: code (:data:`~._kernels.GATE_CODES`),
+    #: input nets a, b, s (0 where unused) and output net, in evaluation order.
+    gates: tuple[np.ndarray, ...] = ()
 
     @classmethod
     def of(cls, netlist: Netlist, faulted: Sequence[int] = ()) -> GatePlan:
@@ -97,9 +105,14 @@ class GatePlan:
                 j = slot[gate.output]
                 lines.append(f"    force(r[{gate.output}], clear[{j}], set[{j}])")
         lines.append("    return None")
+        table = np.zeros((5, len(netlist.gates)), dtype=np.int64)
+        for g, gate in enumerate(netlist.gates):
+            table[0, g] = kernels.GATE_CODES[gate.kind]
+            table[1:1 + len(gate.inputs), g] = gate.inputs
+            table[4, g] = gate.output
         return cls("\n".join(lines), np.array([f.d for f in netlist.flops], dtype=np.int64),
                    np.array([f.q for f in netlist.flops], dtype=np.int64),
-                   sum(len(_OPS[g.kind]) for g in netlist.gates))
+                   sum(len(_OPS[g.kind]) for g in netlist.gates), tuple(table))
 
     def compile(self):
         """The ``evaluate`` function (generated code, compiled once per backend)."""
@@ -158,7 +171,16 @@ class GateBackend:
                       for name, bits in self.netlist.names.items()}
         self._faults(faults)
         self.plan = GatePlan.of(self.netlist, self.fault_nets.tolist())
-        self.kernel = self.plan.compile()
+        # Each gate's fault row (-1: none), for the compiled kernel.
+        self.fault_of = np.full(len(self.netlist.gates), -1, dtype=np.int64)
+        slot = {int(n): j for j, n in enumerate(self.fault_nets.tolist())}
+        for g, gate in enumerate(self.netlist.gates):
+            self.fault_of[g] = slot.get(gate.output, -1)
+        W = words_for(cells)
+        self.clear_rows = np.array(self.fault_clear, dtype=np.uint64).reshape(-1, W)
+        self.set_rows = np.array(self.fault_set, dtype=np.uint64).reshape(-1, W)
+        self.registers = {name: np.array(self.netlist.registers[name], dtype=np.int64)
+                          for name in ("policy", "success")}
         self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
 
     def _check_ports(self) -> None:
@@ -199,7 +221,9 @@ class GateBackend:
                 self.nets[nets] = pack(value, self.cells)
 
     def _evaluate(self) -> None:
-        self.kernel(self.rows, self.scratch, self.fault_clear, self.fault_set)
+        kind, a, b, s, y = self.plan.gates
+        kernels.evaluate(self.nets, kind, a, b, s, y, self.fault_nets, self.fault_of,
+                         self.clear_rows, self.set_rows, kernels.BLOCK_WORDS)
 
     def _clock(self) -> None:
         self.nets[self.plan.flop_q] = self.nets[self.plan.flop_d]
@@ -207,6 +231,8 @@ class GateBackend:
 
     def _port(self, name: str) -> np.ndarray:
         """An output or register as integers per cell."""
+        if len(self.wires[name]) < 63:
+            return kernels.unpack_values(self.nets, self.wires[name], self.cells)
         bits = unpack(self.nets[self.wires[name]], self.cells)
         weights = (1 << np.arange(len(bits), dtype=np.int64))[:, None]
         return (bits * weights).sum(axis=0)
@@ -237,6 +263,16 @@ class GateBackend:
         values["policy"], values["success"] = (self._port("policy")[cells],
                                                self._port("success")[cells])
         trace.sample(values)
+
+    def time_evaluations(self, repeats: int) -> float:
+        """Seconds for ``repeats`` evaluations of every gate over all the lanes, looped in
+        compiled code on one thread (no ports, no clock): the benchmark's ceiling."""
+        kind, a, b, s, y = self.plan.gates
+        fault_of = np.full(len(kind), -1, dtype=np.int64)
+        kernels.evaluate_repeatedly(self.nets, kind, a, b, s, y, fault_of, 1)   # compiled
+        start = time.perf_counter()
+        kernels.evaluate_repeatedly(self.nets, kind, a, b, s, y, fault_of, repeats)
+        return time.perf_counter() - start
 
     def step(self, lanes: dict[str, np.ndarray]) -> None:
         """One clock edge with inputs given as ready lane words, (bits, W) per port
@@ -269,30 +305,75 @@ class GateBackend:
                    rx_policy=self.layout.bits(partner)[:, :pw][:, ::-1].T,   # LSB first
                    rx_success=partner.success[:, ::-1].T)
 
+    def _words_fit(self) -> bool:
+        """Whether both registers fit an int64 per cell (the compiled path)."""
+        return max(len(r) for r in self.registers.values()) < 63
+
     def load(self, states: States) -> None:
-        # Net rows of the state word's bits, least significant first (success, then policy).
-        bits = self.layout.bits(self.layout.coerce(states))[:, ::-1].T
-        self.nets[self.state_nets] = pack(bits, self.cells)
+        states = self.layout.coerce(states)
+        if self._words_fit():
+            policy = np.zeros(self.cells, dtype=np.int64)
+            for k, inter in enumerate(self.compiled.intersections):
+                policy |= states.fields[:, k].astype(np.int64) << inter.lsb
+            S = self.layout.S
+            success = (states.success.astype(np.int64) << (S - 1 - np.arange(S))).sum(axis=1)
+            kernels.pack_values(self.nets, self.registers["policy"], policy)
+            kernels.pack_values(self.nets, self.registers["success"], success)
+        else:
+            # Net rows of the state word's bits, least significant first (success, policy).
+            bits = self.layout.bits(states)[:, ::-1].T
+            self.nets[self.state_nets] = pack(bits, self.cells)
         self._apply_faults()
 
     def read(self) -> States:
-        bits = unpack(self.nets[self.state_nets], self.cells)
-        return self.layout.from_bits(bits[::-1].T)
+        if not self._words_fit():
+            bits = unpack(self.nets[self.state_nets], self.cells)
+            return self.layout.from_bits(bits[::-1].T)
+        policy = kernels.unpack_values(self.nets, self.registers["policy"], self.cells)
+        success = kernels.unpack_values(self.nets, self.registers["success"], self.cells)
+        states = self.layout.empty(self.cells)
+        for k, inter in enumerate(self.compiled.intersections):
+            states.fields[:, k] = (policy >> inter.lsb) & ((1 << inter.bits) - 1)
+        S = self.layout.S
+        for c in range(S):
+            states.success[:, c] = (success >> (S - 1 - c)) & 1 == 1
+        return states
 
     def direction(self, region: np.ndarray) -> np.ndarray:
         region = np.asarray(region, dtype=np.int64)
-        shifts = np.arange(self.compiled.region_bits, dtype=np.int64)[:, None]
-        self._drive(region=(region[None, :] >> shifts) & 1 == 1)
+        self._drive()
+        kernels.pack_values(self.nets, self.wires["region"], region)
         self._evaluate()
         return self._port("direction")
 
     def detect(self, credit: np.ndarray) -> None:
         rows = np.asarray(credit, dtype=bool)
         fired: np.ndarray = np.any(rows, axis=1)
-        # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
-        self._edge(detect=fired[None, :], credit=rows[:, ::-1].T)
+        if self.trace is not None:
+            # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
+            self._edge(detect=fired[None, :], credit=rows[:, ::-1].T)
+            return
+        self._drive()
+        kernels.pack_columns(self.nets, self.wires["credit"][::-1].copy(), rows)
+        kernels.pack_columns(self.nets, self.wires["detect"], fired[:, None])
+        self._evaluate()
+        self._clock()
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
+        if self.trace is None:
+            # Compiled: every cell's word gathers its partner's tx bits (no scatter).
+            self._drive()
+            self._evaluate()
+            partner, listen = kernels.partners(
+                self.cells, np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64),
+                np.asarray(listen_a, dtype=np.bool_))
+            w = self.wires
+            kernels.exchange(self.nets, np.concatenate([w["tx_policy"], w["tx_success"]]),
+                             np.concatenate([w["rx_policy"], w["rx_success"]]),
+                             int(w["rx_valid"][0]), int(w["listen"][0]), partner, listen)
+            self._evaluate()
+            self._clock()
+            return
         self._drive()
         self._evaluate()
         tx_p = unpack(self.nets[self.wires["tx_policy"]], self.cells)

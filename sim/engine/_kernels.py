@@ -1,0 +1,183 @@
+"""Compiled kernels of the gate backend: the netlist, the ports and the partner exchange.
+
+Every net is a row of lane words (:mod:`._lanes`): ``nets[n, w]`` holds net n of the
+64 cells of word w. The kernels are numba functions (a well-kept wheel that compiles
+at import time with LLVM, so users need no C compiler):
+
+- :func:`evaluate` runs the gates in evaluation order over blocks of
+  :data:`BLOCK_WORDS` words, so that a block's rows stay in the core's cache while
+  every gate is applied to them, and blocks run on several threads (``prange``);
+- :func:`pack_values` / :func:`unpack_values` move integers per cell (a port's value)
+  into and out of a port's rows, :func:`pack_columns` a boolean matrix (the credit
+  rows) column by column;
+- :func:`exchange` fills the ``rx_*`` rows from the partners' ``tx_*`` rows for a set
+  of pairs, with ``rx_valid`` and ``listen``: each word gathers its cells' partners'
+  bits, so no two threads write one word.
+
+Every kernel's result is a function of its inputs only, so any number of threads gives
+the same lanes bit for bit (numba's ``set_num_threads`` chooses how many).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
+           "unpack_values", "pack_columns", "exchange", "partners"]
+
+#: Gate kinds by their code in the compiled plan.
+GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
+              "ANDNOT": 7, "ORNOT": 8, "MUX": 9}
+
+#: Words per block: 256 words are 16 384 cells, 2 KiB a net, so the nets of a cell of a
+#: few hundred gates stay in a core's L2 cache while the block is evaluated.
+BLOCK_WORDS = 256
+
+
+@numba.njit(cache=True, nogil=True)
+def _gates(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo, hi):  # pragma: no cover
+    """Every gate on words lo..hi−1 (see :func:`evaluate`)."""
+    for f in range(len(faulted)):
+        n = faulted[f]
+        for w in range(lo, hi):
+            nets[n, w] = (nets[n, w] & clear[f, w]) | set_[f, w]
+    for g in range(len(kind)):
+        k, o, i, j = kind[g], y[g], a[g], b[g]
+        if k == 0:
+            for w in range(lo, hi):
+                nets[o, w] = ~nets[i, w]
+        elif k == 1:
+            for w in range(lo, hi):
+                nets[o, w] = nets[i, w] & nets[j, w]
+        elif k == 2:
+            for w in range(lo, hi):
+                nets[o, w] = ~(nets[i, w] & nets[j, w])
+        elif k == 3:
+            for w in range(lo, hi):
+                nets[o, w] = nets[i, w] | nets[j, w]
+        elif k == 4:
+            for w in range(lo, hi):
+                nets[o, w] = ~(nets[i, w] | nets[j, w])
+        elif k == 5:
+            for w in range(lo, hi):
+                nets[o, w] = nets[i, w] ^ nets[j, w]
+        elif k == 6:
+            for w in range(lo, hi):
+                nets[o, w] = ~(nets[i, w] ^ nets[j, w])
+        elif k == 7:
+            for w in range(lo, hi):
+                nets[o, w] = nets[i, w] & ~nets[j, w]
+        elif k == 8:
+            for w in range(lo, hi):
+                nets[o, w] = nets[i, w] | ~nets[j, w]
+        else:                                   # MUX: s ? b : a
+            m = s[g]
+            for w in range(lo, hi):
+                nets[o, w] = nets[i, w] ^ ((nets[i, w] ^ nets[j, w]) & nets[m, w])
+        f = fault_of[g]
+        if f >= 0:
+            for w in range(lo, hi):
+                nets[o, w] = (nets[o, w] & clear[f, w]) | set_[f, w]
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def evaluate(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, block):  # pragma: no cover
+    """Every gate g (``kind[g]`` on nets ``a[g]``, ``b[g]``, ``s[g]`` into ``y[g]``), block by
+    block of ``block`` words, the blocks on several threads; a faulted net is forced on
+    entry (``faulted``) and after its gate (``fault_of[g]`` >= 0 names its row of
+    ``clear``/``set_``)."""
+    W = nets.shape[1]
+    blocks = (W + block - 1) // block
+    for blk in numba.prange(blocks):
+        lo = blk * block
+        _gates(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo, min(W, lo + block))
+
+
+@numba.njit(cache=True, nogil=True)
+def evaluate_repeatedly(nets, kind, a, b, s, y, fault_of, repeats):  # pragma: no cover
+    """:func:`evaluate` on all of ``nets`` (one block, one thread) ``repeats`` times, with
+    no fault: the compiled kernel's cache-resident ceiling, for the benchmark."""
+    empty = np.zeros(0, dtype=np.int64)
+    rows = np.zeros((0, nets.shape[1]), dtype=np.uint64)
+    for _ in range(repeats):
+        _gates(nets, kind, a, b, s, y, empty, fault_of, rows, rows, 0, nets.shape[1])
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def pack_values(nets, ids, values):  # pragma: no cover
+    """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,)."""
+    W, M = nets.shape[1], len(values)
+    for w in numba.prange(W):
+        for j in range(len(ids)):
+            acc = np.uint64(0)
+            for c in range(min(64, M - 64 * w)):
+                bit = (np.uint64(values[64 * w + c]) >> np.uint64(j)) & np.uint64(1)
+                acc |= bit << np.uint64(c)
+            nets[ids[j], w] = acc
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def unpack_values(nets, ids, cells):  # pragma: no cover
+    """One integer per cell from rows ``ids`` (bit j of the port first), shape (cells,)."""
+    out = np.zeros(cells, dtype=np.int64)
+    for cell in numba.prange(cells):
+        w, c = cell >> 6, np.uint64(cell & 63)
+        v = np.int64(0)
+        for j in range(len(ids)):
+            v |= np.int64((nets[ids[j], w] >> c) & np.uint64(1)) << j
+        out[cell] = v
+    return out
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def pack_columns(nets, ids, matrix):  # pragma: no cover
+    """Row ``ids[j]`` from column j of a (M, n) boolean matrix."""
+    W, M = nets.shape[1], matrix.shape[0]
+    for w in numba.prange(W):
+        for j in range(len(ids)):
+            acc = np.uint64(0)
+            for c in range(min(64, M - 64 * w)):
+                if matrix[64 * w + c, j]:
+                    acc |= np.uint64(1) << np.uint64(c)
+            nets[ids[j], w] = acc
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def exchange(nets, tx, rx, valid, listen_net, partner, listen):  # pragma: no cover
+    """For every cell with ``partner[cell]`` >= 0: rows ``rx[j]`` get the partner's bit of
+    row ``tx[j]``, ``valid`` is set and ``listen_net`` is ``listen[cell]``; other cells 0."""
+    W, M = nets.shape[1], len(partner)
+    for w in numba.prange(W):
+        acc = np.zeros(len(rx), dtype=np.uint64)
+        v = np.uint64(0)
+        hear = np.uint64(0)
+        for c in range(min(64, M - 64 * w)):
+            p = partner[64 * w + c]
+            if p < 0:
+                continue
+            bit = np.uint64(1) << np.uint64(c)
+            v |= bit
+            if listen[64 * w + c]:
+                hear |= bit
+            pw, pc = p >> 6, np.uint64(p & 63)
+            for j in range(len(tx)):
+                acc[j] |= ((nets[tx[j], pw] >> pc) & np.uint64(1)) << np.uint64(c)
+        for j in range(len(rx)):
+            nets[rx[j], w] = acc[j]
+        nets[valid, w] = v
+        nets[listen_net, w] = hear
+
+
+@numba.njit(cache=True, nogil=True)
+def partners(cells, a, b, listen_a):  # pragma: no cover
+    """Each cell's partner (-1: none) and ``listen`` for pairs ``a[i]``, ``b[i]``: ``a[i]``
+    listens when ``listen_a[i]``, ``b[i]`` when not."""
+    partner = np.full(cells, -1, dtype=np.int64)
+    listen = np.zeros(cells, dtype=np.bool_)
+    for i in range(len(a)):
+        partner[a[i]] = b[i]
+        partner[b[i]] = a[i]
+        listen[a[i]] = listen_a[i]
+        listen[b[i]] = not listen_a[i]
+    return partner, listen
