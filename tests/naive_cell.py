@@ -37,6 +37,14 @@ class NaiveBackend:
         return States(np.array(self.fields, dtype=np.int64).reshape(M, I),
                       np.array(self.success, dtype=bool).reshape(M, I))
 
+    def decay(self, clear: np.ndarray) -> None:
+        rows = np.broadcast_to(np.asarray(clear, dtype=bool), (len(self.fields),
+                                                               self.compiled.I)).tolist()
+        for c, row in enumerate(rows):
+            for k, bit in enumerate(row):
+                if bit:
+                    self.success[c][k] = 0
+
     def direction(self, region: np.ndarray) -> np.ndarray:
         return np.array([fields[r - 1] if r else 0
                          for fields, r in zip(self.fields, region.tolist())], dtype=np.int64)

@@ -339,6 +339,18 @@ class GateBackend:
             states.success[:, c] = (success >> (S - 1 - c)) & 1 == 1
         return states
 
+    def decay(self, clear: np.ndarray) -> None:
+        clear = np.asarray(clear, dtype=bool)
+        success = self.registers["success"]          # bit j is success column S − 1 − j
+        if clear.shape[0] == 1:                      # every cell alike: an AND per row
+            for c in np.flatnonzero(clear[0]).tolist():
+                self.nets[success[len(success) - 1 - c]] = 0
+        else:
+            masks = np.zeros((len(success), self.nets.shape[1]), dtype=np.uint64)
+            kernels.pack_columns(masks, np.arange(len(success))[::-1].copy(), clear)
+            self.nets[success] &= ~masks
+        self._apply_faults()
+
     def direction(self, region: np.ndarray) -> np.ndarray:
         region = np.asarray(region, dtype=np.int64)
         self._drive()

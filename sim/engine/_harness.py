@@ -161,18 +161,17 @@ def initial_states(compiled: CompiledMaze, params: Params, rng: np.random.Genera
 
 def _physics(cells: CellBackend, layout: StateLayout, params: Params,
              rng: np.random.Generator) -> None:
-    if params.p_decay == 0.0 and params.p_flip == 0.0:
-        return
-    states = cells.read()
-    M = states.cells
+    M = params.cells
+    # Decay goes into the flip-flops as a mask (p_decay = 1: every bit, an AND per row in
+    # lanes); flips, rarer, through read and load.
     if params.p_decay == 1.0:
-        states.success[...] = False
+        cells.decay(np.ones((1, layout.S), dtype=bool))
     elif params.p_decay > 0.0:
-        states.success[...] &= ~(rng.random((M, layout.S)) < params.p_decay)
+        cells.decay(rng.random((M, layout.S)) < params.p_decay)
     if params.p_flip > 0.0:
+        states = cells.read()
         flips = rng.random((M, layout.B)) < params.p_flip
-        states = layout.from_bits(layout.bits(states) ^ flips)
-    cells.load(states)
+        cells.load(layout.from_bits(layout.bits(states) ^ flips))
 
 
 def _execute(cells: CellBackend, layout: StateLayout, walked: Execution, p_lost: float,

@@ -48,6 +48,9 @@ class ModelBackend:
     def read(self) -> States:
         return self.states.copy()
 
+    def decay(self, clear: np.ndarray) -> None:
+        self.states.success[...] &= ~np.asarray(clear, dtype=bool)
+
     def direction(self, region: np.ndarray) -> np.ndarray:
         region = np.asarray(region, dtype=np.int64)
         if self.layout.I == 0:

@@ -14,7 +14,10 @@ cell's ports, vectorized:
     field (``listen`` = 1) and set its success bits by one ``detect`` pulse,
     three clock edges through the cell's own ports; the model writes them;
 ``load(states)`` / ``read()``
-    write or read the B flip-flops of every cell (physics: decay, flips);
+    write or read the B flip-flops of every cell (physics: bit flips);
+``decay(clear)``
+    clear the success bits set in ``clear``, (M, S) bool, or (1, S) for every cell
+    alike (physics, written into the flip-flops; no clock edge);
 ``direction(region)``
     the combinational ``direction`` output of every cell with its ``region``
     input driven to ``region[cell]``, shape (M,) (no clock edge);
@@ -53,6 +56,8 @@ class CellBackend(Protocol):
     def load(self, states: States) -> None: ...
 
     def read(self) -> States: ...
+
+    def decay(self, clear: np.ndarray) -> None: ...
 
     def direction(self, region: np.ndarray) -> np.ndarray: ...
 

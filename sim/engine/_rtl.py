@@ -147,6 +147,11 @@ class RtlBackend:
                 ctx.set(cell.success, success)
         self._run(command)
 
+    def decay(self, clear: np.ndarray) -> None:
+        states = self.read()
+        states.success[...] &= ~np.asarray(clear, dtype=bool)
+        self.load(states)
+
     def read(self) -> States:
         out: list[tuple[int, int]] = []
 
