@@ -102,3 +102,13 @@ def test_at_rho_1000_the_paper_rule_locks_in_and_keep_does_not():
     assert study.filter_lock_in == 0.0 and keep.lock_in == 0.0
     assert paper.lock_in == 0.15
     assert study.as_json()["points"][0]["lock_in"] == 0.15
+
+
+def test_the_report_shows_identical_credit_studies_once():
+    # On two-path both credit rules credit the same decision: identical runs, one row set.
+    cm = compile_maze(load_maze("two-path"))
+    studies = [rho_axis(cm, Params(cells=100, loops=3, credit=credit), [1.0], 3,
+                        rules=("paper",), hardware=False) for credit in ("scope", "region")]
+    text = rules_report(studies, "markdown")
+    assert "| two-path | scope = region | paper | matching |" in text
+    assert "| two-path | region |" not in text

@@ -198,8 +198,8 @@ def rules_report(studies: Sequence[RuleStudy], format: str = "text") -> str:
     head = ("maze", "credit", "rule", "scheduler", "B", "gates", "transistors",
             *(f"ρ = {r:g}" for r in rhos))
     rows = []
-    for s in studies:
-        rows.append((s.maze, s.credit, "filter (calibration)", "", "", "", "",
+    for s, credit in _merged(studies):
+        rows.append((s.maze, credit, "filter (calibration)", "", "", "", "",
                      *([f"means {'=' if s.calibration.means_agree else '≠'} "
                         f"(p {s.calibration.mean_p:.3f}), spreads "
                         f"{'=' if s.calibration.spreads_agree else '≠'}, "
@@ -207,7 +207,7 @@ def rules_report(studies: Sequence[RuleStudy], format: str = "text") -> str:
         for rule, scheduler in dict.fromkeys((p.rule, p.scheduler) for p in s.points):
             hw = s.hardware.get(rule, {})
             by_rho = {p.rho: p for p in s.points if (p.rule, p.scheduler) == (rule, scheduler)}
-            rows.append((s.maze, s.credit, rule, scheduler, str(hw.get("B", "")),
+            rows.append((s.maze, credit, rule, scheduler, str(hw.get("B", "")),
                          str(hw.get("gate_count", "")), str(hw.get("transistors", "")),
                          *(_verdict(by_rho[r]) if r in by_rho else "" for r in rhos)))
     first = studies[0] if studies else None
@@ -220,6 +220,22 @@ def rules_report(studies: Sequence[RuleStudy], format: str = "text") -> str:
             f"wrong code.")
     return (f"{'# ' * md}Encounter rules against the particle filter ({runs})\n\n{table}\n\n"
             f"{note}\n")
+
+
+def _merged(studies: Sequence[RuleStudy]) -> list[tuple[RuleStudy, str]]:
+    """The studies to show, each with its credit label: where both credit rules gave the
+    same results on a maze (they credit the same decisions there), one row set for both."""
+    def outcome(s: RuleStudy) -> Any:
+        return ([p.as_json() for p in s.points], s.calibration.as_json(), s.filter_lock_in)
+    shown: list[tuple[RuleStudy, str]] = []
+    for s in studies:
+        twin = next((j for j, (t, _) in enumerate(shown)
+                     if t.maze == s.maze and outcome(t) == outcome(s)), None)
+        if twin is None:
+            shown.append((s, s.credit))
+        else:
+            shown[twin] = (shown[twin][0], f"{shown[twin][1]} = {s.credit}")
+    return shown
 
 
 def plot_rho_axis(studies: Sequence[RuleStudy], path: Path) -> Path:
