@@ -47,10 +47,16 @@ def format_table(headers: Sequence[str], rows: Sequence[Sequence[str]], markdown
     a    bb
     1    22
     333   4
+    >>> print(format_table(["x"], [["|z|"]], True))
+    | x |
+    | --: |
+    | \\|z\\| |
     """
     lines = [list(headers)] + [list(r) for r in rows]
     align = align or "r" * len(headers)
     if markdown:
+        # A pipe inside a cell would end it: escaped, as Markdown renders it back.
+        lines = [[cell.replace("|", "\\|") for cell in line] for line in lines]
         rule = ["---" if a == "l" else "--:" for a in align]
         return "\n".join("| " + " | ".join(line) + " |" for line in lines[:1] + [rule] + lines[1:])
     widths = [max(len(line[c]) for line in lines) for c in range(len(headers))]

@@ -112,3 +112,13 @@ def test_the_report_shows_identical_credit_studies_once():
     text = rules_report(studies, "markdown")
     assert "| two-path | scope = region | paper | matching |" in text
     assert "| two-path | region |" not in text
+
+
+def test_the_report_says_what_each_rule_buys(circulatory):
+    study = rho_axis(circulatory, Params(cells=100, loops=3), [1.0, 10.0], 3)
+    text = rules_report([study], "markdown")
+    lines = text.split("What a designer buys")[1].splitlines()
+    assert lines[2].startswith("- `paper` (the default): at ρ = 10 means agree in")
+    assert lines[3].startswith("- `keep`: transistors against paper: circulatory -12 "
+                               "(+0 flip-flops); at ρ = 10")
+    assert "circulatory -52 (-1 flip-flops)" in lines[4]

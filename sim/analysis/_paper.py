@@ -112,7 +112,7 @@ def _rho_sweep(out: Path, seeds: int) -> list[Claim]:
                         out / "rho-sweep.png")
     loop, _, code = test.mean_where
     note = (f"two-sample test, {R} runs a side: means {'agree' if test.means_agree else 'differ'}"
-            f" (p {test.mean_p:.3f}, largest |z| {test.mean_z:.1f} at loop {loop}, code "
+            f" (p {test.mean_p:.3f}, largest z {test.mean_z:.1f} at loop {loop}, code "
             f"{code}); spreads {'agree' if test.spreads_agree else 'differ'} (p "
             f"{test.spread_p:.3f}, SD ratio {test.spread_ratio:.2f}): successful cells copy "
             f"each other pair by pair, a drift the filter does not have (see `cellsynth "

@@ -218,8 +218,37 @@ def rules_report(studies: Sequence[RuleStudy], format: str = "text") -> str:
             f"corrected over loops, fields and codes); ×: the run-to-run SD ratio after loop 1, "
             f"ensemble over filter; lock: runs ending with ≥ {LOCK_SHARE:.0%} of cells on one "
             f"wrong code.")
+    buys = "\n".join(f"- {line}" for line in _what_it_buys(studies))
     return (f"{'# ' * md}Encounter rules against the particle filter ({runs})\n\n{table}\n\n"
-            f"{note}\n")
+            f"{note}\n\nWhat a designer buys with each rule (these studies, at the largest "
+            f"ρ):\n\n{buys}\n")
+
+
+def _what_it_buys(studies: Sequence[RuleStudy]) -> list[str]:
+    """One line per rule: its cost against ``paper`` and how it fares at the largest ρ."""
+    lines = []
+    rules = list(dict.fromkeys(p.rule for s in studies for p in s.points))
+    for rule in rules:
+        cost = []
+        for s, _ in _merged(studies):
+            hw, base = s.hardware.get(rule), s.hardware.get("paper")
+            if hw and base and rule != "paper":
+                cost.append(f"{s.maze} {hw['transistors'] - base['transistors']:+d} "
+                            f"({hw['flip_flops'] - base['flip_flops']:+d} flip-flops)")
+        top = [max((p for p in s.points if p.rule == rule), key=lambda p: p.rho)
+               for s, _ in _merged(studies) if any(p.rule == rule for p in s.points)]
+        if not top:
+            continue
+        means = sum(p.test.means_agree for p in top)
+        spreads = sum(p.test.spreads_agree for p in top)
+        ratios = [p.sd_ratio for p in top]
+        head = f"`{rule}`" + (" (the default)" if rule == "paper" else "")
+        price = f"transistors against paper: {', '.join(cost)}; " if cost else ""
+        lines.append(f"{head}: {price}at ρ = {top[0].rho:g} means agree in {means} of "
+                     f"{len(top)}, spreads in {spreads} of {len(top)}, loop-1 SD ratio "
+                     f"{min(ratios):.2f}–{max(ratios):.2f}, lock-in up to "
+                     f"{max(p.lock_in for p in top):.0%}.")
+    return lines
 
 
 def _merged(studies: Sequence[RuleStudy]) -> list[tuple[RuleStudy, str]]:
