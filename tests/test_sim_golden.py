@@ -30,7 +30,7 @@ import pytest
 
 from cellsynth.compiler import compile_maze, load_maze, random_maze
 from cellsynth.sim import Params, simulator
-from cellsynth.sim.engine import _kernels as kernels
+from cellsynth.sim.engine import GateBackend
 
 GOLDEN = Path(__file__).parent / "golden" / "histories.json"
 
@@ -119,14 +119,15 @@ def test_node_by_node_walks_match_the_tables(golden, maze, params, backend, cell
 
 @pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
-                         [c for c in cases() if c[2] == "gate"])
-def test_gate_histories_do_not_depend_on_threads(golden, monkeypatch, threads, maze, params,
-                                                 backend, cells, credit):
-    # The gate backend's kernels split words across threads; with one-word blocks even
-    # these small ensembles are split, and the history must not change.
+                         [c for c in cases() if c[2] in ("model", "gate")])
+def test_histories_do_not_depend_on_threads(golden, monkeypatch, threads, maze, params,
+                                            backend, cells, credit):
+    # The gate backend's kernels split words across threads, the model's encounter its
+    # pairs; with one-word blocks even these small ensembles are split, and the history
+    # must not change.
     if threads > numba.config.NUMBA_NUM_THREADS:
         pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
-    monkeypatch.setattr(kernels, "BLOCK_WORDS", 1)
+    monkeypatch.setattr(GateBackend, "block_words", 1)
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:

@@ -31,8 +31,18 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist, synthesized_netlist
 
-from . import _kernels as kernels
 from ._errors import ScenarioError
+from ._kernels import (
+    BLOCK_WORDS,
+    GATE_CODES,
+    evaluate,
+    evaluate_repeatedly,
+    exchange,
+    pack_columns,
+    pack_values,
+    partners,
+    unpack_values,
+)
 from ._lanes import pack, unpack, words_for
 from ._state import StateLayout, States
 from ._vcd import CellTrace
@@ -89,7 +99,7 @@ class GatePlan:
     flop_q: np.ndarray
     #: Word operations per evaluation (the benchmark's unit of work), faults not counted.
     word_operations: int = 0
-    #: The gates as arrays for the compiled kernel: code (:data:`~._kernels.GATE_CODES`),
+    #: The gates as arrays for the compiled kernel: code (:data:`~._GATE_CODES`),
     #: input nets a, b, s (0 where unused) and output net, in evaluation order.
     gates: tuple[np.ndarray, ...] = ()
 
@@ -107,7 +117,7 @@ class GatePlan:
         lines.append("    return None")
         table = np.zeros((5, len(netlist.gates)), dtype=np.int64)
         for g, gate in enumerate(netlist.gates):
-            table[0, g] = kernels.GATE_CODES[gate.kind]
+            table[0, g] = GATE_CODES[gate.kind]
             table[1:1 + len(gate.inputs), g] = gate.inputs
             table[4, g] = gate.output
         return cls("\n".join(lines), np.array([f.d for f in netlist.flops], dtype=np.int64),
@@ -152,6 +162,9 @@ class GateBackend:
     """
 
     name = "gate"
+    #: Words per block of the compiled evaluation (a block's nets stay in cache; blocks run
+    #: on several threads).
+    block_words = BLOCK_WORDS
 
     def __init__(self, compiled: CompiledMaze, cells: int, netlist: Netlist | None = None, *,
                  faults: Sequence[StuckAt] = (), trace: tuple[Path, Sequence[int]] | None = None
@@ -222,8 +235,8 @@ class GateBackend:
 
     def _evaluate(self) -> None:
         kind, a, b, s, y = self.plan.gates
-        kernels.evaluate(self.nets, kind, a, b, s, y, self.fault_nets, self.fault_of,
-                         self.clear_rows, self.set_rows, kernels.BLOCK_WORDS)
+        evaluate(self.nets, kind, a, b, s, y, self.fault_nets, self.fault_of,
+                         self.clear_rows, self.set_rows, self.block_words)
 
     def _clock(self) -> None:
         self.nets[self.plan.flop_q] = self.nets[self.plan.flop_d]
@@ -232,7 +245,7 @@ class GateBackend:
     def _port(self, name: str) -> np.ndarray:
         """An output or register as integers per cell."""
         if len(self.wires[name]) < 63:
-            return kernels.unpack_values(self.nets, self.wires[name], self.cells)
+            return unpack_values(self.nets, self.wires[name], self.cells)
         bits = unpack(self.nets[self.wires[name]], self.cells)
         weights = (1 << np.arange(len(bits), dtype=np.int64))[:, None]
         return (bits * weights).sum(axis=0)
@@ -269,9 +282,9 @@ class GateBackend:
         compiled code on one thread (no ports, no clock): the benchmark's ceiling."""
         kind, a, b, s, y = self.plan.gates
         fault_of = np.full(len(kind), -1, dtype=np.int64)
-        kernels.evaluate_repeatedly(self.nets, kind, a, b, s, y, fault_of, 1)   # compiled
+        evaluate_repeatedly(self.nets, kind, a, b, s, y, fault_of, 1)   # compiled
         start = time.perf_counter()
-        kernels.evaluate_repeatedly(self.nets, kind, a, b, s, y, fault_of, repeats)
+        evaluate_repeatedly(self.nets, kind, a, b, s, y, fault_of, repeats)
         return time.perf_counter() - start
 
     def step(self, lanes: dict[str, np.ndarray]) -> None:
@@ -317,8 +330,8 @@ class GateBackend:
                 policy |= states.fields[:, k].astype(np.int64) << inter.lsb
             S = self.layout.S
             success = (states.success.astype(np.int64) << (S - 1 - np.arange(S))).sum(axis=1)
-            kernels.pack_values(self.nets, self.registers["policy"], policy)
-            kernels.pack_values(self.nets, self.registers["success"], success)
+            pack_values(self.nets, self.registers["policy"], policy)
+            pack_values(self.nets, self.registers["success"], success)
         else:
             # Net rows of the state word's bits, least significant first (success, policy).
             bits = self.layout.bits(states)[:, ::-1].T
@@ -329,8 +342,8 @@ class GateBackend:
         if not self._words_fit():
             bits = unpack(self.nets[self.state_nets], self.cells)
             return self.layout.from_bits(bits[::-1].T)
-        policy = kernels.unpack_values(self.nets, self.registers["policy"], self.cells)
-        success = kernels.unpack_values(self.nets, self.registers["success"], self.cells)
+        policy = unpack_values(self.nets, self.registers["policy"], self.cells)
+        success = unpack_values(self.nets, self.registers["success"], self.cells)
         states = self.layout.empty(self.cells)
         for k, inter in enumerate(self.compiled.intersections):
             states.fields[:, k] = (policy >> inter.lsb) & ((1 << inter.bits) - 1)
@@ -347,14 +360,14 @@ class GateBackend:
                 self.nets[success[len(success) - 1 - c]] = 0
         else:
             masks = np.zeros((len(success), self.nets.shape[1]), dtype=np.uint64)
-            kernels.pack_columns(masks, np.arange(len(success))[::-1].copy(), clear)
+            pack_columns(masks, np.arange(len(success))[::-1].copy(), clear)
             self.nets[success] &= ~masks
         self._apply_faults()
 
     def direction(self, region: np.ndarray) -> np.ndarray:
         region = np.asarray(region, dtype=np.int64)
         self._drive()
-        kernels.pack_values(self.nets, self.wires["region"], region)
+        pack_values(self.nets, self.wires["region"], region)
         self._evaluate()
         return self._port("direction")
 
@@ -366,8 +379,8 @@ class GateBackend:
             self._edge(detect=fired[None, :], credit=rows[:, ::-1].T)
             return
         self._drive()
-        kernels.pack_columns(self.nets, self.wires["credit"][::-1].copy(), rows)
-        kernels.pack_columns(self.nets, self.wires["detect"], fired[:, None])
+        pack_columns(self.nets, self.wires["credit"][::-1].copy(), rows)
+        pack_columns(self.nets, self.wires["detect"], fired[:, None])
         self._evaluate()
         self._clock()
 
@@ -376,11 +389,11 @@ class GateBackend:
             # Compiled: every cell's word gathers its partner's tx bits (no scatter).
             self._drive()
             self._evaluate()
-            partner, listen = kernels.partners(
+            partner, listen = partners(
                 self.cells, np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64),
                 np.asarray(listen_a, dtype=np.bool_))
             w = self.wires
-            kernels.exchange(self.nets, np.concatenate([w["tx_policy"], w["tx_success"]]),
+            exchange(self.nets, np.concatenate([w["tx_policy"], w["tx_success"]]),
                              np.concatenate([w["rx_policy"], w["rx_success"]]),
                              int(w["rx_valid"][0]), int(w["listen"][0]), partner, listen)
             self._evaluate()

@@ -1,15 +1,17 @@
-"""The behavioural ``model`` backend: the cell's rule as numpy operations on its fields.
+"""The behavioural ``model`` backend: the cell's rule on its field codes, all cells at once.
 
 It implements :class:`~cellsynth.sim.engine.CellBackend` over all cells at once
-(no Python loop over cells), holding :class:`~._state.States`: field codes (M, I) and
-success bits (M, S). The encounter rule is stated here once for the model:
-field k is taken from the partner where "partner's bit k set and (own bit k
+(numpy, and no Python loop over cells), holding :class:`~._state.States`: field codes (M, I) and
+success bits (M, S). The encounter rule is stated here once for the model, as a
+compiled loop over the pairs (numba; several threads, any number giving the same
+states): field k is taken from the partner where "partner's bit k set and (own bit k
 clear or listening)"; under ``keep`` without "or listening", and under
 ``authors`` every field reads the one success bit (docs/cell.md).
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
@@ -62,18 +64,32 @@ class ModelBackend:
         self.states.success[...] |= credit
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
-        fields, success = self.states
-        # np.take gathers rows several times faster than fancy indexing does.
-        fa, fb = np.take(fields, a, axis=0), np.take(fields, b, axis=0)
-        sa = self.layout.field_success(np.take(success, a, axis=0))
-        sb = self.layout.field_success(np.take(success, b, axis=0))
-        if self.listen_when_successful:
-            listen = np.asarray(listen_a, dtype=bool)[:, None]
-            fields[a] = np.where(sb & (~sa | listen), fb, fa)
-            fields[b] = np.where(sa & (~sb | ~listen), fa, fb)
-        else:                                  # keep: successful cells never listen
-            fields[a] = np.where(sb & ~sa, fb, fa)
-            fields[b] = np.where(sa & ~sb, fa, fb)
+        _encounter(self.states.fields, self.states.success, self.layout.columns,
+                   np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64),
+                   np.asarray(listen_a, dtype=np.bool_), self.listen_when_successful)
 
     def close(self) -> None:
         pass
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def _encounter(fields, success, columns, a, b, listen, successful_listen):  # pragma: no cover
+    """The rule, pair by pair (the pairs of one call share no cell, so they run on several
+    threads): field k is taken from the partner whose success bit (column ``columns[k]``)
+    is set when one's own is clear or, if ``successful_listen``, when listening."""
+    for i in numba.prange(len(a)):
+        x, y = a[i], b[i]
+        for k in range(fields.shape[1]):
+            c = columns[k]
+            sx, sy = success[x, c], success[y, c]
+            fx, fy = fields[x, k], fields[y, k]
+            if successful_listen:
+                take_x = sy and (not sx or listen[i])
+                take_y = sx and (not sy or not listen[i])
+            else:                                  # keep: successful cells never listen
+                take_x = sy and not sx
+                take_y = sx and not sy
+            if take_x:
+                fields[x, k] = fy
+            if take_y:
+                fields[y, k] = fx
