@@ -230,7 +230,7 @@ def _what_it_buys(studies: Sequence[RuleStudy]) -> list[str]:
     rules = list(dict.fromkeys(p.rule for s in studies for p in s.points))
     for rule in rules:
         cost = []
-        for s, _ in _merged(studies):
+        for s in {s.maze: s for s in studies}.values():        # one cell per maze
             hw, base = s.hardware.get(rule), s.hardware.get("paper")
             if hw and base and rule != "paper":
                 cost.append(f"{s.maze} {hw['transistors'] - base['transistors']:+d} "
