@@ -76,3 +76,19 @@ def test_power_statement_shrinks_with_more_runs(four):
 def test_samples_must_match():
     with pytest.raises(ValueError, match=r"^Two samples of at least 3 runs of one shape"):
         two_sample(np.zeros((2, 3, 1, 2)), np.zeros((2, 3, 1, 2)))
+
+
+def test_energy_distance_over_whole_trajectories():
+    # Same distribution: p a draw from its (calibrated) null. One coordinate of 30 shifted
+    # by 4 SDs raises E|a - b| from sqrt(60) to sqrt(76), so E by about 2 (the estimator's
+    # own bias, about sqrt(60) * 2 / R = 0.4, is common to both and to the null).
+    rng = np.random.default_rng(4)
+    same = two_sample(rng.normal(size=(40, 5, 2, 3)), rng.normal(size=(40, 5, 2, 3)), rng)
+    assert same.energy_p > 0.05
+    b = rng.normal(size=(40, 5, 2, 3))
+    a = rng.normal(size=(40, 5, 2, 3))
+    a[:, 2, 1, 0] += 4.0
+    shifted = two_sample(a, b, rng)
+    assert shifted.energy > same.energy + 1.0 and shifted.energy_p == 0.001
+    assert shifted.as_json()["trajectories"] == {"energy_distance": shifted.energy,
+                                                 "p": shifted.energy_p}

@@ -250,13 +250,21 @@ def _timed(compiled: CompiledMaze, cells: int, loops: int) -> dict[str, float]:
     return row
 
 
-def kernel_ceiling(compiled: CompiledMaze, words: int = 4, repeats: int = 20_000) -> float:
+def kernel_ceiling(compiled: CompiledMaze, repeats: int = 20_000) -> float:
     """Cell-cycles per second of the project's own compiled kernel at its blocked,
-    cache-resident ceiling: one block of ``words`` words (256 cells), whose nets stay in
-    L1, evaluated ``repeats`` times in one compiled loop on one thread. The gate
-    backend's kernel is read as a share of this."""
-    gate = GateBackend(compiled, 64 * words, synthesized_netlist(compiled))
-    return 64 * words * repeats / gate.time_evaluations(repeats)
+    cache-resident ceiling: one block (:attr:`GateBackend.block_words` words, 16 384
+    cells, whose nets stay in the core's cache) evaluated ``repeats`` times in one
+    compiled loop on one thread."""
+    gate = GateBackend(compiled, 64 * GateBackend.block_words, synthesized_netlist(compiled))
+    return gate.cells * repeats / gate.time_evaluations(repeats)
+
+
+def _kernel(compiled: CompiledMaze, cells: int) -> float:
+    """The same kernel over ``cells`` cells, block by block as the gate backend evaluates
+    them, one thread (cell-cycles per second, no ports or clock)."""
+    gate = GateBackend(compiled, cells, synthesized_netlist(compiled))
+    repeats = max(3, 200_000_000 // cells)
+    return cells * repeats / gate.time_evaluations(repeats)
 
 
 def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_000),
@@ -291,6 +299,7 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
             row["verilator_agrees"] = bool((s_v == s_gate).all())
         row["model"] = cells * cycles / _model(compiled, cells, cycles)
         row["limit"] = 64 * _word_rate(words_for(cells)) / ops
+        row["kernel"] = _kernel(compiled, cells)
         row["ceiling"] = ceiling
         rows.append(row)
     return {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name,
@@ -379,10 +388,13 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
              "per-port interface); limit = 64 lanes x numpy word rate / word operations per "
              "cycle.",
              f"Kernel ceiling: the project's compiled kernel on one cache-resident block of "
-             f"256 cells, one thread, {data['kernel_ceiling']:.3g} cell-cycles/s; the gate "
-             f"backend's clocked kernel reaches "
-             + ", ".join(f"{r['gate'] / data['kernel_ceiling']:.0%} of it at {r['cells']:,} "
-                         f"cells" for r in data["rows"]) + " (target: 25 %)."]
+             f"16,384 cells, one thread, {data['kernel_ceiling']:.3g} cell-cycles/s. The gate "
+             f"backend's kernel over the whole ensemble, block by block, reaches "
+             + ", ".join(f"{r['kernel'] / data['kernel_ceiling']:.0%} of it at "
+                         f"{r['cells']:,} cells" for r in data["rows"])
+             + " (target: 25 %); a clocked step with its inputs driven (the gate column) "
+             + ", ".join(f"{r['gate'] / data['kernel_ceiling']:.0%}" for r in data["rows"])
+             + "."]
     lines += _end_to_end_lines(data.get("end_to_end", []), md)
     pp = data.get("ppsim")
     if pp is not None:

@@ -264,16 +264,18 @@ def _two_sample_section(c: Comparison, md: bool) -> str:
         means = f"{'agree' if t.means_agree else 'DIFFER'} (p {t.mean_p:.3f})"
         spreads = f"{'agree' if t.spreads_agree else 'DIFFER'} (p {t.spread_p:.3f})"
         return (name, means, f"{t.mean_z:.1f} at loop {loop}, node {nodes[k]}, code {v}",
-                spreads, f"{t.spread_ratio:.2f}", f"{t.detectable:.4f}")
+                spreads, f"{t.spread_ratio:.2f}", f"{t.energy:.4f} (p {t.energy_p:.3f})",
+                f"{t.detectable:.4f}")
     rows = [row("filter vs filter", c.calibration)]
     rows += [row(f"rho {rho:g}", t) for rho, t in c.tests.items()]
     table = format_table(("runs", "means", "largest z", "spreads", "SD ratio",
-                          "detectable"), rows, md)
+                          "trajectories (energy)", "detectable"), rows, md)
     return (f"\n\nTwo-sample test, {c.calibration.runs} runs a side, every (loop, field, "
             f"code) share; max-statistic permutation nulls ({PERMUTATIONS} permutations, "
-            f"family-wise level {LEVEL}); spreads by Brown–Forsythe; detectable: the smallest "
-            f"mean share difference the test finds at this R and M. The filter-vs-filter "
-            f"row is the calibration and should agree.\n\n{table}")
+            f"family-wise level {LEVEL}); spreads by Brown–Forsythe; trajectories: the "
+            f"energy distance between the runs' whole trajectories, with its permutation p; "
+            f"detectable: the smallest mean share difference the test finds at this R and "
+            f"M. The filter-vs-filter row is the calibration and should agree.\n\n{table}")
 
 
 def _ci(values: list[float]) -> tuple[str, str]:

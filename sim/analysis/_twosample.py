@@ -11,6 +11,11 @@ cell by cell (t, k, v):
   the absolute deviations |s − median| of each sample, and the ratio of the two
   run-to-run standard deviations.
 
+- **trajectories**: the energy distance between the two samples, each run one point
+  (its whole trajectory of shares), E = 2·mean‖a − b‖ − mean‖a − a′‖ − mean‖b − b′‖
+  (Székely and Rizzo), a single summary that is zero only when the two distributions of
+  trajectories are equal.
+
 Each family is summarized by its largest |z| over all cells, and that statistic's
 null distribution is drawn by permuting the run labels (Westfall and Young's
 max-statistic method), which corrects for the many loops, fields and values tested
@@ -52,6 +57,9 @@ class TwoSample:
     spread_ratio: float
     spread_where: tuple[int, int, int]
     detectable: float
+    #: The energy distance between the samples' whole trajectories, and its p.
+    energy: float = 0.0
+    energy_p: float = 1.0
 
     @property
     def means_agree(self) -> bool:
@@ -68,7 +76,8 @@ class TwoSample:
                 "spreads": {"agree": self.spreads_agree, "p": self.spread_p,
                             "largest_z": self.spread_z, "sd_ratio": self.spread_ratio,
                             "where": list(self.spread_where)},
-                "detectable_mean_difference": self.detectable}
+                "detectable_mean_difference": self.detectable,
+                "trajectories": {"energy_distance": self.energy, "p": self.energy_p}}
 
 
 def shares_of(fields: np.ndarray) -> np.ndarray:
@@ -109,12 +118,18 @@ def two_sample(a: Sequence[np.ndarray] | np.ndarray, b: Sequence[np.ndarray] | n
     pooled = np.concatenate([A, B])
     deviations = np.concatenate([_deviations(A), _deviations(B)])
     z_mean, z_spread = _z(A, B), _z(deviations[:R], deviations[R:])
+    flat = pooled.reshape(2 * R, -1)
+    distances = np.sqrt(np.maximum(0.0, (flat ** 2).sum(axis=1)[:, None]
+                                   + (flat ** 2).sum(axis=1)[None, :] - 2 * flat @ flat.T))
+    energy = _energy(distances, np.arange(2 * R) < R)
     null_mean, null_spread = np.empty(PERMUTATIONS), np.empty(PERMUTATIONS)
+    null_energy = np.empty(PERMUTATIONS)
     for j in range(PERMUTATIONS):
         order = rng.permutation(2 * R)
         x, y = pooled[order[:R]], pooled[order[R:]]
         null_mean[j] = np.abs(_z(x, y)).max()
         null_spread[j] = np.abs(_z(_deviations(x), _deviations(y))).max()
+        null_energy[j] = _energy(distances, np.isin(np.arange(2 * R), order[:R]))
     m_obs, s_obs = float(np.abs(z_mean).max()), float(np.abs(z_spread).max())
     sd_a, sd_b = A.std(axis=0, ddof=1), B.std(axis=0, ddof=1)
     where_s = np.unravel_index(int(np.abs(z_spread).argmax()), z_spread.shape)
@@ -126,7 +141,15 @@ def two_sample(a: Sequence[np.ndarray] | np.ndarray, b: Sequence[np.ndarray] | n
     return TwoSample(
         R, m_obs, float((1 + (null_mean >= m_obs).sum()) / (1 + PERMUTATIONS)),
         _where(z_mean), s_obs, float((1 + (null_spread >= s_obs).sum()) / (1 + PERMUTATIONS)),
-        ratio, spread_where, critical * float(np.median(informative)) if len(informative) else 0.0)
+        ratio, spread_where, critical * float(np.median(informative)) if len(informative) else 0.0,
+        energy, float((1 + (null_energy >= energy).sum()) / (1 + PERMUTATIONS)))
+
+
+def _energy(distances: np.ndarray, first: np.ndarray) -> float:
+    """The energy distance between the runs marked ``first`` and the others, from the
+    pooled runs' distance matrix."""
+    a, b = distances[first][:, first], distances[~first][:, ~first]
+    return float(2 * distances[first][:, ~first].mean() - a.mean() - b.mean())
 
 
 def _where(z: np.ndarray) -> tuple[int, int, int]:

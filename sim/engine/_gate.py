@@ -278,13 +278,13 @@ class GateBackend:
         trace.sample(values)
 
     def time_evaluations(self, repeats: int) -> float:
-        """Seconds for ``repeats`` evaluations of every gate over all the lanes, looped in
-        compiled code on one thread (no ports, no clock): the benchmark's ceiling."""
+        """Seconds for ``repeats`` evaluations of every gate over all the lanes, block by
+        block as the backend evaluates, looped in compiled code on one thread (no ports, no
+        clock, no faults): the benchmark's kernel figure."""
         kind, a, b, s, y = self.plan.gates
-        fault_of = np.full(len(kind), -1, dtype=np.int64)
-        evaluate_repeatedly(self.nets, kind, a, b, s, y, fault_of, 1)   # compiled
+        evaluate_repeatedly(self.nets, kind, a, b, s, y, 1, self.block_words)
         start = time.perf_counter()
-        evaluate_repeatedly(self.nets, kind, a, b, s, y, fault_of, repeats)
+        evaluate_repeatedly(self.nets, kind, a, b, s, y, repeats, self.block_words)
         return time.perf_counter() - start
 
     def step(self, lanes: dict[str, np.ndarray]) -> None:

@@ -36,49 +36,94 @@ BLOCK_WORDS = 256
 
 
 @numba.njit(cache=True, nogil=True)
-def _gates(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo, hi):  # pragma: no cover
-    """Every gate on words lo..hi−1 (see :func:`evaluate`)."""
-    for f in range(len(faulted)):
-        n = faulted[f]
-        for w in range(lo, hi):
-            nets[n, w] = (nets[n, w] & clear[f, w]) | set_[f, w]
+def _gates(nets, kind, a, b, s, y, lo, hi):  # pragma: no cover
+    """Every gate on words lo..hi−1 (see :func:`evaluate`). Each loop runs over row slices
+    from index 0, which numba knows to be non-negative, so LLVM vectorizes it (with the
+    words' absolute index it would keep a negative-index check per access); faults take
+    :func:`_gates_faulted`, so that this loop carries nothing else."""
+    n = hi - lo
     for g in range(len(kind)):
-        k, o, i, j = kind[g], y[g], a[g], b[g]
+        k = kind[g]
+        o, p, q, m = nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi], nets[s[g], lo:hi]
         if k == 0:
-            for w in range(lo, hi):
-                nets[o, w] = ~nets[i, w]
+            for w in range(n):
+                o[w] = ~p[w]
         elif k == 1:
-            for w in range(lo, hi):
-                nets[o, w] = nets[i, w] & nets[j, w]
+            for w in range(n):
+                o[w] = p[w] & q[w]
         elif k == 2:
-            for w in range(lo, hi):
-                nets[o, w] = ~(nets[i, w] & nets[j, w])
+            for w in range(n):
+                o[w] = ~(p[w] & q[w])
         elif k == 3:
-            for w in range(lo, hi):
-                nets[o, w] = nets[i, w] | nets[j, w]
+            for w in range(n):
+                o[w] = p[w] | q[w]
         elif k == 4:
-            for w in range(lo, hi):
-                nets[o, w] = ~(nets[i, w] | nets[j, w])
+            for w in range(n):
+                o[w] = ~(p[w] | q[w])
         elif k == 5:
-            for w in range(lo, hi):
-                nets[o, w] = nets[i, w] ^ nets[j, w]
+            for w in range(n):
+                o[w] = p[w] ^ q[w]
         elif k == 6:
-            for w in range(lo, hi):
-                nets[o, w] = ~(nets[i, w] ^ nets[j, w])
+            for w in range(n):
+                o[w] = ~(p[w] ^ q[w])
         elif k == 7:
-            for w in range(lo, hi):
-                nets[o, w] = nets[i, w] & ~nets[j, w]
+            for w in range(n):
+                o[w] = p[w] & ~q[w]
         elif k == 8:
-            for w in range(lo, hi):
-                nets[o, w] = nets[i, w] | ~nets[j, w]
+            for w in range(n):
+                o[w] = p[w] | ~q[w]
         else:                                   # MUX: s ? b : a
-            m = s[g]
-            for w in range(lo, hi):
-                nets[o, w] = nets[i, w] ^ ((nets[i, w] ^ nets[j, w]) & nets[m, w])
+            for w in range(n):
+                o[w] = p[w] ^ ((p[w] ^ q[w]) & m[w])
+
+
+@numba.njit(cache=True, nogil=True)
+def _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo,
+                   hi):  # pragma: no cover
+    """:func:`_gates` with faulted nets forced on entry and after their gates."""
+    n = hi - lo
+    for f in range(len(faulted)):
+        r, c, t = nets[faulted[f], lo:hi], clear[f, lo:hi], set_[f, lo:hi]
+        for w in range(n):
+            r[w] = (r[w] & c[w]) | t[w]
+    for g in range(len(kind)):
+        k = kind[g]
+        o, p, q, m = nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi], nets[s[g], lo:hi]
+        if k == 0:
+            for w in range(n):
+                o[w] = ~p[w]
+        elif k == 1:
+            for w in range(n):
+                o[w] = p[w] & q[w]
+        elif k == 2:
+            for w in range(n):
+                o[w] = ~(p[w] & q[w])
+        elif k == 3:
+            for w in range(n):
+                o[w] = p[w] | q[w]
+        elif k == 4:
+            for w in range(n):
+                o[w] = ~(p[w] | q[w])
+        elif k == 5:
+            for w in range(n):
+                o[w] = p[w] ^ q[w]
+        elif k == 6:
+            for w in range(n):
+                o[w] = ~(p[w] ^ q[w])
+        elif k == 7:
+            for w in range(n):
+                o[w] = p[w] & ~q[w]
+        elif k == 8:
+            for w in range(n):
+                o[w] = p[w] | ~q[w]
+        else:                                   # MUX: s ? b : a
+            for w in range(n):
+                o[w] = p[w] ^ ((p[w] ^ q[w]) & m[w])
         f = fault_of[g]
         if f >= 0:
-            for w in range(lo, hi):
-                nets[o, w] = (nets[o, w] & clear[f, w]) | set_[f, w]
+            c, t = clear[f, lo:hi], set_[f, lo:hi]
+            for w in range(n):
+                o[w] = (o[w] & c[w]) | t[w]
 
 
 @numba.njit(parallel=True, cache=True, nogil=True)
@@ -91,17 +136,21 @@ def evaluate(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, block):  # 
     blocks = (W + block - 1) // block
     for blk in numba.prange(blocks):
         lo = blk * block
-        _gates(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo, min(W, lo + block))
+        if len(faulted):
+            _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo,
+                           min(W, lo + block))
+        else:
+            _gates(nets, kind, a, b, s, y, lo, min(W, lo + block))
 
 
 @numba.njit(cache=True, nogil=True)
-def evaluate_repeatedly(nets, kind, a, b, s, y, fault_of, repeats):  # pragma: no cover
-    """:func:`evaluate` on all of ``nets`` (one block, one thread) ``repeats`` times, with
-    no fault: the compiled kernel's cache-resident ceiling, for the benchmark."""
-    empty = np.zeros(0, dtype=np.int64)
-    rows = np.zeros((0, nets.shape[1]), dtype=np.uint64)
+def evaluate_repeatedly(nets, kind, a, b, s, y, repeats, block):  # pragma: no cover
+    """:func:`evaluate`, block by block on one thread, ``repeats`` times, with no fault:
+    the benchmark's kernel figure (on one block: the kernel's cache-resident ceiling)."""
+    W = nets.shape[1]
     for _ in range(repeats):
-        _gates(nets, kind, a, b, s, y, empty, fault_of, rows, rows, 0, nets.shape[1])
+        for lo in range(0, W, block):
+            _gates(nets, kind, a, b, s, y, lo, min(W, lo + block))
 
 
 @numba.njit(parallel=True, cache=True, nogil=True)
