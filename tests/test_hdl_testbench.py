@@ -52,7 +52,8 @@ def _run(tmp_path, compiled, sources: str, vectors) -> dict[str, str]:
 def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
     # The JSON netlist, evaluated by the gate backend with every input of a vector on one
     # clock edge, gives the vector's direction and next state.
-    n, layout, I, pw = len(vectors), StateLayout(compiled), compiled.I, compiled.policy_bits
+    n, layout, I, pw = (len(vectors), StateLayout(compiled), compiled.success_bits,
+                        compiled.policy_bits)
     gate = GateBackend(compiled, n, synthesis.netlist)
     words = np.array([(v.policy << I) | v.success for v in vectors], dtype=np.uint64)
     gate.load(layout.from_words(words))
@@ -75,10 +76,12 @@ def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
             and np.array_equal(after, want))
 
 
-@pytest.mark.parametrize("maze, mutants", [("two-path", 8), ("four-path", 12),
-                                            ("circulatory", 29), ("vascular", 24)])
-def test_testbench_passes_rtl_and_gates_and_catches_every_mutant(tmp_path, maze, mutants):
-    compiled = compile_maze(load_maze(maze))
+@pytest.mark.parametrize("maze, rule, mutants", [
+    ("two-path", "paper", 8), ("four-path", "paper", 12), ("circulatory", "paper", 29),
+    ("vascular", "paper", 24), ("circulatory", "keep", 26), ("circulatory", "authors", 22)])
+def test_testbench_passes_rtl_and_gates_and_catches_every_mutant(tmp_path, maze, rule,
+                                                                 mutants):
+    compiled = compile_maze(load_maze(maze), rule=rule)
     synthesis = build_cell(compiled, prove=False)
     vectors = cell_test_vectors(compiled, 160)
     assert _gate_backend_agrees(compiled, synthesis, vectors)

@@ -23,6 +23,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ._jit import jit
+
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
            "unpack_values", "pack_columns", "exchange", "partners"]
 
@@ -35,7 +37,7 @@ GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR"
 BLOCK_WORDS = 256
 
 
-@numba.njit(cache=True, nogil=True)
+@jit()
 def _gates(nets, kind, a, b, s, y, lo, hi):  # pragma: no cover
     """Every gate on words lo..hi−1 (see :func:`evaluate`). Each loop runs over row slices
     from index 0, which numba knows to be non-negative, so LLVM vectorizes it (with the
@@ -77,7 +79,7 @@ def _gates(nets, kind, a, b, s, y, lo, hi):  # pragma: no cover
                 o[w] = p[w] ^ ((p[w] ^ q[w]) & m[w])
 
 
-@numba.njit(cache=True, nogil=True)
+@jit()
 def _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo,
                    hi):  # pragma: no cover
     """:func:`_gates` with faulted nets forced on entry and after their gates."""
@@ -126,7 +128,7 @@ def _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo,
                 o[w] = (o[w] & c[w]) | t[w]
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def evaluate(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, block):  # pragma: no cover
     """Every gate g (``kind[g]`` on nets ``a[g]``, ``b[g]``, ``s[g]`` into ``y[g]``), block by
     block of ``block`` words, the blocks on several threads; a faulted net is forced on
@@ -143,7 +145,7 @@ def evaluate(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, block):  # 
             _gates(nets, kind, a, b, s, y, lo, min(W, lo + block))
 
 
-@numba.njit(cache=True, nogil=True)
+@jit()
 def evaluate_repeatedly(nets, kind, a, b, s, y, repeats, block):  # pragma: no cover
     """:func:`evaluate`, block by block on one thread, ``repeats`` times, with no fault:
     the benchmark's kernel figure (on one block: the kernel's cache-resident ceiling)."""
@@ -153,7 +155,7 @@ def evaluate_repeatedly(nets, kind, a, b, s, y, repeats, block):  # pragma: no c
             _gates(nets, kind, a, b, s, y, lo, min(W, lo + block))
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def pack_values(nets, ids, values):  # pragma: no cover
     """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,)."""
     W, M = nets.shape[1], len(values)
@@ -166,7 +168,7 @@ def pack_values(nets, ids, values):  # pragma: no cover
             nets[ids[j], w] = acc
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def unpack_values(nets, ids, cells):  # pragma: no cover
     """One integer per cell from rows ``ids`` (bit j of the port first), shape (cells,)."""
     out = np.zeros(cells, dtype=np.int64)
@@ -179,7 +181,7 @@ def unpack_values(nets, ids, cells):  # pragma: no cover
     return out
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def pack_columns(nets, ids, matrix):  # pragma: no cover
     """Row ``ids[j]`` from column j of a (M, n) boolean matrix."""
     W, M = nets.shape[1], matrix.shape[0]
@@ -192,7 +194,7 @@ def pack_columns(nets, ids, matrix):  # pragma: no cover
             nets[ids[j], w] = acc
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def exchange(nets, tx, rx, valid, listen_net, partner, listen):  # pragma: no cover
     """For every cell with ``partner[cell]`` >= 0: rows ``rx[j]`` get the partner's bit of
     row ``tx[j]``, ``valid`` is set and ``listen_net`` is ``listen[cell]``; other cells 0."""
@@ -218,7 +220,7 @@ def exchange(nets, tx, rx, valid, listen_net, partner, listen):  # pragma: no co
         nets[listen_net, w] = hear
 
 
-@numba.njit(cache=True, nogil=True)
+@jit()
 def partners(cells, a, b, listen_a):  # pragma: no cover
     """Each cell's partner (-1: none) and ``listen`` for pairs ``a[i]``, ``b[i]``: ``a[i]``
     listens when ``listen_a[i]``, ``b[i]`` when not."""

@@ -16,6 +16,7 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze
 
+from ._jit import jit
 from ._state import StateLayout, States
 
 __all__ = ["ModelBackend"]
@@ -72,7 +73,7 @@ class ModelBackend:
         pass
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def _encounter(fields, success, columns, a, b, listen, successful_listen):  # pragma: no cover
     """The rule, pair by pair (the pairs of one call share no cell, so they run on several
     threads): field k is taken from the partner whose success bit (column ``columns[k]``)
