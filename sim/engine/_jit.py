@@ -4,11 +4,13 @@ Compiled code is cached between runs. Numba's default puts the cache beside the
 source files, that is inside an installed package, where it outlives an uninstall
 (and a left-over ``cellsynth`` folder would shadow a later editable install); so,
 unless the user has chosen a folder (``NUMBA_CACHE_DIR``), the cache goes with
-cellsynth's other rebuildable files, ``cache_dir() / "numba"``.
+cellsynth's other rebuildable files, ``cache_dir() / "numba"`` (where that folder cannot be
+written, numba's own choice stands).
 """
 
 from __future__ import annotations
 
+import tempfile
 from collections.abc import Callable
 from typing import Any
 
@@ -18,8 +20,23 @@ from cellsynth.compiler import cache_dir
 
 __all__ = ["jit"]
 
-if not numba.config.CACHE_DIR:  # type: ignore[attr-defined]
-    numba.config.CACHE_DIR = str(cache_dir() / "numba")  # type: ignore[attr-defined]
+
+def _cache_in_cache_dir() -> None:
+    """Point numba's cache at ``cache_dir() / "numba"`` when the user has not chosen one and
+    that folder can be written (else numba's own choice stands)."""
+    if numba.config.CACHE_DIR:  # type: ignore[attr-defined]
+        return
+    folder = cache_dir() / "numba"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError:
+        return
+    numba.config.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
+
+
+_cache_in_cache_dir()
 
 
 def jit(parallel: bool = False) -> Callable[[Any], Any]:
