@@ -194,31 +194,25 @@ def test_schedule_validation():
         Params(schedule=((5, (1,)), (3, (2,))))
 
 
-class _Uniforms:
-    """A stand-in generator whose uniforms are chosen by the test (float64 asked for)."""
-
-    def __init__(self, *values: float) -> None:
-        self.values = list(values)
-
-    def random(self, shape, dtype=None):
-        assert dtype in (None, np.float64), "the harness draws float64 uniforms"
-        return np.full(shape, self.values.pop(0))
-
-
 def test_probabilities_far_below_float32_resolution_are_honoured(two):
     # float32 uniforms are multiples of 2^-24 (6e-8): a p of 1e-9 or 1e-12 would fire 60 or
-    # 60 000 times too often. float64 uniforms resolve 2^-53 (1.1e-16) on both sides of p.
-    walked = Execution(np.array([1 - 1e-9]), np.array([[1e-12]]), np.array([[1]]),
-                       np.array([[False], [True]]))
+    # 60 000 times too often. The harness compares float64 uniforms (2^-53 apart) with
+    # float64 probabilities: put each threshold 1e-12 to either side of the uniform the
+    # generator will draw, and the verdict must follow.
     layout = StateLayout(two)
-    for u_loss, u_hit, lost, hit in ((1 - 0.5e-9, 0.5e-12, True, False),
-                                     (1 - 2e-9, 0.5e-12, False, True),
-                                     (1 - 2e-9, 2e-12, False, False)):
+    seed = 11
+    u_loss, u_hit = np.random.default_rng(seed).random(2)
+    for loss_gap, hit_gap, lost, hit in ((+1e-12, +1e-12, True, False),
+                                         (-1e-12, +1e-12, False, True),
+                                         (-1e-12, -1e-12, False, False)):
+        # lost when u >= survive; hit when u < detect
+        walked = Execution(np.array([u_loss - loss_gap]), np.array([[u_hit + hit_gap]]),
+                           np.array([[1]]), np.array([[False], [True]]))
         model = ModelBackend(two, 1)
         model.load(layout.from_words(np.array([0])))
         alive = np.ones(1, dtype=bool)
-        _execute(model, layout, walked, 0.0, alive, _Uniforms(u_loss, u_hit))
-        assert (not alive[0], bool(model.read().success[0, 0])) == (lost, hit)
+        _execute(model, layout, walked, 0.0, alive, np.random.default_rng(seed))
+        assert (not alive[0], bool(model.read().success[0, 0])) == (lost, hit and not lost)
 
 
 def test_count_backend_honours_a_one_in_a_billion_loss():

@@ -38,6 +38,7 @@ from cellsynth.compiler import CompiledMaze, NodeId
 
 from ._errors import ScenarioError
 from ._history import History, HistoryBuilder
+from ._kernels import credit_rows, execution_draws
 from ._model import ModelBackend
 from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
@@ -176,13 +177,15 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
 
 def _execute(cells: CellBackend, layout: StateLayout, walked: Execution, p_lost: float,
              alive: np.ndarray, rng: np.random.Generator) -> None:
-    lost = rng.random(len(alive)) >= walked.survive * (1.0 - p_lost)
-    alive &= ~lost
-    hits = rng.random(walked.detect.shape) < walked.detect     # one draw per slot
-    hits &= alive[:, None]
+    # One uniform per cell (loss), then one per cell and slot (detection), compiled: the
+    # same numbers as rng.random(M) then rng.random((M, slots)) (tests pin the histories).
+    hits = execution_draws(rng, np.ascontiguousarray(walked.survive, dtype=np.float64),
+                           1.0 - p_lost, np.ascontiguousarray(walked.detect, dtype=np.float64),
+                           alive)
     masks = layout.credit_columns(walked.masks)      # credit sets as the success bits
+    credit = np.ascontiguousarray(walked.credit, dtype=np.int64)
     for s in range(walked.detect.shape[1]):
-        cells.detect(np.take(masks, walked.credit[:, s], axis=0) & hits[:, s, None])
+        cells.detect(credit_rows(masks, credit, hits, s))
 
 
 def _communicate(cells: CellBackend, params: Params, alive: np.ndarray,

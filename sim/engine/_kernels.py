@@ -1,4 +1,5 @@
-"""Compiled kernels of the gate backend: the netlist, the ports and the partner exchange.
+"""Compiled kernels: the gate backend's netlist, ports and partner exchange, and the
+harness's execution draws.
 
 Every net is a row of lane words (:mod:`._lanes`): ``nets[n, w]`` holds net n of the
 64 cells of word w. The kernels are numba functions (a well-kept wheel that compiles
@@ -14,6 +15,10 @@ at import time with LLVM, so users need no C compiler):
   of pairs, with ``rx_valid`` and ``listen``: each word gathers its cells' partners'
   bits, so no two threads write one word.
 
+- :func:`execution_draws` draws one loop's losses and detections from the harness's
+  generator in numpy's order (numba's ``Generator.random`` is numpy's, bit for bit), with
+  no temporary arrays, and :func:`credit_rows` gives a slot's ``detect`` rows.
+
 Every kernel's result is a function of its inputs only, so any number of threads gives
 the same lanes bit for bit (numba's ``set_num_threads`` chooses how many).
 """
@@ -26,7 +31,8 @@ import numpy as np
 from ._jit import jit
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
-           "unpack_values", "pack_columns", "exchange", "partners"]
+           "unpack_values", "pack_columns", "exchange", "partners", "execution_draws",
+           "credit_rows"]
 
 #: Gate kinds by their code in the compiled plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
@@ -232,3 +238,34 @@ def partners(cells, a, b, listen_a):  # pragma: no cover
         listen[a[i]] = listen_a[i]
         listen[b[i]] = not listen_a[i]
     return partner, listen
+
+
+@jit()
+def execution_draws(rng, survive, keep, detect, alive):  # pragma: no cover
+    """The execution's draws in the harness's order, from ``rng`` (a numpy Generator; numba
+    draws its uniforms exactly as numpy does): M uniforms, cell c lost when its uniform is
+    at least ``survive[c] * keep``; then (M, slots) uniforms, cell by cell, a hit where the
+    uniform is below ``detect[c, s]`` and the cell is alive. Updates ``alive``; returns the
+    hits."""
+    M, slots = detect.shape
+    for c in range(M):
+        if rng.random() >= survive[c] * keep:
+            alive[c] = False
+    hits = np.zeros((M, slots), dtype=np.bool_)
+    for c in range(M):
+        for s in range(slots):
+            hits[c, s] = (rng.random() < detect[c, s]) and alive[c]
+    return hits
+
+
+@jit(parallel=True)
+def credit_rows(masks, credit, hits, slot):  # pragma: no cover
+    """(M, S) bool: row ``credit[c, slot]`` of ``masks`` where cell c hit in ``slot``."""
+    M, S = credit.shape[0], masks.shape[1]
+    out = np.zeros((M, S), dtype=np.bool_)
+    for c in numba.prange(M):
+        if hits[c, slot]:
+            row = credit[c, slot]
+            for j in range(S):
+                out[c, j] = masks[row, j]
+    return out
