@@ -52,3 +52,11 @@ def test_rules_writes_table_figure_and_json(capsys, tmp_path):
     assert study["hardware"]["keep"]["transistors"] < study["hardware"]["paper"]["transistors"]
     assert "| two-path | scope | keep | matching | 2 |" in (tmp_path / "rules.md").read_text()
     assert "filter (calibration)" in out
+
+
+def test_rules_with_one_cell_or_rho_zero_draws_its_figure(capsys, tmp_path):
+    # One cell: SD ratios undefined; rho 0: no log axis for rho. Both used to crash the plot.
+    code, _, err = run(capsys, "rules", "-o", str(tmp_path), "--mazes", "two-path", "--rhos",
+                       "0,1", "--runs", "3", "--loops", "2", "--cells", "1", "--credits",
+                       "scope", "--rules", "paper")
+    assert code == 0 and err == "" and (tmp_path / "rules.png").stat().st_size > 10_000

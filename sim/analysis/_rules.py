@@ -284,12 +284,19 @@ def plot_rho_axis(studies: Sequence[RuleStudy], path: Path) -> Path:
         row[0].axhline(s.calibration.mean_z, color="grey", linestyle=":")
         row[1].axhline(1.0, color="grey", linestyle=":")
         row[2].axhline(s.filter_lock_in, color="grey", linestyle=":")
-        for ax, label in zip(row, ("largest |z| of a mean", "SD ratio after loop 1",
-                                   "runs locked in")):
-            ax.set_xscale("log")
+        # Log axes where every value can be drawn on one (ρ = 0, or an SD ratio of 0 or
+        # undefined with a single cell, stays on a linear axis).
+        log_x = all(p.rho > 0 for p in s.points)
+        values = ([p.test.mean_z for p in s.points], [p.sd_ratio for p in s.points],
+                  [p.lock_in for p in s.points])
+        for ax, label, ys in zip(row, ("largest |z| of a mean", "SD ratio after loop 1",
+                                       "runs locked in"), values):
+            if log_x and np.isfinite(ys).any():
+                ax.set_xscale("log")
             ax.set_xlabel("ρ")
             ax.set_ylabel(label)
-        row[1].set_yscale("log")
+        if all(np.isfinite(p.sd_ratio) and p.sd_ratio > 0 for p in s.points):
+            row[1].set_yscale("log")
         row[2].set_ylim(-0.02, 1.02)
         row[0].set_title(f"{s.maze}, credit {s.credit}", fontsize="medium", loc="left")
     axes[0, 0].legend(fontsize="small")
