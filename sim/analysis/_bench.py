@@ -250,18 +250,17 @@ def _timed(compiled: CompiledMaze, cells: int, loops: int) -> dict[str, float]:
     return row
 
 
-def kernel_ceiling(compiled: CompiledMaze, repeats: int = 20_000) -> float:
+def kernel_ceiling(compiled: CompiledMaze) -> float:
     """Cell-cycles per second of the project's own compiled kernel at its blocked,
     cache-resident ceiling: one block (:attr:`GateBackend.block_words` words, 16 384
-    cells, whose nets stay in the core's cache) evaluated ``repeats`` times in one
-    compiled loop on one thread."""
-    gate = GateBackend(compiled, 64 * GateBackend.block_words, synthesized_netlist(compiled))
-    return gate.cells * repeats / gate.time_evaluations(repeats)
+    cells, whose nets stay in the core's cache), one thread."""
+    return _kernel(compiled, 64 * GateBackend.block_words)
 
 
 def _kernel(compiled: CompiledMaze, cells: int) -> float:
-    """The same kernel over ``cells`` cells, block by block as the gate backend evaluates
-    them, one thread (cell-cycles per second, no ports or clock)."""
+    """The compiled kernel over ``cells`` cells, block by block as the gate backend
+    evaluates them, looped in compiled code on one thread (cell-cycles per second, no
+    ports or clock)."""
     gate = GateBackend(compiled, cells, synthesized_netlist(compiled))
     repeats = max(3, 200_000_000 // cells)
     return cells * repeats / gate.time_evaluations(repeats)

@@ -42,7 +42,7 @@ from cellsynth.sim.engine import (
 from ._figures import plot_rho_comparison, save_figure, subplots
 from ._filter import PolicyTrace, bayes_limit, particle_filter
 from ._metrics import homozygosity, mean_ci, neutral_fields, tv_distance
-from ._twosample import LEVEL, PERMUTATIONS, TwoSample, shares_of, two_sample
+from ._twosample import LEVEL, PERMUTATIONS, TwoSample, two_sample
 
 __all__ = ["Comparison", "compare", "comparison_report", "save_comparison_plot",
            "plot_field_comparison", "MAX_FIELD_COLUMNS"]
@@ -143,11 +143,9 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
     to_filter: dict[float, list[float]] = {}
     to_bayes: dict[float, list[float]] = {}
     first: dict[float, History] = {}
-    shares: dict[float, list[np.ndarray]] = {}
     fields: dict[float, list[np.ndarray]] = {}
     for rho in rhos:
-        to_filter[rho], to_bayes[rho], field_to_filter[rho], shares[rho] = [], [], [], []
-        fields[rho] = []
+        to_filter[rho], to_bayes[rho], field_to_filter[rho], fields[rho] = [], [], [], []
         for s in range(seeds):
             run = params.with_(rho=rho, seed=params.seed + s)
             history = (simulator(backend)(compiled, run) if isinstance(backend, str)
@@ -155,29 +153,25 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
             dist = _dense(history)
             to_filter[rho].append(_mean_tv(dist, filters[s].dense))
             to_bayes[rho].append(_mean_tv(dist, bayes.dense))
-            field_to_filter[rho].append(_field_tv(history.field_distribution(),
-                                                  filters[s].fields))
             fields[rho].append(history.field_distribution())
-            shares[rho].append(shares_of(fields[rho][-1]))
+            field_to_filter[rho].append(_field_tv(fields[rho][-1], filters[s].fields))
             first.setdefault(rho, history)
     neutral = neutral_fields(compiled, params)
-    drift: dict[float | None, list[float]] = {
-        None: _drift(np.stack([f.fields[-1] for f in filters]), neutral)}
-    for rho in rhos:
-        drift[rho] = _drift(_last(shares[rho]), neutral)
+    # Every run's field shares, (seeds, loops + 1, I, V), per rho and for the filter (None).
     runs: dict[float | None, np.ndarray] = {None: np.stack([f.fields for f in filters])}
     runs.update({rho: np.stack(fields[rho]) for rho in rhos})
+    drift = {key: _drift(value[:, -1], neutral) for key, value in runs.items()}
     tests, calibration = None, None
     informative = [k for k in range(compiled.I) if k not in neutral]
     if seeds >= 3 and informative:
         # Neutral fields drift in every finite ensemble: they are reported by their drift,
         # and the test looks at the fields that carry information.
-        def pick(runs: list[np.ndarray]) -> list[np.ndarray]:
-            return [r[:, informative] for r in runs]
-        reference = pick([shares_of(f.fields) for f in filters])
-        calibration = two_sample(pick([shares_of(g.fields) for g in others]), reference,
+        def pick(stacked: np.ndarray) -> np.ndarray:
+            return stacked[:, 1:, informative]     # loops 1..T (shares_of), stacked runs
+        reference = pick(runs[None])
+        calibration = two_sample(pick(np.stack([g.fields for g in others])), reference,
                                  params.seed)
-        tests = {rho: two_sample(pick(shares[rho]), reference, params.seed) for rho in rhos}
+        tests = {rho: two_sample(pick(runs[rho]), reference, params.seed) for rho in rhos}
     name = backend if isinstance(backend, str) else getattr(backend, "name", str(backend))
     return Comparison(compiled, params, name, to_filter,
                       to_bayes, floor, [_mean_tv(f.dense, bayes.dense)
@@ -239,11 +233,6 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
     if format == "markdown":
         return f"# {head}\n\n{table}\n\n{tail}"
     return f"{head}\n\n{table}\n\n{tail}"
-
-
-def _last(runs: list[np.ndarray]) -> np.ndarray:
-    """The last loop's shares of every run, stacked: (runs, I, V)."""
-    return np.stack([r[-1] for r in runs])
 
 
 def _drift(last: np.ndarray, neutral: tuple[int, ...]) -> list[float]:

@@ -12,7 +12,7 @@ is tuned to make a claim pass.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -178,7 +178,7 @@ def _moving(out: Path, seeds: int) -> list[Claim]:
                   len(shares), _share(x >= 0.5 for x in shares))]
 
 
-def _share(holds: Any) -> float:
+def _share(holds: Iterable[object]) -> float:
     """The share of runs in which a claim holds (``holds``: one bool per run)."""
     flags = [bool(h) for h in holds]
     return round(sum(flags) / len(flags), 4) if flags else 0.0

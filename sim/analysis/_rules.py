@@ -36,11 +36,11 @@ from cellsynth.compiler import (
     SCHEMA_VERSION,
     CompiledMaze,
     check_format,
+    compile_maze,
     format_table,
     load_maze,
     vascular_tree,
 )
-from cellsynth.compiler import compile_maze as _compile
 from cellsynth.hdl import build_cell
 from cellsynth.sim.engine import Params, simulator
 
@@ -58,10 +58,10 @@ LOCK_SHARE = 0.95
 #: The mazes of the study by name: the paper's three and a binary vascular tree, each with
 #: its targets.
 RULE_MAZES: dict[str, Callable[[], CompiledMaze]] = {
-    "two-path": lambda: _compile(load_maze("two-path")),
-    "four-path": lambda: _compile(load_maze("four-path")),
-    "circulatory": lambda: _compile(load_maze("circulatory")),
-    "vascular-3": lambda: _compile(vascular_tree(3, targets=("C010",), name="vascular-3")),
+    "two-path": lambda: compile_maze(load_maze("two-path")),
+    "four-path": lambda: compile_maze(load_maze("four-path")),
+    "circulatory": lambda: compile_maze(load_maze("circulatory")),
+    "vascular-3": lambda: compile_maze(vascular_tree(3, targets=("C010",), name="vascular-3")),
 }
 
 

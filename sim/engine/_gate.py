@@ -9,8 +9,7 @@ several threads. Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word
 into its Q row at once. Ports move between integers per cell and rows in
 compiled code too, and an encounter gathers every cell's partner's ``tx`` bits
 word by word. Nothing here knows the cell's rule: every output bit comes from
-evaluating gates. :class:`GatePlan` also gives the same netlist as straight-line
-numpy code (the benchmark's reference).
+evaluating gates.
 
 Faults are manufacturing defects: a :class:`StuckAt` holds one net at 0 or 1
 in a chosen set of cells; it is forced wherever the net is written (by its
@@ -65,75 +64,42 @@ class StuckAt:
             raise ScenarioError(f"A stuck-at fault holds 0 or 1, not {self.value!r}")
 
 
-# Each gate as in-place numpy operations on lane rows; ``t`` is a scratch row. No gate's
-# output is one of its inputs (the netlist is checked loop-free), so nothing aliases.
-_OPS: dict[str, tuple[str, ...]] = {
-    "NOT": ("np.invert({a}, out={y})",),
-    "AND": ("np.bitwise_and({a}, {b}, out={y})",),
-    "NAND": ("np.bitwise_and({a}, {b}, out={y})", "np.invert({y}, out={y})"),
-    "OR": ("np.bitwise_or({a}, {b}, out={y})",),
-    "NOR": ("np.bitwise_or({a}, {b}, out={y})", "np.invert({y}, out={y})"),
-    "XOR": ("np.bitwise_xor({a}, {b}, out={y})",),
-    "XNOR": ("np.bitwise_xor({a}, {b}, out={y})", "np.invert({y}, out={y})"),
-    "ANDNOT": ("np.invert({b}, out=t)", "np.bitwise_and({a}, t, out={y})"),
-    "ORNOT": ("np.invert({b}, out=t)", "np.bitwise_or({a}, t, out={y})"),
-    # MUX, S ? B : A, as A ^ ((A ^ B) & S).
-    "MUX": ("np.bitwise_xor({a}, {b}, out=t)", "np.bitwise_and(t, {s}, out=t)",
-            "np.bitwise_xor({a}, t, out={y})"),
-}
+#: Word operations each gate kind costs as in-place numpy operations on lane rows (MUX,
+#: S ? B : A, as A ^ ((A ^ B) & S)): the benchmark's unit of work.
+_WORD_OPS = {"NOT": 1, "AND": 1, "NAND": 2, "OR": 1, "NOR": 2, "XOR": 1, "XNOR": 2,
+             "ANDNOT": 2, "ORNOT": 2, "MUX": 3}
 
 
 @dataclass(frozen=True)
 class GatePlan:
-    """The netlist compiled once into straight-line numpy code over lane rows.
+    """The netlist as arrays for the compiled kernel (:func:`~._kernels.evaluate`).
 
-    ``source`` is a Python function ``evaluate(r, t, clear, set)``: ``r[n]`` is
-    net n's row of lane words, ``t`` a scratch row; a faulted net is forced
-    right after it is computed (``clear``/``set`` hold each fault's lanes).
-    Straight-line code costs one numpy call per gate and no gathers, which
-    keeps small ensembles from drowning in per-call overhead.
+    ``gates`` holds, in evaluation order, each gate's code
+    (:data:`~._kernels.GATE_CODES`), input nets a, b, s (0 where unused) and output
+    net; ``fault_of`` each gate's row among the faulted nets (-1: none), so that a
+    faulted net is forced right after its gate computes it.
     """
 
-    source: str
     flop_d: np.ndarray
     flop_q: np.ndarray
     #: Word operations per evaluation (the benchmark's unit of work), faults not counted.
-    word_operations: int = 0
-    #: The gates as arrays for the compiled kernel: code (:data:`~._GATE_CODES`),
-    #: input nets a, b, s (0 where unused) and output net, in evaluation order.
-    gates: tuple[np.ndarray, ...] = ()
+    word_operations: int
+    gates: tuple[np.ndarray, ...]
+    fault_of: np.ndarray
 
     @classmethod
     def of(cls, netlist: Netlist, faulted: Sequence[int] = ()) -> GatePlan:
         slot = {net: j for j, net in enumerate(faulted)}
-        lines = ["def evaluate(r, t, clear, set):"]
-        lines += [f"    force(r[{n}], clear[{j}], set[{j}])" for n, j in slot.items()]
-        for gate in netlist.gates:
-            names = dict(zip("abs", (f"r[{i}]" for i in gate.inputs)), y=f"r[{gate.output}]")
-            lines += ["    " + op.format(**names) for op in _OPS[gate.kind]]
-            if gate.output in slot:
-                j = slot[gate.output]
-                lines.append(f"    force(r[{gate.output}], clear[{j}], set[{j}])")
-        lines.append("    return None")
         table = np.zeros((5, len(netlist.gates)), dtype=np.int64)
+        fault_of = np.full(len(netlist.gates), -1, dtype=np.int64)
         for g, gate in enumerate(netlist.gates):
             table[0, g] = GATE_CODES[gate.kind]
             table[1:1 + len(gate.inputs), g] = gate.inputs
             table[4, g] = gate.output
-        return cls("\n".join(lines), np.array([f.d for f in netlist.flops], dtype=np.int64),
+            fault_of[g] = slot.get(gate.output, -1)
+        return cls(np.array([f.d for f in netlist.flops], dtype=np.int64),
                    np.array([f.q for f in netlist.flops], dtype=np.int64),
-                   sum(len(_OPS[g.kind]) for g in netlist.gates), tuple(table))
-
-    def compile(self):
-        """The ``evaluate`` function (generated code, compiled once per backend)."""
-        namespace = {"np": np, "force": _force}
-        exec(compile(self.source, "<cellsynth gate plan>", "exec"), namespace)
-        return namespace["evaluate"]
-
-
-def _force(row: np.ndarray, clear: np.ndarray, set_: np.ndarray) -> None:
-    np.bitwise_and(row, clear, out=row)
-    np.bitwise_or(row, set_, out=row)
+                   sum(_WORD_OPS[g.kind] for g in netlist.gates), tuple(table), fault_of)
 
 
 def gate_backend(netlist: Netlist | str | Path | None = None, *,
@@ -175,8 +141,6 @@ class GateBackend:
         self._check_ports()
         self.nets = np.zeros((self.netlist.nets, words_for(cells)), dtype=np.uint64)
         self.nets[1] = _ONES
-        self.rows = list(self.nets)          # views: row n is net n
-        self.scratch = np.zeros(words_for(cells), dtype=np.uint64)
         self.state_nets = np.array(self.netlist.registers["success"]
                                    + self.netlist.registers["policy"], dtype=np.int64)
         # Net numbers of every named wire, as index arrays, looked up once: edges use them.
@@ -184,14 +148,6 @@ class GateBackend:
                       for name, bits in self.netlist.names.items()}
         self._faults(faults)
         self.plan = GatePlan.of(self.netlist, self.fault_nets.tolist())
-        # Each gate's fault row (-1: none), for the compiled kernel.
-        self.fault_of = np.full(len(self.netlist.gates), -1, dtype=np.int64)
-        slot = {int(n): j for j, n in enumerate(self.fault_nets.tolist())}
-        for g, gate in enumerate(self.netlist.gates):
-            self.fault_of[g] = slot.get(gate.output, -1)
-        W = words_for(cells)
-        self.clear_rows = np.array(self.fault_clear, dtype=np.uint64).reshape(-1, W)
-        self.set_rows = np.array(self.fault_set, dtype=np.uint64).reshape(-1, W)
         self.registers = {name: np.array(self.netlist.registers[name], dtype=np.int64)
                           for name in ("policy", "success")}
         self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
@@ -209,14 +165,18 @@ class GateBackend:
             lanes = pack(np.asarray(fault.cells, dtype=bool)[None, :], self.cells)[0]
             pair = masks.setdefault(fault.net, [np.zeros_like(lanes), np.zeros_like(lanes)])
             pair[fault.value] |= lanes
-        self.fault_nets = np.array(sorted(masks), dtype=np.int64)
-        self.fault_clear = [~(masks[n][0] | masks[n][1]) for n in sorted(masks)]
-        self.fault_set = [masks[n][1] for n in sorted(masks)]
+        nets, W = sorted(masks), words_for(self.cells)
+        self.fault_nets = np.array(nets, dtype=np.int64)
+        # Per faulted net, lanes to clear (stuck at either value) and lanes to set (at 1).
+        self.fault_clear = np.array([~(masks[n][0] | masks[n][1]) for n in nets],
+                                    dtype=np.uint64).reshape(-1, W)
+        self.fault_set = np.array([masks[n][1] for n in nets], dtype=np.uint64).reshape(-1, W)
 
     def _apply_faults(self) -> None:
         """Force every faulted net (after writes that bypass the gates: loads, clock edges)."""
-        for net, clear, set_ in zip(self.fault_nets.tolist(), self.fault_clear, self.fault_set):
-            _force(self.rows[net], clear, set_)
+        if len(self.fault_nets):
+            self.nets[self.fault_nets] &= self.fault_clear
+            self.nets[self.fault_nets] |= self.fault_set
 
     # -- evaluation -------------------------------------------------------------
 
@@ -235,8 +195,8 @@ class GateBackend:
 
     def _evaluate(self) -> None:
         kind, a, b, s, y = self.plan.gates
-        evaluate(self.nets, kind, a, b, s, y, self.fault_nets, self.fault_of,
-                         self.clear_rows, self.set_rows, self.block_words)
+        evaluate(self.nets, kind, a, b, s, y, self.fault_nets, self.plan.fault_of,
+                 self.fault_clear, self.fault_set, self.block_words)
 
     def _clock(self) -> None:
         self.nets[self.plan.flop_q] = self.nets[self.plan.flop_d]

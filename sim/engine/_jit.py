@@ -39,7 +39,9 @@ def _cache_in_cache_dir() -> None:
 _cache_in_cache_dir()
 
 
-def jit(parallel: bool = False) -> Callable[[Any], Any]:
-    """``numba.njit`` as every kernel here uses it: cached, releasing the GIL, and with
-    ``parallel`` its ``prange`` loops on several threads."""
-    return numba.njit(parallel=parallel, cache=True, nogil=True)
+def jit(parallel: bool = False, inline: bool = False) -> Callable[[Any], Any]:
+    """``numba.njit`` as every kernel here uses it: cached, releasing the GIL, with
+    ``parallel`` its ``prange`` loops on several threads, and with ``inline`` inlined into
+    its callers before compiling (so that their loops vectorize as one)."""
+    return numba.njit(parallel=parallel, cache=True, nogil=True,
+                      inline="always" if inline else "never")

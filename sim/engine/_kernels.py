@@ -13,8 +13,7 @@ at import time with LLVM, so users need no C compiler):
   rows) column by column;
 - :func:`exchange` fills the ``rx_*`` rows from the partners' ``tx_*`` rows for a set
   of pairs, with ``rx_valid`` and ``listen``: each word gathers its cells' partners'
-  bits, so no two threads write one word.
-
+  bits, so no two threads write one word;
 - :func:`execution_draws` draws one loop's losses and detections from the harness's
   generator in numpy's order (numba's ``Generator.random`` is numpy's, bit for bit), with
   no temporary arrays, and :func:`credit_rows` gives a slot's ``detect`` rows.
@@ -43,95 +42,73 @@ GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR"
 BLOCK_WORDS = 256
 
 
+@jit(inline=True)
+def _gate(k, o, p, q, m):  # pragma: no cover
+    """One gate of kind ``k`` on row slices: ``o`` from inputs ``p``, ``q`` (and select ``m``
+    for MUX). The loops run from index 0, which numba knows to be non-negative, so LLVM
+    vectorizes them (with the words' absolute index it would keep a negative-index check
+    per access)."""
+    n = len(o)
+    if k == 0:
+        for w in range(n):
+            o[w] = ~p[w]
+    elif k == 1:
+        for w in range(n):
+            o[w] = p[w] & q[w]
+    elif k == 2:
+        for w in range(n):
+            o[w] = ~(p[w] & q[w])
+    elif k == 3:
+        for w in range(n):
+            o[w] = p[w] | q[w]
+    elif k == 4:
+        for w in range(n):
+            o[w] = ~(p[w] | q[w])
+    elif k == 5:
+        for w in range(n):
+            o[w] = p[w] ^ q[w]
+    elif k == 6:
+        for w in range(n):
+            o[w] = ~(p[w] ^ q[w])
+    elif k == 7:
+        for w in range(n):
+            o[w] = p[w] & ~q[w]
+    elif k == 8:
+        for w in range(n):
+            o[w] = p[w] | ~q[w]
+    else:                                   # MUX: s ? b : a
+        for w in range(n):
+            o[w] = p[w] ^ ((p[w] ^ q[w]) & m[w])
+
+
+@jit(inline=True)
+def _force(row, clear, set_):  # pragma: no cover
+    """A faulted net's row held: its stuck-at-0 lanes cleared, its stuck-at-1 lanes set."""
+    for w in range(len(row)):
+        row[w] = (row[w] & clear[w]) | set_[w]
+
+
 @jit()
 def _gates(nets, kind, a, b, s, y, lo, hi):  # pragma: no cover
-    """Every gate on words lo..hi−1 (see :func:`evaluate`). Each loop runs over row slices
-    from index 0, which numba knows to be non-negative, so LLVM vectorizes it (with the
-    words' absolute index it would keep a negative-index check per access); faults take
+    """Every gate on words lo..hi−1 (see :func:`evaluate`); faults take
     :func:`_gates_faulted`, so that this loop carries nothing else."""
-    n = hi - lo
     for g in range(len(kind)):
-        k = kind[g]
-        o, p, q, m = nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi], nets[s[g], lo:hi]
-        if k == 0:
-            for w in range(n):
-                o[w] = ~p[w]
-        elif k == 1:
-            for w in range(n):
-                o[w] = p[w] & q[w]
-        elif k == 2:
-            for w in range(n):
-                o[w] = ~(p[w] & q[w])
-        elif k == 3:
-            for w in range(n):
-                o[w] = p[w] | q[w]
-        elif k == 4:
-            for w in range(n):
-                o[w] = ~(p[w] | q[w])
-        elif k == 5:
-            for w in range(n):
-                o[w] = p[w] ^ q[w]
-        elif k == 6:
-            for w in range(n):
-                o[w] = ~(p[w] ^ q[w])
-        elif k == 7:
-            for w in range(n):
-                o[w] = p[w] & ~q[w]
-        elif k == 8:
-            for w in range(n):
-                o[w] = p[w] | ~q[w]
-        else:                                   # MUX: s ? b : a
-            for w in range(n):
-                o[w] = p[w] ^ ((p[w] ^ q[w]) & m[w])
+        _gate(kind[g], nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi],
+              nets[s[g], lo:hi])
 
 
 @jit()
 def _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo,
                    hi):  # pragma: no cover
     """:func:`_gates` with faulted nets forced on entry and after their gates."""
-    n = hi - lo
     for f in range(len(faulted)):
-        r, c, t = nets[faulted[f], lo:hi], clear[f, lo:hi], set_[f, lo:hi]
-        for w in range(n):
-            r[w] = (r[w] & c[w]) | t[w]
+        _force(nets[faulted[f], lo:hi], clear[f, lo:hi], set_[f, lo:hi])
     for g in range(len(kind)):
-        k = kind[g]
-        o, p, q, m = nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi], nets[s[g], lo:hi]
-        if k == 0:
-            for w in range(n):
-                o[w] = ~p[w]
-        elif k == 1:
-            for w in range(n):
-                o[w] = p[w] & q[w]
-        elif k == 2:
-            for w in range(n):
-                o[w] = ~(p[w] & q[w])
-        elif k == 3:
-            for w in range(n):
-                o[w] = p[w] | q[w]
-        elif k == 4:
-            for w in range(n):
-                o[w] = ~(p[w] | q[w])
-        elif k == 5:
-            for w in range(n):
-                o[w] = p[w] ^ q[w]
-        elif k == 6:
-            for w in range(n):
-                o[w] = ~(p[w] ^ q[w])
-        elif k == 7:
-            for w in range(n):
-                o[w] = p[w] & ~q[w]
-        elif k == 8:
-            for w in range(n):
-                o[w] = p[w] | ~q[w]
-        else:                                   # MUX: s ? b : a
-            for w in range(n):
-                o[w] = p[w] ^ ((p[w] ^ q[w]) & m[w])
+        _gate(kind[g], nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi],
+              nets[s[g], lo:hi])
         f = fault_of[g]
         if f >= 0:
-            c, t = clear[f, lo:hi], set_[f, lo:hi]
-            for w in range(n):
-                o[w] = (o[w] & c[w]) | t[w]
+            _force(nets[y[g], lo:hi], clear[f, lo:hi], set_[f, lo:hi])
 
 
 @jit(parallel=True)

@@ -120,11 +120,6 @@ class StateLayout:
             states.success[:, c] = (words >> np.uint64(self.S - 1 - c)) & np.uint64(1) == 1
         return states
 
-    def field_success(self, success: np.ndarray) -> np.ndarray:
-        """(M, I) bool: the success bit each field reads (the success bits themselves,
-        or the one bit repeated under ``authors``)."""
-        return success if self.S == self.I else success[:, self.columns]
-
     def credit_columns(self, credit: np.ndarray) -> np.ndarray:
         """(n, S) bool: credit rows over the I intersections laid out as the success bits
         (under ``authors``, any credit sets the one bit)."""
