@@ -147,6 +147,7 @@ from .engine import (
     initial_states,
     load_scenario,
     maze_arrays,
+    measured_peak,
     multivariate_hypergeometric,
     pack,
     pair_levels,
@@ -173,7 +174,7 @@ from .engine import (
 __all__ = [
     # engine
     "ScenarioError", "Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "MAX_SECONDS",
-    "Estimate", "estimate", "check_resources", "available_memory", "check_targets",
+    "Estimate", "estimate", "check_resources", "available_memory", "measured_peak", "check_targets",
     "resolve_nodes", "Scenario",
     "load_scenario", "scenario_from_dict", "bundled_scenarios", "History", "StateLayout",
     "state_dtype", "WORD_BITS", "States", "HistoryBuilder", "Tally", "MAX_TALLY",

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
-from cellsynth.sim import States
+from cellsynth.sim import StateLayout, States
 
 __all__ = ["NaiveBackend"]
 
@@ -45,9 +45,13 @@ class NaiveBackend:
                 if bit:
                     self.success[c][k] = 0
 
-    def direction(self, region: np.ndarray) -> np.ndarray:
+    def words(self) -> np.ndarray:
+        return StateLayout(self.compiled).words(self.read())
+
+    def direction(self, region) -> np.ndarray:
+        regions = np.broadcast_to(region, len(self.fields)).tolist()
         return np.array([fields[r - 1] if r else 0
-                         for fields, r in zip(self.fields, region.tolist())], dtype=np.int64)
+                         for fields, r in zip(self.fields, regions)], dtype=np.int64)
 
     def detect(self, credit: np.ndarray) -> None:
         for c, row in enumerate(credit.tolist()):

@@ -28,6 +28,7 @@ from cellsynth.sim.engine._count import _collision_free_run, _sequential
 
 # The harness's own communication step, tested on purpose against count space.
 from cellsynth.sim.engine._harness import _communicate
+from cellsynth.sim.engine._stream import loop_keys
 
 
 @pytest.fixture(scope="module")
@@ -184,7 +185,8 @@ def test_ppsim_agrees_with_our_sequential_scheduler(ours):
             layout = StateLayout(cm)
             model = ModelBackend(cm, n)
             model.load(layout.from_words(states))
-            _communicate(model, params, np.ones(n, bool), rng)
+            keys = loop_keys(np.random.SeedSequence(rep))
+            _communicate(model, params, np.ones(n, bool), keys)
             mine.append(np.bincount(layout.words(model.read()).astype(np.int64), minlength=S))
         sim = ppsim.Simulation({s: int(c) for s, c in enumerate(start)}, rule,
                                transition_order="asymmetric", seed=rep)

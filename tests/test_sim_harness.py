@@ -6,7 +6,6 @@ from naive_cell import NaiveBackend
 
 from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
 from cellsynth.sim import (
-    Execution,
     ModelBackend,
     Params,
     ScenarioError,
@@ -14,7 +13,8 @@ from cellsynth.sim import (
     pair_levels,
     simulate,
 )
-from cellsynth.sim.engine._harness import _execute  # the harness's own draw, on purpose
+from cellsynth.sim.engine._harness import Walked, _execute  # the harness's own draw
+from cellsynth.sim.engine._stream import loop_keys, uniform
 
 
 @pytest.fixture(scope="module")
@@ -198,20 +198,23 @@ def test_probabilities_far_below_float32_resolution_are_honoured(two):
     # float32 uniforms are multiples of 2^-24 (6e-8): a p of 1e-9 or 1e-12 would fire 60 or
     # 60 000 times too often. The harness compares float64 uniforms (2^-53 apart) with
     # float64 probabilities: put each threshold 1e-12 to either side of the uniform the
-    # generator will draw, and the verdict must follow.
+    # stream gives the event (cell 0's loss is draw 0 of the loss key, its detection in
+    # slot 0 of 1 draw 0 of the detect key), and the verdict must follow.
     layout = StateLayout(two)
-    seed = 11
-    u_loss, u_hit = np.random.default_rng(seed).random(2)
+    keys = loop_keys(np.random.SeedSequence(11))
+    u_loss, u_hit = uniform(keys["loss"], 0), uniform(keys["detect"], 0)
+    assert 0.0 < u_loss < 1.0 and 0.0 < u_hit < 1.0 and u_loss != u_hit
     for loss_gap, hit_gap, lost, hit in ((+1e-12, +1e-12, True, False),
                                          (-1e-12, +1e-12, False, True),
                                          (-1e-12, -1e-12, False, False)):
         # lost when u >= survive; hit when u < detect
-        walked = Execution(np.array([u_loss - loss_gap]), np.array([[u_hit + hit_gap]]),
-                           np.array([[1]]), np.array([[False], [True]]))
+        walked = Walked(np.array([0]), np.array([u_loss - loss_gap]),
+                        np.array([[u_hit + hit_gap]]), np.array([[1]]),
+                        np.array([[False], [True]]))
         model = ModelBackend(two, 1)
         model.load(layout.from_words(np.array([0])))
         alive = np.ones(1, dtype=bool)
-        _execute(model, layout, walked, 0.0, alive, np.random.default_rng(seed))
+        _execute(model, layout, walked, 0.0, alive, keys)
         assert (not alive[0], bool(model.read().success[0, 0])) == (lost, hit and not lost)
 
 

@@ -2,7 +2,7 @@
 test here allocates more than a few megabytes."""
 
 import json
-import tracemalloc
+import math
 
 import pytest
 
@@ -11,30 +11,30 @@ from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
 from cellsynth.hdl import ONE_HOT_LIMIT, compile_cell
 from cellsynth.sim import (
     MAX_SECONDS,
-    GateBackend,
     ModelBackend,
     Params,
     ScenarioError,
     available_memory,
     estimate,
+    measured_peak,
     particle_filter,
     simulate,
     simulate_counts,
 )
 
 
-@pytest.mark.parametrize("maze", ["circulatory", "vascular"])
-@pytest.mark.parametrize("backend", [ModelBackend, GateBackend])
+@pytest.mark.parametrize("maze", ["two-path", "circulatory", "vascular"])
+@pytest.mark.parametrize("backend", ["model", "gate"])
 def test_estimates_bound_what_a_run_measures(maze, backend):
-    # The estimate lies above what tracemalloc measures, and within 3x of it.
+    # The estimate lies above the peak resident memory a run adds (numba's arrays too), and
+    # within 3x of it: two-path and circulatory on the compiled path, vascular walking node
+    # by node. 2 x 10^5 cells, so that a few MB of page-granular noise stay small.
     cm = compile_maze(load_maze(maze))
-    p = Params(cells=5000, loops=6)
-    simulate(cm, p.with_(cells=50, loops=1), backend)       # caches (the netlist) built first
-    tracemalloc.start()
-    simulate(cm, p, backend)
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    need = estimate(cm, p, backend.name, cm.detection_slots()).bytes
+    p = Params(cells=200_000, loops=3)
+    peak = measured_peak(cm, p, backend)
+    if math.isnan(peak):
+        pytest.skip("no /proc/self/clear_refs to reset the peak resident set")
+    need = estimate(cm, p, backend, cm.detection_slots()).bytes
     assert peak <= need <= 3 * peak
 
 
@@ -46,7 +46,7 @@ def test_history_estimate_counts_tallies_not_every_word(circulatory):
 
 
 @pytest.mark.parametrize("changes, message", [
-    ({"cells": 10**9}, r"^This run needs about 163 GB of memory \(1000000000 cells at 163 "
+    ({"cells": 10**9}, r"^This run needs about 24 GB of memory \(1000000000 cells at 24 "
                        r"bytes"),
     ({"loops": 10**9}, r"2\.56 TB of history over 1000000000 loops\); this machine has .* "
                        r"Use fewer loops$"),

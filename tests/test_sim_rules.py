@@ -93,15 +93,15 @@ def test_at_rho_1000_the_paper_rule_locks_in_and_keep_does_not():
     # Two-path, M = 100, rho = 1000: in loop 1 the paper's rule runs the voter model among
     # the successful cells to fixation, and about 10 % of them are on the wrong path
     # (0.5 p_fp against 0.5 (1 - p_fn)), so about 1 run in 10 fixes the wrong path for good
-    # (3 of 20 at this seed; P(none of 20) would be 0.12 for a fresh seed). Under keep the
+    # (2 of 20 at this seed; P(none of 20) would be 0.12 for a fresh seed). Under keep the
     # successful cells keep their paths, so 95 % on the wrong one cannot happen; the filter
     # never locks in (its wrong share shrinks by p_fp / (1 - p_fn) = 1/9 a loop).
     study = rho_axis(compile_maze(load_maze("two-path")), Params(cells=100, loops=6),
                      [1000.0], 20, rules=("paper", "keep"), hardware=False)
     paper, keep = study.points
     assert study.filter_lock_in == 0.0 and keep.lock_in == 0.0
-    assert paper.lock_in == 0.15
-    assert study.as_json()["points"][0]["lock_in"] == 0.15
+    assert paper.lock_in == 0.1
+    assert study.as_json()["points"][0]["lock_in"] == 0.1
 
 
 def test_the_report_shows_identical_credit_studies_once():

@@ -103,9 +103,10 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
     check_targets(compiled, params)
     compiled = compiled.with_rule(DEFAULT_RULE)   # the filter's own rule, not the cell's
     how = walks_for(compiled, params.credit, walks, tables)
-    check_resources(compiled, params, "model", how.slots)   # a particle costs as a cell
+    # A particle costs as a cell of the general path (its own per-cell rows).
+    check_resources(compiled, params, "model", how.slots, tabled=False)
     streams = np.random.SeedSequence([params.seed, 6]).spawn(params.loops + 1)
-    fields = initial_states(compiled, params, np.random.default_rng(streams[0])).fields
+    fields = initial_states(compiled, params, streams[0]).fields
     M, I = params.cells, compiled.I
     alive = np.ones(M, dtype=bool)
     record = HistoryBuilder(compiled)

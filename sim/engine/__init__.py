@@ -36,7 +36,14 @@ from ._model import ModelBackend
 from ._params import INIT_SUCCESS, MAX_COUNT, SCHEDULERS, Params, check_targets, resolve_nodes
 from ._protocol import BackendFactory, CellBackend
 from ._registry import BACKENDS, CAPABILITIES, SIMULATORS, Simulator, simulator
-from ._resources import MAX_SECONDS, Estimate, available_memory, check_resources, estimate
+from ._resources import (
+    MAX_SECONDS,
+    Estimate,
+    available_memory,
+    check_resources,
+    estimate,
+    measured_peak,
+)
 from ._rtl import MAX_RTL_CELLS, RtlBackend, rtl_backend
 from ._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
@@ -79,7 +86,7 @@ __all__ = [
     # the testbench's vectors
     "cell_test_vectors",
     # resources
-    "Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
+    "Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS", "measured_peak",
     # by name
     "BACKENDS", "SIMULATORS", "CAPABILITIES", "Simulator", "simulator",
 ]

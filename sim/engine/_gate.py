@@ -37,13 +37,14 @@ from ._kernels import (
     evaluate,
     evaluate_repeatedly,
     exchange,
+    exchange_words,
     pack_columns,
     pack_values,
     partners,
     unpack_values,
 )
 from ._lanes import pack, unpack, words_for
-from ._state import StateLayout, States
+from ._state import StateLayout, States, state_dtype
 from ._vcd import CellTrace
 
 __all__ = ["GateBackend", "StuckAt", "GatePlan", "gate_backend"]
@@ -204,8 +205,10 @@ class GateBackend:
 
     def _port(self, name: str) -> np.ndarray:
         """An output or register as integers per cell."""
-        if len(self.wires[name]) < 63:
-            return unpack_values(self.nets, self.wires[name], self.cells)
+        if len(self.wires[name]) <= 64:
+            out = np.empty(self.cells, dtype=state_dtype(max(1, len(self.wires[name]))))
+            unpack_values(self.nets, self.wires[name], out)
+            return out
         bits = unpack(self.nets[self.wires[name]], self.cells)
         weights = (1 << np.arange(len(bits), dtype=np.int64))[:, None]
         return (bits * weights).sum(axis=0)
@@ -264,8 +267,27 @@ class GateBackend:
         states = self.layout.coerce(states)
         M = self.cells
         self._edge(rst=1)
-        self.meet(States(states.fields, np.ones_like(states.success)), np.ones(M, dtype=bool))
-        self._edge(detect=np.ones((1, M), dtype=bool), credit=states.success[:, ::-1].T)
+        if self.trace is not None or not self._words_fit():
+            self.meet(States(states.fields, np.ones_like(states.success)),
+                      np.ones(M, dtype=bool))
+            self._edge(detect=np.ones((1, M), dtype=bool), credit=states.success[:, ::-1].T)
+            return
+        # The same two edges with the per-cell ports packed in compiled code, a byte or two
+        # a cell at a time (an ensemble of 10^8 cells starts within its running memory).
+        S, pw = self.layout.S, self.compiled.policy_bits
+        self._drive(rx_valid=1, listen=1, rx_success=(1 << S) - 1)
+        policy = np.zeros(M, dtype=state_dtype(max(1, pw)))
+        for k, inter in enumerate(self.compiled.intersections):
+            policy |= states.fields[:, k].astype(policy.dtype) << policy.dtype.type(inter.lsb)
+        pack_values(self.nets, self.wires["rx_policy"], policy)
+        del policy
+        self._evaluate()
+        self._clock()
+        self._drive(detect=1)
+        pack_columns(self.nets, self.wires["credit"][::-1].copy(),
+                     np.ascontiguousarray(states.success))
+        self._evaluate()
+        self._clock()
 
     def meet(self, partner: States, listen: np.ndarray) -> None:
         """One clock edge on which every cell meets the partner state in its row of
@@ -302,8 +324,9 @@ class GateBackend:
         if not self._words_fit():
             bits = unpack(self.nets[self.state_nets], self.cells)
             return self.layout.from_bits(bits[::-1].T)
-        policy = unpack_values(self.nets, self.registers["policy"], self.cells)
-        success = unpack_values(self.nets, self.registers["success"], self.cells)
+        policy, success = (np.empty(self.cells, dtype=np.int64) for _ in range(2))
+        unpack_values(self.nets, self.registers["policy"], policy)
+        unpack_values(self.nets, self.registers["success"], success)
         states = self.layout.empty(self.cells)
         for k, inter in enumerate(self.compiled.intersections):
             states.fields[:, k] = (policy >> inter.lsb) & ((1 << inter.bits) - 1)
@@ -311,6 +334,13 @@ class GateBackend:
         for c in range(S):
             states.success[:, c] = (success >> (S - 1 - c)) & 1 == 1
         return states
+
+    def words(self) -> np.ndarray:
+        # The state word's bits, least significant first, are the success then the policy
+        # register's flip-flops: one pass over their rows.
+        out = np.empty(self.cells, dtype=state_dtype(self.layout.B))
+        unpack_values(self.nets, self.state_nets, out)
+        return out
 
     def decay(self, clear: np.ndarray) -> None:
         clear = np.asarray(clear, dtype=bool)
@@ -324,38 +354,51 @@ class GateBackend:
             self.nets[success] &= ~masks
         self._apply_faults()
 
-    def direction(self, region: np.ndarray) -> np.ndarray:
-        region = np.asarray(region, dtype=np.int64)
-        self._drive()
-        pack_values(self.nets, self.wires["region"], region)
+    def direction(self, region: np.ndarray | int) -> np.ndarray:
+        if isinstance(region, (int, np.integer)):
+            self._drive(region=int(region))
+        else:
+            self._drive()
+            pack_values(self.nets, self.wires["region"], np.asarray(region, dtype=np.int64))
         self._evaluate()
         return self._port("direction")
 
     def detect(self, credit: np.ndarray) -> None:
         rows = np.asarray(credit, dtype=bool)
-        fired: np.ndarray = np.any(rows, axis=1)
         if self.trace is not None:
             # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
-            self._edge(detect=fired[None, :], credit=rows[:, ::-1].T)
+            self._edge(detect=np.any(rows, axis=1)[None, :], credit=rows[:, ::-1].T)
             return
         self._drive()
-        pack_columns(self.nets, self.wires["credit"][::-1].copy(), rows)
-        pack_columns(self.nets, self.wires["detect"], fired[:, None])
+        ids = self.wires["credit"][::-1].copy()
+        pack_columns(self.nets, ids, rows)
+        self.nets[self.wires["detect"][0]] = np.bitwise_or.reduce(self.nets[ids], axis=0)
         self._evaluate()
         self._clock()
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         if self.trace is None:
-            # Compiled: every cell's word gathers its partner's tx bits (no scatter).
             self._drive()
             self._evaluate()
-            partner, listen = partners(
-                self.cells, np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64),
-                np.asarray(listen_a, dtype=np.bool_))
+            a, b = np.asarray(a), np.asarray(b)
+            listen_a = np.asarray(listen_a, dtype=np.bool_)
             w = self.wires
-            exchange(self.nets, np.concatenate([w["tx_policy"], w["tx_success"]]),
-                             np.concatenate([w["rx_policy"], w["rx_success"]]),
-                             int(w["rx_valid"][0]), int(w["listen"][0]), partner, listen)
+            tx = np.concatenate([w["tx_policy"], w["tx_success"]])
+            rx = np.concatenate([w["rx_policy"], w["rx_success"]])
+            if len(tx) <= 62:
+                # Every cell's tx bits as a word, its partner's into its rx word with
+                # rx_valid and listen above them, and the rx words back into rows.
+                words = np.empty(self.cells, dtype=state_dtype(len(tx)))
+                unpack_values(self.nets, tx, words)
+                heard = np.zeros(self.cells, dtype=state_dtype(len(tx) + 2))
+                exchange_words(words, a, b, listen_a, heard, len(tx), len(tx) + 1)
+                pack_values(self.nets, np.concatenate([rx, w["rx_valid"], w["listen"]]), heard)
+            else:
+                # Wider: every cell's word gathers its partner's tx bits (no scatter).
+                ids = np.int32 if self.cells < 1 << 31 else np.int64
+                partner, listen = partners(self.cells, a.astype(ids), b.astype(ids), listen_a)
+                exchange(self.nets, tx, rx, int(w["rx_valid"][0]), int(w["listen"][0]),
+                         partner, listen)
             self._evaluate()
             self._clock()
             return

@@ -1,79 +1,126 @@
 """The shared harness: it alone draws the randomness of a run (docs/ensemble.md).
 
-Given a seed, :func:`simulate` derives independent sub-streams with
-:class:`numpy.random.SeedSequence`: one for the initial states and, for every
-loop, one each for physics, execution and communication. Every random draw
-has a shape fixed by M and the maze, never by the backend or by how the walks
-are computed, so two backends that answer the protocol identically produce
-identical histories.
+Every draw is counter-based (:mod:`._stream`): a function of a 64-bit key and an index.
+Given a seed, :func:`simulate` spawns one :class:`numpy.random.SeedSequence` for the
+initial states and one per loop, and each gives one key per purpose
+(:data:`~._stream.PURPOSES`). A draw's index names the event it decides (cell c's loss is
+draw c of the loop's ``loss`` key), never the backend or how the walks are computed, so
+two backends that answer the protocol identically produce identical histories, on any
+number of threads, and an event that cannot happen, or must, is not drawn at all.
 
 One loop t:
 
-1. physics: each set success bit cleared with probability p_decay (no draw
-   when p_decay is 0 or 1), each of the B bits flipped with probability p_flip
-   (no draw when 0); written into the flip-flops;
+1. physics: each success bit cleared with probability p_decay (draw c·S + j of
+   ``decay``; none when p_decay is 0 or 1), each of the B bits flipped with probability
+   p_flip (draw c·B + j of ``flip``; none when 0); written into the flip-flops;
 2. execution: every cell's walk, from its ``direction`` outputs (each code
    taken mod P_k): node by node (:mod:`._walker`), or for a small maze by walk
    index from tables (:mod:`._walk_tables`), which give the same numbers;
-   loss (global p_lost and every entered node's, one uniform per cell);
-   one detection draw per slot of the walk (a segment with a non-empty credit
-   set) with P = 1 − p_fn where a target of loop t lies in it, else p_fp; each
-   slot is one ``detect`` clock edge carrying every cell's credit set;
-3. communication among the alive cells, ``matching`` (⌈ρ⌉ rounds of a random
-   perfect matching, each pair meeting with probability ρ/⌈ρ⌉) or
-   ``sequential`` (⌊ρn/2 + 0.5⌋ random pairs in turn; pairs that share no cell
+   loss (global p_lost and every entered node's: draw c of ``loss``); one detection
+   per slot of the walk (a segment with a non-empty credit set) with P = 1 − p_fn where
+   a target of loop t lies in it, else p_fp (draw c·slots + s of ``detect``); each slot
+   is one ``detect`` clock edge carrying every cell's credit set;
+3. communication among the alive cells, ``matching`` (⌈ρ⌉ rounds of a uniformly random
+   perfect matching, :func:`~._draws.match`, each pair meeting with probability ρ/⌈ρ⌉)
+   or ``sequential`` (⌊ρn/2 + 0.5⌋ random pairs in turn; pairs that share no cell
    are applied on one clock edge, in an order that keeps every cell's
    encounters in sequence); a fair coin per meeting gives ``listen``;
-4. record the alive cells' states (:class:`~._history.History`).
+4. record the alive cells' states (:class:`~._history.History`), counted from the
+   backend's state words where B <= 20.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
+from typing import NamedTuple
 
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId
 
+from ._draws import (
+    add_codes,
+    alive_ids,
+    bernoulli,
+    count_words,
+    detections,
+    initial_fields,
+    initial_success,
+    levels,
+    losses,
+    match,
+    meetings,
+    random_pairs,
+    round_keys,
+)
 from ._errors import ScenarioError
-from ._history import History, HistoryBuilder
-from ._kernels import credit_rows, execution_draws
+from ._history import DENSE_BITS, History, HistoryBuilder
 from ._model import ModelBackend
 from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
 from ._resources import check_resources
 from ._state import StateLayout, States
+from ._stream import loop_keys
 from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
 from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
 
-__all__ = ["simulate", "initial_states", "pair_levels", "Walks", "walks_for", "check_walks",
-           "WALKS"]
+__all__ = ["simulate", "initial_states", "pair_levels", "Walks", "Walked", "walks_for",
+           "check_walks", "WALKS"]
 
 #: How a run computes its walks: ``auto`` (tables for small mazes), ``tables``, ``nodes``.
 WALKS = ("auto", "tables", "nodes")
 
 
+class Walked(NamedTuple):
+    """One loop's walks as tables over a walk index: cell c took walk ``walk[c]``, which
+    survives its nodes with probability ``survive[j]`` and has in slot s the detection
+    probability ``detect[j, s]`` and the credit set ``masks[credit[j, s]]`` ((K, I) bool,
+    row 0 empty). Node by node, walk c is cell c's own."""
+
+    walk: np.ndarray
+    survive: np.ndarray
+    detect: np.ndarray
+    credit: np.ndarray
+    masks: np.ndarray
+
+
 class Walks:
-    """How one run turns cells' ``direction`` outputs into an :class:`Execution`: by
-    table look-up (``tables`` given) or node by node."""
+    """How one run turns cells' ``direction`` outputs into their walks: by table look-up
+    (``tables`` given) or node by node."""
 
     def __init__(self, compiled: CompiledMaze, tables: WalkTables | None,
                  arrays: MazeArrays | None) -> None:
         self.compiled, self.tables, self.arrays = compiled, tables, arrays
         self.slots = tables.slots if tables is not None else arrays.slots  # type: ignore
 
-    def execute(self, direction: Callable[[np.ndarray], np.ndarray], cells: int,
-                targets: tuple[NodeId, ...], p_fp: float, p_fn: float) -> Execution:
+    def walked(self, direction: Callable[[np.ndarray | int], np.ndarray], cells: int,
+               targets: tuple[NodeId, ...], p_fp: float, p_fn: float) -> Walked:
+        """The walks of ``cells`` cells whose ``direction`` output is given."""
         if self.tables is None:
             assert self.arrays is not None
-            return walk_cells(self.arrays, direction, cells, targets, p_fp, p_fn)
+            ex = walk_cells(self.arrays, direction, cells, targets, p_fp, p_fn)
+            return Walked(np.arange(cells), np.ascontiguousarray(ex.survive, dtype=np.float64),
+                          np.ascontiguousarray(ex.detect, dtype=np.float64),
+                          np.ascontiguousarray(ex.credit, dtype=np.int64), ex.masks)
         tables = self.tables
-        walk = np.zeros(cells, dtype=np.int64)
-        for k in range(self.compiled.I):     # j = sum of (code_k mod P_k) * W_k
-            code = np.asarray(direction(np.full(cells, k + 1, dtype=np.int64)), dtype=np.int64)
-            walk += (code % int(tables.radix[k])) * int(tables.weights[k])
-        return tables.execution(walk, targets, p_fp, p_fn)
+        # The index j = Σ (code_k mod P_k) · W_k, every cell driven with region k at once.
+        walk = np.zeros(cells, dtype=np.int16 if tables.walks < 1 << 15 else np.int32)
+        for k in range(self.compiled.I):
+            add_codes(walk, np.asarray(direction(k + 1)), int(tables.radix[k]),
+                      int(tables.weights[k]))
+        masks, credit = tables.credit_sets
+        return Walked(walk, tables.survive, tables.detect_table(targets, p_fp, p_fn), credit,
+                      masks)
+
+    def execute(self, direction: Callable[[np.ndarray | int], np.ndarray], cells: int,
+                targets: tuple[NodeId, ...], p_fp: float, p_fn: float) -> Execution:
+        """The same walks per cell, as an :class:`Execution` (the particle filter's view)."""
+        w = self.walked(direction, cells, targets, p_fp, p_fn)
+        if self.tables is None:
+            return Execution(w.survive, w.detect, w.credit, w.masks)
+        return Execution(w.survive[w.walk], np.take(w.detect, w.walk, axis=0),
+                         np.take(w.credit, w.walk, axis=0), w.masks)
 
 
 def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
@@ -107,14 +154,15 @@ def simulate(compiled: CompiledMaze, params: Params,
     """
     check_targets(compiled, params)
     how = walks_for(compiled, params.credit, walks, tables)
-    check_resources(compiled, params, getattr(backend, "name", "model"), how.slots)
+    check_resources(compiled, params, getattr(backend, "name", "model"), how.slots,
+                    how.tables is not None)
     cells = backend(compiled, params.cells)
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
-    cells.initialize(initial_states(compiled, params, np.random.default_rng(streams[0])))
+    cells.initialize(initial_states(compiled, params, streams[0]))
     alive = np.ones(params.cells, dtype=bool)
     record = HistoryBuilder(compiled)
     # What the cells hold, not what was written: a stuck flip-flop shows from the start.
-    record.add(cells.read(), alive)
+    _record(cells, compiled, alive, record)
     try:
         _loops(compiled, params, cells, how, streams, alive, record, progress)
     finally:
@@ -123,97 +171,95 @@ def simulate(compiled: CompiledMaze, params: Params,
 
 
 def _loops(compiled, params, cells, how, streams, alive, record, progress) -> None:
-    # float64 uniforms (multiples of 2^-53) against float64 probabilities: every
-    # probability is honoured to 2^-53, as the count backend's float64 draws honour it.
     layout = StateLayout(compiled)
     for t in range(1, params.loops + 1):
-        physics, execution, communication = (np.random.default_rng(s)
-                                             for s in streams[t].spawn(3))
-        _physics(cells, layout, params, physics)
+        keys = loop_keys(streams[t])
+        _physics(cells, layout, params, keys)
         targets = params.targets_at(t, compiled.maze.targets)
-        walked = how.execute(cells.direction, params.cells, targets, params.p_fp, params.p_fn)
-        _execute(cells, layout, walked, params.p_lost, alive, execution)
-        _communicate(cells, params, alive, communication)
-        record.add(cells.read(), alive)
+        walked = how.walked(cells.direction, params.cells, targets, params.p_fp, params.p_fn)
+        _execute(cells, layout, walked, params.p_lost, alive, keys)
+        del walked                        # its per-cell rows, before the encounters' own
+        _communicate(cells, params, alive, keys)
+        _record(cells, compiled, alive, record)
         if progress is not None:
             progress(t)
 
 
-def initial_states(compiled: CompiledMaze, params: Params, rng: np.random.Generator) -> States:
-    """Fields uniform over 0..P_i − 1; success bits uniform or zero (``init_success``).
+def _record(cells: CellBackend, compiled: CompiledMaze, alive: np.ndarray,
+            record: HistoryBuilder) -> None:
+    if compiled.B <= DENSE_BITS:     # counted in compiled code from the backend's words
+        record.add_dense(count_words(cells.words(), alive, 1 << compiled.B))
+    else:
+        record.add(cells.read(), alive)
 
-    The draws, in order: each field's M codes, then (``random``) M patterns of the S
-    success bits (I, or one under ``authors``), intersection 1 the most significant,
-    drawn as integers while S < 63 and bit by bit beyond.
+
+def initial_states(compiled: CompiledMaze, params: Params,
+                   sequence: np.random.SeedSequence) -> States:
+    """Fields uniform over 0..P_i − 1; success bits fair coins or zero (``init_success``),
+    drawn from the keys of ``sequence`` (:func:`~._stream.loop_keys`): field k of cell c is
+    draw c·I + k of key ``fields``, success column j draw c·S + j of key ``success``.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> s = initial_states(compile_maze(load_maze("circulatory")), Params(cells=4),
+    ...                    np.random.SeedSequence(0))
+    >>> s.fields.shape, s.success.shape, int(s.fields[:, 0].max()) < 7
+    ((4, 2), (4, 2), True)
     """
     layout = StateLayout(compiled)
-    M, I = params.cells, compiled.success_bits
-    states = layout.empty(M)
-    for k, inter in enumerate(compiled.intersections):
-        states.fields[:, k] = rng.integers(0, inter.P, M)
-    if params.init_success == "random" and I:
-        if I < 63:
-            pattern = rng.integers(0, 1 << I, M).astype(np.int64)
-            states.success[...] = (pattern[:, None] >> (I - 1 - np.arange(I))) & 1 == 1
-        else:
-            states.success[...] = rng.integers(0, 2, (M, I)) == 1
+    keys = loop_keys(sequence)
+    states = layout.empty(params.cells)
+    initial_fields(states.fields, layout.radix, keys["fields"])
+    if params.init_success == "random" and layout.S:
+        initial_success(states.success, keys["success"])
     return states
 
 
 def _physics(cells: CellBackend, layout: StateLayout, params: Params,
-             rng: np.random.Generator) -> None:
+             keys: dict[str, np.uint64]) -> None:
     M = params.cells
     # Decay goes into the flip-flops as a mask (p_decay = 1: every bit, an AND per row in
     # lanes); flips, rarer, through read and load.
     if params.p_decay == 1.0:
         cells.decay(np.ones((1, layout.S), dtype=bool))
     elif params.p_decay > 0.0:
-        cells.decay(rng.random((M, layout.S)) < params.p_decay)
+        clear = np.empty((M, layout.S), dtype=bool)
+        bernoulli(clear, params.p_decay, keys["decay"])
+        cells.decay(clear)
     if params.p_flip > 0.0:
+        flips = np.empty((M, layout.B), dtype=bool)
+        bernoulli(flips, params.p_flip, keys["flip"])
         states = cells.read()
-        flips = rng.random((M, layout.B)) < params.p_flip
         cells.load(layout.from_bits(layout.bits(states) ^ flips))
 
 
-def _execute(cells: CellBackend, layout: StateLayout, walked: Execution, p_lost: float,
-             alive: np.ndarray, rng: np.random.Generator) -> None:
-    # One uniform per cell (loss), then one per cell and slot (detection), compiled: the
-    # same numbers as rng.random(M) then rng.random((M, slots)) (tests pin the histories).
-    hits = execution_draws(rng, np.ascontiguousarray(walked.survive, dtype=np.float64),
-                           1.0 - p_lost, np.ascontiguousarray(walked.detect, dtype=np.float64),
-                           alive)
-    masks = layout.credit_columns(walked.masks)      # credit sets as the success bits
-    credit = np.ascontiguousarray(walked.credit, dtype=np.int64)
-    for s in range(walked.detect.shape[1]):
-        cells.detect(credit_rows(masks, credit, hits, s))
+def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: float,
+             alive: np.ndarray, keys: dict[str, np.uint64]) -> None:
+    losses(alive, walked.walk, walked.survive, 1.0 - p_lost, keys["loss"])
+    masks = np.ascontiguousarray(layout.credit_columns(walked.masks))
+    rows = np.empty((len(alive), layout.S), dtype=bool)
+    for slot in range(walked.detect.shape[1]):
+        detections(rows, alive, walked.walk, walked.detect, walked.credit, masks, slot,
+                   keys["detect"])
+        cells.detect(rows)
 
 
 def _communicate(cells: CellBackend, params: Params, alive: np.ndarray,
-                 rng: np.random.Generator) -> None:
-    ids = np.flatnonzero(alive)
-    if params.rho == 0.0 or len(ids) < 2:
+                 keys: dict[str, np.uint64]) -> None:
+    if params.rho == 0.0:
+        return
+    ids = alive_ids(alive)
+    if len(ids) < 2:
         return
     if params.scheduler == "matching":
-        for _ in range(params.rounds):
-            order = rng.permutation(ids)
-            half = len(order) // 2
-            a, b = order[:half], order[half:2 * half]
-            listen = rng.integers(0, 2, half, dtype=np.bool_)
-            if params.rho == params.rounds:   # every pair meets: nothing to draw
-                cells.encounter(a, b, listen)
-                continue
-            meet = rng.random(half) < params.rho / params.rounds
-            cells.encounter(a[meet], b[meet], listen[meet])
+        for r in range(params.rounds):
+            leftout, key, listen, meet = round_keys(keys, r)
+            match(ids, leftout, key)          # in place: round r starts from round r − 1's order
+            cells.encounter(*meetings(ids, params.rho / params.rounds, listen, meet))
         return
-    n = len(ids)
-    pairs = math.floor(params.rho * n / 2 + 0.5)
-    first = rng.integers(0, n, pairs)
-    second = rng.integers(0, n - 1, pairs)
-    second += second >= first              # a uniformly random partner other than first
-    listen = rng.integers(0, 2, pairs, dtype=np.bool_)
-    a, b = ids[first], ids[second]
+    pairs = math.floor(params.rho * len(ids) / 2 + 0.5)
+    a, b, listen_a = random_pairs(ids, pairs, keys["first"], keys["second"], keys["listen"])
     for batch in pair_levels(a, b):
-        cells.encounter(a[batch], b[batch], listen[batch])
+        cells.encounter(a[batch], b[batch], listen_a[batch])
 
 
 def pair_levels(a: np.ndarray, b: np.ndarray) -> Iterator[np.ndarray]:
@@ -226,11 +272,10 @@ def pair_levels(a: np.ndarray, b: np.ndarray) -> Iterator[np.ndarray]:
     >>> [batch.tolist() for batch in pair_levels(np.array([0, 2, 1, 3]), np.array([1, 3, 2, 4]))]
     [[0, 1], [2, 3]]
     """
-    last: dict[int, int] = {}
-    levels = np.empty(len(a), dtype=np.int64)
-    for j, (u, v) in enumerate(zip(a.tolist(), b.tolist())):
-        level = max(last.get(u, 0), last.get(v, 0)) + 1
-        levels[j] = last[u] = last[v] = level
-    order = np.argsort(levels, kind="stable")
-    bounds = np.flatnonzero(np.diff(levels[order])) + 1
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    if len(a) == 0:
+        return iter(())
+    level = levels(a, b, int(max(a.max(), b.max())) + 1)
+    order = np.argsort(level, kind="stable")
+    bounds = np.flatnonzero(np.diff(level[order])) + 1
     return iter(np.split(order, bounds))

@@ -11,12 +11,11 @@ at import time with LLVM, so users need no C compiler):
 - :func:`pack_values` / :func:`unpack_values` move integers per cell (a port's value)
   into and out of a port's rows, :func:`pack_columns` a boolean matrix (the credit
   rows) column by column;
-- :func:`exchange` fills the ``rx_*`` rows from the partners' ``tx_*`` rows for a set
+- :func:`exchange_words` gives every cell its partner's ``tx`` word, ``rx_valid`` and
+  ``listen`` as one small integer (then packed into rows); for ports too wide for a word,
+  :func:`exchange` fills the ``rx_*`` rows from the partners' ``tx_*`` rows for a set
   of pairs, with ``rx_valid`` and ``listen``: each word gathers its cells' partners'
   bits, so no two threads write one word;
-- :func:`execution_draws` draws one loop's losses and detections from the harness's
-  generator in numpy's order (numba's ``Generator.random`` is numpy's, bit for bit), with
-  no temporary arrays, and :func:`credit_rows` gives a slot's ``detect`` rows.
 
 Every kernel's result is a function of its inputs only, so any number of threads gives
 the same lanes bit for bit (numba's ``set_num_threads`` chooses how many).
@@ -30,8 +29,8 @@ import numpy as np
 from ._jit import jit
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
-           "unpack_values", "pack_columns", "exchange", "partners", "execution_draws",
-           "credit_rows"]
+           "unpack_values", "pack_columns", "exchange", "exchange_words",
+           "partners"]
 
 #: Gate kinds by their code in the compiled plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
@@ -140,28 +139,59 @@ def evaluate_repeatedly(nets, kind, a, b, s, y, repeats, block):  # pragma: no c
 
 @jit(parallel=True)
 def pack_values(nets, ids, values):  # pragma: no cover
-    """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,)."""
+    """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,).
+
+    A transpose per word: its 64 cells' values are read once, then each row is gathered
+    from them (a loop over the 64 lanes that LLVM vectorizes); threads take blocks of
+    words, each with its own scratch row."""
     W, M = nets.shape[1], len(values)
-    for w in numba.prange(W):
-        for j in range(len(ids)):
-            acc = np.uint64(0)
-            for c in range(min(64, M - 64 * w)):
-                bit = (np.uint64(values[64 * w + c]) >> np.uint64(j)) & np.uint64(1)
-                acc |= bit << np.uint64(c)
-            nets[ids[j], w] = acc
+    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
+        v = np.zeros(64, dtype=np.uint64)
+        for w in range(blk * BLOCK_WORDS, min(W, (blk + 1) * BLOCK_WORDS)):
+            n = min(64, M - 64 * w)
+            for c in range(n):
+                v[c] = values[64 * w + c]
+            for c in range(n, 64):
+                v[c] = 0
+            for j in range(len(ids)):
+                acc = np.uint64(0)
+                for c in range(64):
+                    acc |= ((v[c] >> np.uint64(j)) & np.uint64(1)) << np.uint64(c)
+                nets[ids[j], w] = acc
 
 
 @jit(parallel=True)
-def unpack_values(nets, ids, cells):  # pragma: no cover
-    """One integer per cell from rows ``ids`` (bit j of the port first), shape (cells,)."""
-    out = np.zeros(cells, dtype=np.int64)
-    for cell in numba.prange(cells):
-        w, c = cell >> 6, np.uint64(cell & 63)
-        v = np.int64(0)
-        for j in range(len(ids)):
-            v |= np.int64((nets[ids[j], w] >> c) & np.uint64(1)) << j
-        out[cell] = v
-    return out
+def unpack_values(nets, ids, out):  # pragma: no cover
+    """Into ``out`` (cells,), any integer type wide enough: one integer per cell from rows
+    ``ids`` (bit j of the port first); the transpose of :func:`pack_values`."""
+    W, M = nets.shape[1], len(out)
+    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
+        acc = np.zeros(64, dtype=np.uint64)
+        for w in range(blk * BLOCK_WORDS, min(W, (blk + 1) * BLOCK_WORDS)):
+            for c in range(64):
+                acc[c] = 0
+            for j in range(len(ids)):
+                row = nets[ids[j], w]
+                for c in range(64):
+                    acc[c] |= ((row >> np.uint64(c)) & np.uint64(1)) << np.uint64(j)
+            for c in range(min(64, M - 64 * w)):
+                out[64 * w + c] = acc[c]
+
+
+@jit()
+def exchange_words(tx, a, b, listen_a, rx, valid, listen):  # pragma: no cover
+    """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word (zero for cells
+    that meet no one) is its partner's ``tx`` word with bit ``valid`` set and bit
+    ``listen`` set for the listener. One pass over the pairs, two reads and two writes of
+    a byte or two each, where the cells' words stay in cache."""
+    v, hear = np.uint64(1) << np.uint64(valid), np.uint64(1) << np.uint64(listen)
+    for i in range(len(a)):
+        x, y = a[i], b[i]
+        tx_x, tx_y = np.uint64(tx[x]) | v, np.uint64(tx[y]) | v
+        if listen_a[i]:
+            rx[x], rx[y] = tx_y | hear, tx_x
+        else:
+            rx[x], rx[y] = tx_y, tx_x | hear
 
 
 @jit(parallel=True)
@@ -203,46 +233,17 @@ def exchange(nets, tx, rx, valid, listen_net, partner, listen):  # pragma: no co
         nets[listen_net, w] = hear
 
 
-@jit()
+@jit(parallel=True)
 def partners(cells, a, b, listen_a):  # pragma: no cover
-    """Each cell's partner (-1: none) and ``listen`` for pairs ``a[i]``, ``b[i]``: ``a[i]``
-    listens when ``listen_a[i]``, ``b[i]`` when not."""
-    partner = np.full(cells, -1, dtype=np.int64)
+    """Each cell's partner (-1: none) and ``listen`` for pairs ``a[i]``, ``b[i]`` (all
+    distinct): ``a[i]`` listens when ``listen_a[i]``, ``b[i]`` when not."""
+    partner = np.empty(cells, dtype=a.dtype)
     listen = np.zeros(cells, dtype=np.bool_)
-    for i in range(len(a)):
+    for c in numba.prange(cells):
+        partner[c] = -1
+    for i in numba.prange(len(a)):
         partner[a[i]] = b[i]
         partner[b[i]] = a[i]
         listen[a[i]] = listen_a[i]
         listen[b[i]] = not listen_a[i]
     return partner, listen
-
-
-@jit()
-def execution_draws(rng, survive, keep, detect, alive):  # pragma: no cover
-    """The execution's draws in the harness's order, from ``rng`` (a numpy Generator; numba
-    draws its uniforms exactly as numpy does): M uniforms, cell c lost when its uniform is
-    at least ``survive[c] * keep``; then (M, slots) uniforms, cell by cell, a hit where the
-    uniform is below ``detect[c, s]`` and the cell is alive. Updates ``alive``; returns the
-    hits."""
-    M, slots = detect.shape
-    for c in range(M):
-        if rng.random() >= survive[c] * keep:
-            alive[c] = False
-    hits = np.zeros((M, slots), dtype=np.bool_)
-    for c in range(M):
-        for s in range(slots):
-            hits[c, s] = (rng.random() < detect[c, s]) and alive[c]
-    return hits
-
-
-@jit(parallel=True)
-def credit_rows(masks, credit, hits, slot):  # pragma: no cover
-    """(M, S) bool: row ``credit[c, slot]`` of ``masks`` where cell c hit in ``slot``."""
-    M, S = credit.shape[0], masks.shape[1]
-    out = np.zeros((M, S), dtype=np.bool_)
-    for c in numba.prange(M):
-        if hits[c, slot]:
-            row = credit[c, slot]
-            for j in range(S):
-                out[c, j] = masks[row, j]
-    return out

@@ -17,7 +17,7 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze
 
 from ._jit import jit
-from ._state import StateLayout, States
+from ._state import StateLayout, States, state_dtype
 
 __all__ = ["ModelBackend"]
 
@@ -40,7 +40,6 @@ class ModelBackend:
         self.layout = StateLayout(compiled)
         self.listen_when_successful = compiled.successful_listen
         self.states = self.layout.empty(cells)
-        self._cells = np.arange(cells)
 
     def initialize(self, states: States) -> None:
         self.load(states)
@@ -51,14 +50,24 @@ class ModelBackend:
     def read(self) -> States:
         return self.states.copy()
 
+    def words(self) -> np.ndarray:
+        out = np.empty(len(self.states.fields), dtype=state_dtype(self.layout.B))
+        _words(out, self.states.fields, self.states.success,
+               np.array(self.layout.shifts, dtype=np.int64))
+        return out
+
     def decay(self, clear: np.ndarray) -> None:
         self.states.success[...] &= ~np.asarray(clear, dtype=bool)
 
-    def direction(self, region: np.ndarray) -> np.ndarray:
+    def direction(self, region: np.ndarray | int) -> np.ndarray:
+        if isinstance(region, (int, np.integer)):     # every cell in one region: a column
+            if region == 0 or self.layout.I == 0:
+                return np.zeros(len(self.states.fields), dtype=np.int64)
+            return self.states.fields[:, int(region) - 1]
         region = np.asarray(region, dtype=np.int64)
         if self.layout.I == 0:
             return np.zeros(len(region), dtype=np.int64)
-        codes = self.states.fields[self._cells, np.maximum(region, 1) - 1]
+        codes = self.states.fields[np.arange(len(region)), np.maximum(region, 1) - 1]
         return np.where(region > 0, codes, 0).astype(np.int64)
 
     def detect(self, credit: np.ndarray) -> None:
@@ -94,3 +103,17 @@ def _encounter(fields, success, columns, a, b, listen, successful_listen):  # pr
                 fields[x, k] = fy
             if take_y:
                 fields[y, k] = fx
+
+
+@jit(parallel=True)
+def _words(out, fields, success, shifts):  # pragma: no cover
+    """Every cell's state word: field k at bit ``shifts[k]``, success column j at S − 1 − j."""
+    M, S = success.shape
+    for c in numba.prange(M):
+        w = np.uint64(0)
+        for k in range(fields.shape[1]):
+            w |= np.uint64(fields[c, k]) << np.uint64(shifts[k])
+        for j in range(S):
+            if success[c, j]:
+                w |= np.uint64(1) << np.uint64(S - 1 - j)
+        out[c] = w

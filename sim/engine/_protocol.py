@@ -15,14 +15,18 @@ cell's ports, vectorized:
     three clock edges through the cell's own ports; the model writes them;
 ``load(states)`` / ``read()``
     write or read the B flip-flops of every cell (physics: bit flips);
+``words()``
+    every cell's state word (B <= 64), an unsigned integer array of shape (M,) in the
+    narrowest type that holds B bits (what the record counts);
 ``decay(clear)``
     clear the success bits set in ``clear``, (M, S) bool, or (1, S) for every cell
     alike (physics, written into the flip-flops; no clock edge);
 ``direction(region)``
     the combinational ``direction`` output of every cell with its ``region``
-    input driven to ``region[cell]``, shape (M,) (no clock edge);
+    input driven to ``region[cell]`` (an int: every cell alike), integers of shape (M,)
+    (no clock edge);
 ``detect(credit)``
-    one clock edge on which every cell whose row of ``credit`` (M, I) bool is
+    one clock edge on which every cell whose row of ``credit`` (M, S) bool is
     not all 0 sees ``detect`` = 1 and ``credit`` = that row (laid out as the
     success bits), and every other cell ``detect`` = 0;
 ``encounter(a, b, listen_a)``
@@ -57,9 +61,11 @@ class CellBackend(Protocol):
 
     def read(self) -> States: ...
 
+    def words(self) -> np.ndarray: ...
+
     def decay(self, clear: np.ndarray) -> None: ...
 
-    def direction(self, region: np.ndarray) -> np.ndarray: ...
+    def direction(self, region: np.ndarray | int) -> np.ndarray: ...
 
     def detect(self, credit: np.ndarray) -> None: ...
 

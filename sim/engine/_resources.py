@@ -1,14 +1,16 @@
 """Resources of a run, estimated before it starts, so that a run that would not fit this
 machine is refused with one line instead of being killed.
 
-Memory per cell was measured with tracemalloc at 10^4 cells on the bundled and generated
-mazes up to B = 201 (model: 120–1 800 bytes a cell, gate: 140–3 150) and the formulas below
-bound every measurement from above: the model holds the field codes and success bits, the
-walk's rows (open scopes, position, slot), per detection slot a uniform, a hit, a
-probability and a credit set, and the history's bit rows; the gate backend adds a bit per
-net and the unpacked ports of a clock edge. On top come the history (two tallies of at
-most min(M, 2^B, 65 536) words a loop, and the per-field counts) and, for mazes small
-enough to tabulate, the walk tables. Time is the
+Memory per cell is the peak resident set a run adds (:func:`measured_peak`, which sees
+numba's allocations too), measured at 2·10^5 cells on the bundled mazes and generated ones
+up to B = 85; the formulas below bound every measurement from above. On the compiled path
+(walks looked up in tables, state words of at most 20 bits) a cell costs its states and a
+few bytes of the harness's rows (measured: model 13–17 bytes a cell, gate 8–15); walking
+node by node or counting wider words costs the walk's per-cell rows (open scopes,
+position, slot), per detection slot a probability and a credit set, and the record's
+copies (measured 108–1 120). The gate backend adds a bit per net. On top come the
+history (two tallies of at most min(M, 2^B, 65 536) words a loop, and the per-field
+counts) and, for mazes small enough to tabulate, the walk tables. Time is the
 work (cell-loops times the encounter rounds) over a rate each backend sustains on one core
 of this machine, deliberately on the fast side, so that only runs that are clearly too long
 are refused.
@@ -18,6 +20,9 @@ from __future__ import annotations
 
 import math
 import os
+import pickle
+import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,12 +33,13 @@ from ._history import DENSE_BITS, MAX_TALLY
 from ._params import Params
 from ._walk_tables import TABLE_POLICIES
 
-__all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS"]
+__all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
+           "measured_peak"]
 
 #: Longest estimated run accepted, in seconds (a working day).
 MAX_SECONDS = 8 * 3600
 #: Cell-loops per second each backend sustains at least (one core); count: rounds a second.
-_RATE = {"model": 2e7, "gate": 5e6, "rtl": 2e3, "count": 2e3}
+_RATE = {"model": 2e7, "gate": 2e7, "rtl": 2e3, "count": 2e3}
 #: Seconds an encounter round costs whatever the number of cells (drawing a matching,
 #: dispatching to the backend): what dominates small ensembles at a large rho.
 _ROUND = 2e-5
@@ -60,9 +66,11 @@ def available_memory() -> float:
     return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
 
 
-def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int) -> Estimate:
+def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
+             tabled: bool | None = None) -> Estimate:
     """The memory and time a run of ``backend`` (``model``, ``gate``, ``rtl``, ``count``) with
-    ``slots`` detection slots per walk needs."""
+    ``slots`` detection slots per walk needs; ``tabled``: whether its walks are looked up in
+    tables (None: as ``walks = "auto"`` decides)."""
     I, B, loops = compiled.I, compiled.B, params.loops + 1
     key = 8 + max(1, -(-B // 8))
     distinct = min(float(params.cells), 2.0 ** B, float(MAX_TALLY))
@@ -71,18 +79,14 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int) -
         (i.bits for i in compiled.intersections), default=0))
     if B <= DENSE_BITS:
         history = max(history, 8.0 * 2 ** B)          # a dense count vector, one at a time
-    tables = (16.0 + 8 * slots) * compiled.counts.total_policies if (
-        compiled.counts.total_policies <= TABLE_POLICIES) else 0.0
+    small = compiled.counts.total_policies <= TABLE_POLICIES
+    tables = (16.0 + 8 * slots) * compiled.counts.total_policies if small else 0.0
     if backend == "count":
         per_cell = 0.0
         fixed = 8.0 * 2.0 ** (2 * B + 1) + 8.0 * 2.0 ** B * 2.0 ** slots
         work = float(params.loops) * params.rounds
     else:
-        # States (field codes and success bits), the walk's per-cell rows (open scopes,
-        # position, slot), the execution's draws per slot, and the history's bit rows.
-        per_cell = 64 + 6 * I + 3 * B + 33 * slots
-        if backend in ("gate", "rtl"):
-            per_cell += _nets(compiled) / 8 + 4 * B + 16
+        per_cell = _per_cell(compiled, backend, slots, small if tabled is None else tabled)
         fixed = 0.0
         work = float(params.cells) * params.loops * max(1, params.rounds)
     total = per_cell * params.cells + history + tables + fixed
@@ -90,15 +94,34 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int) -
     return Estimate(total, seconds, per_cell, history)
 
 
+def _per_cell(compiled: CompiledMaze, backend: str, slots: int, tabled: bool) -> float:
+    I, B, S = compiled.I, compiled.B, compiled.success_bits
+    states = I * (1 if max((i.bits for i in compiled.intersections), default=0) <= 8 else 8) + S
+    lanes = _nets(compiled) / 8 if backend in ("gate", "rtl") else 0.0
+    if tabled and B <= DENSE_BITS:
+        # The compiled path: the states (the model's field codes and success bits, or the
+        # gate's net rows), the alive flags, the walk index, one slot's credit rows, the
+        # alive cells' ids and the pairs of a round, the words the record counts.
+        return 16 + 2 * states if backend == "model" else lanes + 12 + states
+    # Walking node by node, or counting wide words: the walk's per-cell rows (open scopes,
+    # position, slot), the execution's per-slot probabilities and credit sets, the
+    # record's copies and sorted words.
+    per_cell = 64 + 6 * I + 3 * B + 33 * slots
+    if backend in ("gate", "rtl"):
+        per_cell += lanes + 4 * B + 16
+    return per_cell
+
+
 def _nets(compiled: CompiledMaze) -> float:
     # About 8 nets per state bit in the synthesized cells (57 for circulatory's 7 bits).
     return 10.0 * compiled.B + 16
 
 
-def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots: int) -> None:
+def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots: int,
+                    tabled: bool | None = None) -> None:
     """Raise :class:`ScenarioError` with the estimate, the limit and what to do instead when
     the run would not fit this machine's memory or a working day."""
-    need = estimate(compiled, params, backend, slots)
+    need = estimate(compiled, params, backend, slots, tabled)
     have = 0.8 * available_memory()
     if need.bytes > have:
         instead = ("fewer loops" if need.history > have / 2 else
@@ -130,3 +153,44 @@ def _duration(seconds: float) -> str:
     hours = seconds / 3600
     return f"{hours:.3g} hours" if hours < 48 else f"{hours / 24:.3g} days" if (
         hours < 24 * 3650) else f"10^{math.log10(hours / 24 / 365):.0f} years"
+
+
+def measured_peak(compiled: CompiledMaze, params: Params, backend: str = "model") -> float:
+    """Bytes a run of ``backend`` (``model`` or ``gate``) adds to a process at its peak: the
+    resident set's high-water mark (Linux's ``VmHWM``, reset just before the run) less the
+    resident set before it, measured in a fresh interpreter so that no memory freed
+    earlier is reused. Unlike tracemalloc it sees every allocation, numba's included; NaN
+    where /proc cannot be read."""
+    if not Path("/proc/self/clear_refs").exists():
+        return math.nan
+    done = subprocess.run([sys.executable, "-c", _CHILD],
+                          input=pickle.dumps((compiled, params, backend)),
+                          capture_output=True, check=True)
+    return float(done.stdout.decode().split()[-1])
+
+
+# The measuring interpreter: warm the caches on a few cells, reset the high-water mark,
+# run, print the difference.
+_CHILD = """
+import pickle, sys
+from pathlib import Path
+from cellsynth.sim.engine import GateBackend, ModelBackend, simulate
+
+def status(field):
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return float(line.split()[1]) * 1024
+    return float("nan")
+
+compiled, params, backend = pickle.loads(sys.stdin.buffer.read())
+factory = {"model": ModelBackend, "gate": GateBackend}[backend]
+simulate(compiled, params.with_(cells=min(params.cells, 256), loops=1), factory)
+try:
+    Path("/proc/self/clear_refs").write_text("5")
+except OSError:
+    print("nan")
+    sys.exit()
+before = status("VmRSS")
+simulate(compiled, params, factory)
+print(status("VmHWM") - before)
+"""

@@ -23,7 +23,7 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import INPUTS, Cell
 
 from ._errors import ScenarioError
-from ._state import StateLayout, States
+from ._state import StateLayout, States, state_dtype
 from ._vcd import CellTrace
 
 __all__ = ["RtlBackend", "rtl_backend", "MAX_RTL_CELLS"]
@@ -171,8 +171,11 @@ class RtlBackend:
     def _bits(self, row: list[bool]) -> int:
         return sum(int(bit) << (self.S - 1 - c) for c, bit in enumerate(row))
 
-    def direction(self, region: np.ndarray) -> np.ndarray:
-        regions = [int(r) for r in np.asarray(region).tolist()]
+    def words(self) -> np.ndarray:
+        return self.layout.words(self.read()).astype(state_dtype(self.layout.B))
+
+    def direction(self, region: np.ndarray | int) -> np.ndarray:
+        regions = [int(r) for r in np.broadcast_to(region, len(self.cell)).tolist()]
         out = np.zeros(len(self.cell), dtype=np.int64)
 
         async def command(ctx) -> None:

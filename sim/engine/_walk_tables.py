@@ -96,16 +96,20 @@ class WalkTables:
                        dtype=bool).reshape(self.walks, self.slots)
         return np.where(self.slot_credit != 0, np.where(hit, 1.0 - p_fn, p_fp), 0.0)
 
-    def execution(self, walk: np.ndarray, targets: Sequence[NodeId], p_fp: float,
-                  p_fn: float) -> Execution:
-        """The :class:`~._walker.Execution` of cells whose walk indices are ``walk``."""
-        masks, index = self._credit_sets
+    def detect_table(self, targets: Sequence[NodeId], p_fp: float, p_fn: float) -> np.ndarray:
+        """:meth:`detect_probability`, kept while a run asks for the same targets."""
         key = (tuple(targets), p_fp, p_fn)
         if key not in self._detect:          # a run asks again every loop its targets hold
             self._detect.clear()
             self._detect[key] = self.detect_probability(targets, p_fp, p_fn)
+        return self._detect[key]
+
+    def execution(self, walk: np.ndarray, targets: Sequence[NodeId], p_fp: float,
+                  p_fn: float) -> Execution:
+        """The :class:`~._walker.Execution` of cells whose walk indices are ``walk``."""
+        masks, index = self.credit_sets
         # np.take gathers rows several times faster than fancy indexing does.
-        detect = np.take(self._detect[key], walk, axis=0)
+        detect = np.take(self.detect_table(targets, p_fp, p_fn), walk, axis=0)
         return Execution(self.survive[walk], detect, np.take(index, walk, axis=0), masks)
 
     @functools.cached_property
@@ -113,9 +117,9 @@ class WalkTables:
         return {}
 
     @functools.cached_property
-    def _credit_sets(self) -> tuple[np.ndarray, np.ndarray]:
+    def credit_sets(self) -> tuple[np.ndarray, np.ndarray]:
         """The distinct credit masks as (K, I) bool rows (row 0 empty) and every slot's
-        row index, (walks, slots)."""
+        row index, (walks, slots) int64."""
         I = len(self.radix)
         values, index = np.unique(np.concatenate([[0], self.slot_credit.ravel()]),
                                   return_inverse=True)
