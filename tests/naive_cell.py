@@ -53,8 +53,8 @@ class NaiveBackend:
         return np.array([fields[r - 1] if r else 0
                          for fields, r in zip(self.fields, regions)], dtype=np.int64)
 
-    def detect(self, credit: np.ndarray) -> None:
-        for c, row in enumerate(credit.tolist()):
+    def detect(self, credit: np.ndarray, sets: np.ndarray) -> None:
+        for c, row in enumerate(np.asarray(sets)[credit].tolist()):
             for k, bit in enumerate(row):
                 if bit:
                     self.success[c][k] = 1

@@ -10,7 +10,10 @@ existed, unchanged when ``scope`` became the default (under ``credit = "region"`
 backend drew and computed exactly as the earlier rule did; commit "Credit rule ..."). They
 were regenerated once since, with the ``scope`` ones, when the harness moved from float32 to
 float64 uniforms so that every probability is honoured to 2^-53 (the count backend, which
-always drew in float64, kept its hashes).
+always drew in float64, kept its hashes), and once more when the harness's draws became
+counter-based (docs/ensemble.md, "Randomness": a key per purpose and loop, an index per
+event) so that they run compiled, on any number of threads, and skip nothing that matters
+(the performance issue; the count backend, with its own numpy streams, kept its hashes).
 
 Regenerate only where an issue changes the semantics on purpose::
 

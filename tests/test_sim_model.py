@@ -68,8 +68,8 @@ def test_detect_sets_the_credited_success_bits(maze):
     layout = StateLayout(cm)
     model = ModelBackend(cm, len(states))
     model.load(layout.from_words(states))
-    rows = (credit[:, None] >> (cm.I - 1 - np.arange(cm.I))) & 1 == 1
-    model.detect(rows)
-    model.detect(np.zeros_like(rows))                           # a second, empty slot
+    sets = (np.arange(masks)[:, None] >> (cm.I - 1 - np.arange(cm.I))) & 1 == 1
+    model.detect(credit, sets)                                  # set m is the mask m
+    model.detect(np.zeros_like(credit), sets)                   # a second, empty slot
     after = layout.words(model.read()).astype(int).tolist()
     assert after == [int(s) | int(c) for s, c in zip(states, credit)]

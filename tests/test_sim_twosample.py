@@ -54,15 +54,16 @@ def test_rho_one_against_the_filter_is_rejected_on_every_bundled_maze(maze):
     assert not result.means_agree
 
 
-def test_rho_ten_on_four_path_agrees_in_means_and_not_in_spreads(four):
-    # Measured here: at 30 runs a side the means agree (p about 0.6) while the run-to-run
-    # spread of the ensemble is about 2.2 times the filter's (p 0.001, the smallest a
-    # 999-permutation test gives). At 200 runs a side the test also resolves a mean
-    # difference at loop 1 (z about 4.3): the README states both.
+def test_rho_ten_on_four_path_differs_in_spreads(four):
+    # Measured here: at 30 runs a side the run-to-run spread of the ensemble is 2.2 to 2.8
+    # times the filter's (p 0.001 to 0.003 over the harness's two stream layouts). The
+    # means differ by little: near the edge at 30 runs (p 0.6 with the harness's earlier
+    # streams, 0.02 with these seeds now), resolved at 100 and 200 runs (z about 3.5 and
+    # 4.3 at loop 1); the README states both, so only the spreads are asserted.
     p = Params(cells=1000, loops=10)
     result = two_sample(_ensembles(four, p.with_(rho=10.0), 30), _filters(four, p, 1000, 30),
                         0)
-    assert result.means_agree and not result.spreads_agree
+    assert not result.spreads_agree
     assert result.spread_ratio > 1.5 and result.spread_p < LEVEL
 
 

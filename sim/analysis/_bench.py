@@ -22,7 +22,6 @@ import json
 import subprocess
 import tempfile
 import time
-import tracemalloc
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -49,6 +48,7 @@ from cellsynth.sim.engine import (
     ScenarioError,
     StateLayout,
     communicate_counts,
+    measured_peak,
     pack,
     pair_rule,
     simulate,
@@ -215,10 +215,14 @@ def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
     """Cell-loops per second of ``simulate`` (defaults but cells and loops) with the model
     and the gate backend at each size and number of threads (the gate backend's compiled
     kernels split their words across threads; counts past the machine's cores are left
-    out), and peak traced memory per cell (tracemalloc, which numpy reports its buffers
-    to, in a second one-loop run so that tracing does not slow the timed one). The
-    netlist is synthesized and the kernels compiled before timing."""
-    simulate(compiled, Params(cells=64, loops=1), GateBackend)
+    out), and the peak memory a run adds per cell (:func:`~cellsynth.sim.measured_peak`:
+    the resident set's high-water mark in a fresh interpreter, numba's arrays included,
+    over a two-loop run, once per size). The netlist is synthesized and the kernels
+    compiled before timing."""
+    for backend in (ModelBackend, GateBackend):
+        simulate(compiled, Params(cells=64, loops=1), backend)
+    peaks = {(name, cells): measured_peak(compiled, Params(cells=cells, loops=2), name) / cells
+             for cells in sizes for name in ("model", "gate")}
     rows = []
     available = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
     before = numba.get_num_threads()
@@ -226,28 +230,16 @@ def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
         for n in [t for t in threads if t <= available]:
             numba.set_num_threads(n)
             for cells in sizes:
-                rows.append({"cells": cells, "loops": loops, "threads": n,
-                             **_timed(compiled, cells, loops)})
+                row: dict[str, float] = {"cells": cells, "loops": loops, "threads": n}
+                for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
+                    start = time.perf_counter()
+                    simulate(compiled, Params(cells=cells, loops=loops), backend)
+                    row[name] = cells * loops / (time.perf_counter() - start)
+                    row[f"{name}_bytes_per_cell"] = peaks[name, cells]
+                rows.append(row)
     finally:
         numba.set_num_threads(before)
     return rows
-
-
-def _timed(compiled: CompiledMaze, cells: int, loops: int) -> dict[str, float]:
-    row = {}
-    for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
-        params = Params(cells=cells, loops=loops)
-        start = time.perf_counter()
-        simulate(compiled, params, backend)
-        seconds = time.perf_counter() - start
-        # Memory in a second run: tracing allocations slows numpy down.
-        tracemalloc.start()
-        simulate(compiled, params.with_(loops=1), backend)
-        peak = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
-        row[name] = cells * loops / seconds
-        row[f"{name}_bytes_per_cell"] = peak / cells
-    return row
 
 
 def kernel_ceiling(compiled: CompiledMaze) -> float:
@@ -323,7 +315,8 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
     at = [r for r in one if r["cells"] == 10**6]
     best = at[0] if at else max(one, key=lambda r: r["cells"])
     lines = ["", "End to end: cell-loops per second of `simulate` (default parameters on this "
-             "maze, the whole harness), peak traced memory per cell:", "", table, "",
+             "maze, the whole harness), peak memory a run adds per cell (resident set):", "",
+             table, "",
              f"Targets (issue: performance): gate >= {TARGET_GATE_RATE:.0e} cell-loops/s at "
              f"10^6 cells on one core, gate >= model at every size, <= "
              f"{TARGET_BYTES_PER_CELL} bytes a cell, near-linear scaling with threads. "
@@ -333,9 +326,10 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
              f"{sum(r['gate'] >= r['model'] for r in rows)} of {len(rows)} rows."]
     two = [r for r in rows if r["threads"] == 2 and r["cells"] == best["cells"]]
     if two:
-        lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f} (the gate "
-                      f"backend's kernels split words across threads; the harness's random "
-                      f"draws and the model run on one).")
+        lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f}, model "
+                      f"x{two[0]['model'] / best['model']:.2f} (every kernel splits its words, "
+                      f"cells or pairs across threads but the matching, which is "
+                      f"sequential).")
     return lines
 
 

@@ -88,7 +88,8 @@ def transition_tables(compiled: CompiledMaze, netlist=None) -> TransitionTables:
     masks = np.tile(np.arange(1 << SB, dtype=np.int64), S)
     pulses = GateBackend(compiled, len(masks), netlist)
     pulses.load(layout.from_words(np.repeat(states, 1 << SB)))
-    pulses.detect((masks[:, None] >> (SB - 1 - np.arange(SB))) & 1 == 1)
+    sets = (np.arange(1 << SB)[:, None] >> (SB - 1 - np.arange(SB))) & 1 == 1
+    pulses.detect(masks, sets)        # credit set m is the mask m
     detect = layout.words(pulses.read()).astype(np.int64).reshape(S, 1 << SB)
     own, partner, listen = (grid.ravel() for grid in np.meshgrid(np.arange(S), np.arange(S),
                                                                  [0, 1], indexing="ij"))

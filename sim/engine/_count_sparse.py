@@ -57,7 +57,7 @@ class _Cells:
 
     def detect(self, words: np.ndarray, credit: np.ndarray) -> np.ndarray:
         gate = self._gate(words)
-        gate.detect(credit)
+        gate.detect(np.arange(len(words)), credit)       # one credit set a word
         return self.layout.words(gate.read())
 
     def encounter(self, own: np.ndarray, other: np.ndarray, listen: np.ndarray) -> np.ndarray:

@@ -5,7 +5,7 @@ Plain functions over arrays, one per phase of a loop (docs/ensemble.md, "Randomn
 - :func:`initial_fields`, :func:`initial_success`: the initial states;
 - :func:`bernoulli`: an (M, n) matrix of independent events (decay, flips);
 - :func:`add_codes`: a cell's walk index, one intersection's ``direction`` codes at a time;
-- :func:`losses`, :func:`detections`: the execution's loss and one slot's detections;
+- :func:`execution`: the execution's losses and every slot's detections;
 - :func:`alive_ids`, :func:`match`, :func:`meetings`, :func:`random_pairs`: who meets;
 - :func:`levels`: a sequence of pairs cut into batches of disjoint pairs;
 - :func:`count_words`: the alive cells per state word (the record).
@@ -21,11 +21,11 @@ import numba
 import numpy as np
 
 from ._jit import jit
-from ._stream import below, bit, coin, subkey, uniform
+from ._stream import below, bit, coin, draw, subkey, uniform
 
-__all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "losses",
-           "detections", "alive_ids", "match", "meetings", "random_pairs", "levels",
-           "count_words"]
+__all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution",
+           "alive_ids", "match", "meetings", "random_pairs", "levels", "count_words",
+           "round_keys"]
 
 
 @jit(parallel=True)
@@ -56,35 +56,31 @@ def bernoulli(out, p, key):  # pragma: no cover
 
 
 @jit(parallel=True)
-def add_codes(walk, code, radix, weight):  # pragma: no cover
-    """``walk[c] += (code[c] mod radix) · weight``: one intersection's share of the index."""
+def add_codes(walk, code, share):  # pragma: no cover
+    """``walk[c] += share[code[c]]``: one intersection's share of the walk index, (code mod
+    P_k) · W_k, looked up for every code the ``direction`` output can show."""
     for c in numba.prange(len(walk)):
-        walk[c] += (code[c] % radix) * weight
+        walk[c] += share[code[c]]
 
 
 @jit(parallel=True)
-def losses(alive, walk, survive, keep, key):  # pragma: no cover
-    """Every alive cell c survives its walk with probability q = ``survive[walk[c]] · keep``:
-    lost when draw c of ``key`` is at least q. (A uniform in [0, 1) decides q = 0 and q = 1
-    the same way whether it is drawn or not, so the loop computes it for every cell,
-    branch-free, and vectorizes.)"""
+def execution(hits, alive, walk, survive, detect, credit, loss_key,
+              detect_key):  # pragma: no cover
+    """One loop's losses and detections, every probability p given as its threshold
+    ⌈p·2^53⌉ (a uniform is below p exactly when its top 53 bits are below that): alive
+    cell c survives when draw c of ``loss_key`` is below ``survive[walk[c]]``, and, alive,
+    hits in slot s when draw c·slots + s of ``detect_key`` is below ``detect[walk[c], s]``;
+    ``hits[s, c]`` is then its credit set ``credit[walk[c], s]``, else 0 (empty). A draw
+    with a threshold of 0 or 2^53 decides as it would undrawn; the loop is branch-free, so
+    it vectorizes."""
+    slots = detect.shape[1]
     for c in numba.prange(len(alive)):
-        alive[c] &= uniform(key, c) < survive[walk[c]] * keep
-
-
-@jit(parallel=True)
-def detections(out, alive, walk, probability, credit, masks, slot, key):  # pragma: no cover
-    """Slot ``slot``'s ``detect`` rows, (M, S) bool into ``out``: alive cell c hits with
-    probability p = ``probability[walk[c], slot]`` (draw c·slots + slot of ``key`` below p),
-    and a hit's row is ``masks[credit[walk[c], slot]]``, a miss's row 0 (empty)."""
-    M, S = out.shape
-    slots = probability.shape[1]
-    for c in numba.prange(M):
         j = walk[c]
-        hit = alive[c] & (uniform(key, c * slots + slot) < probability[j, slot])
-        row = credit[j, slot] * hit
-        for s in range(S):
-            out[c, s] = masks[row, s]
+        here = alive[c] & ((draw(loss_key, c) >> np.uint64(11)) < survive[j])
+        alive[c] = here
+        for s in range(slots):
+            k = draw(detect_key, c * slots + s) >> np.uint64(11)
+            hits[s, c] = credit[j, s] * (here & (k < detect[j, s]))
 
 
 @jit(parallel=True)

@@ -39,6 +39,7 @@ from ._kernels import (
     exchange,
     exchange_words,
     pack_columns,
+    pack_lookup,
     pack_values,
     partners,
     unpack_values,
@@ -363,15 +364,30 @@ class GateBackend:
         self._evaluate()
         return self._port("direction")
 
-    def detect(self, credit: np.ndarray) -> None:
-        rows = np.asarray(credit, dtype=bool)
-        if self.trace is not None:
-            # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
-            self._edge(detect=np.any(rows, axis=1)[None, :], credit=rows[:, ::-1].T)
+    def detect(self, credit: np.ndarray, sets: np.ndarray) -> None:
+        credit, sets = np.asarray(credit), np.asarray(sets, dtype=bool)
+        S = self.layout.S
+        if self.trace is not None or S > 62:
+            rows = sets[credit]
+            if self.trace is not None:
+                # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
+                self._edge(detect=np.any(rows, axis=1)[None, :], credit=rows[:, ::-1].T)
+                return
+            self._drive()
+            ids = self.wires["credit"][::-1].copy()
+            pack_columns(self.nets, ids, rows)
+        else:
+            # Each set as the credit port's value with detect above it, looked up per cell
+            # and transposed into rows in one pass.
+            self._drive()
+            words = (sets.astype(np.uint64) << np.arange(S - 1, -1, -1, dtype=np.uint64)).sum(
+                axis=1, dtype=np.uint64)
+            words |= (words != 0).astype(np.uint64) << np.uint64(S)
+            pack_lookup(self.nets, np.concatenate([self.wires["credit"], self.wires["detect"]]),
+                        words.astype(state_dtype(S + 1)), credit)
+            self._evaluate()
+            self._clock()
             return
-        self._drive()
-        ids = self.wires["credit"][::-1].copy()
-        pack_columns(self.nets, ids, rows)
         self.nets[self.wires["detect"][0]] = np.bitwise_or.reduce(self.nets[ids], axis=0)
         self._evaluate()
         self._clock()
@@ -385,14 +401,17 @@ class GateBackend:
             w = self.wires
             tx = np.concatenate([w["tx_policy"], w["tx_success"]])
             rx = np.concatenate([w["rx_policy"], w["rx_success"]])
-            if len(tx) <= 62:
+            if len(tx) <= 64:
                 # Every cell's tx bits as a word, its partner's into its rx word with
                 # rx_valid and listen above them, and the rx words back into rows.
                 words = np.empty(self.cells, dtype=state_dtype(len(tx)))
                 unpack_values(self.nets, tx, words)
-                heard = np.zeros(self.cells, dtype=state_dtype(len(tx) + 2))
-                exchange_words(words, a, b, listen_a, heard, len(tx), len(tx) + 1)
-                pack_values(self.nets, np.concatenate([rx, w["rx_valid"], w["listen"]]), heard)
+                heard = np.zeros_like(words)
+                flags = np.zeros(self.cells, dtype=np.uint8)
+                exchange_words(words, a, b, listen_a, heard, flags)
+                del words
+                pack_values(self.nets, rx, heard)
+                pack_values(self.nets, np.concatenate([w["rx_valid"], w["listen"]]), flags)
             else:
                 # Wider: every cell's word gathers its partner's tx bits (no scatter).
                 ids = np.int32 if self.cells < 1 << 31 else np.int64

@@ -44,11 +44,10 @@ from ._draws import (
     alive_ids,
     bernoulli,
     count_words,
-    detections,
+    execution,
     initial_fields,
     initial_success,
     levels,
-    losses,
     match,
     meetings,
     random_pairs,
@@ -60,7 +59,7 @@ from ._model import ModelBackend
 from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
 from ._resources import check_resources
-from ._state import StateLayout, States
+from ._state import StateLayout, States, state_dtype
 from ._stream import loop_keys
 from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
 from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
@@ -106,9 +105,10 @@ class Walks:
         tables = self.tables
         # The index j = Σ (code_k mod P_k) · W_k, every cell driven with region k at once.
         walk = np.zeros(cells, dtype=np.int16 if tables.walks < 1 << 15 else np.int32)
+        codes = np.arange(1 << self.compiled.direction_bits)   # every value the output takes
         for k in range(self.compiled.I):
-            add_codes(walk, np.asarray(direction(k + 1)), int(tables.radix[k]),
-                      int(tables.weights[k]))
+            share = ((codes % tables.radix[k]) * tables.weights[k]).astype(walk.dtype)
+            add_codes(walk, np.asarray(direction(k + 1)), share)
         masks, credit = tables.credit_sets
         return Walked(walk, tables.survive, tables.detect_table(targets, p_fp, p_fn), credit,
                       masks)
@@ -234,13 +234,16 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
 
 def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: float,
              alive: np.ndarray, keys: dict[str, np.uint64]) -> None:
-    losses(alive, walked.walk, walked.survive, 1.0 - p_lost, keys["loss"])
-    masks = np.ascontiguousarray(layout.credit_columns(walked.masks))
-    rows = np.empty((len(alive), layout.S), dtype=bool)
-    for slot in range(walked.detect.shape[1]):
-        detections(rows, alive, walked.walk, walked.detect, walked.credit, masks, slot,
-                   keys["detect"])
-        cells.detect(rows)
+    sets = np.ascontiguousarray(layout.credit_columns(walked.masks))
+    # Each probability p as the integer threshold ⌈p·2^53⌉: a uniform k·2^-53 is below p
+    # exactly when k is below it.
+    survive = np.ceil(walked.survive * (1.0 - p_lost) * 2.0 ** 53).astype(np.uint64)
+    detect = np.ceil(walked.detect * 2.0 ** 53).astype(np.uint64)
+    credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
+    hits = np.empty((detect.shape[1], len(alive)), dtype=credit.dtype)
+    execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"], keys["detect"])
+    for slot in range(len(hits)):
+        cells.detect(hits[slot], sets)
 
 
 def _communicate(cells: CellBackend, params: Params, alive: np.ndarray,

@@ -29,7 +29,7 @@ import numpy as np
 from ._jit import jit
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
-           "unpack_values", "pack_columns", "exchange", "exchange_words",
+           "unpack_values", "pack_columns", "pack_lookup", "exchange", "exchange_words",
            "partners"]
 
 #: Gate kinds by their code in the compiled plan.
@@ -138,7 +138,7 @@ def evaluate_repeatedly(nets, kind, a, b, s, y, repeats, block):  # pragma: no c
 
 
 @jit(parallel=True)
-def pack_values(nets, ids, values):  # pragma: no cover
+def _pack_values(nets, ids, values):  # pragma: no cover
     """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,).
 
     A transpose per word: its 64 cells' values are read once, then each row is gathered
@@ -161,7 +161,7 @@ def pack_values(nets, ids, values):  # pragma: no cover
 
 
 @jit(parallel=True)
-def unpack_values(nets, ids, out):  # pragma: no cover
+def _unpack_values(nets, ids, out):  # pragma: no cover
     """Into ``out`` (cells,), any integer type wide enough: one integer per cell from rows
     ``ids`` (bit j of the port first); the transpose of :func:`pack_values`."""
     W, M = nets.shape[1], len(out)
@@ -178,20 +178,122 @@ def unpack_values(nets, ids, out):  # pragma: no cover
                 out[64 * w + c] = acc[c]
 
 
+#: Byte b spread over eight bytes: byte k of ``_SPREAD[b]`` is bit k of b.
+_SPREAD = np.array([sum(((b >> k) & 1) << (8 * k) for k in range(8)) for b in range(256)],
+                   dtype=np.uint64)
+_LSB = np.uint64(0x0101_0101_0101_0101)
+#: Multiplying eight 0/1 bytes by this gathers byte k's bit into bit 56 + k (no two
+#: partial products meet, so nothing carries).
+_GATHER = np.uint64(0x0102_0408_1020_4080)
+
+
+@jit(parallel=True)
+def _pack_bytes(nets, ids, groups):  # pragma: no cover
+    """:func:`pack_values` for byte values, eight cells (``groups[g]``: cells 8g..8g+7 as
+    the bytes of a uint64) at a time: row j's byte g gathers bit j of the eight bytes."""
+    W, G = nets.shape[1], len(groups)
+    for w in numba.prange(W):
+        for j in range(len(ids)):
+            row = np.uint64(0)
+            for g in range(8 * w, min(G, 8 * w + 8)):
+                t = (groups[g] >> np.uint64(j)) & _LSB
+                row |= ((t * _GATHER) >> np.uint64(56)) << np.uint64(8 * (g - 8 * w))
+            nets[ids[j], w] = row
+
+
+@jit(parallel=True)
+def _unpack_bytes(nets, ids, groups, spread):  # pragma: no cover
+    """:func:`unpack_values` into byte values, eight cells at a time: bit j of byte g of
+    row j spread over the eight cells' bytes (``spread``, a table of 256 words)."""
+    W, G = nets.shape[1], len(groups)
+    for w in numba.prange(W):
+        for g in range(8 * w, min(G, 8 * w + 8)):
+            acc = np.uint64(0)
+            shift = np.uint64(8 * (g - 8 * w))
+            for j in range(len(ids)):
+                acc |= spread[(nets[ids[j], w] >> shift) & np.uint64(0xFF)] << np.uint64(j)
+            groups[g] = acc
+
+
+def pack_values(nets: np.ndarray, ids: np.ndarray, values: np.ndarray) -> None:
+    """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,):
+    a transpose in compiled code, by eight-cell groups for bytes (at most 8 rows)."""
+    if values.dtype == np.uint8 and len(ids) <= 8:
+        _pack_bytes(nets, ids, _groups(values))
+    else:
+        _pack_values(nets, ids, values)
+
+
+def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
+                index: np.ndarray) -> None:
+    """:func:`pack_values` of ``table[index]``, the look-up done while packing (byte
+    values and indices) or compiled apart."""
+    if table.dtype == np.uint8 and index.dtype == np.uint8 and len(ids) <= 8:
+        _pack_bytes_lookup(nets, ids, _groups(index), table)
+        return
+    values = np.empty(len(index), dtype=table.dtype)
+    _take(values, table, index)
+    pack_values(nets, ids, values)
+
+
+@jit(parallel=True)
+def _take(out, table, index):  # pragma: no cover
+    for c in numba.prange(len(out)):
+        out[c] = table[index[c]]
+
+
+@jit(parallel=True)
+def _pack_bytes_lookup(nets, ids, groups, table):  # pragma: no cover
+    """:func:`_pack_bytes` of ``table`` looked up at the eight indices of each group."""
+    W, G = nets.shape[1], len(groups)
+    for w in numba.prange(W):
+        rows = np.zeros(8, dtype=np.uint64)
+        for g in range(8 * w, min(G, 8 * w + 8)):
+            v = np.uint64(0)
+            for k in range(8):
+                index = (groups[g] >> np.uint64(8 * k)) & np.uint64(0xFF)
+                v |= np.uint64(table[index]) << np.uint64(8 * k)
+            for j in range(len(ids)):
+                t = (v >> np.uint64(j)) & _LSB
+                rows[j] |= ((t * _GATHER) >> np.uint64(56)) << np.uint64(8 * (g - 8 * w))
+        for j in range(len(ids)):
+            nets[ids[j], w] = rows[j]
+
+
+def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:
+    """Into ``out`` (cells,), any integer type wide enough: one integer per cell from rows
+    ``ids`` (bit j of the port first); the transpose of :func:`pack_values`."""
+    if out.dtype == np.uint8 and len(ids) <= 8 and out.flags.c_contiguous:
+        if len(out) % 8 == 0:
+            _unpack_bytes(nets, ids, out.view(np.uint64), _SPREAD)
+            return
+        padded = np.empty(-(-len(out) // 8) * 8, dtype=np.uint8)
+        _unpack_bytes(nets, ids, padded.view(np.uint64), _SPREAD)
+        out[:] = padded[:len(out)]
+    else:
+        _unpack_values(nets, ids, out)
+
+
+def _groups(values: np.ndarray) -> np.ndarray:
+    """Byte values as uint64 words of eight (zero-padded)."""
+    if len(values) % 8 == 0 and values.flags.c_contiguous:
+        return values.view(np.uint64)
+    padded = np.zeros(-(-len(values) // 8) * 8, dtype=np.uint8)
+    padded[:len(values)] = values
+    return padded.view(np.uint64)
+
+
 @jit()
-def exchange_words(tx, a, b, listen_a, rx, valid, listen):  # pragma: no cover
-    """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word (zero for cells
-    that meet no one) is its partner's ``tx`` word with bit ``valid`` set and bit
-    ``listen`` set for the listener. One pass over the pairs, two reads and two writes of
-    a byte or two each, where the cells' words stay in cache."""
-    v, hear = np.uint64(1) << np.uint64(valid), np.uint64(1) << np.uint64(listen)
+def exchange_words(tx, a, b, listen_a, rx, flags):  # pragma: no cover
+    """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word is its partner's
+    ``tx`` word, and its ``flags`` are 1 (``rx_valid``) plus 2 for the listener (both
+    zero for cells that meet no one). One pass over the pairs, where the cells' bytes stay
+    in cache."""
     for i in range(len(a)):
         x, y = a[i], b[i]
-        tx_x, tx_y = np.uint64(tx[x]) | v, np.uint64(tx[y]) | v
-        if listen_a[i]:
-            rx[x], rx[y] = tx_y | hear, tx_x
-        else:
-            rx[x], rx[y] = tx_y, tx_x | hear
+        rx[x], rx[y] = tx[y], tx[x]
+        hear = np.uint8(listen_a[i])               # branch-free: the coin is unpredictable
+        flags[x], flags[y] = np.uint8(1) | (hear << 1), np.uint8(3) ^ (hear << 1)
 
 
 @jit(parallel=True)

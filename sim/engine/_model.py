@@ -70,8 +70,8 @@ class ModelBackend:
         codes = self.states.fields[np.arange(len(region)), np.maximum(region, 1) - 1]
         return np.where(region > 0, codes, 0).astype(np.int64)
 
-    def detect(self, credit: np.ndarray) -> None:
-        self.states.success[...] |= credit
+    def detect(self, credit: np.ndarray, sets: np.ndarray) -> None:
+        _detect(self.states.success, np.asarray(credit), np.asarray(sets, dtype=np.bool_))
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         _encounter(self.states.fields, self.states.success, self.layout.columns,
@@ -103,6 +103,16 @@ def _encounter(fields, success, columns, a, b, listen, successful_listen):  # pr
                 fields[x, k] = fy
             if take_y:
                 fields[y, k] = fx
+
+
+@jit(parallel=True)
+def _detect(success, credit, sets):  # pragma: no cover
+    """Every cell's success bits ORed with its credit set, row ``credit[c]`` of ``sets``."""
+    M, S = success.shape
+    for c in numba.prange(M):
+        row = credit[c]
+        for j in range(S):
+            success[c, j] |= sets[row, j]
 
 
 @jit(parallel=True)

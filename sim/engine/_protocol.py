@@ -25,10 +25,12 @@ cell's ports, vectorized:
     the combinational ``direction`` output of every cell with its ``region``
     input driven to ``region[cell]`` (an int: every cell alike), integers of shape (M,)
     (no clock edge);
-``detect(credit)``
-    one clock edge on which every cell whose row of ``credit`` (M, S) bool is
-    not all 0 sees ``detect`` = 1 and ``credit`` = that row (laid out as the
-    success bits), and every other cell ``detect`` = 0;
+``detect(credit, sets)``
+    one clock edge on which every cell whose credit set, row ``credit[cell]`` of
+    ``sets`` ((M,) integers into a (K, S) bool table laid out as the success bits; the
+    harness's row 0 is the empty set), is not empty sees ``detect`` = 1 and ``credit`` =
+    that row, and every other cell ``detect`` = 0 (a table, as a maze has few credit
+    sets: a byte a cell, whatever S is);
 ``encounter(a, b, listen_a)``
     one clock edge on which cells ``a[i]`` and ``b[i]`` (all distinct) meet,
     ``a[i]`` with ``listen`` = ``listen_a[i]`` and ``b[i]`` with the opposite;
@@ -67,7 +69,7 @@ class CellBackend(Protocol):
 
     def direction(self, region: np.ndarray | int) -> np.ndarray: ...
 
-    def detect(self, credit: np.ndarray) -> None: ...
+    def detect(self, credit: np.ndarray, sets: np.ndarray) -> None: ...
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None: ...
 

@@ -187,8 +187,9 @@ class RtlBackend:
         self._run(command)
         return out
 
-    def detect(self, credit: np.ndarray) -> None:
-        masks = [self._bits(row) for row in np.asarray(credit, dtype=bool).tolist()]
+    def detect(self, credit: np.ndarray, sets: np.ndarray) -> None:
+        words = [self._bits(row) for row in np.asarray(sets, dtype=bool).tolist()]
+        masks = [words[int(r)] for r in np.asarray(credit).tolist()]
 
         async def command(ctx) -> None:
             await self._edge(ctx, {"detect": [int(m != 0) for m in masks], "credit": masks})

@@ -63,8 +63,8 @@ def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
     policy_after = layout.words(model.read())[:n] >> np.uint64(S)
     pulse = ModelBackend(compiled, n)             # the detect pulse, on a second model
     pulse.load(own)
-    rows = (credit[:, None] >> (S - 1 - np.arange(S))) & 1 == 1
-    pulse.detect(rows & (detect == 1)[:, None])
+    rows = (np.where(detect == 1, credit, 0)[:, None] >> (S - 1 - np.arange(S))) & 1 == 1
+    pulse.detect(np.arange(n), rows)                          # one credit set a cell
     success_after = (layout.words(pulse.read()) & np.uint64(full)).astype(np.int64)
     return [Vector(int(word[j]), int(success[j]), int(region[j]), int(detect[j]),
                    int(credit[j]), int(rx_valid[j]), int(partner[j]), int(rx_success[j]),
