@@ -46,7 +46,7 @@ def test_history_estimate_counts_tallies_not_every_word(circulatory):
 
 
 @pytest.mark.parametrize("changes, message", [
-    ({"cells": 10**9}, r"^This run needs about 24 GB of memory \(1000000000 cells at 24 "
+    ({"cells": 10**9}, r"^This run needs about 26 GB of memory \(1000000000 cells at 26 "
                        r"bytes"),
     ({"loops": 10**9}, r"2\.56 TB of history over 1000000000 loops\); this machine has .* "
                        r"Use fewer loops$"),

@@ -119,7 +119,7 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
         rng = np.random.default_rng(streams[t])
         targets = params.targets_at(t, compiled.maze.targets)
 
-        def direction(region: np.ndarray) -> np.ndarray:
+        def direction(region: np.ndarray | int) -> np.ndarray:
             return np.where(region > 0, fields[rows, np.maximum(region, 1) - 1], 0)
         walked = how.execute(direction, M, targets, params.p_fp, params.p_fn)
         alive &= rng.random(M) < walked.survive * (1.0 - params.p_lost)

@@ -100,13 +100,13 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, tabled: bool) ->
     lanes = _nets(compiled) / 8 if backend in ("gate", "rtl") else 0.0
     if tabled and B <= DENSE_BITS:
         # The compiled path: the states (the model's field codes and success bits, or the
-        # gate's net rows), the alive flags, the walk index, one slot's credit rows, the
-        # alive cells' ids and the pairs of a round, the words the record counts.
-        return 16 + 2 * states if backend == "model" else lanes + 12 + states
+        # gate's net rows), the alive flags, the walk index, every slot's credit set (a
+        # byte), the alive cells' ids and the pairs of a round, the words the record counts.
+        return (16 + 2 * states if backend == "model" else lanes + 12 + states) + slots
     # Walking node by node, or counting wide words: the walk's per-cell rows (open scopes,
     # position, slot), the execution's per-slot probabilities and credit sets, the
     # record's copies and sorted words.
-    per_cell = 64 + 6 * I + 3 * B + 33 * slots
+    per_cell = 64.0 + 6 * I + 3 * B + 33 * slots
     if backend in ("gate", "rtl"):
         per_cell += lanes + 4 * B + 16
     return per_cell
