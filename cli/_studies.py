@@ -59,7 +59,8 @@ def add_bench(sub: Any) -> None:
     bench.add_argument("--e2e-sizes", default="10000,1000000,10000000",
                        help="ensemble sizes of the end-to-end section (simulate, model and "
                             "gate); 0 leaves it out")
-    bench.add_argument("--e2e-loops", type=int, default=3)
+    bench.add_argument("--e2e-loops", type=int, default=30,
+                       help="loops of each end-to-end run (default 30, simulate's default)")
     bench.add_argument("--ppsim-n", type=int, default=10**9,
                        help="population for count backend against ppsim (0: skip)")
     add_report_options(bench)

@@ -283,13 +283,13 @@ def _groups(values: np.ndarray) -> np.ndarray:
     return padded.view(np.uint64)
 
 
-@jit()
+@jit(parallel=True)
 def exchange_words(tx, a, b, listen_a, rx, flags):  # pragma: no cover
     """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word is its partner's
     ``tx`` word, and its ``flags`` are 1 (``rx_valid``) plus 2 for the listener (both
-    zero for cells that meet no one). One pass over the pairs, where the cells' bytes stay
-    in cache."""
-    for i in range(len(a)):
+    zero for cells that meet no one). One pass over the pairs, on several threads: every
+    cell is written by its one pair only, so any number of threads writes the same."""
+    for i in numba.prange(len(a)):
         x, y = a[i], b[i]
         rx[x], rx[y] = tx[y], tx[x]
         hear = np.uint8(listen_a[i])               # branch-free: the coin is unpredictable
