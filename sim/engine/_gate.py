@@ -7,9 +7,10 @@ that a compiled kernel (:mod:`._kernels`) runs block by block over the lanes, on
 several threads. Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word
 (:mod:`._lanes`); flip-flops are rows too, and a clock edge copies every D row
 into its Q row at once. Ports move between integers per cell and rows in
-compiled code too, and an encounter gathers every cell's partner's ``tx`` bits
-word by word. Nothing here knows the cell's rule: every output bit comes from
-evaluating gates.
+compiled code too (a byte transpose, eight cells a multiply), and an encounter reads
+every cell's ``tx`` bits as a byte or two, hands each cell its partner's as its ``rx``
+word with ``rx_valid`` and ``listen``, and transposes them back into rows. Nothing here
+knows the cell's rule: every output bit comes from evaluating gates.
 
 Faults are manufacturing defects: a :class:`StuckAt` holds one net at 0 or 1
 in a chosen set of cells; it is forced wherever the net is written (by its
@@ -19,6 +20,7 @@ are the harness's ``p_flip``.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -183,17 +185,26 @@ class GateBackend:
     # -- evaluation -------------------------------------------------------------
 
     def _drive(self, **ports: np.ndarray | int) -> None:
-        """Set input ports: an int drives every cell alike, a (bits, M) bool array per cell."""
-        for name in (*INPUTS, "rst", "clk"):
+        """Set input ports: an int drives every cell alike, a (bits, M) bool array per cell;
+        every port not named is driven to 0."""
+        self.nets[self._inputs] = 0
+        for name, value in ports.items():
             nets = self.wires.get(name) if name in self.netlist.inputs else None
             if nets is None or not len(nets):
                 continue
-            value = ports.get(name, 0)
             if isinstance(value, (int, np.integer)):
-                self.nets[nets] = np.where(((int(value) >> np.arange(len(nets))) & 1)[:, None]
-                                           .astype(bool), _ONES, np.uint64(0))
+                ones = nets[((int(value) >> np.arange(len(nets))) & 1) == 1]
+                if len(ones):
+                    self.nets[ones] = _ONES
             else:
                 self.nets[nets] = pack(value, self.cells)
+
+    @functools.cached_property
+    def _inputs(self) -> np.ndarray:
+        """The nets of every input port (the ports :meth:`_drive` drives)."""
+        names = [n for n in (*INPUTS, "rst", "clk") if n in self.netlist.inputs]
+        return np.concatenate([self.wires.get(n, np.zeros(0, dtype=np.int64)) for n in names]
+                              + [np.zeros(0, dtype=np.int64)]).astype(np.int64)
 
     def _evaluate(self) -> None:
         kind, a, b, s, y = self.plan.gates

@@ -9,10 +9,12 @@ at import time with LLVM, so users need no C compiler):
   :data:`BLOCK_WORDS` words, so that a block's rows stay in the core's cache while
   every gate is applied to them, and blocks run on several threads (``prange``);
 - :func:`pack_values` / :func:`unpack_values` move integers per cell (a port's value)
-  into and out of a port's rows, :func:`pack_columns` a boolean matrix (the credit
-  rows) column by column;
-- :func:`exchange_words` gives every cell its partner's ``tx`` word, ``rx_valid`` and
-  ``listen`` as one small integer (then packed into rows); for ports too wide for a word,
+  into and out of a port's rows: for byte values eight cells at a time (a table spreads
+  a row's byte over eight cells' bytes; a multiply gathers eight bytes' bit j into a
+  byte), else cell by cell; :func:`pack_lookup` packs a table's entries looked up per
+  cell (the credit sets), :func:`pack_columns` a boolean matrix column by column;
+- :func:`exchange_words` gives every cell its partner's ``tx`` word, and ``rx_valid`` and
+  ``listen`` as flags (then packed into rows); for ports too wide for a word,
   :func:`exchange` fills the ``rx_*`` rows from the partners' ``tx_*`` rows for a set
   of pairs, with ``rx_valid`` and ``listen``: each word gathers its cells' partners'
   bits, so no two threads write one word;
