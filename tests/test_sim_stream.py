@@ -1,0 +1,187 @@
+"""The counter-based streams (docs/ensemble.md, "Randomness") and the compiled draws built on
+them: values pinned where the layout is the contract, distributions tested where it is not.
+
+Statistical thresholds: a chi-square or a z bound at a false-alarm rate of 1e-4 or less
+per test (fixed keys, so each test either always passes or always fails; the bound says how
+surprising a failure would be for a sound generator)."""
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from cellsynth.sim.engine._draws import (
+    alive_ids,
+    bernoulli,
+    execution,
+    match,
+    meetings,
+    random_pairs,
+)
+from cellsynth.sim.engine._stream import (
+    GAMMA,
+    PURPOSES,
+    below,
+    bit,
+    coin,
+    draw,
+    loop_keys,
+    mix,
+    uniform,
+)
+
+KEY = np.uint64(0x1234_5678_9ABC_DEF0)
+
+
+@numba.njit
+def _draws(key, n):
+    out = np.empty(n, dtype=np.uint64)
+    for i in range(n):
+        out[i] = draw(key, i)
+    return out
+
+
+@numba.njit
+def _uniforms(key, n):
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = uniform(key, i)
+    return out
+
+
+@numba.njit
+def _below(key, n, bound):
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        out[i] = below(key, i, bound)
+    return out
+
+
+@numba.njit
+def _coins(key, n):
+    out = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        out[i] = coin(key, i)
+    return out
+
+
+def _mix(z: int) -> int:
+    """SplitMix64's finalizer in Python integers: the reference the compiled one must match."""
+    mask = (1 << 64) - 1
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+    return z ^ (z >> 31)
+
+
+def test_a_draw_is_the_documented_function_of_key_and_index():
+    mask = (1 << 64) - 1
+    for i in (0, 1, 2, 10**9, 2**40 + 3):
+        expected = _mix(int(KEY) ^ (((i + 1) * int(GAMMA)) & mask))
+        assert int(draw(KEY, i)) == expected
+        assert uniform(KEY, i) == (expected >> 11) * 2.0 ** -53
+        assert bool(bit(KEY, i)) == bool(expected >> 63)
+        assert bool(coin(KEY, 64 * i + 5)) == bool((int(draw(KEY, i)) >> 5) & 1)
+    assert int(mix(np.uint64(0))) == 0               # the finalizer is a bijection fixing 0
+
+
+def test_loop_keys_are_seedsequence_words_in_purpose_order():
+    sequence = np.random.SeedSequence(42).spawn(3)[2]
+    keys = loop_keys(sequence)
+    words = np.random.SeedSequence(42).spawn(3)[2].generate_state(len(PURPOSES), np.uint64)
+    assert list(keys) == list(PURPOSES) and [int(keys[p]) for p in PURPOSES] == words.tolist()
+
+
+def test_uniforms_are_uniform_and_on_the_2_to_53_grid():
+    u = _uniforms(KEY, 200_000)
+    assert u.min() >= 0.0 and u.max() < 1.0
+    assert np.all(u * 2.0 ** 53 == np.floor(u * 2.0 ** 53))
+    # 100 equal bins: chi-square with 99 degrees of freedom, P(> 160) is about 1e-4.
+    counts = np.bincount((u * 100).astype(int), minlength=100)
+    assert ((counts - 2000) ** 2 / 2000).sum() < 160
+    # Neighbouring draws uncorrelated: r ~ N(0, 1/n), |r| < 4/sqrt(n) (P 6e-5).
+    assert abs(np.corrcoef(u[:-1], u[1:])[0, 1]) < 4 / math.sqrt(len(u))
+
+
+def test_streams_of_two_keys_are_unrelated():
+    a = _uniforms(KEY, 100_000)
+    b = _uniforms(KEY ^ np.uint64(1), 100_000)          # keys one bit apart
+    assert abs(np.corrcoef(a, b)[0, 1]) < 4 / math.sqrt(len(a))
+
+
+@pytest.mark.parametrize("bound", [1, 2, 3, 7, 1000, 2**62 + 1])
+def test_below_is_uniform_over_its_range(bound):
+    x = _below(KEY, 60_000, bound)
+    assert x.min() >= 0 and x.max() < bound
+    if bound <= 1000:
+        bins = min(bound, 50)
+        counts = np.bincount(x * bins // bound, minlength=bins)
+        expected = len(x) / bins
+        # chi-square, bins - 1 degrees of freedom: below df + 6 sqrt(2 df) + 10 (P < 1e-4).
+        df = bins - 1
+        assert ((counts - expected) ** 2 / expected).sum() <= df + 6 * math.sqrt(2 * df) + 10
+    else:   # 2^62 + 1: the rejection zone is nearly a quarter of the words; halves balance
+        half = (x >= bound // 2).mean()
+        assert abs(half - 0.5) < 4 * math.sqrt(0.25 / len(x))
+
+
+def test_coins_are_fair():
+    c = _coins(KEY, 640_000)
+    assert abs(c.mean() - 0.5) < 4 * math.sqrt(0.25 / len(c))
+
+
+def test_bernoulli_rows_follow_the_cell_major_index():
+    out = np.empty((1000, 3), dtype=bool)
+    bernoulli(out, 0.3, KEY)
+    expected = np.array([[uniform(KEY, 3 * c + j) < 0.3 for j in range(3)]
+                         for c in range(1000)])
+    assert np.array_equal(out, expected)
+
+
+def test_execution_honours_probabilities_of_zero_and_one_undrawn():
+    M = 5000
+    alive = np.ones(M, dtype=bool)
+    walk = np.repeat(np.arange(3, dtype=np.int16), [2000, 2000, 1000])
+    survive = np.array([2 ** 53, 0, 2 ** 53], dtype=np.uint64)     # walk 1: always lost
+    detect = np.array([[2 ** 53], [2 ** 53], [0]], dtype=np.uint64)  # walk 2: never hits
+    credit = np.array([[1], [1], [1]], dtype=np.uint8)
+    hits = np.empty((1, M), dtype=np.uint8)
+    execution(hits, alive, walk, survive, detect, credit, KEY, KEY ^ np.uint64(7))
+    assert alive[:2000].all() and not alive[2000:4000].any() and alive[4000:].all()
+    assert (hits[0, :2000] == 1).all() and (hits[0, 2000:] == 0).all()
+
+
+def test_alive_ids_are_the_alive_cells_ascending():
+    alive = np.random.default_rng(3).random(200_001) < 0.7
+    ids = alive_ids(alive)
+    assert ids.dtype == np.int32 and np.array_equal(ids, np.flatnonzero(alive))
+
+
+@pytest.mark.parametrize("n", [4, 5])
+def test_the_matching_is_perfect_and_uniform(n):
+    # n = 4: 3 matchings; n = 5: 15 (5 left-out cells x 3). 30 000 keys: chi-square with
+    # 2 or 14 degrees of freedom below 19 or 45 (P about 1e-4 each).
+    seen = {}
+    for k in range(30_000):
+        ids = np.arange(n, dtype=np.int32)
+        match(ids, np.uint64(k), np.uint64(k) ^ GAMMA)
+        pairs = frozenset(frozenset(ids[2 * p:2 * p + 2].tolist()) for p in range(n // 2))
+        assert sorted(ids.tolist()) == list(range(n))
+        key = (pairs, int(ids[-1]) if n % 2 else None)
+        seen[key] = seen.get(key, 0) + 1
+    kinds = 3 if n == 4 else 15
+    assert len(seen) == kinds
+    expected = 30_000 / kinds
+    chi2 = sum((c - expected) ** 2 / expected for c in seen.values())
+    assert chi2 < (19 if n == 4 else 45)
+
+
+def test_meetings_and_random_pairs():
+    ids = np.arange(10_000, dtype=np.int32)
+    a, b, listen = meetings(ids, 1.0, KEY, KEY)
+    assert np.array_equal(a, ids[0::2]) and np.array_equal(b, ids[1::2])
+    assert abs(listen.mean() - 0.5) < 4 * math.sqrt(0.25 / len(listen))
+    a, b, listen = meetings(ids, 0.25, KEY, KEY ^ np.uint64(1))
+    assert abs(len(a) / 5000 - 0.25) < 4 * math.sqrt(0.25 * 0.75 / 5000)
+    a, b, listen = random_pairs(ids, 20_000, KEY, KEY ^ np.uint64(1), KEY ^ np.uint64(2))
+    assert (a != b).all() and a.min() >= 0 and max(a.max(), b.max()) < len(ids)
