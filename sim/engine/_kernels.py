@@ -34,6 +34,8 @@ __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack
            "unpack_values", "pack_columns", "pack_lookup", "exchange", "exchange_words",
            "partners"]
 
+_ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+
 #: Gate kinds by their code in the compiled plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
               "ANDNOT": 7, "ORNOT": 8, "MUX": 9}
@@ -231,7 +233,7 @@ def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
     """:func:`pack_values` of ``table[index]``, the look-up done while packing (byte
     values and indices) or compiled apart."""
     if table.dtype == np.uint8 and index.dtype == np.uint8 and len(ids) <= 8:
-        _pack_bytes_lookup(nets, ids, _groups(index), table)
+        _pack_bytes_lookup(nets, ids, _groups(index), table, len(index))
         return
     values = np.empty(len(index), dtype=table.dtype)
     _take(values, table, index)
@@ -245,8 +247,9 @@ def _take(out, table, index):  # pragma: no cover
 
 
 @jit(parallel=True)
-def _pack_bytes_lookup(nets, ids, groups, table):  # pragma: no cover
-    """:func:`_pack_bytes` of ``table`` looked up at the eight indices of each group."""
+def _pack_bytes_lookup(nets, ids, groups, table, cells):  # pragma: no cover
+    """:func:`_pack_bytes` of ``table`` looked up at the eight indices of each group (lanes
+    past ``cells`` left 0, as the padding's look-up would not be)."""
     W, G = nets.shape[1], len(groups)
     for w in numba.prange(W):
         rows = np.zeros(8, dtype=np.uint64)
@@ -258,8 +261,10 @@ def _pack_bytes_lookup(nets, ids, groups, table):  # pragma: no cover
             for j in range(len(ids)):
                 t = (v >> np.uint64(j)) & _LSB
                 rows[j] |= ((t * _GATHER) >> np.uint64(56)) << np.uint64(8 * (g - 8 * w))
+        live = cells - 64 * w
+        keep = _ONES if live >= 64 else (np.uint64(1) << np.uint64(live)) - np.uint64(1)
         for j in range(len(ids)):
-            nets[ids[j], w] = rows[j]
+            nets[ids[j], w] = rows[j] & keep
 
 
 def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:
