@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from vcd.reader import TokenKind, tokenize
 
-from cellsynth.compiler import compile_maze, load_maze
+from cellsynth.compiler import compile_maze, load_maze, random_maze
 from cellsynth.hdl import build_cell, parse_netlist
 from cellsynth.sim import (
     BACKENDS,
@@ -133,8 +133,6 @@ def test_vcd_traces_of_gate_and_rtl_are_identical(tmp_path, circulatory):
 def test_backends_agree_on_random_mazes_with_trapped_policies(seed):
     # Three intersections (region 3 is a valid region), an inner cycle (trapped policies),
     # a target in the middle of the maze, flips and decay.
-    from cellsynth.compiler import random_maze
-
     cm = compile_maze(random_maze(14, 3, seed=seed, inner_cycles=1, max_branches=3))
     assert cm.I == 3 and cm.counts.trapped_policies > 0
     p = Params(cells=150, loops=6, p_flip=0.03, p_decay=0.5,
@@ -157,3 +155,14 @@ def test_initialization_through_the_ports_reaches_any_state_twice(backend, circu
     assert layout.words(cells.read()).tolist() == first.tolist()
     cells.initialize(layout.from_words(second))
     assert layout.words(cells.read()).tolist() == second.tolist()
+
+
+def test_gate_equals_model_past_the_word_width():
+    # 70 intersections: success bits and tx ports wider than a 64-bit word, so the gate
+    # backend packs credit rows column by column, gathers partners' tx bits row by row and
+    # reads states through rows (the paths that small mazes never take).
+    maze = random_maze(260, 70, seed=3, inner_cycles=1, max_branches=3)
+    cm = compile_maze(maze)
+    assert cm.success_bits > 64 and cm.B > 128
+    p = Params(cells=200, loops=3, p_decay=0.5, schedule=((1, (maze.nodes[5],)),))
+    assert simulate(cm, p, GateBackend).same(simulate(cm, p, ModelBackend))

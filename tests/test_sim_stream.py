@@ -35,18 +35,11 @@ KEY = np.uint64(0x1234_5678_9ABC_DEF0)
 
 
 @numba.njit
-def _draws(key, n):
-    out = np.empty(n, dtype=np.uint64)
-    for i in range(n):
-        out[i] = draw(key, i)
-    return out
-
-
-@numba.njit
-def _uniforms(key, n):
+def _sample(draw_i, key, n):
+    """Draws 0..n−1 of ``key`` by ``draw_i`` (uniform or coin), as float64."""
     out = np.empty(n)
     for i in range(n):
-        out[i] = uniform(key, i)
+        out[i] = draw_i(key, i)
     return out
 
 
@@ -55,14 +48,6 @@ def _below(key, n, bound):
     out = np.empty(n, dtype=np.int64)
     for i in range(n):
         out[i] = below(key, i, bound)
-    return out
-
-
-@numba.njit
-def _coins(key, n):
-    out = np.empty(n, dtype=np.bool_)
-    for i in range(n):
-        out[i] = coin(key, i)
     return out
 
 
@@ -93,7 +78,7 @@ def test_loop_keys_are_seedsequence_words_in_purpose_order():
 
 
 def test_uniforms_are_uniform_and_on_the_2_to_53_grid():
-    u = _uniforms(KEY, 200_000)
+    u = _sample(uniform, KEY, 200_000)
     assert u.min() >= 0.0 and u.max() < 1.0
     assert np.all(u * 2.0 ** 53 == np.floor(u * 2.0 ** 53))
     # 100 equal bins: chi-square with 99 degrees of freedom, P(> 160) is about 1e-4.
@@ -104,8 +89,8 @@ def test_uniforms_are_uniform_and_on_the_2_to_53_grid():
 
 
 def test_streams_of_two_keys_are_unrelated():
-    a = _uniforms(KEY, 100_000)
-    b = _uniforms(KEY ^ np.uint64(1), 100_000)          # keys one bit apart
+    a = _sample(uniform, KEY, 100_000)
+    b = _sample(uniform, KEY ^ np.uint64(1), 100_000)          # keys one bit apart
     assert abs(np.corrcoef(a, b)[0, 1]) < 4 / math.sqrt(len(a))
 
 
@@ -126,7 +111,7 @@ def test_below_is_uniform_over_its_range(bound):
 
 
 def test_coins_are_fair():
-    c = _coins(KEY, 640_000)
+    c = _sample(coin, KEY, 640_000)
     assert abs(c.mean() - 0.5) < 4 * math.sqrt(0.25 / len(c))
 
 

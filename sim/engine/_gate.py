@@ -284,15 +284,9 @@ class GateBackend:
                       np.ones(M, dtype=bool))
             self._edge(detect=np.ones((1, M), dtype=bool), credit=states.success[:, ::-1].T)
             return
-        # The same two edges with the per-cell ports packed in compiled code, a byte or two
-        # a cell at a time (an ensemble of 10^8 cells starts within its running memory).
-        S, pw = self.layout.S, self.compiled.policy_bits
-        self._drive(rx_valid=1, listen=1, rx_success=(1 << S) - 1)
-        policy = np.zeros(M, dtype=state_dtype(max(1, pw)))
-        for k, inter in enumerate(self.compiled.intersections):
-            policy |= states.fields[:, k].astype(policy.dtype) << policy.dtype.type(inter.lsb)
-        pack_values(self.nets, self.wires["rx_policy"], policy)
-        del policy
+        # The same two edges with the per-cell ports packed in compiled code.
+        self._drive(rx_valid=1, listen=1, rx_success=(1 << self.layout.S) - 1)
+        pack_values(self.nets, self.wires["rx_policy"], self._policy_words(states))
         self._evaluate()
         self._clock()
         self._drive(detect=1)
@@ -319,18 +313,23 @@ class GateBackend:
     def load(self, states: States) -> None:
         states = self.layout.coerce(states)
         if self._words_fit():
-            policy = np.zeros(self.cells, dtype=np.int64)
-            for k, inter in enumerate(self.compiled.intersections):
-                policy |= states.fields[:, k].astype(np.int64) << inter.lsb
             S = self.layout.S
             success = (states.success.astype(np.int64) << (S - 1 - np.arange(S))).sum(axis=1)
-            pack_values(self.nets, self.registers["policy"], policy)
+            pack_values(self.nets, self.registers["policy"], self._policy_words(states))
             pack_values(self.nets, self.registers["success"], success)
         else:
             # Net rows of the state word's bits, least significant first (success, policy).
             bits = self.layout.bits(states)[:, ::-1].T
             self.nets[self.state_nets] = pack(bits, self.cells)
         self._apply_faults()
+
+    def _policy_words(self, states: States) -> np.ndarray:
+        """Every cell's policy word (fields at their lsb), in the narrowest type: a byte a
+        cell for a small maze, so that 10^8 cells start within their running memory."""
+        policy = np.zeros(self.cells, dtype=state_dtype(max(1, self.compiled.policy_bits)))
+        for k, inter in enumerate(self.compiled.intersections):
+            policy |= states.fields[:, k].astype(policy.dtype) << policy.dtype.type(inter.lsb)
+        return policy
 
     def read(self) -> States:
         if not self._words_fit():
@@ -378,28 +377,24 @@ class GateBackend:
     def detect(self, credit: np.ndarray, sets: np.ndarray) -> None:
         credit, sets = np.asarray(credit), np.asarray(sets, dtype=bool)
         S = self.layout.S
-        if self.trace is not None or S > 62:
+        if self.trace is not None:
+            # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
             rows = sets[credit]
-            if self.trace is not None:
-                # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
-                self._edge(detect=np.any(rows, axis=1)[None, :], credit=rows[:, ::-1].T)
-                return
-            self._drive()
-            ids = self.wires["credit"][::-1].copy()
-            pack_columns(self.nets, ids, rows)
-        else:
+            self._edge(detect=np.any(rows, axis=1)[None, :], credit=rows[:, ::-1].T)
+            return
+        self._drive()
+        ports = np.concatenate([self.wires["credit"], self.wires["detect"]])
+        if S <= 62:
             # Each set as the credit port's value with detect above it, looked up per cell
-            # and transposed into rows in one pass.
-            self._drive()
+            # while the values are transposed into rows.
             words = (sets.astype(np.uint64) << np.arange(S - 1, -1, -1, dtype=np.uint64)).sum(
                 axis=1, dtype=np.uint64)
             words |= (words != 0).astype(np.uint64) << np.uint64(S)
-            pack_lookup(self.nets, np.concatenate([self.wires["credit"], self.wires["detect"]]),
-                        words.astype(state_dtype(S + 1)), credit)
-            self._evaluate()
-            self._clock()
-            return
-        self.nets[self.wires["detect"][0]] = np.bitwise_or.reduce(self.nets[ids], axis=0)
+            pack_lookup(self.nets, ports, words.astype(state_dtype(S + 1)), credit)
+        else:
+            rows = sets[credit]
+            pack_columns(self.nets, ports[:S][::-1].copy(), rows)
+            self.nets[ports[S]] = np.bitwise_or.reduce(self.nets[ports[:S]], axis=0)
         self._evaluate()
         self._clock()
 
@@ -413,8 +408,8 @@ class GateBackend:
             tx = np.concatenate([w["tx_policy"], w["tx_success"]])
             rx = np.concatenate([w["rx_policy"], w["rx_success"]])
             if len(tx) <= 64:
-                # Every cell's tx bits as a word, its partner's into its rx word with
-                # rx_valid and listen above them, and the rx words back into rows.
+                # Every cell's tx bits as a word, its partner's as its rx word with
+                # rx_valid and listen as flags, and both back into rows.
                 words = np.empty(self.cells, dtype=state_dtype(len(tx)))
                 unpack_values(self.nets, tx, words)
                 heard = np.zeros_like(words)

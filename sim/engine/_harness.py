@@ -119,8 +119,7 @@ class Walks:
         w = self.walked(direction, cells, targets, p_fp, p_fn)
         if self.tables is None:
             return Execution(w.survive, w.detect, w.credit, w.masks)
-        return Execution(w.survive[w.walk], np.take(w.detect, w.walk, axis=0),
-                         np.take(w.credit, w.walk, axis=0), w.masks)
+        return self.tables.execution(w.walk, targets, p_fp, p_fn)
 
 
 def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",

@@ -186,23 +186,35 @@ def _unpack_values(nets, ids, out):  # pragma: no cover
 _SPREAD = np.array([sum(((b >> k) & 1) << (8 * k) for k in range(8)) for b in range(256)],
                    dtype=np.uint64)
 _LSB = np.uint64(0x0101_0101_0101_0101)
+_NO_TABLE = np.zeros(1, dtype=np.uint8)
 #: Multiplying eight 0/1 bytes by this gathers byte k's bit into bit 56 + k (no two
 #: partial products meet, so nothing carries).
 _GATHER = np.uint64(0x0102_0408_1020_4080)
 
 
 @jit(parallel=True)
-def _pack_bytes(nets, ids, groups):  # pragma: no cover
+def _pack_bytes(nets, ids, groups, table, lookup, cells):  # pragma: no cover
     """:func:`pack_values` for byte values, eight cells (``groups[g]``: cells 8g..8g+7 as
-    the bytes of a uint64) at a time: row j's byte g gathers bit j of the eight bytes."""
+    the bytes of a uint64) at a time: row j's byte g gathers bit j of the eight bytes. With
+    ``lookup`` the bytes are indices and ``table[index]`` is packed instead; lanes past
+    ``cells`` stay 0 either way."""
     W, G = nets.shape[1], len(groups)
     for w in numba.prange(W):
+        rows = np.zeros(8, dtype=np.uint64)
+        for g in range(8 * w, min(G, 8 * w + 8)):
+            v = groups[g]
+            if lookup:
+                v = np.uint64(0)
+                for k in range(8):
+                    index = (groups[g] >> np.uint64(8 * k)) & np.uint64(0xFF)
+                    v |= np.uint64(table[index]) << np.uint64(8 * k)
+            for j in range(len(ids)):
+                t = (v >> np.uint64(j)) & _LSB
+                rows[j] |= ((t * _GATHER) >> np.uint64(56)) << np.uint64(8 * (g - 8 * w))
+        live = cells - 64 * w
+        keep = _ONES if live >= 64 else (np.uint64(1) << np.uint64(live)) - np.uint64(1)
         for j in range(len(ids)):
-            row = np.uint64(0)
-            for g in range(8 * w, min(G, 8 * w + 8)):
-                t = (groups[g] >> np.uint64(j)) & _LSB
-                row |= ((t * _GATHER) >> np.uint64(56)) << np.uint64(8 * (g - 8 * w))
-            nets[ids[j], w] = row
+            nets[ids[j], w] = rows[j] & keep
 
 
 @jit(parallel=True)
@@ -223,7 +235,7 @@ def pack_values(nets: np.ndarray, ids: np.ndarray, values: np.ndarray) -> None:
     """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,):
     a transpose in compiled code, by eight-cell groups for bytes (at most 8 rows)."""
     if values.dtype == np.uint8 and len(ids) <= 8:
-        _pack_bytes(nets, ids, _groups(values))
+        _pack_bytes(nets, ids, _groups(values), _NO_TABLE, False, len(values))
     else:
         _pack_values(nets, ids, values)
 
@@ -233,7 +245,7 @@ def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
     """:func:`pack_values` of ``table[index]``, the look-up done while packing (byte
     values and indices) or compiled apart."""
     if table.dtype == np.uint8 and index.dtype == np.uint8 and len(ids) <= 8:
-        _pack_bytes_lookup(nets, ids, _groups(index), table, len(index))
+        _pack_bytes(nets, ids, _groups(index), table, True, len(index))
         return
     values = np.empty(len(index), dtype=table.dtype)
     _take(values, table, index)
@@ -244,27 +256,6 @@ def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
 def _take(out, table, index):  # pragma: no cover
     for c in numba.prange(len(out)):
         out[c] = table[index[c]]
-
-
-@jit(parallel=True)
-def _pack_bytes_lookup(nets, ids, groups, table, cells):  # pragma: no cover
-    """:func:`_pack_bytes` of ``table`` looked up at the eight indices of each group (lanes
-    past ``cells`` left 0, as the padding's look-up would not be)."""
-    W, G = nets.shape[1], len(groups)
-    for w in numba.prange(W):
-        rows = np.zeros(8, dtype=np.uint64)
-        for g in range(8 * w, min(G, 8 * w + 8)):
-            v = np.uint64(0)
-            for k in range(8):
-                index = (groups[g] >> np.uint64(8 * k)) & np.uint64(0xFF)
-                v |= np.uint64(table[index]) << np.uint64(8 * k)
-            for j in range(len(ids)):
-                t = (v >> np.uint64(j)) & _LSB
-                rows[j] |= ((t * _GATHER) >> np.uint64(56)) << np.uint64(8 * (g - 8 * w))
-        live = cells - 64 * w
-        keep = _ONES if live >= 64 else (np.uint64(1) << np.uint64(live)) - np.uint64(1)
-        for j in range(len(ids)):
-            nets[ids[j], w] = rows[j] & keep
 
 
 def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:

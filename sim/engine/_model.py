@@ -51,10 +51,7 @@ class ModelBackend:
         return self.states.copy()
 
     def words(self) -> np.ndarray:
-        out = np.empty(len(self.states.fields), dtype=state_dtype(self.layout.B))
-        _words(out, self.states.fields, self.states.success,
-               np.array(self.layout.shifts, dtype=np.int64))
-        return out
+        return self.layout.words(self.states, state_dtype(self.layout.B))
 
     def decay(self, clear: np.ndarray) -> None:
         self.states.success[...] &= ~np.asarray(clear, dtype=bool)
@@ -113,17 +110,3 @@ def _detect(success, credit, sets):  # pragma: no cover
         row = credit[c]
         for j in range(S):
             success[c, j] |= sets[row, j]
-
-
-@jit(parallel=True)
-def _words(out, fields, success, shifts):  # pragma: no cover
-    """Every cell's state word: field k at bit ``shifts[k]``, success column j at S − 1 − j."""
-    M, S = success.shape
-    for c in numba.prange(M):
-        w = np.uint64(0)
-        for k in range(fields.shape[1]):
-            w |= np.uint64(fields[c, k]) << np.uint64(shifts[k])
-        for j in range(S):
-            if success[c, j]:
-                w |= np.uint64(1) << np.uint64(S - 1 - j)
-        out[c] = w

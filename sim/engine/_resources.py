@@ -31,6 +31,7 @@ from cellsynth.compiler import CompiledMaze
 from ._errors import ScenarioError
 from ._history import DENSE_BITS, MAX_TALLY
 from ._params import Params
+from ._state import state_dtype
 from ._walk_tables import TABLE_POLICIES
 
 __all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
@@ -96,7 +97,10 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
 
 def _per_cell(compiled: CompiledMaze, backend: str, slots: int, tabled: bool) -> float:
     I, B, S = compiled.I, compiled.B, compiled.success_bits
-    states = I * (1 if max((i.bits for i in compiled.intersections), default=0) <= 8 else 8) + S
+    # Field codes in the narrowest type that holds them (StateLayout.field_dtype), a bit a
+    # success column held as a byte.
+    width = max((i.bits for i in compiled.intersections), default=1)
+    states = I * state_dtype(width).itemsize + S
     lanes = _nets(compiled) / 8 if backend in ("gate", "rtl") else 0.0
     if tabled and B <= DENSE_BITS:
         # The compiled path: the states (the model's field codes and success bits, or the

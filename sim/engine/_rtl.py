@@ -172,7 +172,7 @@ class RtlBackend:
         return sum(int(bit) << (self.S - 1 - c) for c, bit in enumerate(row))
 
     def words(self) -> np.ndarray:
-        return self.layout.words(self.read()).astype(state_dtype(self.layout.B))
+        return self.layout.words(self.read(), state_dtype(self.layout.B))
 
     def direction(self, region: np.ndarray | int) -> np.ndarray:
         regions = [int(r) for r in np.broadcast_to(region, len(self.cell)).tolist()]

@@ -20,11 +20,13 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
 
 from ._errors import ScenarioError
+from ._jit import jit
 
 __all__ = ["States", "StateLayout", "state_dtype", "WORD_BITS", "key_value", "words_to_keys"]
 
@@ -98,16 +100,15 @@ class StateLayout:
                                 f"{success.shape}")
         return States(fields.astype(self.field_dtype), success)
 
-    def words(self, states: States) -> np.ndarray:
-        """Every cell's state word as a uint64 (B <= 64)."""
+    def words(self, states: States, dtype: np.dtype | type = np.uint64) -> np.ndarray:
+        """Every cell's state word (B <= 64), as ``dtype`` (uint64 unless narrower is asked
+        for), in one compiled pass."""
         if self.B > WORD_BITS:
             raise ScenarioError(f"A state of B = {self.B} bits has no integer word; "
                                 f"use its key")
-        out = np.zeros(states.cells, dtype=np.uint64)
-        for k, shift in enumerate(self.shifts):
-            out |= states.fields[:, k].astype(np.uint64) << np.uint64(shift)
-        for c in range(self.S):
-            out |= states.success[:, c].astype(np.uint64) << np.uint64(self.S - 1 - c)
+        out = np.empty(states.cells, dtype=dtype)
+        _words(out, np.asarray(states.fields), np.asarray(states.success, dtype=bool),
+               np.array(self.shifts, dtype=np.int64).reshape(-1))
         return out
 
     def from_words(self, words: np.ndarray) -> States:
@@ -178,3 +179,17 @@ def words_to_keys(words: np.ndarray, nbytes: int) -> np.ndarray:
 def key_value(key: np.ndarray) -> int:
     """The word a key row spells, as a Python integer (any size)."""
     return int.from_bytes(bytes(np.asarray(key, dtype=np.uint8)), "big")
+
+
+@jit(parallel=True)
+def _words(out, fields, success, shifts):  # pragma: no cover
+    """Every cell's state word: field k at bit ``shifts[k]``, success column j at S − 1 − j."""
+    M, S = success.shape
+    for c in numba.prange(M):
+        w = np.uint64(0)
+        for k in range(fields.shape[1]):
+            w |= np.uint64(fields[c, k]) << np.uint64(shifts[k])
+        for j in range(S):
+            if success[c, j]:
+                w |= np.uint64(1) << np.uint64(S - 1 - j)
+        out[c] = w
