@@ -1,40 +1,58 @@
-"""The gate backend's port transposes: the byte paths (eight cells a multiply or a table
-look-up) agree with the cell-by-cell ones on every size, tails included."""
+"""The gate backend's port transposes (64 cells a vector operation, the tail word cell by
+cell) agree with numpy's bit packing on every size, tails included, for every integer
+type they take."""
 
 import numpy as np
 import pytest
 
-from cellsynth.sim.engine._kernels import (
-    _pack_values,
-    _unpack_values,
-    pack_lookup,
-    pack_values,
-    unpack_values,
-)
+from cellsynth.sim.engine._kernels import pack_lookup, pack_values, unpack_values
+from cellsynth.sim.engine._lanes import pack, unpack
 
 
-@pytest.mark.parametrize("cells", [1, 7, 8, 63, 64, 77, 1000, 4099])
-@pytest.mark.parametrize("bits", [1, 3, 8])
-def test_byte_transposes_match_the_cell_by_cell_ones(cells, bits):
-    rng = np.random.default_rng(cells * 10 + bits)
+def _rows(values: np.ndarray, bits: int) -> np.ndarray:
+    """The reference: row j is bit j of every value, packed by numpy."""
+    planes = (values.astype(np.uint64)[None, :] >> np.arange(bits, dtype=np.uint64)[:, None])
+    return pack((planes & np.uint64(1)).astype(bool), len(values))
+
+
+@pytest.mark.parametrize("cells", [1, 7, 8, 63, 64, 77, 1000, 4099, 16_385])
+@pytest.mark.parametrize("dtype,bits", [(np.uint8, 1), (np.uint8, 3), (np.uint8, 8),
+                                        (np.uint16, 9), (np.int64, 5), (np.uint64, 64)])
+def test_transposes_match_numpys_bit_packing(cells, dtype, bits):
+    rng = np.random.default_rng(cells * 100 + bits)
     words = -(-cells // 64)
-    nets = rng.integers(0, 2**63, (30, words)).astype(np.uint64)
-    ids = rng.choice(30, bits, replace=False).astype(np.int64)
-    fast, slow = np.empty(cells, np.uint8), np.empty(cells, np.uint8)
-    unpack_values(nets, ids, fast)
-    _unpack_values(nets, ids, slow)
-    assert np.array_equal(fast, slow)
-    values = rng.integers(0, 1 << bits, cells).astype(np.uint8)
-    a, b = nets.copy(), nets.copy()
-    pack_values(a, ids, values)
-    _pack_values(b, ids, values)
-    assert np.array_equal(a, b)
-    table = rng.integers(0, 1 << bits, 5).astype(np.uint8)
-    index = rng.integers(0, 5, cells).astype(np.uint8)
-    c = nets.copy()
-    pack_lookup(c, ids, table, index)
-    _pack_values(b, ids, table[index])
-    assert np.array_equal(c, b)
-    back = np.empty(cells, np.uint8)
-    unpack_values(a, ids, back)
-    assert np.array_equal(back, values)          # pack then unpack is the identity
+    nets = rng.integers(0, 2**63, (70, words)).astype(np.uint64)
+    ids = rng.choice(70, bits, replace=False).astype(np.int64)
+    top = 2**bits if bits < 64 else 2**64
+    values = rng.integers(0, top, cells, dtype=np.uint64).astype(dtype)
+    packed = nets.copy()
+    pack_values(packed, ids, values)
+    assert np.array_equal(packed[ids], _rows(values, bits))
+    untouched = np.setdiff1d(np.arange(70), ids)
+    assert np.array_equal(packed[untouched], nets[untouched])
+    back = np.empty(cells, dtype)
+    unpack_values(packed, ids, back)
+    assert np.array_equal(back, values)           # pack then unpack is the identity
+    expected = (unpack(nets[ids], cells).astype(np.uint64)
+                << np.arange(bits, dtype=np.uint64)[:, None]).sum(axis=0, dtype=np.uint64)
+    unpack_values(nets, ids, back)
+    assert np.array_equal(back, expected.astype(dtype))
+
+
+@pytest.mark.parametrize("cells", [5, 64, 200, 4099])
+@pytest.mark.parametrize("entries", [1, 6, 64, 200])
+def test_looked_up_packing_packs_the_looked_up_values(cells, entries):
+    rng = np.random.default_rng(cells + entries)
+    nets = np.zeros((12, -(-cells // 64)), dtype=np.uint64)
+    ids = np.arange(2, 9)
+    table = rng.integers(0, 128, entries).astype(np.uint8)
+    index = rng.integers(0, entries, cells).astype(np.uint8)
+    pack_lookup(nets, ids, table, index)
+    assert np.array_equal(nets[ids], _rows(table[index], 7))
+
+
+def test_a_strided_output_is_filled_too():
+    nets = np.random.default_rng(0).integers(0, 2**63, (3, 2)).astype(np.uint64)
+    out = np.zeros((100, 2), dtype=np.uint8)
+    unpack_values(nets, np.arange(3), out[:, 0])
+    assert np.array_equal(out[:, 0] & 1, unpack(nets[:1], 100)[0].astype(np.uint8))

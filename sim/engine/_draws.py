@@ -12,7 +12,13 @@ Plain functions over arrays, one per phase of a loop (docs/ensemble.md, "Randomn
 
 Loops over cells run on several threads (``prange``) wherever cells are independent;
 as every draw depends on its key and index only, any number of threads gives the same
-numbers. The matching is sequential (each step depends on the last).
+numbers. The matching's draws run on several threads too; only its swaps are sequential
+(each step depends on the last).
+
+A parallel loop's body is a function of its own (``_…_block``), called per block of
+cells: inlined into the parallel loop, LLVM leaves loops scalar that it vectorizes
+alone. Indices are unsigned where they can be, so that no access carries numba's
+negative-index check, and the loops are branch-free where the data are random.
 """
 
 from __future__ import annotations
@@ -21,11 +27,16 @@ import numba
 import numpy as np
 
 from ._jit import jit
-from ._stream import below, bit, coin, draw, subkey, uniform
+from ._stream import _mul32, below, bit, coin, draw, subkey, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution",
            "alive_ids", "match", "meetings", "random_pairs", "levels", "count_words",
            "round_keys"]
+
+
+#: Cells per block of the per-cell loops (:func:`execution`'s draws, 8 bytes a cell,
+#: stay in L1).
+_BLOCK = 2048
 
 
 @jit(parallel=True)
@@ -59,28 +70,74 @@ def bernoulli(out, p, key):  # pragma: no cover
 def add_codes(walk, code, share):  # pragma: no cover
     """``walk[c] += share[code[c]]``: one intersection's share of the walk index, (code mod
     P_k) · W_k, looked up for every code the ``direction`` output can show."""
-    for c in numba.prange(len(walk)):
-        walk[c] += share[code[c]]
+    for blk in numba.prange((len(walk) + _BLOCK - 1) // _BLOCK):
+        lo, hi = blk * _BLOCK, (blk + 1) * _BLOCK
+        _add_codes(walk[lo:hi], code[lo:hi], share)
 
 
-@jit(parallel=True)
-def execution(hits, alive, walk, survive, detect, credit, loss_key,
-              detect_key):  # pragma: no cover
+@jit()
+def _add_codes(walk, code, share):  # pragma: no cover
+    # Outside the parallel loop, with an unsigned index: so it compiles tight.
+    for c in range(len(walk)):
+        walk[c] += share[np.uint64(code[c])]
+
+
+def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np.ndarray,
+              detect: np.ndarray, credit: np.ndarray, loss_key: np.uint64,
+              detect_key: np.uint64) -> None:
     """One loop's losses and detections, every probability p given as its threshold
     ⌈p·2^53⌉ (a uniform is below p exactly when its top 53 bits are below that): alive
     cell c survives when draw c of ``loss_key`` is below ``survive[walk[c]]``, and, alive,
     hits in slot s when draw c·slots + s of ``detect_key`` is below ``detect[walk[c], s]``;
     ``hits[s, c]`` is then its credit set ``credit[walk[c], s]``, else 0 (empty). A draw
-    with a threshold of 0 or 2^53 decides as it would undrawn; the loop is branch-free, so
-    it vectorizes."""
-    slots = detect.shape[1]
-    for c in numba.prange(len(alive)):
-        j = walk[c]
-        here = alive[c] & ((draw(loss_key, c) >> np.uint64(11)) < survive[j])
-        alive[c] = here
-        for s in range(slots):
-            k = draw(detect_key, c * slots + s) >> np.uint64(11)
-            hits[s, c] = credit[j, s] * (here & (k < detect[j, s]))
+    with a threshold of 0 or 2^53 decides as it would undrawn.
+
+    Block by block of cells, on several threads: a block's draws first, in a loop that
+    vectorizes (the multiplies are the cost), then the look-ups against them, branch-free;
+    the tables by slot (``detect.T``), so that each slot's look-up reads one row. Where
+    no walk can be lost (every threshold 2^53), no loss is drawn."""
+    certain = bool(np.all(survive >= np.uint64(1 << 53)))
+    _execution(hits, alive, walk, survive, np.ascontiguousarray(detect.T),
+               np.ascontiguousarray(credit.T), loss_key, detect_key, certain)
+
+
+@jit(parallel=True)
+def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key,
+               certain):  # pragma: no cover
+    M = len(alive)
+    for blk in numba.prange((M + _BLOCK - 1) // _BLOCK):
+        lo, hi = blk * _BLOCK, min(M, (blk + 1) * _BLOCK)
+        _execution_block(hits[:, lo:hi], alive[lo:hi], walk[lo:hi], survive, detect, credit,
+                         loss_key, detect_key, np.empty(hi - lo, dtype=np.uint64),
+                         np.empty(hi - lo, dtype=np.bool_), lo, certain)
+
+
+@jit()
+def _execution_block(hits, alive, walk, survive, detect, credit, loss_key, detect_key,
+                     drawn, here, lo, certain):  # pragma: no cover
+    # Its own function, not inlined into the parallel loop: there LLVM would not vectorize
+    # the draws. Indices unsigned, so no look-up carries a negative-index check.
+    slots = np.uint64(detect.shape[0])
+    if certain:
+        here[:] = alive
+    else:
+        _uniform_bits(drawn, loss_key, np.uint64(lo), np.uint64(1))
+        for c in range(len(alive)):
+            here[c] = alive[c] & (drawn[c] < survive[np.uint64(walk[c])])
+            alive[c] = here[c]
+    for s in range(detect.shape[0]):
+        _uniform_bits(drawn, detect_key, np.uint64(lo) * slots + np.uint64(s), slots)
+        row, table, sets = hits[s], detect[s], credit[s]
+        for c in range(len(alive)):
+            j = np.uint64(walk[c])
+            row[c] = sets[j] * (here[c] & (drawn[c] < table[j]))
+
+
+@jit()
+def _uniform_bits(out, key, first, step):  # pragma: no cover
+    """``out[c]`` = the top 53 bits of draw first + c·step of ``key``."""
+    for c in range(len(out)):
+        out[c] = draw(key, first + np.uint64(c) * step) >> np.uint64(11)
 
 
 @jit(parallel=True)
@@ -88,21 +145,39 @@ def _flags_count(alive, chunk):  # pragma: no cover
     chunks = (len(alive) + chunk - 1) // chunk
     counts = np.zeros(chunks + 1, dtype=np.int64)
     for b in numba.prange(chunks):
-        n = 0
-        for c in range(b * chunk, min(len(alive), (b + 1) * chunk)):
-            n += alive[c]
-        counts[b + 1] = n
+        counts[b + 1] = _count(alive[b * chunk:(b + 1) * chunk])
     return counts
+
+
+@jit()
+def _count(alive):  # pragma: no cover
+    # Outside the parallel loop, as bytes, so that the sum vectorizes.
+    n = np.int64(0)
+    for c in range(len(alive)):
+        n += np.uint8(alive[c])
+    return n
 
 
 @jit(parallel=True)
 def _flags_fill(alive, chunk, starts, ids):  # pragma: no cover
     for b in numba.prange(len(starts) - 1):
-        n = starts[b]
-        for c in range(b * chunk, min(len(alive), (b + 1) * chunk)):
-            if alive[c]:
-                ids[n] = c
-                n += 1
+        lo = b * chunk
+        _fill(alive[lo:lo + chunk], lo, ids[starts[b]:starts[b + 1]])
+
+
+@jit()
+def _fill(alive, first, ids):  # pragma: no cover
+    if len(ids) == len(alive):                     # all alive (no loss): a range
+        for c in range(len(alive)):
+            ids[c] = first + c
+        return
+    last = len(alive) - 1
+    while last >= 0 and not alive[last]:
+        last -= 1
+    n = np.int64(0)
+    for c in range(last + 1):                      # branch-free: a dead cell's id is
+        ids[n] = first + c                         # overwritten by the next alive one
+        n += np.uint8(alive[c])
 
 
 def alive_ids(alive: np.ndarray) -> np.ndarray:
@@ -114,19 +189,68 @@ def alive_ids(alive: np.ndarray) -> np.ndarray:
     return ids
 
 
-@jit()
-def match(ids, leftout, key):  # pragma: no cover
+#: Matching steps whose draws :func:`match` makes at once (256 KiB of positions).
+_STEPS = 1 << 16
+
+
+def match(ids: np.ndarray, leftout: np.uint64, key: np.uint64) -> None:
     """Reorder ``ids`` in place so that (ids[2p], ids[2p + 1]) are a uniformly random
     perfect matching of them (with an odd count, the last is left out, chosen uniformly
     by draw 0 of ``leftout``): for i = m − 1, m − 3, …, 1 the cell at i is paired with
-    position j, uniform in [0, i) by draw i of ``key``, which moves to i − 1."""
+    position j, uniform in [0, i) by draw i of ``key``, which moves to i − 1.
+
+    The steps depend on each other only through ``ids``, their draws not at all: so
+    the draws of a run of steps are made first, on several threads, and the swaps then
+    follow in order."""
     n = len(ids)
     if n % 2 == 1:
-        j = below(leftout, 0, n)
-        ids[j], ids[n - 1] = ids[n - 1], ids[j]
+        _leave_out(ids, leftout)
         n -= 1
-    for i in range(n - 1, 0, -2):
-        j = below(key, i, i)
+    positions = np.empty(min(_STEPS, n // 2), dtype=ids.dtype)
+    for top in range(n - 1, 0, -2 * _STEPS):
+        steps = positions[:min(_STEPS, (top + 1) // 2)]
+        _positions(steps, key, top)
+        _swaps(ids, steps, top)
+
+
+@jit()
+def _leave_out(ids, key):  # pragma: no cover
+    j = below(key, 0, len(ids))
+    ids[j], ids[len(ids) - 1] = ids[len(ids) - 1], ids[j]
+
+
+@jit(parallel=True)
+def _positions(out, key, top):  # pragma: no cover
+    """Step t of a run from i = ``top`` down: i = top − 2t pairs with draw i below i."""
+    for blk in numba.prange((len(out) + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        _positions_block(out[lo:lo + _BLOCK], key, top - 2 * lo)
+
+
+@jit()
+def _positions_block(out, key, top):  # pragma: no cover
+    # Lemire's multiply for every step in a loop that vectorizes, then :func:`below` again
+    # (with its rejection) for the rare steps whose low word says it might reject.
+    if top >= 1 << 32:                       # past _mul32's range (never at 2^31 cells)
+        for t in range(len(out)):
+            out[t] = below(key, top - 2 * t, top - 2 * t)
+        return
+    again = 0
+    for t in range(len(out)):
+        i = np.uint64(top - 2 * t)
+        high, low = _mul32(draw(key, i), i)
+        out[t] = high
+        again += low < i
+    if again:
+        for t in range(len(out)):
+            i = top - 2 * t
+            out[t] = below(key, i, i)
+
+
+@jit()
+def _swaps(ids, positions, top):  # pragma: no cover
+    for t in range(len(positions)):
+        i, j = top - 2 * t, positions[t]
         ids[j], ids[i - 1] = ids[i - 1], ids[j]
 
 
@@ -195,14 +319,37 @@ def levels(a, b, cells):  # pragma: no cover
     return out
 
 
+def count_words(words: np.ndarray, alive: np.ndarray, size: int) -> np.ndarray:
+    """Alive cells per state word, shape (size,).
+
+    Blocks of cells count on several threads into histograms of their own where those
+    are small (size <= 4096), each over four interleaved copies, so that a run of one
+    word, the usual case once a population agrees, does not wait on its own last
+    increment."""
+    chunk = 1 << 16 if size <= 4096 else max(1, len(words))
+    counts = np.zeros((max(1, -(-len(words) // chunk)), 4, size + 1), dtype=np.int64)
+    _count_words(words, alive, chunk, counts)
+    return counts.sum(axis=(0, 1))[:size]
+
+
+@jit(parallel=True)
+def _count_words(words, alive, chunk, counts):  # pragma: no cover
+    for b in numba.prange(counts.shape[0]):
+        _histogram(words[b * chunk:(b + 1) * chunk], alive[b * chunk:(b + 1) * chunk],
+                   counts[b])
+
+
 @jit()
-def count_words(words, alive, size):  # pragma: no cover
-    """Alive cells per state word, shape (size,)."""
-    counts = np.zeros(size, dtype=np.int64)
-    for c in range(len(words)):
-        if alive[c]:
-            counts[words[c]] += 1
-    return counts
+def _histogram(words, alive, counts):  # pragma: no cover
+    # Branch-free: a dead cell counts in the last bucket, which is dropped.
+    dead = np.uint64(counts.shape[1] - 1)
+    for i in range(len(words) // 4):
+        for k in range(4):
+            a = np.uint64(alive[4 * i + k])
+            counts[k, np.uint64(words[4 * i + k]) * a + dead * (np.uint64(1) - a)] += 1
+    for c in range(len(words) // 4 * 4, len(words)):
+        a = np.uint64(alive[c])
+        counts[0, np.uint64(words[c]) * a + dead * (np.uint64(1) - a)] += 1
 
 
 def round_keys(keys: dict[str, np.uint64], r: int) -> tuple[np.uint64, ...]:

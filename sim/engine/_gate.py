@@ -20,7 +20,6 @@ are the harness's ``p_flip``.
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -145,6 +144,7 @@ class GateBackend:
         self._check_ports()
         self.nets = np.zeros((self.netlist.nets, words_for(cells)), dtype=np.uint64)
         self.nets[1] = _ONES
+        self._written: list[np.ndarray] = []      # input rows that may be set
         self.state_nets = np.array(self.netlist.registers["success"]
                                    + self.netlist.registers["policy"], dtype=np.int64)
         # Net numbers of every named wire, as index arrays, looked up once: edges use them.
@@ -155,6 +155,14 @@ class GateBackend:
         self.registers = {name: np.array(self.netlist.registers[name], dtype=np.int64)
                           for name in ("policy", "success")}
         self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
+        w = self.wires
+        # The port groups the protocol moves at once, their nets in order, bit 0 first.
+        tx = np.concatenate([w["tx_policy"], w["tx_success"]])
+        rx = np.concatenate([w["rx_policy"], w["rx_success"]])
+        self._ids = {"tx": tx, "rx": rx,
+                     "heard": np.concatenate([rx, w["rx_valid"], w["listen"]]),
+                     "credit_detect": np.concatenate([w["credit"], w["detect"]])}
+        self._credit_cache: dict[tuple, np.ndarray] = {}
 
     def _check_ports(self) -> None:
         n, cm = self.netlist, self.compiled
@@ -186,12 +194,17 @@ class GateBackend:
 
     def _drive(self, **ports: np.ndarray | int) -> None:
         """Set input ports: an int drives every cell alike, a (bits, M) bool array per cell;
-        every port not named is driven to 0."""
-        self.nets[self._inputs] = 0
+        every port not named is driven to 0 (those written since the last drive: clearing
+        them all would cost a row each)."""
+        if self._written:
+            self.nets[self._written[0] if len(self._written) == 1
+                      else np.concatenate(self._written)] = 0
+            self._written = []
         for name, value in ports.items():
             nets = self.wires.get(name) if name in self.netlist.inputs else None
             if nets is None or not len(nets):
                 continue
+            self._written.append(nets)
             if isinstance(value, (int, np.integer)):
                 ones = nets[((int(value) >> np.arange(len(nets))) & 1) == 1]
                 if len(ones):
@@ -199,12 +212,11 @@ class GateBackend:
             else:
                 self.nets[nets] = pack(value, self.cells)
 
-    @functools.cached_property
-    def _inputs(self) -> np.ndarray:
-        """The nets of every input port (the ports :meth:`_drive` drives)."""
-        names = [n for n in (*INPUTS, "rst", "clk") if n in self.netlist.inputs]
-        return np.concatenate([self.wires.get(n, np.zeros(0, dtype=np.int64)) for n in names]
-                              + [np.zeros(0, dtype=np.int64)]).astype(np.int64)
+    def _input(self, nets: np.ndarray) -> np.ndarray:
+        """``nets``, input rows about to be written outside :meth:`_drive` (the next drive
+        clears them)."""
+        self._written.append(nets)
+        return nets
 
     def _evaluate(self) -> None:
         kind, a, b, s, y = self.plan.gates
@@ -266,7 +278,7 @@ class GateBackend:
         """One clock edge with inputs given as ready lane words, (bits, W) per port
         (the benchmark's path: no packing, no tracing)."""
         for name, words in lanes.items():
-            self.nets[self.wires[name]] = words
+            self.nets[self._input(self.wires[name])] = words
         self._evaluate()
         self._clock()
 
@@ -286,11 +298,11 @@ class GateBackend:
             return
         # The same two edges with the per-cell ports packed in compiled code.
         self._drive(rx_valid=1, listen=1, rx_success=(1 << self.layout.S) - 1)
-        pack_values(self.nets, self.wires["rx_policy"], self._policy_words(states))
+        pack_values(self.nets, self._input(self.wires["rx_policy"]), self._policy_words(states))
         self._evaluate()
         self._clock()
         self._drive(detect=1)
-        pack_columns(self.nets, self.wires["credit"][::-1].copy(),
+        pack_columns(self.nets, self._input(self.wires["credit"][::-1].copy()),
                      np.ascontiguousarray(states.success))
         self._evaluate()
         self._clock()
@@ -370,7 +382,8 @@ class GateBackend:
             self._drive(region=int(region))
         else:
             self._drive()
-            pack_values(self.nets, self.wires["region"], np.asarray(region, dtype=np.int64))
+            pack_values(self.nets, self._input(self.wires["region"]),
+                        np.asarray(region, dtype=np.int64))
         self._evaluate()
         return self._port("direction")
 
@@ -383,47 +396,37 @@ class GateBackend:
             self._edge(detect=np.any(rows, axis=1)[None, :], credit=rows[:, ::-1].T)
             return
         self._drive()
-        ports = np.concatenate([self.wires["credit"], self.wires["detect"]])
+        ports = self._ids["credit_detect"]
         if S <= 62:
             # Each set as the credit port's value with detect above it, looked up per cell
             # while the values are transposed into rows.
-            words = (sets.astype(np.uint64) << np.arange(S - 1, -1, -1, dtype=np.uint64)).sum(
-                axis=1, dtype=np.uint64)
-            words |= (words != 0).astype(np.uint64) << np.uint64(S)
-            pack_lookup(self.nets, ports, words.astype(state_dtype(S + 1)), credit)
+            pack_lookup(self.nets, self._input(ports), self._credit_words(sets), credit)
         else:
             rows = sets[credit]
-            pack_columns(self.nets, ports[:S][::-1].copy(), rows)
+            pack_columns(self.nets, self._input(ports)[:S][::-1].copy(), rows)
             self.nets[ports[S]] = np.bitwise_or.reduce(self.nets[ports[:S]], axis=0)
         self._evaluate()
         self._clock()
+
+    def _credit_words(self, sets: np.ndarray) -> np.ndarray:
+        """Each credit set (a row of ``sets``) as the credit port's value with ``detect``
+        above it; remembered, as a run passes the same sets loop after loop."""
+        key = (sets.shape, sets.tobytes())
+        if key not in self._credit_cache:
+            S = self.layout.S
+            words = (sets.astype(np.uint64) << np.arange(S - 1, -1, -1, dtype=np.uint64)).sum(
+                axis=1, dtype=np.uint64)
+            words |= (words != 0).astype(np.uint64) << np.uint64(S)
+            if len(self._credit_cache) > 64:
+                self._credit_cache.clear()
+            self._credit_cache[key] = words.astype(state_dtype(S + 1))
+        return self._credit_cache[key]
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         if self.trace is None:
             self._drive()
             self._evaluate()
-            a, b = np.asarray(a), np.asarray(b)
-            listen_a = np.asarray(listen_a, dtype=np.bool_)
-            w = self.wires
-            tx = np.concatenate([w["tx_policy"], w["tx_success"]])
-            rx = np.concatenate([w["rx_policy"], w["rx_success"]])
-            if len(tx) <= 64:
-                # Every cell's tx bits as a word, its partner's as its rx word with
-                # rx_valid and listen as flags, and both back into rows.
-                words = np.empty(self.cells, dtype=state_dtype(len(tx)))
-                unpack_values(self.nets, tx, words)
-                heard = np.zeros_like(words)
-                flags = np.zeros(self.cells, dtype=np.uint8)
-                exchange_words(words, a, b, listen_a, heard, flags)
-                del words
-                pack_values(self.nets, rx, heard)
-                pack_values(self.nets, np.concatenate([w["rx_valid"], w["listen"]]), flags)
-            else:
-                # Wider: every cell's word gathers its partner's tx bits (no scatter).
-                ids = np.int32 if self.cells < 1 << 31 else np.int64
-                partner, listen = partners(self.cells, a.astype(ids), b.astype(ids), listen_a)
-                exchange(self.nets, tx, rx, int(w["rx_valid"][0]), int(w["listen"][0]),
-                         partner, listen)
+            self._exchange(np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_))
             self._evaluate()
             self._clock()
             return
@@ -439,6 +442,25 @@ class GateBackend:
         listen = np.zeros((1, self.cells), dtype=bool)
         listen[0, a], listen[0, b] = listen_a, ~np.asarray(listen_a, dtype=bool)
         self._edge(rx_valid=valid, rx_policy=rx_p, rx_success=rx_s, listen=listen)
+
+    def _exchange(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
+        """Every met cell's rx ports from its partner's tx ports, with rx_valid and listen."""
+        tx, rx, heard = self._ids["tx"], self._ids["rx"], self._ids["heard"]
+        if len(heard) <= 64:
+            # Every cell's tx bits as a word; its partner's, with rx_valid and listen
+            # above, as its rx word, packed into the rx rows and the two flags'.
+            words = np.empty(self.cells, dtype=state_dtype(len(tx)))
+            unpack_values(self.nets, tx, words)
+            rx_words = np.zeros(self.cells, dtype=state_dtype(len(heard)))
+            exchange_words(words, a, b, listen_a, rx_words, len(tx))
+            del words
+            pack_values(self.nets, self._input(heard), rx_words)
+            return
+        # Wider: every cell's word gathers its partner's tx bits (no scatter).
+        ids = np.int32 if self.cells < 1 << 31 else np.int64
+        partner, listen = partners(self.cells, a.astype(ids), b.astype(ids), listen_a)
+        self._input(heard)
+        exchange(self.nets, tx, rx, int(heard[-2]), int(heard[-1]), partner, listen)
 
     def close(self) -> None:
         if self.trace is not None:

@@ -9,12 +9,12 @@ at import time with LLVM, so users need no C compiler):
   :data:`BLOCK_WORDS` words, so that a block's rows stay in the core's cache while
   every gate is applied to them, and blocks run on several threads (``prange``);
 - :func:`pack_values` / :func:`unpack_values` move integers per cell (a port's value)
-  into and out of a port's rows: for byte values eight cells at a time (a table spreads
-  a row's byte over eight cells' bytes; a multiply gathers eight bytes' bit j into a
-  byte), else cell by cell; :func:`pack_lookup` packs a table's entries looked up per
-  cell (the credit sets), :func:`pack_columns` a boolean matrix column by column;
-- :func:`exchange_words` gives every cell its partner's ``tx`` word, and ``rx_valid`` and
-  ``listen`` as flags (then packed into rows); for ports too wide for a word,
+  into and out of a port's rows, 64 cells a vector operation (:mod:`._planes`: a row's
+  word is one vector compare of 64 values); :func:`pack_lookup` packs a table's entries
+  looked up per cell (the credit sets) by comparing the indices with each entry,
+  :func:`pack_columns` a boolean matrix column by column;
+- :func:`exchange_words` gives every cell its partner's ``tx`` word with ``rx_valid``
+  and ``listen`` as two bits above it (then packed into rows); for ports too wide for a word,
   :func:`exchange` fills the ``rx_*`` rows from the partners' ``tx_*`` rows for a set
   of pairs, with ``rx_valid`` and ``listen``: each word gathers its cells' partners'
   bits, so no two threads write one word;
@@ -29,6 +29,7 @@ import numba
 import numpy as np
 
 from ._jit import jit
+from ._planes import equal, plane, spread
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
            "unpack_values", "pack_columns", "pack_lookup", "exchange", "exchange_words",
@@ -142,110 +143,95 @@ def evaluate_repeatedly(nets, kind, a, b, s, y, repeats, block):  # pragma: no c
 
 
 @jit(parallel=True)
-def _pack_values(nets, ids, values):  # pragma: no cover
-    """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,).
-
-    A transpose per word: its 64 cells' values are read once, then each row is gathered
-    from them (a loop over the 64 lanes that LLVM vectorizes); threads take blocks of
-    words, each with its own scratch row."""
-    W, M = nets.shape[1], len(values)
+def _pack(nets, ids, values):  # pragma: no cover
+    W = nets.shape[1]
     for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
-        v = np.zeros(64, dtype=np.uint64)
-        for w in range(blk * BLOCK_WORDS, min(W, (blk + 1) * BLOCK_WORDS)):
-            n = min(64, M - 64 * w)
-            for c in range(n):
-                v[c] = values[64 * w + c]
-            for c in range(n, 64):
-                v[c] = 0
-            for j in range(len(ids)):
-                acc = np.uint64(0)
-                for c in range(64):
-                    acc |= ((v[c] >> np.uint64(j)) & np.uint64(1)) << np.uint64(c)
-                nets[ids[j], w] = acc
+        _pack_block(nets, ids, values, blk * BLOCK_WORDS, min(W, (blk + 1) * BLOCK_WORDS))
 
 
-@jit(parallel=True)
-def _unpack_values(nets, ids, out):  # pragma: no cover
-    """Into ``out`` (cells,), any integer type wide enough: one integer per cell from rows
-    ``ids`` (bit j of the port first); the transpose of :func:`pack_values`."""
-    W, M = nets.shape[1], len(out)
-    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
-        acc = np.zeros(64, dtype=np.uint64)
-        for w in range(blk * BLOCK_WORDS, min(W, (blk + 1) * BLOCK_WORDS)):
-            for c in range(64):
-                acc[c] = 0
-            for j in range(len(ids)):
-                row = nets[ids[j], w]
-                for c in range(64):
-                    acc[c] |= ((row >> np.uint64(c)) & np.uint64(1)) << np.uint64(j)
-            for c in range(min(64, M - 64 * w)):
-                out[64 * w + c] = acc[c]
-
-
-#: Byte b spread over eight bytes: byte k of ``_SPREAD[b]`` is bit k of b.
-_SPREAD = np.array([sum(((b >> k) & 1) << (8 * k) for k in range(8)) for b in range(256)],
-                   dtype=np.uint64)
-_LSB = np.uint64(0x0101_0101_0101_0101)
-_NO_TABLE = np.zeros(1, dtype=np.uint8)
-#: Multiplying eight 0/1 bytes by this gathers byte k's bit into bit 56 + k (no two
-#: partial products meet, so nothing carries).
-_GATHER = np.uint64(0x0102_0408_1020_4080)
-
-
-@jit(parallel=True)
-def _pack_bytes(nets, ids, groups, table, lookup, cells):  # pragma: no cover
-    """:func:`pack_values` for byte values, eight cells (``groups[g]``: cells 8g..8g+7 as
-    the bytes of a uint64) at a time: row j's byte g gathers bit j of the eight bytes. With
-    ``lookup`` the bytes are indices and ``table[index]`` is packed instead; lanes past
-    ``cells`` stay 0 either way."""
-    W, G = nets.shape[1], len(groups)
-    for w in numba.prange(W):
-        rows = np.zeros(8, dtype=np.uint64)
-        for g in range(8 * w, min(G, 8 * w + 8)):
-            v = groups[g]
-            if lookup:
-                v = np.uint64(0)
-                for k in range(8):
-                    index = (groups[g] >> np.uint64(8 * k)) & np.uint64(0xFF)
-                    v |= np.uint64(table[index]) << np.uint64(8 * k)
-            for j in range(len(ids)):
-                t = (v >> np.uint64(j)) & _LSB
-                rows[j] |= ((t * _GATHER) >> np.uint64(56)) << np.uint64(8 * (g - 8 * w))
-        live = cells - 64 * w
-        keep = _ONES if live >= 64 else (np.uint64(1) << np.uint64(live)) - np.uint64(1)
+@jit()
+def _pack_block(nets, ids, values, lo, hi):  # pragma: no cover
+    full = len(values) // 64                      # words whose 64 cells all exist
+    for w in range(lo, min(hi, full)):
         for j in range(len(ids)):
-            nets[ids[j], w] = rows[j] & keep
+            nets[ids[j], w] = plane(values, w, j)
+    for w in range(max(lo, full), hi):            # the tail word, cell by cell
+        for j in range(len(ids)):
+            acc = np.uint64(0)
+            for c in range(len(values) - 64 * w):
+                acc |= np.uint64((values[64 * w + c] >> j) & 1) << np.uint64(c)
+            nets[ids[j], w] = acc
 
 
 @jit(parallel=True)
-def _unpack_bytes(nets, ids, groups, spread):  # pragma: no cover
-    """:func:`unpack_values` into byte values, eight cells at a time: bit j of byte g of
-    row j spread over the eight cells' bytes (``spread``, a table of 256 words)."""
-    W, G = nets.shape[1], len(groups)
-    for w in numba.prange(W):
-        for g in range(8 * w, min(G, 8 * w + 8)):
-            acc = np.uint64(0)
-            shift = np.uint64(8 * (g - 8 * w))
+def _pack_table(nets, ids, table, index):  # pragma: no cover
+    W = nets.shape[1]
+    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
+        _pack_table_block(nets, ids, table, index, blk * BLOCK_WORDS,
+                          min(W, (blk + 1) * BLOCK_WORDS))
+
+
+@jit()
+def _pack_table_block(nets, ids, table, index, lo, hi):  # pragma: no cover
+    # Row j is the OR, over the entries e whose value has bit j, of the cells whose index
+    # is e: one vector compare per entry and word.
+    full = len(index) // 64
+    rows = np.zeros(len(ids), dtype=np.uint64)
+    for w in range(lo, hi):
+        rows[:] = 0
+        for e in range(len(table)):
+            if w < full:
+                hit = equal(index, w, e)
+            else:
+                hit = np.uint64(0)
+                for c in range(len(index) - 64 * w):
+                    hit |= np.uint64(index[64 * w + c] == e) << np.uint64(c)
             for j in range(len(ids)):
-                acc |= spread[(nets[ids[j], w] >> shift) & np.uint64(0xFF)] << np.uint64(j)
-            groups[g] = acc
+                rows[j] |= hit & (np.uint64(0) - np.uint64((table[e] >> j) & 1))
+        for j in range(len(ids)):
+            nets[ids[j], w] = rows[j]
+
+
+@jit(parallel=True)
+def _unpack(nets, ids, out):  # pragma: no cover
+    W = nets.shape[1]
+    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
+        _unpack_block(nets, ids, out, blk * BLOCK_WORDS, min(W, (blk + 1) * BLOCK_WORDS))
+
+
+@jit()
+def _unpack_block(nets, ids, out, lo, hi):  # pragma: no cover
+    full = len(out) // 64
+    for w in range(lo, min(hi, full)):
+        out[64 * w:64 * w + 64] = 0
+        for j in range(len(ids)):
+            spread(out, w, nets[ids[j], w], j)
+    for w in range(max(lo, full), hi):
+        for c in range(len(out) - 64 * w):
+            acc = np.uint64(0)
+            for j in range(len(ids)):
+                acc |= ((nets[ids[j], w] >> np.uint64(c)) & np.uint64(1)) << np.uint64(j)
+            out[64 * w + c] = acc
+
+
+#: Entries up to which :func:`pack_lookup` compares every cell's index with each entry.
+_COMPARED = 64
 
 
 def pack_values(nets: np.ndarray, ids: np.ndarray, values: np.ndarray) -> None:
-    """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,):
-    a transpose in compiled code, by eight-cell groups for bytes (at most 8 rows)."""
-    if values.dtype == np.uint8 and len(ids) <= 8:
-        _pack_bytes(nets, ids, _groups(values), _NO_TABLE, False, len(values))
-    else:
-        _pack_values(nets, ids, values)
+    """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,),
+    any integer type: a transpose in compiled code, 64 cells a vector operation
+    (:mod:`._planes`)."""
+    _pack(nets, ids, np.ascontiguousarray(values))
 
 
 def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
                 index: np.ndarray) -> None:
-    """:func:`pack_values` of ``table[index]``, the look-up done while packing (byte
-    values and indices) or compiled apart."""
-    if table.dtype == np.uint8 and index.dtype == np.uint8 and len(ids) <= 8:
-        _pack_bytes(nets, ids, _groups(index), table, True, len(index))
+    """:func:`pack_values` of ``table[index]``: for a short table, every row straight from
+    comparisons of the indices with each entry; else looked up first."""
+    index = np.ascontiguousarray(index)
+    if len(table) <= _COMPARED and index.dtype.kind == "u":
+        _pack_table(nets, ids, np.ascontiguousarray(table), index)
         return
     values = np.empty(len(index), dtype=table.dtype)
     _take(values, table, index)
@@ -261,37 +247,27 @@ def _take(out, table, index):  # pragma: no cover
 def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:
     """Into ``out`` (cells,), any integer type wide enough: one integer per cell from rows
     ``ids`` (bit j of the port first); the transpose of :func:`pack_values`."""
-    if out.dtype == np.uint8 and len(ids) <= 8 and out.flags.c_contiguous:
-        if len(out) % 8 == 0:
-            _unpack_bytes(nets, ids, out.view(np.uint64), _SPREAD)
-            return
-        padded = np.empty(-(-len(out) // 8) * 8, dtype=np.uint8)
-        _unpack_bytes(nets, ids, padded.view(np.uint64), _SPREAD)
-        out[:] = padded[:len(out)]
-    else:
-        _unpack_values(nets, ids, out)
-
-
-def _groups(values: np.ndarray) -> np.ndarray:
-    """Byte values as uint64 words of eight (zero-padded)."""
-    if len(values) % 8 == 0 and values.flags.c_contiguous:
-        return values.view(np.uint64)
-    padded = np.zeros(-(-len(values) // 8) * 8, dtype=np.uint8)
-    padded[:len(values)] = values
-    return padded.view(np.uint64)
+    if out.flags.c_contiguous:
+        _unpack(nets, ids, out)
+        return
+    values = np.empty(len(out), dtype=out.dtype)
+    _unpack(nets, ids, values)
+    out[:] = values
 
 
 @jit(parallel=True)
-def exchange_words(tx, a, b, listen_a, rx, flags):  # pragma: no cover
+def exchange_words(tx, a, b, listen_a, rx, width):  # pragma: no cover
     """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word is its partner's
-    ``tx`` word, and its ``flags`` are 1 (``rx_valid``) plus 2 for the listener (both
-    zero for cells that meet no one). One pass over the pairs, on several threads: every
-    cell is written by its one pair only, so any number of threads writes the same."""
+    ``tx`` word with, above its ``width`` bits, 1 (``rx_valid``) and 2 for the listener;
+    ``rx`` of cells that meet no one is left as it is (zero it first). One pass over
+    the pairs, on several threads: every cell is written by its one pair only, so any
+    number of threads writes the same, and each cell gets one write."""
+    valid, hear = np.uint64(1) << np.uint64(width), np.uint64(2) << np.uint64(width)
     for i in numba.prange(len(a)):
         x, y = a[i], b[i]
-        rx[x], rx[y] = tx[y], tx[x]
-        hear = np.uint8(listen_a[i])               # branch-free: the coin is unpredictable
-        flags[x], flags[y] = np.uint8(1) | (hear << 1), np.uint8(3) ^ (hear << 1)
+        listens = hear * np.uint64(listen_a[i])   # branch-free: the coin is unpredictable
+        rx[x] = np.uint64(tx[y]) | valid | listens
+        rx[y] = np.uint64(tx[x]) | valid | (hear ^ listens)
 
 
 @jit(parallel=True)

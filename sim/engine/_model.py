@@ -54,7 +54,7 @@ class ModelBackend:
         return self.layout.words(self.states, state_dtype(self.layout.B))
 
     def decay(self, clear: np.ndarray) -> None:
-        self.states.success[...] &= ~np.asarray(clear, dtype=bool)
+        _decay(self.states.success, np.atleast_2d(np.asarray(clear, dtype=np.bool_)))
 
     def direction(self, region: np.ndarray | int) -> np.ndarray:
         if isinstance(region, (int, np.integer)):     # every cell in one region: a column
@@ -72,41 +72,74 @@ class ModelBackend:
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         _encounter(self.states.fields, self.states.success, self.layout.columns,
-                   np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64),
-                   np.asarray(listen_a, dtype=np.bool_), self.listen_when_successful)
+                   np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_),
+                   self.listen_when_successful)
 
     def close(self) -> None:
         pass
 
 
+#: Pairs per block of :func:`_encounter` (a block is one thread's work).
+_PAIRS = 1 << 14
+
+
 @jit(parallel=True)
 def _encounter(fields, success, columns, a, b, listen, successful_listen):  # pragma: no cover
-    """The rule, pair by pair (the pairs of one call share no cell, so they run on several
-    threads): field k is taken from the partner whose success bit (column ``columns[k]``)
-    is set when one's own is clear or, if ``successful_listen``, when listening."""
-    for i in numba.prange(len(a)):
-        x, y = a[i], b[i]
+    """The rule, pair by pair (the pairs of one call share no cell, so blocks of them run
+    on several threads): field k is taken from the partner whose success bit (column
+    ``columns[k]``) is set when one's own is clear or, if ``successful_listen``, when
+    listening."""
+    for blk in numba.prange((len(a) + _PAIRS - 1) // _PAIRS):
+        lo, hi = blk * _PAIRS, (blk + 1) * _PAIRS
+        _pairs(fields, success, columns, a[lo:hi], b[lo:hi], listen[lo:hi], successful_listen)
+
+
+@jit()
+def _pairs(fields, success, columns, a, b, listen, successful_listen):  # pragma: no cover
+    # Branch-free (the coins and the success bits are unpredictable), as 0/1 bytes: a
+    # field becomes the partner's where ``take`` is 1 (f ^ (f ^ g)·take).
+    one = np.uint8(1)
+    listens = np.uint8(successful_listen)
+    for i in range(len(a)):
+        x, y = np.uint64(a[i]), np.uint64(b[i])
+        lx = listens & np.uint8(listen[i])
+        ly = listens & (np.uint8(listen[i]) ^ one)
         for k in range(fields.shape[1]):
             c = columns[k]
-            sx, sy = success[x, c], success[y, c]
+            sx, sy = np.uint8(success[x, c]), np.uint8(success[y, c])
             fx, fy = fields[x, k], fields[y, k]
-            if successful_listen:
-                take_x = sy and (not sx or listen[i])
-                take_y = sx and (not sy or not listen[i])
-            else:                                  # keep: successful cells never listen
-                take_x = sy and not sx
-                take_y = sx and not sy
-            if take_x:
-                fields[x, k] = fy
-            if take_y:
-                fields[y, k] = fx
+            take_x = sy & ((sx ^ one) | lx)
+            take_y = sx & ((sy ^ one) | ly)
+            fields[x, k] = fx ^ ((fx ^ fy) * take_x)
+            fields[y, k] = fy ^ ((fx ^ fy) * take_y)
 
 
 @jit(parallel=True)
 def _detect(success, credit, sets):  # pragma: no cover
     """Every cell's success bits ORed with its credit set, row ``credit[c]`` of ``sets``."""
-    M, S = success.shape
-    for c in numba.prange(M):
-        row = credit[c]
-        for j in range(S):
-            success[c, j] |= sets[row, j]
+    for blk in numba.prange((len(success) + _PAIRS - 1) // _PAIRS):
+        lo, hi = blk * _PAIRS, (blk + 1) * _PAIRS
+        _detect_block(success[lo:hi], credit[lo:hi], sets)
+
+
+@jit()
+def _detect_block(success, credit, sets):  # pragma: no cover
+    for j in range(success.shape[1]):              # a column at a time, so it vectorizes
+        for c in range(len(success)):
+            success[c, j] |= sets[np.uint64(credit[c]), j]
+
+
+@jit(parallel=True)
+def _decay(success, clear):  # pragma: no cover
+    """Success bits cleared where ``clear`` (M, S), or its one row (1, S) for every cell."""
+    for blk in numba.prange((len(success) + _PAIRS - 1) // _PAIRS):
+        lo, hi = blk * _PAIRS, (blk + 1) * _PAIRS
+        _decay_block(success[lo:hi], clear[lo:hi] if len(clear) > 1 else clear)
+
+
+@jit()
+def _decay_block(success, clear):  # pragma: no cover
+    step = np.uint64(len(clear) > 1)              # 0: the one row for every cell
+    for j in range(success.shape[1]):              # a column at a time, so it vectorizes
+        for c in range(len(success)):
+            success[c, j] &= not clear[np.uint64(c) * step, j]

@@ -50,10 +50,13 @@ class States(NamedTuple):
 
 def state_dtype(bits: int) -> np.dtype:
     """The narrowest unsigned integer type holding ``bits`` bits."""
-    for dtype in (np.uint8, np.uint16, np.uint32, np.uint64):
-        if bits <= np.iinfo(dtype).bits:
-            return np.dtype(dtype)
+    for width in (8, 16, 32, 64):
+        if bits <= width:
+            return _UNSIGNED[width]
     raise ScenarioError(f"A value of {bits} bits does not fit a 64-bit word")
+
+
+_UNSIGNED = {w: np.dtype(f"uint{w}") for w in (8, 16, 32, 64)}
 
 
 class StateLayout:
@@ -184,12 +187,23 @@ def key_value(key: np.ndarray) -> int:
 @jit(parallel=True)
 def _words(out, fields, success, shifts):  # pragma: no cover
     """Every cell's state word: field k at bit ``shifts[k]``, success column j at S − 1 − j."""
-    M, S = success.shape
-    for c in numba.prange(M):
-        w = np.uint64(0)
-        for k in range(fields.shape[1]):
-            w |= np.uint64(fields[c, k]) << np.uint64(shifts[k])
-        for j in range(S):
-            if success[c, j]:
-                w |= np.uint64(1) << np.uint64(S - 1 - j)
-        out[c] = w
+    block = 1 << 14
+    for blk in numba.prange((len(out) + block - 1) // block):
+        lo, hi = blk * block, (blk + 1) * block
+        _words_block(out[lo:hi], fields[lo:hi], success[lo:hi], shifts)
+
+
+@jit()
+def _words_block(out, fields, success, shifts):  # pragma: no cover
+    # Outside the parallel loop, branch-free, a column at a time: so the loops over cells
+    # vectorize.
+    S = success.shape[1]
+    out[:] = 0
+    for k in range(fields.shape[1]):
+        shift = np.uint64(shifts[k])
+        for c in range(len(out)):
+            out[c] |= np.uint64(fields[c, k]) << shift
+    for j in range(S):
+        shift = np.uint64(S - 1 - j)
+        for c in range(len(out)):
+            out[c] |= np.uint64(success[c, j]) << shift

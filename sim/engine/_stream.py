@@ -84,12 +84,21 @@ def _mul(x, n):  # pragma: no cover
 
 
 @jit(inline=True)
+def _mul32(x, n):  # pragma: no cover
+    """:func:`_mul` for n < 2^32, with two multiplies: x·n = x1·n·2^32 + x0·n, and
+    x1·n + (x0·n >> 32) cannot overflow."""
+    m = n & _LOW          # n itself; so masked, LLVM multiplies 32 by 32 bits
+    high = (((x & _LOW) * m) >> np.uint64(32)) + (x >> np.uint64(32)) * m
+    return high >> np.uint64(32), x * m
+
+
+@jit(inline=True)
 def below(key, i, n):  # pragma: no cover
     """Draw ``i`` of ``key`` as an integer uniform over [0, n) exactly, n >= 1 (Lemire
     2019: the high word of x·n, rejecting the (2^64 mod n) low words that bias it)."""
     m = np.uint64(n)
     x = draw(key, i)
-    high, low = _mul(x, m)
+    high, low = _mul32(x, m) if m <= _LOW else _mul(x, m)
     if low < m:
         threshold = (np.uint64(0) - m) % m
         while low < threshold:
