@@ -52,6 +52,7 @@ from ._vcd import CellTrace
 __all__ = ["GateBackend", "StuckAt", "GatePlan", "gate_backend"]
 
 _ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+_NONE = np.zeros(0, dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,7 @@ class GatePlan:
     (:data:`~._kernels.GATE_CODES`), input nets a, b, s (0 where unused) and output
     net; ``fault_of`` each gate's row among the faulted nets (-1: none), so that a
     faulted net is forced right after its gate computes it.
+
     """
 
     flop_d: np.ndarray
@@ -218,10 +220,16 @@ class GateBackend:
         self._written.append(nets)
         return nets
 
-    def _evaluate(self) -> None:
+    def _evaluate(self, clock: bool = False) -> None:
+        """Evaluate every gate; with ``clock``, then a clock edge (without faults, in the
+        same pass, block by block)."""
         kind, a, b, s, y = self.plan.gates
+        fused = clock and not len(self.fault_nets)
+        d, q = (self.plan.flop_d, self.plan.flop_q) if fused else (_NONE, _NONE)
         evaluate(self.nets, kind, a, b, s, y, self.fault_nets, self.plan.fault_of,
-                 self.fault_clear, self.fault_set, self.block_words)
+                 self.fault_clear, self.fault_set, d, q, self.block_words)
+        if clock and not fused:
+            self._clock()
 
     def _clock(self) -> None:
         self.nets[self.plan.flop_q] = self.nets[self.plan.flop_d]
@@ -239,10 +247,10 @@ class GateBackend:
 
     def _edge(self, **ports) -> None:
         self._drive(**ports)
-        self._evaluate()
         if self.trace is None:
-            self._clock()
+            self._evaluate(clock=True)
             return
+        self._evaluate()
         outputs = {n: self._port(n)[self.trace.cells] for n in ("direction", "tx_policy",
                                                                  "tx_success")}
         self._clock()
@@ -279,8 +287,7 @@ class GateBackend:
         (the benchmark's path: no packing, no tracing)."""
         for name, words in lanes.items():
             self.nets[self._input(self.wires[name])] = words
-        self._evaluate()
-        self._clock()
+        self._evaluate(clock=True)
 
     # -- the backend protocol -----------------------------------------------------
 
@@ -299,13 +306,11 @@ class GateBackend:
         # The same two edges with the per-cell ports packed in compiled code.
         self._drive(rx_valid=1, listen=1, rx_success=(1 << self.layout.S) - 1)
         pack_values(self.nets, self._input(self.wires["rx_policy"]), self._policy_words(states))
-        self._evaluate()
-        self._clock()
+        self._evaluate(clock=True)
         self._drive(detect=1)
         pack_columns(self.nets, self._input(self.wires["credit"][::-1].copy()),
                      np.ascontiguousarray(states.success))
-        self._evaluate()
-        self._clock()
+        self._evaluate(clock=True)
 
     def meet(self, partner: States, listen: np.ndarray) -> None:
         """One clock edge on which every cell meets the partner state in its row of
@@ -405,8 +410,7 @@ class GateBackend:
             rows = sets[credit]
             pack_columns(self.nets, self._input(ports)[:S][::-1].copy(), rows)
             self.nets[ports[S]] = np.bitwise_or.reduce(self.nets[ports[:S]], axis=0)
-        self._evaluate()
-        self._clock()
+        self._evaluate(clock=True)
 
     def _credit_words(self, sets: np.ndarray) -> np.ndarray:
         """Each credit set (a row of ``sets``) as the credit port's value with ``detect``
@@ -427,8 +431,7 @@ class GateBackend:
             self._drive()
             self._evaluate()
             self._exchange(np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_))
-            self._evaluate()
-            self._clock()
+            self._evaluate(clock=True)
             return
         self._drive()
         self._evaluate()

@@ -7,7 +7,8 @@ at import time with LLVM, so users need no C compiler):
 
 - :func:`evaluate` runs the gates in evaluation order over blocks of
   :data:`BLOCK_WORDS` words, so that a block's rows stay in the core's cache while
-  every gate is applied to them, and blocks run on several threads (``prange``);
+  every gate is applied to them, and blocks run on several threads (``prange``), with
+  the clock edge (D rows into Q rows) in the same pass;
 - :func:`pack_values` / :func:`unpack_values` move integers per cell (a port's value)
   into and out of a port's rows, 64 cells a vector operation (:mod:`._planes`: a row's
   word is one vector compare of 64 values); :func:`pack_lookup` packs a table's entries
@@ -116,26 +117,32 @@ def _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo,
 
 
 @jit(parallel=True)
-def evaluate(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, block):  # pragma: no cover
+def evaluate(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q,
+             block):  # pragma: no cover
     """Every gate g (``kind[g]`` on nets ``a[g]``, ``b[g]``, ``s[g]`` into ``y[g]``), block by
     block of ``block`` words, the blocks on several threads; a faulted net is forced on
     entry (``faulted``) and after its gate (``fault_of[g]`` >= 0 names its row of
-    ``clear``/``set_``)."""
+    ``clear``/``set_``). Then, with flip-flops given (D nets ``d``, Q nets ``q``; none with
+    faults, whose clock edge forces them after), a clock edge: each block's D rows into
+    its Q rows while the block is in cache."""
     W = nets.shape[1]
     blocks = (W + block - 1) // block
     for blk in numba.prange(blocks):
         lo = blk * block
+        hi = min(W, lo + block)
         if len(faulted):
-            _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo,
-                           min(W, lo + block))
+            _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo, hi)
         else:
-            _gates(nets, kind, a, b, s, y, lo, min(W, lo + block))
+            _gates(nets, kind, a, b, s, y, lo, hi)
+        for f in range(len(d)):
+            nets[q[f], lo:hi] = nets[d[f], lo:hi]
 
 
 @jit()
 def evaluate_repeatedly(nets, kind, a, b, s, y, repeats, block):  # pragma: no cover
-    """:func:`evaluate`, block by block on one thread, ``repeats`` times, with no fault:
-    the benchmark's kernel figure (on one block: the kernel's cache-resident ceiling)."""
+    """:func:`evaluate`, block by block on one thread, ``repeats`` times, with no fault
+    and no clock: the benchmark's kernel figure (on one block: the kernel's
+    cache-resident ceiling)."""
     W = nets.shape[1]
     for _ in range(repeats):
         for lo in range(0, W, block):
