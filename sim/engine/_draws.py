@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from ._jit import jit
-from ._stream import _mul32, below, bit, coin, draw, subkey, uniform
+from ._stream import GAMMA, _mul32, below, bit, coin, mix, subkey, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution",
            "alive_ids", "match", "meetings", "random_pairs", "levels", "count_words",
@@ -135,9 +135,13 @@ def _execution_block(hits, alive, walk, survive, detect, credit, loss_key, detec
 
 @jit()
 def _uniform_bits(out, key, first, step):  # pragma: no cover
-    """``out[c]`` = the top 53 bits of draw first + c·step of ``key``."""
+    """``out[c]`` = the top 53 bits of draw first + c·step of ``key``: mix(key XOR z) with
+    z = (first + c·step + 1)·γ kept as a sum, so the loop multiplies only in ``mix``."""
+    z = (first + np.uint64(1)) * GAMMA
+    delta = step * GAMMA
     for c in range(len(out)):
-        out[c] = draw(key, first + np.uint64(c) * step) >> np.uint64(11)
+        out[c] = mix(key ^ z) >> np.uint64(11)
+        z += delta
 
 
 @jit(parallel=True)
@@ -236,11 +240,13 @@ def _positions_block(out, key, top):  # pragma: no cover
             out[t] = below(key, top - 2 * t, top - 2 * t)
         return
     again = 0
+    z, step = (np.uint64(top) + np.uint64(1)) * GAMMA, np.uint64(2) * GAMMA
     for t in range(len(out)):
         i = np.uint64(top - 2 * t)
-        high, low = _mul32(draw(key, i), i)
+        high, low = _mul32(mix(key ^ z), i)     # draw i of key, its (i + 1)·γ as a sum
         out[t] = high
         again += low < i
+        z -= step
     if again:
         for t in range(len(out)):
             i = top - 2 * t

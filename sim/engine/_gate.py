@@ -20,6 +20,7 @@ are the harness's ``p_flip``.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -206,13 +207,20 @@ class GateBackend:
             nets = self.wires.get(name) if name in self.netlist.inputs else None
             if nets is None or not len(nets):
                 continue
-            self._written.append(nets)
             if isinstance(value, (int, np.integer)):
-                ones = nets[((int(value) >> np.arange(len(nets))) & 1) == 1]
+                ones = self._ones(name, int(value))
                 if len(ones):
+                    self._written.append(ones)
                     self.nets[ones] = _ONES
             else:
+                self._written.append(nets)
                 self.nets[nets] = pack(value, self.cells)
+
+    @functools.lru_cache(maxsize=256)  # noqa: B019 (a backend lives as long as its run)
+    def _ones(self, name: str, value: int) -> np.ndarray:
+        """The nets of port ``name`` that are 1 when it carries ``value``."""
+        nets = self.wires[name]
+        return nets[((value >> np.arange(len(nets))) & 1) == 1]
 
     def _input(self, nets: np.ndarray) -> np.ndarray:
         """``nets``, input rows about to be written outside :meth:`_drive` (the next drive

@@ -26,6 +26,7 @@ import numpy as np
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze
 
 from ._errors import ScenarioError
+from ._jit import jit
 from ._params import Params
 from ._state import WORD_BITS, StateLayout, States, key_value, words_to_keys
 from ._walker import unique_rows
@@ -141,22 +142,20 @@ class HistoryBuilder:
 
     def add_words(self, words: np.ndarray, counts: np.ndarray) -> None:
         """Record distinct state words (B <= 64, ascending) with their counts."""
-        cm, I, V = self.compiled, self.compiled.I, self.values
+        cm, I, V, lay = self.compiled, self.compiled.I, self.values, self.layout
         words, counts = np.asarray(words, dtype=np.uint64), np.asarray(counts, dtype=np.int64)
         self.alive.append(int(counts.sum()))
         nbytes = max(1, -(-cm.B // 8))
         self.states.append(Tally(words_to_keys(words, nbytes), counts, 0, len(words))
                            .top(MAX_TALLY))
-        policy, inverse = np.unique(words >> np.uint64(self.layout.S), return_inverse=True)
-        per_policy = np.zeros(len(policy), dtype=np.int64)
-        np.add.at(per_policy, inverse.ravel(), counts)
-        self.policies.append(Tally(words_to_keys(policy, max(1, -(-cm.policy_bits // 8))),
-                                   per_policy, 0, len(policy)).top(MAX_TALLY))
-        chosen = self.layout.from_words(words)
         fields = np.zeros((I, 2 * V), dtype=np.int64)
-        for k, column in enumerate(self.layout.columns.tolist()):
-            code = 2 * chosen.fields[:, k].astype(np.int64) + chosen.success[:, column]
-            np.add.at(fields[k], code, counts)
+        policies = np.zeros(len(words), dtype=np.int64)
+        policy = words >> np.uint64(lay.S)             # ascending too, as the words are
+        starts = _split_words(words, counts, policy, np.array(lay.shifts, dtype=np.int64),
+                              np.array(lay.widths, dtype=np.int64), lay.columns, lay.S, fields,
+                              policies)
+        self.policies.append(Tally(words_to_keys(policy[starts], max(1, -(-cm.policy_bits // 8))),
+                                   policies[:len(starts)], 0, len(starts)).top(MAX_TALLY))
         self.fields.append(fields.reshape(I, V, 2))
 
     def build(self, params: Params, backend: str) -> History:
@@ -253,3 +252,24 @@ class History:
 def _shares(counts: np.ndarray) -> np.ndarray:
     total = counts.sum(axis=-1, keepdims=True)
     return np.divide(counts, total, out=np.zeros_like(counts), where=total > 0)
+
+
+@jit()
+def _split_words(words, counts, policy, shifts, widths, columns, S, fields,
+                 policies):  # pragma: no cover
+    """From distinct ascending state words and their counts: the counts per field code
+    and success bit (``fields[k, 2·code + bit]``), and per policy word (``policies``, one
+    entry per run of equal ``policy``, whose first indices are returned)."""
+    starts = np.empty(len(words), dtype=np.int64)
+    runs = 0
+    for i in range(len(words)):
+        if i == 0 or policy[i] != policy[i - 1]:
+            starts[runs] = i
+            runs += 1
+        policies[runs - 1] += counts[i]
+        for k in range(len(shifts)):
+            code = (words[i] >> np.uint64(shifts[k])) & ((np.uint64(1) << np.uint64(widths[k]))
+                                                        - np.uint64(1))
+            bit = (words[i] >> np.uint64(S - 1 - columns[k])) & np.uint64(1)
+            fields[k, 2 * code + bit] += counts[i]
+    return starts[:runs]
