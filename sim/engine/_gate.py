@@ -33,17 +33,15 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist, synthesized_netlist
 
 from ._errors import ScenarioError
+from ._exchange import exchange, exchange_words, partners
 from ._kernels import (
     BLOCK_WORDS,
     GATE_CODES,
     evaluate,
     evaluate_repeatedly,
-    exchange,
-    exchange_words,
     pack_columns,
     pack_lookup,
     pack_values,
-    partners,
     unpack_values,
 )
 from ._lanes import pack, unpack, words_for

@@ -14,11 +14,7 @@ at import time with LLVM, so users need no C compiler):
   word is one vector compare of 64 values); :func:`pack_lookup` packs a table's entries
   looked up per cell (the credit sets) by comparing the indices with each entry,
   :func:`pack_columns` a boolean matrix column by column;
-- :func:`exchange_words` gives every cell its partner's ``tx`` word with ``rx_valid``
-  and ``listen`` as two bits above it (then packed into rows); for ports too wide for a word,
-  :func:`exchange` fills the ``rx_*`` rows from the partners' ``tx_*`` rows for a set
-  of pairs, with ``rx_valid`` and ``listen``: each word gathers its cells' partners'
-  bits, so no two threads write one word;
+- the encounter's exchange is :mod:`._exchange`'s.
 
 Every kernel's result is a function of its inputs only, so any number of threads gives
 the same lanes bit for bit (numba's ``set_num_threads`` chooses how many).
@@ -33,8 +29,7 @@ from ._jit import jit
 from ._planes import equal, plane, spread
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
-           "unpack_values", "pack_columns", "pack_lookup", "exchange", "exchange_words",
-           "partners"]
+           "unpack_values", "pack_columns", "pack_lookup"]
 
 _ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
@@ -263,21 +258,6 @@ def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:
 
 
 @jit(parallel=True)
-def exchange_words(tx, a, b, listen_a, rx, width):  # pragma: no cover
-    """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word is its partner's
-    ``tx`` word with, above its ``width`` bits, 1 (``rx_valid``) and 2 for the listener;
-    ``rx`` of cells that meet no one is left as it is (zero it first). One pass over
-    the pairs, on several threads: every cell is written by its one pair only, so any
-    number of threads writes the same, and each cell gets one write."""
-    valid, hear = np.uint64(1) << np.uint64(width), np.uint64(2) << np.uint64(width)
-    for i in numba.prange(len(a)):
-        x, y = a[i], b[i]
-        listens = hear * np.uint64(listen_a[i])   # branch-free: the coin is unpredictable
-        rx[x] = np.uint64(tx[y]) | valid | listens
-        rx[y] = np.uint64(tx[x]) | valid | (hear ^ listens)
-
-
-@jit(parallel=True)
 def pack_columns(nets, ids, matrix):  # pragma: no cover
     """Row ``ids[j]`` from column j of a (M, n) boolean matrix."""
     W, M = nets.shape[1], matrix.shape[0]
@@ -288,45 +268,3 @@ def pack_columns(nets, ids, matrix):  # pragma: no cover
                 if matrix[64 * w + c, j]:
                     acc |= np.uint64(1) << np.uint64(c)
             nets[ids[j], w] = acc
-
-
-@jit(parallel=True)
-def exchange(nets, tx, rx, valid, listen_net, partner, listen):  # pragma: no cover
-    """For every cell with ``partner[cell]`` >= 0: rows ``rx[j]`` get the partner's bit of
-    row ``tx[j]``, ``valid`` is set and ``listen_net`` is ``listen[cell]``; other cells 0."""
-    W, M = nets.shape[1], len(partner)
-    for w in numba.prange(W):
-        acc = np.zeros(len(rx), dtype=np.uint64)
-        v = np.uint64(0)
-        hear = np.uint64(0)
-        for c in range(min(64, M - 64 * w)):
-            p = partner[64 * w + c]
-            if p < 0:
-                continue
-            bit = np.uint64(1) << np.uint64(c)
-            v |= bit
-            if listen[64 * w + c]:
-                hear |= bit
-            pw, pc = p >> 6, np.uint64(p & 63)
-            for j in range(len(tx)):
-                acc[j] |= ((nets[tx[j], pw] >> pc) & np.uint64(1)) << np.uint64(c)
-        for j in range(len(rx)):
-            nets[rx[j], w] = acc[j]
-        nets[valid, w] = v
-        nets[listen_net, w] = hear
-
-
-@jit(parallel=True)
-def partners(cells, a, b, listen_a):  # pragma: no cover
-    """Each cell's partner (-1: none) and ``listen`` for pairs ``a[i]``, ``b[i]`` (all
-    distinct): ``a[i]`` listens when ``listen_a[i]``, ``b[i]`` when not."""
-    partner = np.empty(cells, dtype=a.dtype)
-    listen = np.zeros(cells, dtype=np.bool_)
-    for c in numba.prange(cells):
-        partner[c] = -1
-    for i in numba.prange(len(a)):
-        partner[a[i]] = b[i]
-        partner[b[i]] = a[i]
-        listen[a[i]] = listen_a[i]
-        listen[b[i]] = not listen_a[i]
-    return partner, listen
