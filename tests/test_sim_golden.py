@@ -33,7 +33,7 @@ import pytest
 
 from cellsynth.compiler import compile_maze, load_maze, random_maze
 from cellsynth.sim import Params, simulator
-from cellsynth.sim.engine import GateBackend
+from cellsynth.sim.engine import GateBackend, _harness
 
 GOLDEN = Path(__file__).parent / "golden" / "histories.json"
 
@@ -127,10 +127,11 @@ def test_histories_do_not_depend_on_threads(golden, monkeypatch, threads, maze, 
                                             backend, cells, credit):
     # The gate backend's kernels split words across threads, the model's encounter its
     # pairs; with one-word blocks even these small ensembles are split, and the history
-    # must not change.
+    # must not change. (A run of so few cells would use one thread: allowed more here.)
     if threads > numba.config.NUMBA_NUM_THREADS:
         pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
     monkeypatch.setattr(GateBackend, "block_words", 1)
+    monkeypatch.setattr(_harness, "CELLS_PER_THREAD", 1)
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:

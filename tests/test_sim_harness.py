@@ -1,5 +1,6 @@
 """docs/ensemble.md rule by rule on small hand-checked cases, and the harness's invariants."""
 
+import numba
 import numpy as np
 import pytest
 from naive_cell import NaiveBackend
@@ -13,6 +14,7 @@ from cellsynth.sim import (
     pair_levels,
     simulate,
 )
+from cellsynth.sim.engine import CELLS_PER_THREAD, threads_for
 from cellsynth.sim.engine._harness import Walked, _execute  # the harness's own draw
 from cellsynth.sim.engine._stream import loop_keys, uniform
 
@@ -227,3 +229,14 @@ def test_count_backend_honours_a_one_in_a_billion_loss():
     h = simulate_counts(cm, Params(cells=10**12, loops=8, p_lost=1e-9))
     per_loop = np.diff(h.lost)
     assert (np.abs(per_loop - 1000) < 5 * np.sqrt(1000)).all()
+
+
+def test_a_small_run_uses_one_thread_and_the_setting_comes_back():
+    # Threads pay only past CELLS_PER_THREAD cells each; the caller's setting is restored.
+    before = numba.get_num_threads()
+    with threads_for(1000) as used:
+        assert used == 1 and numba.get_num_threads() == 1
+    assert numba.get_num_threads() == before
+    with threads_for(before * CELLS_PER_THREAD) as used:
+        assert used == before == numba.get_num_threads()
+    assert numba.get_num_threads() == before

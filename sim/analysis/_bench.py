@@ -41,6 +41,7 @@ from cellsynth.hdl import (
     synthesized_netlist,
 )
 from cellsynth.sim.engine import (
+    CELLS_PER_THREAD,
     GateBackend,
     GatePlan,
     ModelBackend,
@@ -230,7 +231,8 @@ def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
         for n in [t for t in threads if t <= available]:
             numba.set_num_threads(n)
             for cells in sizes:
-                row: dict[str, float] = {"cells": cells, "loops": loops, "threads": n}
+                row: dict[str, float] = {"cells": cells, "loops": loops, "threads": n,
+                                         "used": max(1, min(n, cells // CELLS_PER_THREAD))}
                 for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
                     start = time.perf_counter()
                     simulate(compiled, Params(cells=cells, loops=loops), backend)
@@ -307,7 +309,7 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
     table = format_table(
         ("cells", "loops", "threads", "model", "gate", "gate/model", "model B/cell",
          "gate B/cell"),
-        [(f"{r['cells']:,}", str(r["loops"]), str(r["threads"]), f"{r['model']:,.0f}",
+        [(f"{r['cells']:,}", str(r["loops"]), _threads(r), f"{r['model']:,.0f}",
           f"{r['gate']:,.0f}", f"{r['gate'] / r['model']:.2f}",
           f"{r['model_bytes_per_cell']:,.0f}", f"{r['gate_bytes_per_cell']:,.0f}")
          for r in rows], md)
@@ -328,9 +330,16 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
     if two:
         lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f}, model "
                       f"x{two[0]['model'] / best['model']:.2f} (every kernel splits its words, "
-                      f"cells or pairs across threads but the matching, which is "
-                      f"sequential).")
+                      f"cells or pairs across threads but the matching's swaps, which are "
+                      f"sequential; the encounter's random writes do not speed up).")
+    lines.append(f"A run uses one thread per {CELLS_PER_THREAD:,} cells at most ('used'): "
+                 f"below that the threads' start-up costs more than they share.")
     return lines
+
+
+def _threads(row: dict) -> str:
+    used = row.get("used", row["threads"])
+    return str(row["threads"]) if used == row["threads"] else f"{row['threads']} ({used} used)"
 
 
 def count_against_ppsim(compiled: CompiledMaze, n: int = 10**9) -> dict[str, Any]:

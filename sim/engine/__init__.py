@@ -29,7 +29,16 @@ from ._count import (
 )
 from ._errors import ScenarioError
 from ._gate import GateBackend, GatePlan, StuckAt, gate_backend
-from ._harness import WALKS, Walks, initial_states, pair_levels, simulate, walks_for
+from ._harness import (
+    CELLS_PER_THREAD,
+    WALKS,
+    Walks,
+    initial_states,
+    pair_levels,
+    simulate,
+    threads_for,
+    walks_for,
+)
 from ._history import DENSE_BITS, LISTED, MAX_TALLY, History, HistoryBuilder, Tally
 from ._lanes import pack, unpack, words_for
 from ._model import ModelBackend
@@ -74,7 +83,8 @@ __all__ = [
     "Walks", "walks_for", "WALKS", "TABLE_POLICIES",
     "WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX",
     # the harness and the backend protocol
-    "simulate", "initial_states", "pair_levels", "CellBackend", "BackendFactory",
+    "simulate", "initial_states", "pair_levels", "threads_for", "CELLS_PER_THREAD",
+    "CellBackend", "BackendFactory",
     # backends
     "ModelBackend", "GateBackend", "GatePlan", "StuckAt", "gate_backend",
     "RtlBackend", "rtl_backend", "MAX_RTL_CELLS", "CellTrace", "SIGNALS",

@@ -164,6 +164,9 @@ class GateBackend:
                      "heard": np.concatenate([rx, w["rx_valid"], w["listen"]]),
                      "credit_detect": np.concatenate([w["credit"], w["detect"]])}
         self._credit_cache: dict[tuple, np.ndarray] = {}
+        # Whether every tx net is a flip-flop's Q (or a constant): then the tx ports hold
+        # the current state after any clock edge, with no evaluation.
+        self._tx_registered = set(tx.tolist()) <= {f.q for f in self.netlist.flops} | {0, 1}
 
     def _check_ports(self) -> None:
         n, cm = self.netlist, self.compiled
@@ -435,7 +438,8 @@ class GateBackend:
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         if self.trace is None:
             self._drive()
-            self._evaluate()
+            if not self._tx_registered:       # else the tx rows are the flip-flops' own
+                self._evaluate()
             self._exchange(np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_))
             self._evaluate(clock=True)
             return

@@ -31,10 +31,12 @@ One loop t:
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable, Iterator
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId
@@ -65,7 +67,7 @@ from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
 from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
 
 __all__ = ["simulate", "initial_states", "pair_levels", "Walks", "Walked", "walks_for",
-           "check_walks", "WALKS"]
+           "check_walks", "WALKS", "threads_for", "CELLS_PER_THREAD"]
 
 #: How a run computes its walks: ``auto`` (tables for small mazes), ``tables``, ``nodes``.
 WALKS = ("auto", "tables", "nodes")
@@ -145,6 +147,8 @@ def simulate(compiled: CompiledMaze, params: Params,
     """Run an ensemble of ``params.cells`` cells for ``params.loops`` loops.
 
     ``walks`` chooses how walks are computed (:data:`WALKS`; the history is the same).
+    The compiled kernels use numba's threads, one per :data:`CELLS_PER_THREAD` cells at
+    most (:func:`threads_for`); the history does not depend on how many.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> h = simulate(compile_maze(load_maze("two-path")), Params(cells=100, loops=5))
@@ -155,6 +159,29 @@ def simulate(compiled: CompiledMaze, params: Params,
     how = walks_for(compiled, params.credit, walks, tables)
     check_resources(compiled, params, getattr(backend, "name", "model"), how.slots,
                     how.tables is not None)
+    with threads_for(params.cells):
+        return _simulate(compiled, params, backend, how, progress)
+
+
+#: Cells a thread takes at least: below 2 · this, a run's kernels use one thread (their
+#: start-up on several costs more than a block of cells' work; the history is the same).
+CELLS_PER_THREAD = 1 << 17
+
+
+@contextlib.contextmanager
+def threads_for(cells: int) -> Iterator[int]:
+    """Within the block, numba's threads limited to one per :data:`CELLS_PER_THREAD` cells
+    (at least one, at most as many as were set); restored after. Yields the number."""
+    before = numba.get_num_threads()
+    use = max(1, min(before, cells // CELLS_PER_THREAD))
+    numba.set_num_threads(use)
+    try:
+        yield use
+    finally:
+        numba.set_num_threads(before)
+
+
+def _simulate(compiled, params, backend, how, progress) -> History:
     cells = backend(compiled, params.cells)
     streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
     cells.initialize(initial_states(compiled, params, streams[0]))
