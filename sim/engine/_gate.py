@@ -43,6 +43,7 @@ from ._kernels import (
     pack_lookup,
     pack_values,
     unpack_values,
+    zero_rows,
 )
 from ._lanes import pack, unpack, words_for
 from ._state import StateLayout, States, state_dtype
@@ -201,8 +202,8 @@ class GateBackend:
         every port not named is driven to 0 (those written since the last drive: clearing
         them all would cost a row each)."""
         if self._written:
-            self.nets[self._written[0] if len(self._written) == 1
-                      else np.concatenate(self._written)] = 0
+            for rows in self._written:
+                zero_rows(self.nets, rows)
             self._written = []
         for name, value in ports.items():
             nets = self.wires.get(name) if name in self.netlist.inputs else None
@@ -383,8 +384,7 @@ class GateBackend:
         clear = np.asarray(clear, dtype=bool)
         success = self.registers["success"]          # bit j is success column S − 1 − j
         if clear.shape[0] == 1:                      # every cell alike: an AND per row
-            for c in np.flatnonzero(clear[0]).tolist():
-                self.nets[success[len(success) - 1 - c]] = 0
+            zero_rows(self.nets, success[::-1][clear[0]])
         else:
             masks = np.zeros((len(success), self.nets.shape[1]), dtype=np.uint64)
             pack_columns(masks, np.arange(len(success))[::-1].copy(), clear)

@@ -29,7 +29,7 @@ from ._jit import jit
 from ._planes import equal, plane, spread
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
-           "unpack_values", "pack_columns", "pack_lookup"]
+           "unpack_values", "pack_columns", "pack_lookup", "zero_rows"]
 
 _ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
@@ -255,6 +255,14 @@ def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:
     values = np.empty(len(out), dtype=out.dtype)
     _unpack(nets, ids, values)
     out[:] = values
+
+
+@jit()
+def zero_rows(nets, ids):  # pragma: no cover
+    """Rows ``ids`` of ``nets`` cleared (a call costs less than numpy's indexed assignment
+    on a small ensemble, where a loop clears a few rows many times)."""
+    for i in range(len(ids)):
+        nets[ids[i], :] = 0
 
 
 @jit(parallel=True)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import math
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -190,10 +191,24 @@ def walk_tables(compiled: CompiledMaze, credit: str = "scope") -> WalkTables:
                       tuple(region_nodes), masks, tuple(nodes))
 
 
+#: Tables built so far, by compiled maze (its id, checked against a weak reference) and rule.
+_BUILT: dict[tuple[int, str], tuple[weakref.ref, WalkTables]] = {}
+
+
 def tables_for(compiled: CompiledMaze, credit: str, tables: WalkTables | None) -> WalkTables:
-    """``tables`` when given (checked to be built for ``credit``), else new ones."""
+    """``tables`` when given (checked to be built for ``credit``), else the maze's own,
+    built once per compiled maze and rule (a study runs many small ensembles of one maze,
+    and building the tables can cost more than such a run)."""
     if tables is None:
-        return walk_tables(compiled, credit)
+        key = (id(compiled), credit)
+        held = _BUILT.get(key)
+        if held is not None and held[0]() is compiled:
+            return held[1]
+        for stale in [k for k, (ref, _) in _BUILT.items() if ref() is None]:
+            del _BUILT[stale]
+        built = walk_tables(compiled, credit)
+        _BUILT[key] = (weakref.ref(compiled), built)
+        return built
     if tables.credit != credit:
         raise ScenarioError(f"The walk tables were built for credit {tables.credit!r}, the "
                             f"run asks for {credit!r}")
