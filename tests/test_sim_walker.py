@@ -101,19 +101,21 @@ def test_a_maze_past_64_bits_runs_on_model_and_gate_alike():
 
 def test_memory_grows_with_cells_and_loops_not_with_B():
     # docs/ensemble.md: a cell costs bytes per field and per bit, never per policy. Same
-    # cells and loops: B = 201 within three times B = 21; twice the cells, about twice
-    # the memory.
+    # cells and loops, both walking node by node: B = 201 (94 fields) costs less than
+    # 94/10 times B = 21 (10 fields), where 2^180 times would be per policy; twice the
+    # cells, about twice the memory. (The small maze's walk tables, built once per maze,
+    # are warmed out of the count with the other caches.)
     def peak(cm, cells, loops):
-        simulate(cm, Params(cells=50, loops=1))          # warm the caches out of the count
+        simulate(cm, Params(cells=50, loops=1), walks="nodes")   # warm the caches
         tracemalloc.start()
-        simulate(cm, Params(cells=cells, loops=loops))
+        simulate(cm, Params(cells=cells, loops=loops), walks="nodes")
         used = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         return used
     small, large = _tree(3, (3, 2, 2), "C000"), _tree(5, (3, 3, 3, 2, 2), "C00000")
-    assert (small.B, large.B) == (21, 201)
+    assert (small.B, large.B, small.I, large.I) == (21, 201, 10, 94)
     base, wide = peak(small, 4000, 6), peak(large, 4000, 6)
-    assert wide < 3 * base
+    assert wide < large.I / small.I * base
     assert 1.5 * wide < peak(large, 8000, 6) < 2.5 * wide
     assert peak(large, 4000, 12) > wide
 

@@ -6,11 +6,12 @@ its gates, already in evaluation order, as arrays of gate codes and net numbers
 that a compiled kernel (:mod:`._kernels`) runs block by block over the lanes, on
 several threads. Every net is a row of ⌈M/64⌉ uint64 words, 64 cells a word
 (:mod:`._lanes`); flip-flops are rows too, and a clock edge copies every D row
-into its Q row at once. Ports move between integers per cell and rows in
-compiled code too (a byte transpose, eight cells a multiply), and an encounter reads
-every cell's ``tx`` bits as a byte or two, hands each cell its partner's as its ``rx``
-word with ``rx_valid`` and ``listen``, and transposes them back into rows. Nothing here
-knows the cell's rule: every output bit comes from evaluating gates.
+into its Q row, block by block in the evaluation's own pass. Ports move between
+integers per cell and rows in compiled code too (:mod:`._planes`: 64 cells a vector
+operation), and an encounter reads every cell's ``tx`` bits as a word, hands each cell
+its partner's as its ``rx`` word with ``rx_valid`` and ``listen`` above
+(:mod:`._exchange`), and transposes them back into rows. Nothing here knows the cell's
+rule: every output bit comes from evaluating gates.
 
 Faults are manufacturing defects: a :class:`StuckAt` holds one net at 0 or 1
 in a chosen set of cells; it is forced wherever the net is written (by its
