@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from ._jit import jit
-from ._stream import GAMMA, _mul32, below, bit, coin, mix, subkey, uniform
+from ._stream import GAMMA, _mul32, below, bit, coin, draw, mix, subkey, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution",
            "alive_ids", "match", "meetings", "random_pairs", "levels", "count_words",
@@ -275,8 +275,22 @@ def meetings(ids: np.ndarray, q: float, listen_key: np.uint64,
 
 @jit(parallel=True)
 def _coins(out, key):  # pragma: no cover
-    for p in numba.prange(len(out)):
-        out[p] = coin(key, p)
+    """``out[p]`` = coin p of ``key``: each draw once, for its 64 coins."""
+    for blk in numba.prange((len(out) + _BLOCK - 1) // _BLOCK):
+        _coins_block(out[blk * _BLOCK:(blk + 1) * _BLOCK], key, blk * (_BLOCK // 64))
+
+
+@jit()
+def _coins_block(out, key, first):  # pragma: no cover
+    for d in range(len(out) // 64):
+        x = draw(key, first + d)
+        for k in range(64):
+            out[64 * d + k] = np.uint8((x >> np.uint64(k)) & np.uint64(1))
+    d = len(out) // 64
+    if 64 * d < len(out):
+        x = draw(key, first + d)
+        for k in range(len(out) - 64 * d):
+            out[64 * d + k] = np.uint8((x >> np.uint64(k)) & np.uint64(1))
 
 
 @jit()
