@@ -6,6 +6,11 @@ source files, that is inside an installed package, where it outlives an uninstal
 unless the user has chosen a folder (``NUMBA_CACHE_DIR``), the cache goes with
 cellsynth's other rebuildable files, ``cache_dir() / "numba"`` (where that folder cannot be
 written, numba's own choice stands).
+
+Numba keys a cached function by its own source file only: a kernel that calls an
+inlined helper or intrinsic from another module (:mod:`._stream`, :mod:`._planes`) keeps
+its compiled code when only that module changes. An install rewrites every file, so
+users never see this; while editing those helpers, clear ``cache_dir() / "numba"``.
 """
 
 from __future__ import annotations

@@ -58,32 +58,31 @@ def _integer_array(array) -> bool:
     return isinstance(array, types.Array) and isinstance(array.dtype, types.Integer)
 
 
-def _plane(typingctx, values, w, j):
-    """Bit ``j`` of ``values[64w + c]`` as bit c of a uint64, c = 0..63."""
-    if not _integer_array(values):
-        return None
+def _word_of(flags_of):
+    """An intrinsic (values, w, x) -> uint64 whose bit c is ``flags_of(builder, vector,
+    x, vty)``'s flag c, for the 64 values from ``values[64w]``."""
+    def typer(typingctx, values, w, x):
+        if not _integer_array(values):
+            return None
 
-    def codegen(context, builder, signature, args):
-        vty = _vector(signature)
-        vector = builder.load(_pointer(context, builder, signature, args, vty), align=1)
-        bit = builder.shl(ir.Constant(vty, [1] * 64), _splat(builder, args[2], vty))
-        zero = ir.Constant(vty, [0] * 64)
-        flags = builder.icmp_unsigned("!=", builder.and_(vector, bit), zero)
-        return builder.bitcast(flags, _I64)
-    return types.uint64(values, types.int64, types.int64), codegen
+        def codegen(context, builder, signature, args):
+            vty = _vector(signature)
+            vector = builder.load(_pointer(context, builder, signature, args, vty), align=1)
+            return builder.bitcast(flags_of(builder, vector, args[2], vty), _I64)
+        return types.uint64(values, types.int64, types.int64), codegen
+    typer.__name__ = typer.__qualname__ = f"word_of{flags_of.__name__}"
+    return typer
 
 
-def _equal(typingctx, values, w, e):
-    """Bit c of a uint64 set where ``values[64w + c] == e``, c = 0..63."""
-    if not _integer_array(values):
-        return None
+def _bit_set(builder, vector, j, vty):
+    """Bit ``j`` of every value."""
+    bit = builder.shl(ir.Constant(vty, [1] * 64), _splat(builder, j, vty))
+    return builder.icmp_unsigned("!=", builder.and_(vector, bit), ir.Constant(vty, [0] * 64))
 
-    def codegen(context, builder, signature, args):
-        vty = _vector(signature)
-        vector = builder.load(_pointer(context, builder, signature, args, vty), align=1)
-        flags = builder.icmp_unsigned("==", vector, _splat(builder, args[2], vty))
-        return builder.bitcast(flags, _I64)
-    return types.uint64(values, types.int64, types.int64), codegen
+
+def _equal_to(builder, vector, e, vty):
+    """Every value equal to ``e``."""
+    return builder.icmp_unsigned("==", vector, _splat(builder, e, vty))
 
 
 def _spread(typingctx, values, w, word, j):
@@ -102,6 +101,8 @@ def _spread(typingctx, values, w, word, j):
 
 
 # Typed as Any: called from compiled code only, where numba types them.
-plane: Any = intrinsic(_plane)
-equal: Any = intrinsic(_equal)
+#: Bit j of ``values[64w + c]`` as bit c of a uint64, c = 0..63: ``plane(values, w, j)``.
+plane: Any = intrinsic(_word_of(_bit_set))
+#: Bit c of a uint64 set where ``values[64w + c] == e``: ``equal(values, w, e)``.
+equal: Any = intrinsic(_word_of(_equal_to))
 spread: Any = intrinsic(_spread)
