@@ -14,6 +14,7 @@ import pytest
 from cellsynth.sim.engine._draws import (
     alive_ids,
     bernoulli,
+    count_words,
     execution,
     match,
     meetings,
@@ -115,6 +116,28 @@ def test_coins_are_fair():
     assert abs(c.mean() - 0.5) < 4 * math.sqrt(0.25 / len(c))
 
 
+@pytest.mark.parametrize("pairs", [0, 1, 63, 64, 65, 2047, 2048, 2049, 5000])
+def test_listen_coins_are_the_documented_coins(pairs):
+    # Pair p's first listens on coin p of the listen key: bit p mod 64 of draw p // 64,
+    # each draw made once for its 64 coins, across block and word boundaries.
+    ids = np.arange(2 * pairs + 1, dtype=np.int32)
+    _, _, listen = meetings(ids, 1.0, KEY, KEY ^ np.uint64(3))
+    expected = [bool((int(draw(KEY, p // 64)) >> (p % 64)) & 1) for p in range(pairs)]
+    assert listen.tolist() == expected
+
+
+@pytest.mark.parametrize("size", [1, 128, 5000, 1 << 13])
+def test_the_record_counts_the_alive_cells_per_word(size):
+    # Branch-free, over interleaved copies and blocks: the same as numpy's bincount, for a
+    # population of one word (the usual case late in a run) as for a spread one.
+    rng = np.random.default_rng(size)
+    for words in (rng.integers(0, size, 200_003), np.full(70_000, size - 1)):
+        words = words.astype(np.uint16)
+        alive = rng.random(len(words)) < 0.8
+        assert np.array_equal(count_words(words, alive, size),
+                              np.bincount(words[alive], minlength=size))
+
+
 def test_bernoulli_rows_follow_the_cell_major_index():
     out = np.empty((1000, 3), dtype=bool)
     bernoulli(out, 0.3, KEY)
@@ -140,6 +163,30 @@ def test_alive_ids_are_the_alive_cells_ascending():
     alive = np.random.default_rng(3).random(200_001) < 0.7
     ids = alive_ids(alive)
     assert ids.dtype == np.int32 and np.array_equal(ids, np.flatnonzero(alive))
+
+
+@numba.njit
+def _match_step_by_step(ids, leftout, key):
+    """The matching as docs/ensemble.md states it, one step after the other."""
+    n = len(ids)
+    if n % 2 == 1:
+        j = below(leftout, 0, n)
+        ids[j], ids[n - 1] = ids[n - 1], ids[j]
+        n -= 1
+    for i in range(n - 1, 0, -2):
+        j = below(key, i, i)
+        ids[j], ids[i - 1] = ids[i - 1], ids[j]
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 131_073, 300_000])
+def test_the_matching_draws_ahead_and_swaps_as_documented(n):
+    # Its draws are made a run of steps at a time, on several threads, before the swaps:
+    # the same matching, across the runs' boundaries (2^16 steps).
+    fast = np.arange(n, dtype=np.int32)
+    slow = fast.copy()
+    match(fast, KEY, KEY ^ GAMMA)
+    _match_step_by_step(slow, KEY, KEY ^ GAMMA)
+    assert np.array_equal(fast, slow)
 
 
 @pytest.mark.parametrize("n", [4, 5])
