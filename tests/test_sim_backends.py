@@ -1,6 +1,8 @@
 """Golden histories across backends: gate, rtl and model agree to the bit for a seed."""
 
+import gc
 import json
+import weakref
 
 import numpy as np
 import pytest
@@ -166,3 +168,18 @@ def test_gate_equals_model_past_the_word_width():
     assert cm.success_bits > 64 and cm.B > 128
     p = Params(cells=200, loops=3, p_decay=0.5, schedule=((1, (maze.nodes[5],)),))
     assert simulate(cm, p, GateBackend).same(simulate(cm, p, ModelBackend))
+
+
+def test_a_run_keeps_no_backend_alive():
+    # A backend's rows are bytes per cell; nothing (a cache, a closure) may hold them past
+    # the run, or a second large run in one process would need twice the memory.
+    made = []
+
+    def factory(compiled, cells):
+        backend = GateBackend(compiled, cells)
+        made.append(weakref.ref(backend))
+        return backend
+    factory.name = "gate"
+    simulate(compile_maze(load_maze("circulatory")), Params(cells=500, loops=3), factory)
+    gc.collect()
+    assert made and made[0]() is None

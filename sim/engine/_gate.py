@@ -21,7 +21,6 @@ are the harness's ``p_flip``.
 
 from __future__ import annotations
 
-import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -166,6 +165,7 @@ class GateBackend:
                      "heard": np.concatenate([rx, w["rx_valid"], w["listen"]]),
                      "credit_detect": np.concatenate([w["credit"], w["detect"]])}
         self._credit_cache: dict[tuple, np.ndarray] = {}
+        self._ones_of: dict[tuple[str, int], np.ndarray] = {}
         # Whether every tx net is a flip-flop's Q (or a constant): then the tx ports hold
         # the current state after any clock edge, with no evaluation.
         self._tx_registered = set(tx.tolist()) <= {f.q for f in self.netlist.flops} | {0, 1}
@@ -219,11 +219,14 @@ class GateBackend:
                 self._written.append(nets)
                 self.nets[nets] = pack(value, self.cells)
 
-    @functools.lru_cache(maxsize=256)  # noqa: B019 (a backend lives as long as its run)
     def _ones(self, name: str, value: int) -> np.ndarray:
-        """The nets of port ``name`` that are 1 when it carries ``value``."""
-        nets = self.wires[name]
-        return nets[((value >> np.arange(len(nets))) & 1) == 1]
+        """The nets of port ``name`` that are 1 when it carries ``value`` (remembered per
+        backend: a loop drives the same few values)."""
+        key = (name, value)
+        if key not in self._ones_of:
+            nets = self.wires[name]
+            self._ones_of[key] = nets[((value >> np.arange(len(nets))) & 1) == 1]
+        return self._ones_of[key]
 
     def _input(self, nets: np.ndarray) -> np.ndarray:
         """``nets``, input rows about to be written outside :meth:`_drive` (the next drive
