@@ -11,7 +11,8 @@ import numba
 import numpy as np
 import pytest
 
-from cellsynth.sim.engine._draws import (
+from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own draws
+    _uniform_bits,
     alive_ids,
     bernoulli,
     count_words,
@@ -114,6 +115,15 @@ def test_below_is_uniform_over_its_range(bound):
 def test_coins_are_fair():
     c = _sample(coin, KEY, 640_000)
     assert abs(c.mean() - 0.5) < 4 * math.sqrt(0.25 / len(c))
+
+
+@pytest.mark.parametrize("first, step", [(0, 1), (12_345, 3), (2**40, 2)])
+def test_a_blocks_uniforms_are_the_documented_draws(first, step):
+    # The execution's draws keep (i + 1)·γ as a running sum: still draw first + c·step.
+    out = np.empty(1000, dtype=np.uint64)
+    _uniform_bits(out, KEY, np.uint64(first), np.uint64(step))
+    expected = [int(draw(KEY, first + c * step)) >> 11 for c in range(len(out))]
+    assert out.tolist() == expected
 
 
 @pytest.mark.parametrize("pairs", [0, 1, 63, 64, 65, 2047, 2048, 2049, 5000])

@@ -53,6 +53,7 @@ from cellsynth.sim.engine import (
     pack,
     pair_rule,
     simulate,
+    threads_to_use,
     transition_tables,
     words_for,
 )
@@ -232,7 +233,7 @@ def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
             numba.set_num_threads(n)
             for cells in sizes:
                 row: dict[str, float] = {"cells": cells, "loops": loops, "threads": n,
-                                         "used": max(1, min(n, cells // CELLS_PER_THREAD))}
+                                         "used": threads_to_use(cells, n)}
                 for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
                     start = time.perf_counter()
                     simulate(compiled, Params(cells=cells, loops=loops), backend)

@@ -37,6 +37,7 @@ from ._harness import (
     pair_levels,
     simulate,
     threads_for,
+    threads_to_use,
     walks_for,
 )
 from ._history import DENSE_BITS, LISTED, MAX_TALLY, History, HistoryBuilder, Tally
@@ -83,8 +84,8 @@ __all__ = [
     "Walks", "walks_for", "WALKS", "TABLE_POLICIES",
     "WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX",
     # the harness and the backend protocol
-    "simulate", "initial_states", "pair_levels", "threads_for", "CELLS_PER_THREAD",
-    "CellBackend", "BackendFactory",
+    "simulate", "initial_states", "pair_levels", "threads_for", "threads_to_use",
+    "CELLS_PER_THREAD", "CellBackend", "BackendFactory",
     # backends
     "ModelBackend", "GateBackend", "GatePlan", "StuckAt", "gate_backend",
     "RtlBackend", "rtl_backend", "MAX_RTL_CELLS", "CellTrace", "SIGNALS",

@@ -282,6 +282,7 @@ def _coins(out, key):  # pragma: no cover
 
 @jit()
 def _coins_block(out, key, first):  # pragma: no cover
+    # Whole draws in a loop of a constant 64 (so it vectorizes), then the tail's.
     for d in range(len(out) // 64):
         x = draw(key, first + d)
         for k in range(64):

@@ -82,7 +82,6 @@ class GatePlan:
     (:data:`~._kernels.GATE_CODES`), input nets a, b, s (0 where unused) and output
     net; ``fault_of`` each gate's row among the faulted nets (-1: none), so that a
     faulted net is forced right after its gate computes it.
-
     """
 
     flop_d: np.ndarray
@@ -202,10 +201,9 @@ class GateBackend:
         """Set input ports: an int drives every cell alike, a (bits, M) bool array per cell;
         every port not named is driven to 0 (those written since the last drive: clearing
         them all would cost a row each)."""
-        if self._written:
-            for rows in self._written:
-                zero_rows(self.nets, rows)
-            self._written = []
+        for rows in self._written:
+            zero_rows(self.nets, rows)
+        self._written = []
         for name, value in ports.items():
             nets = self.wires.get(name) if name in self.netlist.inputs else None
             if nets is None or not len(nets):

@@ -67,7 +67,7 @@ from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
 from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
 
 __all__ = ["simulate", "initial_states", "pair_levels", "Walks", "Walked", "walks_for",
-           "check_walks", "WALKS", "threads_for", "CELLS_PER_THREAD"]
+           "check_walks", "WALKS", "threads_for", "threads_to_use", "CELLS_PER_THREAD"]
 
 #: How a run computes its walks: ``auto`` (tables for small mazes), ``tables``, ``nodes``.
 WALKS = ("auto", "tables", "nodes")
@@ -168,12 +168,18 @@ def simulate(compiled: CompiledMaze, params: Params,
 CELLS_PER_THREAD = 1 << 17
 
 
+def threads_to_use(cells: int, threads: int) -> int:
+    """Threads a run of ``cells`` cells uses when ``threads`` are allowed: one per
+    :data:`CELLS_PER_THREAD` cells, at least one."""
+    return max(1, min(threads, cells // CELLS_PER_THREAD))
+
+
 @contextlib.contextmanager
 def threads_for(cells: int) -> Iterator[int]:
-    """Within the block, numba's threads limited to one per :data:`CELLS_PER_THREAD` cells
-    (at least one, at most as many as were set); restored after. Yields the number."""
+    """Within the block, numba's threads limited to :func:`threads_to_use` of those set;
+    restored after. Yields the number."""
     before = numba.get_num_threads()
-    use = max(1, min(before, cells // CELLS_PER_THREAD))
+    use = threads_to_use(cells, before)
     numba.set_num_threads(use)
     try:
         yield use

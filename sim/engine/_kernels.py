@@ -31,8 +31,6 @@ from ._planes import equal, plane, spread
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
            "unpack_values", "pack_columns", "pack_lookup", "zero_rows"]
 
-_ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
-
 #: Gate kinds by their code in the compiled plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
               "ANDNOT": 7, "ORNOT": 8, "MUX": 9}
@@ -235,15 +233,7 @@ def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
     if len(table) <= _COMPARED and index.dtype.kind == "u":
         _pack_table(nets, ids, np.ascontiguousarray(table), index)
         return
-    values = np.empty(len(index), dtype=table.dtype)
-    _take(values, table, index)
-    pack_values(nets, ids, values)
-
-
-@jit(parallel=True)
-def _take(out, table, index):  # pragma: no cover
-    for c in numba.prange(len(out)):
-        out[c] = table[index[c]]
+    pack_values(nets, ids, np.take(table, index))
 
 
 def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:

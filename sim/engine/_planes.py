@@ -55,7 +55,10 @@ def _splat(builder, value, vty: ir.VectorType):
 
 
 def _integer_array(array) -> bool:
-    return isinstance(array, types.Array) and isinstance(array.dtype, types.Integer)
+    """Whether ``array`` is one the intrinsics take: integers, C-contiguous (a vector load
+    reads 64 adjacent elements)."""
+    return (isinstance(array, types.Array) and isinstance(array.dtype, types.Integer)
+            and array.layout == "C")
 
 
 def _word_of(flags_of):

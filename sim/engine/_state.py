@@ -48,15 +48,15 @@ class States(NamedTuple):
         return States(self.fields.copy(), self.success.copy())
 
 
+_UNSIGNED = {w: np.dtype(f"uint{w}") for w in (8, 16, 32, 64)}
+
+
 def state_dtype(bits: int) -> np.dtype:
     """The narrowest unsigned integer type holding ``bits`` bits."""
     for width in (8, 16, 32, 64):
         if bits <= width:
             return _UNSIGNED[width]
     raise ScenarioError(f"A value of {bits} bits does not fit a 64-bit word")
-
-
-_UNSIGNED = {w: np.dtype(f"uint{w}") for w in (8, 16, 32, 64)}
 
 
 class StateLayout:

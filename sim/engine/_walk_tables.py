@@ -191,8 +191,9 @@ def walk_tables(compiled: CompiledMaze, credit: str = "scope") -> WalkTables:
                       tuple(region_nodes), masks, tuple(nodes))
 
 
-#: Tables built so far, by compiled maze (its id, checked against a weak reference) and rule.
-_BUILT: dict[tuple[int, str], tuple[weakref.ref, WalkTables]] = {}
+#: Tables built so far, by compiled maze (held weakly) and rule.
+_BUILT: weakref.WeakKeyDictionary[CompiledMaze, dict[str, WalkTables]] = (
+    weakref.WeakKeyDictionary())
 
 
 def tables_for(compiled: CompiledMaze, credit: str, tables: WalkTables | None) -> WalkTables:
@@ -200,15 +201,10 @@ def tables_for(compiled: CompiledMaze, credit: str, tables: WalkTables | None) -
     built once per compiled maze and rule (a study runs many small ensembles of one maze,
     and building the tables can cost more than such a run)."""
     if tables is None:
-        key = (id(compiled), credit)
-        held = _BUILT.get(key)
-        if held is not None and held[0]() is compiled:
-            return held[1]
-        for stale in [k for k, (ref, _) in _BUILT.items() if ref() is None]:
-            del _BUILT[stale]
-        built = walk_tables(compiled, credit)
-        _BUILT[key] = (weakref.ref(compiled), built)
-        return built
+        built = _BUILT.setdefault(compiled, {})
+        if credit not in built:
+            built[credit] = walk_tables(compiled, credit)
+        return built[credit]
     if tables.credit != credit:
         raise ScenarioError(f"The walk tables were built for credit {tables.credit!r}, the "
                             f"run asks for {credit!r}")
