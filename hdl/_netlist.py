@@ -14,7 +14,7 @@ each a static-CMOS transistor cost.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -88,6 +88,24 @@ class Netlist:
         except IndexError:
             raise SynthesisError(f"Wire {name!r} has {len(self.names[name])} bits; there is "
                                  f"no bit {bit!r}") from None
+
+    def cone(self, nets: Iterable[int]) -> tuple[int, ...]:
+        """The gates that ``nets`` depend on within one evaluation (their fan-in cone,
+        up to inputs and flip-flops), as indices into :attr:`gates`, in evaluation order:
+        all a simulator must evaluate to know those nets.
+
+        >>> n = Netlist(5, {"a": (2,)}, {"y": (3,), "z": (4,)},
+        ...             (Gate("NOT", (2,), 3), Gate("NOT", (3,), 4)), (), {}, (1, 2))
+        >>> n.cone(n.outputs["y"]), n.cone(n.outputs["z"]), n.cone(n.inputs["a"])
+        ((0,), (0, 1), ())
+        """
+        # Backwards over the levelized gates: a gate is needed when a needed net is its own.
+        needed, cone = set(nets), []
+        for g in range(len(self.gates) - 1, -1, -1):
+            if self.gates[g].output in needed:
+                cone.append(g)
+                needed.update(self.gates[g].inputs)
+        return tuple(reversed(cone))
 
     @property
     def depth(self) -> int:

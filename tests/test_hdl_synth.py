@@ -155,6 +155,25 @@ def test_packed_is_skipped_when_too_wide():
 
 # ------------------------------------------------------------------ netlist IR
 
+@pytest.mark.parametrize("maze", ["two-path", "four-path", "circulatory"])
+def test_a_cone_is_every_gate_its_nets_need_and_no_other(synthesized, maze):
+    n = synthesized[maze].netlist
+    sources = {0, 1} | {b for bits in n.inputs.values() for b in bits} | {f.q for f in n.flops}
+    for nets in (n.outputs["direction"], [f.d for f in n.flops]):
+        cone = n.cone(nets)
+        assert list(cone) == sorted(cone)                       # in evaluation order
+        made = {n.gates[g].output for g in cone}
+        # Closed: each gate reads sources or gates before it; needed: each drives a net
+        # the asked nets read, through the cone.
+        assert all(i in sources or i in made for g in cone for i in n.gates[g].inputs)
+        read = set(nets) | {i for g in cone for i in n.gates[g].inputs}
+        assert made <= read
+    # The cell has no dead logic: outputs and next state together need every gate.
+    everything = [b for bits in n.outputs.values() for b in bits] + [f.d for f in n.flops]
+    assert n.cone(everything) == tuple(range(len(n.gates)))
+    assert len(n.cone(n.outputs["direction"])) < len(n.gates)
+
+
 def test_netlist_sanity_check_refuses_double_drivers():
     with pytest.raises(SynthesisError, match=r"^Net 2 is driven twice \(again by a gate\)$"):
         Netlist(4, {"a": (2,)}, {"y": (3,)}, (Gate("NOT", (2,), 2),), (), {}, (1,))

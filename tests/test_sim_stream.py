@@ -169,6 +169,41 @@ def test_execution_honours_probabilities_of_zero_and_one_undrawn():
     assert (hits[0, :2000] == 1).all() and (hits[0, 2000:] == 0).all()
 
 
+def _execution_as_documented(alive, walk, survive, detect, credit, loss_key, detect_key):
+    """docs/ensemble.md's execution, cell by cell."""
+    alive, slots = alive.copy(), detect.shape[1]
+    hits = np.zeros((slots, len(alive)), dtype=credit.dtype)
+    for c in range(len(alive)):
+        j = walk[c]
+        alive[c] &= (draw(loss_key, c) >> np.uint64(11)) < survive[j]
+        for s in range(slots):
+            if alive[c] and (draw(detect_key, c * slots + s) >> np.uint64(11)) < detect[j, s]:
+                hits[s, c] = credit[j, s]
+    return alive, hits
+
+
+@pytest.mark.parametrize("tables", ["two-valued", "three-valued", "many walks", "lossy"])
+def test_execution_is_the_documented_draws_on_either_path(tables):
+    # Two (threshold, set) pairs a slot over at most 64 walks take the masked path, the
+    # rest the look-up path: both are the documented draws.
+    rng = np.random.default_rng(11)
+    walks = 100 if tables == "many walks" else 28
+    values = np.array([3, 2 ** 52, 2 ** 53 - 9, 2 ** 53], dtype=np.uint64)
+    pairs = rng.integers(0, 3 if tables == "three-valued" else 2, size=(walks, 3))
+    detect = values[pairs]
+    credit = (pairs + np.array([1, 2, 0])).astype(np.uint8)  # slot 2's first set is empty
+    survive = np.full(walks, 2 ** 53, dtype=np.uint64)
+    if tables == "lossy":
+        survive[::3] = 2 ** 52
+    M = 5000                                                  # over two blocks of cells
+    alive = rng.random(M) < 0.9
+    walk = rng.integers(0, walks, size=M).astype(np.int16)
+    hits = np.empty((3, M), dtype=np.uint8)
+    expected = _execution_as_documented(alive, walk, survive, detect, credit, KEY, ~KEY)
+    execution(hits, alive, walk, survive, detect, credit, KEY, ~KEY)
+    assert np.array_equal(alive, expected[0]) and np.array_equal(hits, expected[1])
+
+
 def test_alive_ids_are_the_alive_cells_ascending():
     alive = np.random.default_rng(3).random(200_001) < 0.7
     ids = alive_ids(alive)

@@ -67,19 +67,24 @@ def bernoulli(out, p, key):  # pragma: no cover
 
 
 @jit(parallel=True)
-def add_codes(walk, code, share):  # pragma: no cover
-    """``walk[c] += share[code[c]]``: one intersection's share of the walk index, (code mod
-    P_k) · W_k, looked up for every code the ``direction`` output can show."""
+def add_codes(walk, code, share, first):  # pragma: no cover
+    """``walk[c] += share[code[c]]`` (``=`` when ``first``, so that the index needs no
+    zeroing): one intersection's share of the walk index, (code mod P_k) · W_k, looked up
+    for every code the ``direction`` output can show."""
     for blk in numba.prange((len(walk) + _BLOCK - 1) // _BLOCK):
         lo, hi = blk * _BLOCK, (blk + 1) * _BLOCK
-        _add_codes(walk[lo:hi], code[lo:hi], share)
+        _add_codes(walk[lo:hi], code[lo:hi], share, first)
 
 
 @jit()
-def _add_codes(walk, code, share):  # pragma: no cover
+def _add_codes(walk, code, share, first):  # pragma: no cover
     # Outside the parallel loop, with an unsigned index: so it compiles tight.
-    for c in range(len(walk)):
-        walk[c] += share[np.uint64(code[c])]
+    if first:
+        for c in range(len(walk)):
+            walk[c] = share[np.uint64(code[c])]
+    else:
+        for c in range(len(walk)):
+            walk[c] += share[np.uint64(code[c])]
 
 
 def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np.ndarray,
@@ -92,45 +97,96 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
     ``hits[s, c]`` is then its credit set ``credit[walk[c], s]``, else 0 (empty). A draw
     with a threshold of 0 or 2^53 decides as it would undrawn.
 
-    Block by block of cells, on several threads: a block's draws first, in a loop that
-    vectorizes (the multiplies are the cost), then the look-ups against them, branch-free;
-    the tables by slot (``detect.T``), so that each slot's look-up reads one row. Where
-    no walk can be lost (every threshold 2^53), no loss is drawn."""
+    Block by block of cells, on several threads, branch-free. Where a slot's walks (at
+    most 64) show two (threshold, credit set) pairs at most, as a maze's tables do (a
+    segment holds a target or not), the pair is told by one bit of a mask, ``(mask >>
+    walk) & 1``: then the draws and the look-ups are one loop that vectorizes, with no
+    gather (LLVM makes none here). Else a block's draws come first, in a loop that
+    vectorizes (the multiplies are the cost), then the look-ups against them, by slot
+    (``detect.T``), so that each look-up reads one row. Where no walk can be lost (every
+    threshold 2^53), no loss is drawn."""
     certain = bool(np.all(survive >= np.uint64(1 << 53)))
-    _execution(hits, alive, walk, survive, np.ascontiguousarray(detect.T),
-               np.ascontiguousarray(credit.T), loss_key, detect_key, certain)
-
-
-@jit(parallel=True)
-def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key,
-               certain):  # pragma: no cover
-    M = len(alive)
-    for blk in numba.prange((M + _BLOCK - 1) // _BLOCK):
-        lo, hi = blk * _BLOCK, min(M, (blk + 1) * _BLOCK)
-        _execution_block(hits[:, lo:hi], alive[lo:hi], walk[lo:hi], survive, detect, credit,
-                         loss_key, detect_key, np.empty(hi - lo, dtype=np.uint64),
-                         np.empty(hi - lo, dtype=np.bool_), lo, certain)
+    detect, credit = np.ascontiguousarray(detect.T), np.ascontiguousarray(credit.T)
+    _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
+               *_two_valued(detect, credit))
 
 
 @jit()
-def _execution_block(hits, alive, walk, survive, detect, credit, loss_key, detect_key,
-                     drawn, here, lo, certain):  # pragma: no cover
+def _two_valued(detect, credit):  # pragma: no cover
+    """Per slot s (a row), its pairs (``detect[s, j]``, ``credit[s, j]``) as ``lo + bit·d``
+    and ``set_lo + bit·set_d`` (wrapping) with bit = (mask >> j) & 1, and whether every
+    slot has two pairs at most over 64 walks at most (else the rest is unused). A pair
+    with the empty set (0) is read with threshold 0: it hits nothing either way."""
+    slots, walks = detect.shape
+    lo, d, mask = (np.zeros(slots, dtype=np.uint64), np.zeros(slots, dtype=np.uint64),
+                   np.zeros(slots, dtype=np.uint64))
+    set_lo, set_d = np.zeros(slots, dtype=credit.dtype), np.zeros(slots, dtype=credit.dtype)
+    if walks > 64:
+        return False, lo, d, mask, set_lo, set_d
+    for s in range(slots):
+        t0 = detect[s, 0] if credit[s, 0] else np.uint64(0)
+        t1, c1, other = t0, credit[s, 0], False
+        for j in range(walks):
+            t = detect[s, j] if credit[s, j] else np.uint64(0)
+            if t == t0 and credit[s, j] == credit[s, 0]:
+                continue
+            if not other:
+                t1, c1, other = t, credit[s, j], True
+            elif t != t1 or credit[s, j] != c1:
+                return False, lo, d, mask, set_lo, set_d
+            mask[s] |= np.uint64(1) << np.uint64(j)
+        lo[s], d[s] = t0, t1 - t0
+        set_lo[s], set_d[s] = credit[s, 0], c1 - credit[s, 0]
+    return True, lo, d, mask, set_lo, set_d
+
+
+@jit(parallel=True)
+def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
+               coded, lo, d, mask, set_lo, set_d):  # pragma: no cover
+    M = len(alive)
+    for blk in numba.prange((M + _BLOCK - 1) // _BLOCK):
+        a, b = blk * _BLOCK, min(M, (blk + 1) * _BLOCK)
+        drawn = np.empty(b - a, dtype=np.uint64)
+        if not certain:
+            _losses(alive[a:b], walk[a:b], survive, loss_key, drawn, a)
+        for s in range(detect.shape[0]):
+            first = np.uint64(a) * np.uint64(detect.shape[0]) + np.uint64(s)
+            if coded:
+                _hits_coded(hits[s, a:b], alive[a:b], walk[a:b], detect_key, first,
+                            np.uint64(detect.shape[0]), lo[s], d[s], mask[s], set_lo[s],
+                            set_d[s])
+            else:
+                _uniform_bits(drawn, detect_key, first, np.uint64(detect.shape[0]))
+                _hits(hits[s, a:b], alive[a:b], walk[a:b], drawn, detect[s], credit[s])
+
+
+@jit()
+def _losses(alive, walk, survive, key, drawn, lo):  # pragma: no cover
     # Its own function, not inlined into the parallel loop: there LLVM would not vectorize
     # the draws. Indices unsigned, so no look-up carries a negative-index check.
-    slots = np.uint64(detect.shape[0])
-    if certain:
-        here[:] = alive
-    else:
-        _uniform_bits(drawn, loss_key, np.uint64(lo), np.uint64(1))
-        for c in range(len(alive)):
-            here[c] = alive[c] & (drawn[c] < survive[np.uint64(walk[c])])
-            alive[c] = here[c]
-    for s in range(detect.shape[0]):
-        _uniform_bits(drawn, detect_key, np.uint64(lo) * slots + np.uint64(s), slots)
-        row, table, sets = hits[s], detect[s], credit[s]
-        for c in range(len(alive)):
-            j = np.uint64(walk[c])
-            row[c] = sets[j] * (here[c] & (drawn[c] < table[j]))
+    _uniform_bits(drawn, key, np.uint64(lo), np.uint64(1))
+    for c in range(len(alive)):
+        alive[c] = alive[c] & (drawn[c] < survive[np.uint64(walk[c])])
+
+
+@jit()
+def _hits(row, alive, walk, drawn, table, sets):  # pragma: no cover
+    for c in range(len(alive)):
+        j = np.uint64(walk[c])
+        row[c] = sets[j] * (alive[c] & (drawn[c] < table[j]))
+
+
+@jit()
+def _hits_coded(row, alive, walk, key, first, step, lo, d, mask, set_lo,
+                set_d):  # pragma: no cover
+    # The draw (as :func:`_uniform_bits`) and the two-valued look-up in one loop.
+    z, delta = (first + np.uint64(1)) * GAMMA, step * GAMMA
+    for c in range(len(alive)):
+        x = mix(key ^ z) >> np.uint64(11)
+        z += delta
+        bit = (mask >> np.uint64(walk[c])) & np.uint64(1)
+        hit = alive[c] & (x < lo + bit * d)
+        row[c] = (set_lo + row.dtype.type(bit) * set_d) * hit
 
 
 @jit()

@@ -22,7 +22,7 @@ are the harness's ``p_flip``.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -81,7 +81,9 @@ class GatePlan:
     ``gates`` holds, in evaluation order, each gate's code
     (:data:`~._kernels.GATE_CODES`), input nets a, b, s (0 where unused) and output
     net; ``fault_of`` each gate's row among the faulted nets (-1: none), so that a
-    faulted net is forced right after its gate computes it.
+    faulted net is forced right after its gate computes it. Given ``outputs``, the plan
+    holds only their cone (:meth:`~cellsynth.hdl.Netlist.cone`): the gates that an
+    evaluation for those nets needs.
     """
 
     flop_d: np.ndarray
@@ -92,18 +94,18 @@ class GatePlan:
     fault_of: np.ndarray
 
     @classmethod
-    def of(cls, netlist: Netlist, faulted: Sequence[int] = ()) -> GatePlan:
+    def of(cls, netlist: Netlist, faulted: Sequence[int] = (),
+           outputs: Iterable[int] | None = None) -> GatePlan:
         slot = {net: j for j, net in enumerate(faulted)}
-        table = np.zeros((5, len(netlist.gates)), dtype=np.int64)
-        fault_of = np.full(len(netlist.gates), -1, dtype=np.int64)
-        for g, gate in enumerate(netlist.gates):
-            table[0, g] = GATE_CODES[gate.kind]
-            table[1:1 + len(gate.inputs), g] = gate.inputs
-            table[4, g] = gate.output
-            fault_of[g] = slot.get(gate.output, -1)
+        gates = (netlist.gates if outputs is None
+                 else [netlist.gates[g] for g in netlist.cone(outputs)])
+        rows = [(GATE_CODES[g.kind], *g.inputs, *(0,) * (3 - len(g.inputs)), g.output)
+                for g in gates]
+        table = np.array(rows, dtype=np.int64).reshape(len(gates), 5).T.copy()
+        fault_of = np.array([slot.get(g.output, -1) for g in gates], dtype=np.int64)
         return cls(np.array([f.d for f in netlist.flops], dtype=np.int64),
                    np.array([f.q for f in netlist.flops], dtype=np.int64),
-                   sum(_WORD_OPS[g.kind] for g in netlist.gates), tuple(table), fault_of)
+                   sum(_WORD_OPS[g.kind] for g in gates), tuple(table), fault_of)
 
 
 def gate_backend(netlist: Netlist | str | Path | None = None, *,
@@ -163,6 +165,14 @@ class GateBackend:
         self._ids = {"tx": tx, "rx": rx,
                      "heard": np.concatenate([rx, w["rx_valid"], w["listen"]]),
                      "credit_detect": np.concatenate([w["credit"], w["detect"]])}
+        # The cones an evaluation needs: for the direction output, the tx ports, and
+        # every flip-flop's D (a clock edge). Other nets are left as they were; only a
+        # trace, which samples every output, evaluates all gates.
+        faulted = self.fault_nets.tolist()
+        self._plans = {"all": self.plan,
+                       "direction": GatePlan.of(self.netlist, faulted, w["direction"]),
+                       "tx": GatePlan.of(self.netlist, faulted, tx),
+                       "state": GatePlan.of(self.netlist, faulted, self.plan.flop_d)}
         self._credit_cache: dict[tuple, np.ndarray] = {}
         self._ones_of: dict[tuple[str, int], np.ndarray] = {}
         # Whether every tx net is a flip-flop's Q (or a constant): then the tx ports hold
@@ -232,13 +242,15 @@ class GateBackend:
         self._written.append(nets)
         return nets
 
-    def _evaluate(self, clock: bool = False) -> None:
-        """Evaluate every gate; with ``clock``, then a clock edge (without faults, in the
+    def _evaluate(self, cone: str = "all", clock: bool = False) -> None:
+        """Evaluate the gates of ``cone`` (``all``, or the cone of ``direction``, ``tx`` or
+        the ``state``'s D nets); with ``clock``, then a clock edge (without faults, in the
         same pass, block by block)."""
-        kind, a, b, s, y = self.plan.gates
+        plan = self._plans[cone]
+        kind, a, b, s, y = plan.gates
         fused = clock and not len(self.fault_nets)
-        d, q = (self.plan.flop_d, self.plan.flop_q) if fused else (_NONE, _NONE)
-        evaluate(self.nets, kind, a, b, s, y, self.fault_nets, self.plan.fault_of,
+        d, q = (plan.flop_d, plan.flop_q) if fused else (_NONE, _NONE)
+        evaluate(self.nets, kind, a, b, s, y, self.fault_nets, plan.fault_of,
                  self.fault_clear, self.fault_set, d, q, self.block_words)
         if clock and not fused:
             self._clock()
@@ -260,7 +272,7 @@ class GateBackend:
     def _edge(self, **ports) -> None:
         self._drive(**ports)
         if self.trace is None:
-            self._evaluate(clock=True)
+            self._evaluate("state", clock=True)
             return
         self._evaluate()
         outputs = {n: self._port(n)[self.trace.cells] for n in ("direction", "tx_policy",
@@ -296,10 +308,11 @@ class GateBackend:
 
     def step(self, lanes: dict[str, np.ndarray]) -> None:
         """One clock edge with inputs given as ready lane words, (bits, W) per port
-        (the benchmark's path: no packing, no tracing)."""
+        (the benchmark's path: no packing, no tracing; every gate evaluated, outputs
+        too, as the simulators it is compared with do)."""
         for name, words in lanes.items():
             self.nets[self._input(self.wires[name])] = words
-        self._evaluate(clock=True)
+        self._evaluate("all", clock=True)
 
     # -- the backend protocol -----------------------------------------------------
 
@@ -318,11 +331,11 @@ class GateBackend:
         # The same two edges with the per-cell ports packed in compiled code.
         self._drive(rx_valid=1, listen=1, rx_success=(1 << self.layout.S) - 1)
         pack_values(self.nets, self._input(self.wires["rx_policy"]), self._policy_words(states))
-        self._evaluate(clock=True)
+        self._evaluate("state", clock=True)
         self._drive(detect=1)
         pack_columns(self.nets, self._input(self.wires["credit"][::-1].copy()),
                      np.ascontiguousarray(states.success))
-        self._evaluate(clock=True)
+        self._evaluate("state", clock=True)
 
     def meet(self, partner: States, listen: np.ndarray) -> None:
         """One clock edge on which every cell meets the partner state in its row of
@@ -400,7 +413,7 @@ class GateBackend:
             self._drive()
             pack_values(self.nets, self._input(self.wires["region"]),
                         np.asarray(region, dtype=np.int64))
-        self._evaluate()
+        self._evaluate("direction")
         return self._port("direction")
 
     def detect(self, credit: np.ndarray, sets: np.ndarray) -> None:
@@ -421,7 +434,7 @@ class GateBackend:
             rows = sets[credit]
             pack_columns(self.nets, self._input(ports)[:S][::-1].copy(), rows)
             self.nets[ports[S]] = np.bitwise_or.reduce(self.nets[ports[:S]], axis=0)
-        self._evaluate(clock=True)
+        self._evaluate("state", clock=True)
 
     def _credit_words(self, sets: np.ndarray) -> np.ndarray:
         """Each credit set (a row of ``sets``) as the credit port's value with ``detect``
@@ -441,9 +454,9 @@ class GateBackend:
         if self.trace is None:
             self._drive()
             if not self._tx_registered:       # else the tx rows are the flip-flops' own
-                self._evaluate()
+                self._evaluate("tx")
             self._exchange(np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_))
-            self._evaluate(clock=True)
+            self._evaluate("state", clock=True)
             return
         self._drive()
         self._evaluate()

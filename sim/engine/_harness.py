@@ -106,11 +106,14 @@ class Walks:
                           np.ascontiguousarray(ex.credit, dtype=np.int64), ex.masks)
         tables = self.tables
         # The index j = Σ (code_k mod P_k) · W_k, every cell driven with region k at once.
-        walk = np.zeros(cells, dtype=np.int16 if tables.walks < 1 << 15 else np.int32)
+        # In the narrowest type (a byte a cell for most mazes): the index is read and
+        # written once per intersection.
+        walk = (np.empty if self.compiled.I else np.zeros)(   # (no intersection: walk 0)
+            cells, dtype=state_dtype(max(1, (tables.walks - 1).bit_length())))
         codes = np.arange(1 << self.compiled.direction_bits)   # every value the output takes
         for k in range(self.compiled.I):
             share = ((codes % tables.radix[k]) * tables.weights[k]).astype(walk.dtype)
-            add_codes(walk, np.asarray(direction(k + 1)), share)
+            add_codes(walk, np.asarray(direction(k + 1)), share, k == 0)
         masks, credit = tables.credit_sets
         return Walked(walk, tables.survive, tables.detect_table(targets, p_fp, p_fn), credit,
                       masks)

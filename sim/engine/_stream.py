@@ -85,11 +85,12 @@ def _mul(x, n):  # pragma: no cover
 
 @jit(inline=True)
 def _mul32(x, n):  # pragma: no cover
-    """:func:`_mul` for n < 2^32, with two multiplies: x·n = x1·n·2^32 + x0·n, and
-    x1·n + (x0·n >> 32) cannot overflow."""
+    """:func:`_mul` for n < 2^32, with two 32-by-32-bit multiplies: x·n = x1·n·2^32 +
+    x0·n, where x1·n + (x0·n >> 32) cannot overflow, and the low word is their sum
+    modulo 2^64 (a 64-bit multiply costs three of theirs in a vector)."""
     m = n & _LOW          # n itself; so masked, LLVM multiplies 32 by 32 bits
-    high = (((x & _LOW) * m) >> np.uint64(32)) + (x >> np.uint64(32)) * m
-    return high >> np.uint64(32), x * m
+    p0, p1 = (x & _LOW) * m, (x >> np.uint64(32)) * m
+    return ((p0 >> np.uint64(32)) + p1) >> np.uint64(32), p0 + (p1 << np.uint64(32))
 
 
 @jit(inline=True)
