@@ -1,10 +1,12 @@
 """The gate backend's port transposes (64 cells a vector operation, the tail word cell by
 cell) agree with numpy's bit packing on every size, tails included, for every integer
-type they take."""
+type they take; its exchange, filed by parts or straight, hands every cell its partner's
+word."""
 
 import numpy as np
 import pytest
 
+from cellsynth.sim.engine._exchange import _filed, _straight
 from cellsynth.sim.engine._kernels import pack_lookup, pack_values, unpack_values
 from cellsynth.sim.engine._lanes import pack, unpack
 
@@ -56,3 +58,24 @@ def test_a_strided_output_is_filled_too():
     out = np.zeros((100, 2), dtype=np.uint8)
     unpack_values(nets, np.arange(3), out[:, 0])
     assert np.array_equal(out[:, 0] & 1, unpack(nets[:1], 100)[0].astype(np.uint8))
+
+
+@pytest.mark.parametrize("parts", [1, 2, 3, 5])
+@pytest.mark.parametrize("cells", [10, 1001, 200_003])
+def test_the_filed_exchange_writes_what_the_straight_one_does(parts, cells):
+    # Filed by the parts of the pairs' cells, one part a thread: each cell gets its
+    # partner's tx word with rx_valid and listen above, whatever the number of parts.
+    rng = np.random.default_rng(cells + parts)
+    order = rng.permutation(cells).astype(np.int32)
+    a, b = order[0:cells - 1:2], order[1:cells:2]             # one cell may meet no one
+    tx = rng.integers(0, 128, cells).astype(np.uint8)
+    listen = rng.random(len(a)) < 0.5
+    expected = np.zeros(cells, dtype=np.uint16)
+    expected[a] = tx[b] | 1 << 7 | np.where(listen, 2 << 7, 0)
+    expected[b] = tx[a] | 1 << 7 | np.where(listen, 0, 2 << 7)
+    straight = np.zeros(cells, dtype=np.uint16)
+    _straight(tx, a, b, listen, straight, 7)
+    assert np.array_equal(straight, expected)
+    filed = np.zeros(cells, dtype=np.uint16)
+    _filed(tx, a, b, listen, filed, 7, parts, np.uint64((parts << 32) // cells))
+    assert np.array_equal(filed, expected)
