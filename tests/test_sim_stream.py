@@ -17,6 +17,8 @@ from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own 
     bernoulli,
     count_words,
     execution,
+    initial_fields,
+    initial_success,
     match,
     meetings,
     random_pairs,
@@ -167,6 +169,29 @@ def test_execution_honours_probabilities_of_zero_and_one_undrawn():
     execution(hits, alive, walk, survive, detect, credit, KEY, KEY ^ np.uint64(7))
     assert alive[:2000].all() and not alive[2000:4000].any() and alive[4000:].all()
     assert (hits[0, :2000] == 1).all() and (hits[0, 2000:] == 0).all()
+
+
+@numba.njit
+def _initial_as_documented(fields, success, radix, key):
+    for c in range(fields.shape[0]):
+        for k in range(fields.shape[1]):
+            fields[c, k] = below(key, c * fields.shape[1] + k, radix[k])
+        for j in range(success.shape[1]):
+            success[c, j] = bit(key ^ GAMMA, c * success.shape[1] + j)
+
+
+def test_initial_states_are_the_documented_draws():
+    # Drawn a block and a field at a time (the rejection redone where it might apply;
+    # a radix past 2^32 takes the general path): still field k of cell c is draw c·I + k
+    # below P_k and success bit j draw c·S + j's top bit.
+    radix = np.array([7, 4, 3, 2 ** 40 + 1], dtype=np.int64)
+    M = 5000                                                  # over two blocks of cells
+    fields, success = np.empty((M, 4), dtype=np.uint64), np.empty((M, 3), dtype=bool)
+    initial_fields(fields, radix, KEY)
+    initial_success(success, KEY ^ GAMMA)
+    expected = np.empty_like(fields), np.empty_like(success)
+    _initial_as_documented(*expected, radix, KEY)
+    assert np.array_equal(fields, expected[0]) and np.array_equal(success, expected[1])
 
 
 def _execution_as_documented(alive, walk, survive, detect, credit, loss_key, detect_key):

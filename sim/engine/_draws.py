@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 from ._jit import jit
-from ._stream import GAMMA, _mul32, below, bit, coin, draw, mix, subkey, uniform
+from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution",
            "alive_ids", "match", "meetings", "random_pairs", "levels", "count_words",
@@ -41,20 +41,56 @@ _BLOCK = 2048
 
 @jit(parallel=True)
 def initial_fields(fields, radix, key):  # pragma: no cover
-    """Field k of cell c uniform over 0..radix[k] − 1: draw c·I + k of ``key``."""
-    M, I = fields.shape
-    for c in numba.prange(M):
-        for k in range(I):
-            fields[c, k] = below(key, c * I + k, radix[k])
+    """Field k of cell c uniform over 0..radix[k] − 1: draw c·I + k of ``key`` (as
+    :func:`~._stream.below`), block by block of cells on several threads."""
+    M = fields.shape[0]
+    for blk in numba.prange((M + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        _fields_block(fields[lo:lo + _BLOCK], radix, key, lo)
+
+
+@jit()
+def _fields_block(fields, radix, key, first):  # pragma: no cover
+    # A field at a time: Lemire's multiply in a loop that vectorizes, then :func:`below`
+    # again (with its rejection) where a low word says it might reject.
+    n, I = fields.shape
+    column = np.empty(n, dtype=np.uint64)
+    for k in range(I):
+        m, again = np.uint64(radix[k]), 0
+        z = (np.uint64(first) * np.uint64(I) + np.uint64(k + 1)) * GAMMA
+        for c in range(n if m <= np.uint64(0xFFFF_FFFF) else 0):
+            high, low = _mul32(mix(key ^ z), m)
+            column[c] = high
+            again += low < m
+            z += np.uint64(I) * GAMMA
+        if again or m > np.uint64(0xFFFF_FFFF):
+            for c in range(n):
+                column[c] = below(key, (first + c) * I + k, radix[k])
+        for c in range(n):
+            fields[c, k] = column[c]
 
 
 @jit(parallel=True)
 def initial_success(success, key):  # pragma: no cover
-    """Success column j of cell c a fair coin: draw c·S + j of ``key``."""
-    M, S = success.shape
-    for c in numba.prange(M):
-        for j in range(S):
-            success[c, j] = bit(key, c * S + j)
+    """Success column j of cell c a fair coin: draw c·S + j of ``key`` (its top bit)."""
+    M = success.shape[0]
+    for blk in numba.prange((M + _BLOCK - 1) // _BLOCK):
+        lo = blk * _BLOCK
+        _success_block(success[lo:lo + _BLOCK], key, lo)
+
+
+@jit()
+def _success_block(success, key, first):  # pragma: no cover
+    # A column's coins in a loop that vectorizes, then stored into its strided column.
+    n, S = success.shape
+    column = np.empty(n, dtype=np.uint8)
+    for j in range(S):
+        z = (np.uint64(first) * np.uint64(S) + np.uint64(j + 1)) * GAMMA
+        for c in range(n):
+            column[c] = np.uint8(mix(key ^ z) >> np.uint64(63))
+            z += np.uint64(S) * GAMMA
+        for c in range(n):
+            success[c, j] = column[c]
 
 
 @jit(parallel=True)
@@ -184,9 +220,9 @@ def _hits_coded(row, alive, walk, key, first, step, lo, d, mask, set_lo,
     for c in range(len(alive)):
         x = mix(key ^ z) >> np.uint64(11)
         z += delta
-        bit = (mask >> np.uint64(walk[c])) & np.uint64(1)
-        hit = alive[c] & (x < lo + bit * d)
-        row[c] = (set_lo + row.dtype.type(bit) * set_d) * hit
+        which = (mask >> np.uint64(walk[c])) & np.uint64(1)
+        hit = alive[c] & (x < lo + which * d)
+        row[c] = (set_lo + row.dtype.type(which) * set_d) * hit
 
 
 @jit()

@@ -323,18 +323,20 @@ class GateBackend:
         states = self.layout.coerce(states)
         M = self.cells
         self._edge(rst=1)
-        if self.trace is not None or not self._words_fit():
+        if self.trace is not None or self.layout.B > 64:
             self.meet(States(states.fields, np.ones_like(states.success)),
                       np.ones(M, dtype=bool))
             self._edge(detect=np.ones((1, M), dtype=bool), credit=states.success[:, ::-1].T)
             return
-        # The same two edges with the per-cell ports packed in compiled code.
+        # The same two edges with the per-cell ports packed in compiled code, from the
+        # state words: the policy word above the success bits, which are the credit's.
+        words = self.layout.words(states, state_dtype(self.layout.B))
         self._drive(rx_valid=1, listen=1, rx_success=(1 << self.layout.S) - 1)
-        pack_values(self.nets, self._input(self.wires["rx_policy"]), self._policy_words(states))
+        pack_values(self.nets, self._input(self.wires["rx_policy"]),
+                    words >> words.dtype.type(self.layout.S))
         self._evaluate("state", clock=True)
         self._drive(detect=1)
-        pack_columns(self.nets, self._input(self.wires["credit"][::-1].copy()),
-                     np.ascontiguousarray(states.success))
+        pack_values(self.nets, self._input(self.wires["credit"]), words)   # its low S bits
         self._evaluate("state", clock=True)
 
     def meet(self, partner: States, listen: np.ndarray) -> None:
@@ -354,24 +356,15 @@ class GateBackend:
 
     def load(self, states: States) -> None:
         states = self.layout.coerce(states)
-        if self._words_fit():
-            S = self.layout.S
-            success = (states.success.astype(np.int64) << (S - 1 - np.arange(S))).sum(axis=1)
-            pack_values(self.nets, self.registers["policy"], self._policy_words(states))
-            pack_values(self.nets, self.registers["success"], success)
+        if self.layout.B <= 64:
+            # The state word's bits, least significant first, are the success then the
+            # policy register's flip-flops (as :meth:`words` reads them): one pass.
+            pack_values(self.nets, self.state_nets,
+                        self.layout.words(states, state_dtype(self.layout.B)))
         else:
-            # Net rows of the state word's bits, least significant first (success, policy).
             bits = self.layout.bits(states)[:, ::-1].T
             self.nets[self.state_nets] = pack(bits, self.cells)
         self._apply_faults()
-
-    def _policy_words(self, states: States) -> np.ndarray:
-        """Every cell's policy word (fields at their lsb), in the narrowest type: a byte a
-        cell for a small maze, so that 10^8 cells start within their running memory."""
-        policy = np.zeros(self.cells, dtype=state_dtype(max(1, self.compiled.policy_bits)))
-        for k, inter in enumerate(self.compiled.intersections):
-            policy |= states.fields[:, k].astype(policy.dtype) << policy.dtype.type(inter.lsb)
-        return policy
 
     def read(self) -> States:
         if not self._words_fit():

@@ -262,7 +262,6 @@ def pack_columns(nets, ids, matrix):  # pragma: no cover
     for w in numba.prange(W):
         for j in range(len(ids)):
             acc = np.uint64(0)
-            for c in range(min(64, M - 64 * w)):
-                if matrix[64 * w + c, j]:
-                    acc |= np.uint64(1) << np.uint64(c)
+            for c in range(min(64, M - 64 * w)):      # branch-free: the bits are random
+                acc |= np.uint64(matrix[64 * w + c, j]) << np.uint64(c)
             nets[ids[j], w] = acc
