@@ -9,9 +9,9 @@ cache, was measured slower (the filing costs about what it saves). On several th
 straight through, every line would pass between the cores that write it; so the cells
 are cut into one part a thread, the pairs are filed by the parts of their two cells (a
 count and a fill, on every thread), and each thread writes only its own part's cells
-(:func:`_filed`). :func:`exchange` and :func:`partners` fill rx rows straight from tx
-rows for ports too wide for a word. Every cell is written by its one pair, so the
-result is the same on any number of threads.
+(:func:`_filed`, up to :data:`FILED_CELLS` cells). :func:`exchange` and
+:func:`partners` fill rx rows straight from tx rows for ports too wide for a word. Every
+cell is written by its one pair, so the result is the same on any number of threads.
 """
 
 from __future__ import annotations
@@ -21,7 +21,12 @@ import numpy as np
 
 from ._jit import jit
 
-__all__ = ["exchange_words", "exchange", "partners"]
+__all__ = ["exchange_words", "exchange", "partners", "FILED_CELLS"]
+
+#: Cells up to which several threads file the pairs (a filed cell takes 31 bits): past
+#: that the exchange is bound by memory either way (at 10^7 cells, 10 % faster filed,
+#: none of it end to end) and the filing's 8 bytes a pair are only memory.
+FILED_CELLS = 1 << 23
 
 
 def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
@@ -29,7 +34,8 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word is its partner's
     ``tx`` word with, above its ``width`` bits, 1 (``rx_valid``) and 2 for the listener
     (``a[i]`` when ``listen_a[i]``); ``rx`` of cells that meet no one is left as it is
-    (zero it first). Straight through on one thread, filed by parts on several.
+    (zero it first). Straight through on one thread, filed by parts on several (up to
+    :data:`FILED_CELLS` cells).
 
     >>> rx = np.zeros(4, dtype=np.uint16)
     >>> exchange_words(np.array([1, 2, 3, 0], dtype=np.uint8), np.array([0]), np.array([2]),
@@ -38,7 +44,7 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     ['0b1111', '0b0', '0b101', '0b0']
     """
     parts = numba.get_num_threads()
-    if parts < 2 or len(a) < 2 * parts or len(rx) > 1 << 31:   # (a filed cell: 31 bits)
+    if parts < 2 or len(a) < 2 * parts or len(rx) > FILED_CELLS:
         _straight(tx, a, b, listen_a, rx, width)
         return
     _filed(tx, a, b, listen_a, rx, width, parts, np.uint64((parts << 32) // len(rx)))
