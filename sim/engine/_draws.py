@@ -52,18 +52,21 @@ def initial_fields(fields, radix, key):  # pragma: no cover
 @jit()
 def _fields_block(fields, radix, key, first):  # pragma: no cover
     # A field at a time: Lemire's multiply in a loop that vectorizes, then :func:`below`
-    # again (with its rejection) where a low word says it might reject.
+    # again (with its rejection) where a low word says it might reject, or for all where
+    # the radix is past _mul32's range.
     n, I = fields.shape
     column = np.empty(n, dtype=np.uint64)
     for k in range(I):
-        m, again = np.uint64(radix[k]), 0
-        z = (np.uint64(first) * np.uint64(I) + np.uint64(k + 1)) * GAMMA
-        for c in range(n if m <= np.uint64(0xFFFF_FFFF) else 0):
-            high, low = _mul32(mix(key ^ z), m)
-            column[c] = high
-            again += low < m
-            z += np.uint64(I) * GAMMA
-        if again or m > np.uint64(0xFFFF_FFFF):
+        m = np.uint64(radix[k])
+        again = m > np.uint64(0xFFFF_FFFF)
+        if not again:
+            z = (np.uint64(first) * np.uint64(I) + np.uint64(k + 1)) * GAMMA
+            for c in range(n):
+                high, low = _mul32(mix(key ^ z), m)
+                column[c] = high
+                again |= low < m
+                z += np.uint64(I) * GAMMA
+        if again:
             for c in range(n):
                 column[c] = below(key, (first + c) * I + k, radix[k])
         for c in range(n):
@@ -81,16 +84,13 @@ def initial_success(success, key):  # pragma: no cover
 
 @jit()
 def _success_block(success, key, first):  # pragma: no cover
-    # A column's coins in a loop that vectorizes, then stored into its strided column.
+    # A column at a time, its index (c·S + j + 1)·γ kept as a sum.
     n, S = success.shape
-    column = np.empty(n, dtype=np.uint8)
     for j in range(S):
         z = (np.uint64(first) * np.uint64(S) + np.uint64(j + 1)) * GAMMA
         for c in range(n):
-            column[c] = np.uint8(mix(key ^ z) >> np.uint64(63))
+            success[c, j] = (mix(key ^ z) >> np.uint64(63)) == np.uint64(1)
             z += np.uint64(S) * GAMMA
-        for c in range(n):
-            success[c, j] = column[c]
 
 
 @jit(parallel=True)

@@ -128,24 +128,17 @@ def _fill(a, b, listen_a, mult, parts, offsets, filed):  # pragma: no cover
 
 @jit()
 def _apply(tx, filed, rx, width, first, second):  # pragma: no cover
-    # Writes the first cells' rx, the second cells' or both: one loop each, so that none
-    # tests a flag per pair.
+    # Writes the first cells' rx, the second cells' or both (LLVM takes the flags' tests
+    # out of the loop: measured as fast as a loop for each).
     valid, hear = np.uint64(1) << np.uint64(width), np.uint64(2) << np.uint64(width)
-    low, one = np.uint64(0x7FFF_FFFF), np.uint64(1)
-    if first and second:
-        for i in range(len(filed)):
-            x, y, e = filed[i] & low, filed[i] >> np.uint64(32), filed[i]
-            listens = hear * ((e >> np.uint64(31)) & one)
+    low = np.uint64(0x7FFF_FFFF)
+    for i in range(len(filed)):
+        x, y = filed[i] & low, filed[i] >> np.uint64(32)
+        listens = hear * ((filed[i] >> np.uint64(31)) & np.uint64(1))
+        if first:
             rx[x] = np.uint64(tx[y]) | valid | listens
+        if second:
             rx[y] = np.uint64(tx[x]) | valid | (hear ^ listens)
-    elif first:
-        for i in range(len(filed)):
-            x, y, e = filed[i] & low, filed[i] >> np.uint64(32), filed[i]
-            rx[x] = np.uint64(tx[y]) | valid | (hear * ((e >> np.uint64(31)) & one))
-    else:
-        for i in range(len(filed)):
-            x, y, e = filed[i] & low, filed[i] >> np.uint64(32), filed[i]
-            rx[y] = np.uint64(tx[x]) | valid | (hear * (((e >> np.uint64(31)) & one) ^ one))
 
 
 @jit(parallel=True)
