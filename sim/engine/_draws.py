@@ -331,13 +331,13 @@ def _positions_block(out, key, top):  # pragma: no cover
         for t in range(len(out)):
             out[t] = below(key, top - 2 * t, top - 2 * t)
         return
-    again = 0
+    again = False
     z, step = (np.uint64(top) + np.uint64(1)) * GAMMA, np.uint64(2) * GAMMA
     for t in range(len(out)):
         i = np.uint64(top - 2 * t)
         high, low = _mul32(mix(key ^ z), i)     # draw i of key, its (i + 1)·γ as a sum
         out[t] = high
-        again += low < i
+        again |= low < i                        # an OR (1.4 µs a block; counted, 1.9)
         z -= step
     if again:
         for t in range(len(out)):

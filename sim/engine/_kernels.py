@@ -166,30 +166,42 @@ def _pack_block(nets, ids, values, lo, hi):  # pragma: no cover
 @jit(parallel=True)
 def _pack_table(nets, ids, table, index):  # pragma: no cover
     W = nets.shape[1]
+    # select[e, j]: all ones where entry e's value has bit j, so that row j is an AND-OR
+    # of the entries' hits with no bit test per word.
+    select = np.zeros((len(table), len(ids)), dtype=np.uint64)
+    for e in range(len(table)):
+        for j in range(len(ids)):
+            select[e, j] = np.uint64(0) - np.uint64((table[e] >> j) & 1)
     for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
-        _pack_table_block(nets, ids, table, index, blk * BLOCK_WORDS,
+        _pack_table_block(nets, ids, select, index, blk * BLOCK_WORDS,
                           min(W, (blk + 1) * BLOCK_WORDS))
 
 
 @jit()
-def _pack_table_block(nets, ids, table, index, lo, hi):  # pragma: no cover
+def _pack_table_block(nets, ids, select, index, lo, hi):  # pragma: no cover
     # Row j is the OR, over the entries e whose value has bit j, of the cells whose index
     # is e: one vector compare per entry and word.
     full = len(index) // 64
-    rows = np.zeros(len(ids), dtype=np.uint64)
-    for w in range(lo, hi):
-        rows[:] = 0
-        for e in range(len(table)):
-            if w < full:
-                hit = equal(index, w, e)
-            else:
-                hit = np.uint64(0)
-                for c in range(len(index) - 64 * w):
-                    hit |= np.uint64(index[64 * w + c] == e) << np.uint64(c)
-            for j in range(len(ids)):
-                rows[j] |= hit & (np.uint64(0) - np.uint64((table[e] >> j) & 1))
-        for j in range(len(ids)):
-            nets[ids[j], w] = rows[j]
+    hits = np.empty(select.shape[0], dtype=np.uint64)
+    for w in range(lo, min(hi, full)):
+        for e in range(len(hits)):
+            hits[e] = equal(index, w, e)
+        _select_rows(nets, ids, select, hits, w)
+    for w in range(max(lo, full), hi):            # the tail word, cell by cell
+        for e in range(len(hits)):
+            hits[e] = 0
+            for c in range(len(index) - 64 * w):
+                hits[e] |= np.uint64(index[64 * w + c] == e) << np.uint64(c)
+        _select_rows(nets, ids, select, hits, w)
+
+
+@jit(inline=True)
+def _select_rows(nets, ids, select, hits, w):  # pragma: no cover
+    for j in range(len(ids)):
+        row = np.uint64(0)
+        for e in range(len(hits)):
+            row |= hits[e] & select[e, j]
+        nets[ids[j], w] = row
 
 
 @jit(parallel=True)
