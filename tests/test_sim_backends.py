@@ -22,6 +22,7 @@ from cellsynth.sim import (
     rtl_backend,
     simulate,
 )
+from cellsynth.sim.engine._lanes import unpack
 
 MAZES = ["two-path", "four-path", "circulatory"]
 
@@ -62,6 +63,29 @@ def test_gate_equals_model_across_lane_words(circulatory):
     # 1000 cells: 16 words of 64 lanes, the last one partly filled.
     p = Params(cells=1000, loops=10, p_flip=0.01, p_decay=0.5, p_lost=0.02)
     assert simulate(circulatory, p, GateBackend).same(simulate(circulatory, p))
+
+
+@pytest.mark.parametrize("cells", [64, 129, 131])
+def test_an_encounter_of_everyone_but_one_is_the_models(circulatory, cells):
+    # Every cell but one at most meeting is the gate backend's own path (rx_valid set for
+    # all but the one left out, found from the pairs); each cell's state after it, over
+    # many random states, pairings and listeners, is the model's.
+    rng = np.random.default_rng(cells)
+    layout = StateLayout(circulatory)
+    gate, model = GateBackend(circulatory, cells), ModelBackend(circulatory, cells)
+    for _ in range(20):
+        states = layout.empty(cells)
+        states.fields[:] = rng.integers(0, layout.radix, (cells, layout.I))
+        states.success[:] = rng.random(states.success.shape) < 0.5
+        order = rng.permutation(cells)
+        a, b, listen = order[0:cells - 1:2], order[1:cells:2], rng.random(cells // 2) < 0.5
+        for cell in (gate, model):
+            cell.load(states)
+            cell.encounter(a, b, listen)
+        assert np.array_equal(gate.words(), model.words())
+        met = np.zeros(cells, dtype=bool)
+        met[a] = met[b] = True
+        assert np.array_equal(unpack(gate.nets[gate.wires["rx_valid"]], cells)[0], met)
 
 
 def test_backends_are_registered():

@@ -1,12 +1,12 @@
 """The gate backend's port transposes (64 cells a vector operation, the tail word cell by
 cell) agree with numpy's bit packing on every size, tails included, for every integer
-type they take; its exchange, filed by parts or straight, hands every cell its partner's
-word."""
+type they take; its exchange, straight or into copies by parts, hands every cell its
+partner's word."""
 
 import numpy as np
 import pytest
 
-from cellsynth.sim.engine._exchange import _filed, _straight
+from cellsynth.sim.engine._exchange import _copies, _straight, exchange_words, pair_array
 from cellsynth.sim.engine._kernels import pack_lookup, pack_values, unpack_values
 from cellsynth.sim.engine._lanes import pack, unpack
 
@@ -62,20 +62,31 @@ def test_a_strided_output_is_filled_too():
 
 @pytest.mark.parametrize("parts", [1, 2, 3, 5])
 @pytest.mark.parametrize("cells", [10, 1001, 200_003])
-def test_the_filed_exchange_writes_what_the_straight_one_does(parts, cells):
-    # Filed by the parts of the pairs' cells, one part a thread: each cell gets its
-    # partner's tx word with rx_valid and listen above, whatever the number of parts.
+@pytest.mark.parametrize("columns", [True, False])
+def test_the_exchange_writes_each_cell_its_partners_word(parts, cells, columns):
+    # Straight through, or a share of the pairs a thread each into copies ORed together:
+    # each cell gets its partner's tx word with rx_valid and listen above, whatever the
+    # number of parts, and the pairs as the columns of one array (the matching's) or not.
     rng = np.random.default_rng(cells + parts)
     order = rng.permutation(cells).astype(np.int32)
     a, b = order[0:cells - 1:2], order[1:cells:2]             # one cell may meet no one
+    if not columns:
+        a, b = a.copy(), b.copy()
+    pairs = pair_array(a, b)
+    assert pairs.shape == (len(a), 2) and np.shares_memory(pairs, order) == columns
     tx = rng.integers(0, 128, cells).astype(np.uint8)
     listen = rng.random(len(a)) < 0.5
     expected = np.zeros(cells, dtype=np.uint16)
     expected[a] = tx[b] | 1 << 7 | np.where(listen, 2 << 7, 0)
     expected[b] = tx[a] | 1 << 7 | np.where(listen, 0, 2 << 7)
+    valid, hear = np.uint64(1 << 7), np.uint64(2 << 7)
     straight = np.zeros(cells, dtype=np.uint16)
-    _straight(tx, a, b, listen, straight, 7)
+    _straight(tx, pairs, listen, straight, valid, hear)
     assert np.array_equal(straight, expected)
-    filed = np.zeros(cells, dtype=np.uint16)
-    _filed(tx, a, b, listen, filed, 7, parts, np.uint64((parts << 32) // cells))
-    assert np.array_equal(filed, expected)
+    copied = np.zeros(cells, dtype=np.uint16)
+    spare = np.full((parts - 1, cells), 0xFFFF, dtype=np.uint16)   # zeroed by the kernel
+    _copies(tx, pairs, listen, copied, valid, hear, spare)
+    assert np.array_equal(copied, expected)
+    without = np.zeros(cells, dtype=np.uint8)         # no rx_valid bit: listen just above
+    exchange_words(tx, a, b, listen, without, 7, valid=False)
+    assert np.array_equal(without, (expected & 0x7F) | (expected >> 8 << 7))

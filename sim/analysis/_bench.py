@@ -332,8 +332,9 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
         lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f}, model "
                       f"x{two[0]['model'] / best['model']:.2f} (every kernel splits its words, "
                       f"cells or pairs across threads but the matching's swaps, which are "
-                      f"sequential; the encounter's random reads and writes, filed so that "
-                      f"each thread writes its own part's cells, are bound by memory).")
+                      f"sequential; the encounter's random reads and writes, a share of the "
+                      f"pairs a thread into its own copy of the rx words, are bound by "
+                      f"memory).")
     lines.append(f"A run uses one thread per {CELLS_PER_THREAD:,} cells at most ('used'): "
                  f"below that the threads' start-up costs more than they share.")
     return lines

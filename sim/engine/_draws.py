@@ -26,7 +26,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, prefetch_write
 from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution",
@@ -37,6 +37,8 @@ __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execu
 #: Cells per block of the per-cell loops (:func:`execution`'s draws, 8 bytes a cell,
 #: stay in L1).
 _BLOCK = 2048
+#: Steps ahead whose ids the matching's swaps prefetch (measured best from 32 to 64).
+_AHEAD = 32
 
 
 @jit(parallel=True)
@@ -347,7 +349,10 @@ def _positions_block(out, key, top):  # pragma: no cover
 
 @jit()
 def _swaps(ids, positions, top):  # pragma: no cover
+    # The positions are drawn already: their lines are prefetched some steps ahead.
     for t in range(len(positions)):
+        if t + _AHEAD < len(positions):
+            prefetch_write(ids, positions[t + _AHEAD])
         i, j = top - 2 * t, positions[t]
         ids[j], ids[i - 1] = ids[i - 1], ids[j]
 
@@ -391,15 +396,14 @@ def _meetings(ids, half, q, listen_key, meet_key):  # pragma: no cover
     n = 0
     for p in range(half):
         n += uniform(meet_key, p) < q
-    a = np.empty(n, dtype=ids.dtype)
-    b = np.empty(n, dtype=ids.dtype)
+    pairs = np.empty((n, 2), dtype=ids.dtype)    # a and b as its columns, as when q >= 1
     listen = np.empty(n, dtype=np.bool_)
     m = 0
     for p in range(half):
         if uniform(meet_key, p) < q:
-            a[m], b[m], listen[m] = ids[2 * p], ids[2 * p + 1], coin(listen_key, p)
+            pairs[m, 0], pairs[m, 1], listen[m] = ids[2 * p], ids[2 * p + 1], coin(listen_key, p)
             m += 1
-    return a, b, listen
+    return pairs[:, 0], pairs[:, 1], listen
 
 
 @jit(parallel=True)

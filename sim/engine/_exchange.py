@@ -2,16 +2,16 @@
 for a set of disjoint pairs.
 
 :func:`exchange_words` hands each cell its partner's ``tx`` word, ``rx_valid`` and
-``listen`` above it: two random reads and two random writes a pair. The writes are the
-cost (a read of each line and its write-back). On one thread they go straight through
-the pairs; filing the entries by bucket of cells first, so that the writes stay in
-cache, was measured slower (the filing costs about what it saves). On several threads,
-straight through, every line would pass between the cores that write it; so the cells
-are cut into one part a thread, the pairs are filed by the parts of their two cells (a
-count and a fill, on every thread), and each thread writes only its own part's cells
-(:func:`_filed`, up to :data:`FILED_CELLS` cells). :func:`exchange` and
-:func:`partners` fill rx rows straight from tx rows for ports too wide for a word. Every
-cell is written by its one pair, so the result is the same on any number of threads.
+``listen`` above it: two random reads and two random writes a pair, each line prefetched
+some pairs ahead (:data:`AHEAD`). The pairs are read as one (P, 2) array, a view where
+``a`` and ``b`` are the columns of one, as the matching gives them (``ids[0::2]``,
+``ids[1::2]``): two strided columns read measurably slower. On several threads each takes
+a share of the pairs and writes its own zeroed copy of ``rx`` (the first thread ``rx``
+itself), which are then ORed together by ranges of cells: straight through on one
+array, every written line would pass between the cores that write it. Every met cell
+is written once, in one copy, so the result is the same on any number of threads.
+:func:`exchange` and :func:`partners` fill rx rows straight from tx rows for ports too
+wide for a word.
 """
 
 from __future__ import annotations
@@ -19,23 +19,22 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, prefetch_read, prefetch_write
 
-__all__ = ["exchange_words", "exchange", "partners", "FILED_CELLS"]
+__all__ = ["exchange_words", "exchange", "partners", "pair_array"]
 
-#: Cells up to which several threads file the pairs (a filed cell takes 31 bits): past
-#: that the exchange is bound by memory either way (at 10^7 cells, 10 % faster filed,
-#: none of it end to end) and the filing's 8 bytes a pair are only memory.
-FILED_CELLS = 1 << 23
+#: Pairs ahead whose lines the exchange prefetches (measured best from 8 to 32 at 10^6
+#: cells: 2.4 -> 1.8 ms a round).
+AHEAD = 16
 
 
 def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
-                   rx: np.ndarray, width: int) -> None:
+                   rx: np.ndarray, width: int, valid: bool = True) -> None:
     """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word is its partner's
     ``tx`` word with, above its ``width`` bits, 1 (``rx_valid``) and 2 for the listener
-    (``a[i]`` when ``listen_a[i]``); ``rx`` of cells that meet no one is left as it is
-    (zero it first). Straight through on one thread, filed by parts on several (up to
-    :data:`FILED_CELLS` cells).
+    (``a[i]`` when ``listen_a[i]``); without ``valid``, 1 for the listener and no
+    ``rx_valid`` bit (the caller knows who met). ``rx`` must be zero; cells that meet no
+    one keep 0. On as many threads as numba has, each with a copy of ``rx`` but the first.
 
     >>> rx = np.zeros(4, dtype=np.uint16)
     >>> exchange_words(np.array([1, 2, 3, 0], dtype=np.uint8), np.array([0]), np.array([2]),
@@ -43,102 +42,64 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     >>> [bin(w) for w in rx]
     ['0b1111', '0b0', '0b101', '0b0']
     """
-    parts = numba.get_num_threads()
-    if parts < 2 or len(a) < 2 * parts or len(rx) > FILED_CELLS:
-        _straight(tx, a, b, listen_a, rx, width)
+    flag, hear = (np.uint64(1) << np.uint64(width) if valid else np.uint64(0),
+                  np.uint64(1 + valid) << np.uint64(width))
+    pairs, parts = pair_array(a, b), numba.get_num_threads()
+    if parts < 2 or len(a) < 2 * parts:
+        _straight(tx, pairs, listen_a, rx, flag, hear)
         return
-    _filed(tx, a, b, listen_a, rx, width, parts, np.uint64((parts << 32) // len(rx)))
+    _copies(tx, pairs, listen_a, rx, flag, hear, np.empty((parts - 1, len(rx)), rx.dtype))
+
+
+def pair_array(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The pairs as one (P, 2) C-contiguous array: a view where ``a`` and ``b`` are the
+    two columns of one such array (``ids[0::2]`` and ``ids[1::2]``), else a copy.
+
+    >>> ids = np.arange(6)
+    >>> pairs = pair_array(ids[0::2], ids[1::2])
+    >>> pairs.tolist(), np.shares_memory(pairs, ids)
+    ([[0, 1], [2, 3], [4, 5]], True)
+    """
+    step = a.itemsize
+    if (len(a) > 1 and a.ndim == b.ndim == 1 and a.dtype == b.dtype and len(a) == len(b)
+            and a.strides == b.strides == (2 * step,)
+            and b.ctypes.data == a.ctypes.data + step):
+        return np.lib.stride_tricks.as_strided(a, (len(a), 2), (2 * step, step))
+    return np.stack([np.asarray(a), np.asarray(b).astype(a.dtype)], axis=1)
 
 
 @jit()
-def _straight(tx, a, b, listen_a, rx, width):  # pragma: no cover
-    valid, hear = np.uint64(1) << np.uint64(width), np.uint64(2) << np.uint64(width)
-    for i in range(len(a)):
-        x, y = a[i], b[i]
+def _straight(tx, pairs, listen_a, rx, valid, hear):  # pragma: no cover
+    n = len(pairs)
+    for i in range(n):
+        if i + AHEAD < n:
+            u, v = pairs[i + AHEAD, 0], pairs[i + AHEAD, 1]
+            prefetch_read(tx, u)
+            prefetch_read(tx, v)
+            prefetch_write(rx, u)
+            prefetch_write(rx, v)
+        x, y = pairs[i, 0], pairs[i, 1]
         listens = hear * np.uint64(listen_a[i])   # branch-free: the coin is unpredictable
         rx[x] = np.uint64(tx[y]) | valid | listens
         rx[y] = np.uint64(tx[x]) | valid | (hear ^ listens)
 
 
-@jit(inline=True)
-def _part(cell, mult, last):  # pragma: no cover
-    """The part of a cell: ⌊cell · parts / cells⌋ by a multiply (``mult`` = ⌊parts · 2^32 /
-    cells⌋, so the product cannot overflow and the part never passes the last)."""
-    return min((np.uint64(cell) * mult) >> np.uint64(32), last)
-
-
 @jit(parallel=True)
-def _filed(tx, a, b, listen_a, rx, width, parts, mult):  # pragma: no cover
-    # Class p·parts + q holds the pairs whose first cell is in part p and second in q,
-    # each as one word (first | listen << 31 | second << 32); filer f files pairs
-    # f·P/parts.. in order, so a class's entries are in the order of the pairs.
-    P, C = len(a), parts * parts
-    counts = np.zeros((parts, C), dtype=np.int64)
+def _copies(tx, pairs, listen_a, rx, valid, hear, spare):  # pragma: no cover
+    # Thread f's share of the pairs goes into rx (f = 0) or its zeroed copy spare[f − 1],
+    # zeroed by the thread that writes it (so its lines start in that core's cache).
+    parts, P, M = len(spare) + 1, len(pairs), len(rx)
     for f in numba.prange(parts):
         lo, hi = f * P // parts, (f + 1) * P // parts
-        _count(a[lo:hi], b[lo:hi], mult, parts, counts[f])
-    offsets, starts = np.empty((parts, C), dtype=np.int64), np.zeros(C + 1, dtype=np.int64)
-    for c in range(C):
-        starts[c + 1] = starts[c] + counts[:, c].sum()
-        offsets[0, c] = starts[c]
-        for f in range(1, parts):
-            offsets[f, c] = offsets[f - 1, c] + counts[f - 1, c]
-    filed = np.empty(P, dtype=np.uint64)
+        if f == 0:
+            _straight(tx, pairs[lo:hi], listen_a[lo:hi], rx, valid, hear)
+        else:
+            spare[f - 1, :] = 0
+            _straight(tx, pairs[lo:hi], listen_a[lo:hi], spare[f - 1], valid, hear)
     for f in numba.prange(parts):
-        lo, hi = f * P // parts, (f + 1) * P // parts
-        _fill(a[lo:hi], b[lo:hi], listen_a[lo:hi], mult, parts, offsets[f], filed)
-    for t in numba.prange(parts):                 # thread t writes the cells of part t
-        for p in range(parts):
-            for q in range(parts):
-                if p == t or q == t:
-                    c = p * parts + q
-                    _apply(tx, filed[starts[c]:starts[c + 1]], rx, width, p == t, q == t)
-
-
-@jit()
-def _count(a, b, mult, parts, counts):  # pragma: no cover
-    last = np.uint64(parts - 1)
-    if parts == 2:                      # sums of the parts (a loop that vectorizes)
-        hx, hy, hb = np.int64(0), np.int64(0), np.int64(0)
-        for i in range(len(a)):
-            px, py = _part(a[i], mult, last), _part(b[i], mult, last)
-            hx += np.int64(px)
-            hy += np.int64(py)
-            hb += np.int64(px & py)
-        counts[0] += len(a) - hx - hy + hb
-        counts[1] += hy - hb
-        counts[2] += hx - hb
-        counts[3] += hb
-        return
-    for i in range(len(a)):
-        counts[_part(a[i], mult, last) * np.uint64(parts) + _part(b[i], mult, last)] += 1
-
-
-@jit()
-def _fill(a, b, listen_a, mult, parts, offsets, filed):  # pragma: no cover
-    # The filer's offsets in an array of its own: the filers' rows share a cache line.
-    last, offsets = np.uint64(parts - 1), offsets.copy()
-    for i in range(len(a)):
-        x, y = np.uint64(a[i]), np.uint64(b[i])
-        c = _part(x, mult, last) * np.uint64(parts) + _part(y, mult, last)
-        o = offsets[c]
-        filed[o] = x | (np.uint64(listen_a[i]) << np.uint64(31)) | (y << np.uint64(32))
-        offsets[c] = o + 1
-
-
-@jit()
-def _apply(tx, filed, rx, width, first, second):  # pragma: no cover
-    # Writes the first cells' rx, the second cells' or both (LLVM takes the flags' tests
-    # out of the loop: measured as fast as a loop for each).
-    valid, hear = np.uint64(1) << np.uint64(width), np.uint64(2) << np.uint64(width)
-    low = np.uint64(0x7FFF_FFFF)
-    for i in range(len(filed)):
-        x, y = filed[i] & low, filed[i] >> np.uint64(32)
-        listens = hear * ((filed[i] >> np.uint64(31)) & np.uint64(1))
-        if first:
-            rx[x] = np.uint64(tx[y]) | valid | listens
-        if second:
-            rx[y] = np.uint64(tx[x]) | valid | (hear ^ listens)
+        lo, hi = f * M // parts, (f + 1) * M // parts
+        for k in range(parts - 1):
+            rx[lo:hi] |= spare[k, lo:hi]
 
 
 @jit(parallel=True)

@@ -164,6 +164,7 @@ class GateBackend:
         rx = np.concatenate([w["rx_policy"], w["rx_success"]])
         self._ids = {"tx": tx, "rx": rx,
                      "heard": np.concatenate([rx, w["rx_valid"], w["listen"]]),
+                     "heard_listen": np.concatenate([rx, w["listen"]]),
                      "credit_detect": np.concatenate([w["credit"], w["detect"]])}
         # The cones an evaluation needs: for the direction output, the tx ports, and
         # every flip-flop's D (a clock edge). Other nets are left as they were; only a
@@ -469,13 +470,28 @@ class GateBackend:
         tx, rx, heard = self._ids["tx"], self._ids["rx"], self._ids["heard"]
         if len(heard) <= 64:
             # Every cell's tx bits as a word; its partner's, with rx_valid and listen
-            # above, as its rx word, packed into the rx rows and the two flags'.
+            # above, as its rx word, packed into the rx rows and the two flags'. When
+            # every cell but one at most meets (no cell lost, every pair meeting: the
+            # default), rx_valid is that, so the words carry listen only: a bit fewer,
+            # often a byte a cell where two would be, for the exchange's random writes.
+            everyone = 2 * len(a) >= self.cells - 1
             words = np.empty(self.cells, dtype=state_dtype(len(tx)))
             unpack_values(self.nets, tx, words)
-            rx_words = np.zeros(self.cells, dtype=state_dtype(len(heard)))
-            exchange_words(words, a, b, listen_a, rx_words, len(tx))
+            rx_words = np.zeros(self.cells, dtype=state_dtype(len(heard) - everyone))
+            exchange_words(words, a, b, listen_a, rx_words, len(tx), valid=not everyone)
             del words
-            pack_values(self.nets, self._input(heard), rx_words)
+            if not everyone:
+                pack_values(self.nets, self._input(heard), rx_words)
+                return
+            valid = self.nets[self._input(self.wires["rx_valid"])[0]]
+            valid[:] = _ONES
+            if self.cells % 64:
+                valid[-1] = (np.uint64(1) << np.uint64(self.cells % 64)) - np.uint64(1)
+            if 2 * len(a) < self.cells:              # the one who met no one
+                alone = self.cells * (self.cells - 1) // 2 - int(a.sum(dtype=np.int64)) \
+                    - int(b.sum(dtype=np.int64))
+                valid[alone >> 6] &= ~(np.uint64(1) << np.uint64(alone & 63))
+            pack_values(self.nets, self._input(self._ids["heard_listen"]), rx_words)
             return
         # Wider: every cell's word gathers its partner's tx bits (no scatter).
         ids = np.int32 if self.cells < 1 << 31 else np.int64

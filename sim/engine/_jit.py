@@ -8,7 +8,8 @@ cellsynth's other rebuildable files, ``cache_dir() / "numba"`` (where that folde
 written, numba's own choice stands).
 
 Numba keys a cached function by its own source file only: a kernel that calls an
-inlined helper or intrinsic from another module (:mod:`._stream`, :mod:`._planes`) keeps
+inlined helper or intrinsic from another module (:mod:`._stream`, :mod:`._planes`, the
+prefetches here) keeps
 its compiled code when only that module changes. An install rewrites every file, so
 users never see this; while editing those helpers, clear ``cache_dir() / "numba"``.
 """
@@ -20,10 +21,13 @@ from collections.abc import Callable
 from typing import Any
 
 import numba
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from cellsynth.compiler import cache_dir
 
-__all__ = ["jit"]
+__all__ = ["jit", "prefetch_read", "prefetch_write"]
 
 
 def _cache_in_cache_dir() -> None:
@@ -50,3 +54,37 @@ def jit(parallel: bool = False, inline: bool = False) -> Callable[[Any], Any]:
     its callers before compiling (so that their loops vectorize as one)."""
     return numba.njit(parallel=parallel, cache=True, nogil=True,
                       inline="always" if inline else "never")
+
+
+def _prefetch(write: int) -> Callable[..., Any]:
+    """An intrinsic (array, i) -> None: ``llvm.prefetch`` of ``array[i]``'s cache line, for
+    a read (0) or a write (1), into every level (locality 3). A hint: it never faults, so
+    ``i`` may be anything the caller computes, and it changes no result."""
+    def typer(typingctx, array, i):
+        if not (isinstance(array, types.Array) and isinstance(i, types.Integer)):
+            return None
+
+        def codegen(context, builder, signature, args):
+            aryty = signature.args[0]
+            ary = context.make_array(aryty)(context, builder, args[0])
+            pointer = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]],
+                                               wraparound=False, boundscheck=False)
+            i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+            fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+            function = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+            builder.call(function, [builder.bitcast(pointer, i8p), ir.Constant(i32, write),
+                                    ir.Constant(i32, 3), ir.Constant(i32, 1)])
+            return context.get_dummy_value()
+        return types.none(array, i), codegen
+    typer.__name__ = typer.__qualname__ = f"prefetch_{'write' if write else 'read'}"
+    return intrinsic(typer)
+
+
+# Random reads and writes over arrays past the L2 (the encounter's exchange, the
+# matching's swaps) wait on memory one line at a time unless told the lines ahead: a
+# loop whose indices are known some steps early prefetches them (measured at 10^6 cells:
+# the exchange 3.4 -> 2.6 ms, the swaps 0.86 -> 0.77).
+#: Prefetch ``array[i]``'s line for reading: ``prefetch_read(array, i)`` (compiled code).
+prefetch_read: Any = _prefetch(0)
+#: Prefetch ``array[i]``'s line for writing: ``prefetch_write(array, i)`` (compiled code).
+prefetch_write: Any = _prefetch(1)
