@@ -62,11 +62,12 @@ def test_a_strided_output_is_filled_too():
 
 @pytest.mark.parametrize("parts", [1, 2, 3, 5])
 @pytest.mark.parametrize("cells", [10, 1001, 200_003])
-@pytest.mark.parametrize("columns", [True, False])
-def test_the_exchange_writes_each_cell_its_partners_word(parts, cells, columns):
+@pytest.mark.parametrize("columns, ahead", [(True, 16), (False, 0)])
+def test_the_exchange_writes_each_cell_its_partners_word(parts, cells, columns, ahead):
     # Straight through, or a share of the pairs a thread each into copies ORed together:
     # each cell gets its partner's tx word with rx_valid and listen above, whatever the
-    # number of parts, and the pairs as the columns of one array (the matching's) or not.
+    # number of parts, and the pairs as the columns of one array (the matching's) or not,
+    # their lines prefetched or not.
     rng = np.random.default_rng(cells + parts)
     order = rng.permutation(cells).astype(np.int32)
     a, b = order[0:cells - 1:2], order[1:cells:2]             # one cell may meet no one
@@ -81,12 +82,26 @@ def test_the_exchange_writes_each_cell_its_partners_word(parts, cells, columns):
     expected[b] = tx[a] | 1 << 7 | np.where(listen, 0, 2 << 7)
     valid, hear = np.uint64(1 << 7), np.uint64(2 << 7)
     straight = np.zeros(cells, dtype=np.uint16)
-    _straight(tx, pairs, listen, straight, valid, hear)
+    _straight(tx, pairs, listen, straight, valid, hear, ahead)
     assert np.array_equal(straight, expected)
     copied = np.zeros(cells, dtype=np.uint16)
     spare = np.full((parts - 1, cells), 0xFFFF, dtype=np.uint16)   # zeroed by the kernel
-    _copies(tx, pairs, listen, copied, valid, hear, spare)
+    _copies(tx, pairs, listen, copied, valid, hear, ahead, spare)
     assert np.array_equal(copied, expected)
     without = np.zeros(cells, dtype=np.uint8)         # no rx_valid bit: listen just above
     exchange_words(tx, a, b, listen, without, 7, valid=False)
     assert np.array_equal(without, (expected & 0x7F) | (expected >> 8 << 7))
+
+
+def test_pairs_are_read_in_place_only_where_they_are_the_columns_of_one_array():
+    ids = np.arange(11, dtype=np.int32)
+    grid = np.arange(20, dtype=np.int64).reshape(10, 2)
+    cases = [(ids[0:10:2], ids[1:10:2], True), (ids[1::2], ids[2::2], True),
+             (grid[:, 0], grid[:, 1], True), (grid[1:, 0], grid[1:, 1], True),
+             (ids[2::2], ids[1:10:2], False), (ids[0:10:4], ids[1:10:4], False),
+             (ids[1::2], ids[0:10:2], False), (ids[0:10:2].copy(), ids[1:10:2], False)]
+    for a, b, in_place in cases:
+        pairs = pair_array(a, b)
+        assert pairs.shape == (len(a), 2) and pairs.flags.c_contiguous
+        assert np.array_equal(pairs[:, 0], a) and np.array_equal(pairs[:, 1], b)
+        assert np.shares_memory(pairs, a.base if a.base is not None else a) == in_place

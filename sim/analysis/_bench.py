@@ -234,15 +234,36 @@ def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
             for cells in sizes:
                 row: dict[str, float] = {"cells": cells, "loops": loops, "threads": n,
                                          "used": threads_to_use(cells, n)}
-                for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
-                    start = time.perf_counter()
-                    simulate(compiled, Params(cells=cells, loops=loops), backend)
-                    row[name] = cells * loops / (time.perf_counter() - start)
+                row.update(_best_rates(compiled, Params(cells=cells, loops=loops)))
+                for name in ("model", "gate"):
                     row[f"{name}_bytes_per_cell"] = peaks[name, cells]
                 rows.append(row)
     finally:
         numba.set_num_threads(before)
     return rows
+
+
+#: Seconds of runs an end-to-end figure is the best of (at least one run of each backend,
+#: at most :data:`E2E_RUNS`): one run of a small ensemble is milliseconds, within this
+#: machine's noise.
+E2E_SECONDS = 1.0
+E2E_RUNS = 20
+
+
+def _best_rates(compiled: CompiledMaze, params: Params) -> dict[str, float]:
+    """Cell-loops per second of the model and the gate backend, the best of runs that
+    alternate between them (so that both see the machine alike), and how many."""
+    best = {"model": 0.0, "gate": 0.0}
+    runs, spent = 0, 0.0
+    while runs == 0 or (spent < E2E_SECONDS and runs < E2E_RUNS):
+        for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
+            start = time.perf_counter()
+            simulate(compiled, params, backend)
+            seconds = time.perf_counter() - start
+            best[name], spent = max(best[name], params.cells * params.loops / seconds), \
+                spent + seconds
+        runs += 1
+    return {**best, "runs": runs}
 
 
 def kernel_ceiling(compiled: CompiledMaze) -> float:
@@ -308,9 +329,10 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
     if not rows:
         return []
     table = format_table(
-        ("cells", "loops", "threads", "model", "gate", "gate/model", "model B/cell",
+        ("cells", "loops", "threads", "runs", "model", "gate", "gate/model", "model B/cell",
          "gate B/cell"),
-        [(f"{r['cells']:,}", str(r["loops"]), _threads(r), f"{r['model']:,.0f}",
+        [(f"{r['cells']:,}", str(r["loops"]), _threads(r), str(r.get("runs", 1)),
+          f"{r['model']:,.0f}",
           f"{r['gate']:,.0f}", f"{r['gate'] / r['model']:.2f}",
           f"{r['model_bytes_per_cell']:,.0f}", f"{r['gate_bytes_per_cell']:,.0f}")
          for r in rows], md)
@@ -318,7 +340,9 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
     at = [r for r in one if r["cells"] == 10**6]
     best = at[0] if at else max(one, key=lambda r: r["cells"])
     lines = ["", "End to end: cell-loops per second of `simulate` (default parameters on this "
-             "maze, the whole harness), peak memory a run adds per cell (resident set):", "",
+             "maze, the whole harness; the best of the runs, model and gate in turn, of "
+             f"about {E2E_SECONDS:g} s, at most {E2E_RUNS}), peak memory a run adds per cell "
+             "(resident set):", "",
              table, "",
              f"Targets (issue: performance): gate >= {TARGET_GATE_RATE:.0e} cell-loops/s at "
              f"10^6 cells on one core, gate >= model at every size, <= "
@@ -332,9 +356,9 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
         lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f}, model "
                       f"x{two[0]['model'] / best['model']:.2f} (every kernel splits its words, "
                       f"cells or pairs across threads but the matching's swaps, which are "
-                      f"sequential; the encounter's random reads and writes, a share of the "
-                      f"pairs a thread into its own copy of the rx words, are bound by "
-                      f"memory).")
+                      f"sequential, the next run of swaps' draws made beside them; the "
+                      f"encounter's random reads and writes, a share of the pairs a thread "
+                      f"into its own copy of the rx words, are bound by memory).")
     lines.append(f"A run uses one thread per {CELLS_PER_THREAD:,} cells at most ('used'): "
                  f"below that the threads' start-up costs more than they share.")
     return lines

@@ -37,8 +37,10 @@ __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execu
 #: Cells per block of the per-cell loops (:func:`execution`'s draws, 8 bytes a cell,
 #: stay in L1).
 _BLOCK = 2048
-#: Steps ahead whose ids the matching's swaps prefetch (measured best from 32 to 64).
+#: Steps ahead whose ids the matching's swaps prefetch (measured best from 32 to 64), where
+#: the ids pass this many bytes.
 _AHEAD = 32
+_PREFETCHED_BYTES = 1 << 20
 
 
 @jit(parallel=True)
@@ -299,16 +301,40 @@ def match(ids: np.ndarray, leftout: np.uint64, key: np.uint64) -> None:
 
     The steps depend on each other only through ``ids``, their draws not at all: so
     the draws of a run of steps are made first, on several threads, and the swaps then
-    follow in order."""
+    follow in order; on two threads or more, one thread swaps a run while another draws
+    the next run's."""
     n = len(ids)
     if n % 2 == 1:
         _leave_out(ids, leftout)
         n -= 1
-    positions = np.empty(min(_STEPS, n // 2), dtype=ids.dtype)
-    for top in range(n - 1, 0, -2 * _STEPS):
-        steps = positions[:min(_STEPS, (top + 1) // 2)]
-        _positions(steps, key, top)
+    if n < 2:
+        return
+    positions = np.empty((2, min(_STEPS, n // 2)), dtype=ids.dtype)
+    _positions(positions[0, :min(_STEPS, n // 2)], key, n - 1)
+    if numba.get_num_threads() >= 2:
+        _overlapped(ids, positions, key, n - 1)
+        return
+    for run, top in enumerate(range(n - 1, 0, -2 * _STEPS)):
+        steps = positions[0, :min(_STEPS, (top + 1) // 2)]
+        if run:
+            _positions(steps, key, top)
         _swaps(ids, steps, top)
+
+
+@jit(parallel=True)
+def _overlapped(ids, positions, key, top):  # pragma: no cover
+    # Run r's swaps (from positions[r % 2], drawn already) on one thread while run r + 1's
+    # positions are drawn on another, into the other row.
+    runs = (top + 2 * _STEPS - 1) // (2 * _STEPS)
+    for r in range(runs):
+        at, after = top - 2 * _STEPS * r, top - 2 * _STEPS * (r + 1)
+        for task in numba.prange(2):
+            if task == 0:
+                _swaps(ids, positions[r % 2, :min(_STEPS, (at + 1) // 2)], at)
+            elif after > 0:
+                out = positions[(r + 1) % 2, :min(_STEPS, (after + 1) // 2)]
+                for lo in range(0, len(out), _BLOCK):
+                    _positions_block(out[lo:lo + _BLOCK], key, after - 2 * lo)
 
 
 @jit()
@@ -349,10 +375,12 @@ def _positions_block(out, key, top):  # pragma: no cover
 
 @jit()
 def _swaps(ids, positions, top):  # pragma: no cover
-    # The positions are drawn already: their lines are prefetched some steps ahead.
+    # The positions are drawn already: their lines are prefetched some steps ahead, where
+    # ids pass a core's cache (in it, the prefetches only cost).
+    ahead = _AHEAD if ids.nbytes > _PREFETCHED_BYTES else 0
     for t in range(len(positions)):
-        if t + _AHEAD < len(positions):
-            prefetch_write(ids, positions[t + _AHEAD])
+        if ahead and t + ahead < len(positions):
+            prefetch_write(ids, positions[t + ahead])
         i, j = top - 2 * t, positions[t]
         ids[j], ids[i - 1] = ids[i - 1], ids[j]
 

@@ -3,15 +3,17 @@ for a set of disjoint pairs.
 
 :func:`exchange_words` hands each cell its partner's ``tx`` word, ``rx_valid`` and
 ``listen`` above it: two random reads and two random writes a pair, each line prefetched
-some pairs ahead (:data:`AHEAD`). The pairs are read as one (P, 2) array, a view where
-``a`` and ``b`` are the columns of one, as the matching gives them (``ids[0::2]``,
-``ids[1::2]``): two strided columns read measurably slower. On several threads each takes
-a share of the pairs and writes its own zeroed copy of ``rx`` (the first thread ``rx``
-itself), which are then ORed together by ranges of cells: straight through on one
-array, every written line would pass between the cores that write it. Every met cell
-is written once, in one copy, so the result is the same on any number of threads.
-:func:`exchange` and :func:`partners` fill rx rows straight from tx rows for ports too
-wide for a word.
+some pairs ahead (:data:`AHEAD`) where the words pass a core's cache. The pairs are read
+as one (P, 2) array, a view where ``a`` and ``b`` are the columns of one, as the matching
+gives them (``ids[0::2]``, ``ids[1::2]``): two strided columns read measurably slower.
+On several threads each takes a share of the pairs and writes its own zeroed copy of
+``rx`` (the first thread ``rx`` itself), which are then ORed together by ranges of
+cells: straight through on one array, every written line would pass between the cores
+that write it. Every met cell is written once, in one copy, so the result is the same on
+any number of threads. :func:`exchange_plan` and :func:`exchange_into` are the same in
+two parts, for a caller that runs the exchange inside compiled code of its own
+(:mod:`._steps`). :func:`exchange` and :func:`partners` fill rx rows straight from tx
+rows for ports too wide for a word.
 """
 
 from __future__ import annotations
@@ -21,11 +23,15 @@ import numpy as np
 
 from ._jit import jit, prefetch_read, prefetch_write
 
-__all__ = ["exchange_words", "exchange", "partners", "pair_array"]
+__all__ = ["exchange_words", "exchange_plan", "exchange_into", "exchange", "partners",
+           "pair_array"]
 
 #: Pairs ahead whose lines the exchange prefetches (measured best from 8 to 32 at 10^6
-#: cells: 2.4 -> 1.8 ms a round).
+#: cells: 2.4 -> 1.8 ms a round), where ``tx`` and ``rx`` together pass
+#: :data:`PREFETCHED_BYTES`; in a core's own cache the prefetches only cost (at 10^4
+#: cells, 15 vs 10 µs a round).
 AHEAD = 16
+PREFETCHED_BYTES = 1 << 20
 
 
 def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
@@ -42,38 +48,76 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     >>> [bin(w) for w in rx]
     ['0b1111', '0b0', '0b101', '0b0']
     """
+    exchange_into(tx, rx, *exchange_plan(tx, a, b, listen_a, rx, width, valid))
+
+
+def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
+                  rx: np.ndarray, width: int, valid: bool = True) -> tuple:
+    """The arguments of :func:`exchange_into` after ``tx`` and ``rx``, for the exchange
+    :func:`exchange_words` describes: the pairs as one array, ``listen_a``, the flags'
+    bits, the pairs the loop prefetches ahead and the threads' copies of ``rx`` (none
+    on one thread)."""
     flag, hear = (np.uint64(1) << np.uint64(width) if valid else np.uint64(0),
                   np.uint64(1 + valid) << np.uint64(width))
-    pairs, parts = pair_array(a, b), numba.get_num_threads()
-    if parts < 2 or len(a) < 2 * parts:
-        _straight(tx, pairs, listen_a, rx, flag, hear)
-        return
-    _copies(tx, pairs, listen_a, rx, flag, hear, np.empty((parts - 1, len(rx)), rx.dtype))
+    ahead = AHEAD if tx.nbytes + rx.nbytes > PREFETCHED_BYTES else 0
+    parts = numba.get_num_threads()
+    copies = parts - 1 if parts >= 2 and len(a) >= 2 * parts else 0
+    return (pair_array(a, b), np.asarray(listen_a, dtype=np.bool_), flag, hear, ahead,
+            np.empty((copies, len(rx)), rx.dtype))
+
+
+@jit()
+def exchange_into(tx, rx, pairs, listen_a, valid, hear, ahead, spare):  # pragma: no cover
+    """The exchange with :func:`exchange_plan`'s arguments: straight through, or with
+    copies of ``rx`` (``spare``), a share of the pairs a thread."""
+    if len(spare):
+        _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare)
+    else:
+        _straight(tx, pairs, listen_a, rx, valid, hear, ahead)
 
 
 def pair_array(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The pairs as one (P, 2) C-contiguous array: a view where ``a`` and ``b`` are the
-    two columns of one such array (``ids[0::2]`` and ``ids[1::2]``), else a copy.
+    two columns of one such array (``ids[0::2]`` and ``ids[1::2]``, or the columns of a
+    (P, 2) array), else a copy.
 
     >>> ids = np.arange(6)
     >>> pairs = pair_array(ids[0::2], ids[1::2])
     >>> pairs.tolist(), np.shares_memory(pairs, ids)
     ([[0, 1], [2, 3], [4, 5]], True)
     """
-    step = a.itemsize
-    if (len(a) > 1 and a.ndim == b.ndim == 1 and a.dtype == b.dtype and len(a) == len(b)
-            and a.strides == b.strides == (2 * step,)
-            and b.ctypes.data == a.ctypes.data + step):
-        return np.lib.stride_tricks.as_strided(a, (len(a), 2), (2 * step, step))
+    base = a.base
+    if (isinstance(base, np.ndarray) and base is b.base and base.dtype == a.dtype
+            and a.ndim == b.ndim == 1 and base.flags.c_contiguous):
+        flat = base.reshape(-1)
+        first = _first(a, b, flat)
+        if first >= 0:
+            return flat[first:first + 2 * len(a)].reshape(-1, 2)
     return np.stack([np.asarray(a), np.asarray(b).astype(a.dtype)], axis=1)
 
 
 @jit()
-def _straight(tx, pairs, listen_a, rx, valid, hear):  # pragma: no cover
+def _first(a, b, flat):  # pragma: no cover
+    """Where in ``flat`` (the arrays' own memory, C-contiguous) ``a`` starts when ``a`` and
+    ``b`` are ``flat[first::2]`` and ``flat[first + 1::2]``, P elements each; else -1.
+    (Here rather than in Python: four attribute reads there cost four times as much.)"""
+    step = a.itemsize
+    if len(a) != len(b) or len(a) < 2 or a.strides[0] != 2 * step or b.strides[0] != 2 * step:
+        return -1
+    at, start = a.ctypes.data, flat.ctypes.data
+    if b.ctypes.data != at + step or at < start or (at - start) % step:
+        return -1
+    first = (at - start) // step
+    return first if first + 2 * len(a) <= len(flat) else -1
+
+
+@jit()
+def _straight(tx, pairs, listen_a, rx, valid, hear, ahead):  # pragma: no cover
+    # ``ahead`` 0: no prefetch (LLVM takes the test out of the loop).
     n = len(pairs)
     for i in range(n):
-        if i + AHEAD < n:
-            u, v = pairs[i + AHEAD, 0], pairs[i + AHEAD, 1]
+        if ahead and i + ahead < n:
+            u, v = pairs[i + ahead, 0], pairs[i + ahead, 1]
             prefetch_read(tx, u)
             prefetch_read(tx, v)
             prefetch_write(rx, u)
@@ -85,17 +129,18 @@ def _straight(tx, pairs, listen_a, rx, valid, hear):  # pragma: no cover
 
 
 @jit(parallel=True)
-def _copies(tx, pairs, listen_a, rx, valid, hear, spare):  # pragma: no cover
+def _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare):  # pragma: no cover
     # Thread f's share of the pairs goes into rx (f = 0) or its zeroed copy spare[f − 1],
     # zeroed by the thread that writes it (so its lines start in that core's cache).
     parts, P, M = len(spare) + 1, len(pairs), len(rx)
     for f in numba.prange(parts):
         lo, hi = f * P // parts, (f + 1) * P // parts
         if f == 0:
-            _straight(tx, pairs[lo:hi], listen_a[lo:hi], rx, valid, hear)
+            _straight(tx, pairs[lo:hi], listen_a[lo:hi], rx, valid, hear, ahead)
         else:
             spare[f - 1, :] = 0
-            _straight(tx, pairs[lo:hi], listen_a[lo:hi], spare[f - 1], valid, hear)
+            _straight(tx, pairs[lo:hi], listen_a[lo:hi], spare[f - 1], valid, hear,
+                      ahead)
     for f in numba.prange(parts):
         lo, hi = f * M // parts, (f + 1) * M // parts
         for k in range(parts - 1):

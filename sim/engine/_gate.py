@@ -22,6 +22,7 @@ are the harness's ``p_flip``.
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,11 +34,12 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist, synthesized_netlist
 
 from ._errors import ScenarioError
-from ._exchange import exchange, exchange_words, partners
+from ._exchange import exchange, exchange_plan, partners
 from ._kernels import (
     BLOCK_WORDS,
+    COMPARED,
     GATE_CODES,
-    evaluate,
+    evaluate_any,
     evaluate_repeatedly,
     pack_columns,
     pack_lookup,
@@ -47,6 +49,7 @@ from ._kernels import (
 )
 from ._lanes import pack, unpack, words_for
 from ._state import StateLayout, States, state_dtype
+from ._steps import credit_edge, exchange_edge, query
 from ._vcd import CellTrace
 
 __all__ = ["GateBackend", "StuckAt", "GatePlan", "gate_backend"]
@@ -108,6 +111,63 @@ class GatePlan:
                    sum(_WORD_OPS[g.kind] for g in gates), tuple(table), fault_of)
 
 
+@dataclass(frozen=True)
+class _Wiring:
+    """What a backend reads of its netlist, as index arrays made once (never written):
+    the state's flip-flops (success then policy, the state word's bits), every named
+    wire's nets, the registers', the port groups the protocol moves at once, and the
+    evaluation plans."""
+
+    state_nets: np.ndarray
+    wires: dict[str, np.ndarray]
+    registers: dict[str, np.ndarray]
+    ids: dict[str, np.ndarray]
+    plans: dict[str, GatePlan]
+    #: Whether every tx net is a flip-flop's Q (or a constant): then the tx ports hold the
+    #: current state after any clock edge, with no evaluation.
+    tx_registered: bool
+
+    @classmethod
+    def of(cls, netlist: Netlist, faulted: tuple[int, ...]) -> _Wiring:
+        w = {name: np.array(bits, dtype=np.int64) for name, bits in netlist.names.items()}
+        # The port groups, their nets in order, bit 0 first.
+        tx = np.concatenate([w["tx_policy"], w["tx_success"]])
+        rx = np.concatenate([w["rx_policy"], w["rx_success"]])
+        ids = {"tx": tx, "rx": rx, "heard": np.concatenate([rx, w["rx_valid"], w["listen"]]),
+               "heard_listen": np.concatenate([rx, w["listen"]]),
+               "credit_detect": np.concatenate([w["credit"], w["detect"]])}
+        # The cones an evaluation needs: for the direction output, the tx ports, and
+        # every flip-flop's D (a clock edge). Other nets are left as they were; only a
+        # trace, which samples every output, evaluates all gates.
+        every = GatePlan.of(netlist, faulted)
+        plans = {"all": every, "direction": GatePlan.of(netlist, faulted, w["direction"]),
+                 "tx": GatePlan.of(netlist, faulted, tx),
+                 "state": GatePlan.of(netlist, faulted, every.flop_d)}
+        return cls(np.array(netlist.registers["success"] + netlist.registers["policy"],
+                            dtype=np.int64), w,
+                   {name: np.array(netlist.registers[name], dtype=np.int64)
+                    for name in ("policy", "success")}, ids, plans,
+                   set(tx.tolist()) <= {f.q for f in netlist.flops} | {0, 1})
+
+
+#: Wirings by netlist (its identity, while it lives) and faulted nets: a run builds its
+#: backend anew, on the same netlist, and working these out took most of a small run's
+#: start (a tenth of a millisecond).
+_WIRINGS: dict[tuple[int, tuple[int, ...]], tuple[weakref.ref, _Wiring]] = {}
+
+
+def _wiring(netlist: Netlist, faulted: tuple[int, ...]) -> _Wiring:
+    key = (id(netlist), faulted)
+    known = _WIRINGS.get(key)
+    if known is not None and known[0]() is netlist:
+        return known[1]
+    if len(_WIRINGS) >= 32:
+        _WIRINGS.clear()
+    wiring = _Wiring.of(netlist, faulted)
+    _WIRINGS[key] = (weakref.ref(netlist), wiring)
+    return wiring
+
+
 def gate_backend(netlist: Netlist | str | Path | None = None, *,
                  faults: Sequence[StuckAt] = (), trace: tuple[Path, Sequence[int]] | None = None):
     """A backend factory for :func:`~cellsynth.sim.simulate` bound to a netlist (a
@@ -148,37 +208,15 @@ class GateBackend:
         self.nets = np.zeros((self.netlist.nets, words_for(cells)), dtype=np.uint64)
         self.nets[1] = _ONES
         self._written: list[np.ndarray] = []      # input rows that may be set
-        self.state_nets = np.array(self.netlist.registers["success"]
-                                   + self.netlist.registers["policy"], dtype=np.int64)
-        # Net numbers of every named wire, as index arrays, looked up once: edges use them.
-        self.wires = {name: np.array(bits, dtype=np.int64)
-                      for name, bits in self.netlist.names.items()}
         self._faults(faults)
-        self.plan = GatePlan.of(self.netlist, self.fault_nets.tolist())
-        self.registers = {name: np.array(self.netlist.registers[name], dtype=np.int64)
-                          for name in ("policy", "success")}
+        wiring = _wiring(self.netlist, tuple(self.fault_nets.tolist()))
+        self.state_nets, self.wires, self.registers = (wiring.state_nets, wiring.wires,
+                                                       wiring.registers)
+        self._ids, self._plans, self.plan = wiring.ids, wiring.plans, wiring.plans["all"]
+        self._tx_registered = wiring.tx_registered
         self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
-        w = self.wires
-        # The port groups the protocol moves at once, their nets in order, bit 0 first.
-        tx = np.concatenate([w["tx_policy"], w["tx_success"]])
-        rx = np.concatenate([w["rx_policy"], w["rx_success"]])
-        self._ids = {"tx": tx, "rx": rx,
-                     "heard": np.concatenate([rx, w["rx_valid"], w["listen"]]),
-                     "heard_listen": np.concatenate([rx, w["listen"]]),
-                     "credit_detect": np.concatenate([w["credit"], w["detect"]])}
-        # The cones an evaluation needs: for the direction output, the tx ports, and
-        # every flip-flop's D (a clock edge). Other nets are left as they were; only a
-        # trace, which samples every output, evaluates all gates.
-        faulted = self.fault_nets.tolist()
-        self._plans = {"all": self.plan,
-                       "direction": GatePlan.of(self.netlist, faulted, w["direction"]),
-                       "tx": GatePlan.of(self.netlist, faulted, tx),
-                       "state": GatePlan.of(self.netlist, faulted, self.plan.flop_d)}
         self._credit_cache: dict[tuple, np.ndarray] = {}
         self._ones_of: dict[tuple[str, int], np.ndarray] = {}
-        # Whether every tx net is a flip-flop's Q (or a constant): then the tx ports hold
-        # the current state after any clock edge, with no evaluation.
-        self._tx_registered = set(tx.tolist()) <= {f.q for f in self.netlist.flops} | {0, 1}
 
     def _check_ports(self) -> None:
         n, cm = self.netlist, self.compiled
@@ -212,9 +250,7 @@ class GateBackend:
         """Set input ports: an int drives every cell alike, a (bits, M) bool array per cell;
         every port not named is driven to 0 (those written since the last drive: clearing
         them all would cost a row each)."""
-        for rows in self._written:
-            zero_rows(self.nets, rows)
-        self._written = []
+        zero_rows(self.nets, self._take_written())
         for name, value in ports.items():
             nets = self.wires.get(name) if name in self.netlist.inputs else None
             if nets is None or not len(nets):
@@ -237,6 +273,13 @@ class GateBackend:
             self._ones_of[key] = nets[((value >> np.arange(len(nets))) & 1) == 1]
         return self._ones_of[key]
 
+    def _take_written(self) -> np.ndarray:
+        """The input rows written since the last drive, as one array, to be cleared now."""
+        written, self._written = self._written, []
+        if len(written) < 2:
+            return written[0] if written else _NONE
+        return np.concatenate(written)
+
     def _input(self, nets: np.ndarray) -> np.ndarray:
         """``nets``, input rows about to be written outside :meth:`_drive` (the next drive
         clears them)."""
@@ -251,8 +294,8 @@ class GateBackend:
         kind, a, b, s, y = plan.gates
         fused = clock and not len(self.fault_nets)
         d, q = (plan.flop_d, plan.flop_q) if fused else (_NONE, _NONE)
-        evaluate(self.nets, kind, a, b, s, y, self.fault_nets, plan.fault_of,
-                 self.fault_clear, self.fault_set, d, q, self.block_words)
+        evaluate_any(self.nets, kind, a, b, s, y, self.fault_nets, plan.fault_of,
+                     self.fault_clear, self.fault_set, d, q, self.block_words)
         if clock and not fused:
             self._clock()
 
@@ -401,6 +444,17 @@ class GateBackend:
         self._apply_faults()
 
     def direction(self, region: np.ndarray | int) -> np.ndarray:
+        port = self.wires["direction"]
+        if isinstance(region, (int, np.integer)) and len(port) <= 64 and len(
+                self.wires.get("region", ())):
+            # The drive, the direction cone and the port's rows in one compiled call.
+            ones, clear = self._ones("region", int(region)), self._take_written()
+            self._written.append(ones)
+            out = np.empty(self.cells, dtype=state_dtype(max(1, len(port))))
+            plan = self._plans["direction"]
+            query(self.nets, clear, ones, *plan.gates, self.fault_nets, plan.fault_of,
+                  self.fault_clear, self.fault_set, self.block_words, port, out)
+            return out
         if isinstance(region, (int, np.integer)):
             self._drive(region=int(region))
         else:
@@ -418,12 +472,25 @@ class GateBackend:
             rows = sets[credit]
             self._edge(detect=np.any(rows, axis=1)[None, :], credit=rows[:, ::-1].T)
             return
-        self._drive()
         ports = self._ids["credit_detect"]
-        if S <= 62:
+        table = self._credit_words(sets) if S <= 62 else None
+        index = np.ascontiguousarray(credit)
+        if table is not None and len(table) <= COMPARED and index.dtype.kind == "u":
+            # The drive, the credit rows compared per entry and the clock edge in one call.
+            clear = self._take_written()
+            self._written.append(ports)
+            plan, d, q = self._edge_plan()
+            credit_edge(self.nets, clear, ports, table, index, *plan.gates, self.fault_nets,
+                        plan.fault_of, self.fault_clear, self.fault_set, d, q,
+                        self.block_words)
+            if not len(d):
+                self._clock()
+            return
+        self._drive()
+        if table is not None:
             # Each set as the credit port's value with detect above it, looked up per cell
             # while the values are transposed into rows.
-            pack_lookup(self.nets, self._input(ports), self._credit_words(sets), credit)
+            pack_lookup(self.nets, self._input(ports), table, index)
         else:
             rows = sets[credit]
             pack_columns(self.nets, self._input(ports)[:S][::-1].copy(), rows)
@@ -445,11 +512,15 @@ class GateBackend:
         return self._credit_cache[key]
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
+        a, b, listen_a = np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_)
+        if self.trace is None and len(self._ids["heard"]) <= 64:
+            self._exchange_edge(a, b, listen_a)
+            return
         if self.trace is None:
             self._drive()
             if not self._tx_registered:       # else the tx rows are the flip-flops' own
                 self._evaluate("tx")
-            self._exchange(np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_))
+            self._exchange(a, b, listen_a)
             self._evaluate("state", clock=True)
             return
         self._drive()
@@ -462,38 +533,54 @@ class GateBackend:
         valid = np.zeros((1, self.cells), dtype=bool)
         valid[0, a] = valid[0, b] = True
         listen = np.zeros((1, self.cells), dtype=bool)
-        listen[0, a], listen[0, b] = listen_a, ~np.asarray(listen_a, dtype=bool)
+        listen[0, a], listen[0, b] = listen_a, ~listen_a
         self._edge(rx_valid=valid, rx_policy=rx_p, rx_success=rx_s, listen=listen)
 
-    def _exchange(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
-        """Every met cell's rx ports from its partner's tx ports, with rx_valid and listen."""
-        tx, rx, heard = self._ids["tx"], self._ids["rx"], self._ids["heard"]
-        if len(heard) <= 64:
-            # Every cell's tx bits as a word; its partner's, with rx_valid and listen
-            # above, as its rx word, packed into the rx rows and the two flags'. When
-            # every cell but one at most meets (no cell lost, every pair meeting: the
-            # default), rx_valid is that, so the words carry listen only: a bit fewer,
-            # often a byte a cell where two would be, for the exchange's random writes.
-            everyone = 2 * len(a) >= self.cells - 1
-            words = np.empty(self.cells, dtype=state_dtype(len(tx)))
-            unpack_values(self.nets, tx, words)
-            rx_words = np.zeros(self.cells, dtype=state_dtype(len(heard) - everyone))
-            exchange_words(words, a, b, listen_a, rx_words, len(tx), valid=not everyone)
-            del words
-            if not everyone:
-                pack_values(self.nets, self._input(heard), rx_words)
-                return
-            valid = self.nets[self._input(self.wires["rx_valid"])[0]]
-            valid[:] = _ONES
-            if self.cells % 64:
-                valid[-1] = (np.uint64(1) << np.uint64(self.cells % 64)) - np.uint64(1)
+    def _edge_plan(self) -> tuple[GatePlan, np.ndarray, np.ndarray]:
+        """The clock edge's plan, and the flip-flops its evaluation copies (none with
+        faults: :meth:`_clock` then copies and forces them)."""
+        plan = self._plans["state"]
+        if len(self.fault_nets):
+            return plan, _NONE, _NONE
+        return plan, plan.flop_d, plan.flop_q
+
+    def _exchange_edge(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
+        """An encounter of ports up to a word: every cell's tx bits as a word; its
+        partner's, with rx_valid and listen above, as its rx word, packed into the rx rows
+        and the two flags'; then the clock edge. When every cell but one at most meets (no
+        cell lost, every pair meeting: the default), rx_valid is that, so the words carry
+        listen only: a bit fewer, often a byte a cell where two would be, for the
+        exchange's random writes."""
+        tx, heard = self._ids["tx"], self._ids["heard"]
+        clear = self._take_written()
+        if not self._tx_registered:           # else the tx rows are the flip-flops' own
+            zero_rows(self.nets, clear)
+            clear = _NONE
+            self._evaluate("tx")
+        everyone = 2 * len(a) >= self.cells - 1
+        words = np.empty(self.cells, dtype=state_dtype(len(tx)))
+        rx_words = np.zeros(self.cells, dtype=state_dtype(len(heard) - everyone))
+        exchange = exchange_plan(words, a, b, listen_a, rx_words, len(tx), not everyone)
+        valid, alone = -1, -1
+        if everyone:
+            heard, valid = self._ids["heard_listen"], int(self.wires["rx_valid"][0])
+            self._written.append(self.wires["rx_valid"])
             if 2 * len(a) < self.cells:              # the one who met no one
                 alone = self.cells * (self.cells - 1) // 2 - int(a.sum(dtype=np.int64)) \
                     - int(b.sum(dtype=np.int64))
-                valid[alone >> 6] &= ~(np.uint64(1) << np.uint64(alone & 63))
-            pack_values(self.nets, self._input(self._ids["heard_listen"]), rx_words)
-            return
-        # Wider: every cell's word gathers its partner's tx bits (no scatter).
+        self._written.append(heard)
+        plan, d, q = self._edge_plan()
+        exchange_edge(self.nets, clear, tx, heard, valid, alone, words, rx_words, *exchange,
+                      *plan.gates, self.fault_nets, plan.fault_of, self.fault_clear,
+                      self.fault_set, d, q, self.block_words)
+        if not len(d):
+            self._clock()
+
+    def _exchange(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
+        """Every met cell's rx ports from its partner's tx ports, with rx_valid and listen,
+        for ports wider than a word."""
+        tx, rx, heard = self._ids["tx"], self._ids["rx"], self._ids["heard"]
+        # Every cell's word gathers its partner's tx bits (no scatter).
         ids = np.int32 if self.cells < 1 << 31 else np.int64
         partner, listen = partners(self.cells, a.astype(ids), b.astype(ids), listen_a)
         self._input(heard)

@@ -28,8 +28,9 @@ import numpy as np
 from ._jit import jit
 from ._planes import equal, plane, spread
 
-__all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_repeatedly", "pack_values",
-           "unpack_values", "pack_columns", "pack_lookup", "zero_rows"]
+__all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_any", "evaluate_repeatedly",
+           "pack_values", "pack_any", "unpack_values", "unpack_any", "pack_columns",
+           "pack_lookup", "pack_table_any", "zero_rows", "COMPARED"]
 
 #: Gate kinds by their code in the compiled plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
@@ -122,13 +123,61 @@ def evaluate(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q,
     blocks = (W + block - 1) // block
     for blk in numba.prange(blocks):
         lo = blk * block
-        hi = min(W, lo + block)
-        if len(faulted):
-            _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo, hi)
-        else:
-            _gates(nets, kind, a, b, s, y, lo, hi)
-        for f in range(len(d)):
-            nets[q[f], lo:hi] = nets[d[f], lo:hi]
+        _evaluate_block(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q, lo,
+                        min(W, lo + block))
+
+
+@jit()
+def _evaluate_block(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q, lo,
+                    hi):  # pragma: no cover
+    if len(faulted):
+        _gates_faulted(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, lo, hi)
+    else:
+        _gates(nets, kind, a, b, s, y, lo, hi)
+    for f in range(len(d)):
+        nets[q[f], lo:hi] = nets[d[f], lo:hi]
+
+
+# One block of words needs no threads: these take a kernel's block function straight
+# where there is one (an ensemble of up to 16 384 cells), else the kernel, whose threads
+# cost about a microsecond to start; on a small ensemble a loop's cost is such calls.
+
+@jit()
+def evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q,
+                 block):  # pragma: no cover
+    """:func:`evaluate`, with no threads started for one block."""
+    if nets.shape[1] <= block:
+        _evaluate_block(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q, 0,
+                        nets.shape[1])
+    else:
+        evaluate(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q, block)
+
+
+@jit()
+def pack_any(nets, ids, values):  # pragma: no cover
+    """:func:`pack_values`' kernel, with no threads started for one block."""
+    if nets.shape[1] <= BLOCK_WORDS:
+        _pack_block(nets, ids, values, 0, nets.shape[1])
+    else:
+        _pack(nets, ids, values)
+
+
+@jit()
+def unpack_any(nets, ids, out):  # pragma: no cover
+    """:func:`unpack_values`' kernel, with no threads started for one block."""
+    if nets.shape[1] <= BLOCK_WORDS:
+        _unpack_block(nets, ids, out, 0, nets.shape[1])
+    else:
+        _unpack(nets, ids, out)
+
+
+@jit()
+def pack_table_any(nets, ids, table, index):  # pragma: no cover
+    """:func:`pack_lookup`'s comparisons, with no threads started for one block."""
+    if nets.shape[1] <= BLOCK_WORDS:
+        _pack_table_block(nets, ids, _selects(table, len(ids)), index, 0, nets.shape[1])
+    else:
+        _pack_table(nets, ids, table, index)
 
 
 @jit()
@@ -166,15 +215,21 @@ def _pack_block(nets, ids, values, lo, hi):  # pragma: no cover
 @jit(parallel=True)
 def _pack_table(nets, ids, table, index):  # pragma: no cover
     W = nets.shape[1]
-    # select[e, j]: all ones where entry e's value has bit j, so that row j is an AND-OR
-    # of the entries' hits with no bit test per word.
-    select = np.zeros((len(table), len(ids)), dtype=np.uint64)
-    for e in range(len(table)):
-        for j in range(len(ids)):
-            select[e, j] = np.uint64(0) - np.uint64((table[e] >> j) & 1)
+    select = _selects(table, len(ids))
     for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
         _pack_table_block(nets, ids, select, index, blk * BLOCK_WORDS,
                           min(W, (blk + 1) * BLOCK_WORDS))
+
+
+@jit()
+def _selects(table, bits):  # pragma: no cover
+    # select[e, j]: all ones where entry e's value has bit j, so that row j is an AND-OR
+    # of the entries' hits with no bit test per word.
+    select = np.zeros((len(table), bits), dtype=np.uint64)
+    for e in range(len(table)):
+        for j in range(bits):
+            select[e, j] = np.uint64(0) - np.uint64((table[e] >> j) & 1)
+    return select
 
 
 @jit()
@@ -227,14 +282,14 @@ def _unpack_block(nets, ids, out, lo, hi):  # pragma: no cover
 
 
 #: Entries up to which :func:`pack_lookup` compares every cell's index with each entry.
-_COMPARED = 64
+COMPARED = 64
 
 
 def pack_values(nets: np.ndarray, ids: np.ndarray, values: np.ndarray) -> None:
     """Rows ``ids`` (bit j of the port first) from one integer per cell, ``values`` (M,),
     any integer type: a transpose in compiled code, 64 cells a vector operation
     (:mod:`._planes`)."""
-    _pack(nets, ids, np.ascontiguousarray(values))
+    pack_any(nets, ids, np.ascontiguousarray(values))
 
 
 def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
@@ -242,8 +297,8 @@ def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
     """:func:`pack_values` of ``table[index]``: for a short table, every row straight from
     comparisons of the indices with each entry; else looked up first."""
     index = np.ascontiguousarray(index)
-    if len(table) <= _COMPARED and index.dtype.kind == "u":
-        _pack_table(nets, ids, np.ascontiguousarray(table), index)
+    if len(table) <= COMPARED and index.dtype.kind == "u":
+        pack_table_any(nets, ids, np.ascontiguousarray(table), index)
         return
     pack_values(nets, ids, np.take(table, index))
 
@@ -252,10 +307,10 @@ def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:
     """Into ``out`` (cells,), any integer type wide enough: one integer per cell from rows
     ``ids`` (bit j of the port first); the transpose of :func:`pack_values`."""
     if out.flags.c_contiguous:
-        _unpack(nets, ids, out)
+        unpack_any(nets, ids, out)
         return
     values = np.empty(len(out), dtype=out.dtype)
-    _unpack(nets, ids, values)
+    unpack_any(nets, ids, values)
     out[:] = values
 
 

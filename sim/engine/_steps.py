@@ -1,0 +1,78 @@
+"""The gate backend's protocol steps, each one compiled call: a drive, the ports' packing,
+the exchange and the evaluation in the order the backend would make them.
+
+On a small ensemble a loop's cost is its calls, not its cells: each compiled call costs
+a microsecond or two to dispatch and to start its threads, and a direction query, a
+detection edge and an encounter took three to five each. Here each is one call of the
+same kernels (:mod:`._kernels`, :mod:`._exchange`) in the same order, so the lanes are
+the same bit for bit, with no threads started for an ensemble of one block of words.
+Every function takes the evaluation's plan as :func:`~._kernels.evaluate` does
+(``kind``, ``a``, ``b``, ``s``, ``y``, then the faulted nets and their masks) and starts
+with a drive: rows ``clear`` zeroed (the input rows written since the last drive), then
+rows ``ones`` set.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._exchange import exchange_into
+from ._jit import jit
+from ._kernels import evaluate_any, pack_any, pack_table_any, unpack_any
+
+__all__ = ["query", "credit_edge", "exchange_edge"]
+
+_ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+
+
+@jit(inline=True)
+def _drive(nets, clear, ones):  # pragma: no cover
+    for i in range(len(clear)):
+        nets[clear[i], :] = 0
+    for i in range(len(ones)):
+        nets[ones[i], :] = _ONES
+
+
+@jit()
+def query(nets, clear, ones, kind, a, b, s, y, faulted, fault_of, fault_clear, fault_set,
+          block, port, out):  # pragma: no cover
+    """A drive, the plan's gates evaluated (no clock edge), and port ``port``'s rows into
+    ``out``, one integer a cell: a direction query."""
+    _drive(nets, clear, ones)
+    none = np.empty(0, dtype=np.int64)
+    evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, fault_clear, fault_set, none, none,
+             block)
+    unpack_any(nets, port, out)
+
+
+@jit()
+def credit_edge(nets, clear, ports, table, index, kind, a, b, s, y, faulted, fault_of,
+                fault_clear, fault_set, d, q, block):  # pragma: no cover
+    """A drive, rows ``ports`` from ``table[index]`` (:func:`~._kernels.pack_lookup`'s
+    comparisons), the gates evaluated with a clock edge (D nets ``d`` into Q nets
+    ``q``): a detection edge."""
+    _drive(nets, clear, clear[:0])
+    pack_table_any(nets, ports, table, index)
+    evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, fault_clear, fault_set, d, q, block)
+
+
+@jit()
+def exchange_edge(nets, clear, tx, heard, valid_net, alone, words, rx, pairs, listen_a,
+                  flag, hear, ahead, spare, kind, a, b, s, y, faulted, fault_of,
+                  fault_clear, fault_set, d, q, block):  # pragma: no cover
+    """A drive; rows ``tx`` into ``words``, one a cell; the exchange
+    (:func:`~._exchange.exchange_into`) into ``rx`` (zeroed); ``rx`` into rows
+    ``heard``; with ``valid_net`` >= 0, that row set for every cell but ``alone`` (-1:
+    none); then the gates with a clock edge: an encounter."""
+    _drive(nets, clear, clear[:0])
+    unpack_any(nets, tx, words)
+    exchange_into(words, rx, pairs, listen_a, flag, hear, ahead, spare)
+    pack_any(nets, heard, rx)
+    if valid_net >= 0:
+        row = nets[valid_net]
+        row[:] = _ONES
+        if len(rx) % 64:
+            row[len(row) - 1] = (np.uint64(1) << np.uint64(len(rx) % 64)) - np.uint64(1)
+        if alone >= 0:
+            row[alone >> 6] &= ~(np.uint64(1) << np.uint64(alone & 63))
+    evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, fault_clear, fault_set, d, q, block)
