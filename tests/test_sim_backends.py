@@ -4,6 +4,7 @@ import gc
 import json
 import weakref
 
+import numba
 import numpy as np
 import pytest
 from vcd.reader import TokenKind, tokenize
@@ -22,6 +23,7 @@ from cellsynth.sim import (
     rtl_backend,
     simulate,
 )
+from cellsynth.sim.engine import _harness
 from cellsynth.sim.engine._lanes import unpack
 
 MAZES = ["two-path", "four-path", "circulatory"]
@@ -86,6 +88,24 @@ def test_an_encounter_of_everyone_but_one_is_the_models(circulatory, cells):
         met = np.zeros(cells, dtype=bool)
         met[a] = met[b] = True
         assert np.array_equal(unpack(gate.nets[gate.wires["rx_valid"]], cells)[0], met)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_gate_equals_model_past_one_block_on_any_threads(circulatory, monkeypatch, threads):
+    # 20 000 cells: 313 words, past one block of 256, so each step's compiled call takes
+    # its kernels' threaded paths (and, on two threads, the exchange's copies), not the
+    # one-block ones; with odd cells, one left out of every matching.
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
+    monkeypatch.setattr(_harness, "CELLS_PER_THREAD", 1)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        for cells in (20_000, 20_001):
+            p = Params(cells=cells, loops=4)
+            assert simulate(circulatory, p, GateBackend).same(simulate(circulatory, p))
+    finally:
+        numba.set_num_threads(before)
 
 
 def test_backends_are_registered():

@@ -248,13 +248,22 @@ def _match_step_by_step(ids, leftout, key):
         ids[j], ids[i - 1] = ids[i - 1], ids[j]
 
 
+@pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("n", [0, 1, 2, 3, 131_073, 300_000])
-def test_the_matching_draws_ahead_and_swaps_as_documented(n):
-    # Its draws are made a run of steps at a time, on several threads, before the swaps:
-    # the same matching, across the runs' boundaries (2^16 steps).
+def test_the_matching_draws_ahead_and_swaps_as_documented(n, threads):
+    # Its draws are made a run of steps at a time, on several threads, before the swaps
+    # (on two, one thread swaps a run while another draws the next; past 2^18 cells the
+    # swaps prefetch): the same matching, across the runs' boundaries (2^16 steps).
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
     fast = np.arange(n, dtype=np.int32)
     slow = fast.copy()
-    match(fast, KEY, KEY ^ GAMMA)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        match(fast, KEY, KEY ^ GAMMA)
+    finally:
+        numba.set_num_threads(before)
     _match_step_by_step(slow, KEY, KEY ^ GAMMA)
     assert np.array_equal(fast, slow)
 
