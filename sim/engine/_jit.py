@@ -10,9 +10,9 @@ written, numba's own choice stands).
 Numba keys a cached function by its own source file only: a kernel that calls an
 inlined helper, an intrinsic or a kernel from another module (:mod:`._stream`,
 :mod:`._planes`, the prefetches here; :mod:`._steps` calls :mod:`._kernels`' and
-:mod:`._exchange`'s) keeps
-its compiled code when only that module changes. An install rewrites every file, so
-users never see this; while editing those helpers, clear ``cache_dir() / "numba"``.
+:mod:`._exchange`'s) keeps its compiled code when only that module changes. An install
+rewrites every file, so users never see this; while editing those helpers, clear
+``cache_dir() / "numba"``.
 """
 
 from __future__ import annotations
