@@ -26,7 +26,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._jit import jit, prefetch_write
+from ._jit import PREFETCH_PAST, jit, prefetch_write
 from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution",
@@ -38,9 +38,8 @@ __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execu
 #: stay in L1).
 _BLOCK = 2048
 #: Steps ahead whose ids the matching's swaps prefetch (measured best from 32 to 64), where
-#: the ids pass this many bytes.
+#: the ids pass :data:`~._jit.PREFETCH_PAST` bytes.
 _AHEAD = 32
-_PREFETCHED_BYTES = 1 << 20
 
 
 @jit(parallel=True)
@@ -300,9 +299,9 @@ def match(ids: np.ndarray, leftout: np.uint64, key: np.uint64) -> None:
     position j, uniform in [0, i) by draw i of ``key``, which moves to i − 1.
 
     The steps depend on each other only through ``ids``, their draws not at all: so
-    the draws of a run of steps are made first, on several threads, and the swaps then
-    follow in order; on two threads or more, one thread swaps a run while another draws
-    the next run's."""
+    the draws of a run of steps are made first (the first run's on several threads),
+    and the swaps then follow in order, one thread swapping a run while another draws
+    the next run's (on one thread, in turn)."""
     n = len(ids)
     if n % 2 == 1:
         _leave_out(ids, leftout)
@@ -310,15 +309,8 @@ def match(ids: np.ndarray, leftout: np.uint64, key: np.uint64) -> None:
     if n < 2:
         return
     positions = np.empty((2, min(_STEPS, n // 2)), dtype=ids.dtype)
-    _positions(positions[0, :min(_STEPS, n // 2)], key, n - 1)
-    if numba.get_num_threads() >= 2:
-        _overlapped(ids, positions, key, n - 1)
-        return
-    for run, top in enumerate(range(n - 1, 0, -2 * _STEPS)):
-        steps = positions[0, :min(_STEPS, (top + 1) // 2)]
-        if run:
-            _positions(steps, key, top)
-        _swaps(ids, steps, top)
+    _positions(positions[0], key, n - 1)
+    _overlapped(ids, positions, key, n - 1)
 
 
 @jit(parallel=True)
@@ -377,7 +369,7 @@ def _positions_block(out, key, top):  # pragma: no cover
 def _swaps(ids, positions, top):  # pragma: no cover
     # The positions are drawn already: their lines are prefetched some steps ahead, where
     # ids pass a core's cache (in it, the prefetches only cost).
-    ahead = _AHEAD if ids.nbytes > _PREFETCHED_BYTES else 0
+    ahead = _AHEAD if ids.nbytes > PREFETCH_PAST else 0
     for t in range(len(positions)):
         if ahead and t + ahead < len(positions):
             prefetch_write(ids, positions[t + ahead])

@@ -21,17 +21,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._jit import jit, prefetch_read, prefetch_write
+from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 
 __all__ = ["exchange_words", "exchange_plan", "exchange_into", "exchange", "partners",
            "pair_array"]
 
 #: Pairs ahead whose lines the exchange prefetches (measured best from 8 to 32 at 10^6
 #: cells: 2.4 -> 1.8 ms a round), where ``tx`` and ``rx`` together pass
-#: :data:`PREFETCHED_BYTES`; in a core's own cache the prefetches only cost (at 10^4
-#: cells, 15 vs 10 µs a round).
+#: :data:`~._jit.PREFETCH_PAST` bytes.
 AHEAD = 16
-PREFETCHED_BYTES = 1 << 20
 
 
 def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
@@ -59,7 +57,7 @@ def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nda
     on one thread)."""
     flag, hear = (np.uint64(1) << np.uint64(width) if valid else np.uint64(0),
                   np.uint64(1 + valid) << np.uint64(width))
-    ahead = AHEAD if tx.nbytes + rx.nbytes > PREFETCHED_BYTES else 0
+    ahead = AHEAD if tx.nbytes + rx.nbytes > PREFETCH_PAST else 0
     parts = numba.get_num_threads()
     copies = parts - 1 if parts >= 2 and len(a) >= 2 * parts else 0
     return (pair_array(a, b), np.asarray(listen_a, dtype=np.bool_), flag, hear, ahead,
@@ -135,12 +133,10 @@ def _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare):  # pragma: no c
     parts, P, M = len(spare) + 1, len(pairs), len(rx)
     for f in numba.prange(parts):
         lo, hi = f * P // parts, (f + 1) * P // parts
-        if f == 0:
-            _straight(tx, pairs[lo:hi], listen_a[lo:hi], rx, valid, hear, ahead)
-        else:
-            spare[f - 1, :] = 0
-            _straight(tx, pairs[lo:hi], listen_a[lo:hi], spare[f - 1], valid, hear,
-                      ahead)
+        out = rx if f == 0 else spare[f - 1]
+        if f:
+            out[:] = 0
+        _straight(tx, pairs[lo:hi], listen_a[lo:hi], out, valid, hear, ahead)
     for f in numba.prange(parts):
         lo, hi = f * M // parts, (f + 1) * M // parts
         for k in range(parts - 1):

@@ -37,8 +37,8 @@ from ._errors import ScenarioError
 from ._exchange import exchange, exchange_plan, partners
 from ._kernels import (
     BLOCK_WORDS,
-    COMPARED,
     GATE_CODES,
+    compared,
     evaluate_any,
     evaluate_repeatedly,
     pack_columns,
@@ -150,22 +150,12 @@ class _Wiring:
                    set(tx.tolist()) <= {f.q for f in netlist.flops} | {0, 1})
 
 
-#: Wirings by netlist (its identity, while it lives) and faulted nets: a run builds its
-#: backend anew, on the same netlist, and working these out took most of a small run's
-#: start (a tenth of a millisecond).
-_WIRINGS: dict[tuple[int, tuple[int, ...]], tuple[weakref.ref, _Wiring]] = {}
-
-
-def _wiring(netlist: Netlist, faulted: tuple[int, ...]) -> _Wiring:
-    key = (id(netlist), faulted)
-    known = _WIRINGS.get(key)
-    if known is not None and known[0]() is netlist:
-        return known[1]
-    if len(_WIRINGS) >= 32:
-        _WIRINGS.clear()
-    wiring = _Wiring.of(netlist, faulted)
-    _WIRINGS[key] = (weakref.ref(netlist), wiring)
-    return wiring
+#: Per compiled maze (held weakly): its synthesized netlist and that netlist's fault-free
+#: wiring. A run builds its backend anew, and working the wiring out took most of a
+#: small run's start (a tenth of a millisecond); one look-up here also spares the
+#: netlist cache's own hashing of the maze.
+_SYNTHESIZED: weakref.WeakKeyDictionary[CompiledMaze, tuple[Netlist, _Wiring]] = (
+    weakref.WeakKeyDictionary())
 
 
 def gate_backend(netlist: Netlist | str | Path | None = None, *,
@@ -203,13 +193,20 @@ class GateBackend:
                  ) -> None:
         self.compiled, self.cells = compiled, cells
         self.layout = StateLayout(compiled)
-        self.netlist = synthesized_netlist(compiled) if netlist is None else netlist
-        self._check_ports()
+        self._faults(faults)
+        faulted = tuple(self.fault_nets.tolist())
+        known = _SYNTHESIZED.get(compiled) if netlist is None and not faulted else None
+        if known is not None:
+            self.netlist, wiring = known
+        else:
+            self.netlist = synthesized_netlist(compiled) if netlist is None else netlist
+            self._check_ports()
+            wiring = _Wiring.of(self.netlist, faulted)
+            if netlist is None and not faulted:
+                _SYNTHESIZED[compiled] = (self.netlist, wiring)
         self.nets = np.zeros((self.netlist.nets, words_for(cells)), dtype=np.uint64)
         self.nets[1] = _ONES
         self._written: list[np.ndarray] = []      # input rows that may be set
-        self._faults(faults)
-        wiring = _wiring(self.netlist, tuple(self.fault_nets.tolist()))
         self.state_nets, self.wires, self.registers = (wiring.state_nets, wiring.wires,
                                                        wiring.registers)
         self._ids, self._plans, self.plan = wiring.ids, wiring.plans, wiring.plans["all"]
@@ -445,17 +442,17 @@ class GateBackend:
 
     def direction(self, region: np.ndarray | int) -> np.ndarray:
         port = self.wires["direction"]
-        if isinstance(region, (int, np.integer)) and len(port) <= 64 and len(
-                self.wires.get("region", ())):
+        if isinstance(region, (int, np.integer)) and len(port) <= 64:
             # The drive, the direction cone and the port's rows in one compiled call.
-            ones, clear = self._ones("region", int(region)), self._take_written()
+            ones = self._ones("region", int(region)) if "region" in self.wires else _NONE
+            clear = self._take_written()
             self._written.append(ones)
             out = np.empty(self.cells, dtype=state_dtype(max(1, len(port))))
             plan = self._plans["direction"]
             query(self.nets, clear, ones, *plan.gates, self.fault_nets, plan.fault_of,
                   self.fault_clear, self.fault_set, self.block_words, port, out)
             return out
-        if isinstance(region, (int, np.integer)):
+        if isinstance(region, (int, np.integer)):          # (a direction port past a word)
             self._drive(region=int(region))
         else:
             self._drive()
@@ -475,7 +472,7 @@ class GateBackend:
         ports = self._ids["credit_detect"]
         table = self._credit_words(sets) if S <= 62 else None
         index = np.ascontiguousarray(credit)
-        if table is not None and len(table) <= COMPARED and index.dtype.kind == "u":
+        if table is not None and compared(table, index):
             # The drive, the credit rows compared per entry and the clock edge in one call.
             clear = self._take_written()
             self._written.append(ports)

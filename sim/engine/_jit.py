@@ -28,7 +28,7 @@ from numba.extending import intrinsic
 
 from cellsynth.compiler import cache_dir
 
-__all__ = ["jit", "prefetch_read", "prefetch_write"]
+__all__ = ["jit", "prefetch_read", "prefetch_write", "PREFETCH_PAST"]
 
 
 def _cache_in_cache_dir() -> None:
@@ -85,6 +85,10 @@ def _prefetch(write: int) -> Callable[..., Any]:
 # matching's swaps) wait on memory one line at a time unless told the lines ahead: a
 # loop whose indices are known some steps early prefetches them (measured at 10^6 cells:
 # the exchange 3.4 -> 2.6 ms, the swaps 0.86 -> 0.77).
+#: Bytes of random-access data past which those loops prefetch: inside a core's own cache
+#: the prefetches only cost (at 10^4 cells the exchange took 15 µs a round with them, 10
+#: without).
+PREFETCH_PAST = 1 << 20
 #: Prefetch ``array[i]``'s line for reading: ``prefetch_read(array, i)`` (compiled code).
 prefetch_read: Any = _prefetch(0)
 #: Prefetch ``array[i]``'s line for writing: ``prefetch_write(array, i)`` (compiled code).

@@ -30,7 +30,7 @@ from ._planes import equal, plane, spread
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_any", "evaluate_repeatedly",
            "pack_values", "pack_any", "unpack_values", "unpack_any", "pack_columns",
-           "pack_lookup", "pack_table_any", "zero_rows", "COMPARED"]
+           "pack_lookup", "compared", "pack_table_any", "zero_rows"]
 
 #: Gate kinds by their code in the compiled plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
@@ -282,7 +282,7 @@ def _unpack_block(nets, ids, out, lo, hi):  # pragma: no cover
 
 
 #: Entries up to which :func:`pack_lookup` compares every cell's index with each entry.
-COMPARED = 64
+_COMPARED = 64
 
 
 def pack_values(nets: np.ndarray, ids: np.ndarray, values: np.ndarray) -> None:
@@ -297,10 +297,16 @@ def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
     """:func:`pack_values` of ``table[index]``: for a short table, every row straight from
     comparisons of the indices with each entry; else looked up first."""
     index = np.ascontiguousarray(index)
-    if len(table) <= COMPARED and index.dtype.kind == "u":
+    if compared(table, index):
         pack_table_any(nets, ids, np.ascontiguousarray(table), index)
         return
     pack_values(nets, ids, np.take(table, index))
+
+
+def compared(table: np.ndarray, index: np.ndarray) -> bool:
+    """Whether :func:`pack_lookup` packs ``table[index]`` by comparing the indices with
+    each entry (:func:`pack_table_any`): a short table, unsigned indices."""
+    return len(table) <= _COMPARED and index.dtype.kind == "u"
 
 
 def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:
