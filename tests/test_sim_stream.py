@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own draws
+    Matching,
     _uniform_bits,
     alive_ids,
     bernoulli,
@@ -23,6 +24,7 @@ from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own 
     meetings,
     random_pairs,
 )
+from cellsynth.sim.engine._jit import claim, publish, published
 from cellsynth.sim.engine._stream import (
     GAMMA,
     PURPOSES,
@@ -266,6 +268,79 @@ def test_the_matching_draws_ahead_and_swaps_as_documented(n, threads):
         numba.set_num_threads(before)
     _match_step_by_step(slow, KEY, KEY ^ GAMMA)
     assert np.array_equal(fast, slow)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("n, some", [(0, False), (1, False), (2, False), (3, True),
+                                     (131_073, False), (300_000, True)])
+def test_the_execution_makes_the_matching_beside_its_draws(n, some, threads):
+    # One thread swaps while the others draw the runs' positions, then all claim blocks
+    # of cells: the same execution, and the matching the step-by-step statement makes of
+    # the given ids (or of 0..n − 1), across runs (2^16 steps) and with prefetching.
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
+    rng = np.random.default_rng(n)
+    base = np.sort(rng.choice(2 * n, n, replace=False)).astype(np.int32) if some else \
+        np.empty(0, dtype=np.int32)
+    ids = np.empty(n, dtype=np.int32)
+    matching = Matching(ids, np.empty(n // 2, dtype=np.int32), base, KEY, KEY ^ GAMMA)
+    M, walks = 5000, 28                                       # over two blocks of cells
+    detect = np.array([3, 2 ** 52], dtype=np.uint64)[rng.integers(0, 2, size=(walks, 2))]
+    credit = np.ones((walks, 2), dtype=np.uint8)
+    survive = np.where(np.arange(walks) % 3, 2 ** 53, 2 ** 52).astype(np.uint64)
+    alive, walk = rng.random(M) < 0.9, rng.integers(0, walks, size=M).astype(np.int16)
+    hits, plain = np.empty((2, M), dtype=np.uint8), np.empty((2, M), dtype=np.uint8)
+    survivors = alive.copy()
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        execution(hits, alive, walk, survive, detect, credit, KEY, ~KEY, matching)
+    finally:
+        numba.set_num_threads(before)
+    execution(plain, survivors, walk, survive, detect, credit, KEY, ~KEY)
+    assert np.array_equal(hits, plain) and np.array_equal(alive, survivors)
+    slow = base.copy() if some else np.arange(n, dtype=np.int32)
+    _match_step_by_step(slow, KEY, KEY ^ GAMMA)
+    assert np.array_equal(ids, slow)
+
+
+def test_a_matching_of_the_wrong_shape_is_refused():
+    ids = np.empty(6, dtype=np.int32)
+    matching = Matching(ids, np.empty(2, dtype=np.int32), ids[:0], KEY, KEY)
+    hits = np.empty((1, 4), dtype=np.uint8)
+    one = np.ones((1, 1), dtype=np.uint64)
+    with pytest.raises(ValueError, match=r"^A matching of 6 ids takes 3 positions and 0 or "
+                                         r"6 base ids of one type, not 2 and 0$"):
+        execution(hits, np.ones(4, dtype=bool), np.zeros(4, dtype=np.int16),
+                  np.ones(1, dtype=np.uint64), one, one.astype(np.uint8), KEY, KEY, matching)
+
+
+def test_claimed_work_is_taken_once_and_published_work_seen():
+    # Two threads claim 100 000 items from one counter, each flagging its own: every
+    # item once; a reader that sees an item's flag sees what was written before it.
+    items, flags = np.zeros(100_000, dtype=np.int64), np.zeros(100_000, dtype=np.int64)
+    counter = np.zeros(1, dtype=np.int64)
+    _claim_all(items, flags, counter)
+    assert (items == 1).all() and (flags == 1).all() and counter[0] == 100_002
+    assert _first_published(flags) == len(flags)
+
+
+@numba.njit(parallel=True)
+def _claim_all(items, flags, counter):
+    for _ in numba.prange(2):
+        i = claim(counter)
+        while i < len(items):
+            items[i] += 1
+            publish(flags, i)
+            i = claim(counter)
+
+
+@numba.njit
+def _first_published(flags):
+    for i in range(len(flags)):
+        if not published(flags, i):
+            return i
+    return len(flags)
 
 
 @pytest.mark.parametrize("n", [4, 5])

@@ -13,7 +13,8 @@ Plain functions over arrays, one per phase of a loop (docs/ensemble.md, "Randomn
 Loops over cells run on several threads (``prange``) wherever cells are independent;
 as every draw depends on its key and index only, any number of threads gives the same
 numbers. The matching's draws run on several threads too; only its swaps are sequential
-(each step depends on the last).
+(each step depends on the last), so :func:`execution` can make a matching beside its own
+draws: one thread swaps while the others draw.
 
 A parallel loop's body is a function of its own (``_…_block``), called per block of
 cells: inlined into the parallel loop, LLVM leaves loops scalar that it vectorizes
@@ -23,13 +24,15 @@ negative-index check, and the loops are branch-free where the data are random.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
-from ._jit import PREFETCH_PAST, jit, prefetch_write
+from ._jit import PREFETCH_PAST, claim, jit, prefetch_write, publish, published
 from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
-__all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution",
+__all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution", "Matching",
            "alive_ids", "match", "meetings", "random_pairs", "levels", "count_words",
            "round_keys"]
 
@@ -126,9 +129,25 @@ def _add_codes(walk, code, share, first):  # pragma: no cover
             walk[c] += share[np.uint64(code[c])]
 
 
+class Matching(NamedTuple):
+    """A matching for :func:`execution` to make beside its draws: ``ids`` (of ``base``'s
+    type, as long as it is) becomes :func:`match`'s matching of ``base`` (an empty
+    ``base``: of 0, 1, …, len(ids) − 1) with keys ``leftout`` and ``key``; ``positions``,
+    len(ids) // 2 of the same type, holds its steps' draws. Both are arrays a caller
+    keeps from loop to loop: fresh ones cost their pages' first touch on the swapping
+    thread (at 10^7 cells, 3.5 ms a loop)."""
+
+    ids: np.ndarray
+    positions: np.ndarray
+    base: np.ndarray
+    leftout: np.uint64
+    key: np.uint64
+
+
 def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np.ndarray,
               detect: np.ndarray, credit: np.ndarray, loss_key: np.uint64,
-              detect_key: np.uint64) -> None:
+              detect_key: np.uint64,
+              matching: Matching | None = None) -> None:
     """One loop's losses and detections, every probability p given as its threshold
     ⌈p·2^53⌉ (a uniform is below p exactly when its top 53 bits are below that): alive
     cell c survives when draw c of ``loss_key`` is below ``survive[walk[c]]``, and, alive,
@@ -136,18 +155,35 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
     ``hits[s, c]`` is then its credit set ``credit[walk[c], s]``, else 0 (empty). A draw
     with a threshold of 0 or 2^53 decides as it would undrawn.
 
-    Block by block of cells, on several threads, branch-free. Where a slot's walks (at
-    most 64) show two (threshold, credit set) pairs at most, as a maze's tables do (a
-    segment holds a target or not), the pair is told by one bit of a mask, ``(mask >>
-    walk) & 1``: then the draws and the look-ups are one loop that vectorizes, with no
-    gather (LLVM makes none here). Else a block's draws come first, in a loop that
+    With a :class:`Matching`, its ``ids`` are also made :func:`match`'s matching: on
+    several threads one thread swaps while the others draw, and then draws with them
+    (a loop's only sequential work runs beside its widest, instead of after it).
+
+    Block by block of cells, on several threads (each claims the next block as it comes
+    free), branch-free. Where a slot's walks (at most 64) show two (threshold, credit
+    set) pairs at most, as a maze's tables do (a segment holds a target or not), the pair
+    is told by one bit of a mask, ``(mask >> walk) & 1``: then the draws and the look-ups
+    are one loop that vectorizes, with no gather (LLVM makes none here). Else a block's draws come first, in a loop that
     vectorizes (the multiplies are the cost), then the look-ups against them, by slot
     (``detect.T``), so that each look-up reads one row. Where no walk can be lost (every
     threshold 2^53), no loss is drawn."""
     certain = bool(np.all(survive >= np.uint64(1 << 53)))
     detect, credit = np.ascontiguousarray(detect.T), np.ascontiguousarray(credit.T)
+    if matching is None:
+        none = np.empty(0, dtype=np.int32)
+        matching = Matching(none, none, none, np.uint64(0), np.uint64(0))
+    ids, positions, base, leftout, key = matching
+    # The kernel indexes these unchecked: their shapes are checked here.
+    if (len(positions) != len(ids) // 2 or len(base) not in (0, len(ids))
+            or not ids.dtype == positions.dtype == base.dtype):
+        raise ValueError(f"A matching of {len(ids)} ids takes {len(ids) // 2} positions and "
+                         f"0 or {len(ids)} base ids of one type, not {len(positions)} and "
+                         f"{len(base)}")
     _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
-               *_two_valued(detect, credit))
+               *_two_valued(detect, credit), ids, base, np.uint64(leftout), np.uint64(key),
+               positions, np.zeros(-(-len(positions) // _STEPS), np.int64),
+               np.zeros(2, dtype=np.int64),
+               numba.get_num_threads())
 
 
 @jit()
@@ -181,22 +217,39 @@ def _two_valued(detect, credit):  # pragma: no cover
 
 @jit(parallel=True)
 def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
-               coded, lo, d, mask, set_lo, set_d):  # pragma: no cover
-    M = len(alive)
-    for blk in numba.prange((M + _BLOCK - 1) // _BLOCK):
-        a, b = blk * _BLOCK, min(M, (blk + 1) * _BLOCK)
-        drawn = np.empty(b - a, dtype=np.uint64)
-        if not certain:
-            _losses(alive[a:b], walk[a:b], survive, loss_key, drawn, a)
-        for s in range(detect.shape[0]):
-            first = np.uint64(a) * np.uint64(detect.shape[0]) + np.uint64(s)
-            if coded:
-                _hits_coded(hits[s, a:b], alive[a:b], walk[a:b], detect_key, first,
-                            np.uint64(detect.shape[0]), lo[s], d[s], mask[s], set_lo[s],
-                            set_d[s])
-            else:
-                _uniform_bits(drawn, detect_key, first, np.uint64(detect.shape[0]))
-                _hits(hits[s, a:b], alive[a:b], walk[a:b], drawn, detect[s], credit[s])
+               coded, lo, d, mask, set_lo, set_d, ids, base, leftout, key, positions,
+               drawn, counters, tasks):  # pragma: no cover
+    # One task a thread (``tasks`` given: numba's own count here makes the function
+    # uncacheable). With a matching, the first swaps it while the others draw its runs'
+    # positions (:func:`_beside`); then each claims blocks of cells (``counters[0]``).
+    blocks = (len(alive) + _BLOCK - 1) // _BLOCK
+    counter = counters[0:1]
+    for task in numba.prange(tasks):
+        if len(ids):
+            _beside(task, ids, base, leftout, key, positions, drawn, counters[1:2])
+        blk = claim(counter)
+        while blk < blocks:
+            _execution_block(hits, alive, walk, survive, detect, credit, loss_key,
+                             detect_key, certain, coded, lo, d, mask, set_lo, set_d, blk)
+            blk = claim(counter)
+
+
+@jit()
+def _execution_block(hits, alive, walk, survive, detect, credit, loss_key, detect_key,
+                     certain, coded, lo, d, mask, set_lo, set_d, blk):  # pragma: no cover
+    a, b = blk * _BLOCK, min(len(alive), (blk + 1) * _BLOCK)
+    drawn = np.empty(b - a, dtype=np.uint64)
+    if not certain:
+        _losses(alive[a:b], walk[a:b], survive, loss_key, drawn, a)
+    for s in range(detect.shape[0]):
+        first = np.uint64(a) * np.uint64(detect.shape[0]) + np.uint64(s)
+        if coded:
+            _hits_coded(hits[s, a:b], alive[a:b], walk[a:b], detect_key, first,
+                        np.uint64(detect.shape[0]), lo[s], d[s], mask[s], set_lo[s],
+                        set_d[s])
+        else:
+            _uniform_bits(drawn, detect_key, first, np.uint64(detect.shape[0]))
+            _hits(hits[s, a:b], alive[a:b], walk[a:b], drawn, detect[s], credit[s])
 
 
 @jit()
@@ -327,6 +380,49 @@ def _overlapped(ids, positions, key, top):  # pragma: no cover
                 out = positions[(r + 1) % 2, :min(_STEPS, (after + 1) // 2)]
                 for lo in range(0, len(out), _BLOCK):
                     _positions_block(out[lo:lo + _BLOCK], key, after - 2 * lo)
+
+
+@jit()
+def _beside(task, ids, base, leftout, key, positions, drawn, claims):  # pragma: no cover
+    """:func:`match`'s matching of ``base`` (an empty ``base``: of 0, 1, …) into ``ids``,
+    made by the parallel loop's tasks together: task 0 copies ``base``, leaves one out and
+    swaps, run by run of :data:`_STEPS` steps, each once its positions are drawn; the
+    others draw the runs not yet claimed (``claims``), flagging each in ``drawn``. Task 0
+    draws a run itself rather than wait on one no one has claimed, and waits only on one
+    claimed, and so being drawn: the result is :func:`match`'s on any number of threads,
+    one included. (Copying ``base`` on several threads was measured slower: the swaps
+    then fetch half the lines from the other core.)"""
+    if task:
+        _draw_runs(positions, drawn, key, claims, len(drawn))
+        return
+    if len(base):
+        ids[:] = base
+    else:
+        for c in range(len(ids)):
+            ids[c] = c
+    if len(ids) % 2 == 1:
+        _leave_out(ids, leftout)
+    top = 2 * len(positions) - 1
+    for r in range(len(drawn)):
+        while not published(drawn, r):
+            _draw_runs(positions, drawn, key, claims, 1)   # or run r is being drawn: wait
+        lo = r * _STEPS
+        _swaps(ids, positions[lo:lo + _STEPS], top - 2 * lo)
+
+
+@jit()
+def _draw_runs(positions, drawn, key, claims, most):  # pragma: no cover
+    # Up to ``most`` runs not yet claimed, their positions drawn and flagged.
+    top, done = 2 * len(positions) - 1, 0
+    while done < most:
+        r = claim(claims)
+        if r >= len(drawn):
+            return
+        out = positions[r * _STEPS:(r + 1) * _STEPS]
+        for lo in range(0, len(out), _BLOCK):
+            _positions_block(out[lo:lo + _BLOCK], key, top - 2 * (r * _STEPS + lo))
+        publish(drawn, r)
+        done += 1
 
 
 @jit()

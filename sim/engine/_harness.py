@@ -42,6 +42,7 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze, NodeId
 
 from ._draws import (
+    Matching,
     add_codes,
     alive_ids,
     bernoulli,
@@ -207,17 +208,70 @@ def _simulate(compiled, params, backend, how, progress) -> History:
 
 def _loops(compiled, params, cells, how, streams, alive, record, progress) -> None:
     layout = StateLayout(compiled)
+    alive_now = _AliveIds(params.cells)
+    ahead = True                      # the last loop lost no cell (or this is the first)
     for t in range(1, params.loops + 1):
         keys = loop_keys(streams[t])
         _physics(cells, layout, params, keys)
         targets = params.targets_at(t, compiled.maze.targets)
         walked = how.walked(cells.direction, params.cells, targets, params.p_fp, params.p_fn)
-        _execute(cells, layout, walked, params.p_lost, alive, keys)
+        matching = alive_now.matching(keys) if ahead and _matches(params, alive_now) else None
+        _execute(cells, layout, walked, params.p_lost, alive, keys, matching)
         del walked                        # its per-cell rows, before the encounters' own
-        _communicate(cells, params, alive, keys)
+        ahead = alive_now.update(alive)
+        _communicate(cells, params, alive_now,
+                     matching.ids if ahead and matching is not None else None, keys)
         _record(cells, compiled, alive, record)
         if progress is not None:
             progress(t)
+
+
+class _AliveIds:
+    """The alive cells' ids, ascending, kept from loop to loop: a loop that loses no cell
+    keeps the last loop's (which :func:`~._draws.alive_ids` would give again), and all
+    ``cells`` cells alive are held as a range, not an array.
+
+    So a loop's matching can be made before its execution decides who is lost (beside its
+    draws, :func:`~._draws.execution`), and kept when no cell was: the same matching,
+    drawn from the same ids.
+
+    >>> ids = _AliveIds(4)
+    >>> ids.ids().tolist(), ids.update(np.array([True, False, True, True])), ids.ids().tolist()
+    ([0, 1, 2, 3], False, [0, 2, 3])
+    """
+
+    def __init__(self, cells: int) -> None:
+        self.count = cells
+        self.dtype = np.int32 if cells < 1 << 31 else np.int64   # as alive_ids gives them
+        self.base = np.empty(0, dtype=self.dtype)                # empty: 0, 1, …, cells − 1
+        self._scratch = self.base, self.base     # the matching's ids and positions, kept
+
+    def ids(self) -> np.ndarray:
+        """A fresh array of the ids (one the caller may reorder)."""
+        return self.base.copy() if len(self.base) else np.arange(self.count, dtype=self.dtype)
+
+    def matching(self, keys: dict[str, np.uint64]) -> Matching:
+        """:func:`~._draws.execution`'s matching for round 0 of ``keys``' loop, of these
+        ids, into arrays kept from the last call (its matched ids are then overwritten)."""
+        if len(self._scratch[0]) != self.count:
+            self._scratch = (np.empty(self.count, dtype=self.dtype),
+                             np.empty(self.count // 2, dtype=self.dtype))
+        leftout, key, _, _ = round_keys(keys, 0)
+        return Matching(*self._scratch, self.base, leftout, key)
+
+    def update(self, alive: np.ndarray) -> bool:
+        """Take ``alive`` (cells are lost, never found); whether the ids are unchanged."""
+        count = int(np.count_nonzero(alive))
+        if count == self.count:
+            return True
+        self.base = alive_ids(alive)
+        self.count = len(self.base)
+        return False
+
+
+def _matches(params: Params, alive: _AliveIds) -> bool:
+    """Whether the loop's encounters start with a matching of two cells or more."""
+    return params.rho > 0.0 and params.scheduler == "matching" and alive.count >= 2
 
 
 def _record(cells: CellBackend, compiled: CompiledMaze, alive: np.ndarray,
@@ -268,7 +322,8 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
 
 
 def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: float,
-             alive: np.ndarray, keys: dict[str, np.uint64]) -> None:
+             alive: np.ndarray, keys: dict[str, np.uint64],
+             matching: Matching | None = None) -> None:
     sets = np.ascontiguousarray(layout.credit_columns(walked.masks))
     # Each probability p as the integer threshold ⌈p·2^53⌉: a uniform k·2^-53 is below p
     # exactly when k is below it.
@@ -276,24 +331,29 @@ def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: fl
     detect = np.ceil(walked.detect * 2.0 ** 53).astype(np.uint64)
     credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
     hits = np.empty((detect.shape[1], len(alive)), dtype=credit.dtype)
-    execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"], keys["detect"])
+    execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"], keys["detect"],
+              matching)
     for slot in range(len(hits)):
         cells.detect(hits[slot], sets)
 
 
-def _communicate(cells: CellBackend, params: Params, alive: np.ndarray,
-                 keys: dict[str, np.uint64]) -> None:
-    if params.rho == 0.0:
-        return
-    ids = alive_ids(alive)
-    if len(ids) < 2:
+def _communicate(cells: CellBackend, params: Params, alive: _AliveIds,
+                 matched: np.ndarray | None, keys: dict[str, np.uint64]) -> None:
+    # ``matched``: round 0's matching, made beside the execution, when it still holds.
+    if params.rho == 0.0 or alive.count < 2:
         return
     if params.scheduler == "matching":
+        ids = matched
         for r in range(params.rounds):
             leftout, key, listen, meet = round_keys(keys, r)
-            match(ids, leftout, key)          # in place: round r starts from round r − 1's order
+            if ids is None:
+                ids = alive.ids()
+                match(ids, leftout, key)
+            elif r:
+                match(ids, leftout, key)      # in place: round r starts from round r − 1's order
             cells.encounter(*meetings(ids, params.rho / params.rounds, listen, meet))
         return
+    ids = alive.base if len(alive.base) else alive.ids()   # read, not reordered
     pairs = math.floor(params.rho * len(ids) / 2 + 0.5)
     a, b, listen_a = random_pairs(ids, pairs, keys["first"], keys["second"], keys["listen"])
     for batch in pair_levels(a, b):

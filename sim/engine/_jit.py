@@ -28,7 +28,8 @@ from numba.extending import intrinsic
 
 from cellsynth.compiler import cache_dir
 
-__all__ = ["jit", "prefetch_read", "prefetch_write", "PREFETCH_PAST"]
+__all__ = ["jit", "prefetch_read", "prefetch_write", "PREFETCH_PAST", "claim",
+           "publish", "published"]
 
 
 def _cache_in_cache_dir() -> None:
@@ -93,3 +94,66 @@ PREFETCH_PAST = 1 << 20
 prefetch_read: Any = _prefetch(0)
 #: Prefetch ``array[i]``'s line for writing: ``prefetch_write(array, i)`` (compiled code).
 prefetch_write: Any = _prefetch(1)
+
+
+
+def _element(context, builder, aryty, array, i):
+    ary = context.make_array(aryty)(context, builder, array)
+    return cgutils.get_item_pointer(context, builder, aryty, ary, [i], wraparound=False,
+                                    boundscheck=False)
+
+
+def _is_counter(array: Any) -> bool:
+    return (isinstance(array, types.Array) and array.dtype == types.int64
+            and array.ndim == 1)
+
+
+def _claim(typingctx, counter):
+    """An intrinsic (counter) -> int64: ``counter[0]`` before adding 1 to it, atomically."""
+    if not _is_counter(counter):
+        return None
+
+    def codegen(context, builder, signature, args):
+        pointer = _element(context, builder, signature.args[0], args[0],
+                           ir.Constant(ir.IntType(64), 0))
+        # Acquire and release: what a thread wrote before it claims is seen by the next
+        # thread to claim, and the counter's values are handed out once each.
+        return builder.atomic_rmw("add", pointer, ir.Constant(ir.IntType(64), 1), "acq_rel")
+    return types.int64(counter), codegen
+
+
+def _publish(typingctx, flags, i):
+    """An intrinsic (flags, i) -> None: ``flags[i] = 1``, a release store."""
+    if not (_is_counter(flags) and isinstance(i, types.Integer)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        pointer = _element(context, builder, signature.args[0], args[0], args[1])
+        builder.store_atomic(ir.Constant(ir.IntType(64), 1), pointer, "release", 8)
+        return context.get_dummy_value()
+    return types.none(flags, i), codegen
+
+
+def _published(typingctx, flags, i):
+    """An intrinsic (flags, i) -> bool: whether ``flags[i]`` is set, an acquire load."""
+    if not (_is_counter(flags) and isinstance(i, types.Integer)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        pointer = _element(context, builder, signature.args[0], args[0], args[1])
+        value = builder.load_atomic(pointer, "acquire", 8)
+        return builder.icmp_unsigned("!=", value, ir.Constant(ir.IntType(64), 0))
+    return types.boolean(flags, i), codegen
+
+
+# Threads of one parallel loop that share out work as they come free, or hand each other
+# results, do it through these (compiled code; the arrays are int64): numba has no atomics.
+#: ``claim(counter)``: ``counter[0]`` before it is incremented, atomically; threads that
+#: claim blocks of work so take each once, as they come free.
+claim: Any = intrinsic(_claim)
+#: ``publish(flags, i)``: ``flags[i] = 1``, after (in every thread's view) what this thread
+#: wrote before.
+publish: Any = intrinsic(_publish)
+#: ``published(flags, i)``: whether ``flags[i]`` is set; if so, what the thread that set it
+#: wrote before is seen.
+published: Any = intrinsic(_published)
