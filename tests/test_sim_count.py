@@ -27,7 +27,7 @@ from cellsynth.sim import (
 from cellsynth.sim.engine._count import _collision_free_run, _sequential
 
 # The harness's own communication step, tested on purpose against count space.
-from cellsynth.sim.engine._harness import _communicate
+from cellsynth.sim.engine._harness import _AliveIds, _communicate
 from cellsynth.sim.engine._stream import loop_keys
 
 
@@ -186,7 +186,7 @@ def test_ppsim_agrees_with_our_sequential_scheduler(ours):
             model = ModelBackend(cm, n)
             model.load(layout.from_words(states))
             keys = loop_keys(np.random.SeedSequence(rep))
-            _communicate(model, params, np.ones(n, bool), keys)
+            _communicate(model, params, _AliveIds(n), None, keys)
             mine.append(np.bincount(layout.words(model.read()).astype(np.int64), minlength=S))
         sim = ppsim.Simulation({s: int(c) for s, c in enumerate(start)}, rule,
                                transition_order="asymmetric", seed=rep)

@@ -163,10 +163,10 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
     free), branch-free. Where a slot's walks (at most 64) show two (threshold, credit
     set) pairs at most, as a maze's tables do (a segment holds a target or not), the pair
     is told by one bit of a mask, ``(mask >> walk) & 1``: then the draws and the look-ups
-    are one loop that vectorizes, with no gather (LLVM makes none here). Else a block's draws come first, in a loop that
-    vectorizes (the multiplies are the cost), then the look-ups against them, by slot
-    (``detect.T``), so that each look-up reads one row. Where no walk can be lost (every
-    threshold 2^53), no loss is drawn."""
+    are one loop that vectorizes, with no gather (LLVM makes none here). Else a block's
+    draws come first, in a loop that vectorizes (the multiplies are the cost), then the
+    look-ups against them, by slot (``detect.T``), so that each look-up reads one row.
+    Where no walk can be lost (every threshold 2^53), no loss is drawn."""
     certain = bool(np.all(survive >= np.uint64(1 << 53)))
     detect, credit = np.ascontiguousarray(detect.T), np.ascontiguousarray(credit.T)
     if matching is None:
