@@ -10,6 +10,7 @@ import numpy as np
 from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.sim import stimulus, stimulus_ports
+from cellsynth.sim.analysis._bench import _machine_lines
 
 
 def test_stimulus_round_trips_through_the_packing():
@@ -38,3 +39,22 @@ def test_bench_agrees_across_simulators(capsys):
     assert all(r["model"] > 0 and r["gate"] > 0 and r["gate_bytes_per_cell"] > 0 for r in e2e)
     assert all(1 <= r["runs"] <= 20 for r in e2e)    # the best of alternating runs
     assert data["kernel_ceiling"] > 0 and row["ceiling"] == data["kernel_ceiling"]
+    machine = data["machine"]         # the machine's own scaling, on 1 and up to 2 threads
+    assert machine["threads"] in (1, 2) and all(rate > 0 for rate in machine["compute"])
+    [stream] = machine["stream"]
+    assert stream["cells"] == 300 and stream["bytes"] == 16 * 300
+    assert len(stream["rates"]) == 2 and all(rate > 0 for rate in stream["rates"])
+
+
+def test_the_machines_scaling_is_printed_beside_the_runs():
+    # Sizes below two threads' worth of cells (the run uses one) are left out.
+    machine = {"threads": 2, "compute": [1e10, 1.9e10],
+               "stream": [{"cells": 10_000, "bytes": 160_000, "rates": [4e10, 4e10]},
+                          {"cells": 1_000_000, "bytes": 16_000_000, "rates": [1e10, 1.8e10]}]}
+    rows = [{"cells": 1_000_000, "threads": t, "gate": g, "model": m}
+            for t, g, m in ((1, 1e8, 5e7), (2, 1.7e8, 8e7))]
+    assert _machine_lines(machine, rows) == [
+        "The machine's own scaling on 2 threads, measured in this run (where the cores are "
+        "free: x2): the gate kernel, a cache-resident block of its own a thread, x1.90; at "
+        "1,000,000 cells a copy of 16 bytes a cell x1.80, gate x1.70, model x1.60."]
+    assert _machine_lines(None, rows) == [] and _machine_lines({**machine, "threads": 1}, []) == []

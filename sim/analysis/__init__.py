@@ -52,6 +52,7 @@ from ._filter import (
                        bayes_limit,
                        particle_filter,
 )
+from ._machine import compute_rate, machine_scaling, stream_rate
 from ._metrics import (
                        convergence_loop,
                        convergence_of,
@@ -104,6 +105,7 @@ __all__ = [
     "Sweep", "load_sweep", "run_sweep", "run_one", "sweep_report", "SCHEMA", "DB_SCHEMA",
     "MAX_RUNS",
     "run_bench", "bench_report", "end_to_end", "TARGET_GATE_RATE", "TARGET_BYTES_PER_CELL",
+    "machine_scaling", "compute_rate", "stream_rate",
     "stimulus", "stimulus_ports", "count_against_ppsim",
     "cache_dir", "run_chain", "chain_report",
     "route_study", "routes_report", "plot_routes", "RouteRow", "ROUTE_MAZES", "chance",

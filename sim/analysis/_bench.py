@@ -58,6 +58,8 @@ from cellsynth.sim.engine import (
     words_for,
 )
 
+from ._machine import machine_scaling
+
 __all__ = ["run_bench", "stimulus", "stimulus_ports", "bench_report", "count_against_ppsim",
            "cache_dir", "end_to_end", "TARGET_GATE_RATE", "TARGET_BYTES_PER_CELL"]
 
@@ -322,7 +324,8 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
             "word_ops_per_cycle": ops, "amaranth": amaranth, "rows": rows,
             "kernel_ceiling": ceiling,
             "ppsim": count_against_ppsim(compiled, ppsim_n) if ppsim_n else None,
-            "end_to_end": end_to_end(compiled, e2e_sizes, e2e_loops) if e2e_sizes else []}
+            "end_to_end": end_to_end(compiled, e2e_sizes, e2e_loops) if e2e_sizes else [],
+            "machine": machine_scaling(compiled, e2e_sizes) if e2e_sizes else None}
 
 
 def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
@@ -356,12 +359,34 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
         lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f}, model "
                       f"x{two[0]['model'] / best['model']:.2f} (every kernel splits its words, "
                       f"cells or pairs across threads but the matching's swaps, which are "
-                      f"sequential, the next run of swaps' draws made beside them; the "
-                      f"encounter's random reads and writes, a share of the pairs a thread "
-                      f"into its own copy of the rx words, are bound by memory).")
+                      f"sequential, made beside the execution's draws; the encounter's "
+                      f"random reads and writes take a share of the pairs a thread into its "
+                      f"own copy of the rx words, ORed after).")
     lines.append(f"A run uses one thread per {CELLS_PER_THREAD:,} cells at most ('used'): "
                  f"below that the threads' start-up costs more than they share.")
     return lines
+
+
+def _machine_lines(machine: dict | None, rows: list[dict]) -> list[str]:
+    # The machine's own scaling beside the run's, at the sizes that use every thread.
+    if not machine or machine["threads"] < 2:
+        return []
+    n, (one, many) = machine["threads"], machine["compute"]
+    runs = {(r["cells"], r["threads"]): r for r in rows}
+    parts = []
+    for stream in machine["stream"]:
+        cells, rates = stream["cells"], stream["rates"]
+        if threads_to_use(cells, n) < n:
+            continue
+        ratio = f"a copy of {stream['bytes'] / cells:.0f} bytes a cell x{rates[1] / rates[0]:.2f}"
+        if (cells, 1) in runs and (cells, n) in runs:
+            first, last = runs[cells, 1], runs[cells, n]
+            ratio += (f", gate x{last['gate'] / first['gate']:.2f}, model "
+                      f"x{last['model'] / first['model']:.2f}")
+        parts.append(f"at {cells:,} cells {ratio}")
+    return [f"The machine's own scaling on {n} threads, measured in this run (where the cores "
+            f"are free: x{n}): the gate kernel, a cache-resident block of its own a thread, "
+            f"x{many / one:.2f}; " + "; ".join(parts) + "."]
 
 
 def _threads(row: dict) -> str:
@@ -425,6 +450,7 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
              + ", ".join(f"{r['gate'] / data['kernel_ceiling']:.0%}" for r in data["rows"])
              + "."]
     lines += _end_to_end_lines(data.get("end_to_end", []), md)
+    lines += _machine_lines(data.get("machine"), data.get("end_to_end", []))
     pp = data.get("ppsim")
     if pp is not None:
         theirs = "ppsim not installed" if pp["ppsim"] is None else (

@@ -40,6 +40,7 @@ from ._kernels import (
     GATE_CODES,
     compared,
     evaluate_any,
+    evaluate_each,
     evaluate_repeatedly,
     pack_columns,
     pack_lookup,
@@ -345,6 +346,19 @@ class GateBackend:
         evaluate_repeatedly(self.nets, kind, a, b, s, y, 1, self.block_words)
         start = time.perf_counter()
         evaluate_repeatedly(self.nets, kind, a, b, s, y, repeats, self.block_words)
+        return time.perf_counter() - start
+
+    def time_block_evaluations(self, repeats: int, copies: int) -> float:
+        """Seconds for ``repeats`` evaluations of every gate over each of ``copies`` copies
+        of the first block of lanes, each copy on a thread of its own at once (numba's
+        threads permitting; no ports, no clock, no faults): with the block in each core's
+        cache, the benchmark's measure of how the cores scale."""
+        kind, a, b, s, y = self.plan.gates
+        block = np.ascontiguousarray(self.nets[:, :self.block_words])
+        nets = np.stack([block] * copies)
+        evaluate_each(nets, kind, a, b, s, y, 1)
+        start = time.perf_counter()
+        evaluate_each(nets, kind, a, b, s, y, repeats)
         return time.perf_counter() - start
 
     def step(self, lanes: dict[str, np.ndarray]) -> None:

@@ -29,6 +29,7 @@ from ._jit import jit
 from ._planes import equal, plane, spread
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_any", "evaluate_repeatedly",
+           "evaluate_each",
            "pack_values", "pack_any", "unpack_values", "unpack_any", "pack_columns",
            "pack_lookup", "compared", "pack_table_any", "zero_rows"]
 
@@ -189,6 +190,16 @@ def evaluate_repeatedly(nets, kind, a, b, s, y, repeats, block):  # pragma: no c
     for _ in range(repeats):
         for lo in range(0, W, block):
             _gates(nets, kind, a, b, s, y, lo, min(W, lo + block))
+
+
+@jit(parallel=True)
+def evaluate_each(nets, kind, a, b, s, y, repeats):  # pragma: no cover
+    """:func:`evaluate_repeatedly` on each of the (T, nets, words) rows ``nets[t]`` at once,
+    one a thread (no fault, no clock): with one block each, the kernel's cache-resident
+    ceiling on T threads, the benchmark's measure of how the cores scale."""
+    for t in numba.prange(nets.shape[0]):
+        for _ in range(repeats):
+            _gates(nets[t], kind, a, b, s, y, 0, nets.shape[2])
 
 
 @jit(parallel=True)

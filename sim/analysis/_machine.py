@@ -1,0 +1,99 @@
+"""How this machine's own cores scale with threads, for the bench to read the ensemble's by.
+
+Two references, each timed on one thread and on several in the same run as the ensemble:
+
+- :func:`compute_rate`: the project's gate kernel with each thread evaluating its own
+  block of 16 384 cells, which stays in its core's cache: work that shares nothing, so
+  it scales with the threads as far as the cores are free (×2 on two free cores);
+- :func:`stream_rate`: a copy of an array the size of a run's footprint, split across the
+  threads: work bound by the memory the cores share, as a loop's streaming passes are.
+
+A run of the ensemble can scale no better than the first and, in the phases that stream,
+than the second; the bench prints both beside the run's own ratio.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numba
+import numpy as np
+
+from cellsynth.compiler import CompiledMaze
+from cellsynth.hdl import synthesized_netlist
+from cellsynth.sim.engine import GateBackend
+
+__all__ = ["compute_rate", "stream_rate", "machine_scaling"]
+
+#: Seconds of repeats a rate is the best of.
+SECONDS = 0.3
+
+
+def compute_rate(compiled: CompiledMaze, threads: int) -> float:
+    """Cell-cycles per second of the gate kernel with ``threads`` threads each evaluating a
+    cache-resident block of its own at once (all of them together).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> compute_rate(compile_maze(load_maze("two-path")), 1) > 1e8
+    True
+    """
+    cells = 64 * GateBackend.block_words
+    gate = GateBackend(compiled, cells, synthesized_netlist(compiled))
+    repeats = max(3, 50_000_000 // cells)
+    with _threads(threads):
+        best = min(gate.time_block_evaluations(repeats, threads) for _ in range(3))
+    return threads * cells * repeats / best
+
+
+def stream_rate(nbytes: int, threads: int) -> float:
+    """Bytes per second of a copy of ``nbytes`` bytes split across ``threads`` threads
+    (each byte read once and written once), the best of about :data:`SECONDS` of copies.
+
+    >>> stream_rate(1 << 20, 1) > 1e8
+    True
+    """
+    src = np.ones(max(8, nbytes) // 8, dtype=np.uint64)
+    dst = np.empty_like(src)
+    best, spent = np.inf, 0.0
+    with _threads(threads):
+        _copy(src, dst, threads)
+        while spent < SECONDS:
+            start = time.perf_counter()
+            _copy(src, dst, threads)
+            seconds = time.perf_counter() - start
+            best, spent = min(best, seconds), spent + seconds
+    return src.nbytes / best
+
+
+def machine_scaling(compiled: CompiledMaze, sizes: tuple[int, ...], bytes_per_cell: int = 16,
+                    threads: int = 2) -> dict:
+    """Both references on one thread and on ``threads`` (where the machine has them): the
+    compute rate, and the stream rate over ``bytes_per_cell`` × cells for each size (about
+    a gate run's footprint)."""
+    threads = min(threads, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    return {"threads": threads,
+            "compute": [compute_rate(compiled, n) for n in (1, threads)],
+            "stream": [{"cells": cells, "bytes": bytes_per_cell * cells,
+                        "rates": [stream_rate(bytes_per_cell * cells, n) for n in (1, threads)]}
+                       for cells in sizes]}
+
+
+class _threads:
+    """numba's threads set to ``n`` within the block; restored after."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+
+    def __enter__(self) -> None:
+        self.before = numba.get_num_threads()
+        numba.set_num_threads(self.n)
+
+    def __exit__(self, *exc: object) -> None:
+        numba.set_num_threads(self.before)
+
+
+@numba.njit(parallel=True, cache=True, nogil=True)
+def _copy(src, dst, parts):  # pragma: no cover
+    for f in numba.prange(parts):
+        lo, hi = f * len(src) // parts, (f + 1) * len(src) // parts
+        dst[lo:hi] = src[lo:hi]
