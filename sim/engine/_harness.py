@@ -216,9 +216,9 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
         targets = params.targets_at(t, compiled.maze.targets)
         walked = how.walked(cells.direction, params.cells, targets, params.p_fp, params.p_fn)
         matching = alive_now.matching(keys) if ahead and _matches(params, alive_now) else None
-        _execute(cells, layout, walked, params.p_lost, alive, keys, matching)
+        lossless = _execute(cells, layout, walked, params.p_lost, alive, keys, matching)
         del walked                        # its per-cell rows, before the encounters' own
-        ahead = alive_now.update(alive)
+        ahead = lossless or alive_now.update(alive)
         _communicate(cells, params, alive_now,
                      matching.ids if ahead and matching is not None else None, keys)
         _record(cells, compiled, alive, record)
@@ -323,7 +323,8 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
 
 def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: float,
              alive: np.ndarray, keys: dict[str, np.uint64],
-             matching: Matching | None = None) -> None:
+             matching: Matching | None = None) -> bool:
+    # Whether no cell could be lost (so none was).
     sets = np.ascontiguousarray(layout.credit_columns(walked.masks))
     # Each probability p as the integer threshold ⌈p·2^53⌉: a uniform k·2^-53 is below p
     # exactly when k is below it.
@@ -335,6 +336,7 @@ def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: fl
               matching)
     for slot in range(len(hits)):
         cells.detect(hits[slot], sets)
+    return bool(np.all(survive >= np.uint64(1 << 53)))
 
 
 def _communicate(cells: CellBackend, params: Params, alive: _AliveIds,
