@@ -37,7 +37,7 @@ def test_bench_agrees_across_simulators(capsys):
     assert [(r["cells"], r["loops"], r["threads"]) for r in e2e][:1] == [(300, 2, 1)]
     assert {r["threads"] for r in e2e} <= {1, 2} and len(e2e) in (1, 2)
     assert all(r["model"] > 0 and r["gate"] > 0 and r["gate_bytes_per_cell"] > 0 for r in e2e)
-    assert all(1 <= r["runs"] <= 20 for r in e2e)    # the best of alternating runs
+    assert all(3 <= r["runs"] <= 20 for r in e2e)    # the best of alternating runs
     assert data["kernel_ceiling"] > 0 and row["ceiling"] == data["kernel_ceiling"]
     machine = data["machine"]         # the machine's own scaling, on 1 and up to 2 threads
     assert machine["threads"] in (1, 2) and all(rate > 0 for rate in machine["compute"])

@@ -245,10 +245,13 @@ def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
     return rows
 
 
-#: Seconds of runs an end-to-end figure is the best of (at least one run of each backend,
-#: at most :data:`E2E_RUNS`): one run of a small ensemble is milliseconds, within this
-#: machine's noise.
+#: Seconds of runs an end-to-end figure is the best of (at least :data:`E2E_LEAST` runs of
+#: each backend, at most :data:`E2E_RUNS`): one run of a small ensemble is milliseconds,
+#: within this machine's noise, and a single run of a large one can meet a busy spell of the
+#: machine (one bench's only 10^6-cell run on one thread gave the gate 6.9e7, the others
+#: 1.1e8).
 E2E_SECONDS = 1.0
+E2E_LEAST = 3
 E2E_RUNS = 20
 
 
@@ -257,7 +260,7 @@ def _best_rates(compiled: CompiledMaze, params: Params) -> dict[str, float]:
     alternate between them (so that both see the machine alike), and how many."""
     best = {"model": 0.0, "gate": 0.0}
     runs, spent = 0, 0.0
-    while runs == 0 or (spent < E2E_SECONDS and runs < E2E_RUNS):
+    while runs < E2E_LEAST or (spent < E2E_SECONDS and runs < E2E_RUNS):
         for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
             start = time.perf_counter()
             simulate(compiled, params, backend)
@@ -344,7 +347,8 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
     best = at[0] if at else max(one, key=lambda r: r["cells"])
     lines = ["", "End to end: cell-loops per second of `simulate` (default parameters on this "
              "maze, the whole harness; the best of the runs, model and gate in turn, of "
-             f"about {E2E_SECONDS:g} s, at most {E2E_RUNS}), peak memory a run adds per cell "
+             f"about {E2E_SECONDS:g} s, at least {E2E_LEAST} and at most {E2E_RUNS}), peak "
+             f"memory a run adds per cell "
              "(resident set):", "",
              table, "",
              f"Targets (issue: performance): gate >= {TARGET_GATE_RATE:.0e} cell-loops/s at "
