@@ -221,33 +221,31 @@ def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
     kernels split their words across threads; counts past the machine's cores are left
     out), and the peak memory a run adds per cell (:func:`~cellsynth.sim.measured_peak`:
     the resident set's high-water mark in a fresh interpreter, numba's arrays included,
-    over a two-loop run, once per size). The netlist is synthesized and the kernels
-    compiled before timing."""
+    over a two-loop run, once per size). Rows by threads, then cells; the runs of one size
+    alternate between the numbers of threads and the backends (:func:`_best_rates`). The
+    netlist is synthesized and the kernels compiled before timing."""
     for backend in (ModelBackend, GateBackend):
         simulate(compiled, Params(cells=64, loops=1), backend)
     peaks = {(name, cells): measured_peak(compiled, Params(cells=cells, loops=2), name) / cells
              for cells in sizes for name in ("model", "gate")}
-    rows = []
     available = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]
-    before = numba.get_num_threads()
-    try:
-        for n in [t for t in threads if t <= available]:
-            numba.set_num_threads(n)
-            for cells in sizes:
-                row: dict[str, float] = {"cells": cells, "loops": loops, "threads": n,
-                                         "used": threads_to_use(cells, n)}
-                row.update(_best_rates(compiled, Params(cells=cells, loops=loops)))
-                for name in ("model", "gate"):
-                    row[f"{name}_bytes_per_cell"] = peaks[name, cells]
-                rows.append(row)
-    finally:
-        numba.set_num_threads(before)
-    return rows
+    counts = tuple(t for t in threads if t <= available)
+    rows = []
+    for cells in sizes:
+        rates, runs = _best_rates(compiled, Params(cells=cells, loops=loops), counts)
+        for n in counts:
+            row: dict[str, float] = {"cells": cells, "loops": loops, "threads": n,
+                                     "used": threads_to_use(cells, n), "runs": runs}
+            for name in ("model", "gate"):
+                row[name] = rates[n, name]
+                row[f"{name}_bytes_per_cell"] = peaks[name, cells]
+            rows.append(row)
+    return sorted(rows, key=lambda r: (r["threads"], sizes.index(r["cells"])))
 
 
 #: Seconds of runs an end-to-end figure is the best of (at least :data:`E2E_LEAST` runs of
-#: each backend, at most :data:`E2E_RUNS`): one run of a small ensemble is milliseconds,
-#: within this machine's noise, and a single run of a large one can meet a busy spell of the
+#: each, at most :data:`E2E_RUNS`): one run of a small ensemble is milliseconds, within
+#: this machine's noise, and a single run of a large one can meet a busy spell of the
 #: machine (one bench's only 10^6-cell run on one thread gave the gate 6.9e7, the others
 #: 1.1e8).
 E2E_SECONDS = 1.0
@@ -255,20 +253,29 @@ E2E_LEAST = 3
 E2E_RUNS = 20
 
 
-def _best_rates(compiled: CompiledMaze, params: Params) -> dict[str, float]:
-    """Cell-loops per second of the model and the gate backend, the best of runs that
-    alternate between them (so that both see the machine alike), and how many."""
-    best = {"model": 0.0, "gate": 0.0}
-    runs, spent = 0, 0.0
-    while runs < E2E_LEAST or (spent < E2E_SECONDS and runs < E2E_RUNS):
-        for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
-            start = time.perf_counter()
-            simulate(compiled, params, backend)
-            seconds = time.perf_counter() - start
-            best[name], spent = max(best[name], params.cells * params.loops / seconds), \
-                spent + seconds
-        runs += 1
-    return {**best, "runs": runs}
+def _best_rates(compiled: CompiledMaze, params: Params,
+                counts: tuple[int, ...]) -> tuple[dict[tuple[int, str], float], int]:
+    """Cell-loops per second of the model and the gate backend on each number of threads,
+    the best of runs that take every (threads, backend) in turn, so that all see the
+    machine alike (a ratio between two of them is measured side by side: minutes apart,
+    this machine's other core was sometimes busy elsewhere), and how many rounds."""
+    best = {(n, name): 0.0 for n in counts for name in ("model", "gate")}
+    rounds, spent = 0, 0.0
+    before = numba.get_num_threads()
+    try:
+        while rounds < E2E_LEAST or (spent < E2E_SECONDS * len(counts) and rounds < E2E_RUNS):
+            for n in counts:
+                numba.set_num_threads(n)
+                for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
+                    start = time.perf_counter()
+                    simulate(compiled, params, backend)
+                    seconds = time.perf_counter() - start
+                    best[n, name] = max(best[n, name], params.cells * params.loops / seconds)
+                    spent += seconds
+            rounds += 1
+    finally:
+        numba.set_num_threads(before)
+    return best, rounds
 
 
 def kernel_ceiling(compiled: CompiledMaze) -> float:
@@ -346,9 +353,10 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
     at = [r for r in one if r["cells"] == 10**6]
     best = at[0] if at else max(one, key=lambda r: r["cells"])
     lines = ["", "End to end: cell-loops per second of `simulate` (default parameters on this "
-             "maze, the whole harness; the best of the runs, model and gate in turn, of "
-             f"about {E2E_SECONDS:g} s, at least {E2E_LEAST} and at most {E2E_RUNS}), peak "
-             f"memory a run adds per cell "
+             "maze, the whole harness; the best of the runs of about "
+             f"{E2E_SECONDS:g} s a number of threads, at least {E2E_LEAST} and at most "
+             f"{E2E_RUNS}, one and two threads, model and gate in turn), peak memory a run "
+             "adds per cell "
              "(resident set):", "",
              table, "",
              f"Targets (issue: performance): gate >= {TARGET_GATE_RATE:.0e} cell-loops/s at "

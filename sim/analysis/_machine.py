@@ -15,6 +15,7 @@ than the second; the bench prints both beside the run's own ratio.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numba
 import numpy as np
@@ -25,24 +26,20 @@ from cellsynth.sim.engine import GateBackend
 
 __all__ = ["compute_rate", "stream_rate", "machine_scaling"]
 
-#: Seconds of repeats a rate is the best of.
+#: Seconds of repeats, on one thread and on several in turn, that a rate is the best of.
 SECONDS = 0.3
 
 
 def compute_rate(compiled: CompiledMaze, threads: int) -> float:
     """Cell-cycles per second of the gate kernel with ``threads`` threads each evaluating a
-    cache-resident block of its own at once (all of them together).
+    cache-resident block of its own at once (all of them together), the best of about
+    :data:`SECONDS` of repeats.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> compute_rate(compile_maze(load_maze("two-path")), 1) > 1e8
     True
     """
-    cells = 64 * GateBackend.block_words
-    gate = GateBackend(compiled, cells, synthesized_netlist(compiled))
-    repeats = max(3, 50_000_000 // cells)
-    with _threads(threads):
-        best = min(gate.time_block_evaluations(repeats, threads) for _ in range(3))
-    return threads * cells * repeats / best
+    return _best({threads: _compute(compiled, threads)})[threads]
 
 
 def stream_rate(nbytes: int, threads: int) -> float:
@@ -52,30 +49,59 @@ def stream_rate(nbytes: int, threads: int) -> float:
     >>> stream_rate(1 << 20, 1) > 1e8
     True
     """
-    src = np.ones(max(8, nbytes) // 8, dtype=np.uint64)
-    dst = np.empty_like(src)
-    best, spent = np.inf, 0.0
-    with _threads(threads):
-        _copy(src, dst, threads)
-        while spent < SECONDS:
-            start = time.perf_counter()
-            _copy(src, dst, threads)
-            seconds = time.perf_counter() - start
-            best, spent = min(best, seconds), spent + seconds
-    return src.nbytes / best
+    return _best({threads: _stream(nbytes, threads)})[threads]
 
 
 def machine_scaling(compiled: CompiledMaze, sizes: tuple[int, ...], bytes_per_cell: int = 16,
                     threads: int = 2) -> dict:
-    """Both references on one thread and on ``threads`` (where the machine has them): the
-    compute rate, and the stream rate over ``bytes_per_cell`` × cells for each size (about
-    a gate run's footprint)."""
+    """Both references on one thread and on ``threads`` (where the machine has them), the
+    two timed in turn so that both see the machine alike: the compute rate, and the stream
+    rate over ``bytes_per_cell`` × cells for each size (about a gate run's footprint)."""
     threads = min(threads, numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
-    return {"threads": threads,
-            "compute": [compute_rate(compiled, n) for n in (1, threads)],
-            "stream": [{"cells": cells, "bytes": bytes_per_cell * cells,
-                        "rates": [stream_rate(bytes_per_cell * cells, n) for n in (1, threads)]}
-                       for cells in sizes]}
+    counts = (1, threads)
+    compute = _best({n: _compute(compiled, n) for n in counts})
+    streams = []
+    for cells in sizes:
+        rates = _best({n: _stream(bytes_per_cell * cells, n) for n in counts})
+        streams.append({"cells": cells, "bytes": bytes_per_cell * cells,
+                        "rates": [rates[n] for n in counts]})
+    return {"threads": threads, "compute": [compute[n] for n in counts], "stream": streams}
+
+
+def _best(timers: dict[int, Callable[[], float]]) -> dict[int, float]:
+    # Each timer (threads -> a function giving one repeat's rate) in turn, each on its
+    # number of threads, for about SECONDS each: the best rate of each.
+    best = dict.fromkeys(timers, 0.0)
+    spent, rounds = 0.0, 0
+    while rounds < 3 or spent < SECONDS * len(timers):
+        for n, timer in timers.items():
+            start = time.perf_counter()
+            with _threads(n):
+                best[n] = max(best[n], timer())
+            spent += time.perf_counter() - start
+        rounds += 1
+    return best
+
+
+def _compute(compiled: CompiledMaze, threads: int) -> Callable[[], float]:
+    cells = 64 * GateBackend.block_words
+    gate = GateBackend(compiled, cells, synthesized_netlist(compiled))
+    repeats = max(3, 50_000_000 // cells)
+    with _threads(threads):
+        gate.time_block_evaluations(1, threads)          # compiled, outside the timing
+    return lambda: threads * cells * repeats / gate.time_block_evaluations(repeats, threads)
+
+
+def _stream(nbytes: int, threads: int) -> Callable[[], float]:
+    src = np.ones(max(8, nbytes) // 8, dtype=np.uint64)
+    dst = np.empty_like(src)
+    _copy(src, dst, threads)                             # compiled, pages touched
+
+    def rate() -> float:
+        start = time.perf_counter()
+        _copy(src, dst, threads)
+        return src.nbytes / (time.perf_counter() - start)
+    return rate
 
 
 class _threads:
