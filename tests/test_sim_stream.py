@@ -315,9 +315,10 @@ def test_a_matching_of_the_wrong_shape_is_refused():
                   np.ones(1, dtype=np.uint64), one, one.astype(np.uint8), KEY, KEY, matching)
 
 
-def test_claimed_work_is_taken_once_and_published_work_seen():
-    # Two threads claim 100 000 items from one counter, each flagging its own: every
-    # item once; a reader that sees an item's flag sees what was written before it.
+def test_claimed_work_is_taken_once_and_its_flags_read_back():
+    # Two threads claim 100 000 items from one counter, each flagging its own: every item
+    # is taken once (a counter read and written apart would hand some out twice), and
+    # every flag reads back as set.
     items, flags = np.zeros(100_000, dtype=np.int64), np.zeros(100_000, dtype=np.int64)
     counter = np.zeros(1, dtype=np.int64)
     _claim_all(items, flags, counter)

@@ -58,7 +58,7 @@ from cellsynth.sim.engine import (
     words_for,
 )
 
-from ._machine import machine_scaling
+from ._machine import _on_threads, machine_scaling
 
 __all__ = ["run_bench", "stimulus", "stimulus_ports", "bench_report", "count_against_ppsim",
            "cache_dir", "end_to_end", "TARGET_GATE_RATE", "TARGET_BYTES_PER_CELL"]
@@ -261,20 +261,16 @@ def _best_rates(compiled: CompiledMaze, params: Params,
     this machine's other core was sometimes busy elsewhere), and how many rounds."""
     best = {(n, name): 0.0 for n in counts for name in ("model", "gate")}
     rounds, spent = 0, 0.0
-    before = numba.get_num_threads()
-    try:
-        while rounds < E2E_LEAST or (spent < E2E_SECONDS * len(counts) and rounds < E2E_RUNS):
-            for n in counts:
-                numba.set_num_threads(n)
-                for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
+    while rounds < E2E_LEAST or (spent < E2E_SECONDS * len(counts) and rounds < E2E_RUNS):
+        for n in counts:
+            for name, backend in (("model", ModelBackend), ("gate", GateBackend)):
+                with _on_threads(n):
                     start = time.perf_counter()
                     simulate(compiled, params, backend)
                     seconds = time.perf_counter() - start
-                    best[n, name] = max(best[n, name], params.cells * params.loops / seconds)
-                    spent += seconds
-            rounds += 1
-    finally:
-        numba.set_num_threads(before)
+                best[n, name] = max(best[n, name], params.cells * params.loops / seconds)
+                spent += seconds
+        rounds += 1
     return best, rounds
 
 

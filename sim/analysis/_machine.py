@@ -14,8 +14,9 @@ than the second; the bench prints both beside the run's own ratio.
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numba
 import numpy as np
@@ -76,7 +77,7 @@ def _best(timers: dict[int, Callable[[], float]]) -> dict[int, float]:
     while rounds < 3 or spent < SECONDS * len(timers):
         for n, timer in timers.items():
             start = time.perf_counter()
-            with _threads(n):
+            with _on_threads(n):
                 best[n] = max(best[n], timer())
             spent += time.perf_counter() - start
         rounds += 1
@@ -87,7 +88,7 @@ def _compute(compiled: CompiledMaze, threads: int) -> Callable[[], float]:
     cells = 64 * GateBackend.block_words
     gate = GateBackend(compiled, cells, synthesized_netlist(compiled))
     repeats = max(3, 50_000_000 // cells)
-    with _threads(threads):
+    with _on_threads(threads):
         gate.time_block_evaluations(1, threads)          # compiled, outside the timing
     return lambda: threads * cells * repeats / gate.time_block_evaluations(repeats, threads)
 
@@ -104,18 +105,15 @@ def _stream(nbytes: int, threads: int) -> Callable[[], float]:
     return rate
 
 
-class _threads:
+@contextlib.contextmanager
+def _on_threads(n: int) -> Iterator[None]:
     """numba's threads set to ``n`` within the block; restored after."""
-
-    def __init__(self, n: int) -> None:
-        self.n = n
-
-    def __enter__(self) -> None:
-        self.before = numba.get_num_threads()
-        numba.set_num_threads(self.n)
-
-    def __exit__(self, *exc: object) -> None:
-        numba.set_num_threads(self.before)
+    before = numba.get_num_threads()
+    numba.set_num_threads(n)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 @numba.njit(parallel=True, cache=True, nogil=True)

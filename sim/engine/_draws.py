@@ -147,7 +147,7 @@ class Matching(NamedTuple):
 def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np.ndarray,
               detect: np.ndarray, credit: np.ndarray, loss_key: np.uint64,
               detect_key: np.uint64,
-              matching: Matching | None = None) -> None:
+              matching: Matching | None = None) -> bool:
     """One loop's losses and detections, every probability p given as its threshold
     ⌈p·2^53⌉ (a uniform is below p exactly when its top 53 bits are below that): alive
     cell c survives when draw c of ``loss_key`` is below ``survive[walk[c]]``, and, alive,
@@ -166,7 +166,8 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
     are one loop that vectorizes, with no gather (LLVM makes none here). Else a block's
     draws come first, in a loop that vectorizes (the multiplies are the cost), then the
     look-ups against them, by slot (``detect.T``), so that each look-up reads one row.
-    Where no walk can be lost (every threshold 2^53), no loss is drawn."""
+    Where no walk can be lost (every threshold 2^53), no loss is drawn; returns whether
+    that is so (and so no cell was lost)."""
     certain = bool(np.all(survive >= np.uint64(1 << 53)))
     detect, credit = np.ascontiguousarray(detect.T), np.ascontiguousarray(credit.T)
     if matching is None:
@@ -184,6 +185,7 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
                positions, np.zeros(-(-len(positions) // _STEPS), np.int64),
                np.zeros(2, dtype=np.int64),
                numba.get_num_threads())
+    return certain
 
 
 @jit()

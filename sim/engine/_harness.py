@@ -332,11 +332,11 @@ def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: fl
     detect = np.ceil(walked.detect * 2.0 ** 53).astype(np.uint64)
     credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
     hits = np.empty((detect.shape[1], len(alive)), dtype=credit.dtype)
-    execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"], keys["detect"],
-              matching)
+    lossless = execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"],
+                         keys["detect"], matching)
     for slot in range(len(hits)):
         cells.detect(hits[slot], sets)
-    return bool(np.all(survive >= np.uint64(1 << 53)))
+    return lossless
 
 
 def _communicate(cells: CellBackend, params: Params, alive: _AliveIds,

@@ -13,6 +13,10 @@ inlined helper, an intrinsic or a kernel from another module (:mod:`._stream`,
 :mod:`._exchange`'s) keeps its compiled code when only that module changes. An install
 rewrites every file, so users never see this; while editing those helpers, clear
 ``cache_dir() / "numba"``.
+
+Beside :func:`jit`, the intrinsics compiled code needs and numba lacks: prefetches of a
+line some steps ahead, and the atomics (:data:`claim`, :data:`publish`,
+:data:`published`) by which the threads of one parallel loop share out work.
 """
 
 from __future__ import annotations
@@ -58,6 +62,13 @@ def jit(parallel: bool = False, inline: bool = False) -> Callable[[Any], Any]:
                       inline="always" if inline else "never")
 
 
+def _element(context, builder, aryty, array, i):
+    """The pointer to ``array[i]`` in an intrinsic's code: no bounds or sign checked."""
+    ary = context.make_array(aryty)(context, builder, array)
+    return cgutils.get_item_pointer(context, builder, aryty, ary, [i], wraparound=False,
+                                    boundscheck=False)
+
+
 def _prefetch(write: int) -> Callable[..., Any]:
     """An intrinsic (array, i) -> None: ``llvm.prefetch`` of ``array[i]``'s cache line, for
     a read (0) or a write (1), into every level (locality 3). A hint: it never faults, so
@@ -67,10 +78,7 @@ def _prefetch(write: int) -> Callable[..., Any]:
             return None
 
         def codegen(context, builder, signature, args):
-            aryty = signature.args[0]
-            ary = context.make_array(aryty)(context, builder, args[0])
-            pointer = cgutils.get_item_pointer(context, builder, aryty, ary, [args[1]],
-                                               wraparound=False, boundscheck=False)
+            pointer = _element(context, builder, signature.args[0], args[0], args[1])
             i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
             fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
             function = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
@@ -95,12 +103,6 @@ prefetch_read: Any = _prefetch(0)
 #: Prefetch ``array[i]``'s line for writing: ``prefetch_write(array, i)`` (compiled code).
 prefetch_write: Any = _prefetch(1)
 
-
-
-def _element(context, builder, aryty, array, i):
-    ary = context.make_array(aryty)(context, builder, array)
-    return cgutils.get_item_pointer(context, builder, aryty, ary, [i], wraparound=False,
-                                    boundscheck=False)
 
 
 def _is_counter(array: Any) -> bool:
