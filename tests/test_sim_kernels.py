@@ -1,13 +1,19 @@
 """The gate backend's port transposes (64 cells a vector operation, the tail word cell by
 cell) agree with numpy's bit packing on every size, tails included, for every integer
-type they take; its exchange, straight or into copies by parts, hands every cell its
-partner's word."""
+type they take; its exchange, straight or into copies by parts (merged, or ORed as they
+are packed), hands every cell its partner's word."""
 
 import numpy as np
 import pytest
 
-from cellsynth.sim.engine._exchange import _copies, _straight, exchange_words, pair_array
-from cellsynth.sim.engine._kernels import pack_lookup, pack_values, unpack_values
+from cellsynth.sim.engine._exchange import (
+    _copies,
+    _straight,
+    exchange_words,
+    pair_array,
+    scatter_into,
+)
+from cellsynth.sim.engine._kernels import pack_lookup, pack_merged_any, pack_values, unpack_values
 from cellsynth.sim.engine._lanes import pack, unpack
 
 
@@ -84,11 +90,17 @@ def test_the_exchange_writes_each_cell_its_partners_word(parts, cells, columns, 
     straight = np.zeros(cells, dtype=np.uint16)
     _straight(tx, pairs, listen, straight, valid, hear, ahead)
     assert np.array_equal(straight, expected)
-    copied = np.zeros(cells, dtype=np.uint16)
-    spare = np.full((parts - 1, cells), 0xFFFF, dtype=np.uint16)   # zeroed by the kernel
+    copied = np.full(cells, 0xFFFF, dtype=np.uint16)           # zeroed by the kernel,
+    spare = np.full((parts - 1, cells), 0xFFFF, dtype=np.uint16)   # as the copies are
     _copies(tx, pairs, listen, copied, valid, hear, ahead, spare)
-    assert np.array_equal(copied, expected)
-    without = np.zeros(cells, dtype=np.uint8)         # no rx_valid bit: listen just above
+    assert np.array_equal(np.bitwise_or.reduce(np.vstack([copied, spare]), axis=0), expected)
+    # Unmerged, the copies are ORed as they are packed into rows.
+    scattered = np.full(cells, 0xFFFF, dtype=np.uint16)
+    scatter_into(tx, scattered, pairs, listen, valid, hear, ahead, spare)
+    nets = np.full((12, -(-cells // 64)), 0xAAAA, dtype=np.uint64)
+    pack_merged_any(nets, np.arange(1, 11), scattered, spare)
+    assert np.array_equal(nets[1:11], _rows(expected, 10)) and (nets[[0, 11]] == 0xAAAA).all()
+    without = np.ones(cells, dtype=np.uint8)          # no rx_valid bit: listen just above
     exchange_words(tx, a, b, listen, without, 7, valid=False)
     assert np.array_equal(without, (expected & 0x7F) | (expected >> 8 << 7))
 

@@ -12,8 +12,10 @@ cells: straight through on one array, every written line would pass between the 
 that write it. Every met cell is written once, in one copy, so the result is the same on
 any number of threads. :func:`exchange_plan` and :func:`exchange_into` are the same in
 two parts, for a caller that runs the exchange inside compiled code of its own
-(:mod:`._steps`). :func:`exchange` and :func:`partners` fill rx rows straight from tx
-rows for ports too wide for a word.
+(:mod:`._steps`); :func:`scatter_into` leaves the copies unmerged, for a caller that ORs
+them as it reads them (the gate backend's packing into rows: a pass over ``rx`` fewer,
+0.1 ms a round at 10^6 cells on two threads). :func:`exchange` and :func:`partners` fill
+rx rows straight from tx rows for ports too wide for a word.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ import numpy as np
 
 from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 
-__all__ = ["exchange_words", "exchange_plan", "exchange_into", "exchange", "partners",
-           "pair_array"]
+__all__ = ["exchange_words", "exchange_plan", "exchange_into", "scatter_into", "exchange",
+           "partners", "pair_array"]
 
 #: Pairs ahead whose lines the exchange prefetches (measured best from 8 to 32 at 10^6
 #: cells: 2.4 -> 1.8 ms a round), where ``tx`` and ``rx`` together pass
@@ -37,10 +39,11 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     """For pairs ``a[i]``, ``b[i]`` (all distinct): each cell's ``rx`` word is its partner's
     ``tx`` word with, above its ``width`` bits, 1 (``rx_valid``) and 2 for the listener
     (``a[i]`` when ``listen_a[i]``); without ``valid``, 1 for the listener and no
-    ``rx_valid`` bit (the caller knows who met). ``rx`` must be zero; cells that meet no
-    one keep 0. On as many threads as numba has, each with a copy of ``rx`` but the first.
+    ``rx_valid`` bit (the caller knows who met). Cells that meet no one get 0 (``rx`` is
+    zeroed first). On as many threads as numba has, each with a copy of ``rx`` but the
+    first.
 
-    >>> rx = np.zeros(4, dtype=np.uint16)
+    >>> rx = np.ones(4, dtype=np.uint16)
     >>> exchange_words(np.array([1, 2, 3, 0], dtype=np.uint8), np.array([0]), np.array([2]),
     ...                np.array([True]), rx, 2)
     >>> [bin(w) for w in rx]
@@ -67,10 +70,20 @@ def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nda
 @jit()
 def exchange_into(tx, rx, pairs, listen_a, valid, hear, ahead, spare):  # pragma: no cover
     """The exchange with :func:`exchange_plan`'s arguments: straight through, or with
-    copies of ``rx`` (``spare``), a share of the pairs a thread."""
+    copies of ``rx`` (``spare``), a share of the pairs a thread, ORed into ``rx``."""
+    scatter_into(tx, rx, pairs, listen_a, valid, hear, ahead, spare)
+    if len(spare):
+        _merge(rx, spare)
+
+
+@jit()
+def scatter_into(tx, rx, pairs, listen_a, valid, hear, ahead, spare):  # pragma: no cover
+    """:func:`exchange_into` with the copies left as they are: ``rx`` and each of
+    ``spare`` zeroed and given a share of the pairs, so that the exchange is their OR."""
     if len(spare):
         _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare)
     else:
+        rx[:] = 0
         _straight(tx, pairs, listen_a, rx, valid, hear, ahead)
 
 
@@ -128,15 +141,20 @@ def _straight(tx, pairs, listen_a, rx, valid, hear, ahead):  # pragma: no cover
 
 @jit(parallel=True)
 def _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare):  # pragma: no cover
-    # Thread f's share of the pairs goes into rx (f = 0) or its zeroed copy spare[f − 1],
-    # zeroed by the thread that writes it (so its lines start in that core's cache).
-    parts, P, M = len(spare) + 1, len(pairs), len(rx)
+    # Thread f's share of the pairs goes into rx (f = 0) or its copy spare[f − 1], zeroed
+    # by the thread that writes it (so its lines start in that core's cache).
+    parts, P = len(spare) + 1, len(pairs)
     for f in numba.prange(parts):
         lo, hi = f * P // parts, (f + 1) * P // parts
         out = rx if f == 0 else spare[f - 1]
-        if f:
-            out[:] = 0
+        out[:] = 0
         _straight(tx, pairs[lo:hi], listen_a[lo:hi], out, valid, hear, ahead)
+
+
+@jit(parallel=True)
+def _merge(rx, spare):  # pragma: no cover
+    # The copies ORed into rx, a range of cells a thread.
+    parts, M = len(spare) + 1, len(rx)
     for f in numba.prange(parts):
         lo, hi = f * M // parts, (f + 1) * M // parts
         for k in range(parts - 1):

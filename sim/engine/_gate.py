@@ -570,7 +570,7 @@ class GateBackend:
             self._evaluate("tx")
         everyone = 2 * len(a) >= self.cells - 1
         words = np.empty(self.cells, dtype=state_dtype(len(tx)))
-        rx_words = np.zeros(self.cells, dtype=state_dtype(len(heard) - everyone))
+        rx_words = np.empty(self.cells, dtype=state_dtype(len(heard) - everyone))
         exchange = exchange_plan(words, a, b, listen_a, rx_words, len(tx), not everyone)
         valid, alone = -1, -1
         if everyone:

@@ -30,7 +30,8 @@ from ._planes import equal, plane, spread
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_any", "evaluate_repeatedly",
            "evaluate_each",
-           "pack_values", "pack_any", "unpack_values", "unpack_any", "pack_columns",
+           "pack_values", "pack_any", "pack_merged_any", "unpack_values", "unpack_any",
+           "pack_columns",
            "pack_lookup", "compared", "pack_table_any", "zero_rows"]
 
 #: Gate kinds by their code in the compiled plan.
@@ -164,6 +165,19 @@ def pack_any(nets, ids, values):  # pragma: no cover
 
 
 @jit()
+def pack_merged_any(nets, ids, values, copies):  # pragma: no cover
+    """:func:`pack_any` of ``values`` ORed with each row of ``copies`` (the exchange's
+    ``rx`` and its threads' copies, :func:`~._exchange.scatter_into`): a bit plane of an
+    OR is the OR of the planes, so the copies are merged as they are packed."""
+    if not len(copies):
+        pack_any(nets, ids, values)
+    elif nets.shape[1] <= BLOCK_WORDS:
+        _pack_merged_block(nets, ids, values, copies, 0, nets.shape[1])
+    else:
+        _pack_merged(nets, ids, values, copies)
+
+
+@jit()
 def unpack_any(nets, ids, out):  # pragma: no cover
     """:func:`unpack_values`' kernel, with no threads started for one block."""
     if nets.shape[1] <= BLOCK_WORDS:
@@ -220,6 +234,34 @@ def _pack_block(nets, ids, values, lo, hi):  # pragma: no cover
             acc = np.uint64(0)
             for c in range(len(values) - 64 * w):
                 acc |= np.uint64((values[64 * w + c] >> j) & 1) << np.uint64(c)
+            nets[ids[j], w] = acc
+
+
+@jit(parallel=True)
+def _pack_merged(nets, ids, values, copies):  # pragma: no cover
+    W = nets.shape[1]
+    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
+        _pack_merged_block(nets, ids, values, copies, blk * BLOCK_WORDS,
+                           min(W, (blk + 1) * BLOCK_WORDS))
+
+
+@jit()
+def _pack_merged_block(nets, ids, values, copies, lo, hi):  # pragma: no cover
+    full = len(values) // 64
+    for w in range(lo, min(hi, full)):
+        for j in range(len(ids)):
+            row = plane(values, w, j)
+            for k in range(len(copies)):
+                row |= plane(copies[k], w, j)
+            nets[ids[j], w] = row
+    for w in range(max(lo, full), hi):            # the tail word, cell by cell
+        for j in range(len(ids)):
+            acc = np.uint64(0)
+            for c in range(len(values) - 64 * w):
+                v = values[64 * w + c]
+                for k in range(len(copies)):
+                    v |= copies[k, 64 * w + c]
+                acc |= np.uint64((v >> j) & 1) << np.uint64(c)
             nets[ids[j], w] = acc
 
 

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._exchange import exchange_into
+from ._exchange import scatter_into
 from ._jit import jit
-from ._kernels import evaluate_any, pack_any, pack_table_any, unpack_any
+from ._kernels import evaluate_any, pack_merged_any, pack_table_any, unpack_any
 
 __all__ = ["query", "credit_edge", "exchange_edge"]
 
@@ -60,14 +60,14 @@ def credit_edge(nets, clear, ports, table, index, kind, a, b, s, y, faulted, fau
 def exchange_edge(nets, clear, tx, heard, valid_net, alone, words, rx, pairs, listen_a,
                   flag, hear, ahead, spare, kind, a, b, s, y, faulted, fault_of,
                   fault_clear, fault_set, d, q, block):  # pragma: no cover
-    """A drive; rows ``tx`` into ``words``, one a cell; the exchange
-    (:func:`~._exchange.exchange_into`) into ``rx`` (zeroed); ``rx`` into rows
-    ``heard``; with ``valid_net`` >= 0, that row set for every cell but ``alone`` (-1:
-    none); then the gates with a clock edge: an encounter."""
+    """A drive; rows ``tx`` into ``words``, one a cell; the exchange into ``rx`` and the
+    threads' copies ``spare`` (:func:`~._exchange.scatter_into`: both zeroed there);
+    their OR into rows ``heard``; with ``valid_net`` >= 0, that row set for every cell but
+    ``alone`` (-1: none); then the gates with a clock edge: an encounter."""
     _drive(nets, clear, clear[:0])
     unpack_any(nets, tx, words)
-    exchange_into(words, rx, pairs, listen_a, flag, hear, ahead, spare)
-    pack_any(nets, heard, rx)
+    scatter_into(words, rx, pairs, listen_a, flag, hear, ahead, spare)
+    pack_merged_any(nets, heard, rx, spare)
     if valid_net >= 0:
         row = nets[valid_net]
         row[:] = _ONES
