@@ -7,6 +7,7 @@ shares no code with :class:`~cellsynth.sim.StateLayout` or the model.
 
 import itertools
 
+import numba
 import numpy as np
 import pytest
 
@@ -45,6 +46,34 @@ def test_encounter_on_every_pair_of_states(maze):
     want_a = [rule(cm, a, b, hear) for a, b, hear in pairs]
     want_b = [rule(cm, b, a, not hear) for a, b, hear in pairs]
     assert after[:n].tolist() == want_a and after[n:].tolist() == want_b
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_encounter_in_a_large_shuffled_ensemble(threads):
+    # Every pair of states eight times over, the cells in random order: an ensemble whose
+    # states pass a megabyte, so the encounter prefetches its cells' lines some pairs
+    # ahead, on one thread or split across two.
+    cm = compile_maze(load_maze("circulatory"))
+    S, copies = 1 << cm.B, 8
+    own, other, hear = (np.tile(np.array(c), copies) for c in zip(
+        *itertools.product(range(S), range(S), (False, True))))
+    n = len(own)
+    cells = np.random.default_rng(5).permutation(2 * n)
+    words = np.empty(2 * n, dtype=np.uint64)
+    words[cells[:n]], words[cells[n:]] = own, other
+    layout = StateLayout(cm)
+    model = ModelBackend(cm, 2 * n)
+    model.load(layout.from_words(words))
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        model.encounter(cells[:n], cells[n:], hear)
+    finally:
+        numba.set_num_threads(before)
+    after = layout.words(model.read()).astype(int)
+    table = {(a, b, h): rule(cm, a, b, h) for a in range(S) for b in range(S) for h in (0, 1)}
+    assert all(after[c] == table[a, b, h] for c, a, b, h in zip(cells[:n], own, other, hear))
+    assert all(after[c] == table[b, a, 1 - h] for c, a, b, h in zip(cells[n:], own, other, hear))
 
 
 def test_rule_table_is_the_papers_on_one_field():

@@ -7,6 +7,12 @@ compiled loop over the pairs (numba; several threads, any number giving the same
 states): field k is taken from the partner where "partner's bit k set and (own bit k
 clear or listening)"; under ``keep`` without "or listening", and under
 ``authors`` every field reads the one success bit (docs/cell.md).
+
+The pairs' random reads and writes have their lines prefetched some pairs ahead where the
+states pass a core's cache (at 10^6 cells an encounter took 6.9 ms on one thread and 5.9
+on two without; 4.7 and 3.0 with). Writing each thread's changes into a copy of its own,
+ORed after, as the gate's exchange does, was slower here (4.2-5.4 ms on two threads):
+the model's state is two arrays, and a copy adds the lines of a third.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze
 
-from ._jit import jit
+from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 from ._state import StateLayout, States, state_dtype
 
 __all__ = ["ModelBackend"]
@@ -81,6 +87,8 @@ class ModelBackend:
 
 #: Pairs per block of :func:`_encounter` (a block is one thread's work).
 _PAIRS = 1 << 14
+#: Pairs ahead whose cells' lines the encounter prefetches (as the gate's exchange does).
+_AHEAD = 16
 
 
 @jit(parallel=True)
@@ -89,22 +97,40 @@ def _encounter(fields, success, columns, a, b, listen, successful_listen):  # pr
     on several threads): field k is taken from the partner whose success bit (column
     ``columns[k]``) is set when one's own is clear or, if ``successful_listen``, when
     listening."""
+    ahead = _ahead(fields, success)
     for blk in numba.prange((len(a) + _PAIRS - 1) // _PAIRS):
         lo, hi = blk * _PAIRS, (blk + 1) * _PAIRS
-        _pairs(fields, success, columns, a[lo:hi], b[lo:hi], listen[lo:hi], successful_listen)
+        _pairs(fields, success, columns, a[lo:hi], b[lo:hi], listen[lo:hi], successful_listen,
+               ahead)
 
 
 @jit()
-def _pairs(fields, success, columns, a, b, listen, successful_listen):  # pragma: no cover
+def _ahead(fields, success):  # pragma: no cover
+    # Pairs ahead whose cells' lines are prefetched, where the codes pass a core's cache.
+    return _AHEAD if fields.nbytes + success.nbytes > PREFETCH_PAST else 0
+
+
+@jit()
+def _pairs(fields, success, columns, a, b, listen, successful_listen,
+           ahead):  # pragma: no cover
     # Branch-free (the coins and the success bits are unpredictable), as 0/1 bytes: a
-    # field becomes the partner's where ``take`` is 1 (f ^ (f ^ g)·take).
+    # field becomes the partner's where ``take`` is 1 (f ^ (f ^ g)·take). The states are
+    # C-contiguous (States'), so their flat views address a cell's row for the prefetch.
     one = np.uint8(1)
     listens = np.uint8(successful_listen)
-    for i in range(len(a)):
+    I, S, n = fields.shape[1], success.shape[1], len(a)
+    codes, bits = fields.reshape(-1), success.reshape(-1)
+    for i in range(n):
+        if ahead and i + ahead < n:
+            u, v = a[i + ahead], b[i + ahead]
+            prefetch_write(codes, u * I)
+            prefetch_write(codes, v * I)
+            prefetch_read(bits, u * S)
+            prefetch_read(bits, v * S)
         x, y = np.uint64(a[i]), np.uint64(b[i])
         lx = listens & np.uint8(listen[i])
         ly = listens & (np.uint8(listen[i]) ^ one)
-        for k in range(fields.shape[1]):
+        for k in range(I):
             c = columns[k]
             sx, sy = np.uint8(success[x, c]), np.uint8(success[y, c])
             fx, fy = fields[x, k], fields[y, k]
