@@ -16,7 +16,6 @@ from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own 
     _uniform_bits,
     alive_ids,
     bernoulli,
-    count_words,
     execution,
     initial_fields,
     initial_success,
@@ -24,6 +23,7 @@ from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own 
     meetings,
     random_pairs,
 )
+from cellsynth.sim.engine._histogram import count_words, counted, counting
 from cellsynth.sim.engine._jit import claim, publish, published
 from cellsynth.sim.engine._stream import (
     GAMMA,
@@ -302,6 +302,51 @@ def test_the_execution_makes_the_matching_beside_its_draws(n, some, threads):
     slow = base.copy() if some else np.arange(n, dtype=np.int32)
     _match_step_by_step(slow, KEY, KEY ^ GAMMA)
     assert np.array_equal(ids, slow)
+
+
+@pytest.mark.parametrize("lossy", [False, True])
+@pytest.mark.parametrize("threads", [1, 2])
+def test_the_execution_counts_the_record_beside_its_draws(lossy, threads):
+    # The last loop's record counted by the execution's threads, block by block beside its
+    # draws and a matching: the count of the cells alive before it (a lossy execution
+    # counts first), and the same execution and matching as without.
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
+    rng = np.random.default_rng(threads + 2 * lossy)
+    M, walks, size = 300_001, 28, 128                       # over five blocks of the count
+    words = rng.integers(0, size, M).astype(np.uint8)
+    detect = np.array([3, 2 ** 52], dtype=np.uint64)[rng.integers(0, 2, size=(walks, 2))]
+    credit = np.ones((walks, 2), dtype=np.uint8)
+    survive = np.full(walks, 2 ** 52 if lossy else 2 ** 53, dtype=np.uint64)
+    alive, walk = rng.random(M) < 0.9, rng.integers(0, walks, size=M).astype(np.int16)
+    expected = count_words(words, alive, size)
+    hits, plain = np.empty((2, M), dtype=np.uint8), np.empty((2, M), dtype=np.uint8)
+    survivors, ids = alive.copy(), np.empty(int(alive.sum()), dtype=np.int32)
+    matching = Matching(ids, np.empty(len(ids) // 2, dtype=np.int32),
+                        np.flatnonzero(alive).astype(np.int32), KEY, ~KEY)
+    count = counting(words, size)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        certain = execution(hits, alive, walk, survive, detect, credit, KEY, ~KEY, matching,
+                            count)
+    finally:
+        numba.set_num_threads(before)
+    assert certain != lossy and np.array_equal(counted(count), expected)
+    execution(plain, survivors, walk, survive, detect, credit, KEY, ~KEY)
+    assert np.array_equal(hits, plain) and np.array_equal(alive, survivors)
+    slow = matching.base.copy()
+    _match_step_by_step(slow, KEY, ~KEY)
+    assert np.array_equal(ids, slow)
+
+
+def test_a_count_of_the_wrong_shape_is_refused():
+    hits, one = np.empty((1, 4), dtype=np.uint8), np.ones((1, 1), dtype=np.uint64)
+    with pytest.raises(ValueError, match=r"^A count beside an execution of 4 cells takes a "
+                                         r"word a cell, not 3, in blocks that cover them$"):
+        execution(hits, np.ones(4, dtype=bool), np.zeros(4, dtype=np.int16),
+                  np.ones(1, dtype=np.uint64), one, one.astype(np.uint8), KEY, KEY, None,
+                  counting(np.zeros(3, dtype=np.uint8), 4))
 
 
 def test_a_matching_of_the_wrong_shape_is_refused():

@@ -7,14 +7,15 @@ Plain functions over arrays, one per phase of a loop (docs/ensemble.md, "Randomn
 - :func:`add_codes`: a cell's walk index, one intersection's ``direction`` codes at a time;
 - :func:`execution`: the execution's losses and every slot's detections;
 - :func:`alive_ids`, :func:`match`, :func:`meetings`, :func:`random_pairs`: who meets;
-- :func:`levels`: a sequence of pairs cut into batches of disjoint pairs;
-- :func:`count_words`: the alive cells per state word (the record).
+- :func:`levels`: a sequence of pairs cut into batches of disjoint pairs.
 
 Loops over cells run on several threads (``prange``) wherever cells are independent;
 as every draw depends on its key and index only, any number of threads gives the same
 numbers. The matching's draws run on several threads too; only its swaps are sequential
 (each step depends on the last), so :func:`execution` can make a matching beside its own
-draws: one thread swaps while the others draw.
+draws: one thread swaps while the others draw. It can also count the last loop's record
+(:mod:`._histogram`) beside them, so that the loop has one parallel region fewer and its
+threads balance their work between the three.
 
 A parallel loop's body is a function of its own (``_…_block``), called per block of
 cells: inlined into the parallel loop, LLVM leaves loops scalar that it vectorizes
@@ -29,12 +30,12 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from ._histogram import NO_COUNTING, Counting, count_block, count_into
 from ._jit import PREFETCH_PAST, claim, jit, prefetch_write, publish, published
 from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution", "Matching",
-           "alive_ids", "match", "meetings", "random_pairs", "levels", "count_words",
-           "round_keys"]
+           "alive_ids", "match", "meetings", "random_pairs", "levels", "round_keys"]
 
 
 #: Cells per block of the per-cell loops (:func:`execution`'s draws, 8 bytes a cell,
@@ -147,7 +148,7 @@ class Matching(NamedTuple):
 def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np.ndarray,
               detect: np.ndarray, credit: np.ndarray, loss_key: np.uint64,
               detect_key: np.uint64,
-              matching: Matching | None = None) -> bool:
+              matching: Matching | None = None, count: Counting = NO_COUNTING) -> bool:
     """One loop's losses and detections, every probability p given as its threshold
     ⌈p·2^53⌉ (a uniform is below p exactly when its top 53 bits are below that): alive
     cell c survives when draw c of ``loss_key`` is below ``survive[walk[c]]``, and, alive,
@@ -157,7 +158,9 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
 
     With a :class:`Matching`, its ``ids`` are also made :func:`match`'s matching: on
     several threads one thread swaps while the others draw, and then draws with them
-    (a loop's only sequential work runs beside its widest, instead of after it).
+    (a loop's only sequential work runs beside its widest, instead of after it). With a
+    :class:`~._histogram.Counting` of the cells as ``alive`` holds them now, its blocks
+    are counted too (before the losses, where a cell can be lost).
 
     Block by block of cells, on several threads (each claims the next block as it comes
     free), branch-free. Where a slot's walks (at most 64) show two (threshold, credit
@@ -180,11 +183,17 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
         raise ValueError(f"A matching of {len(ids)} ids takes {len(ids) // 2} positions and "
                          f"0 or {len(ids)} base ids of one type, not {len(positions)} and "
                          f"{len(base)}")
+    if len(count.counts) and (len(count.words) != len(alive) or count.chunk < 1
+                              or len(count.counts) != -(-len(alive) // count.chunk)):
+        raise ValueError(f"A count beside an execution of {len(alive)} cells takes a word "
+                         f"a cell, not {len(count.words)}, in blocks that cover them")
+    if not certain and len(count.counts):      # counted before any cell can be lost
+        count_into(count, alive)
+        count = NO_COUNTING
     _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
                *_two_valued(detect, credit), ids, base, np.uint64(leftout), np.uint64(key),
                positions, np.zeros(-(-len(positions) // _STEPS), np.int64),
-               np.zeros(2, dtype=np.int64),
-               numba.get_num_threads())
+               np.zeros(3, dtype=np.int64), *count, numba.get_num_threads())
     return certain
 
 
@@ -220,12 +229,13 @@ def _two_valued(detect, credit):  # pragma: no cover
 @jit(parallel=True)
 def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
                coded, lo, d, mask, set_lo, set_d, ids, base, leftout, key, positions,
-               drawn, counters, tasks):  # pragma: no cover
+               drawn, counters, words, chunk, counts, tasks):  # pragma: no cover
     # One task a thread (``tasks`` given: numba's own count here makes the function
     # uncacheable). With a matching, the first swaps it while the others draw its runs'
-    # positions (:func:`_beside`); then each claims blocks of cells (``counters[0]``).
+    # positions (:func:`_beside`); then each claims blocks of cells (``counters[0]``),
+    # then blocks of the count (``counters[2]``; none where ``counts`` is empty).
     blocks = (len(alive) + _BLOCK - 1) // _BLOCK
-    counter = counters[0:1]
+    counter, counted = counters[0:1], counters[2:3]
     for task in numba.prange(tasks):
         if len(ids):
             _beside(task, ids, base, leftout, key, positions, drawn, counters[1:2])
@@ -234,6 +244,10 @@ def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key,
             _execution_block(hits, alive, walk, survive, detect, credit, loss_key,
                              detect_key, certain, coded, lo, d, mask, set_lo, set_d, blk)
             blk = claim(counter)
+        blk = claim(counted)
+        while blk < len(counts):
+            count_block(words, alive, chunk, counts, blk)
+            blk = claim(counted)
 
 
 @jit()
@@ -552,39 +566,6 @@ def levels(a, b, cells):  # pragma: no cover
         level = max(last[a[j]], last[b[j]]) + 1
         out[j] = last[a[j]] = last[b[j]] = level
     return out
-
-
-def count_words(words: np.ndarray, alive: np.ndarray, size: int) -> np.ndarray:
-    """Alive cells per state word, shape (size,).
-
-    Blocks of cells count on several threads into histograms of their own where those
-    are small (size <= 4096), each over four interleaved copies, so that a run of one
-    word, the usual case once a population agrees, does not wait on its own last
-    increment."""
-    chunk = 1 << 16 if size <= 4096 else max(1, len(words))
-    counts = np.zeros((max(1, -(-len(words) // chunk)), 4, size + 1), dtype=np.int64)
-    _count_words(words, alive, chunk, counts)
-    return counts.sum(axis=(0, 1))[:size]
-
-
-@jit(parallel=True)
-def _count_words(words, alive, chunk, counts):  # pragma: no cover
-    for b in numba.prange(counts.shape[0]):
-        _histogram(words[b * chunk:(b + 1) * chunk], alive[b * chunk:(b + 1) * chunk],
-                   counts[b])
-
-
-@jit()
-def _histogram(words, alive, counts):  # pragma: no cover
-    # Branch-free: a dead cell counts in the last bucket, which is dropped.
-    dead = np.uint64(counts.shape[1] - 1)
-    for i in range(len(words) // 4):
-        for k in range(4):
-            a = np.uint64(alive[4 * i + k])
-            counts[k, np.uint64(words[4 * i + k]) * a + dead * (np.uint64(1) - a)] += 1
-    for c in range(len(words) // 4 * 4, len(words)):
-        a = np.uint64(alive[c])
-        counts[0, np.uint64(words[c]) * a + dead * (np.uint64(1) - a)] += 1
 
 
 def round_keys(keys: dict[str, np.uint64], r: int) -> tuple[np.uint64, ...]:

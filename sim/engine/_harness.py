@@ -26,7 +26,9 @@ One loop t:
    are applied on one clock edge, in an order that keeps every cell's
    encounters in sequence); a fair coin per meeting gives ``listen``;
 4. record the alive cells' states (:class:`~._history.History`), counted from the
-   backend's state words where B <= 20.
+   backend's state words where B <= 20: beside the next loop's execution (or after the
+   last loop), from words read now and the alive cells as they are now (counted before
+   the execution where it can lose a cell).
 """
 
 from __future__ import annotations
@@ -46,7 +48,6 @@ from ._draws import (
     add_codes,
     alive_ids,
     bernoulli,
-    count_words,
     execution,
     initial_fields,
     initial_success,
@@ -57,6 +58,7 @@ from ._draws import (
     round_keys,
 )
 from ._errors import ScenarioError
+from ._histogram import Counting, count_into, counted, counting
 from ._history import DENSE_BITS, History, HistoryBuilder
 from ._model import ModelBackend
 from ._params import Params, check_targets
@@ -197,8 +199,6 @@ def _simulate(compiled, params, backend, how, progress) -> History:
     cells.initialize(initial_states(compiled, params, streams[0]))
     alive = np.ones(params.cells, dtype=bool)
     record = HistoryBuilder(compiled)
-    # What the cells hold, not what was written: a stuck flip-flop shows from the start.
-    _record(cells, compiled, alive, record)
     try:
         _loops(compiled, params, cells, how, streams, alive, record, progress)
     finally:
@@ -210,20 +210,27 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
     layout = StateLayout(compiled)
     alive_now = _AliveIds(params.cells)
     ahead = True                      # the last loop lost no cell (or this is the first)
+    # What the cells hold, not what was written: a stuck flip-flop shows from the start.
+    pending = _record(cells, compiled, alive, record)
     for t in range(1, params.loops + 1):
         keys = loop_keys(streams[t])
         _physics(cells, layout, params, keys)
         targets = params.targets_at(t, compiled.maze.targets)
         walked = how.walked(cells.direction, params.cells, targets, params.p_fp, params.p_fn)
         matching = alive_now.matching(keys) if ahead and _matches(params, alive_now) else None
-        lossless = _execute(cells, layout, walked, params.p_lost, alive, keys, matching)
-        del walked                        # its per-cell rows, before the encounters' own
+        lossless = _execute(cells, layout, walked, params.p_lost, alive, keys, matching,
+                            pending)
+        _recorded(record, pending)
+        del walked, pending               # their per-cell rows, before the encounters' own
         ahead = lossless or alive_now.update(alive)
         _communicate(cells, params, alive_now,
                      matching.ids if ahead and matching is not None else None, keys)
-        _record(cells, compiled, alive, record)
+        pending = _record(cells, compiled, alive, record)
         if progress is not None:
             progress(t)
+    if pending is not None:
+        count_into(pending, alive)
+    _recorded(record, pending)
 
 
 class _AliveIds:
@@ -275,11 +282,18 @@ def _matches(params: Params, alive: _AliveIds) -> bool:
 
 
 def _record(cells: CellBackend, compiled: CompiledMaze, alive: np.ndarray,
-            record: HistoryBuilder) -> None:
-    if compiled.B <= DENSE_BITS:     # counted in compiled code from the backend's words
-        record.add_dense(count_words(cells.words(), alive, 1 << compiled.B))
-    else:
-        record.add(cells.read(), alive)
+            record: HistoryBuilder) -> Counting | None:
+    """Record the alive cells' states, or, where they are counted in compiled code from
+    the backend's words, return the count to make (beside the next execution)."""
+    if compiled.B <= DENSE_BITS:
+        return counting(cells.words(), 1 << compiled.B)
+    record.add(cells.read(), alive)
+    return None
+
+
+def _recorded(record: HistoryBuilder, pending: Counting | None) -> None:
+    if pending is not None:
+        record.add_dense(counted(pending))
 
 
 def initial_states(compiled: CompiledMaze, params: Params,
@@ -323,8 +337,8 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
 
 def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: float,
              alive: np.ndarray, keys: dict[str, np.uint64],
-             matching: Matching | None = None) -> bool:
-    # Whether no cell could be lost (so none was).
+             matching: Matching | None = None, count: Counting | None = None) -> bool:
+    # Whether no cell could be lost (so none was). ``count``: the last loop's record.
     sets = np.ascontiguousarray(layout.credit_columns(walked.masks))
     # Each probability p as the integer threshold ⌈p·2^53⌉: a uniform k·2^-53 is below p
     # exactly when k is below it.
@@ -333,7 +347,7 @@ def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: fl
     credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
     hits = np.empty((detect.shape[1], len(alive)), dtype=credit.dtype)
     lossless = execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"],
-                         keys["detect"], matching)
+                         keys["detect"], matching, *(() if count is None else (count,)))
     for slot in range(len(hits)):
         cells.detect(hits[slot], sets)
     return lossless

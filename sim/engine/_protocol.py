@@ -17,7 +17,8 @@ cell's ports, vectorized:
     write or read the B flip-flops of every cell (physics: bit flips);
 ``words()``
     every cell's state word (B <= 64), an unsigned integer array of shape (M,) in the
-    narrowest type that holds B bits (what the record counts);
+    narrowest type that holds B bits (what the record counts), a fresh one (the
+    harness keeps it, to count beside the next loop's draws);
 ``decay(clear)``
     clear the success bits set in ``clear``, (M, S) bool, or (1, S) for every cell
     alike (physics, written into the flip-flops; no clock edge);

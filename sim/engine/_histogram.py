@@ -1,0 +1,92 @@
+"""The record's count: alive cells per state word, from the backend's state words.
+
+Blocks of cells count on several threads into histograms of their own where those are
+small (size <= 4096), each over four interleaved copies, so that a run of one word, the
+usual case once a population agrees, does not wait on its own last increment. A
+:class:`Counting` holds those histograms, so that another compiled loop may fill them
+block by block beside its own work (:func:`~._draws.execution`, which counts the last
+loop's record beside the next loop's draws) and :func:`counted` sums them after.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from ._jit import jit
+
+__all__ = ["Counting", "counting", "counted", "count_words", "count_into", "count_block",
+           "NO_COUNTING"]
+
+
+class Counting(NamedTuple):
+    """A count to make: ``words`` (one a cell) by blocks of ``chunk`` cells, block b into
+    ``counts[b]`` ((blocks, 4, size + 1), zero; the last column the dead cells')."""
+
+    words: np.ndarray
+    chunk: int
+    counts: np.ndarray
+
+
+def counting(words: np.ndarray, size: int) -> Counting:
+    """The :class:`Counting` of ``words`` over ``size`` state words, its counts zero.
+
+    >>> c = counting(np.array([1, 1, 3], dtype=np.uint8), 4)
+    >>> c.chunk, c.counts.shape
+    (65536, (1, 4, 5))
+    """
+    chunk = 1 << 16 if size <= 4096 else max(1, len(words))
+    return Counting(words, chunk, np.zeros((max(1, -(-len(words) // chunk)), 4, size + 1),
+                                           dtype=np.int64))
+
+
+def counted(count: Counting) -> np.ndarray:
+    """The alive cells per state word of a filled :class:`Counting`, shape (size,)."""
+    return count.counts.sum(axis=(0, 1))[:count.counts.shape[2] - 1]
+
+
+def count_words(words: np.ndarray, alive: np.ndarray, size: int) -> np.ndarray:
+    """Alive cells per state word, shape (size,).
+
+    >>> count_words(np.array([1, 1, 3, 2], dtype=np.uint8), np.array([1, 1, 1, 0], bool), 4)
+    array([0, 2, 0, 1])
+    """
+    count = counting(words, size)
+    count_into(count, alive)
+    return counted(count)
+
+
+def count_into(count: Counting, alive: np.ndarray) -> None:
+    """Fill a :class:`Counting`'s histograms with its words' alive cells."""
+    _count_words(count.words, alive, count.chunk, count.counts)
+
+
+#: No count to make (:func:`~._draws.execution`'s default).
+NO_COUNTING = Counting(np.empty(0, dtype=np.uint8), 1, np.zeros((0, 4, 1), dtype=np.int64))
+
+
+@jit(parallel=True)
+def _count_words(words, alive, chunk, counts):  # pragma: no cover
+    for b in numba.prange(counts.shape[0]):
+        count_block(words, alive, chunk, counts, b)
+
+
+@jit()
+def count_block(words, alive, chunk, counts, b):  # pragma: no cover
+    """Block ``b`` of a :class:`Counting`'s cells counted into ``counts[b]``."""
+    _histogram(words[b * chunk:(b + 1) * chunk], alive[b * chunk:(b + 1) * chunk], counts[b])
+
+
+@jit()
+def _histogram(words, alive, counts):  # pragma: no cover
+    # Branch-free: a dead cell counts in the last bucket, which is dropped.
+    dead = np.uint64(counts.shape[1] - 1)
+    for i in range(len(words) // 4):
+        for k in range(4):
+            a = np.uint64(alive[4 * i + k])
+            counts[k, np.uint64(words[4 * i + k]) * a + dead * (np.uint64(1) - a)] += 1
+    for c in range(len(words) // 4 * 4, len(words)):
+        a = np.uint64(alive[c])
+        counts[0, np.uint64(words[c]) * a + dead * (np.uint64(1) - a)] += 1
