@@ -13,7 +13,15 @@ from cellsynth.sim.engine._exchange import (
     pair_array,
     scatter_into,
 )
-from cellsynth.sim.engine._kernels import pack_lookup, pack_merged_any, pack_values, unpack_values
+from cellsynth.sim.engine._kernels import (
+    BLOCK_WORDS,
+    drive_rows,
+    pack_lookup,
+    pack_merged_any,
+    pack_values,
+    unpack_values,
+    zero_rows,
+)
 from cellsynth.sim.engine._lanes import pack, unpack
 
 
@@ -117,3 +125,19 @@ def test_pairs_are_read_in_place_only_where_they_are_the_columns_of_one_array():
         assert pairs.shape == (len(a), 2) and pairs.flags.c_contiguous
         assert np.array_equal(pairs[:, 0], a) and np.array_equal(pairs[:, 1], b)
         assert np.shares_memory(pairs, a.base if a.base is not None else a) == in_place
+
+
+@pytest.mark.parametrize("words", [3, BLOCK_WORDS, 5 * BLOCK_WORDS + 7])
+def test_drives_clear_then_set_whole_rows(words):
+    # One block on one thread, or blocks on several: rows cleared, then rows set (a row in
+    # both ends set), every other row untouched.
+    rng = np.random.default_rng(words)
+    nets = rng.integers(0, 2**63, (9, words)).astype(np.uint64)
+    expected = nets.copy()
+    clear, ones = np.array([1, 4, 6]), np.array([6, 2])
+    expected[clear], expected[ones] = 0, np.uint64(2**64 - 1)
+    drive_rows(nets, clear, ones)
+    assert np.array_equal(nets, expected)
+    zero_rows(nets, np.array([0, 8]))
+    expected[[0, 8]] = 0
+    assert np.array_equal(nets, expected)

@@ -32,7 +32,9 @@ __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_any", "evaluate_re
            "evaluate_each",
            "pack_values", "pack_any", "pack_merged_any", "unpack_values", "unpack_any",
            "pack_columns",
-           "pack_lookup", "compared", "pack_table_any", "zero_rows"]
+           "pack_lookup", "compared", "pack_table_any", "zero_rows", "drive_rows"]
+
+_ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
 #: Gate kinds by their code in the compiled plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
@@ -377,8 +379,33 @@ def unpack_values(nets: np.ndarray, ids: np.ndarray, out: np.ndarray) -> None:
 def zero_rows(nets, ids):  # pragma: no cover
     """Rows ``ids`` of ``nets`` cleared (a call costs less than numpy's indexed assignment
     on a small ensemble, where a loop clears a few rows many times)."""
-    for i in range(len(ids)):
-        nets[ids[i], :] = 0
+    drive_rows(nets, ids, ids[:0])
+
+
+@jit()
+def drive_rows(nets, clear, ones):  # pragma: no cover
+    """Rows ``clear`` of ``nets`` cleared, then rows ``ones`` set: a block of words at a
+    time on several threads past one block (on one thread, a loop's drives were a tenth
+    of a millisecond at 10^6 cells that two threads did not share)."""
+    if nets.shape[1] <= BLOCK_WORDS:
+        _drive_block(nets, clear, ones, 0, nets.shape[1])
+    else:
+        _drive(nets, clear, ones)
+
+
+@jit(parallel=True)
+def _drive(nets, clear, ones):  # pragma: no cover
+    W = nets.shape[1]
+    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
+        _drive_block(nets, clear, ones, blk * BLOCK_WORDS, min(W, (blk + 1) * BLOCK_WORDS))
+
+
+@jit()
+def _drive_block(nets, clear, ones, lo, hi):  # pragma: no cover
+    for i in range(len(clear)):
+        nets[clear[i], lo:hi] = 0
+    for i in range(len(ones)):
+        nets[ones[i], lo:hi] = _ONES
 
 
 @jit(parallel=True)

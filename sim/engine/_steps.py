@@ -9,7 +9,7 @@ the same bit for bit, with no threads started for an ensemble of one block of wo
 Every function takes the evaluation's plan as :func:`~._kernels.evaluate` does
 (``kind``, ``a``, ``b``, ``s``, ``y``, then the faulted nets and their masks) and starts
 with a drive: rows ``clear`` zeroed (the input rows written since the last drive), then
-rows ``ones`` set.
+rows ``ones`` set, on several threads (:func:`~._kernels.drive_rows`).
 """
 
 from __future__ import annotations
@@ -18,19 +18,10 @@ import numpy as np
 
 from ._exchange import scatter_into
 from ._jit import jit
-from ._kernels import evaluate_any, pack_merged_any, pack_table_any, unpack_any
+from ._kernels import drive_rows, evaluate_any, pack_merged_any, pack_table_any, unpack_any
 
 __all__ = ["query", "credit_edge", "exchange_edge"]
 
-_ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
-
-
-@jit(inline=True)
-def _drive(nets, clear, ones):  # pragma: no cover
-    for i in range(len(clear)):
-        nets[clear[i], :] = 0
-    for i in range(len(ones)):
-        nets[ones[i], :] = _ONES
 
 
 @jit()
@@ -38,7 +29,7 @@ def query(nets, clear, ones, kind, a, b, s, y, faulted, fault_of, fault_clear, f
           block, port, out):  # pragma: no cover
     """A drive, the plan's gates evaluated (no clock edge), and port ``port``'s rows into
     ``out``, one integer a cell: a direction query."""
-    _drive(nets, clear, ones)
+    drive_rows(nets, clear, ones)
     none = np.empty(0, dtype=np.int64)
     evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, fault_clear, fault_set, none, none,
              block)
@@ -51,7 +42,7 @@ def credit_edge(nets, clear, ports, table, index, kind, a, b, s, y, faulted, fau
     """A drive, rows ``ports`` from ``table[index]`` (:func:`~._kernels.pack_lookup`'s
     comparisons), the gates evaluated with a clock edge (D nets ``d`` into Q nets
     ``q``): a detection edge."""
-    _drive(nets, clear, clear[:0])
+    drive_rows(nets, clear, clear[:0])
     pack_table_any(nets, ports, table, index)
     evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, fault_clear, fault_set, d, q, block)
 
@@ -64,13 +55,13 @@ def exchange_edge(nets, clear, tx, heard, valid_net, alone, words, rx, pairs, li
     threads' copies ``spare`` (:func:`~._exchange.scatter_into`: both zeroed there);
     their OR into rows ``heard``; with ``valid_net`` >= 0, that row set for every cell but
     ``alone`` (-1: none); then the gates with a clock edge: an encounter."""
-    _drive(nets, clear, clear[:0])
+    drive_rows(nets, clear, clear[:0])
     unpack_any(nets, tx, words)
     scatter_into(words, rx, pairs, listen_a, flag, hear, ahead, spare)
     pack_merged_any(nets, heard, rx, spare)
     if valid_net >= 0:
         row = nets[valid_net]
-        row[:] = _ONES
+        drive_rows(nets, clear[:0], np.full(1, valid_net, dtype=np.int64))
         if len(rx) % 64:
             row[len(row) - 1] = (np.uint64(1) << np.uint64(len(rx) % 64)) - np.uint64(1)
         if alone >= 0:
