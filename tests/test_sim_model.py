@@ -102,3 +102,18 @@ def test_detect_sets_the_credited_success_bits(maze):
     model.detect(np.zeros_like(credit), sets)                   # a second, empty slot
     after = layout.words(model.read()).astype(int).tolist()
     assert after == [int(s) | int(c) for s, c in zip(states, credit)]
+
+
+@pytest.mark.parametrize("clear", ["every", "some", "none", "per cell"])
+def test_decay_clears_the_success_bits_it_is_given(clear):
+    # One row for every cell (all of it set: a fill; none: nothing) or a row a cell, over
+    # more cells than one block.
+    cm = compile_maze(load_maze("circulatory"))
+    rng = np.random.default_rng(3)
+    model, layout = ModelBackend(cm, 40_000), StateLayout(cm)
+    model.load(layout.from_words(rng.integers(0, 1 << cm.B, 40_000).astype(np.uint64)))
+    before = model.read().success
+    rows = {"every": np.ones((1, 2), bool), "some": np.array([[False, True]]),
+            "none": np.zeros((1, 2), bool), "per cell": rng.random((40_000, 2)) < 0.3}[clear]
+    model.decay(rows)
+    assert np.array_equal(model.read().success, before & ~rows)

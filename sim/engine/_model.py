@@ -165,7 +165,23 @@ def _decay(success, clear):  # pragma: no cover
 
 @jit()
 def _decay_block(success, clear):  # pragma: no cover
-    step = np.uint64(len(clear) > 1)              # 0: the one row for every cell
-    for j in range(success.shape[1]):              # a column at a time, so it vectorizes
-        for c in range(len(success)):
-            success[c, j] &= not clear[np.uint64(c) * step, j]
+    # Flat, so the loops vectorize (a column at a time, strided, they did not: 1.2 ms at
+    # 10^6 cells); one row clearing every column (p_decay = 1) is a fill.
+    bits = success.reshape(-1)
+    if len(clear) > 1:
+        gone = clear.reshape(-1)
+        for i in range(len(bits)):
+            bits[i] &= not gone[i]
+        return
+    S = success.shape[1]
+    keep = np.empty(S, dtype=np.bool_)
+    for j in range(S):
+        keep[j] = not clear[0, j]
+    if not keep.any():
+        bits[:] = False
+        return
+    if keep.all():
+        return
+    for c in range(len(success)):
+        for j in range(S):
+            success[c, j] &= keep[j]
