@@ -367,9 +367,9 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
         lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f}, model "
                       f"x{two[0]['model'] / best['model']:.2f} (every kernel splits its words, "
                       f"cells or pairs across threads but the matching's swaps, which are "
-                      f"sequential, made beside the execution's draws; the encounter's "
-                      f"random reads and writes take a share of the pairs a thread into its "
-                      f"own copy of the rx words, ORed after).")
+                      f"sequential, made beside the execution's draws and the last loop's "
+                      f"count; the gate's encounter takes a share of the pairs a thread into "
+                      f"its own copy of the rx words, ORed as they are packed).")
     lines.append(f"A run uses one thread per {CELLS_PER_THREAD:,} cells at most ('used'): "
                  f"below that the threads' start-up costs more than they share.")
     return lines
