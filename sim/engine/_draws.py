@@ -148,7 +148,7 @@ class Matching(NamedTuple):
 def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np.ndarray,
               detect: np.ndarray, credit: np.ndarray, loss_key: np.uint64,
               detect_key: np.uint64,
-              matching: Matching | None = None, count: Counting = NO_COUNTING) -> bool:
+              matching: Matching | None = None, count: Counting | None = None) -> bool:
     """One loop's losses and detections, every probability p given as its threshold
     ⌈p·2^53⌉ (a uniform is below p exactly when its top 53 bits are below that): alive
     cell c survives when draw c of ``loss_key`` is below ``survive[walk[c]]``, and, alive,
@@ -183,7 +183,9 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
         raise ValueError(f"A matching of {len(ids)} ids takes {len(ids) // 2} positions and "
                          f"0 or {len(ids)} base ids of one type, not {len(positions)} and "
                          f"{len(base)}")
+    count = NO_COUNTING if count is None else count
     if len(count.counts) and (len(count.words) != len(alive) or count.chunk < 1
+                              or count.counts.shape[1] != 4
                               or len(count.counts) != -(-len(alive) // count.chunk)):
         raise ValueError(f"A count beside an execution of {len(alive)} cells takes a word "
                          f"a cell, not {len(count.words)}, in blocks that cover them")

@@ -347,7 +347,7 @@ def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: fl
     credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
     hits = np.empty((detect.shape[1], len(alive)), dtype=credit.dtype)
     lossless = execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"],
-                         keys["detect"], matching, *(() if count is None else (count,)))
+                         keys["detect"], matching, count)
     for slot in range(len(hits)):
         cells.detect(hits[slot], sets)
     return lossless
