@@ -60,7 +60,7 @@ class ModelBackend:
         return self.layout.words(self.states, state_dtype(self.layout.B))
 
     def decay(self, clear: np.ndarray) -> None:
-        _decay(self.states.success, np.atleast_2d(np.asarray(clear, dtype=np.bool_)))
+        _decay(self.states.success, np.ascontiguousarray(np.atleast_2d(clear), dtype=np.bool_))
 
     def direction(self, region: np.ndarray | int) -> np.ndarray:
         if isinstance(region, (int, np.integer)):     # every cell in one region: a column
