@@ -11,6 +11,7 @@ from cellsynth.sim import (
     Params,
     ScenarioError,
     StateLayout,
+    gate_backend,
     pair_levels,
     simulate,
 )
@@ -240,3 +241,26 @@ def test_a_small_run_uses_one_thread_and_the_setting_comes_back():
     with threads_for(before * CELLS_PER_THREAD) as used:
         assert used == before == numba.get_num_threads()
     assert numba.get_num_threads() == before
+
+
+@pytest.mark.parametrize("params", [
+    Params(cells=300_001, loops=4, p_lost=0.05, p_decay=0.5, rho=2.5, seed=3),
+    Params(cells=300_000, loops=4, seed=4)])
+def test_an_ensemble_of_many_blocks_is_the_same_on_every_backend_and_thread_count(params):
+    # Past one block everywhere: the count beside the execution over several of its blocks
+    # (counted first where a cell can be lost), the gate's drives and exchange copies, the
+    # model's prefetched encounter; an odd count, losses and rounds, or none of them.
+    compiled = compile_maze(load_maze("circulatory"))
+    before, histories = numba.get_num_threads(), []
+    try:
+        for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+            numba.set_num_threads(threads)
+            histories += [simulate(compiled, params, backend)
+                          for backend in (ModelBackend, gate_backend())]
+    finally:
+        numba.set_num_threads(before)
+    first = histories[0]
+    for h in histories[1:]:
+        assert np.array_equal(h.alive, first.alive) and np.array_equal(h.fields, first.fields)
+        assert all(a.same(b) for a, b in zip(h.states, first.states))
+        assert all(a.same(b) for a, b in zip(h.policies, first.policies))
