@@ -3,9 +3,11 @@ cell) agree with numpy's bit packing on every size, tails included, for every in
 type they take; its exchange, straight or into copies by parts (merged, or ORed as they
 are packed), hands every cell its partner's word."""
 
+import numba
 import numpy as np
 import pytest
 
+from cellsynth.sim.engine import _exchange
 from cellsynth.sim.engine._exchange import (
     _copies,
     _straight,
@@ -141,3 +143,16 @@ def test_drives_clear_then_set_whole_rows(words):
     zero_rows(nets, np.array([0, 8]))
     expected[[0, 8]] = 0
     assert np.array_equal(nets, expected)
+
+
+def test_the_exchange_takes_a_copy_a_thread_up_to_its_parts(monkeypatch):
+    # Each thread but the first writes its own copy of rx, so the copies are bounded: at
+    # most PARTS - 1 whatever the machine (the resource estimate counts that many).
+    ids = np.arange(1000, dtype=np.int32)
+    tx, rx = np.zeros(1000, dtype=np.uint8), np.zeros(1000, dtype=np.uint8)
+    threads = numba.get_num_threads()
+    spare = _exchange.exchange_plan(tx, ids[0::2], ids[1::2], np.zeros(500, bool), rx, 7)[-1]
+    assert spare.shape == (min(threads, _exchange.PARTS) - 1, 1000)
+    monkeypatch.setattr(_exchange, "PARTS", 1)
+    spare = _exchange.exchange_plan(tx, ids[0::2], ids[1::2], np.zeros(500, bool), rx, 7)[-1]
+    assert spare.shape == (0, 1000)

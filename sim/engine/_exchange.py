@@ -26,7 +26,11 @@ import numpy as np
 from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 
 __all__ = ["exchange_words", "exchange_plan", "exchange_into", "scatter_into", "exchange",
-           "partners", "pair_array"]
+           "partners", "pair_array", "PARTS"]
+
+#: Threads at most that take a share of the pairs, each but the first with a copy of rx:
+#: so an ensemble's rx words cost at most PARTS − 1 copies more, whatever the machine.
+PARTS = 4
 
 #: Pairs ahead whose lines the exchange prefetches (measured best from 8 to 32 at 10^6
 #: cells: 2.4 -> 1.8 ms a round), where ``tx`` and ``rx`` together pass
@@ -40,8 +44,8 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     ``tx`` word with, above its ``width`` bits, 1 (``rx_valid``) and 2 for the listener
     (``a[i]`` when ``listen_a[i]``); without ``valid``, 1 for the listener and no
     ``rx_valid`` bit (the caller knows who met). Cells that meet no one get 0 (``rx`` is
-    zeroed first). On as many threads as numba has, each with a copy of ``rx`` but the
-    first.
+    zeroed first). On as many threads as numba has (:data:`PARTS` at most), each with a
+    copy of ``rx`` but the first.
 
     >>> rx = np.ones(4, dtype=np.uint16)
     >>> exchange_words(np.array([1, 2, 3, 0], dtype=np.uint8), np.array([0]), np.array([2]),
@@ -61,7 +65,7 @@ def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nda
     flag, hear = (np.uint64(1) << np.uint64(width) if valid else np.uint64(0),
                   np.uint64(1 + valid) << np.uint64(width))
     ahead = AHEAD if tx.nbytes + rx.nbytes > PREFETCH_PAST else 0
-    parts = numba.get_num_threads()
+    parts = min(numba.get_num_threads(), PARTS)
     copies = parts - 1 if parts >= 2 and len(a) >= 2 * parts else 0
     return (pair_array(a, b), np.asarray(listen_a, dtype=np.bool_), flag, hear, ahead,
             np.empty((copies, len(rx)), rx.dtype))

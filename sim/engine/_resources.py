@@ -8,7 +8,8 @@ up to B = 85; the formulas below bound every measurement from above. On the comp
 few bytes of the harness's rows (measured: model 13–17 bytes a cell, gate 8–15); walking
 node by node or counting wider words costs the walk's per-cell rows (open scopes,
 position, slot), per detection slot a probability and a credit set, and the record's
-copies (measured 108–1 120). The gate backend adds a bit per net. On top come the
+copies (measured 108–1 120). The gate backend adds a bit per net, and on several threads
+up to ``PARTS`` − 1 copies of its encounter's rx words (:mod:`._exchange`). On top come the
 history (two tallies of at most min(M, 2^B, 65 536) words a loop, and the per-field
 counts) and, for mazes small enough to tabulate, the walk tables. Time is the
 work (cell-loops times the encounter rounds) over a rate each backend sustains on one core
@@ -29,6 +30,7 @@ from pathlib import Path
 from cellsynth.compiler import CompiledMaze
 
 from ._errors import ScenarioError
+from ._exchange import PARTS
 from ._history import DENSE_BITS, MAX_TALLY
 from ._params import Params
 from ._state import state_dtype
@@ -104,9 +106,13 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, tabled: bool) ->
     lanes = _nets(compiled) / 8 if backend in ("gate", "rtl") else 0.0
     if tabled and B <= DENSE_BITS:
         # The compiled path: the states (the model's field codes and success bits, or the
-        # gate's net rows), the alive flags, the walk index, every slot's credit set (a
-        # byte), the alive cells' ids and the pairs of a round, the words the record counts.
-        return (16 + 2 * states if backend == "model" else lanes + 12 + states) + slots
+        # gate's net rows, and its encounter's rx words, a copy a thread up to PARTS), the
+        # alive flags, the walk index, every slot's credit set (a byte), the alive cells'
+        # ids and the pairs of a round, the words the record counts.
+        if backend == "model":
+            return 16 + 2 * states + slots
+        rx = state_dtype(B + 2).itemsize if B + 2 <= 64 else 0
+        return lanes + 12 + states + (PARTS - 1) * rx + slots
     # Walking node by node, or counting wide words: the walk's per-cell rows (open scopes,
     # position, slot), the execution's per-slot probabilities and credit sets, the
     # record's copies and sorted words.
