@@ -104,7 +104,6 @@ prefetch_read: Any = _prefetch(0)
 prefetch_write: Any = _prefetch(1)
 
 
-
 def _is_counter(array: Any) -> bool:
     return (isinstance(array, types.Array) and array.dtype == types.int64
             and array.ndim == 1)

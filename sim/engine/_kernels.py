@@ -160,23 +160,19 @@ def evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q,
 @jit()
 def pack_any(nets, ids, values):  # pragma: no cover
     """:func:`pack_values`' kernel, with no threads started for one block."""
-    if nets.shape[1] <= BLOCK_WORDS:
-        _pack_block(nets, ids, values, 0, nets.shape[1])
-    else:
-        _pack(nets, ids, values)
+    pack_merged_any(nets, ids, values, np.empty((0, len(values)), dtype=values.dtype))
 
 
 @jit()
 def pack_merged_any(nets, ids, values, copies):  # pragma: no cover
     """:func:`pack_any` of ``values`` ORed with each row of ``copies`` (the exchange's
-    ``rx`` and its threads' copies, :func:`~._exchange.scatter_into`): a bit plane of an
-    OR is the OR of the planes, so the copies are merged as they are packed."""
-    if not len(copies):
-        pack_any(nets, ids, values)
-    elif nets.shape[1] <= BLOCK_WORDS:
-        _pack_merged_block(nets, ids, values, copies, 0, nets.shape[1])
+    ``rx`` and its threads' copies, :func:`~._exchange.scatter_into`; none: ``values``
+    alone): a bit plane of an OR is the OR of the planes, so the copies are merged as
+    they are packed."""
+    if nets.shape[1] <= BLOCK_WORDS:
+        _pack_block(nets, ids, values, copies, 0, nets.shape[1])
     else:
-        _pack_merged(nets, ids, values, copies)
+        _pack(nets, ids, values, copies)
 
 
 @jit()
@@ -219,37 +215,16 @@ def evaluate_each(nets, kind, a, b, s, y, repeats):  # pragma: no cover
 
 
 @jit(parallel=True)
-def _pack(nets, ids, values):  # pragma: no cover
+def _pack(nets, ids, values, copies):  # pragma: no cover
     W = nets.shape[1]
     for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
-        _pack_block(nets, ids, values, blk * BLOCK_WORDS, min(W, (blk + 1) * BLOCK_WORDS))
+        _pack_block(nets, ids, values, copies, blk * BLOCK_WORDS,
+                    min(W, (blk + 1) * BLOCK_WORDS))
 
 
 @jit()
-def _pack_block(nets, ids, values, lo, hi):  # pragma: no cover
+def _pack_block(nets, ids, values, copies, lo, hi):  # pragma: no cover
     full = len(values) // 64                      # words whose 64 cells all exist
-    for w in range(lo, min(hi, full)):
-        for j in range(len(ids)):
-            nets[ids[j], w] = plane(values, w, j)
-    for w in range(max(lo, full), hi):            # the tail word, cell by cell
-        for j in range(len(ids)):
-            acc = np.uint64(0)
-            for c in range(len(values) - 64 * w):
-                acc |= np.uint64((values[64 * w + c] >> j) & 1) << np.uint64(c)
-            nets[ids[j], w] = acc
-
-
-@jit(parallel=True)
-def _pack_merged(nets, ids, values, copies):  # pragma: no cover
-    W = nets.shape[1]
-    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
-        _pack_merged_block(nets, ids, values, copies, blk * BLOCK_WORDS,
-                           min(W, (blk + 1) * BLOCK_WORDS))
-
-
-@jit()
-def _pack_merged_block(nets, ids, values, copies, lo, hi):  # pragma: no cover
-    full = len(values) // 64
     for w in range(lo, min(hi, full)):
         for j in range(len(ids)):
             row = plane(values, w, j)

@@ -23,7 +23,6 @@ from ._kernels import drive_rows, evaluate_any, pack_merged_any, pack_table_any,
 __all__ = ["query", "credit_edge", "exchange_edge"]
 
 
-
 @jit()
 def query(nets, clear, ones, kind, a, b, s, y, faulted, fault_of, fault_clear, fault_set,
           block, port, out):  # pragma: no cover
