@@ -24,7 +24,7 @@ from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own 
     random_pairs,
 )
 from cellsynth.sim.engine._histogram import count_words, counted, counting
-from cellsynth.sim.engine._jit import claim, publish, published
+from cellsynth.sim.engine._jit import claim, next_block, publish, published
 from cellsynth.sim.engine._stream import (
     GAMMA,
     PURPOSES,
@@ -379,6 +379,46 @@ def _claim_all(items, flags, counter):
             items[i] += 1
             publish(flags, i)
             i = claim(counter)
+
+
+@pytest.mark.parametrize("blocks, tasks", [(10, 1), (10, 3), (7, 4), (3, 5), (0, 2)])
+def test_a_task_takes_its_own_blocks_in_order_then_the_others_from_their_ends(blocks, tasks):
+    # Tasks run one after another (as on one thread): the first takes its own share in
+    # order, then what is left of each other task's, from its end; those then find
+    # theirs taken. Every block is taken once (``taken`` counts the tries).
+    taken = np.zeros(blocks, dtype=np.int64)
+    order = [_blocks_of(taken, task, tasks) for task in range(tasks)]
+    shares = [list(range(u * blocks // tasks, (u + 1) * blocks // tasks)) for u in range(tasks)]
+    assert order[0] == shares[0] + [b for u in range(1, tasks) for b in shares[u][::-1]]
+    assert all(o == [] for o in order[1:]) and (taken >= 1).all()
+
+
+def test_blocks_shared_out_on_threads_are_taken_once_each_own_share_first():
+    # Two threads take 20 000 blocks: every block is done once, and the first each took
+    # is of its own share (none, if the other thread took all before it started).
+    taken, done, first = (np.zeros(n, dtype=np.int64) for n in (20_000, 20_000, 2))
+    _share_out(taken, done, first)
+    assert (done == 1).all()
+    assert first[0] < 10_000 and (first[1] == -1 or first[1] >= 10_000)
+
+
+def _blocks_of(taken, task, tasks):
+    out, k, i = [], 0, 0
+    while True:
+        blk, k, i = next_block(taken, task, tasks, k, i)
+        if blk < 0:
+            return out
+        out.append(int(blk))
+
+
+@numba.njit(parallel=True)
+def _share_out(taken, done, first):
+    for task in numba.prange(2):
+        blk, k, i = next_block(taken, task, 2, 0, 0)
+        first[task] = blk
+        while blk >= 0:
+            done[blk] += 1
+            blk, k, i = next_block(taken, task, 2, k, i)
 
 
 @numba.njit

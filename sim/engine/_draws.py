@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from ._histogram import NO_COUNTING, Counting, count_block, count_into
-from ._jit import PREFETCH_PAST, claim, jit, prefetch_write, publish, published
+from ._jit import PREFETCH_PAST, claim, jit, next_block, prefetch_write, publish, published
 from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution", "Matching",
@@ -162,8 +162,9 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
     :class:`~._histogram.Counting` of the cells as ``alive`` holds them now, its blocks
     are counted too (before the losses, where a cell can be lost).
 
-    Block by block of cells, on several threads (each claims the next block as it comes
-    free), branch-free. Where a slot's walks (at most 64) show two (threshold, credit
+    Block by block of cells, on several threads (each takes its own share of the blocks,
+    then, as it comes free, what is left of the others': :func:`~._jit.next_block`),
+    branch-free. Where a slot's walks (at most 64) show two (threshold, credit
     set) pairs at most, as a maze's tables do (a segment holds a target or not), the pair
     is told by one bit of a mask, ``(mask >> walk) & 1``: then the draws and the look-ups
     are one loop that vectorizes, with no gather (LLVM makes none here). Else a block's
@@ -195,7 +196,7 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
     _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
                *_two_valued(detect, credit), ids, base, np.uint64(leftout), np.uint64(key),
                positions, np.zeros(-(-len(positions) // _STEPS), np.int64),
-               np.zeros(3, dtype=np.int64), *count, numba.get_num_threads())
+               np.zeros(1, dtype=np.int64), *count, numba.get_num_threads())
     return certain
 
 
@@ -231,25 +232,28 @@ def _two_valued(detect, credit):  # pragma: no cover
 @jit(parallel=True)
 def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
                coded, lo, d, mask, set_lo, set_d, ids, base, leftout, key, positions,
-               drawn, counters, words, chunk, counts, tasks):  # pragma: no cover
+               drawn, claims, words, chunk, counts, tasks):  # pragma: no cover
     # One task a thread (``tasks`` given: numba's own count here makes the function
     # uncacheable). With a matching, the first swaps it while the others draw its runs'
-    # positions (:func:`_beside`); then each claims blocks of cells (``counters[0]``),
-    # then blocks of the count (``counters[2]``; none where ``counts`` is empty).
+    # positions (:func:`_beside`); then each takes blocks of cells, then blocks of the
+    # count (none where ``counts`` is empty), its own share first (:func:`next_block`:
+    # the cells whose walks, states and alive flags the last loops over them left in
+    # its core's cache, as the next will look for its hits there), then the others'.
     blocks = (len(alive) + _BLOCK - 1) // _BLOCK
-    counter, counted = counters[0:1], counters[2:3]
+    taken = np.zeros(blocks + len(counts), dtype=np.int64)
+    cells, counted = taken[:blocks], taken[blocks:]
     for task in numba.prange(tasks):
         if len(ids):
-            _beside(task, ids, base, leftout, key, positions, drawn, counters[1:2])
-        blk = claim(counter)
-        while blk < blocks:
+            _beside(task, ids, base, leftout, key, positions, drawn, claims)
+        blk, k, i = next_block(cells, task, tasks, 0, 0)
+        while blk >= 0:
             _execution_block(hits, alive, walk, survive, detect, credit, loss_key,
                              detect_key, certain, coded, lo, d, mask, set_lo, set_d, blk)
-            blk = claim(counter)
-        blk = claim(counted)
-        while blk < len(counts):
+            blk, k, i = next_block(cells, task, tasks, k, i)
+        blk, k, i = next_block(counted, task, tasks, 0, 0)
+        while blk >= 0:
             count_block(words, alive, chunk, counts, blk)
-            blk = claim(counted)
+            blk, k, i = next_block(counted, task, tasks, k, i)
 
 
 @jit()

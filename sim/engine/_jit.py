@@ -15,8 +15,10 @@ rewrites every file, so users never see this; while editing those helpers, clear
 ``cache_dir() / "numba"``.
 
 Beside :func:`jit`, the intrinsics compiled code needs and numba lacks: prefetches of a
-line some steps ahead, and the atomics (:data:`claim`, :data:`publish`,
-:data:`published`) by which the threads of one parallel loop share out work.
+line some steps ahead, the atomics (:data:`claim`, :data:`publish`, :data:`published`) by
+which the threads of one parallel loop share out work; with them, :func:`next_block`
+shares out blocks: each thread takes its own share in order, as a static schedule
+would give it, then what is left of the others'.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from numba.extending import intrinsic
 from cellsynth.compiler import cache_dir
 
 __all__ = ["jit", "prefetch_read", "prefetch_write", "PREFETCH_PAST", "claim",
-           "publish", "published"]
+           "publish", "published", "next_block"]
 
 
 def _cache_in_cache_dir() -> None:
@@ -158,3 +160,29 @@ publish: Any = intrinsic(_publish)
 #: ``published(flags, i)``: whether ``flags[i]`` is set; if so, what the thread that set it
 #: wrote before is seen.
 published: Any = intrinsic(_published)
+
+
+@jit()
+def next_block(taken, task, tasks, k, i):  # pragma: no cover
+    """The next block that task ``task`` of ``tasks`` (one a thread) takes of ``len(taken)``
+    blocks, as ``(block, k, i)``, block -1 when none is left; start with ``k = i = 0`` and
+    pass back the k and i it returns. ``taken`` (int64, zero at first) marks the blocks
+    taken, each by one task. A task takes its own share in order (the blocks a static
+    schedule gives its thread: whatever the last loop over these blocks left in that
+    core's cache), then the other tasks' from their ends, while a task's own blocks are
+    left, so that a thread slowed (by another process, by its data's place in the caches)
+    is helped, not waited on."""
+    n = len(taken)
+    while k < tasks:
+        u = (task + k) % tasks
+        first, end = u * n // tasks, (u + 1) * n // tasks
+        if i >= end - first:
+            k, i = k + 1, 0
+            continue
+        blk = first + i if k == 0 else end - 1 - i
+        i += 1
+        if claim(taken[blk:blk + 1]) == 0:
+            return blk, k, i
+        if k:                      # its owner has come this far: nothing is left of it
+            k, i = k + 1, 0
+    return -1, k, i
