@@ -10,7 +10,7 @@ import numpy as np
 from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.sim import stimulus, stimulus_ports
-from cellsynth.sim.analysis._bench import _machine_lines
+from cellsynth.sim.analysis._bench import E2E_LEAST, E2E_RUNS, _machine_lines
 
 
 def test_stimulus_round_trips_through_the_packing():
@@ -37,7 +37,7 @@ def test_bench_agrees_across_simulators(capsys):
     assert [(r["cells"], r["loops"], r["threads"]) for r in e2e][:1] == [(300, 2, 1)]
     assert {r["threads"] for r in e2e} <= {1, 2} and len(e2e) in (1, 2)
     assert all(r["model"] > 0 and r["gate"] > 0 and r["gate_bytes_per_cell"] > 0 for r in e2e)
-    assert all(3 <= r["runs"] <= 20 for r in e2e)    # the best of alternating runs
+    assert all(E2E_LEAST <= r["runs"] <= E2E_RUNS for r in e2e)   # the best of runs in turn
     assert data["kernel_ceiling"] > 0 and row["ceiling"] == data["kernel_ceiling"]
     machine = data["machine"]         # the machine's own scaling, on 1 and up to 2 threads
     assert machine["threads"] in (1, 2) and all(rate > 0 for rate in machine["compute"])

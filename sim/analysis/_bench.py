@@ -247,9 +247,12 @@ def end_to_end(compiled: CompiledMaze, sizes: tuple[int, ...], loops: int,
 #: each, at most :data:`E2E_RUNS`): one run of a small ensemble is milliseconds, within
 #: this machine's noise, and a single run of a large one can meet a busy spell of the
 #: machine (one bench's only 10^6-cell run on one thread gave the gate 6.9e7, the others
-#: 1.1e8).
+#: 1.1e8). Two threads meet more of them, each spell on one core holding the other at
+#: the next barrier: of 20 runs at 10^6 cells the best gave x1.79, the median x1.73, and
+#: three runs often missed the quiet ones (the machine's own references are the best of
+#: some hundred repeats, :mod:`._machine`), so every figure is the best of five at least.
 E2E_SECONDS = 1.0
-E2E_LEAST = 3
+E2E_LEAST = 5
 E2E_RUNS = 20
 
 
