@@ -8,10 +8,11 @@ import itertools
 import math
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from cellsynth.compiler import (
+    Maze,
     MazeError,
     RawEdge,
     RawNode,
@@ -144,8 +145,10 @@ def mazes(draw, inner_cycles):
 
 
 def check_against_brute_force(maze):
-    cm = compile_maze(maze)
     ps = [len(b) for b in maze.branches if len(b) >= 2]
+    # Every walk listed: a policy takes one walk, so there are at most prod(ps) (past the
+    # default's 1024 a listing stops, and says so: a drawn maze can have more loops).
+    cm = compile_maze(maze, max_listed=math.prod(ps))
     assert cm.B == sum(math.ceil(math.log2(p)) for p in ps) + len(ps)
     loops, trapped, walks = brute_force(maze)
     assert cm.counts.complete
@@ -166,8 +169,22 @@ SETTINGS = settings(max_examples=150, deadline=None,
                     suppress_health_check=[HealthCheck.filter_too_much])
 
 
+#: A drawn maze with more loops (1026) than a listing holds by default (1024).
+_MANY_LOOPS = Maze("random", 0, tuple(range(7)), (0.0,) * 7,
+                   ((1, 1), (2, 2, 2), (3, 3, 3), (4, 4, 4), (5, 0, 5, 5), (6, 0, 0, 6), (0, 0)),
+                   (), (None,) * 7)
+
+
+def test_a_listing_past_its_bound_stops_and_says_so():
+    cut, full = compile_maze(_MANY_LOOPS), compile_maze(_MANY_LOOPS, max_listed=2000)
+    assert cut.counts.loops == full.counts.loops == 1026 and cut.counts.complete
+    assert len(cut.loops) == 1024 and not cut.listing_complete
+    assert len(full.loops) == 1026 and full.listing_complete
+
+
 @SETTINGS
 @given(mazes(inner_cycles=False))
+@example(_MANY_LOOPS)
 def test_acyclic_mazes_match_brute_force(maze):
     cm = check_against_brute_force(maze)
     assert cm.counts.trapped_policies == 0 and cm.counts.cyclic_components == 0

@@ -9,8 +9,9 @@ written, numba's own choice stands).
 
 Numba keys a cached function by its own source file only: a kernel that calls an
 inlined helper, an intrinsic or a kernel from another module (:mod:`._stream`,
-:mod:`._planes`, the prefetches here; :mod:`._steps` calls :mod:`._kernels`' and
-:mod:`._exchange`'s) keeps its compiled code when only that module changes. An install
+:mod:`._planes`, the prefetches and :func:`next_block` here; :mod:`._steps` calls
+:mod:`._kernels`' and :mod:`._exchange`'s) keeps its compiled code when only that module
+changes. An install
 rewrites every file, so users never see this; while editing those helpers, clear
 ``cache_dir() / "numba"``.
 
@@ -169,9 +170,9 @@ def next_block(taken, task, tasks, k, i):  # pragma: no cover
     pass back the k and i it returns. ``taken`` (int64, zero at first) marks the blocks
     taken, each by one task. A task takes its own share in order (the blocks a static
     schedule gives its thread: whatever the last loop over these blocks left in that
-    core's cache), then the other tasks' from their ends, while a task's own blocks are
-    left, so that a thread slowed (by another process, by its data's place in the caches)
-    is helped, not waited on."""
+    core's cache), then what is left of each other task's share, from its end, so that a
+    thread slowed (by another process, by its data's place in the caches) is helped, not
+    waited on."""
     n = len(taken)
     while k < tasks:
         u = (task + k) % tasks
