@@ -44,17 +44,27 @@ def test_bench_agrees_across_simulators(capsys):
     [stream] = machine["stream"]
     assert stream["cells"] == 300 and stream["bytes"] == 16 * 300
     assert len(stream["rates"]) == 2 and all(rate > 0 for rate in stream["rates"])
+    [exchange] = machine["exchange"]
+    assert exchange["cells"] == 300 and len(exchange["rates"]) == 2
+    assert all(rate > 0 for rate in exchange["rates"])
 
 
 def test_the_machines_scaling_is_printed_beside_the_runs():
     # Sizes below two threads' worth of cells (the run uses one) are left out.
     machine = {"threads": 2, "compute": [1e10, 1.9e10],
                "stream": [{"cells": 10_000, "bytes": 160_000, "rates": [4e10, 4e10]},
-                          {"cells": 1_000_000, "bytes": 16_000_000, "rates": [1e10, 1.8e10]}]}
+                          {"cells": 1_000_000, "bytes": 16_000_000, "rates": [1e10, 1.8e10]}],
+               "exchange": [{"cells": 10_000, "rates": [1e9, 1e9]},
+                            {"cells": 1_000_000, "rates": [2e8, 3.5e8]}]}
     rows = [{"cells": 1_000_000, "threads": t, "gate": g, "model": m}
             for t, g, m in ((1, 1e8, 5e7), (2, 1.7e8, 8e7))]
     assert _machine_lines(machine, rows) == [
         "The machine's own scaling on 2 threads, measured in this run (where the cores are "
         "free: x2): the gate kernel, a cache-resident block of its own a thread, x1.90; at "
-        "1,000,000 cells a copy of 16 bytes a cell x1.80, gate x1.70, model x1.60."]
+        "1,000,000 cells a copy of 16 bytes a cell x1.80, a random gather of a byte a cell, "
+        "written by the threads in shares (an encounter's access) x1.75, gate x1.70, model "
+        "x1.60."]
+    # A machine measured before the exchange reference: its lines as before.
+    old = {k: v for k, v in machine.items() if k != "exchange"}
+    assert "gather" not in _machine_lines(old, rows)[0]
     assert _machine_lines(None, rows) == [] and _machine_lines({**machine, "threads": 1}, []) == []

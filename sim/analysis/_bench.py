@@ -384,12 +384,17 @@ def _machine_lines(machine: dict | None, rows: list[dict]) -> list[str]:
         return []
     n, (one, many) = machine["threads"], machine["compute"]
     runs = {(r["cells"], r["threads"]): r for r in rows}
+    exchanges = {e["cells"]: e["rates"] for e in machine.get("exchange", ())}
     parts = []
     for stream in machine["stream"]:
         cells, rates = stream["cells"], stream["rates"]
         if threads_to_use(cells, n) < n:
             continue
         ratio = f"a copy of {stream['bytes'] / cells:.0f} bytes a cell x{rates[1] / rates[0]:.2f}"
+        if cells in exchanges:
+            one_x, many_x = exchanges[cells]
+            ratio += (f", a random gather of a byte a cell, written by the threads in shares "
+                      f"(an encounter's access) x{many_x / one_x:.2f}")
         if (cells, 1) in runs and (cells, n) in runs:
             first, last = runs[cells, 1], runs[cells, n]
             ratio += (f", gate x{last['gate'] / first['gate']:.2f}, model "
