@@ -7,15 +7,15 @@ some pairs ahead (:data:`AHEAD`) where the words pass a core's cache. The pairs 
 as one (P, 2) array, a view where ``a`` and ``b`` are the columns of one, as the matching
 gives them (``ids[0::2]``, ``ids[1::2]``): two strided columns read measurably slower.
 On several threads each takes a share of the pairs and writes its own zeroed copy of
-``rx`` (the first thread ``rx`` itself), which are then ORed together by ranges of
-cells: straight through on one array, every written line would pass between the cores
-that write it. Every met cell is written once, in one copy, so the result is the same on
-any number of threads. :func:`exchange_plan` and :func:`exchange_into` are the same in
-two parts, for a caller that runs the exchange inside compiled code of its own
-(:mod:`._steps`); :func:`scatter_into` leaves the copies unmerged, for a caller that ORs
-them as it reads them (the gate backend's packing into rows: a pass over ``rx`` fewer,
-0.1 ms a round at 10^6 cells on two threads). :func:`exchange` and :func:`partners` fill
-rx rows straight from tx rows for ports too wide for a word.
+``rx`` (the first thread ``rx`` itself), whose OR is the exchange: straight through on
+one array, every written line would pass between the cores that write it. Every met cell
+is written once, in one copy, so the result is the same on any number of threads.
+:func:`exchange_plan` and :func:`scatter_into` are the same in two parts, for a caller
+that runs the exchange inside compiled code of its own (:mod:`._steps`), and leave the
+copies unmerged, for a caller that ORs them as it reads them (the gate backend's packing
+into rows: a pass over ``rx`` fewer, 0.1 ms a round at 10^6 cells on two threads).
+:func:`exchange` and :func:`partners` fill rx rows straight from tx rows for ports too
+wide for a word.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ import numpy as np
 
 from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 
-__all__ = ["exchange_words", "exchange_plan", "exchange_into", "scatter_into", "exchange",
-           "partners", "pair_array", "PARTS"]
+__all__ = ["exchange_words", "exchange_plan", "scatter_into", "exchange", "partners",
+           "pair_array", "PARTS"]
 
 #: Threads at most that take a share of the pairs, each but the first with a copy of rx:
 #: so an ensemble's rx words cost at most PARTS − 1 copies more, whatever the machine.
@@ -53,12 +53,15 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     >>> [bin(w) for w in rx]
     ['0b1111', '0b0', '0b101', '0b0']
     """
-    exchange_into(tx, rx, *exchange_plan(tx, a, b, listen_a, rx, width, valid))
+    plan = exchange_plan(tx, a, b, listen_a, rx, width, valid)
+    scatter_into(tx, rx, *plan)
+    for copy in plan[-1]:
+        rx |= copy
 
 
 def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
                   rx: np.ndarray, width: int, valid: bool = True) -> tuple:
-    """The arguments of :func:`exchange_into` after ``tx`` and ``rx``, for the exchange
+    """The arguments of :func:`scatter_into` after ``tx`` and ``rx``, for the exchange
     :func:`exchange_words` describes: the pairs as one array, ``listen_a``, the flags'
     bits, the pairs the loop prefetches ahead and the threads' copies of ``rx`` (none
     on one thread)."""
@@ -72,18 +75,10 @@ def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nda
 
 
 @jit()
-def exchange_into(tx, rx, pairs, listen_a, valid, hear, ahead, spare):  # pragma: no cover
-    """The exchange with :func:`exchange_plan`'s arguments: straight through, or with
-    copies of ``rx`` (``spare``), a share of the pairs a thread, ORed into ``rx``."""
-    scatter_into(tx, rx, pairs, listen_a, valid, hear, ahead, spare)
-    if len(spare):
-        _merge(rx, spare)
-
-
-@jit()
 def scatter_into(tx, rx, pairs, listen_a, valid, hear, ahead, spare):  # pragma: no cover
-    """:func:`exchange_into` with the copies left as they are: ``rx`` and each of
-    ``spare`` zeroed and given a share of the pairs, so that the exchange is their OR."""
+    """The exchange with :func:`exchange_plan`'s arguments, its copies left as they are:
+    ``rx`` and each of ``spare`` zeroed and given a share of the pairs, so that the
+    exchange is their OR."""
     if len(spare):
         _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare)
     else:
@@ -153,16 +148,6 @@ def _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare):  # pragma: no c
         out = rx if f == 0 else spare[f - 1]
         out[:] = 0
         _straight(tx, pairs[lo:hi], listen_a[lo:hi], out, valid, hear, ahead)
-
-
-@jit(parallel=True)
-def _merge(rx, spare):  # pragma: no cover
-    # The copies ORed into rx, a range of cells a thread.
-    parts, M = len(spare) + 1, len(rx)
-    for f in numba.prange(parts):
-        lo, hi = f * M // parts, (f + 1) * M // parts
-        for k in range(parts - 1):
-            rx[lo:hi] |= spare[k, lo:hi]
 
 
 @jit(parallel=True)

@@ -38,6 +38,7 @@ from ._exchange import exchange, exchange_plan, partners
 from ._kernels import (
     BLOCK_WORDS,
     GATE_CODES,
+    ONES,
     compared,
     evaluate_any,
     evaluate_each,
@@ -55,7 +56,6 @@ from ._vcd import CellTrace
 
 __all__ = ["GateBackend", "StuckAt", "GatePlan", "gate_backend"]
 
-_ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 _NONE = np.zeros(0, dtype=np.int64)
 
 
@@ -206,7 +206,7 @@ class GateBackend:
             if netlist is None and not faulted:
                 _SYNTHESIZED[compiled] = (self.netlist, wiring)
         self.nets = np.zeros((self.netlist.nets, words_for(cells)), dtype=np.uint64)
-        self.nets[1] = _ONES
+        self.nets[1] = ONES
         self._written: list[np.ndarray] = []      # input rows that may be set
         self.state_nets, self.wires, self.registers = (wiring.state_nets, wiring.wires,
                                                        wiring.registers)
@@ -257,7 +257,7 @@ class GateBackend:
                 ones = self._ones(name, int(value))
                 if len(ones):
                     self._written.append(ones)
-                    self.nets[ones] = _ONES
+                    self.nets[ones] = ONES
             else:
                 self._written.append(nets)
                 self.nets[nets] = pack(value, self.cells)

@@ -32,9 +32,10 @@ __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_any", "evaluate_re
            "evaluate_each",
            "pack_values", "pack_any", "pack_merged_any", "unpack_values", "unpack_any",
            "pack_columns",
-           "pack_lookup", "compared", "pack_table_any", "zero_rows", "drive_rows"]
+           "pack_lookup", "compared", "pack_table_any", "zero_rows", "drive_rows", "ONES"]
 
-_ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
+#: A lane word with every cell's bit set (a row driven to 1, the constant-1 net).
+ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 
 #: Gate kinds by their code in the compiled plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
@@ -380,7 +381,7 @@ def _drive_block(nets, clear, ones, lo, hi):  # pragma: no cover
     for i in range(len(clear)):
         nets[clear[i], lo:hi] = 0
     for i in range(len(ones)):
-        nets[ones[i], lo:hi] = _ONES
+        nets[ones[i], lo:hi] = ONES
 
 
 @jit(parallel=True)
