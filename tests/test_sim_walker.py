@@ -16,6 +16,7 @@ from cellsynth.sim import (
     Params,
     ScenarioError,
     StateLayout,
+    States,
     bayes_limit,
     compare,
     comparison_report,
@@ -27,7 +28,7 @@ from cellsynth.sim import (
     walk_cells,
     walk_tables,
 )
-from cellsynth.sim.engine import _history
+from cellsynth.sim.engine import _history, _walker
 
 
 def _every_code(cm) -> np.ndarray:
@@ -170,3 +171,123 @@ def test_success_bits_of_more_than_63_intersections_are_drawn_bit_by_bit():
     h = simulate(cm, Params(cells=400, loops=1))
     share = h.fields[0, :, :, 1].sum() / (400 * 63)
     assert abs(share - 0.5) < 0.03     # 25 200 fair bits: SD 0.003, so 10 SDs
+
+
+def _first_sight(keys):
+    """The reference numbering: each distinct key id'd in order of first sight, along the
+    first axis, then the second, the empty set 0."""
+    ids, distinct = {(0,) * keys.shape[2]: 0}, [(0,) * keys.shape[2]]
+    credit = np.zeros(keys.shape[:2], dtype=np.int64)
+    for c, s in np.ndindex(*keys.shape[:2]):
+        key = tuple(keys[c, s].tolist())
+        if key not in ids:
+            ids[key] = len(distinct)
+            distinct.append(key)
+        credit[c, s] = ids[key]
+    return credit, np.array(distinct, dtype=np.uint64)
+
+
+@pytest.mark.parametrize("words, sets", [(1, 5), (2, 40), (1, 3000), (3, 1500)])
+def test_credit_sets_are_numbered_in_order_of_first_sight(words, sets):
+    # Past 1 024 sets the table grows, and the keys numbered before it did keep their ids.
+    rng = np.random.default_rng(words * sets)
+    pool = rng.integers(0, 1 << 63, size=(sets, words), dtype=np.uint64)
+    pool[0] = 0                                           # the empty set among them
+    keys = pool[rng.integers(0, sets, size=(2000, 3))]
+    want, distinct = _first_sight(keys)
+    credit = np.full(keys.shape[:2], -1, dtype=np.int64)
+    got = _walker._number(keys.copy(), credit)
+    assert np.array_equal(credit, want) and np.array_equal(got, distinct)
+    if words == 1:                                        # numbered in the keys' own memory
+        shared = keys[:, :, 0].astype(np.int64).copy()
+        got = _walker._number(shared.view(np.uint64).reshape(*shared.shape, 1), shared)
+        assert np.array_equal(shared, want) and np.array_equal(got, distinct)
+
+
+def test_sets_of_intersections_as_words_and_back():
+    rows = np.random.default_rng(1).random((50, 130)) < 0.3
+    words = _walker._as_words(rows)
+    assert words.shape == (50, 3) and words.dtype == np.uint64
+    assert bool(words[0, 1] >> np.uint64(2) & np.uint64(1)) == rows[0, 66]
+    assert np.array_equal(_walker._as_rows(words, 130), rows)
+
+
+def test_the_walker_asks_each_intersection_once_of_every_cell():
+    cm = compile_maze(load_maze("circulatory"))
+    asked = []
+
+    def direction(region):
+        asked.append(region)
+        return np.full(6, 3, dtype=np.uint8)
+
+    ex = walk_cells(maze_arrays(cm), direction, 6, cm.maze.targets, 0.1, 0.2)
+    assert asked == [1, 2] and ex.survive.shape == (6,)
+    assert np.array_equal(ex.masks[0], np.zeros(cm.I, dtype=bool))
+
+
+def test_a_walk_past_64_intersections_keeps_every_credit_set():
+    # 94 intersections: a credit set takes two words. Cell by cell against the compiler's
+    # own walk and its segments (docs/mazes.md): survival, and per credited segment, in
+    # walk order, its slot's set and detection probability.
+    cm = _tree(5, (3, 3, 3, 2, 2), "C00000")
+    rng = np.random.default_rng(3)
+    fields = np.array([[rng.integers(i.P) for i in cm.intersections] for _ in range(200)])
+    arrays = maze_arrays(cm)
+    ex = walk_cells(arrays, lambda k: fields[:, k - 1], 200, cm.maze.targets, 0.1, 0.2)
+    keep = dict(zip(cm.maze.nodes, arrays.keep.tolist()))
+    deep = 0
+    for c, row in enumerate(fields):
+        walk = cm.walk(cm.policy_word(row.tolist()))
+        assert ex.survive[c] == np.prod([keep[n] for n in walk.nodes])
+        credited = [seg for seg in cm.segments(walk) if seg.credit]
+        for slot, seg in enumerate(credited):
+            assert set(np.flatnonzero(ex.masks[ex.credit[c, slot]]) + 1) == set(seg.credit)
+            on = any(n in cm.maze.targets for n in seg.nodes)
+            assert ex.detect[c, slot] == (0.8 if on else 0.1)
+        assert not ex.credit[c, len(credited):].any()
+        deep += max((max(seg.credit) for seg in credited), default=0) > 64
+    assert deep                               # some sets use the second word
+
+
+def test_a_record_by_state_words_equals_the_record_by_keys():
+    # 20 < B <= 64: the record sorts the words once and splits fields and policies from
+    # the distinct words; the same tallies and field counts as keys of any B give.
+    cm = compile_maze(load_maze("vascular"))
+    assert 20 < cm.B <= 64
+    layout = StateLayout(cm)
+    rng = np.random.default_rng(5)
+    fields = np.stack([rng.integers(0, 2, 3000) * rng.integers(0, 1 << i.bits, 3000)
+                       for i in cm.intersections], axis=1)
+    states = States(fields.astype(layout.field_dtype), rng.random((3000, cm.I)) < 0.2)
+    alive = rng.random(3000) < 0.9
+    record = _history.HistoryBuilder(cm)
+    record.add(states, alive)
+    chosen = States(states.fields[alive], states.success[alive])
+    assert record.states[0].same(_history.tally_keys(layout.keys(chosen)))
+    assert record.policies[0].same(_history.tally_keys(layout.policy_keys(chosen)))
+    V = record.values
+    for k, column in enumerate(layout.columns.tolist()):
+        code = 2 * chosen.fields[:, k].astype(np.int64) + chosen.success[:, column]
+        assert np.array_equal(record.fields[0][k].ravel(), np.bincount(code, minlength=2 * V))
+    assert record.alive == [int(alive.sum())]
+
+
+def test_a_gate_past_a_word_a_register_reads_its_states_field_by_field():
+    # 63 intersections: the success register's 63 flip-flops fit no int64 word (nor the
+    # B = 126 state): states are read a field at a time and the success rows as bits.
+    cm = _tree(6, 2, "C000000")
+    gate = GateBackend(cm, 300)
+    states = States(np.random.default_rng(4).integers(0, 2, (300, 63)).astype(
+        np.uint8), np.random.default_rng(5).random((300, 63)) < 0.5)
+    gate.load(states)
+    back = gate.read()
+    assert np.array_equal(back.fields, states.fields)
+    assert np.array_equal(back.success, states.success)
+    p = Params(cells=300, loops=3, seed=2, p_flip=0.01, rho=1.5)
+    assert simulate(cm, p, ModelBackend).same(simulate(cm, p, GateBackend))
+
+
+def test_a_negative_branch_code_is_refused_before_the_walk_indexes_by_it():
+    a = maze_arrays(compile_maze(load_maze("four-path")))
+    with pytest.raises(ValueError, match=r"^A direction answered a negative branch code$"):
+        walk_cells(a, lambda k: np.array([0, -1]), 2, ["T"], 0.1, 0.2)

@@ -62,7 +62,6 @@ from ._vcd import SIGNALS, CellTrace
 from ._vectors import cell_test_vectors
 from ._walk_tables import MAX_WALK_INDEX, TABLE_POLICIES, WalkTables, tables_for, walk_tables
 from ._walker import (
-    CreditSets,
     Execution,
     MazeArrays,
     maze_arrays,
@@ -79,7 +78,7 @@ __all__ = [
     "History", "HistoryBuilder", "Tally", "MAX_TALLY", "DENSE_BITS", "LISTED",
     # states, walks and walk tables
     "States", "StateLayout", "state_dtype", "WORD_BITS", "key_value",
-    "MazeArrays", "maze_arrays", "Execution", "CreditSets", "walk_cells", "walk_edges",
+    "MazeArrays", "maze_arrays", "Execution", "walk_cells", "walk_edges",
     "passes_targets",
     "Walks", "walks_for", "WALKS", "TABLE_POLICIES",
     "WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX",

@@ -422,16 +422,22 @@ class GateBackend:
         self._apply_faults()
 
     def read(self) -> States:
-        if not self._words_fit():
-            bits = unpack(self.nets[self.state_nets], self.cells)
-            return self.layout.from_bits(bits[::-1].T)
-        policy, success = (np.empty(self.cells, dtype=np.int64) for _ in range(2))
-        unpack_values(self.nets, self.registers["policy"], policy)
-        unpack_values(self.nets, self.registers["success"], success)
         states = self.layout.empty(self.cells)
+        policy, S = self.registers["policy"], self.layout.S
+        if not self._words_fit():
+            # Field by field from its own rows (any B), as a register that fits a word is.
+            field = np.empty(self.cells, dtype=np.int64)
+            for k, inter in enumerate(self.compiled.intersections):
+                unpack_values(self.nets, policy[inter.lsb:inter.lsb + inter.bits], field)
+                states.fields[:, k] = field
+            success = unpack(self.nets[self.registers["success"]], self.cells)
+            states.success[:] = success[::-1].T          # flip-flop j is column S − 1 − j
+            return states
+        words, success = (np.empty(self.cells, dtype=np.int64) for _ in range(2))
+        unpack_values(self.nets, policy, words)
+        unpack_values(self.nets, self.registers["success"], success)
         for k, inter in enumerate(self.compiled.intersections):
-            states.fields[:, k] = (policy >> inter.lsb) & ((1 << inter.bits) - 1)
-        S = self.layout.S
+            states.fields[:, k] = (words >> inter.lsb) & ((1 << inter.bits) - 1)
         for c in range(S):
             states.success[:, c] = (success >> (S - 1 - c)) & 1 == 1
         return states

@@ -64,7 +64,7 @@ from ._model import ModelBackend
 from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
 from ._resources import check_resources
-from ._state import StateLayout, States, state_dtype
+from ._state import WORD_BITS, StateLayout, States, state_dtype
 from ._stream import loop_keys
 from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
 from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
@@ -104,9 +104,8 @@ class Walks:
         if self.tables is None:
             assert self.arrays is not None
             ex = walk_cells(self.arrays, direction, cells, targets, p_fp, p_fn)
-            return Walked(np.arange(cells), np.ascontiguousarray(ex.survive, dtype=np.float64),
-                          np.ascontiguousarray(ex.detect, dtype=np.float64),
-                          np.ascontiguousarray(ex.credit, dtype=np.int64), ex.masks)
+            # (The walker's rows are slot-major: kept so, the draws read them unmoved.)
+            return Walked(np.arange(cells), ex.survive, ex.detect, ex.credit, ex.masks)
         tables = self.tables
         # The index j = Σ (code_k mod P_k) · W_k, every cell driven with region k at once.
         # In the narrowest type (a byte a cell for most mazes): the index is read and
@@ -287,7 +286,10 @@ def _record(cells: CellBackend, compiled: CompiledMaze, alive: np.ndarray,
     the backend's words, return the count to make (beside the next execution)."""
     if compiled.B <= DENSE_BITS:
         return counting(cells.words(), 1 << compiled.B)
-    record.add(cells.read(), alive)
+    if compiled.B <= WORD_BITS:
+        record.add_state_words(cells.words(), alive)
+    else:
+        record.add(cells.read(), alive)
     return None
 
 

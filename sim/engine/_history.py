@@ -82,24 +82,6 @@ def tally_keys(keys: np.ndarray) -> Tally:
     return Tally(unique, counts.astype(np.int64), 0, len(unique)).top(MAX_TALLY)
 
 
-def tally_words(words: np.ndarray, bits: int) -> Tally:
-    """Count uint64 words of ``bits`` bits."""
-    nbytes = max(1, -(-bits // 8))
-    if bits <= DENSE_BITS:
-        dense = np.bincount(words.astype(np.int64), minlength=1 << bits)
-        return tally_dense(dense, bits)
-    unique, counts = np.unique(words, return_counts=True)
-    return Tally(words_to_keys(unique, nbytes), counts.astype(np.int64), 0,
-                 len(unique)).top(MAX_TALLY)
-
-
-def tally_dense(dense: np.ndarray, bits: int) -> Tally:
-    """A tally of a dense count vector over every word of ``bits`` bits."""
-    occupied = np.flatnonzero(dense)
-    return Tally(words_to_keys(occupied.astype(np.uint64), max(1, -(-bits // 8))),
-                 dense[occupied].astype(np.int64), 0, len(occupied)).top(MAX_TALLY)
-
-
 class HistoryBuilder:
     """Collects a run's record loop by loop."""
 
@@ -114,9 +96,8 @@ class HistoryBuilder:
     def add(self, states: States, alive: np.ndarray) -> None:
         """Record the alive cells of ``states``."""
         lay, I, V = self.layout, self.compiled.I, self.values
-        if lay.B <= DENSE_BITS:      # count words densely, the rest follows from the counts
-            words = lay.words(states)[alive].astype(np.int64)
-            self.add_dense(np.bincount(words, minlength=1 << lay.B))
+        if lay.B <= WORD_BITS:       # by the words: the rest follows from their counts
+            self.add_state_words(lay.words(states), alive)
             return
         chosen = States(states.fields[alive], states.success[alive])
         # One field at a time: memory a few bytes a cell, whatever I is.
@@ -126,14 +107,19 @@ class HistoryBuilder:
             counts[k] = np.bincount(code, minlength=2 * V)
         self.fields.append(counts.reshape(I, V, 2))
         self.alive.append(int(alive.sum()))
-        if lay.B <= WORD_BITS:
-            words = lay.words(chosen)
-            self.states.append(tally_words(words, lay.B))
-            self.policies.append(tally_words(words >> np.uint64(lay.S),
-                                             self.compiled.policy_bits))
-        else:
-            self.states.append(tally_keys(lay.keys(chosen)))
-            self.policies.append(tally_keys(lay.policy_keys(chosen)))
+        self.states.append(tally_keys(lay.keys(chosen)))
+        self.policies.append(tally_keys(lay.policy_keys(chosen)))
+
+    def add_state_words(self, words: np.ndarray, alive: np.ndarray) -> None:
+        """Record the alive cells whose state words (B <= 64) are ``words``: counted
+        densely where B <= :data:`DENSE_BITS`, else sorted once (the policy words, the
+        fields and the success bits all follow from the distinct words and their
+        counts)."""
+        chosen = np.asarray(words)[alive]
+        if self.layout.B <= DENSE_BITS:
+            self.add_dense(np.bincount(chosen.astype(np.int64), minlength=1 << self.layout.B))
+            return
+        self.add_words(*np.unique(chosen, return_counts=True))
 
     def add_dense(self, counts: np.ndarray) -> None:
         """Record a dense count vector over every state word (the count backend)."""

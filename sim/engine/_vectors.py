@@ -20,7 +20,7 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import Vector
 
 from ._model import ModelBackend
-from ._state import StateLayout, States
+from ._state import StateLayout, States, key_value
 
 __all__ = ["cell_test_vectors"]
 
@@ -51,27 +51,53 @@ def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
     region = rng.integers(0, I + 1, n)
     detect = rng.integers(0, 2, n)
     credit = _words(rng, n, S)
-    own = layout.from_words((word.astype(np.uint64) << np.uint64(S)) | success.astype(np.uint64))
-    other = layout.from_words((partner.astype(np.uint64) << np.uint64(S))
-                              | rx_success.astype(np.uint64))
+    own, other = _states(layout, word, success), _states(layout, partner, rx_success)
     model = ModelBackend(compiled, 2 * n)
     model.load(States(np.concatenate([own.fields, other.fields]),
                       np.concatenate([own.success, other.success])))
     direction = model.direction(np.concatenate([region, np.zeros(n, dtype=np.int64)]))[:n]
     meet = np.flatnonzero(rx_valid)
     model.encounter(meet, n + meet, listen[meet].astype(bool))
-    policy_after = layout.words(model.read())[:n] >> np.uint64(S)
+    policy_after = [value >> S for value in _values(layout, model.read())[:n]]
     pulse = ModelBackend(compiled, n)             # the detect pulse, on a second model
     pulse.load(own)
     rows = (np.where(detect == 1, credit, 0)[:, None] >> (S - 1 - np.arange(S))) & 1 == 1
     pulse.detect(np.arange(n), rows)                          # one credit set a cell
-    success_after = (layout.words(pulse.read()) & np.uint64(full)).astype(np.int64)
+    success_after = [value & full for value in _values(layout, pulse.read())]
     return [Vector(int(word[j]), int(success[j]), int(region[j]), int(detect[j]),
                    int(credit[j]), int(rx_valid[j]), int(partner[j]), int(rx_success[j]),
-                   int(listen[j]), int(direction[j]), int(policy_after[j]),
-                   int(success_after[j])) for j in range(n)]
+                   int(listen[j]), int(direction[j]), policy_after[j], success_after[j])
+            for j in range(n)]
 
 
 def _words(rng: np.random.Generator, n: int, bits: int) -> np.ndarray:
-    """n uniform words of ``bits`` bits (bits <= 62) as int64."""
-    return rng.integers(0, 1 << bits, n, dtype=np.int64) if bits else np.zeros(n, np.int64)
+    """n uniform words of ``bits`` bits: int64 up to 62 bits, past that Python integers
+    (an object array) drawn 62 bits at a time, the lowest first."""
+    if bits <= _CHUNK:
+        return rng.integers(0, 1 << bits, n, dtype=np.int64) if bits else np.zeros(n, np.int64)
+    words = np.zeros(n, dtype=object)
+    for low in range(0, bits, _CHUNK):
+        words += _words(rng, n, min(_CHUNK, bits - low)).astype(object) << low
+    return words
+
+
+#: Bits an int64 draw holds (of a word past it, a chunk).
+_CHUNK = 62
+
+
+def _states(layout: StateLayout, policy: np.ndarray, success: np.ndarray) -> States:
+    """The states of policy words ``policy`` and success bits ``success`` (words)."""
+    if layout.B <= 64:
+        return layout.from_words((policy.astype(np.uint64) << np.uint64(layout.S))
+                                 | success.astype(np.uint64))
+    words = [(int(p) << layout.S) | int(s) for p, s in zip(policy, success)]
+    bits = np.array([[(w >> (layout.B - 1 - j)) & 1 for j in range(layout.B)] for w in words],
+                    dtype=bool).reshape(len(words), layout.B)
+    return layout.from_bits(bits)
+
+
+def _values(layout: StateLayout, states: States) -> list[int]:
+    """Every state word as a Python integer (any B)."""
+    if layout.B <= 64:
+        return [int(w) for w in layout.words(states)]
+    return [key_value(key) for key in layout.keys(states)]

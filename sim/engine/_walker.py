@@ -1,15 +1,17 @@
-"""Walks without tables: every cell walks the maze node by node, vectorized over cells.
+"""Walks without tables: every cell walks the maze node by node, in compiled code.
 
 The maze is compiled once into dense integer tables of its *graph*
 (:class:`MazeArrays`: successors by branch code, intersection numbers, the
 survival factor 1 − p_lost of every node, the scopes each node closes), never
-of its policy space, so a loop costs cells × walk length whatever B is. At
-each step every walking cell on an intersection asks its own logic for the
-branch (the ``direction`` output with ``region`` = that intersection, taken
-mod P; :meth:`CellBackend.direction`), and every cell follows one edge.
+of its policy space, so a loop costs cells × (intersections + walk length) whatever B
+is. A cell's branch at an intersection depends on its state and that intersection
+alone, so each cell's logic is asked once per intersection k, every cell at once (the
+``direction`` output with ``region`` = k; :meth:`CellBackend.direction`); then each
+cell follows its edges, each code taken mod P at its node (a look-up per node and code),
+blocks of cells on several threads, a step of every walking cell of a block at a time.
 
 Along the way each cell keeps what docs/mazes.md's credit rule needs: its
-open scopes (a row of I bits), the detection slot of its current segment and
+open scopes (I bits, a word per 64 intersections), the detection slot of its current segment and
 whether a target of this loop lies in it. A segment starts at the first node,
 where an intersection is left and where an open scope closes; under ``region``
 its credit set is {k} for the intersection k last left and it is slot k − 1,
@@ -20,7 +22,8 @@ reached some node twice) and survives with probability 0.
 The result, :class:`Execution`, is what the harness draws against: per cell
 the survival probability, per slot the detection probability (1 − p_fn where a
 target lies in the segment, else p_fp; 0 for no segment) and the credit set,
-as an index into :attr:`Execution.masks`. The tables of
+as an index into :attr:`Execution.masks` (the distinct sets, numbered in order of first
+sight through a hash table). The tables of
 :mod:`._walk_tables` give the same :class:`Execution` for small mazes; the
 golden histories check that the two agree to the bit.
 """
@@ -30,12 +33,16 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId, check_credit
 
-__all__ = ["MazeArrays", "maze_arrays", "Execution", "CreditSets", "walk_cells", "unique_rows",
-           "walk_edges", "passes_targets"]
+from ._jit import jit
+from ._stream import GAMMA, mix
+
+__all__ = ["MazeArrays", "maze_arrays", "Execution", "walk_cells", "unique_rows", "walk_edges",
+           "passes_targets"]
 
 
 @dataclass(frozen=True)
@@ -89,7 +96,8 @@ def maze_arrays(compiled: CompiledMaze, credit: str = "scope") -> MazeArrays:
 @dataclass(frozen=True)
 class Execution:
     """One loop's walks: ``survive`` (M,), ``detect`` (M, slots) probabilities and
-    ``credit`` (M, slots) indices into ``masks`` (K, I) bool, row 0 the empty set."""
+    ``credit`` (M, slots) indices into ``masks`` (K, I) bool, row 0 the empty set (from
+    :func:`walk_cells`, ``detect`` and ``credit`` are views of slot-major arrays)."""
 
     survive: np.ndarray
     detect: np.ndarray
@@ -99,33 +107,6 @@ class Execution:
     def credit_mask(self, slot: int) -> np.ndarray:
         """(M, I) bool: every cell's credit set in ``slot``."""
         return np.take(self.masks, self.credit[:, slot], axis=0)
-
-
-class CreditSets:
-    """Distinct credit sets seen so far, numbered in order of first sight (0 = empty)."""
-
-    def __init__(self, intersections: int) -> None:
-        self.I = intersections
-        self._ids: dict[bytes, int] = {}
-        self._rows: list[np.ndarray] = []
-        self.number(np.zeros((1, intersections), dtype=bool))
-
-    def number(self, rows: np.ndarray) -> np.ndarray:
-        """The id of every row of ``rows`` (n, I) bool, numbering new sets."""
-        if len(rows) == 0:
-            return np.zeros(0, dtype=np.int64)
-        unique, inverse = unique_rows(np.packbits(rows, axis=1))
-        ids = np.empty(len(unique), dtype=np.int64)
-        for j, (key, row) in enumerate(zip(map(bytes, unique), np.unpackbits(
-                unique, axis=1, count=self.I).astype(bool))):
-            if key not in self._ids:
-                self._ids[key] = len(self._rows)
-                self._rows.append(row)
-            ids[j] = self._ids[key]
-        return ids[inverse.ravel()]
-
-    def masks(self) -> np.ndarray:
-        return np.array(self._rows, dtype=bool).reshape(len(self._rows), self.I)
 
 
 def unique_rows(rows: np.ndarray, counts: bool = False):
@@ -140,12 +121,15 @@ def unique_rows(rows: np.ndarray, counts: bool = False):
     return unique.view(np.uint8).reshape(-1, rows.shape[1]), extra.ravel()
 
 
-def walk_cells(arrays: MazeArrays, direction: Callable[[np.ndarray], np.ndarray],
+def walk_cells(arrays: MazeArrays, direction: Callable[[int], np.ndarray],
                cells: int, targets: Sequence[NodeId], p_fp: float, p_fn: float) -> Execution:
     """Walk ``cells`` cells from start (see the module docstring).
 
-    ``direction(region)`` answers, for a region per cell ((M,) int, 0 for cells
-    not on an intersection), every cell's branch code ((M,) int).
+    ``direction(k)`` answers, for intersection k (1 to I) asked of every cell at once,
+    every cell's branch code ((M,) int): a cell's code at an intersection depends on its
+    state and that intersection only, so the I answers are all its walk needs, whatever
+    the walk's length. The walks are then made in compiled code (:func:`_walk`), block by
+    block of cells on several threads, and their credit sets numbered by :func:`_number`.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> a = maze_arrays(compile_maze(load_maze("four-path")))
@@ -153,70 +137,236 @@ def walk_cells(arrays: MazeArrays, direction: Callable[[np.ndarray], np.ndarray]
     >>> ex.survive.tolist(), ex.detect[:, 0].tolist()
     ([1.0, 1.0, 0.5, 1.0], [0.1, 0.8, 0.1, 0.1])
     """
-    S, start = arrays.slots, arrays.start
-    scope = arrays.credit == "scope"
-    target = arrays.on(targets)
-    survive = np.ones(cells)
-    detect = np.zeros((cells, S))
-    credit = np.zeros((cells, S), dtype=np.int64)
-    sets = CreditSets(arrays.closes.shape[1])
-    # Per walking cell (compacted as cells finish): index, node, open scopes, slot, count, hit.
-    idx = np.arange(cells)
-    node = np.full(cells, start, dtype=np.int64)
-    opened = np.zeros((cells, arrays.closes.shape[1]), dtype=bool)
-    slot = np.full(cells, -1, dtype=np.int64)
-    count = np.zeros(cells, dtype=np.int64)
-    hit = np.zeros(cells, dtype=bool)
-    p_hit, p_miss = 1.0 - p_fn, p_fp
-    for step in range(len(arrays.nodes)):
-        if not len(idx):
-            break
-        k = arrays.number[node]
-        at = np.flatnonzero(k)
-        code = np.zeros(len(idx), dtype=np.int64)
-        if len(at):
-            region = np.zeros(cells, dtype=np.int64)
-            region[idx[at]] = k[at]
-            code[at] = np.asarray(direction(region), dtype=np.int64)[idx[at]] % arrays.degree[
-                node[at]]
-        v = arrays.succ[node, code]
-        survive[idx] *= arrays.keep[v]
-        cut = k > 0
-        if scope:
-            shut = np.take(arrays.closes, v, axis=0)
-            cut |= (opened & shut).any(axis=1)
-            opened[at, k[at] - 1] = True
-            opened &= ~shut
-        else:
-            opened[at] = False
-            opened[at, k[at] - 1] = True
-        if step == 0:
-            cut[:] = True
-        _close(detect, idx, slot, hit, cut, p_hit, p_miss)
-        new = np.flatnonzero(cut & opened.any(axis=1))
-        slot[cut] = -1
-        hit[cut] = False
-        if len(new):
-            slot[new] = count[new] if scope else k[new] - 1
-            count[new] += 1
-            inside = new[slot[new] < S]           # a trapped walk may wander past S
-            slot[new[slot[new] >= S]] = -1
-            credit[idx[inside], slot[inside]] = sets.number(opened[inside])
-        hit |= target[v]
-        done = v == start
-        _close(detect, idx, slot, hit, done, p_hit, p_miss)
-        stay = ~done
-        idx, node, opened, slot, count, hit = (idx[stay], v[stay], opened[stay], slot[stay],
-                                               count[stay], hit[stay])
-    survive[idx] = 0.0          # trapped: never back at start
-    return Execution(survive, detect, credit, sets.masks())
+    I, S = arrays.closes.shape[1], arrays.slots
+    codes = _codes(direction, I, cells)
+    # Slot-major, (S, M), handed on as (M, S) views: the draws read a slot's row at a time.
+    survive = np.empty(cells)
+    detect = np.zeros((S, cells))
+    credit = np.zeros((S, cells), dtype=np.int64)
+    W = _set_words(I)
+    # Each slot's credit set as W words of bits (bit k − 1: intersection k), numbered in
+    # place where one word holds it.
+    keys = (credit.view(np.uint64).reshape(S, cells, 1) if W == 1
+            else np.zeros((S, cells, W), dtype=np.uint64))
+    _walk(codes, _via(arrays, codes), arrays.number, arrays.keep, _as_words(arrays.closes),
+          arrays.on(targets), arrays.start, arrays.credit == "scope", 1.0 - p_fn, p_fp,
+          survive, detect, keys)
+    distinct = _number(keys, credit)
+    return Execution(survive, detect.T, credit.T, _as_rows(distinct, I))
 
 
-def _close(detect: np.ndarray, idx: np.ndarray, slot: np.ndarray, hit: np.ndarray,
-           ending: np.ndarray, p_hit: float, p_miss: float) -> None:
-    """Record the detection probability of the segments that end here."""
-    rows = np.flatnonzero(ending & (slot >= 0))
-    detect[idx[rows], slot[rows]] = np.where(hit[rows], p_hit, p_miss)
+def _codes(direction: Callable[[int], np.ndarray], I: int, cells: int) -> np.ndarray:
+    """(I, M): row k − 1 every cell's ``direction(k)``, in the type it came in (unsigned:
+    a byte a cell and intersection for most cells), else int64."""
+    codes = np.zeros((0, cells), dtype=np.uint8)
+    for k in range(1, I + 1):
+        out = np.asarray(direction(k))
+        if k == 1:
+            kind = out.dtype if out.dtype.kind == "u" else np.dtype(np.int64)
+            codes = np.empty((I, cells), dtype=kind)
+        codes[k - 1] = out
+    return codes
+
+
+def _via(arrays: MazeArrays, codes: np.ndarray) -> np.ndarray:
+    """(N, C): the node a cell at node u goes to with code x, ``succ[u, x mod P_u]``, for
+    every code x the cells' rows hold (C past the largest; at least every valid one): a
+    look-up where the walk would divide."""
+    N, width = arrays.succ.shape
+    if codes.size and codes.dtype.kind != "u" and int(codes.min()) < 0:
+        raise ValueError("A direction answered a negative branch code")
+    top = int(codes.max()) + 1 if codes.size else 1
+    x = np.arange(max(top, width))
+    return arrays.succ[np.arange(N)[:, None], x[None, :] % arrays.degree[:, None]]
+
+
+def _set_words(I: int) -> int:
+    """64-bit words a set of intersections takes (one at least)."""
+    return max(1, -(-I // 64))
+
+
+def _as_words(rows: np.ndarray) -> np.ndarray:
+    """(n, I) bool rows as (n, W) uint64 words, column k at bit k mod 64 of word k // 64."""
+    n, I = rows.shape
+    words = np.zeros((n, _set_words(I)), dtype=np.uint64)
+    for k in range(I):
+        words[:, k // 64] |= rows[:, k].astype(np.uint64) << np.uint64(k % 64)
+    return words
+
+
+def _as_rows(words: np.ndarray, I: int) -> np.ndarray:
+    """The inverse of :func:`_as_words`."""
+    k = np.arange(I)
+    return (words[:, k // 64] >> (k % 64).astype(np.uint64)) & np.uint64(1) == 1
+
+
+#: Cells per block of :func:`_walk` (a block is one thread's work, its walks' state a
+#: few tens of kB, in a core's first-level cache).
+_CELLS = 1 << 10
+
+
+@jit(parallel=True)
+def _walk(codes, via, number, keep, closes, target, start, scope, p_hit, p_miss, survive,
+          detect, keys):  # pragma: no cover
+    """Every cell's walk, blocks of cells on several threads (:func:`_walk_block`), into
+    the slot-major ``detect`` (S, M) and ``keys`` (S, M, W)."""
+    M, (S, _, W) = len(survive), keys.shape
+    for blk in numba.prange((M + _CELLS - 1) // _CELLS):
+        lo, hi = blk * _CELLS, min(M, (blk + 1) * _CELLS)
+        # A block's slots cell-major first, then out a row at a time: the S rows of a
+        # slot-major array may lie a multiple of 4 kB apart, and written cell by cell
+        # every row's line would contend for the same few ways of the L1 cache.
+        block_detect = np.zeros((hi - lo, S))
+        block_keys = np.zeros((hi - lo, S, W), dtype=np.uint64)
+        _walk_block(lo, codes, via, number, keep, closes, target, start, scope, p_hit,
+                    p_miss, survive[lo:hi], block_detect, block_keys)
+        for s in range(S):
+            for j in range(hi - lo):
+                detect[s, lo + j] = block_detect[j, s]
+                for w in range(W):
+                    keys[s, lo + j, w] = block_keys[j, s, w]
+
+
+@jit()
+def _walk_block(lo, codes, via, number, keep, closes, target, start, scope, p_hit, p_miss,
+                survive, detect, keys):  # pragma: no cover
+    # The block's cells (lo + j) step by step as the module docstring says, a step of
+    # every walking cell at a time (so that the cells' chains of look-ups overlap): a
+    # segment is cut where an intersection is left, where an open scope closes and at the
+    # first node; a new one takes a slot where a scope is open (``region``: the
+    # intersection just left's). Cell j's slots go to row j of ``detect`` (n, S) and
+    # ``keys`` (n, S, W). Word loops, not array operations: on arrays of a word or two
+    # those cost more than the step.
+    n, S, W = keys.shape
+    node = np.full(n, start, dtype=np.int64)
+    slot = np.full(n, -1, dtype=np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    hit = np.zeros(n, dtype=np.bool_)
+    p = np.ones(n)
+    opened = np.zeros((n, W), dtype=np.uint64)
+    walking = np.arange(n)
+    left = n
+    for step in range(len(number)):
+        kept = 0
+        for i in range(left):
+            j = walking[i]
+            u = node[j]
+            k = number[u]
+            v = via[u, codes[k - 1, lo + j]] if k > 0 else via[u, 0]
+            p[j] *= keep[v]                     # in the order the nodes are entered
+            cut = k > 0 or step == 0
+            if scope:
+                for w in range(W):
+                    cut |= (opened[j, w] & closes[v, w]) != 0
+            elif k > 0:
+                for w in range(W):
+                    opened[j, w] = 0
+            if k > 0:
+                opened[j, (k - 1) >> 6] |= np.uint64(1) << np.uint64((k - 1) & 63)
+            if scope:
+                for w in range(W):
+                    opened[j, w] &= ~closes[v, w]
+            if cut:
+                if slot[j] >= 0:
+                    detect[j, slot[j]] = p_hit if hit[j] else p_miss
+                slot[j], hit[j] = -1, False
+                any_open = False
+                for w in range(W):
+                    any_open |= opened[j, w] != 0
+                if any_open:
+                    s = count[j] if scope else k - 1
+                    count[j] += 1
+                    if s < S:                   # a trapped walk may wander past S
+                        slot[j] = s
+                        for w in range(W):
+                            keys[j, s, w] = opened[j, w]
+            hit[j] |= target[v]
+            if v == start:
+                if slot[j] >= 0:
+                    detect[j, slot[j]] = p_hit if hit[j] else p_miss
+                survive[j] = p[j]
+            else:
+                node[j] = v
+                walking[kept] = j
+                kept += 1
+        left = kept
+        if left == 0:
+            return
+    for i in range(left):
+        survive[walking[i]] = 0.0               # trapped: never back at start
+
+
+def _number(keys: np.ndarray, credit: np.ndarray) -> np.ndarray:
+    """Number the credit sets ``keys`` (S, M, W) in order of first sight, slot by slot and
+    cell by cell (0: the empty set), into ``credit`` (S, M) (where W is 1, ``keys`` may be
+    its own memory: each key is read before its id is written); returns the distinct
+    sets, (K, W) in id order."""
+    distinct = np.zeros((1 << 10, keys.shape[2]), dtype=np.uint64)
+    n, done = 1, 0
+    while True:
+        table = _table(distinct, n)
+        n, done = _number_from(keys, credit, distinct, table, n, done)
+        if done == credit.size:
+            return distinct[:n].copy()
+        # Out of room: the same sets, numbered as they are, in room for eight times as
+        # many, and on from the first key not numbered.
+        distinct = np.concatenate([distinct, np.zeros((7 * len(distinct), keys.shape[2]),
+                                                      dtype=np.uint64)])
+
+
+@jit()
+def _table(distinct, n):  # pragma: no cover
+    """An open-addressed table (ids into ``distinct``, -1 free) of twice ``distinct``'s
+    room, holding its first ``n`` sets (the empty one too)."""
+    table = np.full(2 * len(distinct), -1, dtype=np.int64)
+    rows = distinct.reshape(1, len(distinct), distinct.shape[1])
+    for j in range(n):
+        table[_slot(rows, 0, j, table, distinct)] = j
+    return table
+
+
+@jit()
+def _number_from(keys, credit, distinct, table, n, done):  # pragma: no cover
+    # From key ``done`` (in order: slot by slot, cell by cell) on, with ``n`` sets known:
+    # each key's id, new sets added as first seen; stops where ``distinct`` is full.
+    # Returns the sets known and the keys numbered. (Fixed arrays: ones reassigned here
+    # would be reference-counted at every call.)
+    S, M, W = keys.shape
+    for s in range(done // M, S):
+        for c in range(done % M if s == done // M else 0, M):
+            i = _slot(keys, s, c, table, distinct)
+            if table[i] < 0:
+                if n == len(distinct):
+                    return n, s * M + c
+                for w in range(W):
+                    distinct[n, w] = keys[s, c, w]
+                table[i] = n
+                n += 1
+            credit[s, c] = table[i]
+    return n, S * M
+
+
+@jit()
+def _same(keys, s, c, distinct, j):  # pragma: no cover
+    """Whether key (s, c) is set ``j`` of ``distinct``."""
+    for w in range(keys.shape[2]):
+        if keys[s, c, w] != distinct[j, w]:
+            return False
+    return True
+
+
+@jit(inline=True)
+def _slot(keys, s, c, table, distinct):  # pragma: no cover
+    """Where in ``table`` (ids into ``distinct``, -1 free) key (s, c) is, or the free
+    entry where it goes."""
+    h = GAMMA
+    for w in range(keys.shape[2]):
+        h = mix(h ^ keys[s, c, w])
+    mask = np.uint64(len(table) - 1)
+    i = h & mask
+    while table[i] >= 0 and not _same(keys, s, c, distinct, table[i]):
+        i = (i + np.uint64(1)) & mask
+    return i
 
 
 def walk_edges(arrays: MazeArrays, codes: np.ndarray) -> list[tuple[np.ndarray, np.ndarray,
