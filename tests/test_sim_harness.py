@@ -15,8 +15,8 @@ from cellsynth.sim import (
     pair_levels,
     simulate,
 )
-from cellsynth.sim.engine import CELLS_PER_THREAD, threads_for
-from cellsynth.sim.engine._harness import Walked, _execute  # the harness's own draw
+from cellsynth.sim.engine import CELLS_PER_THREAD, _harness, threads_for
+from cellsynth.sim.engine._harness import Walked, _execute, thresholds  # the harness's own
 from cellsynth.sim.engine._stream import loop_keys, uniform
 
 
@@ -264,3 +264,20 @@ def test_an_ensemble_of_many_blocks_is_the_same_on_every_backend_and_thread_coun
         assert np.array_equal(h.alive, first.alive) and np.array_equal(h.fields, first.fields)
         assert all(a.same(b) for a, b in zip(h.states, first.states))
         assert all(a.same(b) for a, b in zip(h.policies, first.policies))
+
+
+@pytest.mark.parametrize("order", ["C", "F"])
+@pytest.mark.parametrize("compiled_from", [0, 1 << 62])
+def test_thresholds_are_numpys_to_the_bit_in_either_memory_order(order, compiled_from,
+                                                                 monkeypatch):
+    # The execution's integer thresholds, ⌈p·scale·2^53⌉, in one compiled pass (or by
+    # numpy for a small table): the same numbers as numpy's three, in the memory order
+    # given (the walker's rows are F).
+    monkeypatch.setattr(_harness, "COMPILED_THRESHOLDS", compiled_from)
+    rng = np.random.default_rng(0)
+    p = np.asarray(rng.random((500, 7)), order=order)
+    p[::17], p[::23], p[1::29] = 0.0, 1.0, 2.0 ** -60
+    for scale in (1.0, 0.9, 1.0 - 1e-9):
+        got = thresholds(p, scale)
+        assert np.array_equal(got, np.ceil(p * scale * 2.0 ** 53).astype(np.uint64))
+        assert got.dtype == np.uint64 and got.flags.c_contiguous == (order == "C")

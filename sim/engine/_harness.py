@@ -60,6 +60,7 @@ from ._draws import (
 from ._errors import ScenarioError
 from ._histogram import Counting, count_into, counted, counting
 from ._history import DENSE_BITS, History, HistoryBuilder
+from ._jit import jit
 from ._model import ModelBackend
 from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
@@ -342,10 +343,8 @@ def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: fl
              matching: Matching | None = None, count: Counting | None = None) -> bool:
     # Whether no cell could be lost (so none was). ``count``: the last loop's record.
     sets = np.ascontiguousarray(layout.credit_columns(walked.masks))
-    # Each probability p as the integer threshold ⌈p·2^53⌉: a uniform k·2^-53 is below p
-    # exactly when k is below it.
-    survive = np.ceil(walked.survive * (1.0 - p_lost) * 2.0 ** 53).astype(np.uint64)
-    detect = np.ceil(walked.detect * 2.0 ** 53).astype(np.uint64)
+    survive = thresholds(walked.survive, 1.0 - p_lost)
+    detect = thresholds(walked.detect)
     credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
     hits = np.empty((detect.shape[1], len(alive)), dtype=credit.dtype)
     lossless = execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"],
@@ -353,6 +352,37 @@ def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: fl
     for slot in range(len(hits)):
         cells.detect(hits[slot], sets)
     return lossless
+
+
+#: Probabilities from which :func:`thresholds` makes them in compiled code.
+COMPILED_THRESHOLDS = 1 << 14
+
+
+def thresholds(p: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Each probability p·scale as the integer threshold ⌈p·scale·2^53⌉ (uint64, in the
+    memory order of ``p``): a uniform k·2^-53 is below p·scale exactly when k is below
+    it. One compiled pass from :data:`COMPILED_THRESHOLDS` values on (three numpy passes
+    took most of a large maze's execution; on a small table numpy's start is the cheaper).
+
+    >>> thresholds(np.array([0.0, 0.5, 1.0])).tolist() == [0, 1 << 52, 1 << 53]
+    True
+    """
+    if p.size < COMPILED_THRESHOLDS:
+        return np.ceil(p * scale * 2.0 ** 53).astype(np.uint64)
+    fortran = not p.flags.c_contiguous                  # the walker's rows are F
+    p = np.asfortranarray(p, dtype=np.float64) if fortran else np.ascontiguousarray(
+        p, dtype=np.float64)
+    out = np.empty(p.shape, dtype=np.uint64, order="F" if fortran else "C")
+    # Flat in memory order, views both (order "A" reads an F-ordered array as laid out).
+    _ceil_scaled(p.reshape(-1, order="A"), float(scale), out.reshape(-1, order="A"))
+    return out
+
+
+@jit(parallel=True)
+def _ceil_scaled(p, scale, out):  # pragma: no cover
+    # (p·scale)·2^53 as numpy evaluates it left to right: the same threshold to the bit.
+    for i in numba.prange(len(p)):
+        out[i] = np.uint64(np.ceil(p[i] * scale * 9007199254740992.0))
 
 
 def _communicate(cells: CellBackend, params: Params, alive: _AliveIds,
