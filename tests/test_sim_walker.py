@@ -25,6 +25,7 @@ from cellsynth.sim import (
     passes_targets,
     simulate,
     target_policies,
+    unpack,
     walk_cells,
     walk_tables,
 )
@@ -209,7 +210,8 @@ def test_sets_of_intersections_as_words_and_back():
     words = _walker._as_words(rows)
     assert words.shape == (50, 3) and words.dtype == np.uint64
     assert bool(words[0, 1] >> np.uint64(2) & np.uint64(1)) == rows[0, 66]
-    assert np.array_equal(_walker._as_rows(words, 130), rows)
+    assert np.array_equal(unpack(words, 130), rows)
+    assert _walker._as_words(np.zeros((4, 0), dtype=bool)).shape == (4, 1)   # I = 0
 
 
 def test_the_walker_asks_each_intersection_once_of_every_cell():

@@ -39,6 +39,7 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze, NodeId, check_credit
 
 from ._jit import jit
+from ._lanes import pack, unpack, words_for
 from ._stream import GAMMA, mix
 
 __all__ = ["MazeArrays", "maze_arrays", "Execution", "walk_cells", "unique_rows", "walk_edges",
@@ -152,7 +153,7 @@ def walk_cells(arrays: MazeArrays, direction: Callable[[int], np.ndarray],
           arrays.on(targets), arrays.start, arrays.credit == "scope", 1.0 - p_fn, p_fp,
           survive, detect, keys)
     distinct = _number(keys, credit)
-    return Execution(survive, detect.T, credit.T, _as_rows(distinct, I))
+    return Execution(survive, detect.T, credit.T, unpack(distinct, I))
 
 
 def _codes(direction: Callable[[int], np.ndarray], I: int, cells: int) -> np.ndarray:
@@ -181,27 +182,20 @@ def _via(arrays: MazeArrays, codes: np.ndarray) -> np.ndarray:
 
 
 def _set_words(I: int) -> int:
-    """64-bit words a set of intersections takes (one at least)."""
-    return max(1, -(-I // 64))
+    """64-bit words a set of intersections takes (one at least): intersection k at bit
+    (k − 1) mod 64 of word (k − 1) // 64, the cells' lane layout (:mod:`._lanes`)."""
+    return max(1, words_for(I))
 
 
 def _as_words(rows: np.ndarray) -> np.ndarray:
-    """(n, I) bool rows as (n, W) uint64 words, column k at bit k mod 64 of word k // 64."""
-    n, I = rows.shape
-    words = np.zeros((n, _set_words(I)), dtype=np.uint64)
-    for k in range(I):
-        words[:, k // 64] |= rows[:, k].astype(np.uint64) << np.uint64(k % 64)
-    return words
+    """(n, I) bool rows as (n, :func:`_set_words`) uint64 words."""
+    if rows.shape[1] == 0:
+        return np.zeros((len(rows), 1), dtype=np.uint64)
+    return pack(rows, rows.shape[1])
 
 
-def _as_rows(words: np.ndarray, I: int) -> np.ndarray:
-    """The inverse of :func:`_as_words`."""
-    k = np.arange(I)
-    return (words[:, k // 64] >> (k % 64).astype(np.uint64)) & np.uint64(1) == 1
-
-
-#: Cells per block of :func:`_walk` (a block is one thread's work, its walks' state a
-#: few tens of kB, in a core's first-level cache).
+#: Cells per block of :func:`_walk` (a block is one thread's work; its walks' state and
+#: slots, some 50 + 16·S bytes a cell, stay in a core's second-level cache).
 _CELLS = 1 << 10
 
 
