@@ -211,13 +211,13 @@ def test_probabilities_far_below_float32_resolution_are_honoured(two):
                                          (-1e-12, +1e-12, False, True),
                                          (-1e-12, -1e-12, False, False)):
         # lost when u >= survive; hit when u < detect
-        walked = Walked(np.array([0]), np.array([u_loss - loss_gap]),
-                        np.array([[u_hit + hit_gap]]), np.array([[1]]),
+        walked = Walked(np.array([0]), thresholds(np.array([u_loss - loss_gap])),
+                        thresholds(np.array([[u_hit + hit_gap]])), np.array([[1]]),
                         np.array([[False], [True]]))
         model = ModelBackend(two, 1)
         model.load(layout.from_words(np.array([0])))
         alive = np.ones(1, dtype=bool)
-        _execute(model, layout, walked, 0.0, alive, keys)
+        _execute(model, layout, walked, alive, keys)
         assert (not alive[0], bool(model.read().success[0, 0])) == (lost, hit and not lost)
 
 

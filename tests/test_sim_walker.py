@@ -30,6 +30,7 @@ from cellsynth.sim import (
     walk_tables,
 )
 from cellsynth.sim.engine import _history, _walker
+from cellsynth.sim.engine._harness import thresholds
 
 
 def _every_code(cm) -> np.ndarray:
@@ -205,6 +206,29 @@ def test_credit_sets_are_numbered_in_order_of_first_sight(words, sets):
         assert np.array_equal(shared, want) and np.array_equal(got, distinct)
 
 
+@pytest.mark.parametrize("room", [64, 12])
+@pytest.mark.parametrize("words", [1, 2])
+def test_credit_sets_numbered_in_shares_are_numbered_as_in_one_pass(monkeypatch, words, room):
+    # On several threads the keys are numbered in shares and the shares' sets in turn;
+    # where a share is out of room (room 12: most of these shares hold more sets), what
+    # the shares numbered is put back, in the keys' own memory too, and one pass numbers.
+    monkeypatch.setattr(_walker, "_SHARE_KEYS", 100)
+    monkeypatch.setattr(_walker, "_SHARE_ROOM", room)
+    monkeypatch.setattr(_walker, "_SHARES_FROM", 1)
+    rng = np.random.default_rng(words * room)
+    pool = rng.integers(0, 1 << 63, size=(40, words), dtype=np.uint64)
+    pool[0] = 0
+    keys = pool[rng.integers(0, 40, size=(3, 2000))]
+    want, distinct = _first_sight(keys)
+    credit = np.full(keys.shape[:2], -1, dtype=np.int64)
+    got = _walker._number(keys.copy(), credit)
+    assert np.array_equal(credit, want) and np.array_equal(got, distinct)
+    if words == 1:
+        shared = keys[:, :, 0].astype(np.int64).copy()
+        got = _walker._number(shared.view(np.uint64).reshape(*shared.shape, 1), shared)
+        assert np.array_equal(shared, want) and np.array_equal(got, distinct)
+
+
 def test_sets_of_intersections_as_words_and_back():
     rows = np.random.default_rng(1).random((50, 130)) < 0.3
     words = _walker._as_words(rows)
@@ -212,6 +236,25 @@ def test_sets_of_intersections_as_words_and_back():
     assert bool(words[0, 1] >> np.uint64(2) & np.uint64(1)) == rows[0, 66]
     assert np.array_equal(unpack(words, 130), rows)
     assert _walker._as_words(np.zeros((4, 0), dtype=bool)).shape == (4, 1)   # I = 0
+
+
+def test_walks_as_thresholds_are_the_harness_thresholds_of_the_walks():
+    # The walker makes the draws' thresholds as it walks: the same integers, to the bit,
+    # as the harness's thresholds of its probabilities (survival with p_lost in it).
+    cm = compile_maze(load_maze("vascular"))
+    rng = np.random.default_rng(8)
+    codes = [rng.integers(0, 1 << i.bits, 3000).astype(np.uint8) for i in cm.intersections]
+    arrays = maze_arrays(cm)
+    probabilities = walk_cells(arrays, lambda k: codes[k - 1], 3000, cm.maze.targets, 0.1, 0.3)
+    hit, miss = thresholds(np.array([0.7, 0.1])).tolist()
+    ints = _walker.walk_thresholds(arrays, lambda k: codes[k - 1], 3000, cm.maze.targets, hit,
+                                   miss, 1.0 - 0.013)
+    assert ints.survive.dtype == ints.detect.dtype == np.uint64
+    assert np.array_equal(ints.survive, thresholds(probabilities.survive, 1.0 - 0.013))
+    assert np.array_equal(ints.detect, thresholds(probabilities.detect))
+    assert 0 < np.count_nonzero(ints.survive < thresholds(np.ones(1), 1.0 - 0.013)[0])
+    assert np.array_equal(ints.credit, probabilities.credit)
+    assert np.array_equal(ints.masks, probabilities.masks)
 
 
 def test_the_walker_asks_each_intersection_once_of_every_cell():
@@ -251,9 +294,14 @@ def test_a_walk_past_64_intersections_keeps_every_credit_set():
     assert deep                               # some sets use the second word
 
 
-def test_a_record_by_state_words_equals_the_record_by_keys():
+@pytest.mark.parametrize("bound, block", [(1 << 16, 1 << 16), (50, 7)])
+def test_a_record_by_state_words_equals_the_record_by_keys(monkeypatch, bound, block):
     # 20 < B <= 64: the record sorts the words once and splits fields and policies from
-    # the distinct words; the same tallies and field counts as keys of any B give.
+    # the distinct words; the same tallies and field counts as keys of any B give, the
+    # tallies cut to their most common words or not, the fields counted in one block of
+    # words or in many (one a thread at a time).
+    monkeypatch.setattr(_history, "MAX_TALLY", bound)
+    monkeypatch.setattr(_history, "_SPLIT_BLOCK", block)
     cm = compile_maze(load_maze("vascular"))
     assert 20 < cm.B <= 64
     layout = StateLayout(cm)
@@ -267,6 +315,7 @@ def test_a_record_by_state_words_equals_the_record_by_keys():
     chosen = States(states.fields[alive], states.success[alive])
     assert record.states[0].same(_history.tally_keys(layout.keys(chosen)))
     assert record.policies[0].same(_history.tally_keys(layout.policy_keys(chosen)))
+    assert record.states[0].exact == (bound > 3000)
     V = record.values
     for k, column in enumerate(layout.columns.tolist()):
         code = 2 * chosen.fields[:, k].astype(np.int64) + chosen.success[:, column]

@@ -119,9 +119,24 @@ def add_codes(walk, code, share, first):  # pragma: no cover
         _add_codes(walk[lo:hi], code[lo:hi], share, first)
 
 
+#: Codes up to which :func:`add_codes` selects each code's share by comparisons.
+_SELECTED = 16
+
+
 @jit()
 def _add_codes(walk, code, share, first):  # pragma: no cover
-    # Outside the parallel loop, with an unsigned index: so it compiles tight.
+    # Outside the parallel loop, with an unsigned index: so it compiles tight. A short
+    # table, the codes side by side in memory, is a pass per code, each a compare and a
+    # multiply that vectorize (twice as fast as the look-up, which LLVM leaves scalar;
+    # over a column of the model's fields, strided, many times slower).
+    if len(share) <= _SELECTED and code.strides[0] == code.itemsize:
+        if first:
+            walk[:] = 0
+        for v in range(len(share)):
+            s, at = share[v], code.dtype.type(v)
+            for c in range(len(walk)):
+                walk[c] += s * (code[c] == at)
+        return
     if first:
         for c in range(len(walk)):
             walk[c] = share[np.uint64(code[c])]

@@ -46,6 +46,7 @@ from ._kernels import (
     pack_columns,
     pack_lookup,
     pack_values,
+    unpack_columns,
     unpack_values,
     zero_rows,
 )
@@ -405,10 +406,6 @@ class GateBackend:
                    rx_policy=self.layout.bits(partner)[:, :pw][:, ::-1].T,   # LSB first
                    rx_success=partner.success[:, ::-1].T)
 
-    def _words_fit(self) -> bool:
-        """Whether both registers fit an int64 per cell (the compiled path)."""
-        return max(len(r) for r in self.registers.values()) < 63
-
     def load(self, states: States) -> None:
         states = self.layout.coerce(states)
         if self.layout.B <= 64:
@@ -422,25 +419,18 @@ class GateBackend:
         self._apply_faults()
 
     def read(self) -> States:
+        # Every field from its own rows and every success bit, each in one compiled pass
+        # block by block (any B): per field over the whole ensemble, each field's column
+        # write passed all of the states (on a maze of 40 intersections, 10 times slower).
         states = self.layout.empty(self.cells)
-        policy, S = self.registers["policy"], self.layout.S
-        if not self._words_fit():
-            # Field by field from its own rows (any B), as a register that fits a word is.
-            field = np.empty(self.cells, dtype=np.int64)
-            for k, inter in enumerate(self.compiled.intersections):
-                unpack_values(self.nets, policy[inter.lsb:inter.lsb + inter.bits], field)
-                states.fields[:, k] = field
-            success = unpack(self.nets[self.registers["success"]], self.cells)
-            states.success[:] = success[::-1].T          # flip-flop j is column S − 1 − j
-            return states
-        words, success = (np.empty(self.cells, dtype=np.int64) for _ in range(2))
-        unpack_values(self.nets, policy, words)
-        unpack_values(self.nets, self.registers["success"], success)
-        for k, inter in enumerate(self.compiled.intersections):
-            states.fields[:, k] = (words >> inter.lsb) & ((1 << inter.bits) - 1)
-        for c in range(S):
-            states.success[:, c] = (success >> (S - 1 - c)) & 1 == 1
-        return states
+        policy, inters = self.registers["policy"], self.compiled.intersections
+        fields = np.concatenate([policy[i.lsb:i.lsb + i.bits] for i in inters]
+                                or [_NONE]).astype(np.int64)
+        unpack_columns(self.nets, fields, np.cumsum([0] + [i.bits for i in inters]),
+                       states.fields)
+        unpack_columns(self.nets, self.registers["success"][::-1].astype(np.int64),
+                       np.arange(self.layout.S + 1), states.success.view(np.uint8))
+        return states    # (success flip-flop j is column S − 1 − j)
 
     def words(self) -> np.ndarray:
         # The state word's bits, least significant first, are the success then the policy

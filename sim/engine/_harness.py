@@ -68,7 +68,7 @@ from ._resources import check_resources
 from ._state import WORD_BITS, StateLayout, States, state_dtype
 from ._stream import loop_keys
 from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
-from ._walker import Execution, MazeArrays, maze_arrays, walk_cells
+from ._walker import Execution, MazeArrays, maze_arrays, walk_cells, walk_thresholds
 
 __all__ = ["simulate", "initial_states", "pair_levels", "Walks", "Walked", "walks_for",
            "check_walks", "WALKS", "threads_for", "threads_to_use", "CELLS_PER_THREAD"]
@@ -78,10 +78,12 @@ WALKS = ("auto", "tables", "nodes")
 
 
 class Walked(NamedTuple):
-    """One loop's walks as tables over a walk index: cell c took walk ``walk[c]``, which
-    survives its nodes with probability ``survive[j]`` and has in slot s the detection
-    probability ``detect[j, s]`` and the credit set ``masks[credit[j, s]]`` ((K, I) bool,
-    row 0 empty). Node by node, walk c is cell c's own."""
+    """One loop's walks as the draws take them, over a walk index: cell c took walk
+    ``walk[c]``, which survives with threshold ``survive[j]`` and has in slot s the
+    detection threshold ``detect[j, s]`` and the credit set ``masks[credit[j, s]]``
+    ((K, I) bool, row 0 empty); each threshold ⌈p·2^53⌉ for a probability p
+    (:func:`thresholds`), survival's with p_lost in it. Node by node, walk c is cell c's
+    own."""
 
     walk: np.ndarray
     survive: np.ndarray
@@ -100,34 +102,45 @@ class Walks:
         self.slots = tables.slots if tables is not None else arrays.slots  # type: ignore
 
     def walked(self, direction: Callable[[np.ndarray | int], np.ndarray], cells: int,
-               targets: tuple[NodeId, ...], p_fp: float, p_fn: float) -> Walked:
+               targets: tuple[NodeId, ...], p_fp: float, p_fn: float,
+               p_lost: float = 0.0) -> Walked:
         """The walks of ``cells`` cells whose ``direction`` output is given."""
         if self.tables is None:
             assert self.arrays is not None
-            ex = walk_cells(self.arrays, direction, cells, targets, p_fp, p_fn)
+            # The thresholds made as the walks are (a pass over every cell's slots fewer).
+            hit, miss = thresholds(np.array([1.0 - p_fn, p_fp])).tolist()
+            ex = walk_thresholds(self.arrays, direction, cells, targets, hit, miss,
+                                 1.0 - p_lost)
             # (The walker's rows are slot-major: kept so, the draws read them unmoved.)
             return Walked(np.arange(cells), ex.survive, ex.detect, ex.credit, ex.masks)
         tables = self.tables
+        masks, credit = tables.credit_sets
+        return Walked(self._walk_index(direction, cells), thresholds(tables.survive, 1.0 - p_lost),
+                      thresholds(tables.detect_table(targets, p_fp, p_fn)), credit, masks)
+
+    def _walk_index(self, direction: Callable[[np.ndarray | int], np.ndarray],
+                    cells: int) -> np.ndarray:
         # The index j = Σ (code_k mod P_k) · W_k, every cell driven with region k at once.
         # In the narrowest type (a byte a cell for most mazes): the index is read and
         # written once per intersection.
+        tables = self.tables
+        assert tables is not None
         walk = (np.empty if self.compiled.I else np.zeros)(   # (no intersection: walk 0)
             cells, dtype=state_dtype(max(1, (tables.walks - 1).bit_length())))
         codes = np.arange(1 << self.compiled.direction_bits)   # every value the output takes
         for k in range(self.compiled.I):
             share = ((codes % tables.radix[k]) * tables.weights[k]).astype(walk.dtype)
             add_codes(walk, np.asarray(direction(k + 1)), share, k == 0)
-        masks, credit = tables.credit_sets
-        return Walked(walk, tables.survive, tables.detect_table(targets, p_fp, p_fn), credit,
-                      masks)
+        return walk
 
     def execute(self, direction: Callable[[np.ndarray | int], np.ndarray], cells: int,
                 targets: tuple[NodeId, ...], p_fp: float, p_fn: float) -> Execution:
-        """The same walks per cell, as an :class:`Execution` (the particle filter's view)."""
-        w = self.walked(direction, cells, targets, p_fp, p_fn)
+        """The same walks per cell, as an :class:`Execution` of probabilities (the particle
+        filter's view)."""
         if self.tables is None:
-            return Execution(w.survive, w.detect, w.credit, w.masks)
-        return self.tables.execution(w.walk, targets, p_fp, p_fn)
+            assert self.arrays is not None
+            return walk_cells(self.arrays, direction, cells, targets, p_fp, p_fn)
+        return self.tables.execution(self._walk_index(direction, cells), targets, p_fp, p_fn)
 
 
 def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
@@ -216,10 +229,10 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
         keys = loop_keys(streams[t])
         _physics(cells, layout, params, keys)
         targets = params.targets_at(t, compiled.maze.targets)
-        walked = how.walked(cells.direction, params.cells, targets, params.p_fp, params.p_fn)
+        walked = how.walked(cells.direction, params.cells, targets, params.p_fp, params.p_fn,
+                            params.p_lost)
         matching = alive_now.matching(keys) if ahead and _matches(params, alive_now) else None
-        lossless = _execute(cells, layout, walked, params.p_lost, alive, keys, matching,
-                            pending)
+        lossless = _execute(cells, layout, walked, alive, keys, matching, pending)
         _recorded(record, pending)
         del walked, pending               # their per-cell rows, before the encounters' own
         ahead = lossless or alive_now.update(alive)
@@ -338,17 +351,15 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
         cells.load(layout.from_bits(layout.bits(states) ^ flips))
 
 
-def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, p_lost: float,
-             alive: np.ndarray, keys: dict[str, np.uint64],
-             matching: Matching | None = None, count: Counting | None = None) -> bool:
+def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, alive: np.ndarray,
+             keys: dict[str, np.uint64], matching: Matching | None = None,
+             count: Counting | None = None) -> bool:
     # Whether no cell could be lost (so none was). ``count``: the last loop's record.
     sets = np.ascontiguousarray(layout.credit_columns(walked.masks))
-    survive = thresholds(walked.survive, 1.0 - p_lost)
-    detect = thresholds(walked.detect)
     credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
-    hits = np.empty((detect.shape[1], len(alive)), dtype=credit.dtype)
-    lossless = execution(hits, alive, walked.walk, survive, detect, credit, keys["loss"],
-                         keys["detect"], matching, count)
+    hits = np.empty((walked.detect.shape[1], len(alive)), dtype=credit.dtype)
+    lossless = execution(hits, alive, walked.walk, walked.survive, walked.detect, credit,
+                         keys["loss"], keys["detect"], matching, count)
     for slot in range(len(hits)):
         cells.detect(hits[slot], sets)
     return lossless

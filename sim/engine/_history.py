@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze
@@ -29,7 +30,7 @@ from ._errors import ScenarioError
 from ._jit import jit
 from ._params import Params
 from ._state import WORD_BITS, StateLayout, States, key_value, words_to_keys
-from ._walker import unique_rows
+from ._walker import first_sight, unique_rows
 
 __all__ = ["History", "Tally", "HistoryBuilder", "MAX_TALLY", "DENSE_BITS", "LISTED"]
 
@@ -62,9 +63,9 @@ class Tally:
 
     def top(self, n: int) -> Tally:
         """The ``n`` most common words (ties: the smaller word), the rest as ``other``."""
-        if len(self.counts) <= n:
+        keep = most_common(self.counts, n)
+        if keep is None:
             return self
-        keep = np.sort(np.argsort(-self.counts, kind="stable")[:n])
         rest = int(self.counts.sum() - self.counts[keep].sum())
         return Tally(self.keys[keep], self.counts[keep], self.other + rest, self.distinct)
 
@@ -72,6 +73,75 @@ class Tally:
         return (self.other == other.other and self.distinct == other.distinct
                 and np.array_equal(self.keys, other.keys)
                 and np.array_equal(self.counts, other.counts))
+
+
+def most_common(counts: np.ndarray, n: int) -> np.ndarray | None:
+    """The indices, ascending, of the ``n`` largest of ``counts`` (non-negative; ties: the
+    smaller index), or None where there are ``n`` or fewer. Linear: the n-th largest count
+    c is at most sum // n (n counts of c or more sum to n·c at least), so a histogram of
+    the counts clipped there finds it; the counts above c are kept, then the first of those
+    equal to c (a stable sort's choice, without the sort).
+
+    >>> most_common(np.array([1, 3, 1, 2, 1]), 3).tolist()
+    [0, 1, 3]
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    if len(counts) <= n:
+        return None
+    keep = np.empty(max(n, 0), dtype=np.int64)
+    if n > 0:
+        _most_common(counts, n, int(counts.sum()) // n + 1, keep)
+    return keep
+
+
+def most_common_rows(rows: np.ndarray, counts: np.ndarray, n: int) -> np.ndarray:
+    """:func:`most_common` of distinct ``rows`` (m, W) in any order, ties to the smaller
+    row (the words as limbs, most significant first; ``len(counts)`` > n > 0), the indices
+    unordered: the counts above the n-th largest, then of those equal to it the smallest
+    rows, found by a partition of their first limbs (a sort only among rows whose first
+    limbs tie at the cut)."""
+    c, ties = _nth_count(counts, n, int(counts.sum()) // n + 1)
+    above, equal = np.flatnonzero(counts > c), np.flatnonzero(counts == c)
+    if ties < len(equal):
+        first = rows[equal, 0]
+        cut = np.partition(first, ties - 1)[ties - 1]
+        below, at = equal[first < cut], equal[first == cut]
+        at = at[np.lexsort(rows[at].T[::-1])[:ties - len(below)]]
+        equal = np.concatenate([below, at])
+    return np.concatenate([above, equal])
+
+
+def tally_limbs(rows: np.ndarray, nbytes: int) -> Tally:
+    """The :class:`Tally` of words given as rows of limbs (n, W) uint64, most significant
+    first (overwritten), as keys of ``nbytes`` bytes: the distinct rows counted through a
+    hash table (:func:`~._walker.first_sight`), the most common :data:`MAX_TALLY` chosen
+    by their counts, and only those sorted (any B: a sort of every cell's key took most of
+    a large maze's loop)."""
+    if len(rows) == 0:
+        return Tally(np.zeros((0, nbytes), dtype=np.uint8), np.zeros(0, dtype=np.int64))
+    ids, distinct = first_sight(rows)
+    counts = np.bincount(ids, minlength=len(distinct))
+    held = np.flatnonzero(counts)                 # (the all-zero row's id 0, if not held)
+    distinct, counts = distinct[held], counts[held]
+    other = 0
+    if len(counts) > MAX_TALLY:
+        keep = most_common_rows(distinct, counts, MAX_TALLY)
+        other = int(counts.sum() - counts[keep].sum())
+        distinct, counts = distinct[keep], counts[keep]
+    order = np.lexsort(distinct.T[::-1])
+    raw = distinct[order].astype(">u8").view(np.uint8).reshape(len(order), -1)
+    return Tally(np.ascontiguousarray(raw[:, raw.shape[1] - nbytes:]), counts[order], other,
+                 len(held))
+
+
+def tally_words(words: np.ndarray, counts: np.ndarray, nbytes: int) -> Tally:
+    """The :class:`Tally` of distinct ascending ``words`` (uint64) with ``counts``, as keys of
+    ``nbytes`` bytes: the most common :data:`MAX_TALLY`, whose keys alone are made."""
+    keep = most_common(counts, MAX_TALLY)
+    if keep is None:
+        return Tally(words_to_keys(words, nbytes), counts, 0, len(words))
+    rest = int(counts.sum() - counts[keep].sum())
+    return Tally(words_to_keys(words[keep], nbytes), counts[keep], rest, len(words))
 
 
 def tally_keys(keys: np.ndarray) -> Tally:
@@ -100,15 +170,15 @@ class HistoryBuilder:
             self.add_state_words(lay.words(states), alive)
             return
         chosen = States(states.fields[alive], states.success[alive])
-        # One field at a time: memory a few bytes a cell, whatever I is.
-        counts = np.zeros((I, 2 * V), dtype=np.int64)
-        for k, column in enumerate(lay.columns.tolist()):
-            code = 2 * chosen.fields[:, k].astype(np.int32) + chosen.success[:, column]
-            counts[k] = np.bincount(code, minlength=2 * V)
-        self.fields.append(counts.reshape(I, V, 2))
+        shares = max(1, min(-(-len(chosen.fields) // _SPLIT_BLOCK), 4 * numba.get_num_threads()))
+        fields = np.zeros((shares, I, 2 * V), dtype=np.int64)
+        _cell_fields(np.asarray(chosen.fields), np.asarray(chosen.success, dtype=bool),
+                     lay.columns, fields, _SPLIT_BLOCK)
+        self.fields.append(fields.sum(axis=0).reshape(I, V, 2))
         self.alive.append(int(alive.sum()))
-        self.states.append(tally_keys(lay.keys(chosen)))
-        self.policies.append(tally_keys(lay.policy_keys(chosen)))
+        self.states.append(tally_limbs(lay.limbs(chosen), lay.key_bytes))
+        self.policies.append(tally_limbs(lay.limbs(chosen, policy=True),
+                                         max(1, -(-self.compiled.policy_bits // 8))))
 
     def add_state_words(self, words: np.ndarray, alive: np.ndarray) -> None:
         """Record the alive cells whose state words (B <= 64) are ``words``: counted
@@ -119,7 +189,10 @@ class HistoryBuilder:
         if self.layout.B <= DENSE_BITS:
             self.add_dense(np.bincount(chosen.astype(np.int64), minlength=1 << self.layout.B))
             return
-        self.add_words(*np.unique(chosen, return_counts=True))
+        chosen = np.sort(chosen.astype(np.uint64, copy=False))
+        distinct, counts = np.empty_like(chosen), np.empty(len(chosen), dtype=np.int64)
+        n = _runs(chosen, distinct, counts)     # (np.unique's own passes cost twice its sort)
+        self.add_words(distinct[:n], counts[:n])
 
     def add_dense(self, counts: np.ndarray) -> None:
         """Record a dense count vector over every state word (the count backend)."""
@@ -131,18 +204,20 @@ class HistoryBuilder:
         cm, I, V, lay = self.compiled, self.compiled.I, self.values, self.layout
         words, counts = np.asarray(words, dtype=np.uint64), np.asarray(counts, dtype=np.int64)
         self.alive.append(int(counts.sum()))
-        nbytes = max(1, -(-cm.B // 8))
-        self.states.append(Tally(words_to_keys(words, nbytes), counts, 0, len(words))
-                           .top(MAX_TALLY))
-        fields = np.zeros((I, 2 * V), dtype=np.int64)
-        policies = np.zeros(len(words), dtype=np.int64)
+        self.states.append(tally_words(words, counts, max(1, -(-cm.B // 8))))
         policy = words >> np.uint64(lay.S)             # ascending too, as the words are
-        starts = _split_words(words, counts, policy, np.array(lay.shifts, dtype=np.int64),
-                              np.array(lay.widths, dtype=np.int64), lay.columns, lay.S, fields,
-                              policies)
-        self.policies.append(Tally(words_to_keys(policy[starts], max(1, -(-cm.policy_bits // 8))),
-                                   policies[:len(starts)], 0, len(starts)).top(MAX_TALLY))
-        self.fields.append(fields.reshape(I, V, 2))
+        policies, counted = np.empty_like(policy), np.empty(len(policy), dtype=np.int64)
+        n = _runs_counted(policy, counts, policies, counted)
+        self.policies.append(tally_words(policies[:n], counted[:n],
+                                         max(1, -(-cm.policy_bits // 8))))
+        # In shares of the words on several threads (a few a thread, so that one slowed is
+        # helped), each counted into its own table, summed after.
+        shares = max(1, min(-(-len(words) // _SPLIT_BLOCK), 4 * numba.get_num_threads()))
+        fields = np.zeros((shares, I, 2 * V), dtype=np.int64)
+        _field_counts(words, counts, np.array(lay.shifts, dtype=np.int64),
+                      np.array(lay.widths, dtype=np.int64), lay.columns, lay.S, fields,
+                      _SPLIT_BLOCK)
+        self.fields.append(fields.sum(axis=0).reshape(I, V, 2))
 
     def build(self, params: Params, backend: str) -> History:
         return History(self.compiled, params, backend, np.array(self.alive, dtype=np.int64),
@@ -240,22 +315,119 @@ def _shares(counts: np.ndarray) -> np.ndarray:
     return np.divide(counts, total, out=np.zeros_like(counts), where=total > 0)
 
 
+#: Distinct words :func:`_field_counts` counts at a time, field by field (their words and
+#: counts, 64 kB, stay in the core's cache while it passes them once a field).
+_SPLIT_BLOCK = 1 << 12
+
+
 @jit()
-def _split_words(words, counts, policy, shifts, widths, columns, S, fields,
-                 policies):  # pragma: no cover
-    """From distinct ascending state words and their counts: the counts per field code
-    and success bit (``fields[k, 2·code + bit]``), and per policy word (``policies``, one
-    entry per run of equal ``policy``, whose first indices are returned)."""
-    starts = np.empty(len(words), dtype=np.int64)
-    runs = 0
-    for i in range(len(words)):
-        if i == 0 or policy[i] != policy[i - 1]:
-            starts[runs] = i
-            runs += 1
-        policies[runs - 1] += counts[i]
-        for k in range(len(shifts)):
-            code = (words[i] >> np.uint64(shifts[k])) & ((np.uint64(1) << np.uint64(widths[k]))
-                                                        - np.uint64(1))
-            bit = (words[i] >> np.uint64(S - 1 - columns[k])) & np.uint64(1)
-            fields[k, 2 * code + bit] += counts[i]
-    return starts[:runs]
+def _nth_count(counts, n, cap):  # pragma: no cover
+    """The n-th largest of ``counts`` (``cap`` above it), and how many of the counts equal
+    to it the n largest take."""
+    seen = np.zeros(cap + 1, dtype=np.int64)        # counts clipped at cap
+    for x in counts:
+        seen[min(x, cap)] += 1
+    c, at_least = cap, seen[cap]
+    while at_least < n:
+        c -= 1
+        at_least += seen[c]
+    return c, n - (at_least - seen[c])
+
+
+@jit()
+def _most_common(counts, n, cap, keep):  # pragma: no cover
+    """:func:`most_common`'s indices into ``keep`` (n of them), ``cap`` above the n-th
+    largest count: two passes."""
+    c, ties = _nth_count(counts, n, cap)
+    j = 0
+    for i in range(len(counts)):
+        if counts[i] > c or (counts[i] == c and ties > 0):
+            ties -= counts[i] == c
+            keep[j] = i
+            j += 1
+
+
+@jit()
+def _runs(ordered, distinct, counts):  # pragma: no cover
+    """The distinct values of ``ordered`` (ascending) into ``distinct`` and how often each
+    occurs into ``counts``; returns how many."""
+    return _runs_counted(ordered, np.ones(0, dtype=np.int64), distinct, counts)
+
+
+@jit()
+def _runs_counted(ordered, weights, distinct, counts):  # pragma: no cover
+    """:func:`_runs` with each element weighted by ``weights`` (empty: 1 each)."""
+    n = 0
+    for i in range(len(ordered)):
+        if i == 0 or ordered[i] != ordered[i - 1]:
+            distinct[n] = ordered[i]
+            counts[n] = 0
+            n += 1
+        counts[n - 1] += weights[i] if len(weights) else 1
+    return n
+
+
+@jit(parallel=True)
+def _field_counts(words, counts, shifts, widths, columns, S, fields,
+                  block):  # pragma: no cover
+    """From distinct state words and their counts, share f of the words (``fields`` has a
+    table for each) into ``fields[f]``, ``block`` words at a time: the counts per field code
+    and success bit (``fields[f, k, 2·code + bit]``)."""
+    shares, n = len(fields), len(words)
+    for f in numba.prange(shares):
+        for lo in range(f * n // shares, (f + 1) * n // shares, block):
+            hi = min((f + 1) * n // shares, lo + block)
+            _field_block(words[lo:hi], counts[lo:hi], shifts, widths, columns, S, fields[f])
+
+
+@jit()
+def _field_block(words, counts, shifts, widths, columns, S, fields):  # pragma: no cover
+    # Field by field, into four tables in turn: the words are sorted, so a field's code is
+    # often the last word's, and one table would wait on its own last increment.
+    tables = np.zeros((4, fields.shape[1]), dtype=np.int64)
+    quads = len(words) // 4
+    for k in range(len(shifts)):
+        shift, bit = np.uint64(shifts[k]), np.uint64(S - 1 - columns[k])
+        mask = (np.uint64(1) << np.uint64(widths[k])) - np.uint64(1)
+        tables[:] = 0
+        for i in range(quads):
+            for j in range(4):
+                x = words[4 * i + j]
+                tables[j, 2 * ((x >> shift) & mask) + ((x >> bit) & np.uint64(1))] += \
+                    counts[4 * i + j]
+        for i in range(4 * quads, len(words)):
+            x = words[i]
+            tables[0, 2 * ((x >> shift) & mask) + ((x >> bit) & np.uint64(1))] += counts[i]
+        for j in range(4):
+            for v in range(fields.shape[1]):
+                fields[k, v] += tables[j, v]
+
+
+@jit(parallel=True)
+def _cell_fields(codes, success, columns, fields, block):  # pragma: no cover
+    """:func:`_field_counts` from every cell's field codes (M, I) and success bits (M, S)
+    instead of distinct words (any B), share f of the cells into ``fields[f]``."""
+    shares, n = len(fields), len(codes)
+    for f in numba.prange(shares):
+        for lo in range(f * n // shares, (f + 1) * n // shares, block):
+            hi = min((f + 1) * n // shares, lo + block)
+            _cell_block(codes[lo:hi], success[lo:hi], columns, fields[f])
+
+
+@jit()
+def _cell_block(codes, success, columns, fields):  # pragma: no cover
+    # Field by field into four tables in turn, as :func:`_field_block` counts.
+    tables = np.zeros((4, fields.shape[1]), dtype=np.int64)
+    quads = len(codes) // 4
+    for k in range(codes.shape[1]):
+        column = columns[k]
+        tables[:] = 0
+        for i in range(quads):
+            for j in range(4):
+                c = 4 * i + j
+                tables[j, 2 * np.int64(codes[c, k]) + success[c, column]] += 1
+        for c in range(4 * quads, len(codes)):
+            tables[0, 2 * np.int64(codes[c, k]) + success[c, column]] += 1
+        for j in range(4):
+            for v in range(fields.shape[1]):
+                fields[k, v] += tables[j, v]

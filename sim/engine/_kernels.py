@@ -31,7 +31,7 @@ from ._planes import equal, plane, spread
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_any", "evaluate_repeatedly",
            "evaluate_each",
            "pack_values", "pack_any", "pack_merged_any", "unpack_values", "unpack_any",
-           "pack_columns",
+           "pack_columns", "unpack_columns",
            "pack_lookup", "compared", "pack_table_any", "zero_rows", "drive_rows", "ONES"]
 
 #: A lane word with every cell's bit set (a row driven to 1, the constant-1 net).
@@ -310,6 +310,39 @@ def _unpack_block(nets, ids, out, lo, hi):  # pragma: no cover
             for j in range(len(ids)):
                 acc |= ((nets[ids[j], w] >> np.uint64(c)) & np.uint64(1)) << np.uint64(j)
             out[64 * w + c] = acc
+
+
+@jit(parallel=True)
+def unpack_columns(nets, ids, starts, out):  # pragma: no cover
+    """Into ``out`` (M, K), column k one integer per cell from rows
+    ``ids[starts[k]:starts[k + 1]]`` (bit j of the value from the j-th): a register's
+    fields at once, block by block of words on several threads, so that the block's rows
+    of ``out`` stay in cache while every column is written (column by column over the
+    whole ensemble, each would pass all of ``out``)."""
+    W = nets.shape[1]
+    for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
+        _unpack_columns_block(nets, ids, starts, out, blk * BLOCK_WORDS,
+                              min(W, (blk + 1) * BLOCK_WORDS))
+
+
+@jit()
+def _unpack_columns_block(nets, ids, starts, out, lo, hi):  # pragma: no cover
+    M = out.shape[0]
+    values = np.zeros(64, dtype=out.dtype)
+    for w in range(lo, hi):
+        n = min(64, M - 64 * w)
+        for k in range(out.shape[1]):
+            values[:] = 0
+            if n == 64:
+                for j in range(starts[k + 1] - starts[k]):
+                    spread(values, 0, nets[ids[starts[k] + j], w], j)
+            else:                                     # the tail word, cell by cell
+                for j in range(starts[k + 1] - starts[k]):
+                    word = nets[ids[starts[k] + j], w]
+                    for c in range(n):
+                        values[c] |= ((word >> np.uint64(c)) & np.uint64(1)) << j
+            for c in range(n):
+                out[64 * w + c, k] = values[c]
 
 
 #: Entries up to which :func:`pack_lookup` compares every cell's index with each entry.

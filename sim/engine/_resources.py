@@ -114,10 +114,10 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, tabled: bool) ->
         rx = state_dtype(B + 2).itemsize if B + 2 <= 64 else 0
         return lanes + 12 + states + (PARTS - 1) * rx + slots
     # Walking node by node, or counting wide words: the walk's per-cell rows (the codes
-    # asked of each intersection, a block's walks), the execution's per-slot probabilities
-    # and credit sets, the record's copies and sorted words (past 64 bits, a state's bits
-    # and keys).
-    per_cell = 64.0 + 6 * I + 3 * B + 33 * slots
+    # asked of each intersection, a block's walks), the execution's per-slot thresholds
+    # and credit sets, the record's copies and sorted words (past 64 bits, a state's limbs
+    # and their hash table).
+    per_cell = 56.0 + 6 * I + 3 * B + 25 * slots
     if backend in ("gate", "rtl"):
         per_cell += lanes + 16
     return per_cell

@@ -114,6 +114,25 @@ class StateLayout:
                np.array(self.shifts, dtype=np.int64).reshape(-1))
         return out
 
+    def limbs(self, states: States, policy: bool = False) -> np.ndarray:
+        """(M, ⌈B/64⌉) uint64: every state word (with ``policy``, policy word) as 64-bit
+        limbs, the most significant first, so that rows compare as the words do (any B),
+        in one compiled pass.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> layout = StateLayout(compile_maze(load_maze("circulatory")))
+        >>> s = layout.from_words(np.array([0b1010111], dtype=np.uint64))
+        >>> layout.limbs(s).tolist(), layout.limbs(s, policy=True).tolist()
+        ([[87]], [[21]])
+        """
+        bits = len(self._field_of) if policy else self.B
+        out = np.empty((states.cells, max(1, -(-bits // 64))), dtype=np.uint64)
+        shifts = np.array(self.shifts, dtype=np.int64).reshape(-1) - (self.S if policy else 0)
+        success = np.asarray(states.success, dtype=bool)
+        _limbs(out, np.asarray(states.fields), success[:, :0] if policy else success, shifts,
+               np.array(self.widths, dtype=np.int64).reshape(-1))
+        return out
+
     def from_words(self, words: np.ndarray) -> States:
         """The states whose words are ``words`` (B <= 64)."""
         words = np.asarray(words, dtype=np.uint64)
@@ -207,3 +226,31 @@ def _words_block(out, fields, success, shifts):  # pragma: no cover
         shift = np.uint64(S - 1 - j)
         for c in range(len(out)):
             out[c] |= np.uint64(success[c, j]) << shift
+
+
+@jit(parallel=True)
+def _limbs(out, fields, success, shifts, widths):  # pragma: no cover
+    """Every cell's word as limbs (most significant first): field k at bit ``shifts[k]``,
+    success column j at S − 1 − j."""
+    block = 1 << 12
+    for blk in numba.prange((len(out) + block - 1) // block):
+        lo, hi = blk * block, min(len(out), (blk + 1) * block)
+        _limbs_block(out[lo:hi], fields[lo:hi], success[lo:hi], shifts, widths)
+
+
+@jit()
+def _limbs_block(out, fields, success, shifts, widths):  # pragma: no cover
+    W, S = out.shape[1], success.shape[1]
+    out[:] = 0
+    for c in range(len(out)):
+        for k in range(len(shifts)):
+            # Bit p of the word is bit p mod 64 of limb W − 1 − p // 64; a field may
+            # straddle two limbs.
+            v, p = np.uint64(fields[c, k]), shifts[k]
+            q, r = p // 64, np.uint64(p % 64)
+            out[c, W - 1 - q] |= v << r
+            if p % 64 + widths[k] > 64:
+                out[c, W - 2 - q] |= v >> (np.uint64(64) - r)
+        for j in range(S):
+            p = S - 1 - j
+            out[c, W - 1 - p // 64] |= np.uint64(success[c, j]) << np.uint64(p % 64)

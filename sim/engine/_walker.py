@@ -42,8 +42,8 @@ from ._jit import jit
 from ._lanes import pack, unpack, words_for
 from ._stream import GAMMA, mix
 
-__all__ = ["MazeArrays", "maze_arrays", "Execution", "walk_cells", "unique_rows", "walk_edges",
-           "passes_targets"]
+__all__ = ["MazeArrays", "maze_arrays", "Execution", "walk_cells", "walk_thresholds",
+           "unique_rows", "first_sight", "walk_edges", "passes_targets"]
 
 
 @dataclass(frozen=True)
@@ -96,9 +96,10 @@ def maze_arrays(compiled: CompiledMaze, credit: str = "scope") -> MazeArrays:
 
 @dataclass(frozen=True)
 class Execution:
-    """One loop's walks: ``survive`` (M,), ``detect`` (M, slots) probabilities and
-    ``credit`` (M, slots) indices into ``masks`` (K, I) bool, row 0 the empty set (from
-    :func:`walk_cells`, ``detect`` and ``credit`` are views of slot-major arrays)."""
+    """One loop's walks: ``survive`` (M,), ``detect`` (M, slots) probabilities (from
+    :func:`walk_thresholds`, their uint64 thresholds) and ``credit`` (M, slots) indices
+    into ``masks`` (K, I) bool, row 0 the empty set (from :func:`walk_cells`, ``detect``
+    and ``credit`` are views of slot-major arrays)."""
 
     survive: np.ndarray
     detect: np.ndarray
@@ -138,11 +139,36 @@ def walk_cells(arrays: MazeArrays, direction: Callable[[int], np.ndarray],
     >>> ex.survive.tolist(), ex.detect[:, 0].tolist()
     ([1.0, 1.0, 0.5, 1.0], [0.1, 0.8, 0.1, 0.1])
     """
+    return _walked(arrays, direction, cells, targets, 1.0 - p_fn, p_fp, None)
+
+
+def walk_thresholds(arrays: MazeArrays, direction: Callable[[int], np.ndarray], cells: int,
+                    targets: Sequence[NodeId], hit: int, miss: int,
+                    scale: float) -> Execution:
+    """:func:`walk_cells` as the draws take it: ``survive`` and ``detect`` as uint64
+    thresholds, ⌈p·``scale``·2^53⌉ for a walk that survives with probability p, and
+    ``hit`` or ``miss`` (the thresholds of 1 − p_fn and p_fp) for a segment that holds a
+    target or not (0: no segment). Made as the walks are, with no pass over them after.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> a = maze_arrays(compile_maze(load_maze("four-path")))
+    >>> ex = walk_thresholds(a, lambda region: np.arange(4), 4, ["T"], 7, 3, 0.5)
+    >>> ex.survive.tolist() == [1 << 52, 1 << 52, 1 << 51, 1 << 52], ex.detect[:, 0].tolist()
+    (True, [3, 7, 3, 3])
+    """
+    return _walked(arrays, direction, cells, targets, float(hit), float(miss), scale)
+
+
+def _walked(arrays: MazeArrays, direction: Callable[[int], np.ndarray], cells: int,
+            targets: Sequence[NodeId], hit: float, miss: float,
+            scale: float | None) -> Execution:
+    # Probabilities, or with a scale integer thresholds (their floats are exact: < 2^53).
     I, S = arrays.closes.shape[1], arrays.slots
     codes = _codes(direction, I, cells)
     # Slot-major, (S, M), handed on as (M, S) views: the draws read a slot's row at a time.
-    survive = np.empty(cells)
-    detect = np.zeros((S, cells))
+    kind = np.float64 if scale is None else np.uint64
+    survive = np.empty(cells, dtype=kind)
+    detect = np.zeros((S, cells), dtype=kind)
     credit = np.zeros((S, cells), dtype=np.int64)
     W = _set_words(I)
     # Each slot's credit set as W words of bits (bit k − 1: intersection k), numbered in
@@ -150,8 +176,8 @@ def walk_cells(arrays: MazeArrays, direction: Callable[[int], np.ndarray],
     keys = (credit.view(np.uint64).reshape(S, cells, 1) if W == 1
             else np.zeros((S, cells, W), dtype=np.uint64))
     _walk(codes, _via(arrays, codes), arrays.number, arrays.keep, _as_words(arrays.closes),
-          arrays.on(targets), arrays.start, arrays.credit == "scope", 1.0 - p_fn, p_fp,
-          survive, detect, keys)
+          arrays.on(targets), arrays.start, arrays.credit == "scope", hit, miss,
+          1.0 if scale is None else scale, scale is not None, survive, detect, keys)
     distinct = _number(keys, credit)
     return Execution(survive, detect.T, credit.T, unpack(distinct, I))
 
@@ -200,10 +226,12 @@ _CELLS = 1 << 10
 
 
 @jit(parallel=True)
-def _walk(codes, via, number, keep, closes, target, start, scope, p_hit, p_miss, survive,
-          detect, keys):  # pragma: no cover
+def _walk(codes, via, number, keep, closes, target, start, scope, p_hit, p_miss, scale,
+          integer, survive, detect, keys):  # pragma: no cover
     """Every cell's walk, blocks of cells on several threads (:func:`_walk_block`), into
-    the slot-major ``detect`` (S, M) and ``keys`` (S, M, W)."""
+    the slot-major ``detect`` (S, M) and ``keys`` (S, M, W); with ``integer``, each
+    survival p as the threshold ⌈p·scale·2^53⌉ (as :func:`~._harness.thresholds` makes
+    it, to the bit)."""
     M, (S, _, W) = len(survive), keys.shape
     for blk in numba.prange((M + _CELLS - 1) // _CELLS):
         lo, hi = blk * _CELLS, min(M, (blk + 1) * _CELLS)
@@ -213,7 +241,7 @@ def _walk(codes, via, number, keep, closes, target, start, scope, p_hit, p_miss,
         block_detect = np.zeros((hi - lo, S))
         block_keys = np.zeros((hi - lo, S, W), dtype=np.uint64)
         _walk_block(lo, codes, via, number, keep, closes, target, start, scope, p_hit,
-                    p_miss, survive[lo:hi], block_detect, block_keys)
+                    p_miss, scale, integer, survive[lo:hi], block_detect, block_keys)
         for s in range(S):
             for j in range(hi - lo):
                 detect[s, lo + j] = block_detect[j, s]
@@ -223,7 +251,7 @@ def _walk(codes, via, number, keep, closes, target, start, scope, p_hit, p_miss,
 
 @jit()
 def _walk_block(lo, codes, via, number, keep, closes, target, start, scope, p_hit, p_miss,
-                survive, detect, keys):  # pragma: no cover
+                scale, integer, survive, detect, keys):  # pragma: no cover
     # The block's cells (lo + j) step by step as the module docstring says, a step of
     # every walking cell at a time (so that the cells' chains of look-ups overlap): a
     # segment is cut where an intersection is left, where an open scope closes and at the
@@ -278,7 +306,8 @@ def _walk_block(lo, codes, via, number, keep, closes, target, start, scope, p_hi
             if v == start:
                 if slot[j] >= 0:
                     detect[j, slot[j]] = p_hit if hit[j] else p_miss
-                survive[j] = p[j]
+                # (p·scale)·2^53 left to right, as numpy and the harness evaluate it.
+                survive[j] = np.ceil(p[j] * scale * 9007199254740992.0) if integer else p[j]
             else:
                 node[j] = v
                 walking[kept] = j
@@ -290,12 +319,66 @@ def _walk_block(lo, codes, via, number, keep, closes, target, start, scope, p_hi
         survive[walking[i]] = 0.0               # trapped: never back at start
 
 
-def _number(keys: np.ndarray, credit: np.ndarray) -> np.ndarray:
+def _number(keys: np.ndarray, credit: np.ndarray, room: int = 1 << 10) -> np.ndarray:
     """Number the credit sets ``keys`` (S, M, W) in order of first sight, slot by slot and
     cell by cell (0: the empty set), into ``credit`` (S, M) (where W is 1, ``keys`` may be
     its own memory: each key is read before its id is written); returns the distinct
-    sets, (K, W) in id order."""
-    distinct = np.zeros((1 << 10, keys.shape[2]), dtype=np.uint64)
+    sets, (K, W) in id order. ``room``: the sets a one-pass table starts with room for.
+
+    On several threads the keys are cut into shares in that order, each numbered on its
+    own (:func:`_shared_sets`), and then the shares' sets, in share order and each share's
+    in its own order of first sight: a set is first seen in the first share that holds
+    it, where that share first sees it, so the ids are the same as in one pass. Where a
+    share holds more than :data:`_SHARE_ROOM` sets, the keys the shares numbered are put
+    back and numbered in one pass."""
+    S, M, W = keys.shape
+    threads = numba.get_num_threads()
+    if threads < _SHARES_FROM or S * M < 2 * _SHARE_KEYS or room > _SHARE_ROOM:
+        return _number_one(keys, credit, room)
+    flat, ids = keys.reshape(S * M, W), credit.reshape(S * M)
+    shares = min(-(-(S * M) // _SHARE_KEYS), 4 * threads)
+    tables = np.empty((shares, 2 * _SHARE_ROOM), dtype=np.int64)
+    sets = np.zeros((shares, _SHARE_ROOM, W), dtype=np.uint64)
+    found, done = np.zeros(shares, dtype=np.int64), np.zeros(shares, dtype=np.int64)
+    # (The flag that a share is out of room is an argument: made inside the parallel
+    # function, numba read it back as it was before the loop.)
+    full = np.zeros(1, dtype=np.int64)
+    _shared_sets(flat, ids, tables, sets, found, done, full)
+    if full[0]:
+        _put_back(flat, ids, sets, done)
+        return _number_one(keys, credit, room)
+    seen = np.concatenate([sets[f, :found[f]] for f in range(shares)])
+    first = np.zeros(len(seen), dtype=np.int64)           # the shares' sets' ids
+    distinct = _number_one(seen.reshape(1, len(seen), W), first.reshape(1, -1))
+    _renumber(ids, np.concatenate([[0], np.cumsum(found)[:-1]]), first)
+    return distinct
+
+
+#: Keys a share of :func:`_number` takes at least, the sets it may hold, and the threads
+#: from which the keys are numbered in shares.
+_SHARE_KEYS, _SHARE_ROOM, _SHARES_FROM = 1 << 16, 1 << 12, 2
+
+
+def first_sight(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each row of ``rows`` (n, W) uint64 (overwritten) its id in order of first sight,
+    and the distinct rows in id order, the all-zero row first (id 0) whether it occurs or
+    not: :func:`_number`'s hash table, on several threads, for rows of any width.
+
+    >>> ids, distinct = first_sight(np.array([[5], [0], [7], [5]], dtype=np.uint64))
+    >>> ids.tolist(), distinct.ravel().tolist()
+    ([1, 0, 2, 1], [0, 5, 7])
+    """
+    n, W = rows.shape
+    ids = np.empty(n, dtype=np.int64)
+    # Room for every row from the start where one share could not hold them: each time
+    # the table grows, it is built again.
+    room = 1 << 10 if n <= _SHARE_ROOM else 1 << n.bit_length()
+    return ids, _number(rows.reshape(1, n, W), ids.reshape(1, n), room)
+
+
+def _number_one(keys: np.ndarray, credit: np.ndarray, room: int = 1 << 10) -> np.ndarray:
+    """:func:`_number` in one pass, on one thread."""
+    distinct = np.zeros((room, keys.shape[2]), dtype=np.uint64)
     n, done = 1, 0
     while True:
         table = _table(distinct, n)
@@ -306,6 +389,66 @@ def _number(keys: np.ndarray, credit: np.ndarray) -> np.ndarray:
         # many, and on from the first key not numbered.
         distinct = np.concatenate([distinct, np.zeros((7 * len(distinct), keys.shape[2]),
                                                       dtype=np.uint64)])
+
+
+@jit(parallel=True)
+def _shared_sets(keys, ids, tables, sets, found, done, full):  # pragma: no cover
+    """Share f of ``keys`` (n, W; ``len(found)`` shares in order): each key's id among the
+    share's sets into ``ids`` (which may be the keys' memory), its distinct sets in order
+    of first sight into ``sets[f]`` (``found[f]`` of them, id'd in ``tables[f]``), and in
+    ``done[f]`` the end of the keys numbered. Where a share has more sets than ``sets``
+    has room for, it stops there and sets ``full[0]``, and the others stop too."""
+    shares, n = len(found), len(keys)
+    for f in numba.prange(shares):
+        lo, hi = f * n // shares, (f + 1) * n // shares
+        found[f], done[f] = _share_sets(keys.reshape(1, n, keys.shape[1]), ids, lo, hi,
+                                        tables[f], sets[f], full)
+
+
+@jit()
+def _share_sets(keys, ids, lo, hi, table, known, full):  # pragma: no cover
+    # (Its own function, not the parallel loop's body: there the probe compiles slower.)
+    table[:] = -1
+    count = 0
+    for c in range(lo, hi):
+        i = _slot(keys, 0, c, table, known)
+        if table[i] < 0:
+            if count == len(known) or full[0]:
+                full[0] = 1
+                return count, c
+            for w in range(keys.shape[2]):
+                known[count, w] = keys[0, c, w]
+            table[i] = count
+            count += 1
+        ids[c] = table[i]
+    return count, hi
+
+
+@jit(parallel=True)
+def _put_back(keys, ids, sets, done):  # pragma: no cover
+    """The keys :func:`_shared_sets` numbered, back from their ids (where ``ids`` is the
+    keys' memory they were written over)."""
+    shares, n = len(done), len(keys)
+    for f in numba.prange(shares):
+        for c in range(f * n // shares, done[f]):
+            j = ids[c]
+            for w in range(keys.shape[1]):
+                keys[c, w] = sets[f, j, w]
+
+
+@jit(parallel=True)
+def _renumber(ids, starts, first):  # pragma: no cover
+    """Each key of share f (as :func:`_shared_sets` cut them) from its id among the share's
+    sets to ``first[starts[f] + id]``."""
+    shares, n = len(starts), len(ids)
+    for f in numba.prange(shares):
+        _share_ids(ids[f * n // shares:(f + 1) * n // shares], first[starts[f]:])
+
+
+@jit()
+def _share_ids(ids, first):  # pragma: no cover
+    for c in range(len(ids)):
+        ids[c] = first[ids[c]]
 
 
 @jit()
