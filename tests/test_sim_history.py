@@ -44,23 +44,27 @@ def test_a_tally_cut_to_its_most_common_words_keeps_the_rest_as_other():
     assert tally.top(0).counts.tolist() == [] and tally.top(0).other == 4 + 8
 
 
-def _tree(depth, branching, target):
-    from cellsynth.compiler import compile_maze, vascular_tree
+def _maze(name):
+    from cellsynth.compiler import compile_maze, load_maze, vascular_tree
 
-    return compile_maze(vascular_tree(depth, branching, targets=(target,)))
+    trees = {"tree-93": (4, (3, 3, 3, 2), "C1201"), "tree-21": (3, (3, 2, 2), "C000")}
+    if name in trees:
+        depth, branching, target = trees[name]
+        return compile_maze(vascular_tree(depth, branching, targets=(target,)))
+    return compile_maze(load_maze(name))
 
 
 @pytest.mark.parametrize("bound, block", [(1 << 16, 1 << 12), (50, 7), (300, 1 << 12)])
-@pytest.mark.parametrize("shape", [((4, (3, 3, 3, 2), "C1201"), 93), ((3, (3, 2, 2), "C000"), 21)])
-def test_a_record_of_any_width_equals_the_record_by_keys(monkeypatch, bound, block, shape):
-    # Past 64 bits the record counts the states' limbs through a hash table and sorts only
-    # the words it keeps; the same tallies (the most common words, ties to the smaller)
-    # and field counts as every cell's key sorted and counted give, cut to a bound or not.
-    # (B = 21 takes the words' path: the same reference.)
+@pytest.mark.parametrize("maze, B", [("vascular", 59), ("tree-93", 93), ("tree-21", 21)])
+def test_a_record_of_any_width_equals_the_record_by_keys(monkeypatch, bound, block, maze, B):
+    # The same tallies (the most common words, ties to the smaller) and field counts as
+    # every cell's key sorted and counted give, cut to a bound or not, the fields counted
+    # in one block of words or in many: 20 < B <= 64 by one sort of the state words and
+    # a split of the distinct ones, past 64 bits by the states' limbs counted through a
+    # hash table (only the words kept sorted).
     monkeypatch.setattr(_history, "MAX_TALLY", bound)
     monkeypatch.setattr(_history, "_SPLIT_BLOCK", block)
-    (depth, branching, target), B = shape
-    cm = _tree(depth, branching, target)
+    cm = _maze(maze)
     assert cm.B == B
     layout = StateLayout(cm)
     rng = np.random.default_rng(bound)
@@ -84,13 +88,15 @@ def test_a_record_of_any_width_equals_the_record_by_keys(monkeypatch, bound, blo
 
 
 def test_limbs_spell_the_keys_of_any_width():
-    cm = _tree(5, (3, 4, 4, 5, 2), "C21341")
+    from cellsynth.compiler import compile_maze, vascular_tree
+
+    cm = compile_maze(vascular_tree(5, (3, 4, 4, 5, 2), targets=("C21341",)))
     layout = StateLayout(cm)
     rng = np.random.default_rng(2)
     states = States(np.stack([rng.integers(0, 1 << i.bits, 200) for i in cm.intersections],
                              axis=1).astype(layout.field_dtype), rng.random((200, layout.S)) < 0.5)
     for limbs, keys in ((layout.limbs(states), layout.keys(states)),
-                        (layout.limbs(states, policy=True), layout.policy_keys(states))):
+                        (layout.policy_limbs(layout.limbs(states)), layout.policy_keys(states))):
         raw = limbs.astype(">u8").view(np.uint8).reshape(len(limbs), -1)
         assert np.array_equal(raw[:, raw.shape[1] - keys.shape[1]:], keys)
     assert layout.limbs(states).shape == (200, -(-cm.B // 64))

@@ -294,35 +294,6 @@ def test_a_walk_past_64_intersections_keeps_every_credit_set():
     assert deep                               # some sets use the second word
 
 
-@pytest.mark.parametrize("bound, block", [(1 << 16, 1 << 16), (50, 7)])
-def test_a_record_by_state_words_equals_the_record_by_keys(monkeypatch, bound, block):
-    # 20 < B <= 64: the record sorts the words once and splits fields and policies from
-    # the distinct words; the same tallies and field counts as keys of any B give, the
-    # tallies cut to their most common words or not, the fields counted in one block of
-    # words or in many (one a thread at a time).
-    monkeypatch.setattr(_history, "MAX_TALLY", bound)
-    monkeypatch.setattr(_history, "_SPLIT_BLOCK", block)
-    cm = compile_maze(load_maze("vascular"))
-    assert 20 < cm.B <= 64
-    layout = StateLayout(cm)
-    rng = np.random.default_rng(5)
-    fields = np.stack([rng.integers(0, 2, 3000) * rng.integers(0, 1 << i.bits, 3000)
-                       for i in cm.intersections], axis=1)
-    states = States(fields.astype(layout.field_dtype), rng.random((3000, cm.I)) < 0.2)
-    alive = rng.random(3000) < 0.9
-    record = _history.HistoryBuilder(cm)
-    record.add(states, alive)
-    chosen = States(states.fields[alive], states.success[alive])
-    assert record.states[0].same(_history.tally_keys(layout.keys(chosen)))
-    assert record.policies[0].same(_history.tally_keys(layout.policy_keys(chosen)))
-    assert record.states[0].exact == (bound > 3000)
-    V = record.values
-    for k, column in enumerate(layout.columns.tolist()):
-        code = 2 * chosen.fields[:, k].astype(np.int64) + chosen.success[:, column]
-        assert np.array_equal(record.fields[0][k].ravel(), np.bincount(code, minlength=2 * V))
-    assert record.alive == [int(alive.sum())]
-
-
 def test_a_gate_past_a_word_a_register_reads_its_states_field_by_field():
     # 63 intersections: the success register's 63 flip-flops fit no int64 word (nor the
     # B = 126 state): states are read a field at a time and the success rows as bits.

@@ -176,9 +176,10 @@ class HistoryBuilder:
                      lay.columns, fields, _SPLIT_BLOCK)
         self.fields.append(fields.sum(axis=0).reshape(I, V, 2))
         self.alive.append(int(alive.sum()))
-        self.states.append(tally_limbs(lay.limbs(chosen), lay.key_bytes))
-        self.policies.append(tally_limbs(lay.limbs(chosen, policy=True),
-                                         max(1, -(-self.compiled.policy_bits // 8))))
+        limbs = lay.limbs(chosen)
+        policies = lay.policy_limbs(limbs)
+        self.states.append(tally_limbs(limbs, lay.key_bytes))
+        self.policies.append(tally_limbs(policies, max(1, -(-self.compiled.policy_bits // 8))))
 
     def add_state_words(self, words: np.ndarray, alive: np.ndarray) -> None:
         """Record the alive cells whose state words (B <= 64) are ``words``: counted

@@ -114,23 +114,33 @@ class StateLayout:
                np.array(self.shifts, dtype=np.int64).reshape(-1))
         return out
 
-    def limbs(self, states: States, policy: bool = False) -> np.ndarray:
-        """(M, ⌈B/64⌉) uint64: every state word (with ``policy``, policy word) as 64-bit
-        limbs, the most significant first, so that rows compare as the words do (any B),
-        in one compiled pass.
+    def limbs(self, states: States) -> np.ndarray:
+        """(M, ⌈B/64⌉) uint64: every state word as 64-bit limbs, the most significant
+        first, so that rows compare as the words do (any B), in one compiled pass.
 
         >>> from cellsynth.compiler import compile_maze, load_maze
         >>> layout = StateLayout(compile_maze(load_maze("circulatory")))
-        >>> s = layout.from_words(np.array([0b1010111], dtype=np.uint64))
-        >>> layout.limbs(s).tolist(), layout.limbs(s, policy=True).tolist()
+        >>> limbs = layout.limbs(layout.from_words(np.array([0b1010111], dtype=np.uint64)))
+        >>> limbs.tolist(), layout.policy_limbs(limbs).tolist()
         ([[87]], [[21]])
         """
-        bits = len(self._field_of) if policy else self.B
-        out = np.empty((states.cells, max(1, -(-bits // 64))), dtype=np.uint64)
-        shifts = np.array(self.shifts, dtype=np.int64).reshape(-1) - (self.S if policy else 0)
-        success = np.asarray(states.success, dtype=bool)
-        _limbs(out, np.asarray(states.fields), success[:, :0] if policy else success, shifts,
+        out = np.empty((states.cells, max(1, -(-self.B // 64))), dtype=np.uint64)
+        _limbs(out, np.asarray(states.fields), np.asarray(states.success, dtype=bool),
+               np.array(self.shifts, dtype=np.int64).reshape(-1),
                np.array(self.widths, dtype=np.int64).reshape(-1))
+        return out
+
+    def policy_limbs(self, limbs: np.ndarray) -> np.ndarray:
+        """The policy words of state words given as :meth:`limbs`: each shifted right by
+        the S success bits, in ⌈policy bits/64⌉ limbs."""
+        n, W = limbs.shape
+        out = np.zeros((n, max(1, -(-len(self._field_of) // 64))), dtype=np.uint64)
+        q, r = divmod(self.S, 64)
+        for i in range(out.shape[1]):                 # limb i from the least significant
+            if i + q < W:
+                out[:, -1 - i] = limbs[:, W - 1 - i - q] >> np.uint64(r)
+            if r and i + q + 1 < W:
+                out[:, -1 - i] |= limbs[:, W - 2 - i - q] << np.uint64(64 - r)
         return out
 
     def from_words(self, words: np.ndarray) -> States:
@@ -240,17 +250,21 @@ def _limbs(out, fields, success, shifts, widths):  # pragma: no cover
 
 @jit()
 def _limbs_block(out, fields, success, shifts, widths):  # pragma: no cover
+    # Field by field over the block's cells, so that each pass's limb and shift are fixed:
+    # bit p of the word is bit p mod 64 of limb W − 1 − p // 64; a field may straddle two.
     W, S = out.shape[1], success.shape[1]
     out[:] = 0
-    for c in range(len(out)):
-        for k in range(len(shifts)):
-            # Bit p of the word is bit p mod 64 of limb W − 1 − p // 64; a field may
-            # straddle two limbs.
-            v, p = np.uint64(fields[c, k]), shifts[k]
-            q, r = p // 64, np.uint64(p % 64)
-            out[c, W - 1 - q] |= v << r
-            if p % 64 + widths[k] > 64:
-                out[c, W - 2 - q] |= v >> (np.uint64(64) - r)
-        for j in range(S):
-            p = S - 1 - j
-            out[c, W - 1 - p // 64] |= np.uint64(success[c, j]) << np.uint64(p % 64)
+    for k in range(len(shifts)):
+        p = shifts[k]
+        at, r = W - 1 - p // 64, np.uint64(p % 64)
+        for c in range(len(out)):
+            out[c, at] |= np.uint64(fields[c, k]) << r
+        if p % 64 + widths[k] > 64:
+            back = np.uint64(64) - r
+            for c in range(len(out)):
+                out[c, at - 1] |= np.uint64(fields[c, k]) >> back
+    for j in range(S):
+        p = S - 1 - j
+        at, r = W - 1 - p // 64, np.uint64(p % 64)
+        for c in range(len(out)):
+            out[c, at] |= np.uint64(success[c, j]) << r
