@@ -272,7 +272,7 @@ def test_thresholds_are_numpys_to_the_bit_in_either_memory_order(order, compiled
                                                                  monkeypatch):
     # The execution's integer thresholds, ⌈p·scale·2^53⌉, in one compiled pass (or by
     # numpy for a small table): the same numbers as numpy's three, in the memory order
-    # given (the walker's rows are F).
+    # given (an execution's (M, S) views of slot-major rows are F).
     monkeypatch.setattr(_harness, "COMPILED_THRESHOLDS", compiled_from)
     rng = np.random.default_rng(0)
     p = np.asarray(rng.random((500, 7)), order=order)

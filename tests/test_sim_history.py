@@ -11,6 +11,18 @@ from cellsynth.sim.engine import _history
 from cellsynth.sim.engine._history import Tally, most_common
 
 
+def _tally_by_sort(keys: np.ndarray) -> Tally:
+    # The definition the record must meet: every cell's key (n, bytes) sorted and counted
+    # (np.unique over a void view of the rows), then the most common MAX_TALLY by a
+    # stable sort of the counts.
+    flat = np.ascontiguousarray(keys).view(np.dtype((np.void, keys.shape[1]))).ravel()
+    unique, counts = np.unique(flat, return_counts=True)
+    rows = unique.view(np.uint8).reshape(-1, keys.shape[1])
+    keep = _by_sort(counts, _history.MAX_TALLY)
+    return Tally(rows[keep], counts[keep].astype(np.int64), int(counts.sum() - counts[keep].sum()),
+                 len(rows))
+
+
 def _by_sort(counts: np.ndarray, n: int) -> np.ndarray:
     # The definition: a stable sort by count, descending (ties: the smaller index).
     return np.sort(np.argsort(-counts, kind="stable")[:n])
@@ -77,8 +89,8 @@ def test_a_record_of_any_width_equals_the_record_by_keys(monkeypatch, bound, blo
     record = _history.HistoryBuilder(cm)
     record.add(states, alive)
     chosen = States(states.fields[alive], states.success[alive])
-    assert record.states[0].same(_history.tally_keys(layout.keys(chosen)))
-    assert record.policies[0].same(_history.tally_keys(layout.policy_keys(chosen)))
+    assert record.states[0].same(_tally_by_sort(layout.keys(chosen)))
+    assert record.policies[0].same(_tally_by_sort(layout.policy_keys(chosen)))
     assert record.states[0].exact == (bound > 6000)
     for k, column in enumerate(layout.columns.tolist()):
         code = 2 * chosen.fields[:, k].astype(np.int64) + chosen.success[:, column]

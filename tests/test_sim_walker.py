@@ -175,60 +175,6 @@ def test_success_bits_of_more_than_63_intersections_are_drawn_bit_by_bit():
     assert abs(share - 0.5) < 0.03     # 25 200 fair bits: SD 0.003, so 10 SDs
 
 
-def _first_sight(keys):
-    """The reference numbering: each distinct key id'd in order of first sight, along the
-    first axis, then the second, the empty set 0."""
-    ids, distinct = {(0,) * keys.shape[2]: 0}, [(0,) * keys.shape[2]]
-    credit = np.zeros(keys.shape[:2], dtype=np.int64)
-    for c, s in np.ndindex(*keys.shape[:2]):
-        key = tuple(keys[c, s].tolist())
-        if key not in ids:
-            ids[key] = len(distinct)
-            distinct.append(key)
-        credit[c, s] = ids[key]
-    return credit, np.array(distinct, dtype=np.uint64)
-
-
-@pytest.mark.parametrize("words, sets", [(1, 5), (2, 40), (1, 3000), (3, 1500)])
-def test_credit_sets_are_numbered_in_order_of_first_sight(words, sets):
-    # Past 1 024 sets the table grows, and the keys numbered before it did keep their ids.
-    rng = np.random.default_rng(words * sets)
-    pool = rng.integers(0, 1 << 63, size=(sets, words), dtype=np.uint64)
-    pool[0] = 0                                           # the empty set among them
-    keys = pool[rng.integers(0, sets, size=(2000, 3))]
-    want, distinct = _first_sight(keys)
-    credit = np.full(keys.shape[:2], -1, dtype=np.int64)
-    got = _walker._number(keys.copy(), credit)
-    assert np.array_equal(credit, want) and np.array_equal(got, distinct)
-    if words == 1:                                        # numbered in the keys' own memory
-        shared = keys[:, :, 0].astype(np.int64).copy()
-        got = _walker._number(shared.view(np.uint64).reshape(*shared.shape, 1), shared)
-        assert np.array_equal(shared, want) and np.array_equal(got, distinct)
-
-
-@pytest.mark.parametrize("room", [64, 12])
-@pytest.mark.parametrize("words", [1, 2])
-def test_credit_sets_numbered_in_shares_are_numbered_as_in_one_pass(monkeypatch, words, room):
-    # On several threads the keys are numbered in shares and the shares' sets in turn;
-    # where a share is out of room (room 12: most of these shares hold more sets), what
-    # the shares numbered is put back, in the keys' own memory too, and one pass numbers.
-    monkeypatch.setattr(_walker, "_SHARE_KEYS", 100)
-    monkeypatch.setattr(_walker, "_SHARE_ROOM", room)
-    monkeypatch.setattr(_walker, "_SHARES_FROM", 1)
-    rng = np.random.default_rng(words * room)
-    pool = rng.integers(0, 1 << 63, size=(40, words), dtype=np.uint64)
-    pool[0] = 0
-    keys = pool[rng.integers(0, 40, size=(3, 2000))]
-    want, distinct = _first_sight(keys)
-    credit = np.full(keys.shape[:2], -1, dtype=np.int64)
-    got = _walker._number(keys.copy(), credit)
-    assert np.array_equal(credit, want) and np.array_equal(got, distinct)
-    if words == 1:
-        shared = keys[:, :, 0].astype(np.int64).copy()
-        got = _walker._number(shared.view(np.uint64).reshape(*shared.shape, 1), shared)
-        assert np.array_equal(shared, want) and np.array_equal(got, distinct)
-
-
 def test_sets_of_intersections_as_words_and_back():
     rows = np.random.default_rng(1).random((50, 130)) < 0.3
     words = _walker._as_words(rows)

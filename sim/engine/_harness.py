@@ -103,7 +103,7 @@ class Walks:
 
     def walked(self, direction: Callable[[np.ndarray | int], np.ndarray], cells: int,
                targets: tuple[NodeId, ...], p_fp: float, p_fn: float,
-               p_lost: float = 0.0) -> Walked:
+               p_lost: float) -> Walked:
         """The walks of ``cells`` cells whose ``direction`` output is given."""
         if self.tables is None:
             assert self.arrays is not None
@@ -372,15 +372,16 @@ COMPILED_THRESHOLDS = 1 << 14
 def thresholds(p: np.ndarray, scale: float = 1.0) -> np.ndarray:
     """Each probability p·scale as the integer threshold ⌈p·scale·2^53⌉ (uint64, in the
     memory order of ``p``): a uniform k·2^-53 is below p·scale exactly when k is below
-    it. One compiled pass from :data:`COMPILED_THRESHOLDS` values on (three numpy passes
-    took most of a large maze's execution; on a small table numpy's start is the cheaper).
+    it. One compiled pass from :data:`COMPILED_THRESHOLDS` values on (a walk table of
+    many walks and slots; on a small table numpy's start is the cheaper). Walking node by
+    node, the walker writes its own, the same to the bit (:func:`~._walker.walk_thresholds`).
 
     >>> thresholds(np.array([0.0, 0.5, 1.0])).tolist() == [0, 1 << 52, 1 << 53]
     True
     """
     if p.size < COMPILED_THRESHOLDS:
         return np.ceil(p * scale * 2.0 ** 53).astype(np.uint64)
-    fortran = not p.flags.c_contiguous                  # the walker's rows are F
+    fortran = not p.flags.c_contiguous       # (M, S) views of slot-major rows are F
     p = np.asfortranarray(p, dtype=np.float64) if fortran else np.ascontiguousarray(
         p, dtype=np.float64)
     out = np.empty(p.shape, dtype=np.uint64, order="F" if fortran else "C")

@@ -28,9 +28,9 @@ from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze
 
 from ._errors import ScenarioError
 from ._jit import jit
+from ._numbering import first_sight
 from ._params import Params
 from ._state import WORD_BITS, StateLayout, States, key_value, words_to_keys
-from ._walker import first_sight, unique_rows
 
 __all__ = ["History", "Tally", "HistoryBuilder", "MAX_TALLY", "DENSE_BITS", "LISTED"]
 
@@ -114,7 +114,7 @@ def most_common_rows(rows: np.ndarray, counts: np.ndarray, n: int) -> np.ndarray
 def tally_limbs(rows: np.ndarray, nbytes: int) -> Tally:
     """The :class:`Tally` of words given as rows of limbs (n, W) uint64, most significant
     first (overwritten), as keys of ``nbytes`` bytes: the distinct rows counted through a
-    hash table (:func:`~._walker.first_sight`), the most common :data:`MAX_TALLY` chosen
+    hash table (:func:`~._numbering.first_sight`), the most common :data:`MAX_TALLY` chosen
     by their counts, and only those sorted (any B: a sort of every cell's key took most of
     a large maze's loop)."""
     if len(rows) == 0:
@@ -144,14 +144,6 @@ def tally_words(words: np.ndarray, counts: np.ndarray, nbytes: int) -> Tally:
     return Tally(words_to_keys(words[keep], nbytes), counts[keep], rest, len(words))
 
 
-def tally_keys(keys: np.ndarray) -> Tally:
-    """Count the rows of ``keys`` (n, bytes)."""
-    if len(keys) == 0:
-        return Tally(keys.reshape(0, keys.shape[1]), np.zeros(0, dtype=np.int64))
-    unique, counts = unique_rows(keys, counts=True)
-    return Tally(unique, counts.astype(np.int64), 0, len(unique)).top(MAX_TALLY)
-
-
 class HistoryBuilder:
     """Collects a run's record loop by loop."""
 
@@ -170,8 +162,7 @@ class HistoryBuilder:
             self.add_state_words(lay.words(states), alive)
             return
         chosen = States(states.fields[alive], states.success[alive])
-        shares = max(1, min(-(-len(chosen.fields) // _SPLIT_BLOCK), 4 * numba.get_num_threads()))
-        fields = np.zeros((shares, I, 2 * V), dtype=np.int64)
+        fields = _field_tables(len(chosen.fields), I, V)
         _cell_fields(np.asarray(chosen.fields), np.asarray(chosen.success, dtype=bool),
                      lay.columns, fields, _SPLIT_BLOCK)
         self.fields.append(fields.sum(axis=0).reshape(I, V, 2))
@@ -211,10 +202,7 @@ class HistoryBuilder:
         n = _runs_counted(policy, counts, policies, counted)
         self.policies.append(tally_words(policies[:n], counted[:n],
                                          max(1, -(-cm.policy_bits // 8))))
-        # In shares of the words on several threads (a few a thread, so that one slowed is
-        # helped), each counted into its own table, summed after.
-        shares = max(1, min(-(-len(words) // _SPLIT_BLOCK), 4 * numba.get_num_threads()))
-        fields = np.zeros((shares, I, 2 * V), dtype=np.int64)
+        fields = _field_tables(len(words), I, V)
         _field_counts(words, counts, np.array(lay.shifts, dtype=np.int64),
                       np.array(lay.widths, dtype=np.int64), lay.columns, lay.S, fields,
                       _SPLIT_BLOCK)
@@ -316,6 +304,14 @@ def _shares(counts: np.ndarray) -> np.ndarray:
     return np.divide(counts, total, out=np.zeros_like(counts), where=total > 0)
 
 
+def _field_tables(n: int, I: int, V: int) -> np.ndarray:
+    """Zeroed field counts (shares, I, 2V) for ``n`` words or cells counted in shares on
+    several threads (a few a thread, so that one slowed is helped), each share into its
+    own table, summed after."""
+    shares = max(1, min(-(-n // _SPLIT_BLOCK), 4 * numba.get_num_threads()))
+    return np.zeros((shares, I, 2 * V), dtype=np.int64)
+
+
 #: Distinct words :func:`_field_counts` counts at a time, field by field (their words and
 #: counts, 64 kB, stay in the core's cache while it passes them once a field).
 _SPLIT_BLOCK = 1 << 12
@@ -383,25 +379,30 @@ def _field_counts(words, counts, shifts, widths, columns, S, fields,
 
 @jit()
 def _field_block(words, counts, shifts, widths, columns, S, fields):  # pragma: no cover
-    # Field by field, into four tables in turn: the words are sorted, so a field's code is
-    # often the last word's, and one table would wait on its own last increment.
-    tables = np.zeros((4, fields.shape[1]), dtype=np.int64)
-    quads = len(words) // 4
+    bins = np.empty(len(words), dtype=np.int64)
     for k in range(len(shifts)):
         shift, bit = np.uint64(shifts[k]), np.uint64(S - 1 - columns[k])
         mask = (np.uint64(1) << np.uint64(widths[k])) - np.uint64(1)
-        tables[:] = 0
-        for i in range(quads):
-            for j in range(4):
-                x = words[4 * i + j]
-                tables[j, 2 * ((x >> shift) & mask) + ((x >> bit) & np.uint64(1))] += \
-                    counts[4 * i + j]
-        for i in range(4 * quads, len(words)):
-            x = words[i]
-            tables[0, 2 * ((x >> shift) & mask) + ((x >> bit) & np.uint64(1))] += counts[i]
+        for i in range(len(words)):
+            bins[i] = 2 * ((words[i] >> shift) & mask) + ((words[i] >> bit) & np.uint64(1))
+        _count_bins(bins, counts, fields[k])
+
+
+@jit()
+def _count_bins(bins, weights, out):  # pragma: no cover
+    # Into four tables in turn, summed into ``out``: the words are sorted, so a field's
+    # code is often the last word's, and one table would wait on its own last increment.
+    # ``weights`` empty: one each.
+    tables = np.zeros((4, len(out)), dtype=np.int64)
+    quads = len(bins) // 4
+    for i in range(quads):
         for j in range(4):
-            for v in range(fields.shape[1]):
-                fields[k, v] += tables[j, v]
+            tables[j, bins[4 * i + j]] += weights[4 * i + j] if len(weights) else 1
+    for i in range(4 * quads, len(bins)):
+        tables[0, bins[i]] += weights[i] if len(weights) else 1
+    for j in range(4):
+        for v in range(len(out)):
+            out[v] += tables[j, v]
 
 
 @jit(parallel=True)
@@ -417,18 +418,9 @@ def _cell_fields(codes, success, columns, fields, block):  # pragma: no cover
 
 @jit()
 def _cell_block(codes, success, columns, fields):  # pragma: no cover
-    # Field by field into four tables in turn, as :func:`_field_block` counts.
-    tables = np.zeros((4, fields.shape[1]), dtype=np.int64)
-    quads = len(codes) // 4
+    bins = np.empty(len(codes), dtype=np.int64)
+    none = np.zeros(0, dtype=np.int64)
     for k in range(codes.shape[1]):
-        column = columns[k]
-        tables[:] = 0
-        for i in range(quads):
-            for j in range(4):
-                c = 4 * i + j
-                tables[j, 2 * np.int64(codes[c, k]) + success[c, column]] += 1
-        for c in range(4 * quads, len(codes)):
-            tables[0, 2 * np.int64(codes[c, k]) + success[c, column]] += 1
-        for j in range(4):
-            for v in range(fields.shape[1]):
-                fields[k, v] += tables[j, v]
+        for c in range(len(codes)):
+            bins[c] = 2 * np.int64(codes[c, k]) + success[c, columns[k]]
+        _count_bins(bins, none, fields[k])

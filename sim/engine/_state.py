@@ -109,9 +109,11 @@ class StateLayout:
         if self.B > WORD_BITS:
             raise ScenarioError(f"A state of B = {self.B} bits has no integer word; "
                                 f"use its key")
-        out = np.empty(states.cells, dtype=dtype)
-        _words(out, np.asarray(states.fields), np.asarray(states.success, dtype=bool),
-               np.array(self.shifts, dtype=np.int64).reshape(-1))
+        out = np.empty(states.cells, dtype=dtype)       # the one limb of :meth:`limbs`
+        _limbs(out.reshape(-1, 1), np.asarray(states.fields),
+               np.asarray(states.success, dtype=bool),
+               np.array(self.shifts, dtype=np.int64).reshape(-1),
+               np.array(self.widths, dtype=np.int64).reshape(-1))
         return out
 
     def limbs(self, states: States) -> np.ndarray:
@@ -214,34 +216,9 @@ def key_value(key: np.ndarray) -> int:
 
 
 @jit(parallel=True)
-def _words(out, fields, success, shifts):  # pragma: no cover
-    """Every cell's state word: field k at bit ``shifts[k]``, success column j at S − 1 − j."""
-    block = 1 << 14
-    for blk in numba.prange((len(out) + block - 1) // block):
-        lo, hi = blk * block, (blk + 1) * block
-        _words_block(out[lo:hi], fields[lo:hi], success[lo:hi], shifts)
-
-
-@jit()
-def _words_block(out, fields, success, shifts):  # pragma: no cover
-    # Outside the parallel loop, branch-free, a column at a time: so the loops over cells
-    # vectorize.
-    S = success.shape[1]
-    out[:] = 0
-    for k in range(fields.shape[1]):
-        shift = np.uint64(shifts[k])
-        for c in range(len(out)):
-            out[c] |= np.uint64(fields[c, k]) << shift
-    for j in range(S):
-        shift = np.uint64(S - 1 - j)
-        for c in range(len(out)):
-            out[c] |= np.uint64(success[c, j]) << shift
-
-
-@jit(parallel=True)
 def _limbs(out, fields, success, shifts, widths):  # pragma: no cover
-    """Every cell's word as limbs (most significant first): field k at bit ``shifts[k]``,
-    success column j at S − 1 − j."""
+    """Every cell's word as limbs (most significant first; ``out`` of any unsigned type wide
+    enough): field k at bit ``shifts[k]``, success column j at S − 1 − j."""
     block = 1 << 12
     for blk in numba.prange((len(out) + block - 1) // block):
         lo, hi = blk * block, min(len(out), (blk + 1) * block)
@@ -250,21 +227,31 @@ def _limbs(out, fields, success, shifts, widths):  # pragma: no cover
 
 @jit()
 def _limbs_block(out, fields, success, shifts, widths):  # pragma: no cover
-    # Field by field over the block's cells, so that each pass's limb and shift are fixed:
-    # bit p of the word is bit p mod 64 of limb W − 1 − p // 64; a field may straddle two.
+    # Limb by limb into a row of the block's cells, field by field, so that each pass's
+    # shift is fixed and its loop over cells vectorizes: bit p of the word is bit p mod 64
+    # of limb W − 1 − p // 64, and a field may straddle two limbs.
     W, S = out.shape[1], success.shape[1]
-    out[:] = 0
-    for k in range(len(shifts)):
-        p = shifts[k]
-        at, r = W - 1 - p // 64, np.uint64(p % 64)
+    word = np.empty(len(out), dtype=np.uint64)
+    for at in range(W):
+        low = 64 * (W - 1 - at)                      # the limb's lowest bit in the word
+        word[:] = 0
+        for k in range(len(shifts)):
+            p = shifts[k] - low
+            if p >= 64 or p + widths[k] <= 0:
+                continue
+            if p >= 0:
+                r = np.uint64(p)
+                for c in range(len(out)):
+                    word[c] |= np.uint64(fields[c, k]) << r
+            else:                                     # its high bits, from the limb below
+                r = np.uint64(-p)
+                for c in range(len(out)):
+                    word[c] |= np.uint64(fields[c, k]) >> r
+        for j in range(S):
+            p = S - 1 - j - low
+            if 0 <= p < 64:
+                r = np.uint64(p)
+                for c in range(len(out)):
+                    word[c] |= np.uint64(success[c, j]) << r
         for c in range(len(out)):
-            out[c, at] |= np.uint64(fields[c, k]) << r
-        if p % 64 + widths[k] > 64:
-            back = np.uint64(64) - r
-            for c in range(len(out)):
-                out[c, at - 1] |= np.uint64(fields[c, k]) >> back
-    for j in range(S):
-        p = S - 1 - j
-        at, r = W - 1 - p // 64, np.uint64(p % 64)
-        for c in range(len(out)):
-            out[c, at] |= np.uint64(success[c, j]) << r
+            out[c, at] = word[c]
