@@ -6,8 +6,9 @@ Run: ``python benchmarks/walks.py [--cells 1000000]``. Prints a Markdown table:
   trees (40 intersections, B = 93; 304, B = 720), the model and the gate backend, one
   thread and two, at 10^4 cells and at ``--cells``;
 - side by side on circulatory, whose walks are small enough to tabulate, the same run
-  walked node by node against the tables (``walks``: the history is the same), so the
-  ratio is the node walker's cost measured in one run.
+  walked node by node against the tables, and on the two smaller trees, whose walks the
+  compiler lists, node by node against by path (``walks``: the history is the same), so
+  each ratio is measured in one run.
 
 Each figure is the best of three runs of 10 loops (the default parameters otherwise), after
 a warm run that compiles the kernels. Printed, never asserted.
@@ -60,12 +61,19 @@ def main() -> None:
                 model, gate = (rate(cm, b, cells, threads) for b in (ModelBackend, GateBackend))
                 print(f"| {name} | {cm.I} | {cm.B} | {cells:,} | {threads} | {model:.3g} | "
                       f"{gate:.3g} |")
-    cm = compile_maze(load_maze("circulatory"))
     numba.set_num_threads(1)
+    print()
+    cm = compile_maze(load_maze("circulatory"))
     for backend in (ModelBackend, GateBackend):
         nodes, tables = (rate(cm, backend, args.cells, 1, walks) for walks in ("nodes", "tables"))
-        print(f"\ncirculatory, {args.cells:,} cells, one thread, {backend.name}: walked node by "
+        print(f"circulatory, {args.cells:,} cells, one thread, {backend.name}: walked node by "
               f"node {nodes:.3g} cell-loops/s, by tables {tables:.3g} (x{tables / nodes:.2f})")
+    for name in ("vascular", "vascular-40"):
+        cm = mazes[name]
+        for backend in (ModelBackend, GateBackend):
+            nodes, paths = (rate(cm, backend, args.cells, 1, walks) for walks in ("nodes", "paths"))
+            print(f"{name}, {args.cells:,} cells, one thread, {backend.name}: walked node by "
+                  f"node {nodes:.3g} cell-loops/s, by path {paths:.3g} (x{paths / nodes:.2f})")
     numba.set_num_threads(top)
 
 

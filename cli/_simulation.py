@@ -65,8 +65,9 @@ def add_simulate(sub: Any) -> None:
     sim.add_argument("--trace-cells", default=None,
                      help="with --vcd: the cells traced, e.g. 0,17 (default 0)")
     sim.add_argument("--walks", choices=WALKS, default="auto",
-                     help="how walks are computed: tables for small mazes (auto), always "
-                          "tables, or node by node; the history is the same")
+                     help="how walks are computed: tables for small mazes, by path where "
+                          "the compiler listed every walk, else node by node (auto); or "
+                          "always tables, paths or nodes; the history is the same")
     sim.add_argument("--density", type=output_file, default=None,
                      help="write the density plot (where the cells walk) at loops 0, T/4, "
                           "T/2 and T here (.png)")

@@ -205,12 +205,14 @@ def test_initialization_through_the_ports_reaches_any_state_twice(backend, circu
 
 def test_gate_equals_model_past_the_word_width():
     # 70 intersections: success bits and tx ports wider than a 64-bit word, so the gate
-    # backend packs credit rows column by column, gathers partners' tx bits row by row and
-    # reads states through rows (the paths that small mazes never take).
+    # backend packs credit rows column by column, starts and loads cells from limbs, gathers
+    # partners' tx words 64 rows at a time and reads states through rows (the paths that
+    # small mazes never take); cells lost and pairs that do not meet leave rx_valid 0.
     maze = random_maze(260, 70, seed=3, inner_cycles=1, max_branches=3)
     cm = compile_maze(maze)
     assert cm.success_bits > 64 and cm.B > 128
-    p = Params(cells=200, loops=3, p_decay=0.5, schedule=((1, (maze.nodes[5],)),))
+    p = Params(cells=200, loops=3, p_decay=0.5, p_flip=0.01, p_lost=0.05, rho=0.7,
+               schedule=((1, (maze.nodes[5],)),))
     assert simulate(cm, p, GateBackend).same(simulate(cm, p, ModelBackend))
 
 

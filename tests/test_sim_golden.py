@@ -120,6 +120,17 @@ def test_node_by_node_walks_match_the_tables(golden, maze, params, backend, cell
     assert history_digest(maze, params, backend, cells, credit, walks="nodes") == golden[key]
 
 
+@pytest.mark.parametrize("maze, params, backend, cells, credit",
+                         [c for c in cases() if c[2] in ("model", "gate")])
+def test_walks_by_path_match_the_tables(golden, maze, params, backend, cells, credit):
+    # Numbering the walks by the branches they take (how a maze past TABLE_POLICIES
+    # policies with every walk listed runs; random-14-3 has trapped walks) gives the same
+    # history to the bit. (How walks are made is the harness's, not a backend's: rtl
+    # would only repeat the model.)
+    key = _key(maze, params, backend, cells, credit)
+    assert history_digest(maze, params, backend, cells, credit, walks="paths") == golden[key]
+
+
 @pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
                          [c for c in cases() if c[2] in ("model", "gate")])

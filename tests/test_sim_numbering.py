@@ -1,11 +1,12 @@
 """Sets numbered in order of first sight: in one pass, in shares on several threads, in
-separate memory and in the keys' own."""
+separate memory and in the keys' own; rows counted through partitioned tables."""
 
+import numba
 import numpy as np
 import pytest
 
 from cellsynth.sim.engine import _numbering
-from cellsynth.sim.engine._numbering import first_sight, number_sets
+from cellsynth.sim.engine._numbering import count_rows, number_sets
 
 
 def _first_sight(keys):
@@ -62,8 +63,31 @@ def test_credit_sets_numbered_in_shares_are_numbered_as_in_one_pass(monkeypatch,
         assert np.array_equal(shared, want) and np.array_equal(got, distinct)
 
 
-def test_rows_of_any_width_get_the_ids_of_their_first_sight():
-    rows = np.array([[5, 1], [0, 0], [7, 0], [5, 1], [7, 0]], dtype=np.uint64)
-    ids, distinct = first_sight(rows.copy())
-    assert ids.tolist() == [1, 0, 2, 1, 2]
-    assert distinct.tolist() == [[0, 0], [5, 1], [7, 0]]
+@pytest.mark.parametrize("n, pool, words", [(5, 3, 2), (3000, 40, 1), (50_000, 50_000, 2),
+                                            (200_000, 1000, 3), (20_000, 15_000, 1)])
+def test_rows_are_counted_as_a_dictionary_counts_them(n, pool, words):
+    # One partition (few rows) and many (every row distinct, or many repeats of a few);
+    # the order depends on the rows alone: the same rows shuffled give the same rows in
+    # the same order.
+    rng = np.random.default_rng(n + pool)
+    rows = rng.integers(0, 1 << 63, size=(pool, words), dtype=np.uint64)[
+        rng.integers(0, pool, size=n)]
+    distinct, counts = count_rows(rows)
+    want: dict[tuple, int] = {}
+    for row in map(tuple, rows.tolist()):
+        want[row] = want.get(row, 0) + 1
+    assert dict(zip(map(tuple, distinct.tolist()), counts.tolist())) == want
+    assert len(distinct) == len(want)
+    again, _ = count_rows(rows[rng.permutation(n)])
+    assert set(map(tuple, again.tolist())) == set(want)
+
+
+def test_rows_counted_on_two_threads_come_in_the_same_order():
+    rows = np.random.default_rng(3).integers(0, 50, size=(300_000, 2), dtype=np.uint64)
+    numba.set_num_threads(1)
+    try:
+        one = count_rows(rows)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    two = count_rows(rows)
+    assert all(np.array_equal(a, b) for a, b in zip(one, two))

@@ -104,7 +104,7 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
     compiled = compiled.with_rule(DEFAULT_RULE)   # the filter's own rule, not the cell's
     how = walks_for(compiled, params.credit, walks, tables)
     # A particle costs as a cell of the general path (its own per-cell rows).
-    check_resources(compiled, params, "model", how.slots, tabled=False)
+    check_resources(compiled, params, "model", how.slots, "nodes")
     streams = np.random.SeedSequence([params.seed, 6]).spawn(params.loops + 1)
     fields = initial_states(compiled, params, streams[0]).fields
     M, I = params.cells, compiled.I

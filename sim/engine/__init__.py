@@ -60,6 +60,7 @@ from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from
 from ._state import WORD_BITS, StateLayout, States, key_value, state_dtype
 from ._vcd import SIGNALS, CellTrace
 from ._vectors import cell_test_vectors
+from ._walk_paths import PATH_WALKS, WalkPaths, descend, paths_for, walk_paths
 from ._walk_tables import MAX_WALK_INDEX, TABLE_POLICIES, WalkTables, tables_for, walk_tables
 from ._walker import (
     Execution,
@@ -82,6 +83,7 @@ __all__ = [
     "passes_targets",
     "Walks", "walks_for", "WALKS", "TABLE_POLICIES",
     "WalkTables", "walk_tables", "tables_for", "MAX_WALK_INDEX",
+    "WalkPaths", "walk_paths", "paths_for", "descend", "PATH_WALKS",
     # the harness and the backend protocol
     "simulate", "initial_states", "pair_levels", "threads_for", "threads_to_use",
     "CELLS_PER_THREAD", "CellBackend", "BackendFactory",

@@ -14,8 +14,8 @@ is written once, in one copy, so the result is the same on any number of threads
 that runs the exchange inside compiled code of its own (:mod:`._steps`), and leave the
 copies unmerged, for a caller that ORs them as it reads them (the gate backend's packing
 into rows: a pass over ``rx`` fewer, 0.1 ms a round at 10^6 cells on two threads).
-:func:`exchange` and :func:`partners` fill rx rows straight from tx rows for ports too
-wide for a word.
+:func:`partners` and :func:`gather_words` serve ports too wide for a word: each cell's
+partner, and each cell's word of 64 tx bits gathered from its partner's.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 
 from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 
-__all__ = ["exchange_words", "exchange_plan", "scatter_into", "exchange", "partners",
+__all__ = ["exchange_words", "exchange_plan", "scatter_into", "gather_words", "partners",
            "pair_array", "PARTS"]
 
 #: Threads at most that take a share of the pairs, each but the first with a copy of rx:
@@ -151,30 +151,23 @@ def _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare):  # pragma: no c
 
 
 @jit(parallel=True)
-def exchange(nets, tx, rx, valid, listen_net, partner, listen):  # pragma: no cover
-    """For every cell with ``partner[cell]`` >= 0: rows ``rx[j]`` get the partner's bit of
-    row ``tx[j]``, ``valid`` is set and ``listen_net`` is ``listen[cell]``; other cells 0.
-    Each word gathers its cells' partners' bits, so no two threads write one word."""
-    W, M = nets.shape[1], len(partner)
-    for w in numba.prange(W):
-        acc = np.zeros(len(rx), dtype=np.uint64)
-        v = np.uint64(0)
-        hear = np.uint64(0)
-        for c in range(min(64, M - 64 * w)):
-            p = partner[64 * w + c]
-            if p < 0:
-                continue
-            bit = np.uint64(1) << np.uint64(c)
-            v |= bit
-            if listen[64 * w + c]:
-                hear |= bit
-            pw, pc = p >> 6, np.uint64(p & 63)
-            for j in range(len(tx)):
-                acc[j] |= ((nets[tx[j], pw] >> pc) & np.uint64(1)) << np.uint64(c)
-        for j in range(len(rx)):
-            nets[rx[j], w] = acc[j]
-        nets[valid, w] = v
-        nets[listen_net, w] = hear
+def gather_words(words, partner, out):  # pragma: no cover
+    """``out[c]`` = ``words[partner[c]]``, 0 where ``partner[c]`` < 0 (no partner): each cell
+    reads its partner's word, so every thread writes its own cells (no copies)."""
+    for blk in numba.prange((len(out) + _BLOCK - 1) // _BLOCK):
+        _gather_block(words, partner, out, blk * _BLOCK)
+
+
+@jit()
+def _gather_block(words, partner, out, lo):  # pragma: no cover
+    # Branch-free (who met is random): a cell with no partner reads word 0 and keeps none.
+    for c in range(lo, min(len(out), lo + _BLOCK)):
+        p = partner[c]
+        out[c] = words[max(p, 0)] * np.uint64(p >= 0)
+
+
+#: Cells a block of :func:`gather_words` takes.
+_BLOCK = 1 << 14
 
 
 @jit(parallel=True)

@@ -67,14 +67,23 @@ from ._protocol import BackendFactory, CellBackend
 from ._resources import check_resources
 from ._state import WORD_BITS, StateLayout, States, state_dtype
 from ._stream import loop_keys
+from ._walk_paths import PATH_WALKS, WalkPaths, descend, paths_for
 from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
-from ._walker import Execution, MazeArrays, maze_arrays, walk_cells, walk_thresholds
+from ._walker import (
+    Execution,
+    MazeArrays,
+    direction_codes,
+    maze_arrays,
+    walk_cells,
+    walk_thresholds,
+)
 
 __all__ = ["simulate", "initial_states", "pair_levels", "Walks", "Walked", "walks_for",
            "check_walks", "WALKS", "threads_for", "threads_to_use", "CELLS_PER_THREAD"]
 
-#: How a run computes its walks: ``auto`` (tables for small mazes), ``tables``, ``nodes``.
-WALKS = ("auto", "tables", "nodes")
+#: How a run computes its walks: ``auto`` (tables for small mazes, paths where the walks
+#: are few), ``tables``, ``paths``, ``nodes``.
+WALKS = ("auto", "tables", "paths", "nodes")
 
 
 class Walked(NamedTuple):
@@ -94,17 +103,29 @@ class Walked(NamedTuple):
 
 class Walks:
     """How one run turns cells' ``direction`` outputs into their walks: by table look-up
-    (``tables`` given) or node by node."""
+    (``tables`` given), by path (``paths`` given: the walks' decision tree, each walk
+    walked node by node once) or every cell node by node."""
 
     def __init__(self, compiled: CompiledMaze, tables: WalkTables | None,
-                 arrays: MazeArrays | None) -> None:
-        self.compiled, self.tables, self.arrays = compiled, tables, arrays
+                 arrays: MazeArrays | None, paths: WalkPaths | None = None) -> None:
+        self.compiled, self.tables, self.arrays, self.paths = compiled, tables, arrays, paths
         self.slots = tables.slots if tables is not None else arrays.slots  # type: ignore
+        self._facts: dict[tuple, Execution] = {}
+
+    @property
+    def kind(self) -> str:
+        """``tables``, ``paths`` or ``nodes``: how the walks are made (:data:`WALKS`)."""
+        return "tables" if self.tables is not None else (
+            "paths" if self.paths is not None else "nodes")
 
     def walked(self, direction: Callable[[np.ndarray | int], np.ndarray], cells: int,
                targets: tuple[NodeId, ...], p_fp: float, p_fn: float,
                p_lost: float) -> Walked:
         """The walks of ``cells`` cells whose ``direction`` output is given."""
+        if self.paths is not None:
+            ex = self._path_facts(targets, p_fp, p_fn, 1.0 - p_lost)
+            return Walked(self._path_index(direction, cells), ex.survive, ex.detect,
+                          ex.credit, ex.masks)
         if self.tables is None:
             assert self.arrays is not None
             # The thresholds made as the walks are (a pass over every cell's slots fewer).
@@ -133,24 +154,67 @@ class Walks:
             add_codes(walk, np.asarray(direction(k + 1)), share, k == 0)
         return walk
 
+    def _path_index(self, direction: Callable[[np.ndarray | int], np.ndarray],
+                    cells: int) -> np.ndarray:
+        assert self.paths is not None
+        return descend(self.paths, direction_codes(direction, self.compiled.I, cells))
+
+    def _path_facts(self, targets: tuple[NodeId, ...], p_fp: float, p_fn: float,
+                    scale: float | None) -> Execution:
+        # Every walk's facts from one policy a walk, walked node by node: with ``scale``
+        # (1 − p_lost) the draws' thresholds, else probabilities. Kept while a run's
+        # targets hold (a run asks again every loop).
+        assert self.paths is not None and self.arrays is not None
+        key = (tuple(targets), p_fp, p_fn, scale)
+        if key not in self._facts:
+            paths, arrays = self.paths, self.arrays
+            codes = paths.codes
+
+            def direction(k: np.ndarray | int) -> np.ndarray:
+                return codes[int(k) - 1]
+            if scale is None:
+                facts = walk_cells(arrays, direction, paths.walks, targets, p_fp, p_fn)
+            else:
+                hit, miss = thresholds(np.array([1.0 - p_fn, p_fp])).tolist()
+                facts = walk_thresholds(arrays, direction, paths.walks, targets, hit, miss,
+                                        scale)
+            self._facts.clear()
+            self._facts[key] = facts
+        return self._facts[key]
+
     def execute(self, direction: Callable[[np.ndarray | int], np.ndarray], cells: int,
                 targets: tuple[NodeId, ...], p_fp: float, p_fn: float) -> Execution:
         """The same walks per cell, as an :class:`Execution` of probabilities (the particle
         filter's view)."""
-        if self.tables is None:
-            assert self.arrays is not None
+        if self.tables is not None:
+            return self.tables.execution(self._walk_index(direction, cells), targets, p_fp,
+                                         p_fn)
+        assert self.arrays is not None
+        if self.paths is None:
             return walk_cells(self.arrays, direction, cells, targets, p_fp, p_fn)
-        return self.tables.execution(self._walk_index(direction, cells), targets, p_fp, p_fn)
+        walk = self._path_index(direction, cells)
+        ex = self._path_facts(targets, p_fp, p_fn, None)
+        return Execution(ex.survive[walk], np.take(ex.detect, walk, axis=0),
+                         np.take(ex.credit, walk, axis=0), ex.masks)
 
 
 def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
               tables: WalkTables | None = None) -> Walks:
-    """The :class:`Walks` of a run: ``tables`` when given, else per ``walks``."""
+    """The :class:`Walks` of a run: ``tables`` when given, else per ``walks``: ``auto``
+    takes tables for a maze of at most :data:`TABLE_POLICIES` policies, else paths where
+    the compiler listed every walk (at most :data:`PATH_WALKS`), else nodes."""
     check_walks(walks)
     if tables is not None or walks == "tables" or (
             walks == "auto" and compiled.counts.total_policies <= TABLE_POLICIES):
         return Walks(compiled, tables_for(compiled, credit, tables), None)
-    return Walks(compiled, None, maze_arrays(compiled, credit))
+    paths = paths_for(compiled) if walks in ("auto", "paths") else None
+    if walks == "paths" and paths is None:
+        raise ScenarioError(
+            f"Maze {compiled.maze.name!r} has walks the compiler did not list "
+            f"({len(compiled.loops) + len(compiled.trapped)} listed, complete: "
+            f"{compiled.listing_complete}); runs number at most {PATH_WALKS} walks by path. "
+            f"Use walks 'nodes'")
+    return Walks(compiled, None, maze_arrays(compiled, credit), paths)
 
 
 def check_walks(walks: str) -> str:
@@ -176,8 +240,7 @@ def simulate(compiled: CompiledMaze, params: Params,
     """
     check_targets(compiled, params)
     how = walks_for(compiled, params.credit, walks, tables)
-    check_resources(compiled, params, getattr(backend, "name", "model"), how.slots,
-                    how.tables is not None)
+    check_resources(compiled, params, getattr(backend, "name", "model"), how.slots, how.kind)
     with threads_for(params.cells):
         return _simulate(compiled, params, backend, how, progress)
 

@@ -28,7 +28,7 @@ from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze
 
 from ._errors import ScenarioError
 from ._jit import jit
-from ._numbering import first_sight
+from ._numbering import count_rows
 from ._params import Params
 from ._state import WORD_BITS, StateLayout, States, key_value, words_to_keys
 
@@ -113,16 +113,14 @@ def most_common_rows(rows: np.ndarray, counts: np.ndarray, n: int) -> np.ndarray
 
 def tally_limbs(rows: np.ndarray, nbytes: int) -> Tally:
     """The :class:`Tally` of words given as rows of limbs (n, W) uint64, most significant
-    first (overwritten), as keys of ``nbytes`` bytes: the distinct rows counted through a
-    hash table (:func:`~._numbering.first_sight`), the most common :data:`MAX_TALLY` chosen
+    first, as keys of ``nbytes`` bytes: the distinct rows counted through hash tables
+    (:func:`~._numbering.count_rows`), the most common :data:`MAX_TALLY` chosen
     by their counts, and only those sorted (any B: a sort of every cell's key took most of
     a large maze's loop)."""
     if len(rows) == 0:
         return Tally(np.zeros((0, nbytes), dtype=np.uint8), np.zeros(0, dtype=np.int64))
-    ids, distinct = first_sight(rows)
-    counts = np.bincount(ids, minlength=len(distinct))
-    held = np.flatnonzero(counts)                 # (the all-zero row's id 0, if not held)
-    distinct, counts = distinct[held], counts[held]
+    distinct, counts = count_rows(rows)
+    held = len(counts)
     other = 0
     if len(counts) > MAX_TALLY:
         keep = most_common_rows(distinct, counts, MAX_TALLY)
@@ -131,7 +129,7 @@ def tally_limbs(rows: np.ndarray, nbytes: int) -> Tally:
     order = np.lexsort(distinct.T[::-1])
     raw = distinct[order].astype(">u8").view(np.uint8).reshape(len(order), -1)
     return Tally(np.ascontiguousarray(raw[:, raw.shape[1] - nbytes:]), counts[order], other,
-                 len(held))
+                 held)
 
 
 def tally_words(words: np.ndarray, counts: np.ndarray, nbytes: int) -> Tally:
@@ -161,7 +159,9 @@ class HistoryBuilder:
         if lay.B <= WORD_BITS:       # by the words: the rest follows from their counts
             self.add_state_words(lay.words(states), alive)
             return
-        chosen = States(states.fields[alive], states.success[alive])
+        # (Every cell alive, as in a run with no loss: the states themselves, not a copy.)
+        chosen = states if np.count_nonzero(alive) == len(alive) else States(
+            states.fields[alive], states.success[alive])
         fields = _field_tables(len(chosen.fields), I, V)
         _cell_fields(np.asarray(chosen.fields), np.asarray(chosen.success, dtype=bool),
                      lay.columns, fields, _SPLIT_BLOCK)

@@ -1,10 +1,10 @@
 """Sets of bits numbered in order of first sight, through open-addressed hash tables.
 
 The walker numbers each loop's credit sets with :func:`number_sets` (a slot's set of
-intersections, a word per 64), and the record counts the distinct states of wide words
-with :func:`first_sight` (a word's 64-bit limbs): rows of uint64 words, each given the id
-of its row's first sighting, so that the ids need no sort and are the same on any number
-of threads.
+intersections, a word per 64): rows of uint64 words, each given the id of its row's first
+sighting, so that the ids need no sort and are the same on any number of threads. The
+record counts the distinct states of wide words with :func:`count_rows` (a word's 64-bit
+limbs), through tables of partitions of them, on several threads.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 from ._jit import jit
 from ._stream import GAMMA, mix
 
-__all__ = ["number_sets", "first_sight"]
+__all__ = ["number_sets", "count_rows"]
 
 
 def number_sets(keys: np.ndarray, credit: np.ndarray, room: int = 1 << 10) -> np.ndarray:
@@ -58,21 +58,137 @@ def number_sets(keys: np.ndarray, credit: np.ndarray, room: int = 1 << 10) -> np
 _SHARE_KEYS, _SHARE_ROOM, _SHARES_FROM = 1 << 16, 1 << 12, 2
 
 
-def first_sight(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each row of ``rows`` (n, W) uint64 (overwritten) its id in order of first sight,
-    and the distinct rows in id order, the all-zero row first (id 0) whether it occurs or
-    not: :func:`number_sets`' hash table, on several threads, for rows of any width.
+def count_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``rows`` (n, W) uint64 and how often each occurs, in an order
+    that depends on the rows alone (not on the threads): by a hash of the row, then
+    first sight.
 
-    >>> ids, distinct = first_sight(np.array([[5], [0], [7], [5]], dtype=np.uint64))
-    >>> ids.tolist(), distinct.ravel().tolist()
-    ([1, 0, 2, 1], [0, 5, 7])
+    Partitioned (the distinct rows of a large maze's states are often as many as the
+    cells, and one table of them, tens of megabytes, would miss the cache at every
+    probe): each row's hash picks one of up to 4 096 partitions, the rows are moved into
+    their partitions block by block (each block's share of a partition in block order,
+    so the order is the rows' own within it), and each partition is counted through a
+    table of its own, which stays in a core's cache; partitions on several threads.
+
+    >>> distinct, counts = count_rows(np.array([[5, 1], [0, 0], [7, 0], [5, 1]],
+    ...                                        dtype=np.uint64))
+    >>> sorted(zip(map(tuple, distinct.tolist()), counts.tolist()))
+    [((0, 0), 1), ((5, 1), 2), ((7, 0), 1)]
     """
     n, W = rows.shape
-    ids = np.empty(n, dtype=np.int64)
-    # Room for every row from the start where one share could not hold them: each time
-    # the table grows, it is built again.
-    room = 1 << 10 if n <= _SHARE_ROOM else 1 << n.bit_length()
-    return ids, number_sets(rows.reshape(1, n, W), ids.reshape(1, n), room)
+    bits = max(0, min(12, (n // _PARTITION).bit_length()))
+    blocks = max(1, -(-n // _ROWS))
+    hashes = np.empty(n, dtype=np.uint64)
+    sizes = np.zeros((blocks, 1 << bits), dtype=np.int64)
+    _hash_rows(rows, hashes, sizes, bits)
+    flat = sizes.T.ravel()                     # partition by partition, block by block
+    starts = np.ascontiguousarray((np.cumsum(flat) - flat).reshape(1 << bits, blocks).T)
+    moved, moved_hashes = np.empty_like(rows), np.empty_like(hashes)
+    _partition(rows, hashes, starts, bits, moved, moved_hashes)
+    del hashes
+    bounds = np.concatenate([[0], np.cumsum(sizes.sum(axis=0))])
+    found = np.zeros(1 << bits, dtype=np.int64)
+    counts = np.empty(n, dtype=np.int64)
+    _count_partitions(moved, moved_hashes, bounds, found, counts)
+    # Each partition's first found[p] rows, in partition order.
+    at = np.concatenate([[0], np.cumsum(found)])
+    distinct, counted = np.empty((at[-1], W), dtype=np.uint64), np.empty(at[-1], dtype=np.int64)
+    _gather_found(moved, counts, bounds, at, distinct, counted)
+    return distinct, counted
+
+
+#: Rows a partition of :func:`count_rows` takes about (its table of twice as many entries,
+#: 64 kB, and its rows stay in a core's cache), and rows a block of its passes takes.
+_PARTITION, _ROWS = 1 << 12, 1 << 14
+
+
+@jit(parallel=True)
+def _hash_rows(rows, hashes, sizes, bits):  # pragma: no cover
+    """Every row's hash, and per block of rows how many fall in each partition (the hash's
+    top ``bits`` bits)."""
+    n = len(rows)
+    for blk in numba.prange(len(sizes)):
+        for c in range(blk * _ROWS, min(n, (blk + 1) * _ROWS)):
+            h = GAMMA
+            for w in range(rows.shape[1]):
+                h = mix(h ^ rows[c, w])
+            hashes[c] = h
+            sizes[blk, _part(h, bits)] += 1
+
+
+@jit(inline=True)
+def _part(h, bits):  # pragma: no cover
+    return (h >> np.uint64(63 - bits)) >> np.uint64(1)      # (bits may be 0: no shift by 64)
+
+
+@jit(parallel=True)
+def _partition(rows, hashes, starts, bits, moved, moved_hashes):  # pragma: no cover
+    """Each block's rows and their hashes, in order, to its share ``starts[blk, p]`` on of
+    partition p."""
+    n = len(rows)
+    for blk in numba.prange(len(starts)):
+        at = starts[blk].copy()
+        for c in range(blk * _ROWS, min(n, (blk + 1) * _ROWS)):
+            p = _part(hashes[c], bits)
+            i = at[p]
+            for w in range(rows.shape[1]):
+                moved[i, w] = rows[c, w]
+            moved_hashes[i] = hashes[c]
+            at[p] = i + 1
+
+
+@jit(parallel=True)
+def _count_partitions(moved, hashes, bounds, found, counts):  # pragma: no cover
+    """Partition p's distinct rows, in order of first sight, moved to its start (over rows
+    counted already), ``found[p]`` of them, with their counts beside them."""
+    for p in numba.prange(len(found)):
+        found[p] = _count_partition(moved, hashes, bounds[p], bounds[p + 1], counts)
+
+
+@jit()
+def _count_partition(moved, hashes, lo, hi, counts):  # pragma: no cover
+    # A row is told from another by its hash first (a probe reads one word, not W).
+    size = 2
+    while size < 2 * (hi - lo):
+        size *= 2
+    table = np.full(size, -1, dtype=np.int64)
+    mask, n = np.uint64(size - 1), lo
+    for c in range(lo, hi):
+        i = hashes[c] & mask
+        while True:
+            j = table[i]
+            if j < 0:
+                table[i] = n
+                for w in range(moved.shape[1]):
+                    moved[n, w] = moved[c, w]
+                hashes[n] = hashes[c]
+                counts[n] = 1
+                n += 1
+                break
+            if hashes[j] == hashes[c] and _same_row(moved, j, c):
+                counts[j] += 1
+                break
+            i = (i + np.uint64(1)) & mask
+    return n - lo
+
+
+@jit(parallel=True)
+def _gather_found(moved, counts, bounds, at, distinct, counted):  # pragma: no cover
+    """Partition p's distinct rows and counts to ``at[p]`` on of the output."""
+    for p in numba.prange(len(at) - 1):
+        lo = bounds[p]
+        for i in range(at[p + 1] - at[p]):
+            for w in range(moved.shape[1]):
+                distinct[at[p] + i, w] = moved[lo + i, w]
+            counted[at[p] + i] = counts[lo + i]
+
+
+@jit()
+def _same_row(rows, a, b):  # pragma: no cover
+    for w in range(rows.shape[1]):
+        if rows[a, w] != rows[b, w]:
+            return False
+    return True
 
 
 def _number_one(keys: np.ndarray, credit: np.ndarray, room: int = 1 << 10) -> np.ndarray:

@@ -6,15 +6,16 @@ numba's allocations too), measured at 2·10^5 cells on the bundled mazes and gen
 up to B = 85; the formulas below bound every measurement from above. On the compiled path
 (walks looked up in tables, state words of at most 20 bits) a cell costs its states and a
 few bytes of the harness's rows (measured: model 13–17 bytes a cell, gate 8–15); walking
-node by node or counting wider words costs the walk's per-cell rows (open scopes,
-position, slot), per detection slot a probability and a credit set, and the record's
-copies (measured 108–1 120). The gate backend adds a bit per net, and on several threads
-up to ``PARTS`` − 1 copies of its encounter's rx words (:mod:`._exchange`). On top come the
-history (two tallies of at most min(M, 2^B, 65 536) words a loop, and the per-field
-counts) and, for mazes small enough to tabulate, the walk tables. Time is the
-work (cell-loops times the encounter rounds) over a rate each backend sustains on one core
-of this machine, deliberately on the fast side, so that only runs that are clearly too long
-are refused.
+by path (:mod:`._walk_paths`), node by node or counting wider words costs the codes
+asked of every intersection and the record's copies, and node by node the walk's per-cell
+rows (open scopes, position, slot) and per detection slot a threshold and a credit set
+(measured: by path 133–541 bytes a cell, node by node 108–1 365). The gate backend adds a
+bit per net, and on several threads up to ``PARTS`` − 1 copies of its encounter's rx words
+(:mod:`._exchange`). On top come the history (two tallies of at most min(M, 2^B, 65 536)
+words a loop, and the per-field counts) and, for mazes small enough to tabulate, the walk
+tables. Time is the work (cell-loops times the encounter rounds) over a rate each backend
+sustains on one core of this machine, deliberately on the fast side, so that only runs that
+are clearly too long are refused.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from ._exchange import PARTS
 from ._history import DENSE_BITS, MAX_TALLY
 from ._params import Params
 from ._state import state_dtype
+from ._walk_paths import paths_for
 from ._walk_tables import TABLE_POLICIES
 
 __all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
@@ -70,10 +72,10 @@ def available_memory() -> float:
 
 
 def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
-             tabled: bool | None = None) -> Estimate:
+             walks: str | None = None) -> Estimate:
     """The memory and time a run of ``backend`` (``model``, ``gate``, ``rtl``, ``count``) with
-    ``slots`` detection slots per walk needs; ``tabled``: whether its walks are looked up in
-    tables (None: as ``walks = "auto"`` decides)."""
+    ``slots`` detection slots per walk needs; ``walks``: how its walks are made,
+    ``tables``, ``paths`` or ``nodes`` (None: as ``walks = "auto"`` decides)."""
     I, B, loops = compiled.I, compiled.B, params.loops + 1
     key = 8 + max(1, -(-B // 8))
     distinct = min(float(params.cells), 2.0 ** B, float(MAX_TALLY))
@@ -89,7 +91,9 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
         fixed = 8.0 * 2.0 ** (2 * B + 1) + 8.0 * 2.0 ** B * 2.0 ** slots
         work = float(params.loops) * params.rounds
     else:
-        per_cell = _per_cell(compiled, backend, slots, small if tabled is None else tabled)
+        if walks is None:
+            walks = "tables" if small else "paths" if paths_for(compiled) else "nodes"
+        per_cell = _per_cell(compiled, backend, slots, walks)
         fixed = 0.0
         work = float(params.cells) * params.loops * max(1, params.rounds)
     total = per_cell * params.cells + history + tables + fixed
@@ -97,14 +101,14 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
     return Estimate(total, seconds, per_cell, history)
 
 
-def _per_cell(compiled: CompiledMaze, backend: str, slots: int, tabled: bool) -> float:
+def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> float:
     I, B, S = compiled.I, compiled.B, compiled.success_bits
     # Field codes in the narrowest type that holds them (StateLayout.field_dtype), a bit a
     # success column held as a byte.
     width = max((i.bits for i in compiled.intersections), default=1)
     states = I * state_dtype(width).itemsize + S
     lanes = _nets(compiled) / 8 if backend in ("gate", "rtl") else 0.0
-    if tabled and B <= DENSE_BITS:
+    if walks == "tables" and B <= DENSE_BITS:
         # The compiled path: the states (the model's field codes and success bits, or the
         # gate's net rows, and its encounter's rx words, a copy a thread up to PARTS), the
         # alive flags, the walk index, every slot's credit set (a byte), the alive cells'
@@ -113,11 +117,15 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, tabled: bool) ->
             return 16 + 2 * states + slots
         rx = state_dtype(B + 2).itemsize if B + 2 <= 64 else 0
         return lanes + 12 + states + (PARTS - 1) * rx + slots
-    # Walking node by node, or counting wide words: the walk's per-cell rows (the codes
-    # asked of each intersection, a block's walks), the execution's per-slot thresholds
-    # and credit sets, the record's copies and sorted words (past 64 bits, a state's limbs
-    # and their hash table).
-    per_cell = 56.0 + 6 * I + 3 * B + 25 * slots
+    # Walking by path or node by node, or counting wide words: the codes asked of each
+    # intersection, the record's copies and sorted words (past 64 bits, a state's limbs
+    # and their hash table); node by node also a block's walks and the execution's
+    # per-slot thresholds and credit sets, by path a walk index and a credit set a slot.
+    if walks == "paths":
+        # (Up to a word the record's words are 8 bytes and their sorted copy another 8.)
+        per_cell = 56.0 + 4 * I + 2 * slots + (3 * B if B > 64 else 24)
+    else:
+        per_cell = 56.0 + 6 * I + 3 * B + 25 * slots
     if backend in ("gate", "rtl"):
         per_cell += lanes + 16
     return per_cell
@@ -129,10 +137,10 @@ def _nets(compiled: CompiledMaze) -> float:
 
 
 def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots: int,
-                    tabled: bool | None = None) -> None:
+                    walks: str | None = None) -> None:
     """Raise :class:`ScenarioError` with the estimate, the limit and what to do instead when
     the run would not fit this machine's memory or a working day."""
-    need = estimate(compiled, params, backend, slots, tabled)
+    need = estimate(compiled, params, backend, slots, walks)
     have = 0.8 * available_memory()
     if need.bytes > have:
         instead = ("fewer loops" if need.history > have / 2 else

@@ -44,7 +44,7 @@ from ._lanes import pack, unpack, words_for
 from ._numbering import number_sets
 
 __all__ = ["MazeArrays", "maze_arrays", "Execution", "walk_cells", "walk_thresholds",
-           "walk_edges", "passes_targets"]
+           "direction_codes", "walk_edges", "passes_targets"]
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ def _walked(arrays: MazeArrays, direction: Callable[[int], np.ndarray], cells: i
             scale: float | None) -> Execution:
     # Probabilities, or with a scale integer thresholds (their floats are exact: < 2^53).
     I, S = arrays.closes.shape[1], arrays.slots
-    codes = _codes(direction, I, cells)
+    codes = direction_codes(direction, I, cells)
     # Slot-major, (S, M), handed on as (M, S) views: the draws read a slot's row at a time.
     kind = np.float64 if scale is None else np.uint64
     survive = np.empty(cells, dtype=kind)
@@ -172,7 +172,7 @@ def _walked(arrays: MazeArrays, direction: Callable[[int], np.ndarray], cells: i
     return Execution(survive, detect.T, credit.T, unpack(distinct, I))
 
 
-def _codes(direction: Callable[[int], np.ndarray], I: int, cells: int) -> np.ndarray:
+def direction_codes(direction: Callable[[int], np.ndarray], I: int, cells: int) -> np.ndarray:
     """(I, M): row k − 1 every cell's ``direction(k)``, in the type it came in (unsigned:
     a byte a cell and intersection for most cells), else int64."""
     codes = np.zeros((0, cells), dtype=np.uint8)
