@@ -72,13 +72,13 @@ def test_rows_are_counted_as_a_dictionary_counts_them(n, pool, words):
     rng = np.random.default_rng(n + pool)
     rows = rng.integers(0, 1 << 63, size=(pool, words), dtype=np.uint64)[
         rng.integers(0, pool, size=n)]
-    distinct, counts = count_rows(rows)
+    distinct, counts = count_rows(rows.copy())
     want: dict[tuple, int] = {}
     for row in map(tuple, rows.tolist()):
         want[row] = want.get(row, 0) + 1
     assert dict(zip(map(tuple, distinct.tolist()), counts.tolist())) == want
     assert len(distinct) == len(want)
-    again, _ = count_rows(rows[rng.permutation(n)])
+    again, _ = count_rows(rows[rng.permutation(n)])       # (a copy, to overwrite)
     assert set(map(tuple, again.tolist())) == set(want)
 
 
@@ -86,8 +86,8 @@ def test_rows_counted_on_two_threads_come_in_the_same_order():
     rows = np.random.default_rng(3).integers(0, 50, size=(300_000, 2), dtype=np.uint64)
     numba.set_num_threads(1)
     try:
-        one = count_rows(rows)
+        one = count_rows(rows.copy())
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-    two = count_rows(rows)
+    two = count_rows(rows.copy())
     assert all(np.array_equal(a, b) for a, b in zip(one, two))

@@ -23,13 +23,16 @@ from cellsynth.sim import (
 )
 
 
-@pytest.mark.parametrize("maze", ["two-path", "circulatory", "vascular"])
+@pytest.mark.parametrize("maze", ["two-path", "circulatory", "vascular", "vascular-unlisted"])
 @pytest.mark.parametrize("backend", ["model", "gate"])
 def test_estimates_bound_what_a_run_measures(maze, backend):
     # The estimate lies above the peak resident memory a run adds (numba's arrays too), and
-    # within 3x of it: two-path and circulatory on the compiled path, vascular walking node
-    # by node. 2 x 10^5 cells, so that a few MB of page-granular noise stay small.
-    cm = compile_maze(load_maze(maze))
+    # within 3x of it: two-path and circulatory on the compiled path, vascular walking by
+    # path, and node by node where its walks are not all listed. 2 x 10^5 cells, so that a
+    # few MB of page-granular noise stay small.
+    unlisted = maze.endswith("-unlisted")
+    cm = compile_maze(load_maze(maze.removesuffix("-unlisted")), max_listed=10 if unlisted else
+                      1024)
     p = Params(cells=200_000, loops=3)
     peak = measured_peak(cm, p, backend)
     if math.isnan(peak):

@@ -59,9 +59,9 @@ _SHARE_KEYS, _SHARE_ROOM, _SHARES_FROM = 1 << 16, 1 << 12, 2
 
 
 def count_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct rows of ``rows`` (n, W) uint64 and how often each occurs, in an order
-    that depends on the rows alone (not on the threads): by a hash of the row, then
-    first sight.
+    """The distinct rows of ``rows`` (n, W) uint64, C-contiguous (overwritten: the distinct
+    rows are its first ones), and how often each occurs, in an order that depends on the
+    rows alone (not on the threads): by a hash of the row, then first sight.
 
     Partitioned (the distinct rows of a large maze's states are often as many as the
     cells, and one table of them, tens of megabytes, would miss the cache at every
@@ -90,9 +90,10 @@ def count_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     found = np.zeros(1 << bits, dtype=np.int64)
     counts = np.empty(n, dtype=np.int64)
     _count_partitions(moved, moved_hashes, bounds, found, counts)
-    # Each partition's first found[p] rows, in partition order.
+    # Each partition's first found[p] rows, in partition order, into the rows' own memory
+    # and the hashes' (read no more): two arrays of a row each fewer at the peak.
     at = np.concatenate([[0], np.cumsum(found)])
-    distinct, counted = np.empty((at[-1], W), dtype=np.uint64), np.empty(at[-1], dtype=np.int64)
+    distinct, counted = rows[:at[-1]], moved_hashes.view(np.int64)[:at[-1]]
     _gather_found(moved, counts, bounds, at, distinct, counted)
     return distinct, counted
 

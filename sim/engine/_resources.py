@@ -9,8 +9,9 @@ few bytes of the harness's rows (measured: model 13–17 bytes a cell, gate 8–
 by path (:mod:`._walk_paths`), node by node or counting wider words costs the codes
 asked of every intersection and the record's copies, and node by node the walk's per-cell
 rows (open scopes, position, slot) and per detection slot a threshold and a credit set
-(measured: by path 133–541 bytes a cell, node by node 108–1 365). The gate backend adds a
-bit per net, and on several threads up to ``PARTS`` − 1 copies of its encounter's rx words
+(measured: by path 133–349 bytes a cell, 2 242 on a tree of B = 720; node by node
+108–1 365). The gate backend adds a bit per net, and on several threads up to ``PARTS``
+− 1 copies of its encounter's rx words
 (:mod:`._exchange`). On top come the history (two tallies of at most min(M, 2^B, 65 536)
 words a loop, and the per-field counts) and, for mazes small enough to tabulate, the walk
 tables. Time is the work (cell-loops times the encounter rounds) over a rate each backend
@@ -122,8 +123,9 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> f
     # and their hash table); node by node also a block's walks and the execution's
     # per-slot thresholds and credit sets, by path a walk index and a credit set a slot.
     if walks == "paths":
-        # (Up to a word the record's words are 8 bytes and their sorted copy another 8.)
-        per_cell = 56.0 + 4 * I + 2 * slots + (3 * B if B > 64 else 24)
+        # (Up to a word the record's words are 8 bytes and their sorted copy another 8;
+        # past it, limbs, their policies' and the partitioned count's rows.)
+        per_cell = 56.0 + 4 * I + 2 * slots + (2 * B if B > 64 else 24)
     else:
         per_cell = 56.0 + 6 * I + 3 * B + 25 * slots
     if backend in ("gate", "rtl"):
