@@ -11,6 +11,7 @@ from cellsynth.sim.engine import _exchange
 from cellsynth.sim.engine._exchange import (
     _copies,
     _straight,
+    exchange_rows,
     exchange_words,
     pair_array,
     scatter_into,
@@ -21,6 +22,7 @@ from cellsynth.sim.engine._kernels import (
     pack_lookup,
     pack_merged_any,
     pack_values,
+    pack_words,
     unpack_values,
     zero_rows,
 )
@@ -156,3 +158,36 @@ def test_the_exchange_takes_a_copy_a_thread_up_to_its_parts(monkeypatch):
     monkeypatch.setattr(_exchange, "PARTS", 1)
     spare = _exchange.exchange_plan(tx, ids[0::2], ids[1::2], np.zeros(500, bool), rx, 7)[-1]
     assert spare.shape == (0, 1000)
+
+
+@pytest.mark.parametrize("bits", [64, 100, 130])
+def test_words_past_64_bits_are_packed_limb_by_limb(bits):
+    # Limbs most significant first; the port's top rows take the top limb's low bits.
+    rng = np.random.default_rng(bits)
+    cells, L = 777, -(-bits // 64)
+    limbs = rng.integers(0, 1 << 63, size=(cells, L), dtype=np.uint64) * np.uint64(2) + \
+        rng.integers(0, 2, size=(cells, L), dtype=np.uint64)
+    nets = np.zeros((bits + 3, -(-cells // 64)), dtype=np.uint64)
+    pack_words(nets, np.arange(3, bits + 3), limbs)
+    for j in range(bits):
+        limb = limbs[:, L - 1 - j // 64]
+        assert np.array_equal(nets[3 + j], _rows(limb >> np.uint64(j % 64), 1)[0]), j
+
+
+def test_wide_ports_are_exchanged_through_gathered_words():
+    # 70 tx rows (two words a cell), pairs (0, 5) and (2, 3) meeting; cells 1 and 4 alone.
+    rng = np.random.default_rng(1)
+    cells, width = 6, 70
+    tx_bits = rng.integers(0, 2, size=(width, cells)).astype(bool)
+    nets = np.zeros((2 * width + 2, 1), dtype=np.uint64)
+    nets[:width] = pack(tx_bits, cells)
+    tx, rx = np.arange(width), np.arange(width, 2 * width)
+    flags = np.array([2 * width, 2 * width + 1])
+    exchange_rows(nets, cells, tx, rx, flags, np.array([0, 2]), np.array([5, 3]),
+                  np.array([True, False]))
+    got = unpack(nets[rx], cells)
+    partner = [5, -1, 3, 2, -1, 0]
+    for c, p in enumerate(partner):
+        assert np.array_equal(got[:, c], tx_bits[:, p] if p >= 0 else np.zeros(width, bool))
+    assert unpack(nets[flags], cells).tolist() == [[True, False, True, True, False, True],
+                                                  [True, False, False, True, False, False]]

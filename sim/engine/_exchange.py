@@ -14,8 +14,9 @@ is written once, in one copy, so the result is the same on any number of threads
 that runs the exchange inside compiled code of its own (:mod:`._steps`), and leave the
 copies unmerged, for a caller that ORs them as it reads them (the gate backend's packing
 into rows: a pass over ``rx`` fewer, 0.1 ms a round at 10^6 cells on two threads).
-:func:`partners` and :func:`gather_words` serve ports too wide for a word: each cell's
-partner, and each cell's word of 64 tx bits gathered from its partner's.
+:func:`exchange_rows` serves ports too wide for a word: each cell's partner
+(:func:`partners`), and each cell's word of 64 tx bits gathered from its partner's
+(:func:`gather_words`).
 """
 
 from __future__ import annotations
@@ -24,9 +25,10 @@ import numba
 import numpy as np
 
 from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
+from ._kernels import pack_values, unpack_values
 
-__all__ = ["exchange_words", "exchange_plan", "scatter_into", "gather_words", "partners",
-           "pair_array", "PARTS"]
+__all__ = ["exchange_words", "exchange_plan", "scatter_into", "exchange_rows", "gather_words",
+           "partners", "pair_array", "PARTS"]
 
 #: Threads at most that take a share of the pairs, each but the first with a copy of rx:
 #: so an ensemble's rx words cost at most PARTS − 1 copies more, whatever the machine.
@@ -148,6 +150,25 @@ def _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare):  # pragma: no c
         out = rx if f == 0 else spare[f - 1]
         out[:] = 0
         _straight(tx, pairs[lo:hi], listen_a[lo:hi], out, valid, hear, ahead)
+
+
+def exchange_rows(nets: np.ndarray, cells: int, tx: np.ndarray, rx: np.ndarray,
+                  flags: np.ndarray, a: np.ndarray, b: np.ndarray,
+                  listen_a: np.ndarray) -> None:
+    """For pairs ``a[i]``, ``b[i]`` (all distinct) of ``cells`` cells in lanes: rows ``rx``
+    of ``nets`` each met cell's partner's rows ``tx``, and the two rows ``flags`` its
+    ``rx_valid`` and ``listen`` (0 for cells that meet no one), for ports wider than a
+    word: 64 tx rows at a time into a word a cell, each cell's word gathered from its
+    partner's (no scatter, no copies), then into 64 rx rows."""
+    ids = np.int32 if cells < 1 << 31 else np.int64
+    partner, listen = partners(cells, a.astype(ids), b.astype(ids), listen_a)
+    words, got = np.empty(cells, dtype=np.uint64), np.empty(cells, dtype=np.uint64)
+    for i in range(0, len(tx), 64):
+        unpack_values(nets, tx[i:i + 64], words)
+        gather_words(words, partner, got)
+        pack_values(nets, rx[i:i + 64], got)
+    pack_values(nets, flags, (partner >= 0).view(np.uint8) | (listen.view(np.uint8)
+                                                               << np.uint8(1)))
 
 
 @jit(parallel=True)

@@ -34,7 +34,7 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist, synthesized_netlist
 
 from ._errors import ScenarioError
-from ._exchange import exchange_plan, gather_words, partners
+from ._exchange import exchange_plan, exchange_rows
 from ._kernels import (
     BLOCK_WORDS,
     GATE_CODES,
@@ -46,6 +46,7 @@ from ._kernels import (
     pack_columns,
     pack_lookup,
     pack_values,
+    pack_words,
     unpack_columns,
     unpack_values,
     zero_rows,
@@ -395,23 +396,11 @@ class GateBackend:
             policy = self.layout.policy_limbs(state)
         self._drive(rx_valid=1, listen=1)
         self.nets[self._input(self.wires["rx_success"])] = ONES
-        self._pack_words(self._input(self.wires["rx_policy"]), policy)
+        pack_words(self.nets, self._input(self.wires["rx_policy"]), policy)
         self._evaluate("state", clock=True)
         self._drive(detect=1)
-        self._pack_words(self._input(self.wires["credit"]), state)   # its low S bits
+        pack_words(self.nets, self._input(self.wires["credit"]), state)   # its low S bits
         self._evaluate("state", clock=True)
-
-    def _pack_words(self, ids: np.ndarray, words: np.ndarray) -> None:
-        """Rows ``ids`` (bit j of the port first) from one integer per cell (M,), or from
-        words given as limbs (M, L), the most significant first: rows 64i to 64i + 63
-        from limb L − 1 − i. Each 64 rows one compiled pass; the top rows take their
-        word's or limb's low bits."""
-        if words.ndim == 1:
-            pack_values(self.nets, ids, words)
-            return
-        L = words.shape[1]
-        for i in range(-(-len(ids) // 64)):
-            pack_values(self.nets, ids[64 * i:64 * (i + 1)], words[:, L - 1 - i])
 
     def meet(self, partner: States, listen: np.ndarray) -> None:
         """One clock edge on which every cell meets the partner state in its row of
@@ -428,8 +417,9 @@ class GateBackend:
         states = self.layout.coerce(states)
         # The state word's bits, least significant first, are the success then the policy
         # register's flip-flops (as :meth:`words` reads them): a pass each 64.
-        self._pack_words(self.state_nets, self.layout.words(states, state_dtype(self.layout.B))
-                         if self.layout.B <= 64 else self.layout.limbs(states))
+        pack_words(self.nets, self.state_nets,
+                   self.layout.words(states, state_dtype(self.layout.B))
+                   if self.layout.B <= 64 else self.layout.limbs(states))
         self._apply_faults()
 
     def read(self) -> States:
@@ -599,20 +589,10 @@ class GateBackend:
 
     def _exchange(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         """Every met cell's rx ports from its partner's tx ports, with rx_valid and listen,
-        for ports wider than a word: 64 tx rows at a time into a word a cell, each cell's
-        word gathered from its partner's (no scatter, no copies), then into 64 rx rows."""
-        tx, rx, heard = self._ids["tx"], self._ids["rx"], self._ids["heard"]
-        ids = np.int32 if self.cells < 1 << 31 else np.int64
-        partner, listen = partners(self.cells, a.astype(ids), b.astype(ids), listen_a)
-        self._input(heard)
-        words, got = np.empty(self.cells, dtype=np.uint64), np.empty(self.cells, dtype=np.uint64)
-        for i in range(0, len(tx), 64):
-            unpack_values(self.nets, tx[i:i + 64], words)
-            gather_words(words, partner, got)
-            pack_values(self.nets, rx[i:i + 64], got)
-        # rx_valid (bit 0) where a partner is, listen (bit 1) as drawn.
-        pack_values(self.nets, heard[-2:], (partner >= 0).view(np.uint8)
-                    | (listen.view(np.uint8) << np.uint8(1)))
+        for ports wider than a word."""
+        heard = self._input(self._ids["heard"])
+        exchange_rows(self.nets, self.cells, self._ids["tx"], self._ids["rx"], heard[-2:], a,
+                      b, listen_a)
 
     def close(self) -> None:
         if self.trace is not None:

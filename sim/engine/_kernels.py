@@ -254,39 +254,49 @@ def _pack_table(nets, ids, table, index):  # pragma: no cover
 
 @jit()
 def _selects(table, bits):  # pragma: no cover
-    # select[e, j]: all ones where entry e's value has bit j, so that row j is an AND-OR
-    # of the entries' hits with no bit test per word.
-    select = np.zeros((len(table), bits), dtype=np.uint64)
-    for e in range(len(table)):
-        for j in range(bits):
-            select[e, j] = np.uint64(0) - np.uint64((table[e] >> j) & 1)
-    return select
+    # Row j's entries, the entries e whose value has bit j, as rows of a CSR: row j is
+    # the OR of their hits, with no bit test per word (and no AND of the entries that
+    # lack the bit: a credit set has a few of a maze's many bits).
+    starts = np.zeros(bits + 1, dtype=np.int64)
+    for j in range(bits):
+        for e in range(len(table)):
+            starts[j + 1] += (table[e] >> j) & 1
+    starts = np.cumsum(starts)
+    entries = np.empty(starts[-1], dtype=np.int64)
+    at = 0
+    for j in range(bits):
+        for e in range(len(table)):
+            if (table[e] >> j) & 1:
+                entries[at] = e
+                at += 1
+    return starts, entries, len(table)
 
 
 @jit()
 def _pack_table_block(nets, ids, select, index, lo, hi):  # pragma: no cover
     # Row j is the OR, over the entries e whose value has bit j, of the cells whose index
     # is e: one vector compare per entry and word.
+    starts, entries, K = select
     full = len(index) // 64
-    hits = np.empty(select.shape[0], dtype=np.uint64)
+    hits = np.empty(K, dtype=np.uint64)
     for w in range(lo, min(hi, full)):
-        for e in range(len(hits)):
+        for e in range(K):
             hits[e] = equal(index, w, e)
-        _select_rows(nets, ids, select, hits, w)
+        _select_rows(nets, ids, starts, entries, hits, w)
     for w in range(max(lo, full), hi):            # the tail word, cell by cell
-        for e in range(len(hits)):
+        for e in range(K):
             hits[e] = 0
             for c in range(len(index) - 64 * w):
                 hits[e] |= np.uint64(index[64 * w + c] == e) << np.uint64(c)
-        _select_rows(nets, ids, select, hits, w)
+        _select_rows(nets, ids, starts, entries, hits, w)
 
 
 @jit(inline=True)
-def _select_rows(nets, ids, select, hits, w):  # pragma: no cover
+def _select_rows(nets, ids, starts, entries, hits, w):  # pragma: no cover
     for j in range(len(ids)):
         row = np.uint64(0)
-        for e in range(len(hits)):
-            row |= hits[e] & select[e, j]
+        for i in range(starts[j], starts[j + 1]):
+            row |= hits[entries[i]]
         nets[ids[j], w] = row
 
 
@@ -354,6 +364,18 @@ def pack_values(nets: np.ndarray, ids: np.ndarray, values: np.ndarray) -> None:
     any integer type: a transpose in compiled code, 64 cells a vector operation
     (:mod:`._planes`)."""
     pack_any(nets, ids, np.ascontiguousarray(values))
+
+
+def pack_words(nets: np.ndarray, ids: np.ndarray, words: np.ndarray) -> None:
+    """:func:`pack_values` of one integer per cell (M,), or of words given as limbs (M, L),
+    the most significant first (past 64 bits): rows 64i to 64i + 63 from limb L − 1 − i,
+    each 64 rows one pass; the top rows take their word's or limb's low bits."""
+    if words.ndim == 1:
+        pack_values(nets, ids, words)
+        return
+    L = words.shape[1]
+    for i in range(-(-len(ids) // 64)):
+        pack_values(nets, ids[64 * i:64 * (i + 1)], words[:, L - 1 - i])
 
 
 def pack_lookup(nets: np.ndarray, ids: np.ndarray, table: np.ndarray,
