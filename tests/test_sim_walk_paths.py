@@ -17,7 +17,7 @@ from cellsynth.compiler import (
 )
 from cellsynth.sim import GateBackend, ModelBackend, Params, ScenarioError, simulate
 from cellsynth.sim.analysis import particle_filter
-from cellsynth.sim.engine import _harness
+from cellsynth.sim.engine import _harness, _walk_paths
 from cellsynth.sim.engine._harness import walks_for
 from cellsynth.sim.engine._walk_paths import descend, walk_paths
 
@@ -88,12 +88,17 @@ def test_auto_takes_paths_between_tables_and_nodes():
     assert walks_for(compile_maze(load_maze("circulatory")), "scope", "paths").kind == "paths"
 
 
-def test_paths_refused_where_the_walks_are_not_listed():
+def test_paths_refused_where_the_walks_are_not_listed(monkeypatch):
     cm = compile_maze(load_maze("vascular"), max_listed=10)
-    with pytest.raises(ScenarioError, match=r"^Maze 'vascular' has walks the compiler did not "
-                       r"list \(10 listed, complete: False\); runs number at most 65536 walks "
-                       r"by path\. Use walks 'nodes'$"):
+    with pytest.raises(ScenarioError, match=r"^Maze 'vascular' has more walks than the 10 its "
+                       r"compilation listed\. Use walks 'nodes'$"):
         simulate(cm, Params(cells=10, loops=1), walks="paths")
+    many = compile_maze(random_network(40, 2, 0), max_listed=1 << 17)
+    monkeypatch.setattr(_walk_paths, "PATH_WALKS", 1000)
+    monkeypatch.setattr(_harness, "PATH_WALKS", 1000)
+    with pytest.raises(ScenarioError, match=r"^Maze 'network-n40-s2-0' has 1494 walks; runs "
+                       r"number at most 1000 by path\. Use walks 'nodes'$"):
+        walks_for(many, "scope", "paths")
 
 
 def test_a_code_past_the_port_is_refused():

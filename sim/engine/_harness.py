@@ -209,11 +209,11 @@ def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
         return Walks(compiled, tables_for(compiled, credit, tables), None)
     paths = paths_for(compiled) if walks in ("auto", "paths") else None
     if walks == "paths" and paths is None:
-        raise ScenarioError(
-            f"Maze {compiled.maze.name!r} has walks the compiler did not list "
-            f"({len(compiled.loops) + len(compiled.trapped)} listed, complete: "
-            f"{compiled.listing_complete}); runs number at most {PATH_WALKS} walks by path. "
-            f"Use walks 'nodes'")
+        listed = len(compiled.loops) + len(compiled.trapped)
+        why = (f"has {listed} walks; runs number at most {PATH_WALKS} by path"
+               if compiled.listing_complete else
+               f"has more walks than the {listed} its compilation listed")
+        raise ScenarioError(f"Maze {compiled.maze.name!r} {why}. Use walks 'nodes'")
     return Walks(compiled, None, maze_arrays(compiled, credit), paths)
 
 

@@ -66,9 +66,9 @@ class WalkPaths:
         return self.codes.shape[1]
 
 
-def walk_paths(compiled: CompiledMaze, limit: int = PATH_WALKS) -> WalkPaths | None:
+def walk_paths(compiled: CompiledMaze, limit: int | None = None) -> WalkPaths | None:
     """The decision tree of ``compiled``'s walks, or None where the compiler's listing of
-    them is incomplete or longer than ``limit``.
+    them is incomplete or longer than ``limit`` (default :data:`PATH_WALKS`).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> paths = walk_paths(compile_maze(load_maze("circulatory")))
@@ -76,7 +76,7 @@ def walk_paths(compiled: CompiledMaze, limit: int = PATH_WALKS) -> WalkPaths | N
     (28, 2, [0, 1])
     """
     walks = compiled.loops + compiled.trapped
-    if not compiled.listing_complete or len(walks) > limit:
+    if not compiled.listing_complete or len(walks) > (PATH_WALKS if limit is None else limit):
         return None
     I = compiled.I
     radix = [i.P for i in compiled.intersections]
