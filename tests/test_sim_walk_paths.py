@@ -108,10 +108,11 @@ def test_a_code_past_the_port_is_refused():
         descend(paths, np.array([[0, 4]], dtype=np.uint8))
 
 
-def test_no_intersection_one_walk():
-    cm = compile_maze(load_maze("two-path"))
-    paths = walk_paths(cm)
-    assert descend(paths, np.zeros((cm.I, 0), dtype=np.uint8)).tolist() == []
+def test_an_empty_ensemble_descends_to_no_walk():
+    # (A maze always has an intersection: the compiler refuses one without.)
+    paths = walk_paths(compile_maze(load_maze("two-path")))
+    out = descend(paths, np.zeros((1, 0), dtype=np.uint8))
+    assert out.tolist() == [] and out.dtype == np.uint8
 
 
 MAZES = {

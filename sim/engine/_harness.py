@@ -67,8 +67,8 @@ from ._protocol import BackendFactory, CellBackend
 from ._resources import check_resources
 from ._state import WORD_BITS, StateLayout, States, state_dtype
 from ._stream import loop_keys
-from ._walk_paths import PATH_WALKS, WalkPaths, descend, paths_for
-from ._walk_tables import TABLE_POLICIES, WalkTables, tables_for
+from ._walk_paths import PATH_WALKS, WalkPaths, auto_walks, descend, paths_for
+from ._walk_tables import WalkTables, tables_for
 from ._walker import (
     Execution,
     MazeArrays,
@@ -200,15 +200,14 @@ class Walks:
 
 def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
               tables: WalkTables | None = None) -> Walks:
-    """The :class:`Walks` of a run: ``tables`` when given, else per ``walks``: ``auto``
-    takes tables for a maze of at most :data:`TABLE_POLICIES` policies, else paths where
-    the compiler listed every walk (at most :data:`PATH_WALKS`), else nodes."""
-    check_walks(walks)
-    if tables is not None or walks == "tables" or (
-            walks == "auto" and compiled.counts.total_policies <= TABLE_POLICIES):
+    """The :class:`Walks` of a run: ``tables`` when given, else per ``walks``, ``auto`` as
+    :func:`~._walk_paths.auto_walks` decides (tables for small mazes, paths where the
+    compiler listed every walk, at most :data:`PATH_WALKS`, else nodes)."""
+    kind = auto_walks(compiled) if check_walks(walks) == "auto" else walks
+    if tables is not None or kind == "tables":
         return Walks(compiled, tables_for(compiled, credit, tables), None)
-    paths = paths_for(compiled) if walks in ("auto", "paths") else None
-    if walks == "paths" and paths is None:
+    paths = paths_for(compiled) if kind == "paths" else None
+    if kind == "paths" and paths is None:
         listed = len(compiled.loops) + len(compiled.trapped)
         why = (f"has {listed} walks; runs number at most {PATH_WALKS} by path"
                if compiled.listing_complete else

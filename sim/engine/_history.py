@@ -114,10 +114,9 @@ def most_common_rows(rows: np.ndarray, counts: np.ndarray, n: int) -> np.ndarray
 def tally_limbs(rows: np.ndarray, nbytes: int) -> Tally:
     """The :class:`Tally` of words given as rows of limbs (n, W) uint64, most significant
     first (overwritten), as keys of ``nbytes`` bytes: the distinct rows counted through hash
-    tables
-    (:func:`~._numbering.count_rows`), the most common :data:`MAX_TALLY` chosen
-    by their counts, and only those sorted (any B: a sort of every cell's key took most of
-    a large maze's loop)."""
+    tables (:func:`~._numbering.count_rows`), the most common :data:`MAX_TALLY` chosen by
+    their counts, and only those sorted (any B: a sort of every cell's key took most of a
+    large maze's loop)."""
     if len(rows) == 0:
         return Tally(np.zeros((0, nbytes), dtype=np.uint8), np.zeros(0, dtype=np.int64))
     distinct, counts = count_rows(rows)

@@ -109,10 +109,9 @@ def _hash_rows(rows, hashes, sizes, bits):  # pragma: no cover
     top ``bits`` bits)."""
     n = len(rows)
     for blk in numba.prange(len(sizes)):
+        keys = rows.reshape(1, n, rows.shape[1])
         for c in range(blk * _ROWS, min(n, (blk + 1) * _ROWS)):
-            h = GAMMA
-            for w in range(rows.shape[1]):
-                h = mix(h ^ rows[c, w])
+            h = _hash(keys, 0, c)
             hashes[c] = h
             sizes[blk, _part(h, bits)] += 1
 
@@ -154,6 +153,7 @@ def _count_partition(moved, hashes, lo, hi, counts):  # pragma: no cover
         size *= 2
     table = np.full(size, -1, dtype=np.int64)
     mask, n = np.uint64(size - 1), lo
+    keys = moved.reshape(1, len(moved), moved.shape[1])
     for c in range(lo, hi):
         i = hashes[c] & mask
         while True:
@@ -166,7 +166,7 @@ def _count_partition(moved, hashes, lo, hi, counts):  # pragma: no cover
                 counts[n] = 1
                 n += 1
                 break
-            if hashes[j] == hashes[c] and _same_row(moved, j, c):
+            if hashes[j] == hashes[c] and _same(keys, 0, c, moved, j):
                 counts[j] += 1
                 break
             i = (i + np.uint64(1)) & mask
@@ -182,14 +182,6 @@ def _gather_found(moved, counts, bounds, at, distinct, counted):  # pragma: no c
             for w in range(moved.shape[1]):
                 distinct[at[p] + i, w] = moved[lo + i, w]
             counted[at[p] + i] = counts[lo + i]
-
-
-@jit()
-def _same_row(rows, a, b):  # pragma: no cover
-    for w in range(rows.shape[1]):
-        if rows[a, w] != rows[b, w]:
-            return False
-    return True
 
 
 def _number_one(keys: np.ndarray, credit: np.ndarray, room: int = 1 << 10) -> np.ndarray:
@@ -309,12 +301,19 @@ def _same(keys, s, c, distinct, j):  # pragma: no cover
 
 
 @jit(inline=True)
-def _slot(keys, s, c, table, distinct):  # pragma: no cover
-    """Where in ``table`` (ids into ``distinct``, -1 free) key (s, c) is, or the free
-    entry where it goes."""
+def _hash(keys, s, c):  # pragma: no cover
+    """Key (s, c)'s hash: its words mixed in turn (SplitMix64's finalizer)."""
     h = GAMMA
     for w in range(keys.shape[2]):
         h = mix(h ^ keys[s, c, w])
+    return h
+
+
+@jit(inline=True)
+def _slot(keys, s, c, table, distinct):  # pragma: no cover
+    """Where in ``table`` (ids into ``distinct``, -1 free) key (s, c) is, or the free
+    entry where it goes."""
+    h = _hash(keys, s, c)
     mask = np.uint64(len(table) - 1)
     i = h & mask
     while table[i] >= 0 and not _same(keys, s, c, distinct, table[i]):

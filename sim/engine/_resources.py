@@ -36,7 +36,7 @@ from ._exchange import PARTS
 from ._history import DENSE_BITS, MAX_TALLY
 from ._params import Params
 from ._state import state_dtype
-from ._walk_paths import paths_for
+from ._walk_paths import auto_walks
 from ._walk_tables import TABLE_POLICIES
 
 __all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
@@ -93,7 +93,7 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
         work = float(params.loops) * params.rounds
     else:
         if walks is None:
-            walks = "tables" if small else "paths" if paths_for(compiled) else "nodes"
+            walks = auto_walks(compiled)
         per_cell = _per_cell(compiled, backend, slots, walks)
         fixed = 0.0
         work = float(params.cells) * params.loops * max(1, params.rounds)

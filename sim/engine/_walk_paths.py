@@ -38,8 +38,9 @@ from cellsynth.compiler import CompiledMaze
 
 from ._jit import jit
 from ._state import state_dtype
+from ._walk_tables import TABLE_POLICIES
 
-__all__ = ["WalkPaths", "walk_paths", "paths_for", "descend", "PATH_WALKS"]
+__all__ = ["WalkPaths", "walk_paths", "paths_for", "auto_walks", "descend", "PATH_WALKS"]
 
 #: Walks a maze may have for runs to number them by path (at most the compiler's listing,
 #: 1 024 walks by default); past it, or where the listing is incomplete, cells walk node by
@@ -84,8 +85,9 @@ def walk_paths(compiled: CompiledMaze, limit: int | None = None) -> WalkPaths | 
     asked: list[int] = [0]
     children: list[list[int]] = [[]]
     leaf: list[int] = [-1]
-    codes = np.zeros((I, len(walks)), dtype=state_dtype(max(1, max(radix, default=2) - 1)
-                                                       .bit_length()))
+    # A walk's codes are branch numbers, below the widest intersection's P.
+    codes = np.zeros((I, len(walks)), dtype=state_dtype(
+        max(1, (max(radix, default=2) - 1).bit_length())))
     for w, walk in enumerate(walks):
         t = 0
         for k, code in walk.choices:
@@ -107,11 +109,12 @@ def walk_paths(compiled: CompiledMaze, limit: int | None = None) -> WalkPaths | 
         leaf[t] = w
     if any(-1 in c for c in children):
         return None                        # a branch no listed walk takes
-    return _tables(compiled, asked, children, leaf, codes)
+    depth = max((len(walk.choices) for walk in walks), default=0)
+    return _tables(compiled, asked, children, leaf, codes, depth)
 
 
 def _tables(compiled: CompiledMaze, asked: list[int], children: list[list[int]],
-            leaf: list[int], codes: np.ndarray) -> WalkPaths:
+            leaf: list[int], codes: np.ndarray, depth: int) -> WalkPaths:
     # Every code the direction port can show, each taken mod P at its tree node.
     C = max(1 << (compiled.direction_bits if compiled.I else 0),
             max((len(c) for c in children), default=1))
@@ -119,7 +122,6 @@ def _tables(compiled: CompiledMaze, asked: list[int], children: list[list[int]],
     child = np.empty((T, C), dtype=np.int32)
     for t, branches in enumerate(children):
         child[t] = np.array(branches)[np.arange(C) % len(branches)] if branches else t
-    depth = max((len(w.choices) for w in compiled.loops + compiled.trapped), default=0)
     # A leaf asks row 0 (any row: it leads to itself); no intersection at all, no rows.
     inter = np.array([max(k - 1, 0) for k in asked], dtype=np.int64)
     return WalkPaths(inter, child, np.array(leaf, dtype=np.int64), depth, codes)
@@ -135,6 +137,21 @@ def paths_for(compiled: CompiledMaze) -> WalkPaths | None:
     if compiled not in _BUILT:
         _BUILT[compiled] = walk_paths(compiled)
     return _BUILT[compiled]
+
+
+def auto_walks(compiled: CompiledMaze) -> str:
+    """How ``walks = "auto"`` makes ``compiled``'s walks: ``tables`` for a maze of at most
+    :data:`~._walk_tables.TABLE_POLICIES` policies, else ``paths`` where it has a tree of
+    walks (:func:`paths_for`), else ``nodes``.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> auto_walks(compile_maze(load_maze("circulatory"))), auto_walks(
+    ...     compile_maze(load_maze("vascular")))
+    ('tables', 'paths')
+    """
+    if compiled.counts.total_policies <= TABLE_POLICIES:
+        return "tables"
+    return "paths" if paths_for(compiled) is not None else "nodes"
 
 
 def descend(paths: WalkPaths, codes: np.ndarray) -> np.ndarray:
