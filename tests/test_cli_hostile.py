@@ -5,7 +5,9 @@ sense. Values include 0, negatives, NaN, infinities, 10^20, wrong types and bad 
 import contextlib
 import io
 import json
+import math
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -105,10 +107,40 @@ def toml_value(value) -> str:
     return json.dumps(value)
 
 
-scenario_values = st.one_of(st.integers(-2, 10**20), st.floats(allow_nan=True),
+#: A number past SMALL is merely large, not hostile, and one from LARGE on is refused
+#: whatever it sets (cells and loops past memory, rho past the time limit, p_* past 1). In
+#: between lie legitimately long runs (the time limit is a working day: rho = 10^7 was
+#: accepted and ran for ten minutes), which are not what these tests are about, so a
+#: number drawn there is moved to LARGE, its sign kept. At most SMALL cells, loops and
+#: rounds, a run takes a second at most.
+SMALL, LARGE = 100, 10**15
+
+
+def hostile_number(x):
+    if abs(x) <= SMALL or abs(x) >= LARGE:
+        return x
+    return type(x)(math.copysign(LARGE, x))
+
+
+scenario_values = st.one_of(st.integers(-2, 10**20).map(hostile_number),
+                            st.floats(allow_nan=True).map(
+                                lambda x: x if math.isnan(x) else hostile_number(x)),
                             st.sampled_from(["x", "", "matching", "zero", "region", "gate"]),
                             st.booleans(), st.lists(st.sampled_from([13, 3, "x", -1]),
                                                     max_size=2))
+
+
+@pytest.mark.parametrize("key", ["cells", "loops", "rho"])
+@pytest.mark.parametrize("value", [LARGE, float(LARGE)])
+def test_a_large_number_is_refused_in_one_line(tmp_path, key, value):
+    # The premise of hostile_number: from LARGE on, a size is refused, not run.
+    entries = {"cells": 40, "loops": 3, key: value}
+    path = tmp_path / "scenario.toml"
+    path.write_text('maze = "circulatory"\n'
+                    + "".join(f"{k} = {toml_value(v)}\n" for k, v in entries.items()))
+    code, out, err = run(["simulate", str(path), "--format", "json"])
+    judge(code, out, err)
+    assert code == 2
 
 
 @SETTINGS
