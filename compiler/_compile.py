@@ -12,6 +12,7 @@ the policy word followed by the success bits: I of them, or one under the
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -173,7 +174,10 @@ class CompiledMaze:
         """Number of intersections."""
         return len(self.intersections)
 
-    @property
+    # The sizes below are sums over the intersections, kept once derived (the instance is
+    # frozen): the simulators read them every loop, and past a few hundred
+    # intersections each reading cost tens of µs.
+    @functools.cached_property
     def policy_bits(self) -> int:
         """Σ w_i, the width of the policy word."""
         return sum(i.bits for i in self.intersections)
@@ -184,7 +188,7 @@ class CompiledMaze:
         maze has no intersection)."""
         return min(self.I, 1) if self.rule == "authors" else self.I
 
-    @property
+    @functools.cached_property
     def success_columns(self) -> tuple[int, ...]:
         """For each intersection, the success bit its field's detections set and its
         encounters read, as a column of the success register (0 = most significant)."""
@@ -196,7 +200,7 @@ class CompiledMaze:
         false under ``keep``."""
         return self.rule != "keep"
 
-    @property
+    @functools.cached_property
     def B(self) -> int:
         """The bit budget Σ⌈log₂ P_i⌉ + I (the paper's Eq. 1; + 1 under ``authors``)."""
         return self.policy_bits + self.success_bits
@@ -206,7 +210,7 @@ class CompiledMaze:
         """Width of the cell's ``region`` input, ⌈log₂(I + 1)⌉."""
         return self.I.bit_length()
 
-    @property
+    @functools.cached_property
     def direction_bits(self) -> int:
         """Width of the cell's ``direction`` output, max w_i."""
         return max(i.bits for i in self.intersections)

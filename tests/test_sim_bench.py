@@ -10,7 +10,7 @@ import numpy as np
 from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.sim import stimulus, stimulus_ports
-from cellsynth.sim.analysis._bench import E2E_LEAST, E2E_RUNS, _machine_lines
+from cellsynth.sim.analysis._bench import E2E_LEAST, E2E_RUNS, _end_to_end_lines, _machine_lines
 
 
 def test_stimulus_round_trips_through_the_packing():
@@ -68,3 +68,11 @@ def test_the_machines_scaling_is_printed_beside_the_runs():
     old = {k: v for k, v in machine.items() if k != "exchange"}
     assert "gather" not in _machine_lines(old, rows)[0]
     assert _machine_lines(None, rows) == [] and _machine_lines({**machine, "threads": 1}, []) == []
+
+
+def test_two_threads_are_printed_as_a_share_of_linear():
+    rows = [{"cells": 1_000_000, "loops": 30, "threads": t, "gate": g, "model": m,
+             "model_bytes_per_cell": 15, "gate_bytes_per_cell": 18}
+            for t, g, m in ((1, 1e8, 5e7), (2, 1.8e8, 9.5e7))]
+    targets = _end_to_end_lines(rows, md=False)[-2]
+    assert " Two threads: gate x1.80 (90% of linear), model x1.90 (95%) (" in targets

@@ -16,7 +16,13 @@ from cellsynth.sim import (
     simulate,
 )
 from cellsynth.sim.engine import CELLS_PER_THREAD, _harness, threads_for
-from cellsynth.sim.engine._harness import Walked, _execute, thresholds  # the harness's own
+from cellsynth.sim.engine._harness import (  # the harness's own
+    Walked,
+    _execute,
+    _prepared,
+    thresholds,
+    walks_for,
+)
 from cellsynth.sim.engine._stream import loop_keys, uniform
 
 
@@ -217,8 +223,23 @@ def test_probabilities_far_below_float32_resolution_are_honoured(two):
         model = ModelBackend(two, 1)
         model.load(layout.from_words(np.array([0])))
         alive = np.ones(1, dtype=bool)
-        _execute(model, layout, walked, alive, keys)
+        _execute(model, _prepared(layout, walked, None), walked.walk, alive, keys)
         assert (not alive[0], bool(model.read().success[0, 0])) == (lost, hit and not lost)
+
+
+def test_a_run_derives_its_walks_facts_once_while_the_targets_hold(circulatory):
+    # The tables' thresholds are the same arrays loop after loop, so the execution's plan
+    # made from them is kept; a target that moves gives new ones, and a new plan.
+    how = walks_for(circulatory, "scope", "tables")
+    layout = StateLayout(circulatory)
+
+    def walked(targets):
+        return how.walked(lambda k: np.zeros(8, dtype=np.uint8), 8, targets, 0.1, 0.1, 0.0)
+    first = _prepared(layout, walked((13,)), None)
+    assert _prepared(layout, walked((13,)), first) is first
+    moved = _prepared(layout, walked((3,)), first)
+    assert moved is not first and not np.array_equal(moved.plan.detect, first.plan.detect)
+    assert _prepared(layout, walked((3,)), moved) is moved
 
 
 def test_count_backend_honours_a_one_in_a_billion_loss():

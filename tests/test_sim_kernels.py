@@ -149,15 +149,18 @@ def test_drives_clear_then_set_whole_rows(words):
 
 def test_the_exchange_takes_a_copy_a_thread_up_to_its_parts(monkeypatch):
     # Each thread but the first writes its own copy of rx, so the copies are bounded: at
-    # most PARTS - 1 whatever the machine (the resource estimate counts that many).
-    ids = np.arange(1000, dtype=np.int32)
-    tx, rx = np.zeros(1000, dtype=np.uint8), np.zeros(1000, dtype=np.uint8)
-    threads = numba.get_num_threads()
-    spare = _exchange.exchange_plan(tx, ids[0::2], ids[1::2], np.zeros(500, bool), rx, 7)[-1]
-    assert spare.shape == (min(threads, _exchange.PARTS) - 1, 1000)
+    # most PARTS - 1 whatever the machine (the resource estimate counts that many); below
+    # SHARE_LEAST pairs, one thread takes them all and there is no copy.
+    def spare(cells):
+        ids = np.arange(cells, dtype=np.int32)
+        tx, rx = np.zeros(cells, dtype=np.uint8), np.zeros(cells, dtype=np.uint8)
+        return _exchange.exchange_plan(tx, ids[0::2], ids[1::2], np.zeros(cells // 2, bool),
+                                       rx, 7)[-1]
+    cells = 2 * _exchange.SHARE_LEAST
+    assert spare(cells).shape == (min(numba.get_num_threads(), _exchange.PARTS) - 1, cells)
+    assert spare(cells - 2).shape == (0, cells - 2)
     monkeypatch.setattr(_exchange, "PARTS", 1)
-    spare = _exchange.exchange_plan(tx, ids[0::2], ids[1::2], np.zeros(500, bool), rx, 7)[-1]
-    assert spare.shape == (0, 1000)
+    assert spare(cells).shape == (0, cells)
 
 
 @pytest.mark.parametrize("bits", [64, 100, 130])

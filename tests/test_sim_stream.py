@@ -20,11 +20,10 @@ from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own 
     initial_fields,
     initial_success,
     match,
-    meetings,
-    random_pairs,
 )
 from cellsynth.sim.engine._histogram import count_words, counted, counting
 from cellsynth.sim.engine._jit import claim, next_block, publish, published
+from cellsynth.sim.engine._meetings import meetings, random_pairs
 from cellsynth.sim.engine._stream import (
     GAMMA,
     PURPOSES,

@@ -367,8 +367,9 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
              f"{sum(r['gate'] >= r['model'] for r in rows)} of {len(rows)} rows."]
     two = [r for r in rows if r["threads"] == 2 and r["cells"] == best["cells"]]
     if two:
-        lines[-1] += (f" Two threads: gate x{two[0]['gate'] / best['gate']:.2f}, model "
-                      f"x{two[0]['model'] / best['model']:.2f} (every kernel splits its words, "
+        gate_x, model_x = two[0]["gate"] / best["gate"], two[0]["model"] / best["model"]
+        lines[-1] += (f" Two threads: gate x{gate_x:.2f} ({gate_x / 2:.0%} of linear), model "
+                      f"x{model_x:.2f} ({model_x / 2:.0%}) (every kernel splits its words, "
                       f"cells or pairs across threads but the matching's swaps, which are "
                       f"sequential, made beside the execution's draws and the last loop's "
                       f"count; the gate's encounter takes a share of the pairs a thread into "

@@ -6,8 +6,8 @@ Plain functions over arrays, one per phase of a loop (docs/ensemble.md, "Randomn
 - :func:`bernoulli`: an (M, n) matrix of independent events (decay, flips);
 - :func:`add_codes`: a cell's walk index, one intersection's ``direction`` codes at a time;
 - :func:`execution`: the execution's losses and every slot's detections;
-- :func:`alive_ids`, :func:`match`, :func:`meetings`, :func:`random_pairs`: who meets;
-- :func:`levels`: a sequence of pairs cut into batches of disjoint pairs.
+- :func:`alive_ids`, :func:`match`: the alive cells, and the matching of them (who of
+  them meets, and who listens, is :mod:`._meetings`').
 
 Loops over cells run on several threads (``prange``) wherever cells are independent;
 as every draw depends on its key and index only, any number of threads gives the same
@@ -32,10 +32,10 @@ import numpy as np
 
 from ._histogram import NO_COUNTING, Counting, count_block, count_into
 from ._jit import PREFETCH_PAST, claim, jit, next_block, prefetch_write, publish, published
-from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
+from ._stream import GAMMA, _mul32, below, mix, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution", "Matching",
-           "alive_ids", "match", "meetings", "random_pairs", "levels", "round_keys"]
+           "ExecutionPlan", "plan_execution", "execute_plan", "alive_ids", "match"]
 
 
 #: Cells per block of the per-cell loops (:func:`execution`'s draws, 8 bytes a cell,
@@ -187,8 +187,36 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
     look-ups against them, by slot (``detect.T``), so that each look-up reads one row.
     Where no walk can be lost (every threshold 2^53), no loss is drawn; returns whether
     that is so (and so no cell was lost)."""
-    certain = bool(np.all(survive >= np.uint64(1 << 53)))
+    return execute_plan(hits, alive, walk, plan_execution(survive, detect, credit), loss_key,
+                        detect_key, matching, count)
+
+
+class ExecutionPlan(NamedTuple):
+    """What :func:`execution` derives from its walks' thresholds and credit sets, made
+    once by :func:`plan_execution` for a run whose walks' facts hold from loop to loop
+    (a small ensemble's loop took a tenth of its time to derive them again): whether no
+    walk can be lost, the thresholds and sets slot-major, and their two-valued form."""
+
+    certain: bool
+    survive: np.ndarray
+    detect: np.ndarray
+    credit: np.ndarray
+    coded: tuple
+
+
+def plan_execution(survive: np.ndarray, detect: np.ndarray,
+                   credit: np.ndarray) -> ExecutionPlan:
+    """The :class:`ExecutionPlan` of :func:`execution`'s ``survive``, ``detect`` and
+    ``credit``."""
     detect, credit = np.ascontiguousarray(detect.T), np.ascontiguousarray(credit.T)
+    return ExecutionPlan(bool(np.all(survive >= np.uint64(1 << 53))), survive, detect,
+                         credit, _two_valued(detect, credit))
+
+
+def execute_plan(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, plan: ExecutionPlan,
+                 loss_key: np.uint64, detect_key: np.uint64,
+                 matching: Matching | None = None, count: Counting | None = None) -> bool:
+    """:func:`execution` from its :class:`ExecutionPlan`."""
     if matching is None:
         none = np.empty(0, dtype=np.int32)
         matching = Matching(none, none, none, np.uint64(0), np.uint64(0))
@@ -205,14 +233,22 @@ def execution(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, survive: np
                               or len(count.counts) != -(-len(alive) // count.chunk)):
         raise ValueError(f"A count beside an execution of {len(alive)} cells takes a word "
                          f"a cell, not {len(count.words)}, in blocks that cover them")
+    certain = plan.certain
     if not certain and len(count.counts):      # counted before any cell can be lost
         count_into(count, alive)
         count = NO_COUNTING
-    _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
-               *_two_valued(detect, credit), ids, base, np.uint64(leftout), np.uint64(key),
+    _execution(hits, alive, walk, plan.survive, plan.detect, plan.credit, loss_key,
+               detect_key, certain, *plan.coded, ids, base, np.uint64(leftout), np.uint64(key),
                positions, np.zeros(-(-len(positions) // _STEPS), np.int64),
-               np.zeros(1, dtype=np.int64), *count, numba.get_num_threads())
+               np.zeros(1, dtype=np.int64), *count, _tasks(len(alive)))
     return certain
+
+
+def _tasks(cells: int) -> int:
+    """Tasks for :func:`_execution`: one a thread, or one for a block of cells at most
+    (with no need to ask numba how many threads it has: a few µs, a tenth of a small
+    loop's draws; the result is the same on any number)."""
+    return numba.get_num_threads() if cells > _BLOCK else 1
 
 
 @jit()
@@ -508,88 +544,3 @@ def _swaps(ids, positions, top):  # pragma: no cover
             prefetch_write(ids, positions[t + ahead])
         i, j = top - 2 * t, positions[t]
         ids[j], ids[i - 1] = ids[i - 1], ids[j]
-
-
-def meetings(ids: np.ndarray, q: float, listen_key: np.uint64,
-             meet_key: np.uint64) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The pairs (ids[2p], ids[2p + 1]) that meet, as (a, b, listen_a): pair p meets with
-    probability q (draw p of ``meet_key`` below q; every pair when q >= 1, as views of
-    ``ids``), and its first listens on coin p of ``listen_key``."""
-    half = len(ids) // 2
-    if q >= 1.0:
-        listen = np.empty(half, dtype=np.bool_)
-        _coins(listen, listen_key)
-        return ids[0:2 * half:2], ids[1:2 * half:2], listen
-    return _meetings(ids, half, q, listen_key, meet_key)
-
-
-@jit(parallel=True)
-def _coins(out, key):  # pragma: no cover
-    """``out[p]`` = coin p of ``key``: each draw once, for its 64 coins."""
-    for blk in numba.prange((len(out) + _BLOCK - 1) // _BLOCK):
-        _coins_block(out[blk * _BLOCK:(blk + 1) * _BLOCK], key, blk * (_BLOCK // 64))
-
-
-@jit()
-def _coins_block(out, key, first):  # pragma: no cover
-    # Whole draws in a loop of a constant 64 (so it vectorizes), then the tail's.
-    for d in range(len(out) // 64):
-        x = draw(key, first + d)
-        for k in range(64):
-            out[64 * d + k] = np.uint8((x >> np.uint64(k)) & np.uint64(1))
-    d = len(out) // 64
-    if 64 * d < len(out):
-        x = draw(key, first + d)
-        for k in range(len(out) - 64 * d):
-            out[64 * d + k] = np.uint8((x >> np.uint64(k)) & np.uint64(1))
-
-
-@jit()
-def _meetings(ids, half, q, listen_key, meet_key):  # pragma: no cover
-    n = 0
-    for p in range(half):
-        n += uniform(meet_key, p) < q
-    pairs = np.empty((n, 2), dtype=ids.dtype)    # a and b as its columns, as when q >= 1
-    listen = np.empty(n, dtype=np.bool_)
-    m = 0
-    for p in range(half):
-        if uniform(meet_key, p) < q:
-            pairs[m, 0], pairs[m, 1], listen[m] = ids[2 * p], ids[2 * p + 1], coin(listen_key, p)
-            m += 1
-    return pairs[:, 0], pairs[:, 1], listen
-
-
-@jit(parallel=True)
-def random_pairs(ids, pairs, first_key, second_key, listen_key):  # pragma: no cover
-    """``pairs`` uniformly random pairs of distinct cells of ``ids`` (the sequential
-    scheduler): pair i's first is ids[draw i of ``first_key`` below n], its second another
-    cell uniformly (draw i of ``second_key`` below n − 1, shifted past the first); its first
-    listens on coin i of ``listen_key``."""
-    n = len(ids)
-    a = np.empty(pairs, dtype=ids.dtype)
-    b = np.empty(pairs, dtype=ids.dtype)
-    listen = np.empty(pairs, dtype=np.bool_)
-    for i in numba.prange(pairs):
-        first = below(first_key, i, n)
-        second = below(second_key, i, n - 1)
-        if second >= first:
-            second += 1
-        a[i], b[i], listen[i] = ids[first], ids[second], coin(listen_key, i)
-    return a, b, listen
-
-
-@jit()
-def levels(a, b, cells):  # pragma: no cover
-    """Each pair's level: one more than the latest level of an earlier pair sharing a cell."""
-    last = np.zeros(cells, dtype=np.int64)
-    out = np.empty(len(a), dtype=np.int64)
-    for j in range(len(a)):
-        level = max(last[a[j]], last[b[j]]) + 1
-        out[j] = last[a[j]] = last[b[j]] = level
-    return out
-
-
-def round_keys(keys: dict[str, np.uint64], r: int) -> tuple[np.uint64, ...]:
-    """Round r's keys (left-out, matching, listen, meet): draw r of each purpose's key."""
-    return tuple(np.uint64(subkey(keys[name], r))
-                 for name in ("leftout", "match", "listen", "meet"))

@@ -28,11 +28,15 @@ from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 from ._kernels import pack_values, unpack_values
 
 __all__ = ["exchange_words", "exchange_plan", "scatter_into", "exchange_rows", "gather_words",
-           "partners", "pair_array", "PARTS"]
+           "partners", "pair_array", "PARTS", "SHARE_LEAST"]
 
 #: Threads at most that take a share of the pairs, each but the first with a copy of rx:
 #: so an ensemble's rx words cost at most PARTS − 1 copies more, whatever the machine.
 PARTS = 4
+
+#: Pairs below which one thread takes them all (a share of so few costs more in its copy
+#: of rx, zeroed and ORed, than it saves).
+SHARE_LEAST = 1 << 12
 
 #: Pairs ahead whose lines the exchange prefetches (measured best from 8 to 32 at 10^6
 #: cells: 2.4 -> 1.8 ms a round), where ``tx`` and ``rx`` together pass
@@ -46,8 +50,8 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     ``tx`` word with, above its ``width`` bits, 1 (``rx_valid``) and 2 for the listener
     (``a[i]`` when ``listen_a[i]``); without ``valid``, 1 for the listener and no
     ``rx_valid`` bit (the caller knows who met). Cells that meet no one get 0 (``rx`` is
-    zeroed first). On as many threads as numba has (:data:`PARTS` at most), each with a
-    copy of ``rx`` but the first.
+    zeroed first). From :data:`SHARE_LEAST` pairs, on as many threads as numba has
+    (:data:`PARTS` at most), each with a copy of ``rx`` but the first.
 
     >>> rx = np.ones(4, dtype=np.uint16)
     >>> exchange_words(np.array([1, 2, 3, 0], dtype=np.uint8), np.array([0]), np.array([2]),
@@ -70,8 +74,10 @@ def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nda
     flag, hear = (np.uint64(1) << np.uint64(width) if valid else np.uint64(0),
                   np.uint64(1 + valid) << np.uint64(width))
     ahead = AHEAD if tx.nbytes + rx.nbytes > PREFETCH_PAST else 0
-    parts = min(numba.get_num_threads(), PARTS)
-    copies = parts - 1 if parts >= 2 and len(a) >= 2 * parts else 0
+    # Below SHARE_LEAST pairs, one thread (with no need to ask numba how many it has: a
+    # few µs, on a small ensemble a fifth of its encounter).
+    parts = min(numba.get_num_threads(), PARTS) if len(a) >= SHARE_LEAST else 1
+    copies = parts - 1 if parts >= 2 else 0
     return (pair_array(a, b), np.asarray(listen_a, dtype=np.bool_), flag, hear, ahead,
             np.empty((copies, len(rx)), rx.dtype))
 

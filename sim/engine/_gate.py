@@ -217,6 +217,11 @@ class GateBackend:
         self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
         self._credit_cache: dict[tuple, np.ndarray] = {}
         self._ones_of: dict[tuple[str, int], np.ndarray] = {}
+        # A query's plan and faults as every query passes them (gathered anew: half its cost).
+        plan = self._plans["direction"]
+        self._query_plan = (*plan.gates, self.fault_nets, plan.fault_of, self.fault_clear,
+                            self.fault_set)
+        self._direction_dtype = state_dtype(max(1, len(self.wires["direction"])))
 
     def _check_ports(self) -> None:
         n, cm = self.netlist, self.compiled
@@ -461,10 +466,8 @@ class GateBackend:
             ones = self._ones("region", int(region)) if "region" in self.wires else _NONE
             clear = self._take_written()
             self._written.append(ones)
-            out = np.empty(self.cells, dtype=state_dtype(max(1, len(port))))
-            plan = self._plans["direction"]
-            query(self.nets, clear, ones, *plan.gates, self.fault_nets, plan.fault_of,
-                  self.fault_clear, self.fault_set, self.block_words, port, out)
+            out = np.empty(self.cells, dtype=self._direction_dtype)
+            query(self.nets, clear, ones, *self._query_plan, self.block_words, port, out)
             return out
         if isinstance(region, (int, np.integer)):          # (a direction port past a word)
             self._drive(region=int(region))

@@ -36,7 +36,7 @@ from __future__ import annotations
 import contextlib
 import math
 from collections.abc import Callable, Iterator
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -44,23 +44,22 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze, NodeId
 
 from ._draws import (
+    ExecutionPlan,
     Matching,
     add_codes,
     alive_ids,
     bernoulli,
-    execution,
+    execute_plan,
     initial_fields,
     initial_success,
-    levels,
     match,
-    meetings,
-    random_pairs,
-    round_keys,
+    plan_execution,
 )
 from ._errors import ScenarioError
 from ._histogram import Counting, count_into, counted, counting
 from ._history import DENSE_BITS, History, HistoryBuilder
 from ._jit import jit
+from ._meetings import levels, meetings, random_pairs, round_keys
 from ._model import ModelBackend
 from ._params import Params, check_targets
 from ._protocol import BackendFactory, CellBackend
@@ -110,7 +109,8 @@ class Walks:
                  arrays: MazeArrays | None, paths: WalkPaths | None = None) -> None:
         self.compiled, self.tables, self.arrays, self.paths = compiled, tables, arrays, paths
         self.slots = tables.slots if tables is not None else arrays.slots  # type: ignore
-        self._facts: dict[tuple, Execution] = {}
+        self._facts: dict[tuple, Any] = {}
+        self._shares_of: np.ndarray | None = None
 
     @property
     def kind(self) -> str:
@@ -134,10 +134,24 @@ class Walks:
                                  1.0 - p_lost)
             # (The walker's rows are slot-major: kept so, the draws read them unmoved.)
             return Walked(np.arange(cells), ex.survive, ex.detect, ex.credit, ex.masks)
-        tables = self.tables
-        masks, credit = tables.credit_sets
-        return Walked(self._walk_index(direction, cells), thresholds(tables.survive, 1.0 - p_lost),
-                      thresholds(tables.detect_table(targets, p_fp, p_fn)), credit, masks)
+        return Walked(self._walk_index(direction, cells),
+                      *self._table_facts(targets, p_fp, p_fn, p_lost))
+
+    def _table_facts(self, targets: tuple[NodeId, ...], p_fp: float, p_fn: float,
+                     p_lost: float) -> tuple[np.ndarray, ...]:
+        # The tables' thresholds and credit sets, kept while a run's targets hold: the
+        # same arrays loop after loop, so that what the execution derives from them is
+        # kept too (:func:`_prepared`).
+        key = ("tables", tuple(targets), p_fp, p_fn, p_lost)
+        if key not in self._facts:
+            tables = self.tables
+            assert tables is not None
+            masks, credit = tables.credit_sets
+            self._facts.clear()
+            self._facts[key] = (thresholds(tables.survive, 1.0 - p_lost),
+                                thresholds(tables.detect_table(targets, p_fp, p_fn)), credit,
+                                masks)
+        return self._facts[key]
 
     def _walk_index(self, direction: Callable[[np.ndarray | int], np.ndarray],
                     cells: int) -> np.ndarray:
@@ -146,13 +160,25 @@ class Walks:
         # written once per intersection.
         tables = self.tables
         assert tables is not None
+        shares = self._shares()
         walk = (np.empty if self.compiled.I else np.zeros)(   # (no intersection: walk 0)
-            cells, dtype=state_dtype(max(1, (tables.walks - 1).bit_length())))
-        codes = np.arange(1 << self.compiled.direction_bits)   # every value the output takes
+            cells, dtype=shares.dtype)
         for k in range(self.compiled.I):
-            share = ((codes % tables.radix[k]) * tables.weights[k]).astype(walk.dtype)
-            add_codes(walk, np.asarray(direction(k + 1)), share, k == 0)
+            add_codes(walk, np.asarray(direction(k + 1)), shares[k], k == 0)
         return walk
+
+    def _shares(self) -> np.ndarray:
+        # (I, codes): what each value of the direction output adds to the walk index at
+        # intersection k, in the index's type; the same every loop.
+        if self._shares_of is None:
+            tables = self.tables
+            assert tables is not None
+            codes = np.arange(1 << self.compiled.direction_bits)   # every value it takes
+            self._shares_of = np.array(
+                [(codes % tables.radix[k]) * tables.weights[k] for k in range(self.compiled.I)],
+                dtype=state_dtype(max(1, (tables.walks - 1).bit_length()))).reshape(
+                    self.compiled.I, len(codes))
+        return self._shares_of
 
     def _path_index(self, direction: Callable[[np.ndarray | int], np.ndarray],
                     cells: int) -> np.ndarray:
@@ -285,6 +311,7 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
     layout = StateLayout(compiled)
     alive_now = _AliveIds(params.cells)
     ahead = True                      # the last loop lost no cell (or this is the first)
+    prepared: _Prepared | None = None
     # What the cells hold, not what was written: a stuck flip-flop shows from the start.
     pending = _record(cells, compiled, alive, record)
     for t in range(1, params.loops + 1):
@@ -294,7 +321,8 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
         walked = how.walked(cells.direction, params.cells, targets, params.p_fp, params.p_fn,
                             params.p_lost)
         matching = alive_now.matching(keys) if ahead and _matches(params, alive_now) else None
-        lossless = _execute(cells, layout, walked, alive, keys, matching, pending)
+        prepared = _prepared(layout, walked, prepared)
+        lossless = _execute(cells, prepared, walked.walk, alive, keys, matching, pending)
         _recorded(record, pending)
         del walked, pending               # their per-cell rows, before the encounters' own
         ahead = lossless or alive_now.update(alive)
@@ -413,17 +441,37 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
         cells.load(layout.from_bits(layout.bits(states) ^ flips))
 
 
-def _execute(cells: CellBackend, layout: StateLayout, walked: Walked, alive: np.ndarray,
+class _Prepared(NamedTuple):
+    """What a loop's execution derives from its walks' facts: the credit sets as success
+    columns, the credit indices in their type and the draws' plan; ``facts`` the arrays
+    it was made from, kept (so that they are the ones an identity test finds)."""
+
+    facts: tuple[np.ndarray, ...]
+    sets: np.ndarray
+    plan: ExecutionPlan
+
+
+def _prepared(layout: StateLayout, walked: Walked, last: _Prepared | None) -> _Prepared:
+    """``last`` where ``walked`` has its facts (the same arrays: tables and paths keep them
+    while the targets hold), else made anew."""
+    facts = (walked.survive, walked.detect, walked.credit, walked.masks)
+    if last is not None and all(a is b for a, b in zip(last.facts, facts)):
+        return last
+    sets = np.ascontiguousarray(layout.credit_columns(walked.masks))
+    credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
+    return _Prepared(facts, sets, plan_execution(walked.survive, walked.detect, credit))
+
+
+def _execute(cells: CellBackend, prepared: _Prepared, walk: np.ndarray, alive: np.ndarray,
              keys: dict[str, np.uint64], matching: Matching | None = None,
              count: Counting | None = None) -> bool:
     # Whether no cell could be lost (so none was). ``count``: the last loop's record.
-    sets = np.ascontiguousarray(layout.credit_columns(walked.masks))
-    credit = walked.credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
-    hits = np.empty((walked.detect.shape[1], len(alive)), dtype=credit.dtype)
-    lossless = execution(hits, alive, walked.walk, walked.survive, walked.detect, credit,
-                         keys["loss"], keys["detect"], matching, count)
+    plan = prepared.plan
+    hits = np.empty((plan.detect.shape[0], len(alive)), dtype=plan.credit.dtype)
+    lossless = execute_plan(hits, alive, walk, plan, keys["loss"], keys["detect"], matching,
+                            count)
     for slot in range(len(hits)):
-        cells.detect(hits[slot], sets)
+        cells.detect(hits[slot], prepared.sets)
     return lossless
 
 

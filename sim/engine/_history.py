@@ -148,6 +148,8 @@ class HistoryBuilder:
     def __init__(self, compiled: CompiledMaze) -> None:
         self.compiled, self.layout = compiled, StateLayout(compiled)
         self.values = 1 << max(self.layout.widths, default=0)
+        self._shifts = np.array(self.layout.shifts, dtype=np.int64)
+        self._widths = np.array(self.layout.widths, dtype=np.int64)
         self.alive: list[int] = []
         self.fields: list[np.ndarray] = []
         self.states: list[Tally] = []
@@ -165,7 +167,7 @@ class HistoryBuilder:
         fields = _field_tables(len(chosen.fields), I, V)
         _cell_fields(np.asarray(chosen.fields), np.asarray(chosen.success, dtype=bool),
                      lay.columns, fields, _SPLIT_BLOCK)
-        self.fields.append(fields.sum(axis=0).reshape(I, V, 2))
+        self.fields.append(_summed(fields).reshape(I, V, 2))
         self.alive.append(int(alive.sum()))
         limbs = lay.limbs(chosen)
         policies = lay.policy_limbs(limbs)
@@ -203,10 +205,9 @@ class HistoryBuilder:
         self.policies.append(tally_words(policies[:n], counted[:n],
                                          max(1, -(-cm.policy_bits // 8))))
         fields = _field_tables(len(words), I, V)
-        _field_counts(words, counts, np.array(lay.shifts, dtype=np.int64),
-                      np.array(lay.widths, dtype=np.int64), lay.columns, lay.S, fields,
+        _field_counts(words, counts, self._shifts, self._widths, lay.columns, lay.S, fields,
                       _SPLIT_BLOCK)
-        self.fields.append(fields.sum(axis=0).reshape(I, V, 2))
+        self.fields.append(_summed(fields).reshape(I, V, 2))
 
     def build(self, params: Params, backend: str) -> History:
         return History(self.compiled, params, backend, np.array(self.alive, dtype=np.int64),
@@ -308,8 +309,15 @@ def _field_tables(n: int, I: int, V: int) -> np.ndarray:
     """Zeroed field counts (shares, I, 2V) for ``n`` words or cells counted in shares on
     several threads (a few a thread, so that one slowed is helped), each share into its
     own table, summed after."""
-    shares = max(1, min(-(-n // _SPLIT_BLOCK), 4 * numba.get_num_threads()))
+    # (One share needs no thread count: asking numba costs a few µs, on a small ensemble
+    # a record's tenth.)
+    shares = 1 if n <= _SPLIT_BLOCK else min(-(-n // _SPLIT_BLOCK), 4 * numba.get_num_threads())
     return np.zeros((shares, I, 2 * V), dtype=np.int64)
+
+
+def _summed(fields: np.ndarray) -> np.ndarray:
+    """The shares' tables of :func:`_field_tables` summed (one share: itself)."""
+    return fields[0] if len(fields) == 1 else fields.sum(axis=0)
 
 
 #: Distinct words :func:`_field_counts` counts at a time, field by field (their words and
