@@ -325,6 +325,8 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
         lossless = _execute(cells, prepared, walked.walk, alive, keys, matching, pending)
         _recorded(record, pending)
         del walked, pending               # their per-cell rows, before the encounters' own
+        if how.kind == "nodes":           # node by node, the plan's rows are per cell too
+            prepared = None
         ahead = lossless or alive_now.update(alive)
         _communicate(cells, params, alive_now,
                      matching.ids if ahead and matching is not None else None, keys)
