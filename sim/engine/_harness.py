@@ -14,8 +14,9 @@ One loop t:
    ``decay``; none when p_decay is 0 or 1), each of the B bits flipped with probability
    p_flip (draw c·B + j of ``flip``; none when 0); written into the flip-flops;
 2. execution: every cell's walk, from its ``direction`` outputs (each code
-   taken mod P_k): node by node (:mod:`._walker`), or for a small maze by walk
-   index from tables (:mod:`._walk_tables`), which give the same numbers;
+   taken mod P_k): node by node (:mod:`._walker`), for a small maze by walk index from
+   tables (:mod:`._walk_tables`), or by path where the compiler listed every walk
+   (:mod:`._walk_paths`), which give the same numbers;
    loss (global p_lost and every entered node's: draw c of ``loss``); one detection
    per slot of the walk (a segment with a non-empty credit set) with P = 1 − p_fn where
    a target of loop t lies in it, else p_fp (draw c·slots + s of ``detect``); each slot
@@ -29,6 +30,10 @@ One loop t:
    backend's state words where B <= 20: beside the next loop's execution (or after the
    last loop), from words read now and the alive cells as they are now (counted before
    the execution where it can lose a cell).
+
+What the draws derive from the walks' facts (:func:`~._draws.plan_execution`) is made
+once while those facts hold (by table or by path, while the targets do): on a small
+ensemble a loop is mostly the Python around its compiled calls.
 """
 
 from __future__ import annotations
