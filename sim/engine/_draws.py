@@ -31,7 +31,16 @@ import numba
 import numpy as np
 
 from ._histogram import NO_COUNTING, Counting, count_block, count_into
-from ._jit import PREFETCH_PAST, claim, jit, next_block, prefetch_write, publish, published
+from ._jit import (
+    PREFETCH_PAST,
+    claim,
+    jit,
+    next_block,
+    prefetch_write,
+    publish,
+    published,
+    threads_past,
+)
 from ._stream import GAMMA, _mul32, below, mix, uniform
 
 __all__ = ["initial_fields", "initial_success", "bernoulli", "add_codes", "execution", "Matching",
@@ -240,15 +249,8 @@ def execute_plan(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, plan: Ex
     _execution(hits, alive, walk, plan.survive, plan.detect, plan.credit, loss_key,
                detect_key, certain, *plan.coded, ids, base, np.uint64(leftout), np.uint64(key),
                positions, np.zeros(-(-len(positions) // _STEPS), np.int64),
-               np.zeros(1, dtype=np.int64), *count, _tasks(len(alive)))
+               np.zeros(1, dtype=np.int64), *count, threads_past(len(alive), _BLOCK))
     return certain
-
-
-def _tasks(cells: int) -> int:
-    """Tasks for :func:`_execution`: one a thread, or one for a block of cells at most
-    (with no need to ask numba how many threads it has: a few µs, a tenth of a small
-    loop's draws; the result is the same on any number)."""
-    return numba.get_num_threads() if cells > _BLOCK else 1
 
 
 @jit()

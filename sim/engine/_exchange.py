@@ -24,7 +24,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
+from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write, threads_past
 from ._kernels import pack_values, unpack_values
 
 __all__ = ["exchange_words", "exchange_plan", "scatter_into", "exchange_rows", "gather_words",
@@ -74,12 +74,9 @@ def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nda
     flag, hear = (np.uint64(1) << np.uint64(width) if valid else np.uint64(0),
                   np.uint64(1 + valid) << np.uint64(width))
     ahead = AHEAD if tx.nbytes + rx.nbytes > PREFETCH_PAST else 0
-    # Below SHARE_LEAST pairs, one thread (with no need to ask numba how many it has: a
-    # few µs, on a small ensemble a fifth of its encounter).
-    parts = min(numba.get_num_threads(), PARTS) if len(a) >= SHARE_LEAST else 1
-    copies = parts - 1 if parts >= 2 else 0
+    parts = min(threads_past(len(a), SHARE_LEAST - 1), PARTS)
     return (pair_array(a, b), np.asarray(listen_a, dtype=np.bool_), flag, hear, ahead,
-            np.empty((copies, len(rx)), rx.dtype))
+            np.empty((parts - 1, len(rx)), rx.dtype))
 
 
 @jit()

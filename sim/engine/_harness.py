@@ -147,15 +147,21 @@ class Walks:
         # The tables' thresholds and credit sets, kept while a run's targets hold: the
         # same arrays loop after loop, so that what the execution derives from them is
         # kept too (:func:`_prepared`).
-        key = ("tables", tuple(targets), p_fp, p_fn, p_lost)
-        if key not in self._facts:
-            tables = self.tables
-            assert tables is not None
+        tables = self.tables
+        assert tables is not None
+
+        def made() -> tuple[np.ndarray, ...]:
             masks, credit = tables.credit_sets
+            return (thresholds(tables.survive, 1.0 - p_lost),
+                    thresholds(tables.detect_table(targets, p_fp, p_fn)), credit, masks)
+        return self._kept((tuple(targets), p_fp, p_fn, p_lost), made)
+
+    def _kept(self, key: tuple, made: Callable[[], Any]) -> Any:
+        # A run's facts of its walks for ``key`` (its targets and probabilities), made
+        # when they change: a run asks again every loop, and they hold while its targets do.
+        if key not in self._facts:
             self._facts.clear()
-            self._facts[key] = (thresholds(tables.survive, 1.0 - p_lost),
-                                thresholds(tables.detect_table(targets, p_fp, p_fn)), credit,
-                                masks)
+            self._facts[key] = made()
         return self._facts[key]
 
     def _walk_index(self, direction: Callable[[np.ndarray | int], np.ndarray],
@@ -193,25 +199,20 @@ class Walks:
     def _path_facts(self, targets: tuple[NodeId, ...], p_fp: float, p_fn: float,
                     scale: float | None) -> Execution:
         # Every walk's facts from one policy a walk, walked node by node: with ``scale``
-        # (1 − p_lost) the draws' thresholds, else probabilities. Kept while a run's
-        # targets hold (a run asks again every loop).
-        assert self.paths is not None and self.arrays is not None
-        key = (tuple(targets), p_fp, p_fn, scale)
-        if key not in self._facts:
-            paths, arrays = self.paths, self.arrays
-            codes = paths.codes
+        # (1 − p_lost) the draws' thresholds, else probabilities.
+        paths, arrays = self.paths, self.arrays
+        assert paths is not None and arrays is not None
+        codes = paths.codes
 
-            def direction(k: np.ndarray | int) -> np.ndarray:
-                return codes[int(k) - 1]
+        def direction(k: np.ndarray | int) -> np.ndarray:
+            return codes[int(k) - 1]
+
+        def made() -> Execution:
             if scale is None:
-                facts = walk_cells(arrays, direction, paths.walks, targets, p_fp, p_fn)
-            else:
-                hit, miss = thresholds(np.array([1.0 - p_fn, p_fp])).tolist()
-                facts = walk_thresholds(arrays, direction, paths.walks, targets, hit, miss,
-                                        scale)
-            self._facts.clear()
-            self._facts[key] = facts
-        return self._facts[key]
+                return walk_cells(arrays, direction, paths.walks, targets, p_fp, p_fn)
+            hit, miss = thresholds(np.array([1.0 - p_fn, p_fp])).tolist()
+            return walk_thresholds(arrays, direction, paths.walks, targets, hit, miss, scale)
+        return self._kept((tuple(targets), p_fp, p_fn, scale), made)
 
     def execute(self, direction: Callable[[np.ndarray | int], np.ndarray], cells: int,
                 targets: tuple[NodeId, ...], p_fp: float, p_fn: float) -> Execution:
@@ -450,8 +451,8 @@ def _physics(cells: CellBackend, layout: StateLayout, params: Params,
 
 class _Prepared(NamedTuple):
     """What a loop's execution derives from its walks' facts: the credit sets as success
-    columns, the credit indices in their type and the draws' plan; ``facts`` the arrays
-    it was made from, kept (so that they are the ones an identity test finds)."""
+    columns and the draws' plan (its credit indices in their narrowest type); ``facts``
+    the arrays it was made from, kept (so that they are the ones an identity test finds)."""
 
     facts: tuple[np.ndarray, ...]
     sets: np.ndarray

@@ -27,7 +27,7 @@ import numpy as np
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze
 
 from ._errors import ScenarioError
-from ._jit import jit
+from ._jit import jit, threads_past
 from ._numbering import count_rows
 from ._params import Params
 from ._state import WORD_BITS, StateLayout, States, key_value, words_to_keys
@@ -309,9 +309,7 @@ def _field_tables(n: int, I: int, V: int) -> np.ndarray:
     """Zeroed field counts (shares, I, 2V) for ``n`` words or cells counted in shares on
     several threads (a few a thread, so that one slowed is helped), each share into its
     own table, summed after."""
-    # (One share needs no thread count: asking numba costs a few µs, on a small ensemble
-    # a record's tenth.)
-    shares = 1 if n <= _SPLIT_BLOCK else min(-(-n // _SPLIT_BLOCK), 4 * numba.get_num_threads())
+    shares = max(1, min(-(-n // _SPLIT_BLOCK), 4 * threads_past(n, _SPLIT_BLOCK)))
     return np.zeros((shares, I, 2 * V), dtype=np.int64)
 
 

@@ -36,7 +36,14 @@ from numba.extending import intrinsic
 from cellsynth.compiler import cache_dir
 
 __all__ = ["jit", "prefetch_read", "prefetch_write", "PREFETCH_PAST", "claim",
-           "publish", "published", "next_block"]
+           "publish", "published", "next_block", "threads_past"]
+
+
+def threads_past(work: int, least: int) -> int:
+    """numba's threads for ``work`` items, 1 up to ``least`` of them: so small a work runs
+    on one thread, and without asking numba how many it has (a few µs a question, on a
+    small ensemble a tenth of a loop's draws or a fifth of its encounter)."""
+    return numba.get_num_threads() if work > least else 1
 
 
 def _cache_in_cache_dir() -> None:
