@@ -1,7 +1,7 @@
 """The gate backend's port transposes (64 cells a vector operation, the tail word cell by
 cell) agree with numpy's bit packing on every size, tails included, for every integer
-type they take; its exchange, straight or into copies by parts (merged, or ORed as they
-are packed), hands every cell its partner's word."""
+type they take; its exchange, straight or a share of the pairs a thread, on separate or
+paired words, hands every cell its partner's word."""
 
 import numba
 import numpy as np
@@ -9,18 +9,21 @@ import pytest
 
 from cellsynth.sim.engine import _exchange
 from cellsynth.sim.engine._exchange import (
-    _copies,
+    _paired,
+    _shares,
     _straight,
+    exchange_paired,
     exchange_rows,
     exchange_words,
+    exchange_words_of,
     pair_array,
-    scatter_into,
+    paired_dtype,
 )
 from cellsynth.sim.engine._kernels import (
     BLOCK_WORDS,
     drive_rows,
+    pack_from_any,
     pack_lookup,
-    pack_merged_any,
     pack_values,
     pack_words,
     unpack_values,
@@ -82,10 +85,10 @@ def test_a_strided_output_is_filled_too():
 @pytest.mark.parametrize("cells", [10, 1001, 200_003])
 @pytest.mark.parametrize("columns, ahead", [(True, 16), (False, 0)])
 def test_the_exchange_writes_each_cell_its_partners_word(parts, cells, columns, ahead):
-    # Straight through, or a share of the pairs a thread each into copies ORed together:
-    # each cell gets its partner's tx word with rx_valid and listen above, whatever the
-    # number of parts, and the pairs as the columns of one array (the matching's) or not,
-    # their lines prefetched or not.
+    # Straight through, or a share of the pairs a thread: each cell gets its partner's tx
+    # word with rx_valid and listen above, whatever the number of parts, on separate words
+    # or paired ones (tx low, rx high), the pairs as the columns of one array (the
+    # matching's) or not, their lines prefetched or not.
     rng = np.random.default_rng(cells + parts)
     order = rng.permutation(cells).astype(np.int32)
     a, b = order[0:cells - 1:2], order[1:cells:2]             # one cell may meet no one
@@ -99,22 +102,39 @@ def test_the_exchange_writes_each_cell_its_partners_word(parts, cells, columns, 
     expected[a] = tx[b] | 1 << 7 | np.where(listen, 2 << 7, 0)
     expected[b] = tx[a] | 1 << 7 | np.where(listen, 0, 2 << 7)
     valid, hear = np.uint64(1 << 7), np.uint64(2 << 7)
-    straight = np.zeros(cells, dtype=np.uint16)
-    _straight(tx, pairs, listen, straight, valid, hear, ahead)
-    assert np.array_equal(straight, expected)
-    copied = np.full(cells, 0xFFFF, dtype=np.uint16)           # zeroed by the kernel,
-    spare = np.full((parts - 1, cells), 0xFFFF, dtype=np.uint16)   # as the copies are
-    _copies(tx, pairs, listen, copied, valid, hear, ahead, spare)
-    assert np.array_equal(np.bitwise_or.reduce(np.vstack([copied, spare]), axis=0), expected)
-    # Unmerged, the copies are ORed as they are packed into rows.
-    scattered = np.full(cells, 0xFFFF, dtype=np.uint16)
-    scatter_into(tx, scattered, pairs, listen, valid, hear, ahead, spare)
+    separate = np.zeros(cells, dtype=np.uint16)
+    paired = tx.astype(np.uint32)                         # rx in the high half, zero
+    halves = paired.view(np.uint16)
+    if parts == 1:
+        _straight(tx, separate, pairs, listen, valid, hear, ahead)
+        _paired(halves, pairs, listen, valid, hear, ahead)
+    else:
+        _shares(tx, separate, pairs, listen, valid, hear, ahead, parts, False)
+        _shares(halves, halves, pairs, listen, valid, hear, ahead, parts, True)
+    assert np.array_equal(separate, expected)
+    assert np.array_equal(paired >> 16, expected) and np.array_equal(paired & 0xFFFF, tx)
+    # The words as the gate backend makes them: the rx half's bits packed into rows.
+    words = exchange_words_of(cells, 7, 10)
+    assert words.paired and words.words.dtype == np.uint32 and words.first == 16
+    words.words[:] = tx
+    exchange_paired(words.words, a, b, listen, 7)
     nets = np.full((12, -(-cells // 64)), 0xAAAA, dtype=np.uint64)
-    pack_merged_any(nets, np.arange(1, 11), scattered, spare)
+    pack_from_any(nets, np.arange(1, 11), words.words, words.first)
     assert np.array_equal(nets[1:11], _rows(expected, 10)) and (nets[[0, 11]] == 0xAAAA).all()
     without = np.ones(cells, dtype=np.uint8)          # no rx_valid bit: listen just above
     exchange_words(tx, a, b, listen, without, 7, valid=False)
     assert np.array_equal(without, (expected & 0x7F) | (expected >> 8 << 7))
+
+
+def test_words_are_paired_where_both_fit_in_half_a_word():
+    # A half the narrowest type that holds both words; past 32 bits a half, separate words
+    # (tx and a zeroed rx) that the exchange reads and writes apart.
+    assert paired_dtype(8, 8) == np.uint16 and paired_dtype(9, 3) == np.uint32
+    assert paired_dtype(17, 32) == np.uint64 and paired_dtype(33, 1) is None
+    wide = exchange_words_of(70, 40, 42)
+    assert not wide.paired and wide.src is wide.words and wide.dst is wide.got
+    assert wide.words.dtype == wide.dst.dtype == np.uint64 and not wide.dst.any()
+    assert wide.nbytes == 2 * 70 * 8 and exchange_words_of(70, 7, 8).nbytes == 2 * 70
 
 
 def test_pairs_are_read_in_place_only_where_they_are_the_columns_of_one_array():
@@ -147,20 +167,15 @@ def test_drives_clear_then_set_whole_rows(words):
     assert np.array_equal(nets, expected)
 
 
-def test_the_exchange_takes_a_copy_a_thread_up_to_its_parts(monkeypatch):
-    # Each thread but the first writes its own copy of rx, so the copies are bounded: at
-    # most PARTS - 1 whatever the machine (the resource estimate counts that many); below
-    # SHARE_LEAST pairs, one thread takes them all and there is no copy.
-    def spare(cells):
+def test_the_exchange_takes_a_share_of_the_pairs_a_thread_from_share_least():
+    # Below SHARE_LEAST pairs one thread takes them all (no thread is started); from it,
+    # every thread numba has takes a share.
+    def parts(cells):
         ids = np.arange(cells, dtype=np.int32)
-        tx, rx = np.zeros(cells, dtype=np.uint8), np.zeros(cells, dtype=np.uint8)
-        return _exchange.exchange_plan(tx, ids[0::2], ids[1::2], np.zeros(cells // 2, bool),
-                                       rx, 7)[-1]
-    cells = 2 * _exchange.SHARE_LEAST
-    assert spare(cells).shape == (min(numba.get_num_threads(), _exchange.PARTS) - 1, cells)
-    assert spare(cells - 2).shape == (0, cells - 2)
-    monkeypatch.setattr(_exchange, "PARTS", 1)
-    assert spare(cells).shape == (0, cells)
+        return _exchange.exchange_plan(ids[0::2], ids[1::2], np.zeros(cells // 2, bool),
+                                       cells, 7).parts
+    assert parts(2 * _exchange.SHARE_LEAST) == numba.get_num_threads()
+    assert parts(2 * _exchange.SHARE_LEAST - 2) == 1
 
 
 @pytest.mark.parametrize("bits", [64, 100, 130])

@@ -372,8 +372,9 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
                       f"x{model_x:.2f} ({model_x / 2:.0%}) (every kernel splits its words, "
                       f"cells or pairs across threads but the matching's swaps, which are "
                       f"sequential, made beside the execution's draws and the last loop's "
-                      f"count; the gate's encounter takes a share of the pairs a thread into "
-                      f"its own copy of the rx words, ORed as they are packed).")
+                      f"count; the gate's encounter takes a share of the pairs a thread, each "
+                      f"cell's tx and rx words paired in one word, so a pair touches two "
+                      f"lines).")
     lines.append(f"A run uses one thread per {CELLS_PER_THREAD:,} cells at most ('used'): "
                  f"below that the threads' start-up costs more than they share.")
     return lines

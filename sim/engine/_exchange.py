@@ -2,18 +2,23 @@
 for a set of disjoint pairs.
 
 :func:`exchange_words` hands each cell its partner's ``tx`` word, ``rx_valid`` and
-``listen`` above it: two random reads and two random writes a pair, each line prefetched
-some pairs ahead (:data:`AHEAD`) where the words pass a core's cache. The pairs are read
-as one (P, 2) array, a view where ``a`` and ``b`` are the columns of one, as the matching
-gives them (``ids[0::2]``, ``ids[1::2]``): two strided columns read measurably slower.
-On several threads each takes a share of the pairs and writes its own zeroed copy of
-``rx`` (the first thread ``rx`` itself), whose OR is the exchange: straight through on
-one array, every written line would pass between the cores that write it. Every met cell
-is written once, in one copy, so the result is the same on any number of threads.
-:func:`exchange_plan` and :func:`scatter_into` are the same in two parts, for a caller
-that runs the exchange inside compiled code of its own (:mod:`._steps`), and leave the
-copies unmerged, for a caller that ORs them as it reads them (the gate backend's packing
-into rows: a pass over ``rx`` fewer, 0.1 ms a round at 10^6 cells on two threads).
+``listen`` above it: a pair reads two cells' tx words and writes their rx words, in
+random places, each line prefetched some pairs ahead (:data:`AHEAD`) where the words
+pass a core's cache. That is a loop's costliest access, and its cost is the lines it
+touches, so where both words fit in half a word (32 bits), a cell's two are one word of
+twice the width (:func:`paired_dtype`), tx in its low half and rx in its high half, and
+a pair touches two lines, not four (:func:`exchange_paired`; measured at 10^6 cells,
+one thread, 2.4 -> 1.7 ms a round, and at 10^7 60 -> 35 ms). The pairs are read as one
+(P, 2) array, a view where ``a`` and ``b`` are the columns of one, as the matching gives
+them (``ids[0::2]``, ``ids[1::2]``): two strided columns read measurably slower.
+
+From :data:`SHARE_LEAST` pairs each thread takes a share of them, all writing the one
+array: every met cell is written once, by one thread, so the result is the same on any
+number of threads. (Threads that each wrote a zeroed copy of their own, ORed after, were
+measured slower on two cores, 1.8 against 1.4 ms at 10^6 cells and 37 against 18 ms at
+10^7, paired; the copies made the lines written twice as many, and the OR read the
+other core's.) :func:`exchange_plan` and :func:`scatter_into` are the same in two parts,
+for a caller that runs the exchange inside compiled code of its own (:mod:`._steps`).
 :func:`exchange_rows` serves ports too wide for a word: each cell's partner
 (:func:`partners`), and each cell's word of 64 tx bits gathered from its partner's
 (:func:`gather_words`).
@@ -21,27 +26,31 @@ into rows: a pass over ``rx`` fewer, 0.1 ms a round at 10^6 cells on two threads
 
 from __future__ import annotations
 
+import sys
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
 from ._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write, threads_past
 from ._kernels import pack_values, unpack_values
+from ._state import state_dtype
 
-__all__ = ["exchange_words", "exchange_plan", "scatter_into", "exchange_rows", "gather_words",
-           "partners", "pair_array", "PARTS", "SHARE_LEAST"]
+__all__ = ["exchange_words", "exchange_paired", "paired_dtype", "ExchangeWords",
+           "exchange_words_of", "Exchange", "exchange_plan",
+           "scatter_into", "exchange_rows", "gather_words", "partners", "pair_array",
+           "SHARE_LEAST"]
 
-#: Threads at most that take a share of the pairs, each but the first with a copy of rx:
-#: so an ensemble's rx words cost at most PARTS − 1 copies more, whatever the machine.
-PARTS = 4
-
-#: Pairs below which one thread takes them all (a share of so few costs more in its copy
-#: of rx, zeroed and ORed, than it saves).
+#: Pairs below which one thread takes them all (a share of so few costs more in the
+#: threads' start than it saves).
 SHARE_LEAST = 1 << 12
 
 #: Pairs ahead whose lines the exchange prefetches (measured best from 8 to 32 at 10^6
-#: cells: 2.4 -> 1.8 ms a round), where ``tx`` and ``rx`` together pass
-#: :data:`~._jit.PREFETCH_PAST` bytes.
+#: cells: 2.4 -> 1.8 ms a round), where the words pass :data:`~._jit.PREFETCH_PAST` bytes.
 AHEAD = 16
+
+#: Which half of a paired word is its low one, as its halves lie in memory.
+_LOW = 0 if sys.byteorder == "little" else 1
 
 
 def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
@@ -50,8 +59,7 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     ``tx`` word with, above its ``width`` bits, 1 (``rx_valid``) and 2 for the listener
     (``a[i]`` when ``listen_a[i]``); without ``valid``, 1 for the listener and no
     ``rx_valid`` bit (the caller knows who met). Cells that meet no one get 0 (``rx`` is
-    zeroed first). From :data:`SHARE_LEAST` pairs, on as many threads as numba has
-    (:data:`PARTS` at most), each with a copy of ``rx`` but the first.
+    zeroed first). From :data:`SHARE_LEAST` pairs, on as many threads as numba has.
 
     >>> rx = np.ones(4, dtype=np.uint16)
     >>> exchange_words(np.array([1, 2, 3, 0], dtype=np.uint8), np.array([0]), np.array([2]),
@@ -59,36 +67,114 @@ def exchange_words(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.nd
     >>> [bin(w) for w in rx]
     ['0b1111', '0b0', '0b101', '0b0']
     """
-    plan = exchange_plan(tx, a, b, listen_a, rx, width, valid)
-    scatter_into(tx, rx, *plan)
-    for copy in plan[-1]:
-        rx |= copy
+    rx[:] = 0
+    scatter_into(tx, rx, *exchange_plan(a, b, listen_a, tx.nbytes + rx.nbytes, width, valid))
 
 
-def exchange_plan(tx: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
-                  rx: np.ndarray, width: int, valid: bool = True) -> tuple:
-    """The arguments of :func:`scatter_into` after ``tx`` and ``rx``, for the exchange
-    :func:`exchange_words` describes: the pairs as one array, ``listen_a``, the flags'
-    bits, the pairs the loop prefetches ahead and the threads' copies of ``rx`` (none
-    on one thread)."""
+def paired_dtype(tx_bits: int, rx_bits: int) -> np.dtype | None:
+    """The word a cell that holds its tx word (``tx_bits``) in its low half and its rx word
+    (``rx_bits``) in its high half, each half the narrowest type that holds both; None
+    where they need more than 32 bits (no integer type holds two such halves).
+
+    >>> paired_dtype(7, 8), paired_dtype(7, 9), paired_dtype(33, 2)
+    (dtype('uint16'), dtype('uint32'), None)
+    """
+    half = state_dtype(max(tx_bits, rx_bits, 1)).itemsize * 8
+    return None if half > 32 else state_dtype(2 * half)
+
+
+def exchange_paired(words: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
+                    width: int, valid: bool = True) -> None:
+    """:func:`exchange_words` on paired words (:func:`paired_dtype`): each cell's tx word is
+    the low half of ``words[c]``, and its rx word is written into the high half, which
+    must be 0 (as a transpose of tx rows into ``words`` leaves it).
+
+    >>> words = np.array([1, 2, 3, 0], dtype=np.uint16)
+    >>> exchange_paired(words, np.array([0]), np.array([2]), np.array([True]), 2)
+    >>> [(int(w) >> 8, int(w) & 0xFF) for w in words]
+    [(15, 1), (0, 2), (5, 3), (0, 0)]
+    """
+    halves = words.view(state_dtype(words.itemsize * 4))
+    scatter_into(halves, halves, *exchange_plan(a, b, listen_a, words.nbytes, width, valid,
+                                                paired=True))
+
+
+class ExchangeWords(NamedTuple):
+    """The words of one exchange inside compiled code (:mod:`._steps`): ``words``, one a
+    cell, that the tx rows go into; the exchange from ``src`` into ``dst``; then the bits
+    of ``got`` from bit ``first`` into the rx rows. Paired (:func:`paired_dtype`),
+    ``src`` and ``dst`` are one view of the words' halves, ``got`` the words themselves
+    and ``first`` a half's bits; else ``src`` is the words and ``dst`` and ``got`` the rx
+    words, zero."""
+
+    words: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
+    got: np.ndarray
+    first: int
+    paired: bool
+
+    @property
+    def nbytes(self) -> int:
+        """The bytes the exchange reads and writes over."""
+        return self.words.nbytes + (0 if self.paired else self.dst.nbytes)
+
+
+def exchange_words_of(cells: int, tx_bits: int, rx_bits: int) -> ExchangeWords:
+    """The :class:`ExchangeWords` of ``cells`` cells: paired where :func:`paired_dtype`
+    gives a word.
+
+    >>> w = exchange_words_of(5, 7, 8)
+    >>> w.words.dtype, w.src.dtype, len(w.src), w.first, w.paired
+    (dtype('uint16'), dtype('uint8'), 10, 8, True)
+    """
+    paired = paired_dtype(tx_bits, rx_bits)
+    if paired is not None:
+        words = np.empty(cells, dtype=paired)
+        halves = words.view(state_dtype(4 * paired.itemsize))
+        return ExchangeWords(words, halves, halves, words, 4 * paired.itemsize, True)
+    words, rx = np.empty(cells, dtype=state_dtype(tx_bits)), np.zeros(cells, state_dtype(rx_bits))
+    return ExchangeWords(words, words, rx, rx, 0, False)
+
+
+class Exchange(NamedTuple):
+    """:func:`scatter_into`'s arguments after its two arrays: the pairs as one (P, 2)
+    array, ``listen_a``, the flags' bits, the pairs the loop prefetches ahead, the threads
+    that take a share, and whether the words are paired (:func:`exchange_paired`)."""
+
+    pairs: np.ndarray
+    listen_a: np.ndarray
+    valid: np.uint64
+    hear: np.uint64
+    ahead: int
+    parts: int
+    paired: bool
+
+
+def exchange_plan(a: np.ndarray, b: np.ndarray, listen_a: np.ndarray, nbytes: int,
+                  width: int, valid: bool = True, paired: bool = False) -> Exchange:
+    """The :class:`Exchange` that :func:`exchange_words` describes, over words of
+    ``nbytes`` bytes in all, separate or ``paired`` (:func:`exchange_paired`)."""
     flag, hear = (np.uint64(1) << np.uint64(width) if valid else np.uint64(0),
                   np.uint64(1 + valid) << np.uint64(width))
-    ahead = AHEAD if tx.nbytes + rx.nbytes > PREFETCH_PAST else 0
-    parts = min(threads_past(len(a), SHARE_LEAST - 1), PARTS)
-    return (pair_array(a, b), np.asarray(listen_a, dtype=np.bool_), flag, hear, ahead,
-            np.empty((parts - 1, len(rx)), rx.dtype))
+    ahead = AHEAD if nbytes > PREFETCH_PAST else 0
+    return Exchange(pair_array(a, b), np.asarray(listen_a, dtype=np.bool_), flag, hear, ahead,
+                    threads_past(len(a), SHARE_LEAST - 1), paired)
 
 
 @jit()
-def scatter_into(tx, rx, pairs, listen_a, valid, hear, ahead, spare):  # pragma: no cover
-    """The exchange with :func:`exchange_plan`'s arguments, its copies left as they are:
-    ``rx`` and each of ``spare`` zeroed and given a share of the pairs, so that the
-    exchange is their OR."""
-    if len(spare):
-        _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare)
+def scatter_into(tx, rx, pairs, listen_a, valid, hear, ahead, parts,
+                 paired):  # pragma: no cover
+    """The exchange with an :class:`Exchange`'s arguments: from ``tx`` into ``rx``, or
+    ``paired``, within ``tx`` (a view of paired words' halves, ``rx`` the same: cell c's
+    tx word at 2c + its low half's place, its rx word in the other half); the rx words of
+    cells that meet no one are left as they are."""
+    if parts > 1:
+        _shares(tx, rx, pairs, listen_a, valid, hear, ahead, parts, paired)
+    elif paired:
+        _paired(tx, pairs, listen_a, valid, hear, ahead)
     else:
-        rx[:] = 0
-        _straight(tx, pairs, listen_a, rx, valid, hear, ahead)
+        _straight(tx, rx, pairs, listen_a, valid, hear, ahead)
 
 
 def pair_array(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -127,7 +213,7 @@ def _first(a, b, flat):  # pragma: no cover
 
 
 @jit()
-def _straight(tx, pairs, listen_a, rx, valid, hear, ahead):  # pragma: no cover
+def _straight(tx, rx, pairs, listen_a, valid, hear, ahead):  # pragma: no cover
     # ``ahead`` 0: no prefetch (LLVM takes the test out of the loop).
     n = len(pairs)
     for i in range(n):
@@ -143,16 +229,34 @@ def _straight(tx, pairs, listen_a, rx, valid, hear, ahead):  # pragma: no cover
         rx[y] = np.uint64(tx[x]) | valid | (hear ^ listens)
 
 
+@jit()
+def _paired(halves, pairs, listen_a, valid, hear, ahead):  # pragma: no cover
+    # :func:`_straight` within paired words: a cell's tx and rx words share a line, which
+    # one write prefetch fetches. (Its own loop, the places constants: with the layout
+    # a run-time argument, one loop for both was measured 15 % slower.)
+    n = len(pairs)
+    for i in range(n):
+        if ahead and i + ahead < n:
+            prefetch_write(halves, 2 * pairs[i + ahead, 0])
+            prefetch_write(halves, 2 * pairs[i + ahead, 1])
+        x, y = 2 * pairs[i, 0], 2 * pairs[i, 1]
+        listens = hear * np.uint64(listen_a[i])
+        tx_x, tx_y = np.uint64(halves[x + _LOW]), np.uint64(halves[y + _LOW])
+        halves[x + 1 - _LOW] = tx_y | valid | listens
+        halves[y + 1 - _LOW] = tx_x | valid | (hear ^ listens)
+
+
 @jit(parallel=True)
-def _copies(tx, pairs, listen_a, rx, valid, hear, ahead, spare):  # pragma: no cover
-    # Thread f's share of the pairs goes into rx (f = 0) or its copy spare[f − 1], zeroed
-    # by the thread that writes it (so its lines start in that core's cache).
-    parts, P = len(spare) + 1, len(pairs)
+def _shares(tx, rx, pairs, listen_a, valid, hear, ahead, parts, paired):  # pragma: no cover
+    # Thread f takes share f of the pairs; the pairs are disjoint, so no two threads
+    # write one word (and lines they both write are rare: the cells are random).
+    P = len(pairs)
     for f in numba.prange(parts):
         lo, hi = f * P // parts, (f + 1) * P // parts
-        out = rx if f == 0 else spare[f - 1]
-        out[:] = 0
-        _straight(tx, pairs[lo:hi], listen_a[lo:hi], out, valid, hear, ahead)
+        if paired:
+            _paired(tx, pairs[lo:hi], listen_a[lo:hi], valid, hear, ahead)
+        else:
+            _straight(tx, rx, pairs[lo:hi], listen_a[lo:hi], valid, hear, ahead)
 
 
 def exchange_rows(nets: np.ndarray, cells: int, tx: np.ndarray, rx: np.ndarray,

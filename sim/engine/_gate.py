@@ -34,7 +34,7 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist, synthesized_netlist
 
 from ._errors import ScenarioError
-from ._exchange import exchange_plan, exchange_rows
+from ._exchange import exchange_plan, exchange_rows, exchange_words_of
 from ._kernels import (
     BLOCK_WORDS,
     GATE_CODES,
@@ -561,10 +561,11 @@ class GateBackend:
     def _exchange_edge(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         """An encounter of ports up to a word: every cell's tx bits as a word; its
         partner's, with rx_valid and listen above, as its rx word, packed into the rx rows
-        and the two flags'; then the clock edge. When every cell but one at most meets (no
-        cell lost, every pair meeting: the default), rx_valid is that, so the words carry
-        listen only: a bit fewer, often a byte a cell where two would be, for the
-        exchange's random writes."""
+        and the two flags'; then the clock edge. Where both fit in half a word, a cell's
+        two are one paired word (:func:`~._exchange.exchange_paired`). When every cell but
+        one at most meets (no cell lost, every pair meeting: the default), rx_valid is
+        that, so the words carry listen only: a bit fewer, often a byte a cell where two
+        would be."""
         tx, heard = self._ids["tx"], self._ids["heard"]
         clear = self._take_written()
         if not self._tx_registered:           # else the tx rows are the flip-flops' own
@@ -572,9 +573,9 @@ class GateBackend:
             clear = _NONE
             self._evaluate("tx")
         everyone = 2 * len(a) >= self.cells - 1
-        words = np.empty(self.cells, dtype=state_dtype(len(tx)))
-        rx_words = np.empty(self.cells, dtype=state_dtype(len(heard) - everyone))
-        exchange = exchange_plan(words, a, b, listen_a, rx_words, len(tx), not everyone)
+        words = exchange_words_of(self.cells, len(tx), len(heard) - everyone)
+        exchange = exchange_plan(a, b, listen_a, words.nbytes, len(tx), not everyone,
+                                 words.paired)
         valid, alone = -1, -1
         if everyone:
             heard, valid = self._ids["heard_listen"], int(self.wires["rx_valid"][0])
@@ -584,9 +585,9 @@ class GateBackend:
                     - int(b.sum(dtype=np.int64))
         self._written.append(heard)
         plan, d, q = self._edge_plan()
-        exchange_edge(self.nets, clear, tx, heard, valid, alone, words, rx_words, *exchange,
-                      *plan.gates, self.fault_nets, plan.fault_of, self.fault_clear,
-                      self.fault_set, d, q, self.block_words)
+        exchange_edge(self.nets, clear, tx, heard, valid, alone, *words[:5], *exchange,
+                      *plan.gates, self.fault_nets, plan.fault_of,
+                      self.fault_clear, self.fault_set, d, q, self.block_words)
         if not len(d):
             self._clock()
 

@@ -30,7 +30,7 @@ from ._planes import equal, plane, spread
 
 __all__ = ["GATE_CODES", "BLOCK_WORDS", "evaluate", "evaluate_any", "evaluate_repeatedly",
            "evaluate_each",
-           "pack_values", "pack_any", "pack_merged_any", "unpack_values", "unpack_any",
+           "pack_values", "pack_any", "pack_from_any", "unpack_values", "unpack_any",
            "pack_columns", "unpack_columns",
            "pack_lookup", "compared", "pack_table_any", "zero_rows", "drive_rows", "ONES"]
 
@@ -161,19 +161,18 @@ def evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, clear, set_, d, q,
 @jit()
 def pack_any(nets, ids, values):  # pragma: no cover
     """:func:`pack_values`' kernel, with no threads started for one block."""
-    pack_merged_any(nets, ids, values, np.empty((0, len(values)), dtype=values.dtype))
+    pack_from_any(nets, ids, values, 0)
 
 
 @jit()
-def pack_merged_any(nets, ids, values, copies):  # pragma: no cover
-    """:func:`pack_any` of ``values`` ORed with each row of ``copies`` (the exchange's
-    ``rx`` and its threads' copies, :func:`~._exchange.scatter_into`; none: ``values``
-    alone): a bit plane of an OR is the OR of the planes, so the copies are merged as
-    they are packed."""
+def pack_from_any(nets, ids, values, first):  # pragma: no cover
+    """:func:`pack_any` of ``values``' bits from bit ``first`` up: row ``ids[j]`` takes
+    bit first + j (the exchange's rx words, the high halves of paired words,
+    :func:`~._exchange.exchange_paired`)."""
     if nets.shape[1] <= BLOCK_WORDS:
-        _pack_block(nets, ids, values, copies, 0, nets.shape[1])
+        _pack_block(nets, ids, values, first, 0, nets.shape[1])
     else:
-        _pack(nets, ids, values, copies)
+        _pack(nets, ids, values, first)
 
 
 @jit()
@@ -216,30 +215,25 @@ def evaluate_each(nets, kind, a, b, s, y, repeats):  # pragma: no cover
 
 
 @jit(parallel=True)
-def _pack(nets, ids, values, copies):  # pragma: no cover
+def _pack(nets, ids, values, first):  # pragma: no cover
     W = nets.shape[1]
     for blk in numba.prange((W + BLOCK_WORDS - 1) // BLOCK_WORDS):
-        _pack_block(nets, ids, values, copies, blk * BLOCK_WORDS,
+        _pack_block(nets, ids, values, first, blk * BLOCK_WORDS,
                     min(W, (blk + 1) * BLOCK_WORDS))
 
 
 @jit()
-def _pack_block(nets, ids, values, copies, lo, hi):  # pragma: no cover
+def _pack_block(nets, ids, values, first, lo, hi):  # pragma: no cover
     full = len(values) // 64                      # words whose 64 cells all exist
     for w in range(lo, min(hi, full)):
         for j in range(len(ids)):
-            row = plane(values, w, j)
-            for k in range(len(copies)):
-                row |= plane(copies[k], w, j)
-            nets[ids[j], w] = row
+            nets[ids[j], w] = plane(values, w, first + j)
     for w in range(max(lo, full), hi):            # the tail word, cell by cell
         for j in range(len(ids)):
             acc = np.uint64(0)
             for c in range(len(values) - 64 * w):
-                v = values[64 * w + c]
-                for k in range(len(copies)):
-                    v |= copies[k, 64 * w + c]
-                acc |= np.uint64((v >> j) & 1) << np.uint64(c)
+                bit = (np.uint64(values[64 * w + c]) >> np.uint64(first + j)) & np.uint64(1)
+                acc |= bit << np.uint64(c)
             nets[ids[j], w] = acc
 
 

@@ -10,8 +10,7 @@ by path (:mod:`._walk_paths`), node by node or counting wider words costs the co
 asked of every intersection and the record's copies, and node by node the walk's per-cell
 rows (open scopes, position, slot) and per detection slot a threshold and a credit set
 (measured: by path 133–349 bytes a cell, 2 242 on a tree of B = 720; node by node
-108–1 365). The gate backend adds a bit per net, and on several threads up to ``PARTS``
-− 1 copies of its encounter's rx words
+108–1 365). The gate backend adds a bit per net and its encounter's tx and rx words
 (:mod:`._exchange`). On top come the history (two tallies of at most min(M, 2^B, 65 536)
 words a loop, and the per-field counts) and, for mazes small enough to tabulate, the walk
 tables. Time is the work (cell-loops times the encounter rounds) over a rate each backend
@@ -32,7 +31,6 @@ from pathlib import Path
 from cellsynth.compiler import CompiledMaze
 
 from ._errors import ScenarioError
-from ._exchange import PARTS
 from ._history import DENSE_BITS, MAX_TALLY
 from ._params import Params
 from ._state import state_dtype
@@ -111,13 +109,13 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> f
     lanes = _nets(compiled) / 8 if backend in ("gate", "rtl") else 0.0
     if walks == "tables" and B <= DENSE_BITS:
         # The compiled path: the states (the model's field codes and success bits, or the
-        # gate's net rows, and its encounter's rx words, a copy a thread up to PARTS), the
+        # gate's net rows and its encounter's tx and rx words, paired where they fit), the
         # alive flags, the walk index, every slot's credit set (a byte), the alive cells'
         # ids and the pairs of a round, the words the record counts.
         if backend == "model":
             return 16 + 2 * states + slots
         rx = state_dtype(B + 2).itemsize if B + 2 <= 64 else 0
-        return lanes + 12 + states + (PARTS - 1) * rx + slots
+        return lanes + 12 + states + 2 * rx + slots
     # Walking by path or node by node, or counting wide words: the codes asked of each
     # intersection, the record's copies and sorted words (past 64 bits, a state's limbs
     # and their hash table); node by node also a block's walks and the execution's

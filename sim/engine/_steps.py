@@ -18,7 +18,7 @@ import numpy as np
 
 from ._exchange import scatter_into
 from ._jit import jit
-from ._kernels import drive_rows, evaluate_any, pack_merged_any, pack_table_any, unpack_any
+from ._kernels import drive_rows, evaluate_any, pack_from_any, pack_table_any, unpack_any
 
 __all__ = ["query", "credit_edge", "exchange_edge"]
 
@@ -47,22 +47,26 @@ def credit_edge(nets, clear, ports, table, index, kind, a, b, s, y, faulted, fau
 
 
 @jit()
-def exchange_edge(nets, clear, tx, heard, valid_net, alone, words, rx, pairs, listen_a,
-                  flag, hear, ahead, spare, kind, a, b, s, y, faulted, fault_of,
-                  fault_clear, fault_set, d, q, block):  # pragma: no cover
-    """A drive; rows ``tx`` into ``words``, one a cell; the exchange into ``rx`` and the
-    threads' copies ``spare`` (:func:`~._exchange.scatter_into`: both zeroed there);
-    their OR into rows ``heard``; with ``valid_net`` >= 0, that row set for every cell but
-    ``alone`` (-1: none); then the gates with a clock edge: an encounter."""
+def exchange_edge(nets, clear, tx, heard, valid_net, alone, words, src, dst, got, first,
+                  pairs, listen_a, flag, hear, ahead, parts, paired, kind, a, b,
+                  s, y, faulted, fault_of, fault_clear, fault_set, d, q,
+                  block):  # pragma: no cover
+    """A drive; rows ``tx`` into ``words``, one a cell; the exchange
+    (:func:`~._exchange.scatter_into`) from ``src`` into ``dst``; the bits of ``got`` from
+    bit ``first`` into rows ``heard`` (paired words, :func:`~._exchange.exchange_paired`:
+    ``src`` and ``dst`` a view of their halves, ``got`` the words themselves and
+    ``first`` a half's bits; separate, ``src`` the words, ``dst`` and ``got`` the rx
+    words, zero, and ``first`` 0); with ``valid_net`` >= 0, that row set for every cell
+    but ``alone`` (-1: none); then the gates with a clock edge: an encounter."""
     drive_rows(nets, clear, clear[:0])
     unpack_any(nets, tx, words)
-    scatter_into(words, rx, pairs, listen_a, flag, hear, ahead, spare)
-    pack_merged_any(nets, heard, rx, spare)
+    scatter_into(src, dst, pairs, listen_a, flag, hear, ahead, parts, paired)
+    pack_from_any(nets, heard, got, first)
     if valid_net >= 0:
         row = nets[valid_net]
         drive_rows(nets, clear[:0], np.full(1, valid_net, dtype=np.int64))
-        if len(rx) % 64:
-            row[len(row) - 1] = (np.uint64(1) << np.uint64(len(rx) % 64)) - np.uint64(1)
+        if len(got) % 64:
+            row[len(row) - 1] = (np.uint64(1) << np.uint64(len(got) % 64)) - np.uint64(1)
         if alone >= 0:
             row[alone >> 6] &= ~(np.uint64(1) << np.uint64(alone & 63))
     evaluate_any(nets, kind, a, b, s, y, faulted, fault_of, fault_clear, fault_set, d, q, block)
