@@ -21,7 +21,7 @@ from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own 
     initial_success,
     match,
 )
-from cellsynth.sim.engine._histogram import count_words, counted, counting
+from cellsynth.sim.engine._histogram import count_into, count_words, counted, counting
 from cellsynth.sim.engine._jit import claim, next_block, publish, published
 from cellsynth.sim.engine._meetings import meetings, random_pairs
 from cellsynth.sim.engine._stream import (
@@ -149,6 +149,10 @@ def test_the_record_counts_the_alive_cells_per_word(size):
         alive = rng.random(len(words)) < 0.8
         assert np.array_equal(count_words(words, alive, size),
                               np.bincount(words[alive], minlength=size))
+        # Every cell alive, the flags unread (here all False, as they would be ignored).
+        everyone = counting(words, size, everyone=True)
+        count_into(everyone, np.zeros(len(words), dtype=bool))
+        assert np.array_equal(counted(everyone), np.bincount(words, minlength=size))
 
 
 def test_bernoulli_rows_follow_the_cell_major_index():
@@ -324,6 +328,12 @@ def test_the_execution_counts_the_record_beside_its_draws(lossy, threads):
     matching = Matching(ids, np.empty(len(ids) // 2, dtype=np.int32),
                         np.flatnonzero(alive).astype(np.int32), KEY, ~KEY)
     count = counting(words, size)
+    if not lossy:                 # every cell alive: the count reads no flags
+        alive[:] = True
+        survivors, ids = alive.copy(), np.empty(M, dtype=np.int32)
+        matching = Matching(ids, np.empty(M // 2, dtype=np.int32), np.arange(M, dtype=np.int32),
+                            KEY, ~KEY)
+        expected, count = np.bincount(words, minlength=size), counting(words, size, True)
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:

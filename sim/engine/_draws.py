@@ -100,13 +100,14 @@ def initial_success(success, key):  # pragma: no cover
 
 @jit()
 def _success_block(success, key, first):  # pragma: no cover
-    # A column at a time, its index (c·S + j + 1)·γ kept as a sum.
-    n, S = success.shape
-    for j in range(S):
-        z = (np.uint64(first) * np.uint64(S) + np.uint64(j + 1)) * GAMMA
-        for c in range(n):
-            success[c, j] = (mix(key ^ z) >> np.uint64(63)) == np.uint64(1)
-            z += np.uint64(S) * GAMMA
+    # Flat: column j of cell c is element c·S + j of the block and draw first·S + c·S + j,
+    # so one loop writes the bytes in order and vectorizes (column by column, S apart,
+    # it did not: 2.4 -> 1.25 ms at 10^6 cells and S = 2), its (i + 1)·γ kept as a sum.
+    flat = success.reshape(-1).view(np.uint8)
+    z = (np.uint64(first) * np.uint64(success.shape[1]) + np.uint64(1)) * GAMMA
+    for i in range(len(flat)):
+        flat[i] = np.uint8(mix(key ^ z) >> np.uint64(63))
+        z += GAMMA
 
 
 @jit(parallel=True)
@@ -285,7 +286,7 @@ def _two_valued(detect, credit):  # pragma: no cover
 @jit(parallel=True)
 def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key, certain,
                coded, lo, d, mask, set_lo, set_d, ids, base, leftout, key, positions,
-               drawn, claims, words, chunk, counts, tasks):  # pragma: no cover
+               drawn, claims, words, chunk, counts, everyone, tasks):  # pragma: no cover
     # One task a thread (``tasks`` given: numba's own count here makes the function
     # uncacheable). With a matching, the first swaps it while the others draw its runs'
     # positions (:func:`_beside`); then each takes blocks of cells, then blocks of the
@@ -305,7 +306,7 @@ def _execution(hits, alive, walk, survive, detect, credit, loss_key, detect_key,
             blk, k, i = next_block(cells, task, tasks, k, i)
         blk, k, i = next_block(counted, task, tasks, 0, 0)
         while blk >= 0:
-            count_block(words, alive, chunk, counts, blk)
+            count_block(words, alive, chunk, counts, everyone, blk)
             blk, k, i = next_block(counted, task, tasks, k, i)
 
 

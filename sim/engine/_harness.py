@@ -319,7 +319,7 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
     ahead = True                      # the last loop lost no cell (or this is the first)
     prepared: _Prepared | None = None
     # What the cells hold, not what was written: a stuck flip-flop shows from the start.
-    pending = _record(cells, compiled, alive, record)
+    pending = _record(cells, compiled, alive, record, True)
     for t in range(1, params.loops + 1):
         keys = loop_keys(streams[t])
         _physics(cells, layout, params, keys)
@@ -336,7 +336,7 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
         ahead = lossless or alive_now.update(alive)
         _communicate(cells, params, alive_now,
                      matching.ids if ahead and matching is not None else None, keys)
-        pending = _record(cells, compiled, alive, record)
+        pending = _record(cells, compiled, alive, record, alive_now.count == params.cells)
         if progress is not None:
             progress(t)
     if pending is not None:
@@ -393,11 +393,12 @@ def _matches(params: Params, alive: _AliveIds) -> bool:
 
 
 def _record(cells: CellBackend, compiled: CompiledMaze, alive: np.ndarray,
-            record: HistoryBuilder) -> Counting | None:
+            record: HistoryBuilder, everyone: bool) -> Counting | None:
     """Record the alive cells' states, or, where they are counted in compiled code from
-    the backend's words, return the count to make (beside the next execution)."""
+    the backend's words, return the count to make (beside the next execution; with
+    ``everyone``, every cell is alive)."""
     if compiled.B <= DENSE_BITS:
-        return counting(cells.words(), 1 << compiled.B)
+        return counting(cells.words(), 1 << compiled.B, everyone)
     if compiled.B <= WORD_BITS:
         record.add_state_words(cells.words(), alive)
     else:

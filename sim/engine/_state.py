@@ -93,7 +93,8 @@ class StateLayout:
                       np.zeros((cells, self.S), dtype=bool))
 
     def coerce(self, states: States) -> States:
-        """``states`` as arrays of this layout's types and shapes (checked)."""
+        """``states`` as arrays of this layout's types and shapes (checked): the same
+        arrays where they are (the backends read them; the model copies what it keeps)."""
         fields = np.asarray(states.fields)
         success = np.asarray(states.success, dtype=bool)
         if (fields.ndim != 2 or fields.shape[1] != self.I
@@ -101,7 +102,7 @@ class StateLayout:
             raise ScenarioError(f"States need fields of shape (cells, {self.I}) and success "
                                 f"bits of shape (cells, {self.S}), not {fields.shape} and "
                                 f"{success.shape}")
-        return States(fields.astype(self.field_dtype), success)
+        return States(fields.astype(self.field_dtype, copy=False), success)
 
     def words(self, states: States, dtype: np.dtype | type = np.uint64) -> np.ndarray:
         """Every cell's state word (B <= 64), as ``dtype`` (uint64 unless narrower is asked
