@@ -105,14 +105,18 @@ class ExchangeWords(NamedTuple):
     of ``got`` from bit ``first`` into the rx rows. Paired (:func:`paired_dtype`),
     ``src`` and ``dst`` are one view of the words' halves, ``got`` the words themselves
     and ``first`` a half's bits; else ``src`` is the words and ``dst`` and ``got`` the rx
-    words, zero."""
+    words, zero, and ``first`` 0."""
 
     words: np.ndarray
     src: np.ndarray
     dst: np.ndarray
     got: np.ndarray
     first: int
-    paired: bool
+
+    @property
+    def paired(self) -> bool:
+        """Whether the words are paired (the rx words their high halves)."""
+        return self.first > 0
 
     @property
     def nbytes(self) -> int:
@@ -132,9 +136,9 @@ def exchange_words_of(cells: int, tx_bits: int, rx_bits: int) -> ExchangeWords:
     if paired is not None:
         words = np.empty(cells, dtype=paired)
         halves = words.view(state_dtype(4 * paired.itemsize))
-        return ExchangeWords(words, halves, halves, words, 4 * paired.itemsize, True)
+        return ExchangeWords(words, halves, halves, words, 4 * paired.itemsize)
     words, rx = np.empty(cells, dtype=state_dtype(tx_bits)), np.zeros(cells, state_dtype(rx_bits))
-    return ExchangeWords(words, words, rx, rx, 0, False)
+    return ExchangeWords(words, words, rx, rx, 0)
 
 
 class Exchange(NamedTuple):
@@ -171,10 +175,8 @@ def scatter_into(tx, rx, pairs, listen_a, valid, hear, ahead, parts,
     cells that meet no one are left as they are."""
     if parts > 1:
         _shares(tx, rx, pairs, listen_a, valid, hear, ahead, parts, paired)
-    elif paired:
-        _paired(tx, pairs, listen_a, valid, hear, ahead)
     else:
-        _straight(tx, rx, pairs, listen_a, valid, hear, ahead)
+        _share(tx, rx, pairs, listen_a, valid, hear, ahead, paired)
 
 
 def pair_array(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -253,10 +255,16 @@ def _shares(tx, rx, pairs, listen_a, valid, hear, ahead, parts, paired):  # prag
     P = len(pairs)
     for f in numba.prange(parts):
         lo, hi = f * P // parts, (f + 1) * P // parts
-        if paired:
-            _paired(tx, pairs[lo:hi], listen_a[lo:hi], valid, hear, ahead)
-        else:
-            _straight(tx, rx, pairs[lo:hi], listen_a[lo:hi], valid, hear, ahead)
+        _share(tx, rx, pairs[lo:hi], listen_a[lo:hi], valid, hear, ahead, paired)
+
+
+@jit()
+def _share(tx, rx, pairs, listen_a, valid, hear, ahead, paired):  # pragma: no cover
+    # One thread's pairs, within paired words or from tx into rx.
+    if paired:
+        _paired(tx, pairs, listen_a, valid, hear, ahead)
+    else:
+        _straight(tx, rx, pairs, listen_a, valid, hear, ahead)
 
 
 def exchange_rows(nets: np.ndarray, cells: int, tx: np.ndarray, rx: np.ndarray,

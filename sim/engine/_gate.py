@@ -585,7 +585,7 @@ class GateBackend:
                     - int(b.sum(dtype=np.int64))
         self._written.append(heard)
         plan, d, q = self._edge_plan()
-        exchange_edge(self.nets, clear, tx, heard, valid, alone, *words[:5], *exchange,
+        exchange_edge(self.nets, clear, tx, heard, valid, alone, *words, *exchange,
                       *plan.gates, self.fault_nets, plan.fault_of,
                       self.fault_clear, self.fault_set, d, q, self.block_words)
         if not len(d):
