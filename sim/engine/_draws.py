@@ -347,14 +347,24 @@ def _hits(row, alive, walk, drawn, table, sets):  # pragma: no cover
 @jit()
 def _hits_coded(row, alive, walk, key, first, step, lo, d, mask, set_lo,
                 set_d):  # pragma: no cover
-    # The draw (as :func:`_uniform_bits`) and the two-valued look-up in one loop.
+    # The draw (as :func:`_uniform_bits`) and the two-valued look-up in one loop, its
+    # choices masks, not multiplies (a 64-bit multiply is several instructions a lane in
+    # AVX2), and a slot whose walks share one pair (mask 0) its own loop, which reads no
+    # walks: at 10^6 cells, two slots, 2.4 -> 1.65 ms.
     z, delta = (first + np.uint64(1)) * GAMMA, step * GAMMA
+    u = row.dtype.type
+    if mask == np.uint64(0):
+        for c in range(len(alive)):
+            x = mix(key ^ z) >> np.uint64(11)
+            z += delta
+            row[c] = set_lo & (u(0) - u(alive[c] & (x < lo)))
+        return
     for c in range(len(alive)):
         x = mix(key ^ z) >> np.uint64(11)
         z += delta
         which = (mask >> np.uint64(walk[c])) & np.uint64(1)
-        hit = alive[c] & (x < lo + which * d)
-        row[c] = (set_lo + row.dtype.type(which) * set_d) * hit
+        hit = alive[c] & (x < lo + (d & (np.uint64(0) - which)))
+        row[c] = (set_lo + (set_d & (u(0) - u(which)))) & (u(0) - u(hit))
 
 
 @jit()
