@@ -186,6 +186,7 @@ def _model(compiled: CompiledMaze, cells: int, cycles: int) -> float:
     half = cells // 2
     a, b = order[:half], order[half:2 * half]
     listen = rng.integers(0, 2, half, dtype=np.bool_)
+    model.encounter(a, b, listen)       # untimed: with a cold cache it compiles the kernels
     start = time.perf_counter()
     for _ in range(cycles):
         model.encounter(a, b, listen)
@@ -316,6 +317,7 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
     ceiling = kernel_ceiling(compiled)
     for cells in sizes:
         block = np.ascontiguousarray(words[:cycles, :cells])
+        _gate(compiled, block[:1])      # untimed: a cold cache compiles this size's kernels
         t_gate, s_gate = _gate(compiled, block)
         row: dict[str, Any] = {"cells": cells, "cycles": cycles,
                                "gate": cells * cycles / t_gate, "amaranth": amaranth["rate"]}
