@@ -139,7 +139,7 @@ def test_listen_coins_are_the_documented_coins(pairs):
     assert listen.tolist() == expected
 
 
-@pytest.mark.parametrize("size", [1, 128, 5000, 1 << 13])
+@pytest.mark.parametrize("size", [1, 128, 256, 257, 1024, 5000, 1 << 13])
 def test_the_record_counts_the_alive_cells_per_word(size):
     # Branch-free, over interleaved copies and blocks: the same as numpy's bincount, for a
     # population of one word (the usual case late in a run) as for a spread one.
@@ -212,14 +212,18 @@ def _execution_as_documented(alive, walk, survive, detect, credit, loss_key, det
     return alive, hits
 
 
-@pytest.mark.parametrize("tables", ["two-valued", "three-valued", "many walks", "lossy"])
+@pytest.mark.parametrize("tables", ["two-valued", "one-valued slot", "three-valued",
+                                    "many walks", "lossy"])
 def test_execution_is_the_documented_draws_on_either_path(tables):
-    # Two (threshold, set) pairs a slot over at most 64 walks take the masked path, the
-    # rest the look-up path: both are the documented draws.
+    # Two (threshold, set) pairs a slot over at most 64 walks take the masked path (a slot
+    # whose walks share one pair its own loop), the rest the look-up path: all are the
+    # documented draws.
     rng = np.random.default_rng(11)
     walks = 100 if tables == "many walks" else 28
     values = np.array([3, 2 ** 52, 2 ** 53 - 9, 2 ** 53], dtype=np.uint64)
     pairs = rng.integers(0, 3 if tables == "three-valued" else 2, size=(walks, 3))
+    if tables == "one-valued slot":
+        pairs[:, 0] = 1
     detect = values[pairs]
     credit = (pairs + np.array([1, 2, 0])).astype(np.uint8)  # slot 2's first set is empty
     survive = np.full(walks, 2 ** 53, dtype=np.uint64)

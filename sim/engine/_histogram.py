@@ -20,6 +20,7 @@ from ._jit import jit
 __all__ = ["Counting", "counting", "counted", "count_words", "count_into", "count_block",
            "NO_COUNTING", "copies"]
 
+
 def copies(size: int) -> int:
     """The interleaved copies of a block's histogram of ``size`` words (consecutive cells
     count into different ones): eight up to 256 words, else four.
@@ -38,8 +39,8 @@ def copies(size: int) -> int:
 class Counting(NamedTuple):
     """A count to make: ``words`` (one a cell) by blocks of ``chunk`` cells, block b into
     ``counts[b]`` ((blocks, :func:`copies`, size + 1), zero; the last column the dead
-    cells'); with ``everyone``, every cell is alive, and the count reads no alive flags (a converged
-    population's count went from 0.68 to 0.61 ms at 10^6 cells)."""
+    cells'); with ``everyone``, every cell is alive, and the count reads no alive flags (a
+    converged population's count went from 0.68 to 0.61 ms at 10^6 cells)."""
 
     words: np.ndarray
     chunk: int
