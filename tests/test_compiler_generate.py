@@ -16,7 +16,7 @@ from cellsynth.compiler import (
     vascular_tree,
 )
 from cellsynth.hdl import build_cell
-from cellsynth.sim import GateBackend, Params, ScenarioError, hardest_target, simulate
+from cellsynth.sim import Params, ScenarioError, hardest_target, simulate, simulator
 
 mazes = st.one_of(
     st.builds(lambda d, b: vascular_tree(d, b), st.integers(1, 3), st.integers(2, 3))
@@ -45,7 +45,8 @@ def test_generated_mazes_go_through_the_chain(maze):
     except ScenarioError:            # nothing lies past an intersection (a 3-node maze)
         targets = ()
     p = Params(cells=100, loops=3, p_flip=0.02, schedule=((1, targets),))
-    assert simulate(cm, p, GateBackend).same(simulate(cm, p))
+    # The gate backend on the netlist just proved (not synthesized and proved again).
+    assert simulator("gate", netlist=synthesis.netlist)(cm, p).same(simulate(cm, p))
 
 
 def test_vascular_tree_shape():
