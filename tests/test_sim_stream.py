@@ -21,7 +21,7 @@ from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own 
     initial_success,
     match,
 )
-from cellsynth.sim.engine._histogram import count_into, count_words, counted, counting
+from cellsynth.sim.engine._histogram import Counting, count_into, count_words, counted, counting
 from cellsynth.sim.engine._jit import claim, next_block, publish, published
 from cellsynth.sim.engine._meetings import meetings, random_pairs
 from cellsynth.sim.engine._stream import (
@@ -360,6 +360,13 @@ def test_a_count_of_the_wrong_shape_is_refused():
         execution(hits, np.ones(4, dtype=bool), np.zeros(4, dtype=np.int16),
                   np.ones(1, dtype=np.uint64), one, one.astype(np.uint8), KEY, KEY, None,
                   counting(np.zeros(3, dtype=np.uint8), 4))
+    # Counts of other copies than the histogram's for their size (its loops index them
+    # unchecked) are refused too.
+    words = np.zeros(4, dtype=np.uint8)
+    four = Counting(words, 1 << 16, np.zeros((1, 4, 5), dtype=np.int64))
+    with pytest.raises(ValueError, match=r"^A count beside an execution of 4 cells"):
+        execution(hits, np.ones(4, dtype=bool), np.zeros(4, dtype=np.int16),
+                  np.ones(1, dtype=np.uint64), one, one.astype(np.uint8), KEY, KEY, None, four)
 
 
 def test_a_matching_of_the_wrong_shape_is_refused():

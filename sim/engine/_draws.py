@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from ._histogram import NO_COUNTING, Counting, count_block, count_into
+from ._histogram import NO_COUNTING, Counting, copies, count_block, count_into
 from ._jit import (
     PREFETCH_PAST,
     claim,
@@ -239,7 +239,7 @@ def execute_plan(hits: np.ndarray, alive: np.ndarray, walk: np.ndarray, plan: Ex
                          f"{len(base)}")
     count = NO_COUNTING if count is None else count
     if len(count.counts) and (len(count.words) != len(alive) or count.chunk < 1
-                              or count.counts.shape[1] not in (4, 8)
+                              or count.counts.shape[1] != copies(count.counts.shape[2] - 1)
                               or len(count.counts) != -(-len(alive) // count.chunk)):
         raise ValueError(f"A count beside an execution of {len(alive)} cells takes a word "
                          f"a cell, not {len(count.words)}, in blocks that cover them")

@@ -319,7 +319,7 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
     ahead = True                      # the last loop lost no cell (or this is the first)
     prepared: _Prepared | None = None
     # What the cells hold, not what was written: a stuck flip-flop shows from the start.
-    pending = _record(cells, compiled, alive, record, True)
+    pending = _record(cells, compiled, alive, record, everyone=True)
     for t in range(1, params.loops + 1):
         keys = loop_keys(streams[t])
         _physics(cells, layout, params, keys)
@@ -336,7 +336,8 @@ def _loops(compiled, params, cells, how, streams, alive, record, progress) -> No
         ahead = lossless or alive_now.update(alive)
         _communicate(cells, params, alive_now,
                      matching.ids if ahead and matching is not None else None, keys)
-        pending = _record(cells, compiled, alive, record, alive_now.count == params.cells)
+        pending = _record(cells, compiled, alive, record,
+                          everyone=alive_now.count == params.cells)
         if progress is not None:
             progress(t)
     if pending is not None:

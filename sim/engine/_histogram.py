@@ -84,7 +84,8 @@ def count_into(count: Counting, alive: np.ndarray) -> None:
 
 
 #: No count to make (:func:`~._draws.execution`'s default).
-NO_COUNTING = Counting(np.empty(0, dtype=np.uint8), 1, np.zeros((0, 8, 1), dtype=np.int64))
+NO_COUNTING = Counting(np.empty(0, dtype=np.uint8), 1, np.zeros((0, copies(0), 1),
+                                                                   dtype=np.int64))
 
 
 @jit(parallel=True)
