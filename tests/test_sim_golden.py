@@ -1,19 +1,13 @@
-"""Golden histories: every backend's history for fixed seeds, pinned as a hash of its counts.
+"""Golden histories: every backend's history for fixed seeds, pinned as its per-loop counts.
 
 The cases cover the bundled mazes, a random maze with trapped policies and an inner cycle,
 and the physics that change the draws (flips, decay, loss, both schedulers, a moving target,
-zero initial success bits), under both credit rules. Model, gate and rtl must share one hash
-(bit-exact backends); the count backend samples in count space and has hashes of its own.
-
-History of the file: the ``region`` hashes were first the ones pinned before the credit rule
-existed, unchanged when ``scope`` became the default (under ``credit = "region"`` every
-backend drew and computed exactly as the earlier rule did; commit "Credit rule ..."). They
-were regenerated once since, with the ``scope`` ones, when the harness moved from float32 to
-float64 uniforms so that every probability is honoured to 2^-53 (the count backend, which
-always drew in float64, kept its hashes), and once more when the harness's draws became
-counter-based (docs/ensemble.md, "Randomness": a key per purpose and loop, an index per
-event) so that they run compiled, on any number of threads, and skip nothing that matters
-(the performance issue; the count backend, with its own numpy streams, kept its hashes).
+zero initial success bits), under both credit rules. Model, gate and rtl must share one
+history (bit-exact backends); the count backend samples in count space and has histories
+of its own. Each history is kept as its alive cells and occupied state words per loop
+(``tests/golden/histories.json.gz``, one copy of each distinct history), so that a case
+that fails says where two histories part: the loop, then the intersection's node and code
+whose count differs, or the state word.
 
 Regenerate only where an issue changes the semantics on purpose::
 
@@ -22,20 +16,20 @@ Regenerate only where an issue changes the semantics on purpose::
 
 from __future__ import annotations
 
+import gzip
 import hashlib
 import json
 import sys
 from pathlib import Path
 
 import numba
-import numpy as np
 import pytest
 
 from cellsynth.compiler import compile_maze, load_maze, random_maze
 from cellsynth.sim import Params, simulator
-from cellsynth.sim.engine import GateBackend, _harness
+from cellsynth.sim.engine import GateBackend, _harness, key_value
 
-GOLDEN = Path(__file__).parent / "golden" / "histories.json"
+GOLDEN = Path(__file__).parent / "golden" / "histories.json.gz"
 
 MAZES = {
     "two-path": lambda: load_maze("two-path"),
@@ -56,6 +50,8 @@ PARAMS = {
 # (backend, cells): rtl is Amaranth's simulator, kept to a few cells; count runs a population.
 BACKENDS = (("model", None), ("gate", None), ("model", 20), ("rtl", 20), ("count", 10**6))
 
+CREDITS = ("scope", "region")
+
 
 def _params(cm, name: str, cells: int | None) -> Params:
     p = PARAMS[name]
@@ -65,15 +61,6 @@ def _params(cm, name: str, cells: int | None) -> Params:
     elif not cm.maze.targets:
         p = p.with_(schedule=((1, (cm.maze.nodes[5],)),))
     return p if cells is None else p.with_(cells=cells)
-
-
-def digest(counts: np.ndarray) -> str:
-    """sha256 of the counts array as little-endian int64, with its shape."""
-    data = np.ascontiguousarray(counts, dtype="<i8")
-    return hashlib.sha256(repr(data.shape).encode() + data.tobytes()).hexdigest()[:32]
-
-
-CREDITS = ("scope", "region")
 
 
 def cases():
@@ -87,37 +74,102 @@ def cases():
 _COMPILED: dict = {}
 
 
-def history_digest(maze: str, params: str, backend: str, cells: int | None,
-                   credit: str, walks: str = "auto") -> str:
+def _compiled(maze: str):
     if maze not in _COMPILED:
         _COMPILED[maze] = compile_maze(MAZES[maze]())
-    cm = _COMPILED[maze]
+    return _COMPILED[maze]
+
+
+def recorded(history) -> dict:
+    """A history as the golden file keeps it: per loop the alive cells and every occupied
+    state word (its binary string) with its count."""
+    B = history.compiled.B
+    return {"alive": [int(a) for a in history.alive],
+            "states": [{format(key_value(k), f"0{B}b"): int(n)
+                        for k, n in zip(t.keys, t.counts)} for t in history.states]}
+
+
+def run_case(maze: str, params: str, backend: str, cells: int | None, credit: str,
+             walks: str = "auto") -> dict:
+    cm = _compiled(maze)
     run = _params(cm, params, cells).with_(credit=credit)
-    return digest(simulator(backend, walks=walks)(cm, run).counts)
+    return recorded(simulator(backend, walks=walks)(cm, run))
+
+
+def _fields(cm, states: dict[str, int]) -> dict[tuple[int, int], int]:
+    """Cells per (intersection, code) of a loop's states."""
+    out: dict[tuple[int, int], int] = {}
+    for word, n in states.items():
+        policy = int(word, 2) >> cm.success_bits
+        for k, code in enumerate(cm.fields(policy)):
+            out[k, code] = out.get((k, code), 0) + n
+    return out
+
+
+def first_difference(cm, expected: dict, got: dict) -> str | None:
+    """Where ``got`` first parts from ``expected`` (None: nowhere): the loop, and there the
+    alive count, a node's code, or a state word, with both counts."""
+    for t, (want, have) in enumerate(zip(expected["states"], got["states"])):
+        if expected["alive"][t] != got["alive"][t]:
+            return f"loop {t}: {got['alive'][t]} cells alive against {expected['alive'][t]}"
+        fw, fh = _fields(cm, want), _fields(cm, have)
+        for k, code in sorted(set(fw) | set(fh)):
+            if fw.get((k, code), 0) != fh.get((k, code), 0):
+                node = cm.intersections[k].node
+                return (f"loop {t}, node {node}, code {code}: {fh.get((k, code), 0)} cells "
+                        f"against {fw.get((k, code), 0)}")
+        for word in sorted(set(want) | set(have)):
+            if want.get(word, 0) != have.get(word, 0):
+                return (f"loop {t}, state {word}: {have.get(word, 0)} cells against "
+                        f"{want.get(word, 0)}")
+    if len(expected["states"]) != len(got["states"]):
+        return f"{len(got['states'])} records against {len(expected['states'])}"
+    return None
 
 
 def _key(maze: str, params: str, backend: str, cells: int | None, credit: str) -> str:
     return f"{maze}/{params}/{backend}" + (f"/{cells}" if cells else "") + f"/{credit}"
 
 
+def load_golden() -> dict[str, dict]:
+    """Every case's golden history, by case key."""
+    data = json.loads(gzip.decompress(GOLDEN.read_bytes()))
+    return {key: data["histories"][ref] for key, ref in data["cases"].items()}
+
+
+def write_golden(histories: dict[str, dict]) -> None:
+    """The golden file: each distinct history once, by its digest, and each case's."""
+    stored, cases = {}, {}
+    for key, history in sorted(histories.items()):
+        text = json.dumps(history, sort_keys=True)
+        ref = hashlib.sha256(text.encode()).hexdigest()[:16]
+        stored[ref], cases[key] = history, ref
+    text = json.dumps({"cases": cases, "histories": stored}, sort_keys=True, indent=0)
+    GOLDEN.write_bytes(gzip.compress(text.encode() + b"\n", mtime=0))
+
+
 @pytest.fixture(scope="module")
-def golden() -> dict[str, str]:
-    return json.loads(GOLDEN.read_text())
+def golden() -> dict[str, dict]:
+    return load_golden()
+
+
+def _check(golden, case, walks: str = "auto") -> None:
+    maze = case[0]
+    difference = first_difference(_compiled(maze), golden[_key(*case)], run_case(*case, walks))
+    assert difference is None, f"{_key(*case)} ({walks}): {difference}"
 
 
 @pytest.mark.parametrize("maze, params, backend, cells, credit", list(cases()))
 def test_history_matches_golden(golden, maze, params, backend, cells, credit):
-    key = _key(maze, params, backend, cells, credit)
-    assert history_digest(maze, params, backend, cells, credit) == golden[key]
+    _check(golden, (maze, params, backend, cells, credit))
 
 
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
                          [c for c in cases() if c[2] != "count"])
 def test_node_by_node_walks_match_the_tables(golden, maze, params, backend, cells, credit):
-    # The golden hashes were made with walk tables; walking node by node (how every maze
+    # The golden histories were made with walk tables; walking node by node (how every maze
     # past TABLE_POLICIES policies runs) must give the same history to the bit.
-    key = _key(maze, params, backend, cells, credit)
-    assert history_digest(maze, params, backend, cells, credit, walks="nodes") == golden[key]
+    _check(golden, (maze, params, backend, cells, credit), "nodes")
 
 
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
@@ -127,8 +179,7 @@ def test_walks_by_path_match_the_tables(golden, maze, params, backend, cells, cr
     # policies with every walk listed runs; random-14-3 has trapped walks) gives the same
     # history to the bit. (How walks are made is the harness's, not a backend's: rtl
     # would only repeat the model.)
-    key = _key(maze, params, backend, cells, credit)
-    assert history_digest(maze, params, backend, cells, credit, walks="paths") == golden[key]
+    _check(golden, (maze, params, backend, cells, credit), "paths")
 
 
 @pytest.mark.parametrize("threads", [1, 2])
@@ -146,8 +197,7 @@ def test_histories_do_not_depend_on_threads(golden, monkeypatch, threads, maze, 
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        key = _key(maze, params, backend, cells, credit)
-        assert history_digest(maze, params, backend, cells, credit) == golden[key]
+        _check(golden, (maze, params, backend, cells, credit))
     finally:
         numba.set_num_threads(before)
 
@@ -175,7 +225,29 @@ def test_scope_and_region_credit_alike_where_the_paper_looks(golden):
             assert same == (maze != "random-14-3"), (maze, params, backend)
 
 
+def test_a_perturbed_history_says_where_it_parts(golden):
+    # One cell of loop 4 moved from one state to another, as a wrong draw would move it:
+    # the message names the loop, the intersection's node and code, and both counts.
+    cm = _compiled("circulatory")
+    expected = golden[_key("circulatory", "default", "gate", None, "scope")]
+    got = json.loads(json.dumps(expected))
+    states = got["states"][4]
+    word = max(states, key=lambda w: (states[w], w))
+    moved = format(int(word, 2) ^ (0b001 << (cm.B - 3)), f"0{cm.B}b")   # node 2's low bit
+    states[word] -= 1
+    states[moved] = states.get(moved, 0) + 1
+    code = cm.fields(int(word, 2) >> cm.success_bits)[0]
+    low = min(code, code ^ 1)                  # the first of the two codes that differ
+    before = _fields(cm, expected["states"][4])[0, low]
+    after = before - 1 if low == code else before + 1
+    assert first_difference(cm, expected, got) == (
+        f"loop 4, node 2, code {low}: {after} cells against {before}")
+    got["alive"][2] -= 1
+    assert first_difference(cm, expected, got) == (
+        f"loop 2: {expected['alive'][2] - 1} cells alive against {expected['alive'][2]}")
+
+
 if __name__ == "__main__" and "--write" in sys.argv:
-    table = {_key(*case): history_digest(*case) for case in cases()}
-    GOLDEN.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
-    print(f"wrote {len(table)} golden histories to {GOLDEN}")
+    histories = {_key(*case): run_case(*case) for case in cases()}
+    write_golden(histories)
+    print(f"wrote {len(histories)} golden histories to {GOLDEN}")
