@@ -25,7 +25,6 @@ from cellsynth.sim import (
     Params,
     RuleStudy,
     ScenarioError,
-    bench_report,
     claims_report,
     load_sweep,
     plot_rho_axis,
@@ -35,11 +34,11 @@ from cellsynth.sim import (
     routes_report,
     rule_hardware,
     rules_report,
-    run_bench,
     run_paper,
     run_sweep,
     sweep_report,
 )
+from cellsynth.sim.bench import bench_report, run_bench
 
 from ._options import ProgressBar, add_report_options, numbers, output_dir, output_file, positive
 

@@ -24,6 +24,7 @@ from ._artifacts import (
     PACKED_LIMIT,
     add_liberty,
     build_cell,
+    clear_caches,
     compile_cell,
     compile_report,
     prove_netlist,
@@ -76,6 +77,7 @@ __all__ = [
     "Synthesis", "synthesize", "prove_equivalent", "yosys_transistors", "SYNTH_SCRIPT",
     "ABC_SCRIPTS", "PROVE_SCRIPT", "CMOS_SETS",
     "EQUIV_SCRIPT",
+    "clear_caches",
     "Netlist", "Gate", "Flop", "parse_netlist", "read_netlist", "GATE_INPUTS", "TRANSISTORS",
     "run_yosys", "yosys_version", "find_verilator", "MIN_YOSYS",
     # compile artifacts

@@ -38,7 +38,8 @@ from ._liberty import LIBERTY_EQUIV_SCRIPT, LIBERTY_SCRIPT, LibraryMapping, map_
 from ._netlist import Netlist, parse_netlist
 from ._synth import PROVE_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
 
-__all__ = ["build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "write_artifacts",
+__all__ = ["build_cell", "synthesized_netlist", "clear_caches", "prove_netlist", "compile_cell",
+           "write_artifacts",
            "compile_report", "add_liberty", "PACKED_LIMIT", "ONE_HOT_LIMIT"]
 
 #: The packed encoding divides by constants up to Π P_i; past this many policy bits
@@ -65,6 +66,12 @@ def synthesized_netlist(compiled: CompiledMaze) -> Netlist:
     2
     """
     return build_cell(compiled, cmos=False).netlist
+
+
+def clear_caches() -> None:
+    """Forget the netlists :func:`synthesized_netlist` has kept (each is synthesized again,
+    the same, when next asked for)."""
+    synthesized_netlist.cache_clear()
 
 
 def prove_netlist(compiled: CompiledMaze, netlist_json: str) -> None:

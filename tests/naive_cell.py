@@ -20,7 +20,7 @@ class NaiveBackend:
 
     name = "naive"
 
-    def __init__(self, compiled: CompiledMaze, cells: int) -> None:
+    def __init__(self, compiled: CompiledMaze, cells: int, *, execution=None) -> None:
         self.compiled = compiled
         self.fields = [[0] * compiled.I for _ in range(cells)]
         self.success = [[0] * compiled.I for _ in range(cells)]
@@ -46,7 +46,8 @@ class NaiveBackend:
                     self.success[c][k] = 0
 
     def words(self) -> np.ndarray:
-        return StateLayout(self.compiled).words(self.read())
+        layout = StateLayout(self.compiled)
+        return layout.words(self.read()) if layout.B <= 64 else layout.limbs(self.read())
 
     def direction(self, region) -> np.ndarray:
         regions = np.broadcast_to(region, len(self.fields)).tolist()

@@ -11,8 +11,10 @@ import pytest
 
 from cellsynth.compiler import compile_maze, dump_maze_json, load_maze, vascular_tree
 from cellsynth.hdl import TESTBENCH_TOP, build_cell, cell_testbench, find_verilator
-from cellsynth.sim import GateBackend, StateLayout, cell_test_vectors, pack
-from cellsynth.sim.engine._state import key_value
+from cellsynth.sim import GateBackend, StateLayout, cell_test_vectors
+from cellsynth.sim.bench import step
+from cellsynth.sim.engine._internal import pack
+from cellsynth.sim.engine.state._layout import key_value
 
 
 def _mutants(gates: str, most: int) -> list[str]:
@@ -56,7 +58,7 @@ def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
     # through their bits: any B.
     n, layout, I, pw = (len(vectors), StateLayout(compiled), compiled.success_bits,
                         compiled.policy_bits)
-    gate = GateBackend(compiled, n, synthesis.netlist)
+    gate = GateBackend(compiled, n, netlist=synthesis.netlist)
 
     def bits(values, width):            # (n, width) bool, bit 0 first
         return np.array([[(int(v) >> j) & 1 for j in range(width)] for v in values],
@@ -71,7 +73,7 @@ def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
                                  ("credit", I), ("rx_valid", 1), ("rx_policy", pw),
                                  ("rx_success", I), ("listen", 1))}
     direction = gate.direction(np.array([v.region for v in vectors]))   # before the edge
-    gate.step(lanes)
+    step(gate, lanes)
     after = [key_value(key) for key in layout.keys(gate.read())]
     want = [(v.next_policy << I) | v.next_success for v in vectors]
     return np.array_equal(direction, [v.direction for v in vectors]) and after == want

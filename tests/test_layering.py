@@ -1,9 +1,11 @@
 """The layers import downwards only, through public APIs, with no cycles and no lazy imports.
 
 compiler (graph reasoning) <- hdl (hardware) <- sim.engine (simulation engine) <-
-sim.analysis (references, metrics, studies) <- sim (the facade of both) <- cellsynth (the
-command line). Each source file is parsed, never imported, so the test sees exactly what
-the code says.
+sim.analysis (references, metrics, studies) <- sim.bench (the bench) <- sim (the facade of
+the engine and the analysis) <- cellsynth (the command line). A layer reaches into the one
+below through its public API, or through that layer's one internal module (``_internal``)
+for what a layer above needs and users do not. Each source file is parsed, never imported,
+so the test sees exactly what the code says.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = {"compiler": "cellsynth.compiler", "hdl": "cellsynth.hdl", "sim": "cellsynth.sim",
            "cli": "cellsynth"}
 LAYERS = ["cellsynth.compiler", "cellsynth.hdl", "cellsynth.sim.engine",
-          "cellsynth.sim.analysis", "cellsynth.sim", "cellsynth"]
+          "cellsynth.sim.analysis", "cellsynth.sim.bench", "cellsynth.sim", "cellsynth"]
 
 
 def layer(module: str) -> str:
@@ -78,8 +80,9 @@ EDGES = [(name, target, names, line, top) for name, path in MODULES.items()
 
 
 def test_every_source_file_is_seen():
-    assert {"cellsynth.compiler._maze", "cellsynth.hdl._cell", "cellsynth.sim.engine._harness",
-            "cellsynth.sim.analysis._filter", "cellsynth.cli"} <= set(MODULES)
+    assert {"cellsynth.compiler._maze", "cellsynth.hdl._cell",
+            "cellsynth.sim.engine.harness._simulate", "cellsynth.sim.analysis._filter",
+            "cellsynth.cli"} <= set(MODULES)
 
 
 @pytest.mark.parametrize("edge", EDGES, ids=lambda e: f"{e[0]}:{e[3]}->{e[1]}")
@@ -90,7 +93,11 @@ def test_imports_point_down_through_public_apis(edge):
     if layer(source) == layer(target):
         return   # a layer's own modules
     assert rank(target) < rank(source), f"{where}: {layer(source)} imports up into {target}"
-    assert not any(part.startswith("_") for part in target.split(".")), (
+    # A layer's one internal module (``_internal``) names what the layers above need of it
+    # and users do not; every other private module is the layer's own.
+    parts = target.split(".")
+    assert not any(p.startswith("_") for p in parts[:-1]) and (
+        not parts[-1].startswith("_") or parts[-1] == "_internal"), (
         f"{where}: imports the private module {target}")
     public = getattr(importlib.import_module(target), "__all__", [])
     private = [n for n in names if n not in public and n not in ("engine", "analysis")]

@@ -23,8 +23,8 @@ from cellsynth.sim import (
     rtl_backend,
     simulate,
 )
-from cellsynth.sim.engine import _harness
-from cellsynth.sim.engine._lanes import unpack
+from cellsynth.sim.engine import Execution
+from cellsynth.sim.engine.state._lanes import unpack
 
 MAZES = ["two-path", "four-path", "circulatory"]
 
@@ -91,21 +91,17 @@ def test_an_encounter_of_everyone_but_one_is_the_models(circulatory, cells):
 
 
 @pytest.mark.parametrize("threads", [1, 2])
-def test_gate_equals_model_past_one_block_on_any_threads(circulatory, monkeypatch, threads):
+def test_gate_equals_model_past_one_block_on_any_threads(circulatory, threads):
     # 20 000 cells: 313 words, past one block of 256, so each step's compiled call takes
-    # its kernels' threaded paths (and, on two threads, the exchange's copies), not the
+    # its kernels' threaded paths (and, on two threads, the exchange's shares), not the
     # one-block ones; with odd cells, one left out of every matching.
     if threads > numba.config.NUMBA_NUM_THREADS:
         pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
-    monkeypatch.setattr(_harness, "CELLS_PER_THREAD", 1)
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        for cells in (20_000, 20_001):
-            p = Params(cells=cells, loops=4)
-            assert simulate(circulatory, p, GateBackend).same(simulate(circulatory, p))
-    finally:
-        numba.set_num_threads(before)
+    execution = Execution(threads=threads, cells_per_thread=1)
+    for cells in (20_000, 20_001):
+        p = Params(cells=cells, loops=4)
+        assert simulate(circulatory, p, GateBackend, execution=execution).same(
+            simulate(circulatory, p, execution=execution))
 
 
 def test_backends_are_registered():
@@ -221,7 +217,7 @@ def test_a_run_keeps_no_backend_alive():
     # the run, or a second large run in one process would need twice the memory.
     made = []
 
-    def factory(compiled, cells):
+    def factory(compiled, cells, *, execution=None):
         backend = GateBackend(compiled, cells)
         made.append(weakref.ref(backend))
         return backend

@@ -9,8 +9,8 @@ import numpy as np
 
 from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.sim import stimulus, stimulus_ports
-from cellsynth.sim.analysis._bench import E2E_LEAST, E2E_RUNS, _end_to_end_lines, _machine_lines
+from cellsynth.sim.bench import stimulus, stimulus_ports
+from cellsynth.sim.bench._bench import E2E_LEAST, E2E_RUNS, _end_to_end_lines, _machine_lines
 
 
 def test_stimulus_round_trips_through_the_packing():

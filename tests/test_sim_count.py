@@ -10,25 +10,27 @@ from cellsynth.compiler import compile_maze, load_maze
 
 # Count space's private batching pieces, tested on purpose.
 from cellsynth.sim import (
-    NUMPY_LIMIT,
     GateBackend,
     ModelBackend,
     Params,
     ScenarioError,
     StateLayout,
+    simulate,
+    simulate_counts,
+)
+from cellsynth.sim.engine._internal import (
+    NUMPY_LIMIT,
     hypergeometric,
     multivariate_hypergeometric,
     pair_rule,
     physics_matrix,
-    simulate,
-    simulate_counts,
     transition_tables,
 )
-from cellsynth.sim.engine._count import _collision_free_run, _sequential
+from cellsynth.sim.engine.count._dense import _collision_free_run, _sequential
+from cellsynth.sim.engine.draws._stream import loop_keys
 
 # The harness's own communication step, tested on purpose against count space.
-from cellsynth.sim.engine._harness import _AliveIds, _communicate
-from cellsynth.sim.engine._stream import loop_keys
+from cellsynth.sim.engine.harness import Ensemble, communicate
 
 
 @pytest.fixture(scope="module")
@@ -186,7 +188,7 @@ def test_ppsim_agrees_with_our_sequential_scheduler(ours):
             model = ModelBackend(cm, n)
             model.load(layout.from_words(states))
             keys = loop_keys(np.random.SeedSequence(rep))
-            _communicate(model, params, _AliveIds(n), None, keys)
+            communicate(model, Ensemble(np.ones(n, dtype=bool)), params, keys)
             mine.append(np.bincount(layout.words(model.read()).astype(np.int64), minlength=S))
         sim = ppsim.Simulation({s: int(c) for s, c in enumerate(start)}, rule,
                                transition_order="asymmetric", seed=rep)

@@ -16,8 +16,8 @@ from cellsynth.sim import (
     particle_filter,
     simulate,
     target_policies,
-    walk_tables,
 )
+from cellsynth.sim.engine._internal import walk_tables
 
 
 @pytest.fixture(scope="module")

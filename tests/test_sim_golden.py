@@ -27,7 +27,7 @@ import pytest
 
 from cellsynth.compiler import compile_maze, load_maze, random_maze
 from cellsynth.sim import Params, simulator
-from cellsynth.sim.engine import GateBackend, _harness, key_value
+from cellsynth.sim.engine import Execution, key_value
 
 GOLDEN = Path(__file__).parent / "golden" / "histories.json.gz"
 
@@ -90,10 +90,10 @@ def recorded(history) -> dict:
 
 
 def run_case(maze: str, params: str, backend: str, cells: int | None, credit: str,
-             walks: str = "auto") -> dict:
+             walks: str = "auto", execution: Execution | None = None) -> dict:
     cm = _compiled(maze)
     run = _params(cm, params, cells).with_(credit=credit)
-    return recorded(simulator(backend, walks=walks)(cm, run))
+    return recorded(simulator(backend, walks=walks, execution=execution)(cm, run))
 
 
 def _fields(cm, states: dict[str, int]) -> dict[tuple[int, int], int]:
@@ -153,9 +153,10 @@ def golden() -> dict[str, dict]:
     return load_golden()
 
 
-def _check(golden, case, walks: str = "auto") -> None:
+def _check(golden, case, walks: str = "auto", execution: Execution | None = None) -> None:
     maze = case[0]
-    difference = first_difference(_compiled(maze), golden[_key(*case)], run_case(*case, walks))
+    difference = first_difference(_compiled(maze), golden[_key(*case)],
+                                  run_case(*case, walks, execution))
     assert difference is None, f"{_key(*case)} ({walks}): {difference}"
 
 
@@ -185,21 +186,15 @@ def test_walks_by_path_match_the_tables(golden, maze, params, backend, cells, cr
 @pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
                          [c for c in cases() if c[2] in ("model", "gate")])
-def test_histories_do_not_depend_on_threads(golden, monkeypatch, threads, maze, params,
-                                            backend, cells, credit):
-    # The gate backend's kernels split words across threads, the model's encounter its
-    # pairs; with one-word blocks even these small ensembles are split, and the history
-    # must not change. (A run of so few cells would use one thread: allowed more here.)
+def test_histories_do_not_depend_on_threads(golden, threads, maze, params, backend, cells,
+                                            credit):
+    # The gate backend's kernels split words across threads; with one-word blocks even
+    # these small ensembles are split, and the history must not change. (A run of so few
+    # cells would use one thread: allowed more here.)
     if threads > numba.config.NUMBA_NUM_THREADS:
         pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
-    monkeypatch.setattr(GateBackend, "block_words", 1)
-    monkeypatch.setattr(_harness, "CELLS_PER_THREAD", 1)
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        _check(golden, (maze, params, backend, cells, credit))
-    finally:
-        numba.set_num_threads(before)
+    _check(golden, (maze, params, backend, cells, credit),
+           execution=Execution(threads=threads, cells_per_thread=1, block_words=1))
 
 
 def test_bit_exact_backends_share_the_golden(golden):

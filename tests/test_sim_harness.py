@@ -6,24 +6,13 @@ import pytest
 from naive_cell import NaiveBackend
 
 from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
-from cellsynth.sim import (
-    ModelBackend,
-    Params,
-    ScenarioError,
-    StateLayout,
-    gate_backend,
-    pair_levels,
-    simulate,
-)
-from cellsynth.sim.engine import CELLS_PER_THREAD, _harness, threads_for
-from cellsynth.sim.engine._harness import (  # the harness's own
-    Walked,
-    _execute,
-    _prepared,
-    thresholds,
-    walks_for,
-)
-from cellsynth.sim.engine._stream import loop_keys, uniform
+from cellsynth.sim import ModelBackend, Params, ScenarioError, StateLayout, gate_backend, simulate
+from cellsynth.sim.engine import Execution, walks_for
+from cellsynth.sim.engine._internal import pair_levels
+from cellsynth.sim.engine.draws import loop_keys, uniform
+from cellsynth.sim.engine.harness import Ensemble, walk_and_detect
+from cellsynth.sim.engine.walks import Conditions, Walked, prepared, thresholds
+from cellsynth.sim.engine.walks import _protocol as walks_protocol
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +28,7 @@ def four():
 class Recording(ModelBackend):
     """The model, noting every encounter batch the harness asks for."""
 
-    def __init__(self, compiled, cells):
+    def __init__(self, compiled, cells, *, execution=None):
         super().__init__(compiled, cells)
         self.batches = []
 
@@ -51,7 +40,7 @@ class Recording(ModelBackend):
 def recorder():
     made = []
 
-    def factory(compiled, cells):
+    def factory(compiled, cells, *, execution=None):
         made.append(Recording(compiled, cells))
         return made[-1]
     return factory, made
@@ -217,29 +206,39 @@ def test_probabilities_far_below_float32_resolution_are_honoured(two):
                                          (-1e-12, +1e-12, False, True),
                                          (-1e-12, -1e-12, False, False)):
         # lost when u >= survive; hit when u < detect
-        walked = Walked(np.array([0]), thresholds(np.array([u_loss - loss_gap])),
-                        thresholds(np.array([[u_hit + hit_gap]])), np.array([[1]]),
-                        np.array([[False], [True]]))
+        walked = Walked(np.array([0], dtype=np.uint8), *prepared(
+            layout, thresholds(np.array([u_loss - loss_gap])),
+            thresholds(np.array([[u_hit + hit_gap]])), np.array([[1]]),
+            np.array([[False], [True]])))
+
+        class One:
+            kind, slots = "tables", 1
+
+            def walked(self, direction, cells, now):
+                return walked
         model = ModelBackend(two, 1)
         model.load(layout.from_words(np.array([0])))
-        alive = np.ones(1, dtype=bool)
-        _execute(model, _prepared(layout, walked, None), walked.walk, alive, keys)
-        assert (not alive[0], bool(model.read().success[0, 0])) == (lost, hit and not lost)
+        ensemble = Ensemble(np.ones(1, dtype=bool))
+        walk_and_detect(model, One(), ensemble, Conditions(("L",), 0.1, 0.1, 0.0), keys)
+        assert (not ensemble.alive[0], bool(model.read().success[0, 0])) == (
+            lost, hit and not lost)
 
 
-def test_a_run_derives_its_walks_facts_once_while_the_targets_hold(circulatory):
-    # The tables' thresholds are the same arrays loop after loop, so the execution's plan
-    # made from them is kept; a target that moves gives new ones, and a new plan.
-    how = walks_for(circulatory, "scope", "tables")
-    layout = StateLayout(circulatory)
+@pytest.mark.parametrize("walks", ["tables", "paths"])
+def test_a_run_derives_its_walks_facts_once_while_the_targets_hold(circulatory, walks):
+    # Tables and paths keep the execution's plan while a run's conditions hold; a target
+    # that moves gives a new one.
+    how = walks_for(circulatory, "scope", walks)
 
     def walked(targets):
-        return how.walked(lambda k: np.zeros(8, dtype=np.uint8), 8, targets, 0.1, 0.1, 0.0)
-    first = _prepared(layout, walked((13,)), None)
-    assert _prepared(layout, walked((13,)), first) is first
-    moved = _prepared(layout, walked((3,)), first)
-    assert moved is not first and not np.array_equal(moved.plan.detect, first.plan.detect)
-    assert _prepared(layout, walked((3,)), moved) is moved
+        return how.walked(lambda k: np.zeros(8, dtype=np.uint8), 8,
+                          Conditions(targets, 0.1, 0.1, 0.0))
+    first = walked((13,))
+    assert walked((13,)).plan is first.plan
+    moved = walked((3,))
+    assert moved.plan is not first.plan
+    assert not np.array_equal(moved.plan.detect, first.plan.detect)
+    assert walked((3,)).plan is moved.plan
 
 
 def test_count_backend_honours_a_one_in_a_billion_loss():
@@ -254,32 +253,33 @@ def test_count_backend_honours_a_one_in_a_billion_loss():
 
 
 def test_a_small_run_uses_one_thread_and_the_setting_comes_back():
-    # Threads pay only past CELLS_PER_THREAD cells each; the caller's setting is restored.
-    before = numba.get_num_threads()
-    with threads_for(1000) as used:
+    # Threads pay only past cells_per_thread cells each; the caller's setting is restored.
+    before, execution = numba.get_num_threads(), Execution()
+    with execution.running(1000) as used:
         assert used == 1 and numba.get_num_threads() == 1
     assert numba.get_num_threads() == before
-    with threads_for(before * CELLS_PER_THREAD) as used:
+    with execution.running(before * execution.cells_per_thread) as used:
         assert used == before == numba.get_num_threads()
     assert numba.get_num_threads() == before
+    with Execution(threads=1).running(before * execution.cells_per_thread) as used:
+        assert used == 1
+    with pytest.raises(ScenarioError, match="block_words is 0"):
+        Execution(block_words=0)
 
 
 @pytest.mark.parametrize("params", [
     Params(cells=300_001, loops=4, p_lost=0.05, p_decay=0.5, rho=2.5, seed=3),
     Params(cells=300_000, loops=4, seed=4)])
 def test_an_ensemble_of_many_blocks_is_the_same_on_every_backend_and_thread_count(params):
-    # Past one block everywhere: the count beside the execution over several of its blocks
-    # (counted first where a cell can be lost), the gate's drives and exchange copies, the
-    # model's prefetched encounter; an odd count, losses and rounds, or none of them.
+    # Past one block everywhere: the record's count over several blocks, the gate's drives
+    # and exchange in shares, the model's prefetched encounter; an odd count, losses and
+    # rounds, or none of them.
     compiled = compile_maze(load_maze("circulatory"))
-    before, histories = numba.get_num_threads(), []
-    try:
-        for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
-            numba.set_num_threads(threads)
-            histories += [simulate(compiled, params, backend)
-                          for backend in (ModelBackend, gate_backend())]
-    finally:
-        numba.set_num_threads(before)
+    histories = []
+    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+        execution = Execution(threads=threads, cells_per_thread=1)
+        histories += [simulate(compiled, params, backend, execution=execution)
+                      for backend in (ModelBackend, gate_backend())]
     first = histories[0]
     for h in histories[1:]:
         assert np.array_equal(h.alive, first.alive) and np.array_equal(h.fields, first.fields)
@@ -294,7 +294,7 @@ def test_thresholds_are_numpys_to_the_bit_in_either_memory_order(order, compiled
     # The execution's integer thresholds, ⌈p·scale·2^53⌉, in one compiled pass (or by
     # numpy for a small table): the same numbers as numpy's three, in the memory order
     # given (an execution's (M, S) views of slot-major rows are F).
-    monkeypatch.setattr(_harness, "COMPILED_THRESHOLDS", compiled_from)
+    monkeypatch.setattr(walks_protocol, "COMPILED_THRESHOLDS", compiled_from)
     rng = np.random.default_rng(0)
     p = np.asarray(rng.random((500, 7)), order=order)
     p[::17], p[::23], p[1::29] = 0.0, 1.0, 2.0 ** -60

@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cellsynth.sim import StateLayout, States
-from cellsynth.sim.engine import _history
-from cellsynth.sim.engine._history import Tally, most_common
+from cellsynth.sim.engine.state import _history, _record
+from cellsynth.sim.engine.state._history import Tally, most_common
 
 
 def _tally_by_sort(keys: np.ndarray) -> Tally:
@@ -75,7 +75,7 @@ def test_a_record_of_any_width_equals_the_record_by_keys(monkeypatch, bound, blo
     # a split of the distinct ones, past 64 bits by the states' limbs counted through a
     # hash table (only the words kept sorted).
     monkeypatch.setattr(_history, "MAX_TALLY", bound)
-    monkeypatch.setattr(_history, "_SPLIT_BLOCK", block)
+    monkeypatch.setattr(_record, "_WORDS", block)
     cm = _maze(maze)
     assert cm.B == B
     layout = StateLayout(cm)
@@ -86,7 +86,7 @@ def test_a_record_of_any_width_equals_the_record_by_keys(monkeypatch, bound, blo
     states = States(pool[rng.integers(0, 400, 6000)].astype(layout.field_dtype),
                     rng.random((6000, layout.S)) < 0.05)
     alive = rng.random(6000) < 0.9
-    record = _history.HistoryBuilder(cm)
+    record = _record.HistoryBuilder(cm)
     record.add(states, alive)
     chosen = States(states.fields[alive], states.success[alive])
     assert record.states[0].same(_tally_by_sort(layout.keys(chosen)))

@@ -5,8 +5,8 @@ import numba
 import numpy as np
 import pytest
 
-from cellsynth.sim.engine import _numbering
-from cellsynth.sim.engine._numbering import count_rows, number_sets
+from cellsynth.sim.engine.state import _numbering as _numbering
+from cellsynth.sim.engine.state._numbering import count_rows, number_sets
 
 
 def _first_sight(keys):

@@ -14,13 +14,12 @@ from cellsynth.sim import (
     ModelBackend,
     Params,
     ScenarioError,
-    available_memory,
     estimate,
-    measured_peak,
     particle_filter,
     simulate,
     simulate_counts,
 )
+from cellsynth.sim.engine._internal import available_memory, measured_peak
 
 
 @pytest.mark.parametrize("maze", ["two-path", "circulatory", "vascular", "vascular-unlisted"])

@@ -13,7 +13,8 @@ from cellsynth.sim import (
     rules_report,
     simulate,
 )
-from cellsynth.sim.engine import StateLayout, transition_tables
+from cellsynth.sim.engine import StateLayout
+from cellsynth.sim.engine._internal import transition_tables
 
 RULES = ("paper", "keep", "authors")
 

@@ -11,30 +11,28 @@ import numba
 import numpy as np
 import pytest
 
-from cellsynth.sim.engine._draws import (  # _uniform_bits: the execution's own draws
-    Matching,
-    _uniform_bits,
-    alive_ids,
-    bernoulli,
-    execution,
-    initial_fields,
-    initial_success,
-    match,
-)
-from cellsynth.sim.engine._histogram import Counting, count_into, count_words, counted, counting
-from cellsynth.sim.engine._jit import claim, next_block, publish, published
-from cellsynth.sim.engine._meetings import meetings, random_pairs
-from cellsynth.sim.engine._stream import (
+from cellsynth.sim.engine.draws import (
     GAMMA,
     PURPOSES,
+    alive_ids,
     below,
+    bernoulli,
     bit,
     coin,
     draw,
+    execute,
+    initial_fields,
+    initial_success,
     loop_keys,
+    match,
+    meetings,
     mix,
+    plan_execution,
+    random_pairs,
     uniform,
 )
+from cellsynth.sim.engine.draws._cells import _uniform_bits  # the execution's own draws
+from cellsynth.sim.engine.state import count_words
 
 KEY = np.uint64(0x1234_5678_9ABC_DEF0)
 
@@ -140,19 +138,24 @@ def test_listen_coins_are_the_documented_coins(pairs):
 
 
 @pytest.mark.parametrize("size", [1, 128, 256, 257, 1024, 5000, 1 << 13])
-def test_the_record_counts_the_alive_cells_per_word(size):
-    # Branch-free, over interleaved copies and blocks: the same as numpy's bincount, for a
-    # population of one word (the usual case late in a run) as for a spread one.
+@pytest.mark.parametrize("threads", [1, 2])
+def test_the_record_counts_the_alive_cells_per_word(size, threads):
+    # Branch-free, over interleaved tables and blocks, on one thread or shares of the
+    # blocks on two: the same as numpy's bincount, for a population of one word (the
+    # usual case late in a run) as for a spread one.
+    if threads > numba.config.NUMBA_NUM_THREADS:
+        pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
     rng = np.random.default_rng(size)
-    for words in (rng.integers(0, size, 200_003), np.full(70_000, size - 1)):
-        words = words.astype(np.uint16)
-        alive = rng.random(len(words)) < 0.8
-        assert np.array_equal(count_words(words, alive, size),
-                              np.bincount(words[alive], minlength=size))
-        # Every cell alive, the flags unread (here all False, as they would be ignored).
-        everyone = counting(words, size, everyone=True)
-        count_into(everyone, np.zeros(len(words), dtype=bool))
-        assert np.array_equal(counted(everyone), np.bincount(words, minlength=size))
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        for words in (rng.integers(0, size, 200_003), np.full(70_000, size - 1)):
+            words = words.astype(np.uint16)
+            alive = rng.random(len(words)) < 0.8
+            assert np.array_equal(count_words(words, alive, size),
+                                  np.bincount(words[alive], minlength=size))
+    finally:
+        numba.set_num_threads(before)
 
 
 def test_bernoulli_rows_follow_the_cell_major_index():
@@ -170,8 +173,8 @@ def test_execution_honours_probabilities_of_zero_and_one_undrawn():
     survive = np.array([2 ** 53, 0, 2 ** 53], dtype=np.uint64)     # walk 1: always lost
     detect = np.array([[2 ** 53], [2 ** 53], [0]], dtype=np.uint64)  # walk 2: never hits
     credit = np.array([[1], [1], [1]], dtype=np.uint8)
-    hits = np.empty((1, M), dtype=np.uint8)
-    execution(hits, alive, walk, survive, detect, credit, KEY, KEY ^ np.uint64(7))
+    hits = execute(alive, walk, plan_execution(survive, detect, credit), KEY,
+                   KEY ^ np.uint64(7))
     assert alive[:2000].all() and not alive[2000:4000].any() and alive[4000:].all()
     assert (hits[0, :2000] == 1).all() and (hits[0, 2000:] == 0).all()
 
@@ -232,9 +235,10 @@ def test_execution_is_the_documented_draws_on_either_path(tables):
     M = 5000                                                  # over two blocks of cells
     alive = rng.random(M) < 0.9
     walk = rng.integers(0, walks, size=M).astype(np.int16)
-    hits = np.empty((3, M), dtype=np.uint8)
     expected = _execution_as_documented(alive, walk, survive, detect, credit, KEY, ~KEY)
-    execution(hits, alive, walk, survive, detect, credit, KEY, ~KEY)
+    plan = plan_execution(survive, detect, credit)
+    assert plan.two == (tables in ("two-valued", "one-valued slot", "lossy"))
+    hits = execute(alive, walk, plan, KEY, ~KEY)
     assert np.array_equal(alive, expected[0]) and np.array_equal(hits, expected[1])
 
 
@@ -260,9 +264,8 @@ def _match_step_by_step(ids, leftout, key):
 @pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("n", [0, 1, 2, 3, 131_073, 300_000])
 def test_the_matching_draws_ahead_and_swaps_as_documented(n, threads):
-    # Its draws are made a run of steps at a time, on several threads, before the swaps
-    # (on two, one thread swaps a run while another draws the next; past 2^18 cells the
-    # swaps prefetch): the same matching, across the runs' boundaries (2^16 steps).
+    # Its draws are made first, blocks of steps on several threads, then the swaps in
+    # order (past 2^18 cells prefetching): the same matching as one step after the other.
     if threads > numba.config.NUMBA_NUM_THREADS:
         pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
     fast = np.arange(n, dtype=np.int32)
@@ -275,178 +278,6 @@ def test_the_matching_draws_ahead_and_swaps_as_documented(n, threads):
         numba.set_num_threads(before)
     _match_step_by_step(slow, KEY, KEY ^ GAMMA)
     assert np.array_equal(fast, slow)
-
-
-@pytest.mark.parametrize("threads", [1, 2])
-@pytest.mark.parametrize("n, some", [(0, False), (1, False), (2, False), (3, True),
-                                     (131_073, False), (300_000, True)])
-def test_the_execution_makes_the_matching_beside_its_draws(n, some, threads):
-    # One thread swaps while the others draw the runs' positions, then all claim blocks
-    # of cells: the same execution, and the matching the step-by-step statement makes of
-    # the given ids (or of 0..n − 1), across runs (2^16 steps) and with prefetching.
-    if threads > numba.config.NUMBA_NUM_THREADS:
-        pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
-    rng = np.random.default_rng(n)
-    base = np.sort(rng.choice(2 * n, n, replace=False)).astype(np.int32) if some else \
-        np.empty(0, dtype=np.int32)
-    ids = np.empty(n, dtype=np.int32)
-    matching = Matching(ids, np.empty(n // 2, dtype=np.int32), base, KEY, KEY ^ GAMMA)
-    M, walks = 5000, 28                                       # over two blocks of cells
-    detect = np.array([3, 2 ** 52], dtype=np.uint64)[rng.integers(0, 2, size=(walks, 2))]
-    credit = np.ones((walks, 2), dtype=np.uint8)
-    survive = np.where(np.arange(walks) % 3, 2 ** 53, 2 ** 52).astype(np.uint64)
-    alive, walk = rng.random(M) < 0.9, rng.integers(0, walks, size=M).astype(np.int16)
-    hits, plain = np.empty((2, M), dtype=np.uint8), np.empty((2, M), dtype=np.uint8)
-    survivors = alive.copy()
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        execution(hits, alive, walk, survive, detect, credit, KEY, ~KEY, matching)
-    finally:
-        numba.set_num_threads(before)
-    execution(plain, survivors, walk, survive, detect, credit, KEY, ~KEY)
-    assert np.array_equal(hits, plain) and np.array_equal(alive, survivors)
-    slow = base.copy() if some else np.arange(n, dtype=np.int32)
-    _match_step_by_step(slow, KEY, KEY ^ GAMMA)
-    assert np.array_equal(ids, slow)
-
-
-@pytest.mark.parametrize("lossy", [False, True])
-@pytest.mark.parametrize("threads", [1, 2])
-def test_the_execution_counts_the_record_beside_its_draws(lossy, threads):
-    # The last loop's record counted by the execution's threads, block by block beside its
-    # draws and a matching: the count of the cells alive before it (a lossy execution
-    # counts first), and the same execution and matching as without.
-    if threads > numba.config.NUMBA_NUM_THREADS:
-        pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
-    rng = np.random.default_rng(threads + 2 * lossy)
-    M, walks, size = 300_001, 28, 128                       # over five blocks of the count
-    words = rng.integers(0, size, M).astype(np.uint8)
-    detect = np.array([3, 2 ** 52], dtype=np.uint64)[rng.integers(0, 2, size=(walks, 2))]
-    credit = np.ones((walks, 2), dtype=np.uint8)
-    survive = np.full(walks, 2 ** 52 if lossy else 2 ** 53, dtype=np.uint64)
-    alive, walk = rng.random(M) < 0.9, rng.integers(0, walks, size=M).astype(np.int16)
-    expected = count_words(words, alive, size)
-    hits, plain = np.empty((2, M), dtype=np.uint8), np.empty((2, M), dtype=np.uint8)
-    survivors, ids = alive.copy(), np.empty(int(alive.sum()), dtype=np.int32)
-    matching = Matching(ids, np.empty(len(ids) // 2, dtype=np.int32),
-                        np.flatnonzero(alive).astype(np.int32), KEY, ~KEY)
-    count = counting(words, size)
-    if not lossy:                 # every cell alive: the count reads no flags
-        alive[:] = True
-        survivors, ids = alive.copy(), np.empty(M, dtype=np.int32)
-        matching = Matching(ids, np.empty(M // 2, dtype=np.int32), np.arange(M, dtype=np.int32),
-                            KEY, ~KEY)
-        expected, count = np.bincount(words, minlength=size), counting(words, size, True)
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        certain = execution(hits, alive, walk, survive, detect, credit, KEY, ~KEY, matching,
-                            count)
-    finally:
-        numba.set_num_threads(before)
-    assert certain != lossy and np.array_equal(counted(count), expected)
-    execution(plain, survivors, walk, survive, detect, credit, KEY, ~KEY)
-    assert np.array_equal(hits, plain) and np.array_equal(alive, survivors)
-    slow = matching.base.copy()
-    _match_step_by_step(slow, KEY, ~KEY)
-    assert np.array_equal(ids, slow)
-
-
-def test_a_count_of_the_wrong_shape_is_refused():
-    hits, one = np.empty((1, 4), dtype=np.uint8), np.ones((1, 1), dtype=np.uint64)
-    with pytest.raises(ValueError, match=r"^A count beside an execution of 4 cells takes a "
-                                         r"word a cell, not 3, in blocks that cover them$"):
-        execution(hits, np.ones(4, dtype=bool), np.zeros(4, dtype=np.int16),
-                  np.ones(1, dtype=np.uint64), one, one.astype(np.uint8), KEY, KEY, None,
-                  counting(np.zeros(3, dtype=np.uint8), 4))
-    # Counts of other copies than the histogram's for their size (its loops index them
-    # unchecked) are refused too.
-    words = np.zeros(4, dtype=np.uint8)
-    four = Counting(words, 1 << 16, np.zeros((1, 4, 5), dtype=np.int64))
-    with pytest.raises(ValueError, match=r"^A count beside an execution of 4 cells"):
-        execution(hits, np.ones(4, dtype=bool), np.zeros(4, dtype=np.int16),
-                  np.ones(1, dtype=np.uint64), one, one.astype(np.uint8), KEY, KEY, None, four)
-
-
-def test_a_matching_of_the_wrong_shape_is_refused():
-    ids = np.empty(6, dtype=np.int32)
-    matching = Matching(ids, np.empty(2, dtype=np.int32), ids[:0], KEY, KEY)
-    hits = np.empty((1, 4), dtype=np.uint8)
-    one = np.ones((1, 1), dtype=np.uint64)
-    with pytest.raises(ValueError, match=r"^A matching of 6 ids takes 3 positions and 0 or "
-                                         r"6 base ids of one type, not 2 and 0$"):
-        execution(hits, np.ones(4, dtype=bool), np.zeros(4, dtype=np.int16),
-                  np.ones(1, dtype=np.uint64), one, one.astype(np.uint8), KEY, KEY, matching)
-
-
-def test_claimed_work_is_taken_once_and_its_flags_read_back():
-    # Two threads claim 100 000 items from one counter, each flagging its own: every item
-    # is taken once (a counter read and written apart would hand some out twice), and
-    # every flag reads back as set.
-    items, flags = np.zeros(100_000, dtype=np.int64), np.zeros(100_000, dtype=np.int64)
-    counter = np.zeros(1, dtype=np.int64)
-    _claim_all(items, flags, counter)
-    assert (items == 1).all() and (flags == 1).all() and counter[0] == 100_002
-    assert _first_published(flags) == len(flags)
-
-
-@numba.njit(parallel=True)
-def _claim_all(items, flags, counter):
-    for _ in numba.prange(2):
-        i = claim(counter)
-        while i < len(items):
-            items[i] += 1
-            publish(flags, i)
-            i = claim(counter)
-
-
-@pytest.mark.parametrize("blocks, tasks", [(10, 1), (10, 3), (7, 4), (3, 5), (0, 2)])
-def test_a_task_takes_its_own_blocks_in_order_then_the_others_from_their_ends(blocks, tasks):
-    # Tasks run one after another (as on one thread): the first takes its own share in
-    # order, then what is left of each other task's, from its end; those then find
-    # theirs taken. Every block is taken once (``taken`` counts the tries).
-    taken = np.zeros(blocks, dtype=np.int64)
-    order = [_blocks_of(taken, task, tasks) for task in range(tasks)]
-    shares = [list(range(u * blocks // tasks, (u + 1) * blocks // tasks)) for u in range(tasks)]
-    assert order[0] == shares[0] + [b for u in range(1, tasks) for b in shares[u][::-1]]
-    assert all(o == [] for o in order[1:]) and (taken >= 1).all()
-
-
-def test_blocks_shared_out_on_threads_are_taken_once_each_own_share_first():
-    # Two threads take 20 000 blocks: every block is done once, and the first each took
-    # is of its own share (none, if the other thread took all before it started).
-    taken, done, first = (np.zeros(n, dtype=np.int64) for n in (20_000, 20_000, 2))
-    _share_out(taken, done, first)
-    assert (done == 1).all()
-    assert first[0] < 10_000 and (first[1] == -1 or first[1] >= 10_000)
-
-
-def _blocks_of(taken, task, tasks):
-    out, k, i = [], 0, 0
-    while True:
-        blk, k, i = next_block(taken, task, tasks, k, i)
-        if blk < 0:
-            return out
-        out.append(int(blk))
-
-
-@numba.njit(parallel=True)
-def _share_out(taken, done, first):
-    for task in numba.prange(2):
-        blk, k, i = next_block(taken, task, 2, 0, 0)
-        first[task] = blk
-        while blk >= 0:
-            done[blk] += 1
-            blk, k, i = next_block(taken, task, 2, k, i)
-
-
-@numba.njit
-def _first_published(flags):
-    for i in range(len(flags)):
-        if not published(flags, i):
-            return i
-    return len(flags)
 
 
 @pytest.mark.parametrize("n", [4, 5])

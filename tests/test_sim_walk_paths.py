@@ -17,9 +17,10 @@ from cellsynth.compiler import (
 )
 from cellsynth.sim import GateBackend, ModelBackend, Params, ScenarioError, simulate
 from cellsynth.sim.analysis import particle_filter
-from cellsynth.sim.engine import _harness, _walk_paths
-from cellsynth.sim.engine._harness import walks_for
-from cellsynth.sim.engine._walk_paths import descend, walk_paths
+from cellsynth.sim.engine import Execution, walks_for
+from cellsynth.sim.engine.walks import _choice, walk_paths
+from cellsynth.sim.engine.walks import _paths as _walk_paths
+from cellsynth.sim.engine.walks import descend as descend_cells
 
 TRAP = {"name": "trap", "start": "s", "nodes": [{"id": "s"}, {"id": "a"}, {"id": "b"}],
         "edges": [["s", "a"], ["a", "b"], ["a", "s"], ["b", "a"], ["b", "s"]]}
@@ -27,6 +28,17 @@ TRAP = {"name": "trap", "start": "s", "nodes": [{"id": "s"}, {"id": "a"}, {"id":
 
 def _trap():
     return compile_maze(parse_maze_json(json.dumps(TRAP)))
+
+
+def descend(paths, codes: np.ndarray) -> np.ndarray:
+    """The walk indices of cells whose codes are ``codes`` (I, M), row k − 1 the code at
+    intersection k: each cell's logic asked with its own region, as cells are."""
+    cells = np.arange(codes.shape[1])
+
+    def direction(region):
+        return np.where(region > 0, codes[np.maximum(region, 1) - 1, cells], 0).astype(
+            codes.dtype)
+    return descend_cells(paths, direction, codes.shape[1])
 
 
 def _walk_of(cm, codes: np.ndarray) -> int:
@@ -95,7 +107,7 @@ def test_paths_refused_where_the_walks_are_not_listed(monkeypatch):
         simulate(cm, Params(cells=10, loops=1), walks="paths")
     many = compile_maze(random_network(40, 2, 0), max_listed=1 << 17)
     monkeypatch.setattr(_walk_paths, "PATH_WALKS", 1000)
-    monkeypatch.setattr(_harness, "PATH_WALKS", 1000)
+    monkeypatch.setattr(_choice, "PATH_WALKS", 1000)
     with pytest.raises(ScenarioError, match=r"^Maze 'network-n40-s2-0' has 1494 walks; runs "
                        r"number at most 1000 by path\. Use walks 'nodes'$"):
         walks_for(many, "scope", "paths")
@@ -126,24 +138,19 @@ MAZES = {
 @pytest.mark.parametrize("backend", [ModelBackend, GateBackend])
 @pytest.mark.parametrize("credit", ["scope", "region"])
 @pytest.mark.parametrize("maze", sorted(MAZES))
-def test_runs_by_path_equal_runs_node_by_node(monkeypatch, maze, credit, backend, threads):
+def test_runs_by_path_equal_runs_node_by_node(maze, credit, backend, threads):
     # Loss, flips, decay and a target that moves: every threshold the draws see must be
     # the node walker's. Split into blocks of a few cells, so that two threads share even
     # this small ensemble.
     if threads > numba.config.NUMBA_NUM_THREADS:
         pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
-    monkeypatch.setattr(_harness, "CELLS_PER_THREAD", 1)
     cm = MAZES[maze]()
     moved = (cm.maze.nodes[-1],)
     p = Params(cells=3000, loops=6, seed=11, credit=credit, p_lost=0.05, p_flip=0.01,
                p_decay=0.3, schedule=((1, cm.maze.targets or moved), (4, moved)))
-    before = numba.get_num_threads()
-    numba.set_num_threads(threads)
-    try:
-        by_path = simulate(cm, p, backend, walks="paths")
-        by_node = simulate(cm, p, backend, walks="nodes")
-    finally:
-        numba.set_num_threads(before)
+    execution = Execution(threads=threads, cells_per_thread=1, block_words=4)
+    by_path = simulate(cm, p, backend, walks="paths", execution=execution)
+    by_node = simulate(cm, p, backend, walks="nodes", execution=execution)
     assert by_path.same(by_node)
     assert by_path.lost[-1] > 0          # the losses were drawn
 

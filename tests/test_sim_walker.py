@@ -20,17 +20,20 @@ from cellsynth.sim import (
     bayes_limit,
     compare,
     comparison_report,
-    maze_arrays,
     on_target,
-    passes_targets,
     simulate,
     target_policies,
+)
+from cellsynth.sim.engine._internal import (
+    maze_arrays,
+    passes_targets,
     unpack,
     walk_cells,
     walk_tables,
 )
-from cellsynth.sim.engine import _history, _walker
-from cellsynth.sim.engine._harness import thresholds
+from cellsynth.sim.engine.state import _history as _history
+from cellsynth.sim.engine.walks import _nodes as _walker
+from cellsynth.sim.engine.walks import thresholds
 
 
 def _every_code(cm) -> np.ndarray:
@@ -106,10 +109,11 @@ def test_memory_grows_with_cells_and_loops_not_with_B():
     # docs/ensemble.md: a cell costs bytes per field and per bit, never per policy. Same
     # cells and loops, both walking node by node: B = 201 (94 fields) costs less than
     # 94/10 times B = 21 (10 fields), where 2^180 times would be per policy; twice the
-    # cells, about twice the memory. (The small maze's walk tables, built once per maze,
-    # are warmed out of the count with the other caches.)
+    # cells, about twice the memory. (Caches and compiled kernels are warmed out of the
+    # count by a run of as many cells: its arrays' types, and so the kernels compiled,
+    # follow from the numbers of cells and credit sets.)
     def peak(cm, cells, loops):
-        simulate(cm, Params(cells=50, loops=1), walks="nodes")   # warm the caches
+        simulate(cm, Params(cells=cells, loops=1), walks="nodes")   # warm the caches
         tracemalloc.start()
         simulate(cm, Params(cells=cells, loops=loops), walks="nodes")
         used = tracemalloc.get_traced_memory()[1]

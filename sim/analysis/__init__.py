@@ -5,8 +5,8 @@ The fourth layer, above the engine: docs/ensemble.md's references (the
 (:func:`tv_distance`, :func:`on_target`, :func:`convergence_loop`),
 :func:`compare` (an ensemble against both, per ρ), :func:`defect_sweep`
 (manufacturing faults at gate level), the paper's experiments
-(:func:`run_paper`), sweeps into SQLite (:func:`run_sweep`), the bench
-(:func:`run_bench`), the whole chain (:func:`run_chain`) and the figures.
+(:func:`run_paper`), sweeps into SQLite (:func:`run_sweep`), the whole chain
+(:func:`run_chain`) and the figures. (The bench is :mod:`cellsynth.sim.bench`.)
 
 >>> from cellsynth.compiler import compile_maze, load_maze
 >>> from cellsynth.sim.engine import Params
@@ -16,17 +16,6 @@ The fourth layer, above the engine: docs/ensemble.md's references (the
 [0.941, 0.059]
 """
 
-from ._bench import (
-                       TARGET_BYTES_PER_CELL,
-                       TARGET_GATE_RATE,
-                       bench_report,
-                       cache_dir,
-                       count_against_ppsim,
-                       end_to_end,
-                       run_bench,
-                       stimulus,
-                       stimulus_ports,
-)
 from ._chain import chain_report, run_chain
 from ._compare import (
                        MAX_FIELD_COLUMNS,
@@ -52,7 +41,6 @@ from ._filter import (
                        bayes_limit,
                        particle_filter,
 )
-from ._machine import compute_rate, machine_scaling, stream_rate
 from ._metrics import (
                        convergence_loop,
                        convergence_of,
@@ -104,10 +92,7 @@ __all__ = [
     "run_paper", "Claim", "claims_report", "EXPERIMENTS",
     "Sweep", "load_sweep", "run_sweep", "run_one", "sweep_report", "SCHEMA", "DB_SCHEMA",
     "MAX_RUNS",
-    "run_bench", "bench_report", "end_to_end", "TARGET_GATE_RATE", "TARGET_BYTES_PER_CELL",
-    "machine_scaling", "compute_rate", "stream_rate",
-    "stimulus", "stimulus_ports", "count_against_ppsim",
-    "cache_dir", "run_chain", "chain_report",
+    "run_chain", "chain_report",
     "route_study", "routes_report", "plot_routes", "RouteRow", "ROUTE_MAZES", "chance",
     "hardest_target",
     "rho_axis", "rule_hardware", "rules_report", "plot_rho_axis", "AxisPoint", "RuleStudy",

@@ -30,14 +30,8 @@ from typing import Any
 import numpy as np
 
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, format_table
-from cellsynth.sim.engine import (
-    DENSE_BITS,
-    BackendFactory,
-    History,
-    Params,
-    simulate,
-    simulator,
-)
+from cellsynth.sim.engine import BackendFactory, History, Params, simulate, simulator
+from cellsynth.sim.engine._internal import DENSE_BITS
 
 from ._figures import plot_rho_comparison, save_figure, subplots
 from ._filter import PolicyTrace, bayes_limit, particle_filter

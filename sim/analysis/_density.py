@@ -23,7 +23,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize
 
 from cellsynth.compiler import CompiledMaze, NodeId, maze_layout
-from cellsynth.sim.engine import History, ScenarioError, StateLayout, Tally, maze_arrays, walk_edges
+from cellsynth.sim.engine import History, ScenarioError, StateLayout, Tally
+from cellsynth.sim.engine._internal import maze_arrays, walk_edges
 
 from ._figures import save_figure, subplots
 

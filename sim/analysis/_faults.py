@@ -23,14 +23,8 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze, check_format, format_table
 from cellsynth.hdl import Netlist
-from cellsynth.sim.engine import (
-    TABLE_POLICIES,
-    Params,
-    StuckAt,
-    gate_backend,
-    simulate,
-    walk_tables,
-)
+from cellsynth.sim.engine import Params, StuckAt, gate_backend, simulate
+from cellsynth.sim.engine._internal import TABLE_POLICIES, walk_tables
 
 from ._metrics import median_range, on_target
 

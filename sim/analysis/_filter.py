@@ -38,20 +38,23 @@ import numpy as np
 
 from cellsynth.compiler import DEFAULT_RULE, CompiledMaze
 from cellsynth.sim.engine import (
-    DENSE_BITS,
-    HistoryBuilder,
     Params,
     ScenarioError,
     StateLayout,
     States,
     Tally,
-    WalkTables,
     check_resources,
+    walks_for,
+)
+from cellsynth.sim.engine._internal import (
+    DENSE_BITS,
+    HistoryBuilder,
+    WalkTables,
     check_targets,
     initial_states,
     maze_arrays,
     passes_targets,
-    walks_for,
+    tables_for,
 )
 
 from ._metrics import target_policies
@@ -121,7 +124,7 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
 
         def direction(region: np.ndarray | int) -> np.ndarray:
             return np.where(region > 0, fields[rows, np.maximum(region, 1) - 1], 0)
-        walked = how.execute(direction, M, targets, params.p_fp, params.p_fn)
+        walked = how.facts(direction, M, targets, params.p_fp, params.p_fn)
         alive &= rng.random(M) < walked.survive * (1.0 - params.p_lost)
         hits = (rng.random(walked.detect.shape) < walked.detect) & alive[:, None]
         success = none.copy()
@@ -176,9 +179,7 @@ def bayes_limit(compiled: CompiledMaze, params: Params, *,
                            f"particles (a share's sampling error at most {error:.4f}), "
                            f"{compiled.counts.total_policies} policies being too many to "
                            f"enumerate", trace.on_target)
-    how = walks_for(compiled, params.credit, "tables", tables)
-    tables = how.tables
-    assert tables is not None
+    tables = tables_for(compiled, params.credit, tables)
     layout = StateLayout(compiled)
     walk_of = tables.raw_index(layout)
     shape = tuple(1 << w for w in layout.widths)

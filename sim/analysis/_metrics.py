@@ -14,14 +14,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId
-from cellsynth.sim.engine import (
+from cellsynth.sim.engine import History, Params, ScenarioError, StateLayout, Tally
+from cellsynth.sim.engine._internal import (
     MAX_TALLY,
     TABLE_POLICIES,
-    History,
-    Params,
-    ScenarioError,
-    StateLayout,
-    Tally,
     WalkTables,
     maze_arrays,
     passes_targets,

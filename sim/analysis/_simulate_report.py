@@ -8,7 +8,8 @@ import json
 import numpy as np
 
 from cellsynth.compiler import format_table
-from cellsynth.sim.engine import MAX_TALLY, History, key_value
+from cellsynth.sim.engine import History, key_value
+from cellsynth.sim.engine._internal import MAX_TALLY
 
 from ._metrics import on_target
 

@@ -20,15 +20,17 @@ from pathlib import Path
 from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import Netlist, read_netlist
 
-from ._count import simulate_counts
 from ._errors import ScenarioError
-from ._gate import GateBackend, StuckAt, gate_backend
-from ._harness import check_walks, simulate
-from ._history import History
-from ._model import ModelBackend
-from ._params import Params
-from ._protocol import BackendFactory
-from ._rtl import RtlBackend, rtl_backend
+from ._execution import Execution
+from .backends._model import ModelBackend
+from .backends._protocol import BackendFactory
+from .backends._rtl import RtlBackend, rtl_backend
+from .backends.gate._backend import GateBackend, StuckAt, gate_backend
+from .config._params import Params
+from .count._dense import simulate_counts
+from .harness._simulate import simulate
+from .state._history import History
+from .walks._choice import check_walks
 
 __all__ = ["BACKENDS", "SIMULATORS", "CAPABILITIES", "Simulator", "simulator"]
 
@@ -64,11 +66,13 @@ class Simulator:
 
 def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
               trace: tuple[Path, Sequence[int]] | None = None,
-              faults: Sequence[StuckAt] = (), walks: str = "auto") -> Simulator:
+              faults: Sequence[StuckAt] = (), walks: str = "auto",
+              execution: Execution | None = None) -> Simulator:
     """The simulator called ``name``, bound to a netlist, a VCD trace and faults.
 
-    ``walks`` is how the per-cell backends compute walks (:data:`WALKS`; the
-    history does not depend on it); the count backend always tabulates them.
+    ``walks`` is how the per-cell backends compute walks
+    (:data:`~cellsynth.sim.engine.WALKS`) and ``execution`` their threads and blocks (the
+    history depends on neither); the count backend always tabulates walks.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> run = simulator("count")
@@ -101,4 +105,5 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
         factory = gate_backend(netlist, faults=faults, trace=trace)
     elif name == "rtl" and trace is not None:
         factory = rtl_backend(trace=trace)
-    return Simulator(name, functools.partial(simulate, backend=factory, walks=walks))
+    return Simulator(name, functools.partial(simulate, backend=factory, walks=walks,
+                                             execution=execution))

@@ -31,11 +31,11 @@ from pathlib import Path
 from cellsynth.compiler import CompiledMaze
 
 from ._errors import ScenarioError
-from ._history import DENSE_BITS, MAX_TALLY
-from ._params import Params
-from ._state import state_dtype
-from ._walk_paths import auto_walks
-from ._walk_tables import TABLE_POLICIES
+from .config._params import Params
+from .state._history import DENSE_BITS, MAX_TALLY
+from .state._layout import state_dtype
+from .walks._choice import auto_walks
+from .walks._tables import TABLE_POLICIES
 
 __all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
            "measured_peak"]
@@ -77,17 +77,17 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
     ``tables``, ``paths`` or ``nodes`` (None: as ``walks = "auto"`` decides)."""
     I, B, loops = compiled.I, compiled.B, params.loops + 1
     key = 8 + max(1, -(-B // 8))
-    distinct = min(float(params.cells), 2.0 ** B, float(MAX_TALLY))
+    distinct = min(float(params.cells), _power(B), float(MAX_TALLY))
     # Two tallies (states, policies) a loop, and the per-field counts.
     history = loops * (2 * distinct * key + 16.0 * I * 2 ** max(
         (i.bits for i in compiled.intersections), default=0))
     if B <= DENSE_BITS:
-        history = max(history, 8.0 * 2 ** B)          # a dense count vector, one at a time
+        history = max(history, 8.0 * _power(B))       # a dense count vector, one at a time
     small = compiled.counts.total_policies <= TABLE_POLICIES
     tables = (16.0 + 8 * slots) * compiled.counts.total_policies if small else 0.0
     if backend == "count":
         per_cell = 0.0
-        fixed = 8.0 * 2.0 ** (2 * B + 1) + 8.0 * 2.0 ** B * 2.0 ** slots
+        fixed = 8.0 * _power(2 * B + 1) + 8.0 * _power(B + slots)
         work = float(params.loops) * params.rounds
     else:
         if walks is None:
@@ -98,6 +98,12 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
     total = per_cell * params.cells + history + tables + fixed
     seconds = work / _RATE.get(backend, _RATE["model"]) + params.loops * params.rounds * _ROUND
     return Estimate(total, seconds, per_cell, history)
+
+
+def _power(bits: int) -> float:
+    """2^bits as a float, where it is one: past 2^1000 (no machine holds it either way)
+    the float's range would end, so the figure stops there."""
+    return 2.0 ** min(bits, 1000)
 
 
 def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> float:

@@ -1,0 +1,103 @@
+"""Test vectors for the cell's testbench, their expected values from the behavioural model.
+
+:func:`cell_test_vectors` draws states and one cycle of inputs — random policy words
+(invalid field codes included), success bits, regions 0..I, detect pulses with credit
+sets, encounters with random partners and ``listen`` — plus, for every combination of
+own success bits, partner success bits (all clear, all set) and ``listen``, an
+encounter, so that every case of the rule is met. The expected ``direction`` and next
+state are what :class:`~._model.ModelBackend` answers: the policy after the encounter
+(on the old success bits) and the success bits after the detect pulse, which the cell
+updates on the same edge without interference (docs/cell.md).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from cellsynth.compiler import CompiledMaze
+from cellsynth.hdl import Vector
+
+from ..state._layout import StateLayout, States, key_value
+from ._model import ModelBackend
+
+__all__ = ["cell_test_vectors"]
+
+
+def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
+                      seed: int | np.random.Generator = 0) -> list[Vector]:
+    """``count`` random vectors and the rule's corner cases (see the module docstring).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> vectors = cell_test_vectors(compile_maze(load_maze("two-path")), 4)
+    >>> len(vectors), vectors[0].rx_valid
+    (12, 1)
+    """
+    rng = np.random.default_rng(seed)
+    layout, I, pw = StateLayout(compiled), compiled.I, compiled.policy_bits
+    S = compiled.success_bits
+    full = (1 << S) - 1
+    corners = [(own, other, listen) for own, other, listen
+               in itertools.product((0, full), (0, full), (0, 1))]
+    n = len(corners) + count
+    word = _words(rng, n, pw)
+    partner = _words(rng, n, pw)
+    success = np.concatenate([[c[0] for c in corners], _words(rng, count, S)])
+    rx_success = np.concatenate([[c[1] for c in corners], _words(rng, count, S)])
+    listen = np.concatenate([[c[2] for c in corners], rng.integers(0, 2, count)])
+    rx_valid = np.concatenate([np.ones(len(corners), dtype=np.int64),
+                               (rng.random(count) < 0.75).astype(np.int64)])
+    region = rng.integers(0, I + 1, n)
+    detect = rng.integers(0, 2, n)
+    credit = _words(rng, n, S)
+    own, other = _states(layout, word, success), _states(layout, partner, rx_success)
+    model = ModelBackend(compiled, 2 * n)
+    model.load(States(np.concatenate([own.fields, other.fields]),
+                      np.concatenate([own.success, other.success])))
+    direction = model.direction(np.concatenate([region, np.zeros(n, dtype=np.int64)]))[:n]
+    meet = np.flatnonzero(rx_valid)
+    model.encounter(meet, n + meet, listen[meet].astype(bool))
+    policy_after = [value >> S for value in _values(layout, model.read())[:n]]
+    pulse = ModelBackend(compiled, n)             # the detect pulse, on a second model
+    pulse.load(own)
+    rows = (np.where(detect == 1, credit, 0)[:, None] >> (S - 1 - np.arange(S))) & 1 == 1
+    pulse.detect(np.arange(n), rows)                          # one credit set a cell
+    success_after = [value & full for value in _values(layout, pulse.read())]
+    return [Vector(int(word[j]), int(success[j]), int(region[j]), int(detect[j]),
+                   int(credit[j]), int(rx_valid[j]), int(partner[j]), int(rx_success[j]),
+                   int(listen[j]), int(direction[j]), policy_after[j], success_after[j])
+            for j in range(n)]
+
+
+def _words(rng: np.random.Generator, n: int, bits: int) -> np.ndarray:
+    """n uniform words of ``bits`` bits: int64 up to 62 bits, past that Python integers
+    (an object array) drawn 62 bits at a time, the lowest first."""
+    if bits <= _CHUNK:
+        return rng.integers(0, 1 << bits, n, dtype=np.int64) if bits else np.zeros(n, np.int64)
+    words = np.zeros(n, dtype=object)
+    for low in range(0, bits, _CHUNK):
+        words += _words(rng, n, min(_CHUNK, bits - low)).astype(object) << low
+    return words
+
+
+#: Bits an int64 draw holds (of a word past it, a chunk).
+_CHUNK = 62
+
+
+def _states(layout: StateLayout, policy: np.ndarray, success: np.ndarray) -> States:
+    """The states of policy words ``policy`` and success bits ``success`` (words)."""
+    if layout.B <= 64:
+        return layout.from_words((policy.astype(np.uint64) << np.uint64(layout.S))
+                                 | success.astype(np.uint64))
+    words = [(int(p) << layout.S) | int(s) for p, s in zip(policy, success)]
+    bits = np.array([[(w >> (layout.B - 1 - j)) & 1 for j in range(layout.B)] for w in words],
+                    dtype=bool).reshape(len(words), layout.B)
+    return layout.from_bits(bits)
+
+
+def _values(layout: StateLayout, states: States) -> list[int]:
+    """Every state word as a Python integer (any B)."""
+    if layout.B <= 64:
+        return [int(w) for w in layout.words(states)]
+    return [key_value(key) for key in layout.keys(states)]

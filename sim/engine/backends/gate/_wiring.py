@@ -1,0 +1,119 @@
+"""What a gate backend reads of its netlist, worked out once per netlist and faults: the
+nets of every port and register, and each protocol step's plan (:mod:`._plans`)."""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cellsynth.compiler import CompiledMaze
+from cellsynth.hdl import Netlist, synthesized_netlist
+
+from ._plans import WORD_OPS, GatePlan, plan_of, specialized
+
+__all__ = ["Wiring", "wiring_for", "clear_wiring_cache", "STEP_INPUTS"]
+
+#: The inputs each protocol step drives; every other input is 0 throughout the step (the
+#: reset edge holds ``rst`` at 1).
+STEP_INPUTS = {
+    "direction": ("region",),
+    "detect": ("detect", "credit"),
+    "encounter": ("rx_valid", "rx_policy", "rx_success", "listen"),
+    "reset": (),
+    "tx": (),
+}
+
+
+@dataclass(frozen=True)
+class Wiring:
+    """A netlist as the gate backend uses it.
+
+    ``state_nets`` the state word's flip-flops, least significant bit first (success then
+    policy); ``wires`` every named wire's nets, bit 0 first; ``plans`` each step's plan
+    (:data:`STEP_INPUTS`; ``all``: every gate and flip-flop, for traces);
+    ``direction_nets`` where the direction output is after the ``direction`` plan, and
+    ``tx_nets`` where the tx ports are after the ``tx`` plan (the flip-flops themselves
+    in every synthesized cell, so that plan is then empty);
+    ``faulted`` the faulted nets, each mapped to its row.
+    """
+
+    netlist: Netlist
+    faulted: dict[int, int]
+    state_nets: np.ndarray
+    wires: dict[str, np.ndarray]
+    plans: dict[str, GatePlan]
+    direction_nets: np.ndarray
+    tx_nets: np.ndarray
+    _queries: dict[int, tuple[GatePlan, np.ndarray]] = field(default_factory=dict)
+
+    @property
+    def word_operations(self) -> int:
+        """Word operations of one evaluation of every gate (a bench's unit of work)."""
+        return sum(WORD_OPS[g.kind] for g in self.netlist.gates)
+
+    @classmethod
+    def of(cls, netlist: Netlist, faulted: tuple[int, ...] = ()) -> Wiring:
+        rows = {net: j for j, net in enumerate(faulted)}
+        wires = {name: np.array(bits, dtype=np.int64) for name, bits in netlist.names.items()}
+        plans = {"all": plan_of(((g.kind, g.inputs, g.output) for g in netlist.gates),
+                                ((f.d, f.q) for f in netlist.flops), rows)}
+        tx = netlist.outputs["tx_policy"] + netlist.outputs["tx_success"]
+        outputs = {"direction": netlist.outputs["direction"], "tx": tx}
+        resolved: dict[str, dict[int, int]] = {}
+        for step, driven in STEP_INPUTS.items():
+            held = _held(netlist, driven, rst=1 if step == "reset" else 0)
+            plans[step], resolved[step] = specialized(
+                netlist, held, outputs.get(step, ()), flops=step not in outputs, faulted=rows)
+        state = np.array(netlist.registers["success"] + netlist.registers["policy"],
+                         dtype=np.int64)
+        direction, tx_nets = (np.array([resolved[step][n] for n in nets], dtype=np.int64)
+                              for step, nets in outputs.items())
+        return cls(netlist, rows, state, wires, plans, direction, tx_nets)
+
+    def query(self, region: int) -> tuple[GatePlan, np.ndarray]:
+        """The plan of a direction query with every cell's region ``region``, and the nets
+        that then hold the direction output, bit 0 first (made when first asked)."""
+        if region not in self._queries:
+            held = _held(self.netlist, (), rst=0)
+            for j, net in enumerate(self.netlist.inputs["region"]):
+                held[net] = (region >> j) & 1
+            plan, resolved = specialized(self.netlist, held, self.netlist.outputs["direction"],
+                                         flops=False, faulted=self.faulted)
+            self._queries[region] = plan, np.array(
+                [resolved[n] for n in self.netlist.outputs["direction"]], dtype=np.int64)
+        return self._queries[region]
+
+
+def _held(netlist: Netlist, driven: tuple[str, ...], rst: int) -> dict[int, int]:
+    """Every input net but those of ``driven`` (and the clock) held at 0, ``rst`` at
+    ``rst``."""
+    held = {}
+    for name, nets in netlist.inputs.items():
+        if name in driven or name == "clk":
+            continue
+        for net in nets:
+            held[net] = rst if name == "rst" else 0
+    return held
+
+
+#: Per compiled maze (held weakly): its synthesized netlist's fault-free wiring. A run
+#: builds its backend anew, and a study runs many small ensembles of one maze.
+_WIRED: weakref.WeakKeyDictionary[CompiledMaze, Wiring] = weakref.WeakKeyDictionary()
+
+
+def wiring_for(compiled: CompiledMaze, netlist: Netlist | None,
+               faulted: tuple[int, ...]) -> Wiring:
+    """The wiring of ``netlist`` (None: the maze's synthesized one) with nets ``faulted``,
+    the synthesized and fault-free one kept per maze."""
+    if netlist is None and not faulted:
+        if compiled not in _WIRED:
+            _WIRED[compiled] = Wiring.of(synthesized_netlist(compiled))
+        return _WIRED[compiled]
+    return Wiring.of(synthesized_netlist(compiled) if netlist is None else netlist, faulted)
+
+
+def clear_wiring_cache() -> None:
+    """Forget the wirings kept per maze."""
+    _WIRED.clear()

@@ -1,0 +1,19 @@
+"""The harness's draws: the counter-based stream, and every draw a run makes of it
+(initial states, physics, losses and detections, matchings and meetings)."""
+
+from ._cells import (
+    ONE,
+    ExecutionPlan,
+    bernoulli,
+    execute,
+    initial_fields,
+    initial_success,
+    plan_execution,
+)
+from ._matching import alive_ids, match, meetings, pair_levels, random_pairs, round_keys
+from ._stream import GAMMA, PURPOSES, below, bit, coin, draw, loop_keys, mix, subkey, uniform
+
+__all__ = ["GAMMA", "PURPOSES", "mix", "draw", "uniform", "below", "bit", "coin", "subkey",
+           "loop_keys", "initial_fields", "initial_success", "bernoulli", "ExecutionPlan",
+           "plan_execution", "execute", "ONE", "alive_ids", "match", "meetings",
+           "random_pairs", "pair_levels", "round_keys"]

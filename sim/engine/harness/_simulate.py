@@ -1,0 +1,90 @@
+"""The shared harness: it alone draws the randomness of a run (docs/ensemble.md).
+
+Given a seed, :func:`simulate` spawns one :class:`numpy.random.SeedSequence` for the
+initial states and one per loop; each gives one key per purpose, and a draw's index names
+the event it decides (cell c's loss is draw c of the loop's ``loss`` key), never the
+backend, the way of walking or the threads. So two backends that answer the protocol
+identically produce identical histories, on any number of threads. A loop is its stages
+(:mod:`._stages`) in turn::
+
+    ensemble = start(cells, ...)                         # initial states
+    for t in 1..T:
+        physics(cells, ...)                              # decay, flips      (§5.1)
+        walk_and_detect(cells, walks, ensemble, ...)     # walks, loss, hits (§5.2)
+        communicate(cells, ensemble, ...)                # encounter rounds  (§5.3)
+        record(history, cells, ensemble)                 # counts            (§5.4)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from cellsynth.compiler import CompiledMaze
+
+from .._execution import Execution
+from .._resources import check_resources
+from ..backends._model import ModelBackend
+from ..backends._protocol import BackendFactory
+from ..config._params import Params, check_targets
+from ..draws._stream import loop_keys
+from ..state._history import History
+from ..state._layout import StateLayout
+from ..state._record import HistoryBuilder
+from ..walks._choice import walks_for
+from ..walks._protocol import Conditions, Walks
+from ..walks._tables import WalkTables
+from ._stages import communicate, physics, record, start, walk_and_detect
+
+__all__ = ["simulate"]
+
+
+def simulate(compiled: CompiledMaze, params: Params,
+             backend: BackendFactory = ModelBackend, *, tables: WalkTables | None = None,
+             walks: str = "auto", execution: Execution | None = None,
+             progress: Callable[[int], None] | None = None) -> History:
+    """Run an ensemble of ``params.cells`` cells for ``params.loops`` loops.
+
+    ``walks`` chooses how walks are made (:data:`~cellsynth.sim.engine.walks.WALKS`;
+    ``tables`` gives the walk tables to look them up in); ``execution`` how many threads
+    and what blocks the kernels use (:class:`~cellsynth.sim.engine.Execution`); neither
+    changes the history. ``progress`` is called with each loop's number as it ends.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> h = simulate(compile_maze(load_maze("two-path")), Params(cells=100, loops=5))
+    >>> h.counts.shape, int(h.alive[-1])
+    ((6, 4), 100)
+    """
+    check_targets(compiled, params)
+    how = walks_for(compiled, params.credit, walks, tables)
+    name = getattr(backend, "name", str(backend))
+    check_resources(compiled, params, name, how.slots, how.kind)
+    execution = execution or Execution()
+    with execution.running(params.cells):
+        cells = backend(compiled, params.cells, execution=execution)
+        try:
+            history = _run(compiled, params, cells, how, progress)
+        finally:
+            cells.close()
+    return history.build(params, name)
+
+
+def _run(compiled: CompiledMaze, params: Params, cells, how: Walks,
+         progress: Callable[[int], None] | None) -> HistoryBuilder:
+    layout = StateLayout(compiled)
+    streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
+    history = HistoryBuilder(compiled)
+    ensemble = start(cells, compiled, params, streams[0])
+    record(history, cells, ensemble)
+    for t in range(1, params.loops + 1):
+        keys = loop_keys(streams[t])
+        now = Conditions(params.targets_at(t, compiled.maze.targets), params.p_fp,
+                         params.p_fn, params.p_lost)
+        physics(cells, layout, params, keys)
+        walk_and_detect(cells, how, ensemble, now, keys)
+        communicate(cells, ensemble, params, keys)
+        record(history, cells, ensemble)
+        if progress is not None:
+            progress(t)
+    return history
