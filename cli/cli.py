@@ -16,7 +16,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from cellsynth.compiler import CellsynthError
-from cellsynth.sim import use_cache_dir
 
 from . import __version__
 from ._hardware import add_budget, add_compile
@@ -55,7 +54,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     try:
         args = build_parser().parse_args(argv)
-        use_cache_dir()              # numba's cache with cellsynth's others, not in the package
         handler: Handler = args.handler
         text, data = handler(args)
         _emit(args, text, data)

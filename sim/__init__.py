@@ -128,7 +128,6 @@ from .engine import (
     simulate,
     simulate_counts,
     simulator,
-    use_cache_dir,
     walks_for,
 )
 
@@ -140,7 +139,7 @@ __all__ = [
     "StateLayout", "CellBackend", "BackendFactory", "ModelBackend", "GateBackend", "StuckAt",
     "gate_backend", "RtlBackend", "rtl_backend", "CellTrace", "cell_test_vectors", "Walks",
     "TableWalks", "PathWalks", "NodeWalks", "walks_for", "WALKS", "simulate_counts", "simulator",
-    "Simulator", "SIMULATORS", "BACKENDS", "CAPABILITIES", "clear_caches", "use_cache_dir",
+    "Simulator", "SIMULATORS", "BACKENDS", "CAPABILITIES", "clear_caches",
     # analysis
     "particle_filter", "bayes_limit", "PolicyTrace", "EXACT_POLICIES", "APPROXIMATE_PARTICLES",
     "tv_distance", "field_marginals", "target_policies", "on_target", "on_target_tallies",

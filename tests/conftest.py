@@ -15,9 +15,3 @@ def bundled(request):
 def circulatory():
     return compile_maze(load_maze("circulatory"))
 
-
-def pytest_configure(config):
-    # numba's compiled kernels cached where the command line keeps them, so that the
-    # tests and the tool share one cache.
-    from cellsynth.sim.engine import use_cache_dir
-    use_cache_dir()

@@ -199,3 +199,26 @@ def test_wide_ports_are_exchanged_through_gathered_words():
         assert np.array_equal(got[:, c], tx_bits[:, p] if p >= 0 else np.zeros(width, bool))
     assert unpack(nets[flags], cells).tolist() == [[True, False, True, True, False, True],
                                                   [True, False, False, True, False, False]]
+
+
+def test_kernels_are_cached_outside_the_package_and_leave_numbas_setting():
+    # A cache beside the sources would sit inside an installed package and outlive an
+    # uninstall; the setting is the process's, so it must read the same after.
+    from pathlib import Path
+
+    import cellsynth
+    from cellsynth.sim.engine._jit import jit, kernel_cache_dir
+
+    before = numba.config.CACHE_DIR
+
+    @jit()
+    def increment(x):  # pragma: no cover
+        return x + 1
+
+    assert increment(1) == 2 and numba.config.CACHE_DIR == before
+    folder = kernel_cache_dir()
+    if folder is None:
+        pytest.skip("no writable cache folder here: numba's default stands")
+    cached = Path(increment._cache._cache_path)
+    assert cached.is_relative_to(folder)
+    assert not cached.is_relative_to(Path(cellsynth.__file__).parent)

@@ -29,6 +29,7 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import synthesized_netlist
 from cellsynth.sim.engine import Execution, GateBackend
+from cellsynth.sim.engine._internal import jit
 
 from ._timing import time_block_evaluations
 
@@ -151,14 +152,14 @@ def _on_threads(n: int) -> Iterator[None]:
         numba.set_num_threads(before)
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def _copy(src, dst, parts):  # pragma: no cover
     for f in numba.prange(parts):
         lo, hi = f * len(src) // parts, (f + 1) * len(src) // parts
         dst[lo:hi] = src[lo:hi]
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def _write(out, parts):  # pragma: no cover
     # Each thread writes its share (as a static schedule splits the cells), so that its
     # lines are in its own core's cache when the gather starts.
@@ -167,7 +168,7 @@ def _write(out, parts):  # pragma: no cover
             out[c] = c & 0x7F
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def _gather(tx, rx, partner, parts):  # pragma: no cover
     for f in numba.prange(parts):
         for c in range(f * len(rx) // parts, (f + 1) * len(rx) // parts):

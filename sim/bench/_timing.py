@@ -10,7 +10,7 @@ import numba
 import numpy as np
 
 from cellsynth.sim.engine import GateBackend
-from cellsynth.sim.engine._internal import evaluate
+from cellsynth.sim.engine._internal import evaluate, jit
 
 __all__ = ["step", "time_evaluations", "time_block_evaluations", "word_operations"]
 
@@ -60,13 +60,13 @@ def time_block_evaluations(gate: GateBackend, repeats: int, copies: int) -> floa
     return time.perf_counter() - start
 
 
-@numba.njit(cache=True, nogil=True)
+@jit()
 def _repeatedly(nets, plan, faults, block, repeats):  # pragma: no cover
     for _ in range(repeats):
         evaluate(nets, plan, faults, block)
 
 
-@numba.njit(parallel=True, cache=True, nogil=True)
+@jit(parallel=True)
 def _each(nets, plan, faults, block, repeats):  # pragma: no cover
     for t in numba.prange(nets.shape[0]):
         for _ in range(repeats):

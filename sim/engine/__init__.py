@@ -26,7 +26,6 @@ from cellsynth.hdl import clear_caches as _clear_hdl_caches
 
 from ._errors import ScenarioError
 from ._execution import Execution
-from ._jit import use_cache_dir
 from ._registry import BACKENDS, CAPABILITIES, SIMULATORS, Simulator, simulator
 from ._resources import MAX_SECONDS, Estimate, check_resources, estimate
 from .backends import (
@@ -73,7 +72,7 @@ __all__ = [
     # count space, and every simulator by name
     "simulate_counts", "simulator", "Simulator", "SIMULATORS", "BACKENDS", "CAPABILITIES",
     # caches
-    "clear_caches", "use_cache_dir",
+    "clear_caches",
 ]
 
 

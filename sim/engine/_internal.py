@@ -2,6 +2,7 @@
 users do not: the engine's own parts, named once here so that no caller reaches into a
 private module."""
 
+from ._jit import jit
 from ._resources import available_memory, measured_peak
 from .backends import MAX_RTL_CELLS, SIGNALS
 from .backends.gate import WORD_OPS, GatePlan, evaluate
@@ -46,7 +47,7 @@ from .walks import (
 )
 
 __all__ = [
-    "MAX_RTL_CELLS", "SIGNALS", "GatePlan", "WORD_OPS", "evaluate",
+    "jit", "MAX_RTL_CELLS", "SIGNALS", "GatePlan", "WORD_OPS", "evaluate",
     "MAX_COUNT", "available_memory", "check_targets", "measured_peak",
     "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES", "NUMPY_LIMIT", "TransitionTables",
     "communicate_counts", "hypergeometric", "multivariate_hypergeometric", "pair_rule",

@@ -1,22 +1,24 @@
 """The engine's compiled kernels are numba functions, all made by :func:`jit`.
 
 Compiled code is cached between runs. Numba's default puts the cache beside the source
-files, that is inside an installed package, where it outlives an uninstall; so the
-command line (and the tests) call :func:`use_cache_dir` first, which points numba's cache
-at cellsynth's other rebuildable files, ``cache_dir() / "numba"``, unless the user has
-chosen a folder (``NUMBA_CACHE_DIR``). Importing the engine changes nothing.
+files, that is inside an installed package, where it outlives an uninstall (and leaves
+folders behind that make the package a namespace); so each kernel's cache is placed with
+cellsynth's other rebuildable files, ``cache_dir() / "numba"``, as the kernel is made,
+unless the user has chosen a folder (``NUMBA_CACHE_DIR``) or that one cannot be written.
+Numba's own setting is never changed: other numba code in the process keeps its cache.
 
 Numba keys a cached function by its own source file only: a kernel that calls an
 inlined helper or a kernel from another module keeps its compiled code when only that
 module changes. An install rewrites every file, so users never see this; while editing
 those helpers, clear ``cache_dir() / "numba"``.
 
-Beside :func:`jit`, the one intrinsic compiled code needs and numba lacks: a prefetch of
-a line some steps ahead.
+Beside :func:`jit`, the intrinsics compiled code needs and numba lacks: a prefetch of a
+line some steps ahead, a word's population count, its bytes reversed.
 """
 
 from __future__ import annotations
 
+import functools
 import tempfile
 import types as pytypes
 from collections.abc import Callable
@@ -30,34 +32,49 @@ from numba.extending import intrinsic
 
 from cellsynth.compiler import cache_dir
 
-__all__ = ["jit", "shared", "prefetch_read", "prefetch_write", "PREFETCH_PAST",
-           "use_cache_dir"]
+__all__ = ["jit", "shared", "prefetch_read", "prefetch_write", "PREFETCH_PAST", "popcount",
+           "bswap", "kernel_cache_dir"]
 
 
-def use_cache_dir(folder: Path | None = None) -> Path | None:
-    """Point numba's cache at ``folder`` (default ``cache_dir() / "numba"``) unless the user
-    has chosen one (``NUMBA_CACHE_DIR``) or the folder cannot be written; returns the
-    folder used, None where numba's own choice stands. Call it before the first kernel
-    runs: a process that has compiled a kernel keeps the cache it found."""
+@functools.cache
+def kernel_cache_dir() -> Path | None:
+    """The folder the kernels are cached in: ``NUMBA_CACHE_DIR`` where the user set it,
+    else ``cache_dir() / "numba"`` where it can be written, else None (numba's default,
+    beside the sources)."""
     if numba.config.CACHE_DIR:  # type: ignore[attr-defined]
         return Path(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
-    folder = cache_dir() / "numba" if folder is None else folder
+    folder = cache_dir() / "numba"
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError:
         return None
-    numba.config.CACHE_DIR = str(folder)  # type: ignore[attr-defined]
     return folder
 
 
+def _cached(dispatcher: Any) -> Any:
+    """``dispatcher`` with its cache in :func:`kernel_cache_dir`. Numba picks a function's
+    cache folder from its setting when caching is enabled, so the setting is ours only
+    for that moment."""
+    folder, chosen = kernel_cache_dir(), numba.config.CACHE_DIR  # type: ignore[attr-defined]
+    numba.config.CACHE_DIR = str(folder) if folder is not None else chosen  # type: ignore[attr-defined]
+    try:
+        dispatcher.enable_caching()
+    finally:
+        numba.config.CACHE_DIR = chosen  # type: ignore[attr-defined]
+    return dispatcher
+
+
 def jit(parallel: bool = False, inline: bool = False) -> Callable[[Any], Any]:
-    """``numba.njit`` as every kernel here uses it: cached, releasing the GIL, with
-    ``parallel`` its ``prange`` loops on several threads, and with ``inline`` inlined into
-    its callers before compiling (so that their loops vectorize as one)."""
-    return numba.njit(parallel=parallel, cache=True, nogil=True,
-                      inline="always" if inline else "never")
+    """``numba.njit`` as every kernel here uses it: cached in :func:`kernel_cache_dir`,
+    releasing the GIL, with ``parallel`` its ``prange`` loops on several threads, and with
+    ``inline`` inlined into its callers before compiling (so that their loops vectorize as
+    one)."""
+    def make(function: Callable[..., Any]) -> Any:
+        return _cached(numba.njit(parallel=parallel, nogil=True,
+                                  inline="always" if inline else "never")(function))
+    return make
 
 
 class _Shared:
@@ -67,7 +84,7 @@ class _Shared:
     small ensemble a loop is a few hundred of them)."""
 
     def __init__(self, function: Callable[..., Any]) -> None:
-        self.parallel = numba.njit(parallel=True, cache=True, nogil=True)(function)
+        self.parallel = jit(parallel=True)(function)
         # Its own name, so that numba caches the two apart.
         alone = pytypes.FunctionType(function.__code__, function.__globals__,
                                      function.__name__ + "_alone", function.__defaults__,
@@ -75,7 +92,7 @@ class _Shared:
         alone.__qualname__ = function.__qualname__ + "_alone"
         alone.__module__ = function.__module__
         alone.__doc__ = function.__doc__
-        self.alone = numba.njit(cache=True, nogil=True)(alone)
+        self.alone = jit()(alone)
         self.__doc__ = function.__doc__
         self.__name__ = function.__name__
 
@@ -128,3 +145,39 @@ PREFETCH_PAST = 1 << 20
 prefetch_read: Any = _prefetch(0)
 #: Prefetch ``array[i]``'s line for writing: ``prefetch_write(array, i)`` (compiled code).
 prefetch_write: Any = _prefetch(1)
+
+
+def _popcount(typingctx, x):
+    """An intrinsic (x) -> uint64: the number of bits set in a uint64 (``llvm.ctpop``, one
+    instruction where the machine has one)."""
+    if not (isinstance(x, types.Integer) and x.bitwidth == 64):  # type: ignore[attr-defined]
+        return None
+
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(i64, [i64])
+        function = cgutils.get_or_insert_function(builder.module, fnty, "llvm.ctpop.i64")
+        return builder.call(function, [args[0]])
+    return types.uint64(x), codegen
+
+
+#: ``popcount(x)``: the bits set in uint64 ``x`` (compiled code).
+popcount: Any = intrinsic(_popcount)
+
+
+def _bswap(typingctx, x):
+    """An intrinsic (x) -> uint64: ``x`` with its bytes in reverse order (``llvm.bswap``)."""
+    if not (isinstance(x, types.Integer) and x.bitwidth == 64):  # type: ignore[attr-defined]
+        return None
+
+    def codegen(context, builder, signature, args):
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(i64, [i64])
+        function = cgutils.get_or_insert_function(builder.module, fnty, "llvm.bswap.i64")
+        return builder.call(function, [args[0]])
+    return types.uint64(x), codegen
+
+
+#: ``bswap(x)``: uint64 ``x`` with its bytes reversed (compiled code): a limb's bytes in
+#: big-endian order where the machine is little-endian.
+bswap: Any = intrinsic(_bswap)
