@@ -62,6 +62,12 @@ def add_bench(sub: Any) -> None:
                        help="loops of each end-to-end run (default 30, simulate's default)")
     bench.add_argument("--ppsim-n", type=int, default=10**9,
                        help="population for count backend against ppsim (0: skip)")
+    bench.add_argument("--large-cells", type=int, default=100_000,
+                       help="cells of the large mazes' section (circulatory beside vascular "
+                            "trees of up to 304 intersections, one thread; default 100000, "
+                            "0 leaves it out)")
+    bench.add_argument("--large-loops", type=int, default=10,
+                       help="loops of each large-maze run (default 10)")
     add_report_options(bench)
     bench.set_defaults(handler=run_bench_command)
 
@@ -212,7 +218,8 @@ def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
                      positive(args.amaranth_cells, "--amaranth-cells"),
                      positive(args.amaranth_cycles, "--amaranth-cycles"), max(args.ppsim_n, 0),
                      tuple(int(v) for v in numbers(args.e2e_sizes, "--e2e-sizes") if v > 0),
-                     positive(args.e2e_loops, "--e2e-loops"))
+                     positive(args.e2e_loops, "--e2e-loops"), max(args.large_cells, 0),
+                     positive(args.large_loops, "--large-loops"))
     return bench_report(data, args.format), data
 
 

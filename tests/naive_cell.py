@@ -47,7 +47,7 @@ class NaiveBackend:
 
     def words(self) -> np.ndarray:
         layout = StateLayout(self.compiled)
-        return layout.words(self.read()) if layout.B <= 64 else layout.limbs(self.read())
+        return layout.words(self.read()) if layout.B <= 64 else layout.planes(self.read())
 
     def direction(self, region) -> np.ndarray:
         regions = np.broadcast_to(region, len(self.fields)).tolist()

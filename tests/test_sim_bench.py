@@ -11,6 +11,7 @@ from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.sim.bench import stimulus, stimulus_ports
 from cellsynth.sim.bench._bench import E2E_LEAST, E2E_RUNS, _end_to_end_lines, _machine_lines
+from cellsynth.sim.bench._large import large_lines, large_mazes
 
 
 def test_stimulus_round_trips_through_the_packing():
@@ -24,7 +25,7 @@ def test_stimulus_round_trips_through_the_packing():
 def test_bench_agrees_across_simulators(capsys):
     code = main(["bench", "four-path", "--sizes", "130", "--cycles", "3", "--amaranth-cells",
                  "40", "--ppsim-n", "100000", "--e2e-sizes", "300", "--e2e-loops", "2",
-                 "--format", "json"])
+                 "--large-cells", "0", "--format", "json"])
     out, err = capsys.readouterr()
     assert code == 0, err
     data = json.loads(out)
@@ -76,3 +77,13 @@ def test_two_threads_are_printed_as_a_share_of_linear():
             for t, g, m in ((1, 1e8, 5e7), (2, 1.8e8, 9.5e7))]
     targets = _end_to_end_lines(rows, md=False)[-2]
     assert " Two threads: gate x1.80 (90% of linear), model x1.90 (95%) (" in targets
+
+
+def test_large_mazes_are_measured_beside_circulatory():
+    # Every maze with both backends, one thread, and the reading names the largest.
+    rows = large_mazes(cells=500, loops=2, runs=1, mazes=("circulatory", "vascular"))
+    assert [(r["maze"], r["B"], r["cells"], r["loops"]) for r in rows] == [
+        ("circulatory", 7, 500, 2), ("vascular", 59, 500, 2)]
+    assert all(r["model"] > 0 and r["gate"] > 0 and r["gate_bytes_per_cell"] > 0 for r in rows)
+    text = "\n".join(large_lines(rows, md=False))
+    assert "vascular (B = 59)" in text and "of circulatory's" in text

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from cellsynth.cli import main
-from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
+from cellsynth.compiler import compile_maze, load_maze, parse_maze_json, vascular_tree
 from cellsynth.hdl import ONE_HOT_LIMIT, compile_cell
 from cellsynth.sim import (
     MAX_SECONDS,
@@ -21,23 +21,29 @@ from cellsynth.sim import (
 )
 from cellsynth.sim.engine._internal import available_memory, measured_peak
 
+MEASURED = {
+    "two-path": lambda: compile_maze(load_maze("two-path")),
+    "circulatory": lambda: compile_maze(load_maze("circulatory")),
+    "vascular": lambda: compile_maze(load_maze("vascular")),
+    "vascular-unlisted": lambda: compile_maze(load_maze("vascular"), max_listed=10),
+    "tree-93": lambda: compile_maze(vascular_tree(4, (3, 3, 3, 2))),
+}
 
-@pytest.mark.parametrize("maze", ["two-path", "circulatory", "vascular", "vascular-unlisted"])
+
+@pytest.mark.parametrize("maze", list(MEASURED))
 @pytest.mark.parametrize("backend", ["model", "gate"])
 def test_estimates_bound_what_a_run_measures(maze, backend):
     # The estimate lies above the peak resident memory a run adds (numba's arrays too), and
-    # within 3x of it: two-path and circulatory on the compiled path, vascular walking by
-    # path, and node by node where its walks are not all listed. 2 x 10^5 cells, so that a
-    # few MB of page-granular noise stay small.
-    unlisted = maze.endswith("-unlisted")
-    cm = compile_maze(load_maze(maze.removesuffix("-unlisted")), max_listed=10 if unlisted else
-                      1024)
+    # within 1.5x of it: two-path and circulatory on the compiled path, vascular walking by
+    # path, and node by node where its walks are not all listed, a tree of B = 93 (words
+    # as limbs). 2 x 10^5 cells, so that a few MB of page-granular noise stay small.
+    cm = MEASURED[maze]()
     p = Params(cells=200_000, loops=3)
     peak = measured_peak(cm, p, backend)
     if math.isnan(peak):
         pytest.skip("no /proc/self/clear_refs to reset the peak resident set")
     need = estimate(cm, p, backend, cm.detection_slots()).bytes
-    assert peak <= need <= 3 * peak
+    assert peak <= need <= 1.5 * peak
 
 
 def test_history_estimate_counts_tallies_not_every_word(circulatory):
@@ -48,11 +54,12 @@ def test_history_estimate_counts_tallies_not_every_word(circulatory):
 
 
 @pytest.mark.parametrize("changes, message", [
-    ({"cells": 10**9}, r"^This run needs about 26 GB of memory \(1000000000 cells at 26 "
-                       r"bytes"),
+    # Sizes past any machine's memory or 8 hours, so that none runs where memory is ample.
+    ({"cells": 10**11}, r"^This run needs about 2\.35 TB of memory \(100000000000 cells at "
+                        r"24 bytes"),
     ({"loops": 10**9}, r"2\.56 TB of history over 1000000000 loops\); this machine has .* "
                        r"Use fewer loops$"),
-    ({"rho": 1e9}, r"^This run would take about 24\.3 days on the model backend .* Use a "
+    ({"rho": 1e9}, r"^This run would take about 24\.8 days on the model backend .* Use a "
                    r"smaller rho or fewer loops$"),
 ])
 def test_refused_with_the_estimate_and_what_to_do(circulatory, changes, message):
@@ -74,8 +81,8 @@ def test_limits_are_this_machines():
 
 
 @pytest.mark.parametrize("argv", [
-    ["simulate", "circulatory", "--cells", "1000000000"],
-    ["simulate", "circulatory", "--backend", "gate", "--cells", "1000000000"],
+    ["simulate", "circulatory", "--cells", "100000000000"],
+    ["simulate", "circulatory", "--backend", "gate", "--cells", "100000000000"],
     ["simulate", "circulatory", "--backend", "count", "--cells", "100000000000000000000"],
     ["compare", "circulatory", "--cells", "10000000000", "--seeds", "1"],
 ])

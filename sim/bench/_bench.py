@@ -59,6 +59,7 @@ from cellsynth.sim.engine._internal import (
     words_for,
 )
 
+from ._large import large_lines, large_mazes
 from ._machine import _on_threads, machine_scaling
 from ._timing import step, time_evaluations
 
@@ -299,8 +300,10 @@ def _kernel(compiled: CompiledMaze, cells: int) -> float:
 def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_000),
               cycles: int = 8, amaranth_cells: int = 10_000,
               amaranth_cycles: int = 2, ppsim_n: int = 10**9,
-              e2e_sizes: tuple[int, ...] = (), e2e_loops: int = 3) -> dict[str, Any]:
+              e2e_sizes: tuple[int, ...] = (), e2e_loops: int = 3,
+              large_cells: int = 0, large_loops: int = 10) -> dict[str, Any]:
     """Measure every simulator at every size; returns the figures (see the module docstring).
+    With ``large_cells``, also the large mazes (:func:`~._large.large_mazes`).
 
     One stimulus is drawn for the largest size; a smaller ensemble runs its first
     M cells. Amaranth is measured once, on the first ``min(max(sizes), amaranth_cells)``
@@ -338,7 +341,8 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
             "kernel_ceiling": ceiling,
             "ppsim": count_against_ppsim(compiled, ppsim_n) if ppsim_n else None,
             "end_to_end": end_to_end(compiled, e2e_sizes, e2e_loops) if e2e_sizes else [],
-            "machine": machine_scaling(compiled, e2e_sizes) if e2e_sizes else None}
+            "machine": machine_scaling(compiled, e2e_sizes) if e2e_sizes else None,
+            "large_mazes": large_mazes(large_cells, large_loops) if large_cells else []}
 
 
 def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
@@ -375,10 +379,9 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
         lines[-1] += (f" Two threads: gate x{gate_x:.2f} ({gate_x / 2:.0%} of linear), model "
                       f"x{model_x:.2f} ({model_x / 2:.0%}) (every kernel splits its words, "
                       f"cells or pairs across threads but the matching's swaps, which are "
-                      f"sequential, made beside the execution's draws and the last loop's "
-                      f"count; the gate's encounter takes a share of the pairs a thread, each "
-                      f"cell's tx and rx words paired in one word, so a pair touches two "
-                      f"lines).")
+                      f"sequential; the gate's encounter takes a share of the pairs a "
+                      f"thread, each cell's tx and rx words paired in one word, so a pair "
+                      f"touches two lines).")
     lines.append(f"A run uses one thread per {Execution().cells_per_thread:,} cells at most "
                  f"('used'): "
                  f"below that the threads' start-up costs more than they share.")
@@ -474,6 +477,7 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
              + "."]
     lines += _end_to_end_lines(data.get("end_to_end", []), md)
     lines += _machine_lines(data.get("machine"), data.get("end_to_end", []))
+    lines += large_lines(data.get("large_mazes", []), md)
     pp = data.get("ppsim")
     if pp is not None:
         theirs = "ppsim not installed" if pp["ppsim"] is None else (

@@ -1,21 +1,21 @@
 """Resources of a run, estimated before it starts, so that a run that would not fit this
-machine is refused with one line instead of being killed.
+machine is refused with one line, before anything is allocated, instead of being killed.
 
 Memory per cell is the peak resident set a run adds (:func:`measured_peak`, which sees
-numba's allocations too), measured at 2·10^5 cells on the bundled mazes and generated ones
-up to B = 85; the formulas below bound every measurement from above. On the compiled path
-(walks looked up in tables, state words of at most 20 bits) a cell costs its states and a
-few bytes of the harness's rows (measured: model 13–17 bytes a cell, gate 8–15); walking
-by path (:mod:`._walk_paths`), node by node or counting wider words costs the codes
-asked of every intersection and the record's copies, and node by node the walk's per-cell
-rows (open scopes, position, slot) and per detection slot a threshold and a credit set
-(measured: by path 133–349 bytes a cell, 2 242 on a tree of B = 720; node by node
-108–1 365). The gate backend adds a bit per net and its encounter's tx and rx words
-(:mod:`._exchange`). On top come the history (two tallies of at most min(M, 2^B, 65 536)
-words a loop, and the per-field counts) and, for mazes small enough to tabulate, the walk
-tables. Time is the work (cell-loops times the encounter rounds) over a rate each backend
-sustains on one core of this machine, deliberately on the fast side, so that only runs that
-are clearly too long are refused.
+numba's allocations too); :func:`estimate` sums what the engine holds a cell at that peak:
+its states (the model's field codes and success bits, the gate's net rows, a bit a net,
+and its encounter's words), the harness's rows (alive flags, hits, ids, the matching), the
+walks' (a walk index; by path a descent's node and region; node by node every
+intersection's codes and each slot's thresholds and credit sets) and the record's (the
+words, sorted once; past 64 bits their planes and limbs), each term from the arrays'
+types, so that it follows B, I and the slots, and held above the measurements of the
+bundled mazes and generated ones (tests/test_sim_resources.py checks it within 1.5 times
+of them). On top come the history (two tallies of at most min(M, 2^B, 65 536) words a
+loop, and the per-field counts) and, for mazes small enough to tabulate, the walk tables.
+Sizes past what a float holds are figured in powers capped at 2^1000, so that any B gives
+a figure, not an overflow. Time is the work (cell-loops times the encounter rounds) over a
+rate each backend sustains on one core of this machine, plus a cost per state bit, both
+deliberately on the fast side, so that only runs that are clearly too long are refused.
 """
 
 from __future__ import annotations
@@ -47,6 +47,9 @@ _RATE = {"model": 2e7, "gate": 2e7, "rtl": 2e3, "count": 2e3}
 #: Seconds an encounter round costs whatever the number of cells (drawing a matching,
 #: dispatching to the backend): what dominates small ensembles at a large rho.
 _ROUND = 2e-5
+#: Seconds a cell-loop costs per state bit on top of :data:`_RATE` (a long walk and wide
+#: words cost in proportion to B), also on the fast side.
+_BIT = 2e-10
 
 
 @dataclass(frozen=True)
@@ -96,7 +99,9 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
         fixed = 0.0
         work = float(params.cells) * params.loops * max(1, params.rounds)
     total = per_cell * params.cells + history + tables + fixed
-    seconds = work / _RATE.get(backend, _RATE["model"]) + params.loops * params.rounds * _ROUND
+    rate = _RATE.get(backend, _RATE["model"])
+    per_work = 1 / rate + (_BIT * B if backend != "count" else 0.0)
+    seconds = work * per_work + params.loops * params.rounds * _ROUND
     return Estimate(total, seconds, per_cell, history)
 
 
@@ -107,39 +112,33 @@ def _power(bits: int) -> float:
 
 
 def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> float:
+    """Bytes a cell costs at a run's peak: its states, the harness's rows, the walks' and
+    the record's (see the module docstring)."""
     I, B, S = compiled.I, compiled.B, compiled.success_bits
-    # Field codes in the narrowest type that holds them (StateLayout.field_dtype), a bit a
-    # success column held as a byte.
+    L = -(-B // 64)
     width = max((i.bits for i in compiled.intersections), default=1)
-    states = I * state_dtype(width).itemsize + S
-    lanes = _nets(compiled) / 8 if backend in ("gate", "rtl") else 0.0
     if walks == "tables" and B <= DENSE_BITS:
-        # The compiled path: the states (the model's field codes and success bits, or the
-        # gate's net rows and its encounter's tx and rx words, paired where they fit), the
-        # alive flags, the walk index, every slot's credit set (a byte), the alive cells'
-        # ids and the pairs of a round, the words the record counts.
+        # The compiled path: a cell's states and a few bytes of the harness's rows.
         if backend == "model":
-            return 16 + 2 * states + slots
-        rx = state_dtype(B + 2).itemsize if B + 2 <= 64 else 0
-        return lanes + 12 + states + 2 * rx + slots
-    # Walking by path or node by node, or counting wide words: the codes asked of each
-    # intersection, the record's copies and sorted words (past 64 bits, a state's limbs
-    # and their hash table); node by node also a block's walks and the execution's
-    # per-slot thresholds and credit sets, by path a walk index and a credit set a slot.
-    if walks == "paths":
-        # (Up to a word the record's words are 8 bytes and their sorted copy another 8;
-        # past it, limbs, their policies' and the partitioned count's rows.)
-        per_cell = 56.0 + 4 * I + 2 * slots + (2 * B if B > 64 else 24)
+            return 14 + 0.5 * B + I * state_dtype(width).itemsize + S + slots
+        return 12 + 0.5 * B + slots
+    # The states: the model's field codes and success bits; the gate's rows, a bit a net
+    # (about 8 nets a state bit), and its encounter's words (paired where they fit, else
+    # two rows of limbs and each cell's partner).
+    if backend == "model":
+        states = I * state_dtype(width).itemsize + S + (8 * L if B > 64 else 0)
     else:
-        per_cell = 56.0 + 6 * I + 3 * B + 25 * slots
-    if backend in ("gate", "rtl"):
-        per_cell += lanes + 16
-    return per_cell
-
-
-def _nets(compiled: CompiledMaze) -> float:
-    # About 8 nets per state bit in the synthesized cells (57 for circulatory's 7 bits).
-    return 10.0 * compiled.B + 16
+        states = B + 2 + (2 * state_dtype(B + 2).itemsize if B + 2 <= 64 else 16 * L + 6)
+    # The harness: alive flags, every slot's hits, the ids, the matching's order and draws.
+    harness = 12 + (1 if walks == "tables" else 2) * slots
+    # The walks: by table a walk index; by path, a descent's node, region and codes; node
+    # by node every intersection's codes and each slot's thresholds and credit sets.
+    walked = {"tables": 4, "paths": 12}.get(walks, I + 12 + 18 * slots)
+    # The record: up to 64 bits the words, sorted once; past, the words' planes, two rows
+    # of limbs (the words, and sorted) and what the sort moves.
+    record = (state_dtype(min(B, 64)).itemsize + (16 if walks == "tables" else 32) if B <= 64
+              else B / 8 + 24 * L)
+    return states + harness + walked + record
 
 
 def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots: int,
@@ -184,18 +183,23 @@ def measured_peak(compiled: CompiledMaze, params: Params, backend: str = "model"
     """Bytes a run of ``backend`` (``model`` or ``gate``) adds to a process at its peak: the
     resident set's high-water mark (Linux's ``VmHWM``, reset just before the run) less the
     resident set before it, measured in a fresh interpreter so that no memory freed
-    earlier is reused. Unlike tracemalloc it sees every allocation, numba's included; NaN
-    where /proc cannot be read."""
+    earlier is reused, after a first interpreter has run it once so that every kernel it
+    takes is compiled and cached (compiling is not what a run needs of the memory). Unlike
+    tracemalloc it sees every allocation, numba's included; NaN where /proc cannot be
+    read."""
     if not Path("/proc/self/clear_refs").exists():
         return math.nan
-    done = subprocess.run([sys.executable, "-c", _CHILD],
-                          input=pickle.dumps((compiled, params, backend)),
-                          capture_output=True, check=True)
+    run = pickle.dumps((compiled, params, backend))
+    subprocess.run([sys.executable, "-c", _CHILD, "compile"], input=run,
+                   capture_output=True, check=True)
+    done = subprocess.run([sys.executable, "-c", _CHILD], input=run, capture_output=True,
+                          check=True)
     return float(done.stdout.decode().split()[-1])
 
 
-# The measuring interpreter: warm the caches on a few cells, reset the high-water mark,
-# run, print the difference.
+# The measuring interpreter: with "compile", one loop of the run (its kernels compiled and
+# cached); else warm the caches on a few cells, reset the high-water mark, run, print the
+# difference.
 _CHILD = """
 import pickle, sys
 from pathlib import Path
@@ -209,6 +213,9 @@ def status(field):
 
 compiled, params, backend = pickle.loads(sys.stdin.buffer.read())
 factory = {"model": ModelBackend, "gate": GateBackend}[backend]
+if sys.argv[1:] == ["compile"]:
+    simulate(compiled, params.with_(loops=1), factory)
+    sys.exit()
 simulate(compiled, params.with_(cells=min(params.cells, 256), loops=1), factory)
 try:
     Path("/proc/self/clear_refs").write_text("5")

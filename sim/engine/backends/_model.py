@@ -58,7 +58,7 @@ class ModelBackend:
 
     def words(self) -> np.ndarray:
         if self.layout.B > 64:
-            return self.layout.limbs(self.states)
+            return self.layout.planes(self.states)
         return self.layout.words(self.states, state_dtype(self.layout.B))
 
     def decay(self, clear: np.ndarray) -> None:

@@ -17,8 +17,10 @@ cell's ports, vectorized:
     write or read the B flip-flops of every cell (physics: bit flips);
 ``words()``
     every cell's state word, what the record counts: an unsigned integer array of shape
-    (M,) in the narrowest type that holds B bits, or past 64 bits (M, ⌈B/64⌉) uint64
-    limbs, the most significant first; a fresh array;
+    (M,) in the narrowest type that holds B bits, or past 64 bits the words as bit planes,
+    (B, ⌈M/64⌉) uint64, row j bit j of every cell's word (lanes, 64 cells a word,
+    :mod:`~cellsynth.sim.engine.state._lanes`); the caller reads it before the next call
+    (a backend may reuse the array);
 ``decay(clear)``
     clear the success bits set in ``clear``, (M, S) bool, or (1, S) for every cell
     alike (physics, written into the flip-flops; no clock edge);

@@ -177,7 +177,7 @@ class RtlBackend:
     def words(self) -> np.ndarray:
         states = self.read()
         if self.layout.B > 64:
-            return self.layout.limbs(states)
+            return self.layout.planes(states)
         return self.layout.words(states, state_dtype(self.layout.B))
 
     def direction(self, region: np.ndarray | int) -> np.ndarray:

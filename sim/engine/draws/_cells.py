@@ -114,7 +114,8 @@ class ExecutionPlan(NamedTuple):
     survive : (K,) the walk's survival (global p_lost included); detect : (S, K) a slot's
     detection, 0 where the walk has no such slot; credit : (S, K) unsigned, the slot's
     credit set as a row of the run's table of sets (0, the empty set, where none);
-    certain : no walk can be lost.
+    certain : no walk can be lost; live : the slots some walk has (int64, ascending): the
+    others cannot hit, so that nothing is drawn for them.
 
     Then the slots' two-valued form, where ``two`` says every slot has it: slot s's
     (threshold, credit set) pairs as ``lo[s] + bit·d[s]`` and ``set_lo[s] + bit·set_d[s]``
@@ -127,6 +128,7 @@ class ExecutionPlan(NamedTuple):
     detect: np.ndarray
     credit: np.ndarray
     certain: bool
+    live: np.ndarray
     two: bool
     lo: np.ndarray
     d: np.ndarray
@@ -146,8 +148,9 @@ def plan_execution(survive: np.ndarray, detect: np.ndarray,
     """
     detect = np.ascontiguousarray(detect.T, dtype=np.uint64)
     credit = np.ascontiguousarray(credit.T)
+    live = np.flatnonzero(credit.any(axis=1)).astype(np.int64)
     return ExecutionPlan(np.ascontiguousarray(survive, dtype=np.uint64), detect, credit,
-                         bool(np.all(survive >= ONE)), *_two_valued(detect, credit))
+                         bool(np.all(survive >= ONE)), live, *_two_valued(detect, credit))
 
 
 def execute(alive: np.ndarray, walk: np.ndarray, plan: ExecutionPlan, loss_key: np.uint64,
@@ -167,7 +170,9 @@ def execute(alive: np.ndarray, walk: np.ndarray, plan: ExecutionPlan, loss_key: 
     >>> execute(alive, np.zeros(2, np.uint8), plan, np.uint64(1), np.uint64(2)).tolist()
     [[1, 0]]
     """
-    hits = np.empty((plan.detect.shape[0], len(alive)), dtype=plan.credit.dtype)
+    S = plan.detect.shape[0]
+    hits = (np.empty if len(plan.live) == S else np.zeros)((S, len(alive)),
+                                                           dtype=plan.credit.dtype)
     if len(alive):
         _execute(hits, alive, walk, plan, loss_key, detect_key, shares(len(alive), _BLOCK))
     return hits
@@ -219,7 +224,7 @@ def _execute_block(hits, alive, walk, plan, loss_key, detect_key, blk):  # pragm
     if not plan.certain:
         _uniform_bits(drawn, loss_key, np.uint64(a), np.uint64(1))
         _losses(alive[a:b], walk[a:b], plan.survive, drawn)
-    for s in range(plan.detect.shape[0]):
+    for s in plan.live:
         first = np.uint64(a) * slots + np.uint64(s)
         if plan.two:
             _hits_two_valued(hits[s, a:b], alive[a:b], walk[a:b], detect_key, first, slots,

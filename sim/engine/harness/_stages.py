@@ -119,8 +119,8 @@ def walk_and_detect(cells: CellBackend, walks: Walks, ensemble: Ensemble, now: C
     hits = execute(ensemble.alive, walked.walk, walked.plan, keys["loss"], keys["detect"])
     if not walked.plan.certain:
         ensemble.lost_some()
-    for slot in range(len(hits)):
-        cells.detect(hits[slot], walked.sets)
+    for slot in walked.plan.live:               # (a slot no walk has cannot hit)
+        cells.detect(hits[slot], walked.sets[slot])
 
 
 def communicate(cells: CellBackend, ensemble: Ensemble, params: Params, keys: Keys) -> None:

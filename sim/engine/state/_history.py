@@ -18,6 +18,7 @@ with 2^B. Where B is small the dense views (:attr:`History.counts`,
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -26,13 +27,12 @@ import numpy as np
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze
 
 from .._errors import ScenarioError
-from .._jit import jit
+from .._jit import bswap, jit
 from ..config._params import Params
 from ._layout import key_value, words_to_keys
-from ._numbering import count_rows
 
-__all__ = ["History", "Tally", "tally_words", "tally_limbs", "most_common", "MAX_TALLY",
-           "DENSE_BITS", "LISTED"]
+__all__ = ["History", "Tally", "tally_words", "tally_rows", "ascending_rows", "most_common",
+           "MAX_TALLY", "DENSE_BITS", "LISTED"]
 
 #: Distinct words a loop's tally keeps exactly; past it, the most common and a remainder.
 MAX_TALLY = 1 << 16
@@ -94,42 +94,232 @@ def most_common(counts: np.ndarray, n: int) -> np.ndarray | None:
     return keep
 
 
-def most_common_rows(rows: np.ndarray, counts: np.ndarray, n: int) -> np.ndarray:
-    """:func:`most_common` of distinct ``rows`` (m, W) in any order, ties to the smaller
-    row (the words as limbs, most significant first; ``len(counts)`` > n > 0), the indices
-    unordered: the counts above the n-th largest, then of those equal to it the smallest
-    rows, found by a partition of their first limbs (a sort only among rows whose first
-    limbs tie at the cut)."""
-    c, ties = _nth_count(counts, n, int(counts.sum()) // n + 1)
-    above, equal = np.flatnonzero(counts > c), np.flatnonzero(counts == c)
-    if ties < len(equal):
-        first = rows[equal, 0]
-        cut = np.partition(first, ties - 1)[ties - 1]
-        below, at = equal[first < cut], equal[first == cut]
-        at = at[np.lexsort(rows[at].T[::-1])[:ties - len(below)]]
-        equal = np.concatenate([below, at])
-    return np.concatenate([above, equal])
+def tally_rows(rows: np.ndarray, nbytes: int, shift: int, policy_bytes: int,
+               out: np.ndarray | None = None) -> tuple[Tally, Tally]:
+    """The tallies of words given as rows of limbs (n, L) uint64, the most significant
+    first, and of those words shifted right by ``shift`` bits (the policy words of state
+    words), as keys of ``nbytes`` and ``policy_bytes`` bytes (``out``: room for the rows
+    sorted, at least their shape, or None).
 
+    One order serves both: the rows sorted as the words they spell
+    (:func:`ascending_rows`) are sorted by their high bits too, so the distinct words and
+    the distinct shifted words are runs of that order (:func:`_runs_rows`), each tally the
+    :data:`MAX_TALLY` most common of its runs (ties to the smaller word: the earlier run).
 
-def tally_limbs(rows: np.ndarray, nbytes: int) -> Tally:
-    """The :class:`Tally` of words given as rows of limbs (n, W) uint64, most significant
-    first (overwritten), as keys of ``nbytes`` bytes: the distinct rows counted through hash
-    tables (:func:`~._numbering.count_rows`), the most common :data:`MAX_TALLY` chosen by
-    their counts, and only those sorted (any B: a sort of every cell's key took most of a
-    large maze's loop)."""
+    >>> rows = np.array([[5], [4], [5]], dtype=np.uint64)
+    >>> states, policies = tally_rows(rows, 1, 1, 1)
+    >>> states.keys.ravel().tolist(), states.counts.tolist(), policies.counts.tolist()
+    ([4, 5], [1, 2], [3])
+    """
     if len(rows) == 0:
-        return Tally(np.zeros((0, nbytes), dtype=np.uint8), np.zeros(0, dtype=np.int64))
-    distinct, counts = count_rows(rows)
-    held = len(counts)
-    other = 0
-    if len(counts) > MAX_TALLY:
-        keep = most_common_rows(distinct, counts, MAX_TALLY)
-        other = int(counts.sum() - counts[keep].sum())
-        distinct, counts = distinct[keep], counts[keep]
-    order = np.lexsort(distinct.T[::-1])
-    raw = distinct[order].astype(">u8").view(np.uint8).reshape(len(order), -1)
-    return Tally(np.ascontiguousarray(raw[:, raw.shape[1] - nbytes:]), counts[order], other,
-                 held)
+        empty = np.zeros(0, dtype=np.int64)
+        return (Tally(np.zeros((0, nbytes), dtype=np.uint8), empty),
+                Tally(np.zeros((0, policy_bytes), dtype=np.uint8), empty))
+    order = ascending_rows(rows, 8 * nbytes)
+    L = rows.shape[1]
+    # Each limb's mask of the shifted words' bits (limb L − 1 − i holds bits 64i..64i + 63).
+    masks = np.full(L, ~np.uint64(0), dtype=np.uint64)
+    for i in range(L):
+        low = shift - 64 * i
+        if low >= 64:
+            masks[L - 1 - i] = 0
+        elif low > 0:
+            masks[L - 1 - i] = ~np.uint64(0) << np.uint64(low)
+    # One gather, so that every pass after reads the rows in order.
+    ordered = np.take(rows, order, axis=0, out=None if out is None else out[:len(rows)])
+    starts, policy_starts = _runs_rows(ordered, masks)
+    states = _kept(ordered, starts, nbytes, 0)
+    return states, _kept(ordered, policy_starts, policy_bytes, shift)
+
+
+def _kept(ordered: np.ndarray, starts: np.ndarray, nbytes: int, shift: int) -> Tally:
+    """The :class:`Tally` of the runs that begin at ``starts`` of the ``ordered`` rows (the
+    last run ends with them), their words shifted right by ``shift`` bits."""
+    counts = np.diff(np.append(starts, len(ordered)))
+    keep = most_common(counts, MAX_TALLY)
+    chosen = starts if keep is None else starts[keep]
+    other = 0 if keep is None else int(len(ordered) - counts[keep].sum())
+    words = np.empty((len(chosen), ordered.shape[1]), dtype=np.uint64)
+    _gathered(ordered, chosen, shift, sys.byteorder == "little", words)
+    raw = words.view(np.uint8)                      # big-endian bytes, limb by limb
+    return Tally(raw[:, raw.shape[1] - nbytes:], counts if keep is None else counts[keep],
+                 other, len(starts))
+
+
+@jit()
+def _gathered(rows, chosen, shift, swap, out):  # pragma: no cover
+    """Row ``chosen[i]``'s word shifted right by ``shift`` bits into ``out[i]`` (limbs, the
+    most significant first), each limb's bytes reversed with ``swap`` (so that they lie in
+    memory big-endian)."""
+    L = rows.shape[1]
+    q, r = shift // 64, np.uint64(shift % 64)
+    for i in range(len(chosen)):
+        row = chosen[i]
+        for limb in range(L):               # limb j of the shifted word: from j − q
+            j = limb - q
+            value = np.uint64(0)
+            if j >= 0:
+                value = rows[row, j] >> r
+                if r and j >= 1:
+                    value |= rows[row, j - 1] << (np.uint64(64) - r)
+            out[i, limb] = bswap(value) if swap else value
+
+
+def ascending_rows(rows: np.ndarray, bits: int | None = None) -> np.ndarray:
+    """The order that sorts rows of limbs (n, L), the most significant first, as the words
+    of ``bits`` bits (default 64·L) they spell: a radix sort by their 64 most significant
+    bits (:func:`_radix`), then, only among rows that tie so far, by the next 64, and so
+    on (a population's words mostly differ in their top bits, and where they agree there,
+    as cells that learned the first fields do, only the tied rows are sorted further).
+
+    >>> ascending_rows(np.array([[2, 0, 1], [1, 9, 0], [1, 3, 5]], dtype=np.uint64)).tolist()
+    [2, 1, 0]
+    """
+    n, L = rows.shape
+    bits = 64 * L if bits is None else max(bits, 64 * (L - 1) + 1)
+    top = bits - 64 * (L - 1)              # bits the first limb holds
+    columns = -(-bits // 64)
+    order = _radix(_aligned(rows, 0, top), np.arange(n))
+    for done in range(1, columns):
+        tied = _tied(rows, order, done, top)
+        if not tied.any():
+            break
+        # The runs of rows equal so far (a position and the tied ones after it), each
+        # sorted by the next 64 bits, in its own positions.
+        group = np.cumsum(~tied) - 1
+        positions = np.flatnonzero(np.bincount(group)[group] > 1)
+        members = order[positions]
+        part = _radix(_aligned(rows, done, top), members)
+        order[positions] = _by_group(part, members, group[positions], n)
+    return order
+
+
+@jit()
+def _aligned(rows, j, top):  # pragma: no cover
+    """(1, n): every row's bits 64j..64j + 63 counted from the top of a word whose first
+    limb holds ``top`` bits (the bits past its end 0), as one uint64 a row."""
+    n, L = rows.shape
+    out = np.empty((1, n), dtype=np.uint64)
+    r = np.uint64(64 - top)
+    for i in range(n):
+        if top == 64:
+            out[0, i] = rows[i, j]
+        else:
+            value = rows[i, j] << r
+            if j + 1 < L:
+                value |= rows[i, j + 1] >> (np.uint64(64) - r)
+            out[0, i] = value
+    return out
+
+
+@jit()
+def _radix(keys, idx):  # pragma: no cover
+    """``idx`` in the stable order of the numbers whose limbs, the most significant first,
+    are ``keys[:, i]`` for row i (keys (k, n), each limb's column contiguous): a
+    least-significant-digit radix sort, 11 bits a pass (a pass's counts stay in L1), each
+    pass moving the rows' digits with their ids so that it reads them in order; passes
+    where every row has the same digit are skipped."""
+    m = len(idx)
+    order, other = idx.copy(), np.empty(m, dtype=np.int64)
+    value, moved = np.empty(m, dtype=np.uint64), np.empty(m, dtype=np.uint64)
+    count = np.zeros(2049, dtype=np.int64)
+    digit = np.uint64(2047)
+    for limb in range(keys.shape[0] - 1, -1, -1):
+        column = keys[limb]
+        for i in range(m):
+            value[i] = column[order[i]]
+        for pass_ in range(6):                  # 6 × 11 bits cover a limb
+            shift = np.uint64(11 * pass_)
+            count[:] = 0
+            for i in range(m):
+                count[1 + ((value[i] >> shift) & digit)] += 1
+            if count.max() == m:
+                continue
+            for d in range(2048):
+                count[d + 1] += count[d]
+            for i in range(m):
+                d = (value[i] >> shift) & digit
+                at = count[d]
+                other[at], moved[at] = order[i], value[i]
+                count[d] = at + 1
+            order, other = other, order
+            value, moved = moved, value
+    return order
+
+
+@jit()
+def _by_group(part, members, group, n):  # pragma: no cover
+    """The rows of ``part`` (the rows ``members`` of some runs, sorted by later limbs) in
+    their runs' order: ``members[i]`` is in run ``group[i]`` (ascending), and a stable
+    counting sort of ``part`` by run keeps each run's rows in ``part``'s order (row ids
+    below ``n``)."""
+    m = len(part)
+    if m == 0:
+        return part
+    first, runs = group[0], group[m - 1] - group[0] + 1
+    run_of = np.empty(n, dtype=np.int64)
+    for i in range(m):
+        run_of[members[i]] = group[i] - first
+    count = np.zeros(runs + 1, dtype=np.int64)
+    for i in range(m):
+        count[1 + run_of[part[i]]] += 1
+    for r in range(runs):
+        count[r + 1] += count[r]
+    out = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        r = run_of[part[i]]
+        out[count[r]] = part[i]
+        count[r] += 1
+    return out
+
+
+@jit()
+def _tied(rows, order, columns, top):  # pragma: no cover
+    """(n,) bool: where a row, in ``order``, equals the one before it in the word's first
+    ``columns`` × 64 bits (its first limb holding ``top`` bits)."""
+    L = rows.shape[1]
+    # The top 64c bits are the first limb, the next c − 1 whole ones, and of limb c the
+    # high 64 − top bits (none where the first is whole).
+    whole = min(columns, L)
+    part = np.uint64(0) if top == 64 or columns >= L else \
+        ~np.uint64(0) << np.uint64(top)
+    same = np.zeros(len(order), dtype=np.bool_)
+    for i in range(1, len(order)):
+        a, b = order[i], order[i - 1]
+        equal = True
+        for limb in range(whole):
+            equal &= rows[a, limb] == rows[b, limb]
+        if part and whole < L:
+            equal &= ((rows[a, whole] ^ rows[b, whole]) & part) == 0
+        same[i] = equal
+    return same
+
+
+@jit()
+def _runs_rows(rows, masks):  # pragma: no cover
+    """Where runs of equal rows begin among sorted ``rows`` (n, L), and where runs of rows
+    equal under ``masks`` (a mask a limb) begin."""
+    n, L = rows.shape
+    starts = np.empty(n, dtype=np.int64)
+    policy = np.empty(n, dtype=np.int64)
+    k = m = 0
+    for i in range(n):
+        new = new_masked = i == 0
+        if i:
+            a, b = i, i - 1
+            for limb in range(L):
+                differ = rows[a, limb] ^ rows[b, limb]
+                new |= differ != 0
+                new_masked |= (differ & masks[limb]) != 0
+                if new_masked:                  # (then every later limb changes nothing)
+                    break
+        if new:
+            starts[k] = i
+            k += 1
+        if new_masked:
+            policy[m] = i
+            m += 1
+    return starts[:k], policy[:m]
 
 
 def tally_words(words: np.ndarray, counts: np.ndarray, nbytes: int) -> Tally:

@@ -9,6 +9,8 @@ success bits); :class:`StateLayout` converts, computed once per maze:
 
 - :meth:`~StateLayout.words` and :meth:`~StateLayout.from_words`: state words as
   unsigned integers, for B <= 64;
+- :meth:`~StateLayout.limbs` and :meth:`~StateLayout.planes`: state words of any B as
+  64-bit limbs a cell, or as bit planes over the cells;
 - :meth:`~StateLayout.bits` and :meth:`~StateLayout.from_bits`: the B bits of
   every word, column 0 the most significant (how the harness draws flips);
 - :meth:`~StateLayout.keys`: every word as ⌈B/8⌉ big-endian bytes, right-aligned,
@@ -27,6 +29,7 @@ from cellsynth.compiler import CompiledMaze
 
 from .._errors import ScenarioError
 from .._jit import jit
+from ._transpose import limbs_to_rows
 
 __all__ = ["States", "StateLayout", "state_dtype", "WORD_BITS", "key_value", "words_to_keys"]
 
@@ -133,6 +136,19 @@ class StateLayout:
                np.array(self.widths, dtype=np.int64).reshape(-1))
         return out
 
+    def planes(self, states: States) -> np.ndarray:
+        """(B, ⌈M/64⌉) uint64: every state word as bit planes, row j bit j of every cell's
+        word (the least significant first), 64 cells a lane word (:mod:`._lanes`).
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> layout = StateLayout(compile_maze(load_maze("two-path")))
+        >>> layout.planes(layout.from_words(np.array([0b10, 0b11]))).ravel().tolist()
+        [2, 3]
+        """
+        planes = np.zeros((self.B, -(-states.cells // 64)), dtype=np.uint64)
+        limbs_to_rows(planes, np.arange(self.B, dtype=np.int64), self.limbs(states))
+        return planes
+
     def policy_limbs(self, limbs: np.ndarray) -> np.ndarray:
         """The policy words of state words given as :meth:`limbs`: each shifted right by
         the S success bits, in ⌈policy bits/64⌉ limbs."""
@@ -220,7 +236,7 @@ def key_value(key: np.ndarray) -> int:
 def _limbs(out, fields, success, shifts, widths):  # pragma: no cover
     """Every cell's word as limbs (most significant first; ``out`` of any unsigned type wide
     enough): field k at bit ``shifts[k]``, success column j at S − 1 − j."""
-    block = 1 << 12
+    block = 1 << 8
     for blk in numba.prange((len(out) + block - 1) // block):
         lo, hi = blk * block, min(len(out), (blk + 1) * block)
         _limbs_block(out[lo:hi], fields[lo:hi], success[lo:hi], shifts, widths)

@@ -2,18 +2,18 @@
 
 :class:`HistoryBuilder` takes each loop's state words of the alive cells as a backend gives
 them (:meth:`~cellsynth.sim.engine.CellBackend.words`: one integer a cell up to 64 bits,
-64-bit limbs past) and keeps what docs/ensemble.md's "Histories" lists: the alive count,
+bit planes past) and keeps what docs/ensemble.md's "Histories" lists: the alive count,
 ``fields[k, v, s]`` and the tallies of state and policy words (:class:`~._history.Tally`).
 How a loop's words are counted depends on B alone:
 
 - B <= :data:`~._history.DENSE_BITS`: a histogram over every state word
   (:func:`count_words`);
 - B <= 64: the alive words sorted once, the distinct ones and their counts read off;
-- past 64 bits: the rows of limbs counted through hash tables
-  (:func:`~._numbering.count_rows`).
+- past 64 bits (the words as bit planes): the per-field counts by popcounts over the
+  planes, and the words, transposed into limbs, sorted once (:func:`~._history.tally_rows`).
 
-The policy words, the fields and their success bits then follow from the distinct words
-and their counts.
+Up to 64 bits the policy words, the fields and their success bits follow from the
+distinct words and their counts.
 """
 
 from __future__ import annotations
@@ -24,10 +24,12 @@ import numpy as np
 from cellsynth.compiler import CompiledMaze
 
 from .._execution import shares
-from .._jit import jit, shared
+from .._jit import jit, popcount, shared
 from ..config._params import Params
-from ._history import DENSE_BITS, History, Tally, tally_limbs, tally_words
+from ._history import DENSE_BITS, History, Tally, tally_rows, tally_words
+from ._lanes import pack
 from ._layout import WORD_BITS, StateLayout, States
+from ._transpose import rows_to_limbs
 
 __all__ = ["HistoryBuilder", "count_words"]
 
@@ -89,31 +91,31 @@ class HistoryBuilder:
         self.fields: list[np.ndarray] = []
         self.states: list[Tally] = []
         self.policies: list[Tally] = []
+        self._limbs = np.empty((0, 0, 0), dtype=np.uint64)
 
     def add_cells(self, words: np.ndarray, alive: np.ndarray) -> None:
-        """Record the alive cells (``alive`` (M,) bool) whose state words are ``words``:
-        (M,) unsigned up to 64 bits, (M, L) uint64 limbs past, the most significant first
-        (as :meth:`~cellsynth.sim.engine.CellBackend.words` gives them)."""
+        """Record the alive cells (``alive`` (M,) bool) whose state words are ``words`` as
+        :meth:`~cellsynth.sim.engine.CellBackend.words` gives them: (M,) unsigned up to 64
+        bits, (B, ⌈M/64⌉) bit planes past."""
         B = self.layout.B
         if B <= DENSE_BITS:
             self.add_dense(count_words(words, alive, 1 << B))
             return
-        everyone = bool(alive.all())
-        chosen = words if everyone else words[alive]
-        if B <= WORD_BITS:
-            ordered = np.sort(chosen.astype(np.uint64))
-            distinct, counts = np.empty_like(ordered), np.empty(len(ordered), dtype=np.int64)
-            n = _runs(ordered, np.ones(0, dtype=np.int64), distinct, counts)
-            self.add_words(distinct[:n], counts[:n])
+        if B > WORD_BITS:
+            self.add_planes(words, alive)
             return
-        # count_rows overwrites its rows: every cell alive, the backend's own are a copy.
-        self.add_limbs(chosen.copy() if everyone else chosen)
+        # One copy at most (the alive cells' words), sorted in place.
+        ordered = (words if alive.all() else words[alive]).astype(np.uint64, copy=True)
+        ordered.sort()
+        distinct, counts = np.empty_like(ordered), np.empty(len(ordered), dtype=np.int64)
+        n = _runs(ordered, np.ones(0, dtype=np.int64), distinct, counts)
+        self.add_words(distinct[:n], counts[:n])
 
     def add(self, states: States, alive: np.ndarray) -> None:
         """Record the alive cells of ``states``."""
         lay = self.layout
         self.add_cells(lay.words(states, np.uint64) if lay.B <= WORD_BITS
-                       else lay.limbs(states), alive)
+                       else lay.planes(states), alive)
 
     def add_dense(self, counts: np.ndarray) -> None:
         """Record a dense count vector over every state word (the count backend)."""
@@ -132,15 +134,33 @@ class HistoryBuilder:
         self.policies.append(tally_words(policies[:n], counted[:n], self._bits))
         self.fields.append(self._fields(words.reshape(-1, 1), counts))
 
-    def add_limbs(self, rows: np.ndarray) -> None:
-        """Record the alive cells' state words as limbs (n, L) uint64, the most
-        significant first (overwritten)."""
-        lay = self.layout
-        self.alive.append(len(rows))
-        policies = lay.policy_limbs(rows)
-        self.policies.append(tally_limbs(policies, self._bits))
-        self.fields.append(self._fields(rows, np.ones(0, dtype=np.int64)))
-        self.states.append(tally_limbs(rows, lay.key_bytes))
+    def add_planes(self, planes: np.ndarray, alive: np.ndarray) -> None:
+        """Record the alive cells (``alive`` (M,) bool) whose state words are the bit planes
+        ``planes`` (B, ⌈M/64⌉), row j bit j of every cell's word: the fields counted over
+        the planes, the words transposed into limbs and sorted once for both tallies."""
+        lay, M = self.layout, len(alive)
+        present = pack(alive[None, :], M)[0]
+        success = (lay.S - 1 - lay.columns).astype(np.int64)
+        out = np.zeros((lay.I, 2 * self.values), dtype=np.int64)
+        _planes_fields(planes, present, self._shifts, self._widths, success, out,
+                       shares(lay.I * planes.shape[1], _WORDS))
+        limbs, room = self._scratch(M, -(-lay.B // 64))
+        rows_to_limbs(planes, np.arange(lay.B, dtype=np.int64), limbs)
+        if not alive.all():
+            limbs = limbs[alive]
+        states, policies = tally_rows(limbs, lay.key_bytes, lay.S, self._bits, room)
+        self.alive.append(len(limbs))
+        self.fields.append(out.reshape(lay.I, self.values, 2))
+        self.states.append(states)
+        self.policies.append(policies)
+
+    def _scratch(self, cells: int, limbs: int) -> tuple[np.ndarray, np.ndarray]:
+        """Two (cells, limbs) uint64 arrays kept from loop to loop (the words' limbs, and
+        room for them sorted): fresh arrays of megabytes each loop would cost their pages'
+        first touch every time."""
+        if self._limbs.shape != (2, cells, limbs):
+            self._limbs = np.empty((2, cells, limbs), dtype=np.uint64)
+        return self._limbs[0], self._limbs[1]
 
     def _fields(self, rows: np.ndarray, counts: np.ndarray) -> np.ndarray:
         """(I, V, 2): cells per field code and success bit, of words as rows of limbs (n,
@@ -225,3 +245,53 @@ def _count_bins(bins, weights, out):  # pragma: no cover
     for j in range(4):
         for v in range(len(out)):
             out[v] += tables[j, v]
+
+
+#: Field bits up to which :func:`_planes_fields` counts a field's codes by popcounts.
+_POPCOUNTED = 5
+
+
+@shared
+def _planes_fields(planes, present, shifts, widths, success, out, parts):  # pragma: no cover
+    """Into ``out`` (I, 2V), per field k (at bit plane ``shifts[k]``, ``widths[k]`` planes,
+    its success bit at plane ``success[k]``) the cells of each 2·code + bit among those of
+    ``present`` (W,) lanes, over bit planes (B, W); fields in shares."""
+    I = len(shifts)
+    for f in numba.prange(parts):
+        for k in range(f * I // parts, (f + 1) * I // parts):
+            if widths[k] <= _POPCOUNTED:
+                _field_by_planes(planes, present, shifts[k], widths[k], success[k], out[k])
+            else:
+                _field_by_cells(planes, present, shifts[k], widths[k], success[k], out[k])
+
+
+@jit()
+def _field_by_planes(planes, present, shift, width, bit, out):  # pragma: no cover
+    # The code masks of a word by halving: start from the cells present, and each plane
+    # splits every mask in two (its cells without, then with, that bit).
+    V = 1 << width
+    masks = np.empty(V, dtype=np.uint64)
+    for w in range(planes.shape[1]):
+        masks[0] = present[w]
+        n = 1
+        for j in range(width):
+            p = planes[shift + j, w]
+            for v in range(n):
+                masks[v + n] = masks[v] & p
+                masks[v] &= ~p
+            n *= 2
+        s = planes[bit, w]
+        for v in range(V):
+            out[2 * v + 1] += np.int64(popcount(masks[v] & s))
+            out[2 * v] += np.int64(popcount(masks[v] & ~s))
+
+
+@jit()
+def _field_by_cells(planes, present, shift, width, bit, out):  # pragma: no cover
+    for w in range(planes.shape[1]):
+        for c in range(64):
+            if (present[w] >> np.uint64(c)) & np.uint64(1):
+                code = np.int64(0)
+                for j in range(width):
+                    code |= np.int64((planes[shift + j, w] >> np.uint64(c)) & np.uint64(1)) << j
+                out[2 * code + np.int64((planes[bit, w] >> np.uint64(c)) & np.uint64(1))] += 1

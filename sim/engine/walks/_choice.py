@@ -5,7 +5,7 @@ from __future__ import annotations
 from cellsynth.compiler import CompiledMaze
 
 from .._errors import ScenarioError
-from ._nodes import NodeWalks, maze_arrays
+from ._nodes import NodeWalks, clear_arrays, maze_arrays
 from ._paths import PATH_WALKS, PathWalks, clear_paths, paths_for
 from ._protocol import WALKS, Walks
 from ._tables import TABLE_POLICIES, TableWalks, WalkTables, clear_tables, tables_for
@@ -60,7 +60,8 @@ def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
 
 
 def clear_walk_caches() -> None:
-    """Forget the walk tables and trees built so far (each is built once per compiled
-    maze, and held only while the maze is)."""
+    """Forget the walk tables, trees and maze arrays built so far (each is built once per
+    compiled maze, and held only while the maze is)."""
     clear_tables()
     clear_paths()
+    clear_arrays()

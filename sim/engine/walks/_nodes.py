@@ -7,8 +7,8 @@ of its policy space, so a loop costs cells × (intersections + walk length) what
 is. A cell's branch at an intersection depends on its state and that intersection
 alone, so each cell's logic is asked once per intersection k, every cell at once (the
 ``direction`` output with ``region`` = k; :meth:`CellBackend.direction`); then each
-cell follows its edges, each code taken mod P at its node (a look-up per node and code),
-blocks of cells on several threads, a step of every walking cell of a block at a time.
+cell follows its edges, each code taken mod P at its node, a block of cells at a time, a
+step of every walking cell of a block at a time.
 
 Along the way each cell keeps what docs/mazes.md's credit rule needs: its
 open scopes (I bits, a word per 64 intersections), the detection slot of its current segment and
@@ -24,7 +24,7 @@ the survival probability, per slot the detection probability (1 − p_fn where a
 target lies in the segment, else p_fp; 0 for no segment), or from
 :func:`walk_thresholds` their integer thresholds as the draws take them, and the credit
 set, as an index into its ``masks`` (the distinct sets, numbered in order of first sight
-through a hash table, :mod:`~cellsynth.sim.engine.state._numbering`). The tables of
+through a hash table as the walks are made). The tables of
 :mod:`._tables` give the same facts for small mazes; the golden histories check that the
 two agree to the bit. :class:`NodeWalks` is the way of walking that takes this for every
 cell.
@@ -32,22 +32,23 @@ cell.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze, NodeId, check_credit
 
 from .._jit import jit
+from ..draws._stream import GAMMA, mix
 from ..state._lanes import pack, unpack, words_for
 from ..state._layout import StateLayout, state_dtype
-from ..state._numbering import number_sets
 from ._protocol import Conditions, Direction, Walked, WalkFacts, prepared, thresholds
 
-__all__ = ["MazeArrays", "maze_arrays", "NodeWalks", "walk_cells", "walk_thresholds",
+__all__ = ["MazeArrays", "maze_arrays", "clear_arrays", "NodeWalks", "walk_cells",
+           "walk_thresholds",
            "direction_codes", "walk_edges", "passes_targets"]
 
 
@@ -72,7 +73,9 @@ class MazeArrays:
 
 
 def maze_arrays(compiled: CompiledMaze, credit: str = "scope") -> MazeArrays:
-    """Compile ``compiled``'s graph into :class:`MazeArrays` for rule ``credit``.
+    """``compiled``'s graph as :class:`MazeArrays` for rule ``credit``, made once per
+    compiled maze and rule (the detection slots of a large maze take a search of its
+    scopes, and a study runs many ensembles of one maze).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> a = maze_arrays(compile_maze(load_maze("four-path")))
@@ -81,6 +84,23 @@ def maze_arrays(compiled: CompiledMaze, credit: str = "scope") -> MazeArrays:
 [1, 0, 0, 0, 0], [1.0, 1.0, 1.0, 0.5, 1.0], 1)
     """
     check_credit(credit)
+    built = _BUILT.setdefault(compiled, {})
+    if credit not in built:
+        built[credit] = _arrays(compiled, credit)
+    return built[credit]
+
+
+#: Arrays made so far, by compiled maze (held weakly) and rule.
+_BUILT: weakref.WeakKeyDictionary[CompiledMaze, dict[str, MazeArrays]] = (
+    weakref.WeakKeyDictionary())
+
+
+def clear_arrays() -> None:
+    """Forget the arrays made so far."""
+    _BUILT.clear()
+
+
+def _arrays(compiled: CompiledMaze, credit: str) -> MazeArrays:
     maze, graph = compiled.maze, compiled.graph
     N, I = len(maze.nodes), compiled.I
     width = max(len(s) for s in graph.succ)
@@ -107,8 +127,7 @@ def walk_cells(arrays: MazeArrays, direction: Direction,
     every cell's branch code ((M,) int): a cell's code at an intersection depends on its
     state and that intersection only, so the I answers are all its walk needs, whatever
     the walk's length. The walks are then made in compiled code (:func:`_walk`), block by
-    block of cells on several threads, and their credit sets numbered by
-    :func:`~cellsynth.sim.engine.state._numbering.number_sets`.
+    block of cells, their credit sets numbered as they are met.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> a = maze_arrays(compile_maze(load_maze("four-path")))
@@ -170,18 +189,12 @@ def _walked(arrays: MazeArrays, direction: Direction, cells: int,
     survive = np.empty(cells, dtype=kind)
     detect = np.zeros((S, cells), dtype=kind)
     credit = np.zeros((S, cells), dtype=np.int64)
-    W = _set_words(I)
-    # Each slot's credit set as W words of bits (bit k − 1: intersection k), numbered in
-    # place where one word holds it.
-    keys = (credit.view(np.uint64).reshape(S, cells, 1) if W == 1
-            else np.zeros((S, cells, W), dtype=np.uint64))
     _check_codes(codes)
     plan = WalkPlan(arrays.succ, arrays.degree, arrays.number, arrays.keep,
                     _as_words(arrays.closes),
                     arrays.on(targets), arrays.start, arrays.credit == "scope", hit, miss,
                     1.0 if scale is None else scale, scale is not None)
-    _walk(codes, plan, survive, detect, keys)
-    distinct = number_sets(keys, credit)
+    distinct = _walk(codes, plan, survive, detect, credit)
     return WalkFacts(survive, detect.T, credit.T, unpack(distinct, I))
 
 
@@ -217,42 +230,96 @@ def _as_words(rows: np.ndarray) -> np.ndarray:
     return pack(rows, rows.shape[1])
 
 
-#: Cells per block of :func:`_walk` (a block is one thread's work; its walks' state and
-#: slots, some 50 + 16·S bytes a cell, stay in a core's second-level cache).
-_CELLS = 1 << 10
+#: Cells a block of :func:`_walk` walks a step at a time, at most (so that their chains of
+#: look-ups overlap), and slot entries a block stages, at most (its (cells, S) rows stay
+#: in cache, and a maze of thousands of slots takes fewer cells a block).
+_CELLS, _ENTRIES = 1 << 10, 1 << 16
 
 
-@jit(parallel=True)
-def _walk(codes, plan, survive, detect, keys):  # pragma: no cover
-    """Every cell's walk (codes (I, M), a :class:`WalkPlan`), blocks of cells on the run's
-    threads (:func:`_walk_block`), into ``survive`` (M,), the slot-major ``detect`` (S, M)
-    and ``keys`` (S, M, W)."""
-    M, (S, _, W) = len(survive), keys.shape
-    for blk in numba.prange((M + _CELLS - 1) // _CELLS):
-        lo, hi = blk * _CELLS, min(M, (blk + 1) * _CELLS)
+@jit()
+def _walk(codes, plan, survive, detect, credit):  # pragma: no cover
+    """Every cell's walk (codes (I, M), a :class:`WalkPlan`) into ``survive`` (M,), the
+    slot-major ``detect`` (S, M) and ``credit`` (S, M): each slot's credit set numbered
+    as first seen (0 the empty set), block of cells after block, cell by cell; returns the
+    distinct sets (K, W) uint64 in id order, as words of bits (bit k − 1: intersection k).
+
+    On one thread: the sets are numbered as the walks are made, through one table, so
+    that each (slot, cell) holds an id, never its set (a maze of thousands of
+    intersections and slots would need gigabytes for the sets of every cell)."""
+    M, (S, _) = len(survive), detect.shape
+    W = plan.closes.shape[1]
+    n = max(1, min(_CELLS, _ENTRIES // max(S, 1)))
+    sets = np.zeros((64, W), dtype=np.uint64)         # row 0: the empty set
+    table = np.full(128, -1, dtype=np.int64)
+    table[_probe(sets, table, sets[0])] = 0
+    found = 1
+    for lo in range(0, M, n):
+        hi = min(M, lo + n)
         # A block's slots cell-major first, then out a row at a time: the S rows of a
         # slot-major array may lie a multiple of 4 kB apart, and written cell by cell
         # every row's line would contend for the same few ways of the L1 cache.
         block_detect = np.zeros((hi - lo, S))
-        block_keys = np.zeros((hi - lo, S, W), dtype=np.uint64)
-        _walk_block(lo, codes, plan, survive[lo:hi], block_detect, block_keys)
+        block_credit = np.zeros((hi - lo, S), dtype=np.int64)
+        sets, table, found = _walk_block(lo, codes, plan, survive[lo:hi], block_detect,
+                                         block_credit, sets, table, found)
         for s in range(S):
             for j in range(hi - lo):
                 detect[s, lo + j] = block_detect[j, s]
-                for w in range(W):
-                    keys[s, lo + j, w] = block_keys[j, s, w]
+                credit[s, lo + j] = block_credit[j, s]
+    return sets[:found].copy()
 
 
 @jit()
-def _walk_block(lo, codes, plan, survive, detect, keys):  # pragma: no cover
+def _probe(sets, table, key):  # pragma: no cover
+    """Where set ``key`` (W words) is in ``table`` (ids into ``sets``, -1 free), or the free
+    entry where it goes."""
+    h = GAMMA
+    for w in range(len(key)):
+        h = mix(h ^ key[w])
+    mask = np.uint64(len(table) - 1)
+    i = h & mask
+    while table[i] >= 0:
+        j = table[i]
+        same = True
+        for w in range(len(key)):
+            same &= sets[j, w] == key[w]
+        if same:
+            break
+        i = (i + np.uint64(1)) & mask
+    return i
+
+
+@jit()
+def _intern(sets, table, found, key):  # pragma: no cover
+    """The id of set ``key``, numbered now if first seen; returns (id, sets, table, found),
+    the arrays grown (twice as large) when full."""
+    i = _probe(sets, table, key)
+    if table[i] >= 0:
+        return table[i], sets, table, found
+    if found == len(sets):
+        grown = np.zeros((2 * len(sets), sets.shape[1]), dtype=np.uint64)
+        grown[:found] = sets[:found]
+        sets, table = grown, np.full(2 * len(grown), -1, dtype=np.int64)
+        for j in range(found):
+            table[_probe(sets, table, sets[j])] = j
+        i = _probe(sets, table, key)
+    sets[found] = key
+    table[i] = found
+    return found, sets, table, found + 1
+
+
+@jit()
+def _walk_block(lo, codes, plan, survive, detect, credit, sets, table,
+                found):  # pragma: no cover
     # The block's cells (lo + j) step by step as the module docstring says, a step of
     # every walking cell at a time (so that the cells' chains of look-ups overlap): a
     # segment is cut where an intersection is left, where an open scope closes and at the
     # first node; a new one takes a slot where a scope is open (``region``: the
-    # intersection just left's). Cell j's slots go to row j of ``detect`` (n, S) and
-    # ``keys`` (n, S, W). Word loops, not array operations: on arrays of a word or two
-    # those cost more than the step.
-    n, S, W = keys.shape
+    # intersection just left's), its credit set numbered (:func:`_intern`). Cell j's slots
+    # go to row j of ``detect`` and ``credit`` (n, S). Word loops, not array operations:
+    # on arrays of a word or two those cost more than the step.
+    n, S = credit.shape
+    W = plan.closes.shape[1]
     succ, degree, number, keep = plan.succ, plan.degree, plan.number, plan.keep
     closes, target = plan.closes, plan.target
     start, scope, p_hit, p_miss = plan.start, plan.scope, plan.hit, plan.miss
@@ -297,8 +364,8 @@ def _walk_block(lo, codes, plan, survive, detect, keys):  # pragma: no cover
                     count[j] += 1
                     if s < S:                   # a trapped walk may wander past S
                         slot[j] = s
-                        for w in range(W):
-                            keys[j, s, w] = opened[j, w]
+                        credit[j, s], sets, table, found = _intern(sets, table, found,
+                                                                   opened[j])
             hit[j] |= target[v]
             if v == start:
                 if slot[j] >= 0:
@@ -312,9 +379,10 @@ def _walk_block(lo, codes, plan, survive, detect, keys):  # pragma: no cover
                 kept += 1
         left = kept
         if left == 0:
-            return
+            return sets, table, found
     for i in range(left):
         survive[walking[i]] = 0.0               # trapped: never back at start
+    return sets, table, found
 
 
 def walk_edges(arrays: MazeArrays, codes: np.ndarray) -> list[tuple[np.ndarray, np.ndarray,

@@ -164,8 +164,10 @@ def descend(paths: WalkPaths, direction: Direction, cells: int) -> np.ndarray:
     out = np.zeros(cells, dtype=state_dtype(max(1, (paths.walks - 1).bit_length())))
     node = np.zeros(cells, dtype=np.int32)
     region = np.full(cells, paths.region[0], dtype=paths.region.dtype)
-    for _ in range(paths.depth):
-        codes = np.ascontiguousarray(direction(region))
+    for depth in range(paths.depth):
+        # Every cell at the root asks one intersection: the query with one region for all.
+        ask = int(paths.region[0]) if depth == 0 else region
+        codes = np.ascontiguousarray(direction(ask))
         if codes.dtype.kind != "u":
             if codes.size and int(codes.min()) < 0:
                 raise ValueError("A direction answered a negative branch code")

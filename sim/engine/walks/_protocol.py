@@ -55,12 +55,14 @@ class Conditions(NamedTuple):
 
 class Walked(NamedTuple):
     """One loop's walks: cell c took walk ``walk[c]`` ((M,) unsigned), whose facts the
-    ``plan`` holds as the draws read them, its credit sets rows of ``sets`` ((K, S) bool,
-    laid out as the success bits, row 0 the empty set)."""
+    ``plan`` holds as the draws read them; ``sets[s]`` is the table of credit sets a
+    detection in slot s indexes ((K, S) bool, laid out as the success bits, row 0 the empty
+    set), the rows no walk takes in that slot cleared, so that a backend sees which success
+    bits a slot can set at all."""
 
     walk: np.ndarray
     plan: ExecutionPlan
-    sets: np.ndarray
+    sets: tuple[np.ndarray, ...]
 
 
 @dataclass(frozen=True)
@@ -128,10 +130,22 @@ def _ceil_scaled(p, scale, out):  # pragma: no cover
 
 
 def prepared(layout: StateLayout, survive: np.ndarray, detect: np.ndarray,
-             credit: np.ndarray, masks: np.ndarray) -> tuple[ExecutionPlan, np.ndarray]:
+             credit: np.ndarray, masks: np.ndarray
+             ) -> tuple[ExecutionPlan, tuple[np.ndarray, ...]]:
     """The draws' plan of walks' thresholds ``survive`` (K,), ``detect`` (K, S) and credit
-    rows ``credit`` (K, S) into ``masks`` (n, I), and the credit sets as success columns:
-    the credit rows in their narrowest unsigned type (a byte a cell for most mazes)."""
+    rows ``credit`` (K, S) into ``masks`` (n, I) (the credit rows in their narrowest
+    unsigned type, a byte a cell for most mazes), and each slot's table of the credit sets
+    as success columns, the sets no walk takes there cleared (:class:`Walked`)."""
     sets = np.ascontiguousarray(layout.credit_columns(masks))
     narrow = credit.astype(state_dtype(max(1, int(len(sets) - 1).bit_length())))
-    return plan_execution(survive, detect, narrow), sets
+    plan = plan_execution(survive, detect, narrow)
+    tables: list[np.ndarray] = [sets] * credit.shape[1]
+    if sets.size * len(plan.live) <= _TABLES:       # (else every slot reads the whole table)
+        for slot in plan.live:
+            taken = np.bincount(narrow[:, slot], minlength=len(sets)) > 0
+            tables[slot] = np.where(taken[:, None], sets, False)
+    return plan, tuple(tables)
+
+
+#: Entries of the slots' tables of credit sets past which the slots share the one table.
+_TABLES = 1 << 24

@@ -34,6 +34,7 @@ from ..._errors import ScenarioError
 from ..._execution import Execution
 from ...state._lanes import pack, unpack, words_for
 from ...state._layout import StateLayout, States, state_dtype
+from ...state._transpose import limbs_to_rows
 from .._vcd import CellTrace
 from ._exchange import exchange_plan, exchange_rows, exchange_words_of
 from ._kernels import (
@@ -42,6 +43,7 @@ from ._kernels import (
     drive_rows,
     evaluate,
     pack_columns,
+    pack_sets,
     pack_values,
     pack_words,
     unpack_columns,
@@ -84,6 +86,37 @@ def gate_backend(netlist: Netlist | str | Path | None = None, *,
     return factory
 
 
+@dataclass(frozen=True)
+class _CreditTable:
+    """A slot's table of credit sets ((K, S) bool, laid out as the success bits) as a
+    detection edge packs it into the credit and detect ports (``ports``: the credit port's
+    bits, bit j success column S − 1 − j, then ``detect``): ``credited`` the columns any set
+    has; ``words`` each set as the ports' value (None past 62 bits); ``rows`` the port
+    rows any set drives, and each set e's rows ``members[starts[e]:starts[e + 1]]``."""
+
+    credited: np.ndarray
+    words: np.ndarray | None
+    rows: np.ndarray
+    starts: np.ndarray
+    members: np.ndarray
+
+    @classmethod
+    def of(cls, sets: np.ndarray, ports: np.ndarray) -> _CreditTable:
+        K, S = sets.shape
+        bits = sets[:, ::-1]                       # port bit j is column S − 1 − j
+        drives = np.concatenate([bits, bits.any(axis=1, keepdims=True)], axis=1)
+        words = None
+        if S <= 62:
+            weights = np.uint64(1) << np.arange(S + 1, dtype=np.uint64)
+            words = (drives.astype(np.uint64) * weights).sum(axis=1, dtype=np.uint64).astype(
+                state_dtype(S + 1))
+        counts = drives.sum(axis=1)
+        members = ports[np.nonzero(drives)[1]]
+        return cls(np.asarray(sets.any(axis=0)), words, ports[drives.any(axis=0)].copy(),
+                   np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+                   np.ascontiguousarray(members, dtype=np.int64))
+
+
 class GateBackend:
     """M cells as one bit-parallel gate netlist (see the module docstring).
 
@@ -122,7 +155,10 @@ class GateBackend:
         self._heard_listen = np.concatenate([self._rx, w["listen"]])    # rx_valid set apart
         self._credit_detect = np.concatenate([w["credit"], w["detect"]])
         self._driven: list[np.ndarray] = []      # with faults: input rows to clear
-        self._credit_words: dict[tuple, np.ndarray] = {}
+        self._credit_words: dict[tuple, _CreditTable] = {}
+        # Past 64 bits, the words' planes and the wide exchange's limbs, kept between calls.
+        self._planes = np.empty((0, 0), dtype=np.uint64)
+        self._limbs = np.empty((2, 0, 0), dtype=np.uint64)
         self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
 
     def _check_ports(self) -> None:
@@ -245,11 +281,11 @@ class GateBackend:
         self._step(self._heard)
         drive_rows(self.nets, _NONE, np.concatenate([w["rx_valid"], w["listen"],
                                                     w["rx_success"]]))
-        pack_words(self.nets, w["rx_policy"], policy)
+        self._pack_words(w["rx_policy"], policy)
         self._evaluate(self.wiring.plans["encounter"])
         self._step(self._credit_detect)
         drive_rows(self.nets, _NONE, w["detect"])
-        pack_words(self.nets, w["credit"], state)                # its low S bits
+        self._pack_words(w["credit"], state)                     # its low S bits
         self._evaluate(self.wiring.plans["detect"])
 
     def _state_words(self, states: States) -> np.ndarray:
@@ -272,9 +308,15 @@ class GateBackend:
     def load(self, states: States) -> None:
         # The state word's bits, least significant first, are the success then the policy
         # register's flip-flops (as :meth:`words` reads them): a pass each 64.
-        pack_words(self.nets, self.wiring.state_nets, self._state_words(
-            self.layout.coerce(states)))
+        self._pack_words(self.wiring.state_nets, self._state_words(self.layout.coerce(states)))
         self._apply_faults()
+
+    def _pack_words(self, ids: np.ndarray, words: np.ndarray) -> None:
+        """Rows ``ids`` (bit 0 first) from one word per cell, (M,) or limbs (M, L)."""
+        if words.ndim == 1:
+            pack_words(self.nets, ids, words)
+        else:
+            limbs_to_rows(self.nets, ids, np.ascontiguousarray(words))
 
     def read(self) -> States:
         # Every field from its own rows and every success bit, each in one compiled pass
@@ -292,18 +334,16 @@ class GateBackend:
 
     def words(self) -> np.ndarray:
         # The state word's bits, least significant first, are the success then the policy
-        # register's flip-flops: one pass over their rows a 64 of them.
-        nets, L = self.wiring.state_nets, -(-self.layout.B // 64)
-        if L == 1:
-            out = np.empty(self.cells, dtype=state_dtype(self.layout.B))
-            unpack_values(self.nets, nets, out)
-            return out
-        limbs = np.empty((self.cells, L), dtype=np.uint64)
-        limb = np.empty(self.cells, dtype=np.uint64)
-        for i in range(L):
-            unpack_values(self.nets, nets[64 * i:64 * (i + 1)], limb)
-            limbs[:, L - 1 - i] = limb
-        return limbs
+        # register's flip-flops: up to 64, one pass over their rows; past, the rows
+        # themselves are the planes.
+        nets = self.wiring.state_nets
+        if self.layout.B > 64:
+            if self._planes.shape != (len(nets), self.nets.shape[1]):
+                self._planes = np.empty((len(nets), self.nets.shape[1]), dtype=np.uint64)
+            return np.take(self.nets, nets, axis=0, out=self._planes)
+        out = np.empty(self.cells, dtype=state_dtype(self.layout.B))
+        unpack_values(self.nets, nets, out)
+        return out
 
     def decay(self, clear: np.ndarray) -> None:
         clear = np.asarray(clear, dtype=bool)
@@ -325,12 +365,14 @@ class GateBackend:
             self._evaluate(self.wiring.plans["all"].without_clock())
             unpack_values(self.nets, self.wires["direction"], out)
             return out
-        if isinstance(region, (int, np.integer)):
-            plan, port = self.wiring.query(int(region))
+        fixed = (self.wiring.query(int(region)) if isinstance(region, (int, np.integer))
+                 else None)
+        if fixed is not None:                  # the plan of that one region
+            plan, port = fixed
             self._step()
             query(self.nets, plan, self.faults, self.block, port, out)
             return out
-        values = np.ascontiguousarray(region)
+        values = np.ascontiguousarray(np.broadcast_to(region, (self.cells,)))
         if values.dtype.kind != "u":
             values = values.astype(np.uint64)
         self._step(self.wires["region"])
@@ -340,43 +382,37 @@ class GateBackend:
 
     def detect(self, credit: np.ndarray, sets: np.ndarray) -> None:
         credit, sets = np.asarray(credit), np.asarray(sets, dtype=bool)
-        S = self.layout.S
         if self.trace is not None:
             # The credit port's bit j is success bit j: intersection I − j (docs/cell.md).
             rows = sets[credit]
             self._edge("detect", detect=np.any(rows, axis=1)[None, :], credit=rows[:, ::-1].T)
             return
-        ports = self._credit_detect
-        plan = self.wiring.plans["detect"]
+        # The edge's plan holds the credit bits no set of the table has at 0, so that only
+        # the success bits the slot can set are evaluated and copied.
         index = np.ascontiguousarray(credit)
+        table = self._credit_table(sets)
+        plan = self.wiring.detect(table.credited)
+        ports = self._credit_detect
         self._step(ports)
-        table = self._credit_table(sets) if S <= 62 else None
-        if table is not None and compared(table, index):
+        if table.words is not None and compared(table.words, index):
             # The credit rows compared per entry and the clock edge in one call.
-            credit_edge(self.nets, ports, table, index, plan, self.faults, self.block)
+            credit_edge(self.nets, ports, table.words, index, plan, self.faults, self.block)
             if len(self.faults.nets):
                 self._apply_faults()
             return
-        if table is not None:
-            pack_values(self.nets, ports, np.ascontiguousarray(np.take(table, index)), 0)
-        else:
-            rows = sets[credit]
-            pack_columns(self.nets, ports[:S][::-1].copy(), rows)
-            self.nets[ports[S]] = np.bitwise_or.reduce(self.nets[ports[:S]], axis=0)
+        if index.dtype.kind != "u":
+            index = index.astype(np.uint64)
+        pack_sets(self.nets, table.rows, table.starts, table.members, index)
         self._evaluate(plan)
 
-    def _credit_table(self, sets: np.ndarray) -> np.ndarray:
-        """Each credit set (a row of ``sets``) as the credit port's value with ``detect``
-        above it; kept, as a run passes the same sets loop after loop."""
-        key = (sets.shape, sets.tobytes())
+    def _credit_table(self, sets: np.ndarray) -> _CreditTable:
+        """A slot's credit sets as the detection edge packs them (:class:`_CreditTable`);
+        kept, as a run passes the same tables loop after loop."""
+        key = (sets.shape, np.packbits(sets).tobytes())
         if key not in self._credit_words:
-            S = self.layout.S
-            words = (sets.astype(np.uint64) << np.arange(S - 1, -1, -1, dtype=np.uint64)).sum(
-                axis=1, dtype=np.uint64)
-            words |= (words != 0).astype(np.uint64) << np.uint64(S)
             if len(self._credit_words) > 64:
                 self._credit_words.clear()
-            self._credit_words[key] = words.astype(state_dtype(S + 1))
+            self._credit_words[key] = _CreditTable.of(sets, self._credit_detect)
         return self._credit_words[key]
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
@@ -390,8 +426,11 @@ class GateBackend:
         if len(self._heard) > 64:
             # Ports past a word: each cell's tx rows gathered from its partner's.
             self._step(self._heard)
+            if self._limbs.shape[1:] != (self.cells, -(-len(self._tx) // 64)):
+                self._limbs = np.empty((2, self.cells, -(-len(self._tx) // 64)),
+                                       dtype=np.uint64)
             exchange_rows(self.nets, self.cells, self._tx, self._rx, self._heard[-2:], a, b,
-                          listen_a)
+                          listen_a, self._limbs)
             self._evaluate(plan)
             return
         # Every cell's tx bits as a word; its partner's, with rx_valid and listen above,

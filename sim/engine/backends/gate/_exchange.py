@@ -18,8 +18,7 @@ twice as many, and the OR would read the other cores'). :func:`exchange_plan` an
 :func:`scatter_into` are the same in two parts, for a caller that runs the exchange
 inside compiled code of its own (:mod:`._steps`).
 :func:`exchange_rows` serves ports too wide for a word: each cell's partner
-(:func:`partners`), and each cell's word of 64 tx bits gathered from its partner's
-(:func:`gather_words`).
+(:func:`partners`), and each cell's tx limbs gathered from its partner's.
 """
 
 from __future__ import annotations
@@ -33,11 +32,12 @@ import numpy as np
 from ..._execution import shares
 from ..._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 from ...state._layout import state_dtype
-from ._kernels import pack_values, unpack_values
+from ...state._transpose import gather_limbs, limbs_to_rows, rows_to_limbs
+from ._kernels import pack_values
 
 __all__ = ["exchange_words", "exchange_paired", "paired_dtype", "ExchangeWords",
            "exchange_words_of", "Exchange", "exchange_plan",
-           "scatter_into", "exchange_rows", "gather_words", "partners", "pair_array",
+           "scatter_into", "exchange_rows", "partners", "pair_array",
            "SHARE_LEAST"]
 
 #: Pairs below which one thread takes them all (a share of so few costs more in the
@@ -267,42 +267,25 @@ def _share(tx, rx, pairs, listen_a, valid, hear, ahead, paired):  # pragma: no c
 
 
 def exchange_rows(nets: np.ndarray, cells: int, tx: np.ndarray, rx: np.ndarray,
-                  flags: np.ndarray, a: np.ndarray, b: np.ndarray,
-                  listen_a: np.ndarray) -> None:
+                  flags: np.ndarray, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray,
+                  room: np.ndarray | None = None) -> None:
     """For pairs ``a[i]``, ``b[i]`` (all distinct) of ``cells`` cells in lanes: rows ``rx``
     of ``nets`` each met cell's partner's rows ``tx``, and the two rows ``flags`` its
     ``rx_valid`` and ``listen`` (0 for cells that meet no one), for ports wider than a
-    word: 64 tx rows at a time into a word a cell, each cell's word gathered from its
-    partner's (no scatter, no copies), then into 64 rx rows."""
+    word: the tx rows transposed into limbs a cell, each cell's limbs gathered from its
+    partner's (no scatter, no copies), and transposed back into the rx rows. ``room``:
+    (2, cells, ⌈tx/64⌉) uint64 for the limbs, a caller's to keep (fresh arrays of megabytes
+    would cost their pages' first touch at every encounter), or None."""
     ids = np.int32 if cells < 1 << 31 else np.int64
     partner, listen = partners(cells, a.astype(ids), b.astype(ids), listen_a)
-    words, got = np.empty(cells, dtype=np.uint64), np.empty(cells, dtype=np.uint64)
-    for i in range(0, len(tx), 64):
-        unpack_values(nets, tx[i:i + 64], words)
-        gather_words(words, partner, got)
-        pack_values(nets, rx[i:i + 64], got, 0)
+    if room is None:
+        room = np.empty((2, cells, -(-len(tx) // 64)), dtype=np.uint64)
+    words, got = room
+    rows_to_limbs(nets, tx, words)
+    gather_limbs(words, partner, got)
+    limbs_to_rows(nets, rx, got)
     pack_values(nets, flags, (partner >= 0).view(np.uint8) | (listen.view(np.uint8)
                                                                << np.uint8(1)), 0)
-
-
-@jit(parallel=True)
-def gather_words(words, partner, out):  # pragma: no cover
-    """``out[c]`` = ``words[partner[c]]``, 0 where ``partner[c]`` < 0 (no partner): each cell
-    reads its partner's word, so every thread writes its own cells (no copies)."""
-    for blk in numba.prange((len(out) + _BLOCK - 1) // _BLOCK):
-        _gather_block(words, partner, out, blk * _BLOCK)
-
-
-@jit()
-def _gather_block(words, partner, out, lo):  # pragma: no cover
-    # Branch-free (who met is random): a cell with no partner reads word 0 and keeps none.
-    for c in range(lo, min(len(out), lo + _BLOCK)):
-        p = partner[c]
-        out[c] = words[max(p, 0)] * np.uint64(p >= 0)
-
-
-#: Cells a block of :func:`gather_words` takes.
-_BLOCK = 1 << 14
 
 
 @jit(parallel=True)

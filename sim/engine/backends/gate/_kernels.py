@@ -27,7 +27,8 @@ from ..._jit import jit
 from ._planes import equal, plane, spread
 
 __all__ = ["ONES", "PORT_BLOCK", "evaluate", "pack_values", "pack_words", "unpack_values",
-           "pack_table", "unpack_columns", "pack_columns", "drive_rows", "compared"]
+           "pack_table", "pack_sets", "unpack_columns", "pack_columns", "drive_rows",
+           "compared"]
 
 #: A lane word with every cell's bit set (a row driven to 1, the constant-1 net).
 ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
@@ -281,6 +282,23 @@ def _select_rows(nets, ids, starts, entries, hits, w):  # pragma: no cover
         for i in range(starts[j], starts[j + 1]):
             row |= hits[entries[i]]
         nets[ids[j], w] = row
+
+
+@jit(parallel=True)
+def pack_sets(nets, clear, starts, members, index):  # pragma: no cover
+    """Rows ``clear`` cleared, then for every cell c the rows ``members[starts[e]:starts[e +
+    1]]`` of its set e = ``index[c]`` set in its lane: a table of many sets packed a cell
+    at a time, each cell's few rows (the credit ports of a large maze's detection)."""
+    W, M = nets.shape[1], len(index)
+    for blk in numba.prange((W + PORT_BLOCK - 1) // PORT_BLOCK):
+        for w in range(blk * PORT_BLOCK, min(W, (blk + 1) * PORT_BLOCK)):
+            for r in range(len(clear)):
+                nets[clear[r], w] = 0
+            for c in range(64 * w, min(M, 64 * w + 64)):
+                e = np.uint64(index[c])
+                bit = np.uint64(1) << np.uint64(c & 63)
+                for i in range(starts[e], starts[e + 1]):
+                    nets[members[i], w] |= bit
 
 
 @jit(parallel=True)

@@ -89,18 +89,29 @@ def plan_of(gates: Iterable[tuple[str, tuple[int, ...], int]],
     return GatePlan(kind, a, b, s, y, fault_of, pairs[:, 0].copy(), pairs[:, 1].copy())
 
 
-# A net's value while a plan is made: a constant 0 or 1 (nets 0 and 1 are the constants),
-# or the net itself, computed or read (an input the step drives, a flip-flop, a fault).
-_ZERO, _ONE = 0, 1
+# A net's value while a plan is made: (net, inverted), the value of that net or its
+# complement; the constants are nets 0 and 1, never inverted.
+Value = tuple[int, bool]
+_ZERO: Value = (0, False)
+_ONE: Value = (1, False)
+
+
+def _not(v: Value) -> Value:
+    return (1 - v[0], False) if v[0] < 2 else (v[0], not v[1])
 
 
 def specialized(netlist: Netlist, held: Mapping[int, int], outputs: Iterable[int],
-                flops: bool, faulted: Mapping[int, int] | None = None
-                ) -> tuple[GatePlan, dict[int, int]]:
+                flops: bool, faulted: Mapping[int, int] | None = None,
+                gates: Iterable[int] | None = None) -> tuple[GatePlan, dict[int, int]]:
     """The plan of a step that holds input nets ``held`` (net → 0 or 1) and needs nets
     ``outputs``, with a clock edge when ``flops`` (see the module docstring). Returns it
     and, for every output net, the net that holds its value after the plan runs (itself,
-    another net, or a constant 0 or 1 net).
+    another net, or a constant 0 or 1 net). ``gates``: the gates (indices in evaluation
+    order) the outputs depend on, where known (their cone), else every gate is passed.
+
+    A gate's value is a constant, a net, or a net's complement (so that ANDNOT(1, x) is
+    NOT x, and NOT NOT x is x); a complement is made a NOT gate, into the net of the gate
+    that first gave it, only where a kept gate or an output reads it.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> from cellsynth.hdl import synthesized_netlist
@@ -111,26 +122,43 @@ def specialized(netlist: Netlist, held: Mapping[int, int], outputs: Iterable[int
     (4, 2)
     """
     faulted = faulted or {}
-    value = {0: _ZERO, 1: _ONE}
+    value: dict[int, Value] = {0: _ZERO, 1: _ONE}
     for net, v in held.items():
         if net not in faulted:
             value[net] = _ONE if v else _ZERO
     kept: list[tuple[str, tuple[int, ...], int]] = []
-    for gate in netlist.gates:
-        ins = tuple(value.get(x, x) for x in gate.inputs)
+    negated: dict[int, int] = {}          # net x -> a net that holds NOT x, once made
+    home: dict[int, int] = {}             # net x -> where NOT x is to be made
+
+    def net_of(v: Value) -> int:
+        """A net holding value ``v``: its own, or its complement made by a NOT gate."""
+        x, inverted = v
+        if not inverted:
+            return x
+        if x not in negated:
+            negated[x] = home[x]
+            kept.append(("NOT", (x,), home[x]))
+        return negated[x]
+
+    for g in range(len(netlist.gates)) if gates is None else gates:
+        gate = netlist.gates[g]
+        ins = tuple(value.get(x, (x, False)) for x in gate.inputs)
         out = None if gate.output in faulted else _simplified(gate.kind, ins)
         if out is None:
-            kept.append((gate.kind, ins, gate.output))
+            kept.append((gate.kind, tuple(net_of(v) for v in ins), gate.output))
+            value[gate.output] = (gate.output, False)
         else:
+            if out[1]:
+                home.setdefault(out[0], gate.output)
             value[gate.output] = out
-    resolved = {net: value.get(net, net) for net in outputs}
+    resolved = {net: net_of(value.get(net, (net, False))) for net in outputs}
     copies: list[tuple[int, int]] = []
     if flops:
         qs = {f.q for f in netlist.flops}
         for f in netlist.flops:
-            d = value.get(f.d, f.d)
-            if d != f.q:
-                copies.append((d, f.q))
+            d = value.get(f.d, (f.d, False))
+            if d != (f.q, False):
+                copies.append((net_of(d), f.q))
         # A D that is another flip-flop's Q would be copied after that Q changed: read the
         # D nets of the whole edge first (never so in the synthesized cells).
         if any(d in qs for d, _ in copies):
@@ -152,46 +180,35 @@ def _cone(gates: list[tuple[str, tuple[int, ...], int]],
     return cone[::-1]
 
 
-def _simplified(kind: str, ins: tuple[int, ...]) -> int | None:
-    """The value of a gate whose inputs are ``ins`` (nets, 0 and 1 the constants) where it
-    is a constant or one of its inputs, else None (the gate stays)."""
+def _simplified(kind: str, ins: tuple[Value, ...]) -> Value | None:
+    """The value of a gate whose inputs have values ``ins`` where it is a constant, a net
+    or a net's complement, else None (the gate stays)."""
     if kind == "NOT":
-        (p,) = ins
-        return 1 - p if p in (0, 1) else None
+        return _not(ins[0])
     if kind == "MUX":                     # s ? b : a
-        a, b, s = ins
-        if s in (0, 1):
-            return b if s else a
+        a, b, sel = ins
+        if sel[0] < 2:
+            return b if sel == _ONE else a
         return a if a == b else None
     p, q = ins
-    consts = p in (0, 1), q in (0, 1)
-    if all(consts):
-        return _TRUTH[kind](p, q)
-    if kind in ("AND", "OR", "XOR") and not consts[0]:
-        p, q, consts = q, p, (consts[1], consts[0])     # a constant first, if any
-    if kind == "AND":
-        return (q if p else 0) if consts[0] else (p if p == q else None)
-    if kind == "OR":
-        return (1 if p else q) if consts[0] else (p if p == q else None)
-    if kind == "XOR":
-        return (q if p == 0 else None) if consts[0] else (0 if p == q else None)
+    if kind in ("NAND", "NOR", "XNOR"):
+        inner = _simplified({"NAND": "AND", "NOR": "OR", "XNOR": "XOR"}[kind], ins)
+        return None if inner is None else _not(inner)
     if kind == "ANDNOT":                  # p & ~q
-        if consts[1]:
-            return 0 if q else p
-        return 0 if p == 0 or p == q else None
-    if kind == "ORNOT":                   # p | ~q
-        if consts[1]:
-            return p if q else 1
-        return 1 if p == 1 or p == q else None
-    # NAND, NOR, XNOR: only their constant outputs fold (an inverted input stays a gate).
-    if kind == "NAND":
-        return 1 if 0 in (p, q) else None
-    if kind == "NOR":
-        return 0 if 1 in (p, q) else None
-    return 1 if p == q else None          # XNOR
-
-
-_TRUTH = {"AND": lambda p, q: p & q, "NAND": lambda p, q: 1 - (p & q),
-          "OR": lambda p, q: p | q, "NOR": lambda p, q: 1 - (p | q),
-          "XOR": lambda p, q: p ^ q, "XNOR": lambda p, q: 1 - (p ^ q),
-          "ANDNOT": lambda p, q: p & (1 - q), "ORNOT": lambda p, q: p | (1 - q)}
+        kind, q = "AND", _not(q)
+    elif kind == "ORNOT":                 # p | ~q
+        kind, q = "OR", _not(q)
+    if p[0] >= 2 and q[0] < 2:
+        p, q = q, p                       # a constant first, if any
+    if kind == "AND":
+        if p[0] < 2:
+            return q if p == _ONE else _ZERO
+        return p if p == q else (_ZERO if p == _not(q) else None)
+    if kind == "OR":
+        if p[0] < 2:
+            return _ONE if p == _ONE else q
+        return p if p == q else (_ONE if p == _not(q) else None)
+    # XOR
+    if p[0] < 2:
+        return q if p == _ZERO else _not(q)
+    return _ZERO if p == q else (_ONE if p == _not(q) else None)

@@ -47,6 +47,23 @@ class Wiring:
     direction_nets: np.ndarray
     tx_nets: np.ndarray
     _queries: dict[int, tuple[GatePlan, np.ndarray]] = field(default_factory=dict)
+    _direction_cone: tuple[int, ...] = ()
+    _detects: dict[bytes, GatePlan] = field(default_factory=dict)
+
+    def detect(self, credited: np.ndarray) -> GatePlan:
+        """The plan of a detection edge whose credit sets hold only the success columns
+        ``credited`` ((S,) bool, column 0 the most significant): the other credit bits held
+        at 0 too, so that only those success bits' flip-flops are evaluated and copied
+        (made when first asked)."""
+        key = np.packbits(credited).tobytes()
+        if key not in self._detects:
+            credit = self.netlist.inputs["credit"]       # bit j is success column S − 1 − j
+            held = _held(self.netlist, STEP_INPUTS["detect"], rst=0)
+            held.update({credit[j]: 0 for j in range(len(credit))
+                         if not credited[len(credit) - 1 - j]})
+            self._detects[key], _ = specialized(self.netlist, held, (), flops=True,
+                                                faulted=self.faulted)
+        return self._detects[key]
 
     @property
     def word_operations(self) -> int:
@@ -70,20 +87,31 @@ class Wiring:
                          dtype=np.int64)
         direction, tx_nets = (np.array([resolved[step][n] for n in nets], dtype=np.int64)
                               for step, nets in outputs.items())
-        return cls(netlist, rows, state, wires, plans, direction, tx_nets)
+        return cls(netlist, rows, state, wires, plans, direction, tx_nets,
+                   _direction_cone=netlist.cone(netlist.outputs["direction"]))
 
-    def query(self, region: int) -> tuple[GatePlan, np.ndarray]:
+    def query(self, region: int) -> tuple[GatePlan, np.ndarray] | None:
         """The plan of a direction query with every cell's region ``region``, and the nets
-        that then hold the direction output, bit 0 first (made when first asked)."""
+        that then hold the direction output, bit 0 first (made when first asked); None
+        where the netlist is too large to make one a region (then the region is driven
+        and the ``direction`` plan evaluated)."""
+        cone = self._direction_cone
+        if len(cone) * (1 << len(self.netlist.inputs["region"])) > _SPECIALIZED:
+            return None
         if region not in self._queries:
             held = _held(self.netlist, (), rst=0)
             for j, net in enumerate(self.netlist.inputs["region"]):
                 held[net] = (region >> j) & 1
             plan, resolved = specialized(self.netlist, held, self.netlist.outputs["direction"],
-                                         flops=False, faulted=self.faulted)
+                                         flops=False, faulted=self.faulted, gates=cone)
             self._queries[region] = plan, np.array(
                 [resolved[n] for n in self.netlist.outputs["direction"]], dtype=np.int64)
         return self._queries[region]
+
+
+#: Gates a direction plan times the regions may have for a plan to be made per region (each
+#: is a pass over the netlist in Python, made once and kept).
+_SPECIALIZED = 1 << 20
 
 
 def _held(netlist: Netlist, driven: tuple[str, ...], rst: int) -> dict[int, int]:
