@@ -147,37 +147,25 @@ prefetch_read: Any = _prefetch(0)
 prefetch_write: Any = _prefetch(1)
 
 
-def _popcount(typingctx, x):
-    """An intrinsic (x) -> uint64: the number of bits set in a uint64 (``llvm.ctpop``, one
-    instruction where the machine has one)."""
-    if not (isinstance(x, types.Integer) and x.bitwidth == 64):  # type: ignore[attr-defined]
-        return None
+def _unary_u64(llvm: str) -> Callable[..., Any]:
+    """An intrinsic (x) -> uint64 of a uint64: the LLVM intrinsic ``llvm`` (one instruction
+    where the machine has one)."""
+    def typer(typingctx, x):
+        if not (isinstance(x, types.Integer) and x.bitwidth == 64):  # type: ignore[attr-defined]
+            return None
 
-    def codegen(context, builder, signature, args):
-        i64 = ir.IntType(64)
-        fnty = ir.FunctionType(i64, [i64])
-        function = cgutils.get_or_insert_function(builder.module, fnty, "llvm.ctpop.i64")
-        return builder.call(function, [args[0]])
-    return types.uint64(x), codegen
+        def codegen(context, builder, signature, args):
+            i64 = ir.IntType(64)
+            fnty = ir.FunctionType(i64, [i64])
+            function = cgutils.get_or_insert_function(builder.module, fnty, llvm)
+            return builder.call(function, [args[0]])
+        return types.uint64(x), codegen
+    typer.__name__ = typer.__qualname__ = llvm.split(".")[1]
+    return intrinsic(typer)
 
 
 #: ``popcount(x)``: the bits set in uint64 ``x`` (compiled code).
-popcount: Any = intrinsic(_popcount)
-
-
-def _bswap(typingctx, x):
-    """An intrinsic (x) -> uint64: ``x`` with its bytes in reverse order (``llvm.bswap``)."""
-    if not (isinstance(x, types.Integer) and x.bitwidth == 64):  # type: ignore[attr-defined]
-        return None
-
-    def codegen(context, builder, signature, args):
-        i64 = ir.IntType(64)
-        fnty = ir.FunctionType(i64, [i64])
-        function = cgutils.get_or_insert_function(builder.module, fnty, "llvm.bswap.i64")
-        return builder.call(function, [args[0]])
-    return types.uint64(x), codegen
-
-
+popcount: Any = _unary_u64("llvm.ctpop.i64")
 #: ``bswap(x)``: uint64 ``x`` with its bytes reversed (compiled code): a limb's bytes in
 #: big-endian order where the machine is little-endian.
-bswap: Any = intrinsic(_bswap)
+bswap: Any = _unary_u64("llvm.bswap.i64")
