@@ -1,8 +1,43 @@
-"""Shared fixtures: the bundled mazes, compiled once per session."""
+"""Shared fixtures (the bundled mazes, compiled once per session) and the two tiers.
+
+``python -m pytest`` runs the fast tier: every module and every backend on small cases.
+``--runslow`` adds the full tier, the tests marked ``slow`` (the whole golden grid,
+whole-chain runs, statistical rates, measured resources, Verilator builds, Dask), and runs
+the property tests at full strength; ``-m slow --runslow`` runs that tier alone, as
+``.ci/run`` does after the fast one.
+"""
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from cellsynth.compiler import compile_maze, load_maze
+
+# Property tests draw few examples in the fast tier and many in the full one; a test that
+# needs a count of its own scales it by ``examples(n)``.
+settings.register_profile("fast", max_examples=20, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("full", max_examples=150, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+
+
+def pytest_addoption(parser):
+    parser.addoption("--runslow", action="store_true", default=False,
+                     help="also run the full tier (tests marked slow), property tests at "
+                          "full strength")
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: the full tier, run with --runslow")
+    settings.load_profile("full" if config.getoption("--runslow") else "fast")
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--runslow"):
+        return
+    skip = pytest.mark.skip(reason="full tier: run with --runslow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
 
 
 @pytest.fixture(scope="session", params=["two-path", "four-path", "circulatory"])
@@ -14,4 +49,3 @@ def bundled(request):
 @pytest.fixture(scope="session")
 def circulatory():
     return compile_maze(load_maze("circulatory"))
-

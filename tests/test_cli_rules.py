@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from cellsynth.cli import main
 
 
@@ -39,6 +41,7 @@ def test_rule_errors_are_one_line(capsys, tmp_path):
                               "authors, not 'paper,voter'\n")
 
 
+@pytest.mark.slow
 def test_rules_writes_table_figure_and_json(capsys, tmp_path):
     code, out, err = run(capsys, "rules", "-o", str(tmp_path), "--mazes", "two-path",
                          "--rhos", "1,10", "--runs", "4", "--loops", "3", "--cells", "100",

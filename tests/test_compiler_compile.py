@@ -165,7 +165,7 @@ def check_against_brute_force(maze):
     return cm
 
 
-SETTINGS = settings(max_examples=150, deadline=None,
+SETTINGS = settings(deadline=None,
                     suppress_health_check=[HealthCheck.filter_too_much])
 
 

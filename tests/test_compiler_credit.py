@@ -127,7 +127,7 @@ def literal_credit(cm, walk):
     return out
 
 
-@settings(max_examples=60, deadline=None)
+@settings(deadline=None)
 @given(n=st.integers(4, 14), inter=st.integers(1, 4), seed=st.integers(0, 10_000),
        cycles=st.integers(0, 1))
 def test_compiled_credit_sets_agree_with_the_literal_rule(n, inter, seed, cycles):

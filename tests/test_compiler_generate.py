@@ -3,6 +3,7 @@ whole chain: budget, a proved cell, a short simulation with gate = model."""
 
 import json
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -29,6 +30,7 @@ mazes = st.one_of(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=20, deadline=None)
 @given(maze=mazes)
 def test_generated_mazes_go_through_the_chain(maze):

@@ -85,6 +85,7 @@ def test_unknown_format(circulatory):
         budget_report(circulatory, "yaml")
 
 
+@pytest.mark.slow
 def test_series_of_2000_intersections_reports_and_generates():
     # 2 000 two-way intersections in a row (parallel edges): 2^2000 loops, far past a float;
     # the text report shortens the count from its digits, and the cell's direction logic is

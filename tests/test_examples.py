@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from cellsynth.compiler import compile_maze, load_maze
 from cellsynth.sim import Params, load_scenario, load_sweep, simulate
 
@@ -48,6 +50,7 @@ def test_two_cells_in_a_users_design(tmp_path):
     assert "module pair(" in text and "module \\pair.a " in text and "module \\pair.b " in text
 
 
+@pytest.mark.slow
 def test_readme_python_example_runs():
     # The README's "From Python" block is what a new user copies first: it must run.
     text = (EXAMPLES.parent / "README.md").read_text()

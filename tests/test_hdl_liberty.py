@@ -64,6 +64,7 @@ def test_compile_writes_the_mapped_netlist(tmp_path, capsys):
     assert "## In library 'tiny'" in (tmp_path / "out" / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_bad_libraries_are_one_line(tmp_path, capsys):
     assert liberty_name("library (x) { }") == "x"
     with pytest.raises(SynthesisError, match=r"^The Liberty file declares no library"):

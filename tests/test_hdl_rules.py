@@ -64,6 +64,7 @@ def test_every_rule_synthesizes_to_exactly_b_flip_flops_and_is_proved(circulator
     assert stats["flip_flops"] == cm.B
 
 
+@pytest.mark.slow
 def test_keep_drops_the_coin_and_authors_the_per_field_bits(circulatory):
     # Dropping the listen term and the second success bit can only remove logic.
     cost = {rule: build_cell(circulatory.with_rule(rule), cmos=False).report()["transistors"]

@@ -119,6 +119,7 @@ def test_yosys_check_assert_on_the_verilog(synthesized):
                   {"cell.v": s.verilog})
 
 
+@pytest.mark.slow
 def test_compiling_twice_is_byte_identical():
     cm = compile_maze(load_maze("four-path"))
     first, report1 = compile_cell(cm)
@@ -129,6 +130,7 @@ def test_compiling_twice_is_byte_identical():
     assert json.dumps(report1) == json.dumps(report2)
 
 
+@pytest.mark.slow
 def test_every_written_file_is_byte_identical_run_to_run(tmp_path, capsys):
     from cellsynth.cli import main
     for folder in ("a", "b"):
@@ -140,6 +142,7 @@ def test_every_written_file_is_byte_identical_run_to_run(tmp_path, capsys):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
 
 
+@pytest.mark.slow
 def test_encodings_side_by_side():
     _, report = compile_cell(compile_maze(load_maze("circulatory")))
     rows = {r["encoding"]: r for r in report["encodings"]}
@@ -147,6 +150,7 @@ def test_encodings_side_by_side():
     assert all(r["equivalence"] == "proved" for r in rows.values())
 
 
+@pytest.mark.slow
 def test_packed_is_skipped_when_too_wide():
     cm = compile_maze(random_maze(60, 20, seed=2))
     _, report = compile_cell(cm, encodings=("fields", "packed"), prove=False)
@@ -223,6 +227,7 @@ def test_gate_level_verilog_is_proved_equal_to_the_rtl(synthesized):
         assert ".model cellsynth_cell" in s.blif and ".end" in s.blif
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("maze", ["two-path", "four-path", "circulatory", "vascular"])
 def test_transistors_are_what_yosys_counts(maze):
     # A fresh Yosys reads the written netlist and counts with stat -tech cmos; the report's

@@ -79,6 +79,7 @@ def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
     return np.array_equal(direction, [v.direction for v in vectors]) and after == want
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("maze, rule, mutants", [
     ("two-path", "paper", 8), ("four-path", "paper", 12), ("circulatory", "paper", 29),
     ("vascular", "paper", 24), ("circulatory", "keep", 26), ("circulatory", "authors", 22)])
@@ -105,6 +106,7 @@ def test_compile_writes_the_testbench(tmp_path, capsys):
     assert f"module {TESTBENCH_TOP};" in bench and "cellsynth_cell dut_0" in bench
 
 
+@pytest.mark.slow
 def test_vectors_of_a_cell_past_64_bits_agree_with_its_gates(tmp_path, capsys):
     # 63 intersections, B = 126: the success, credit and rx_success ports are 63 bits
     # wide, drawn as Python integers 62 bits at a time; `cellsynth compile` writes the

@@ -85,23 +85,50 @@ def test_every_source_file_is_seen():
             "cellsynth.cli"} <= set(MODULES)
 
 
-@pytest.mark.parametrize("edge", EDGES, ids=lambda e: f"{e[0]}:{e[3]}->{e[1]}")
-def test_imports_point_down_through_public_apis(edge):
-    source, target, names, line, top = edge
-    where = f"{MODULES[source].relative_to(ROOT)}:{line}"
-    assert top, f"{where}: imports {target} inside a function (no lazy imports)"
-    if layer(source) == layer(target):
-        return   # a layer's own modules
-    assert rank(target) < rank(source), f"{where}: {layer(source)} imports up into {target}"
-    # A layer's one internal module (``_internal``) names what the layers above need of it
-    # and users do not; every other private module is the layer's own.
-    parts = target.split(".")
-    assert not any(p.startswith("_") for p in parts[:-1]) and (
-        not parts[-1].startswith("_") or parts[-1] == "_internal"), (
-        f"{where}: imports the private module {target}")
-    public = getattr(importlib.import_module(target), "__all__", [])
-    private = [n for n in names if n not in public and n not in ("engine", "analysis")]
-    assert not private, f"{where}: takes {private} from {target}, not in its __all__"
+def violations(source: str, edges: list | None = None) -> list[str]:
+    """What is wrong with each cellsynth import of module ``source`` among ``edges``
+    (default: the checkout's), one line each."""
+    found = []
+    for _, target, names, line, top in (e for e in edges or EDGES if e[0] == source):
+        where = f"{MODULES[source].relative_to(ROOT)}:{line}"
+        if not top:
+            found.append(f"{where}: imports {target} inside a function (no lazy imports)")
+        if layer(source) == layer(target):
+            continue   # a layer's own modules
+        if rank(target) >= rank(source):
+            found.append(f"{where}: {layer(source)} imports up into {target}")
+            continue
+        # A layer's one internal module (``_internal``) names what the layers above need of
+        # it and users do not; every other private module is the layer's own.
+        parts = target.split(".")
+        if any(p.startswith("_") for p in parts[:-1]) or (
+                parts[-1].startswith("_") and parts[-1] != "_internal"):
+            found.append(f"{where}: imports the private module {target}")
+            continue
+        public = getattr(importlib.import_module(target), "__all__", [])
+        private = [n for n in names if n not in public and n not in ("engine", "analysis")]
+        if private:
+            found.append(f"{where}: takes {private} from {target}, not in its __all__")
+    return found
+
+
+@pytest.mark.parametrize("source", sorted(MODULES))
+def test_imports_point_down_through_public_apis(source):
+    assert violations(source) == []
+
+
+def test_each_kind_of_violation_is_named():
+    source = "cellsynth.sim.analysis._filter"
+    edges = [(source, "cellsynth.sim.engine._jit", ["jit"], 3, True),
+             (source, "cellsynth.cli", [], 4, True),
+             (source, "cellsynth.compiler", ["_maze"], 5, False)]
+    assert violations(source, edges) == [
+        "sim/analysis/_filter.py:3: imports the private module cellsynth.sim.engine._jit",
+        "sim/analysis/_filter.py:4: cellsynth.sim.analysis imports up into cellsynth.cli",
+        "sim/analysis/_filter.py:5: imports cellsynth.compiler inside a function (no lazy "
+        "imports)",
+        "sim/analysis/_filter.py:5: takes ['_maze'] from cellsynth.compiler, not in its "
+        "__all__"]
 
 
 def test_no_import_cycles():

@@ -35,6 +35,7 @@ def test_budgets_of_thousands_of_bits(ring_5000, tree_1024):
     assert tree_1024.I > 1000 and tree_1024.B == 2400
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("maze", ["ring_5000", "tree_1024"])
 def test_estimates_are_finite(maze, request):
     compiled = request.getfixturevalue(maze)
@@ -53,6 +54,7 @@ def test_tree_of_2400_bits_runs(tree_1024):
     assert history.fields[-1].sum(axis=(1, 2)).tolist() == [1000] * tree_1024.I
 
 
+@pytest.mark.slow
 def test_ring_of_10000_bits_runs(ring_5000):
     history = simulate(ring_5000, Params(cells=1000, loops=2), ModelBackend)
     assert history.alive.tolist() == [1000, 1000, 1000]
@@ -66,6 +68,7 @@ def test_too_large_is_refused_before_allocating(ring_5000):
         simulate(ring_5000, Params(cells=10**9, loops=2), ModelBackend)
 
 
+@pytest.mark.slow
 def test_gate_equals_model_past_1024_bits():
     # A ring of 520 intersections (B = 1 040) synthesizes in seconds; the 5 000-ring and
     # the tree take minutes, and exercise the same wide-word paths.

@@ -199,6 +199,7 @@ def test_initialization_through_the_ports_reaches_any_state_twice(backend, circu
     assert layout.words(cells.read()).tolist() == second.tolist()
 
 
+@pytest.mark.slow
 def test_gate_equals_model_past_the_word_width():
     # 70 intersections: success bits and tx ports wider than a 64-bit word, so the gate
     # backend packs credit rows column by column, starts and loads cells from limbs, gathers

@@ -6,6 +6,7 @@ Speeds are printed by the command, never asserted here.
 import json
 
 import numpy as np
+import pytest
 
 from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
@@ -22,6 +23,7 @@ def test_stimulus_round_trips_through_the_packing():
     assert set(np.unique(ports["listen"])) == {0, 1}
 
 
+@pytest.mark.slow
 def test_bench_agrees_across_simulators(capsys):
     code = main(["bench", "four-path", "--sizes", "130", "--cycles", "3", "--amaranth-cells",
                  "40", "--ppsim-n", "100000", "--e2e-sizes", "300", "--e2e-loops", "2",
@@ -79,6 +81,7 @@ def test_two_threads_are_printed_as_a_share_of_linear():
     assert " Two threads: gate x1.80 (90% of linear), model x1.90 (95%) (" in targets
 
 
+@pytest.mark.slow
 def test_large_mazes_are_measured_beside_circulatory():
     # Every maze with both backends, one thread, and the reading names the largest.
     rows = large_mazes(cells=500, loops=2, runs=1, mazes=("circulatory", "vascular"))

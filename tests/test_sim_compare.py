@@ -48,6 +48,7 @@ def test_random_defects_hit_the_asked_fraction():
     assert abs(defective.sum() - 3000) < 5 * 46
 
 
+@pytest.mark.slow
 def test_chain_command_runs_the_mission(capsys, tmp_path):
     code = main(["chain", "circulatory", "-o", str(tmp_path), "--seeds", "3", "--cells", "400",
                  "--loops", "8"])
@@ -99,6 +100,7 @@ def test_vcd_option(capsys, tmp_path):
                                  "gate, rtl do)\n")
 
 
+@pytest.mark.slow
 def test_chain_with_fewer_than_five_loops(capsys, tmp_path):
     code = main(["chain", "two-path", "-o", str(tmp_path), "--seeds", "1", "--cells", "100",
                  "--loops", "3"])

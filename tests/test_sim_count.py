@@ -84,6 +84,7 @@ def test_collision_free_runs_follow_the_birthday_law():
     assert abs(np.mean(draws) - mean) < 5 * 0.075
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scheduler", ["matching", "sequential"])
 def test_count_and_gate_agree_in_distribution(circ, scheduler):
     # 40 seeds each; for every loop, the alive count and the count on each field-2 value
@@ -201,6 +202,7 @@ def test_ppsim_agrees_with_our_sequential_scheduler(ours):
     assert not np.allclose(mine.mean(axis=0), start)   # the step did change the counts
 
 
+@pytest.mark.slow
 def test_past_ten_bits_the_count_backend_follows_the_occupied_states():
     # B = 14 (a depth-3 binary vascular tree): 10^9 cells over at most 896 occupied states.
     # Against the per-cell model at 20 000 cells: the share on target per loop agrees

@@ -104,6 +104,7 @@ def test_circulatory_targets_after_the_lung_merge_credit_nothing():
     assert not (p == 0.9).any()
 
 
+@pytest.mark.slow
 def test_routes_command_writes_table_and_figure(tmp_path):
     assert main(["routes", "-o", str(tmp_path), "--seeds", "1", "--cells", "300",
                  "--loops", "12", "--format", "json"]) == 0

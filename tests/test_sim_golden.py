@@ -160,7 +160,14 @@ def _check(golden, case, walks: str = "auto", execution: Execution | None = None
     assert difference is None, f"{_key(*case)} ({walks}): {difference}"
 
 
-@pytest.mark.parametrize("maze, params, backend, cells, credit", list(cases()))
+def tiered(found) -> list:
+    """The cases, the million-cell count runs on the larger mazes and the sequential
+    scheduler's (pair by pair, seconds each) in the full tier."""
+    return [pytest.param(*c, marks=pytest.mark.slow) if c[2] == "count" and (
+        c[0] in ("circulatory", "random-14-3") or c[1] == "sequential") else c for c in found]
+
+
+@pytest.mark.parametrize("maze, params, backend, cells, credit", tiered(cases()))
 def test_history_matches_golden(golden, maze, params, backend, cells, credit):
     _check(golden, (maze, params, backend, cells, credit))
 

@@ -28,7 +28,7 @@ def _by_sort(counts: np.ndarray, n: int) -> np.ndarray:
     return np.sort(np.argsort(-counts, kind="stable")[:n])
 
 
-@settings(max_examples=300, deadline=None)
+@settings(deadline=None)
 @given(st.lists(st.integers(0, 6), min_size=0, max_size=200), st.integers(0, 220))
 def test_the_most_common_are_a_stable_sorts_first(counts, n):
     counts = np.array(counts, dtype=np.int64)

@@ -30,6 +30,7 @@ MEASURED = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("maze", list(MEASURED))
 @pytest.mark.parametrize("backend", ["model", "gate"])
 def test_estimates_bound_what_a_run_measures(maze, backend):

@@ -64,6 +64,7 @@ def test_count_tables_follow_the_rule(circulatory):
     assert authors.detect.shape == (1 << 6, 2)
 
 
+@pytest.mark.slow
 def test_rule_hardware_reports_every_rule(circulatory):
     hw = rule_hardware(circulatory)
     assert list(hw) == list(RULES)
@@ -72,6 +73,7 @@ def test_rule_hardware_reports_every_rule(circulatory):
                for r in RULES)
 
 
+@pytest.mark.slow
 def test_keep_matches_the_filter_in_spread_where_the_paper_rule_does_not():
     # Four-path, rho = 100, 30 runs a side, M = 1000: the paper's rule lets successful cells
     # copy each other pair by pair (voter drift), so its run-to-run spread after loop 1 is
@@ -90,6 +92,7 @@ def test_keep_matches_the_filter_in_spread_where_the_paper_rule_does_not():
     assert "| four-path | scope | keep | matching |" in text and "spreads ≠" in text
 
 
+@pytest.mark.slow
 def test_at_rho_1000_the_paper_rule_locks_in_and_keep_does_not():
     # Two-path, M = 100, rho = 1000: in loop 1 the paper's rule runs the voter model among
     # the successful cells to fixation, and about 10 % of them are on the wrong path
@@ -115,6 +118,7 @@ def test_the_report_shows_identical_credit_studies_once():
     assert "| two-path | region |" not in text
 
 
+@pytest.mark.slow
 def test_the_report_says_what_each_rule_buys(circulatory):
     study = rho_axis(circulatory, Params(cells=100, loops=3), [1.0, 10.0], 3)
     text = rules_report([study], "markdown")

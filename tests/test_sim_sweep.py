@@ -49,6 +49,7 @@ def test_sweep_runs_every_combination_once(capsys, tmp_path):
     assert json.loads(capsys.readouterr().out)["ran"] == 0
 
 
+@pytest.mark.slow
 def test_sweep_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
     # 60 runs of a few tenths of a second each, two workers; SIGKILL the whole process group
     # once some runs are in, then run the same command again.
@@ -77,6 +78,7 @@ def test_sweep_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
     assert traj == 60 * 13                       # no run half-written
 
 
+@pytest.mark.slow
 def test_sweep_on_a_two_worker_local_dask_cluster(capsys, tmp_path):
     pytest.importorskip("dask.distributed")
     path = write(tmp_path, seeds=1)
@@ -84,6 +86,7 @@ def test_sweep_on_a_two_worker_local_dask_cluster(capsys, tmp_path):
     assert len(rows(tmp_path / "d.db")[0]) == 6
 
 
+@pytest.mark.slow
 def test_sweep_with_the_count_backend(tmp_path):
     path = write(tmp_path, backend="count", seeds=1, cells=10**9)
     assert main(["sweep", str(path)]) == 0
@@ -119,6 +122,7 @@ def test_bad_sweep_files(capsys, tmp_path, text, message):
     assert code == 2 and err.count("\n") == 1 and message in err
 
 
+@pytest.mark.slow
 def test_credit_rule_as_a_grid_key(capsys, tmp_path):
     path = tmp_path / "credit.toml"
     path.write_text('maze = "four-path"\nseeds = 2\ncells = 200\nloops = 6\n'

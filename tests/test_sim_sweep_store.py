@@ -35,6 +35,7 @@ def run(capsys, *argv):
     return code, out, err
 
 
+@pytest.mark.slow
 def test_values_that_spell_one_run_are_one_run(capsys, tmp_path):
     path = write(tmp_path, rho="[1, 1.0, 2, 2]")
     code, out, _ = run(capsys, "sweep", str(path))
@@ -74,6 +75,7 @@ def test_damaged_truncated_foreign_and_non_databases_are_refused(capsys, tmp_pat
     refused(capsys, path, plain, "has schema 0, not this cellsynth's 2")
 
 
+@pytest.mark.slow
 def test_two_sweeps_into_one_database_compute_each_run_once(tmp_path):
     # 24 runs of a tenth of a second or so; two processes started together on one database.
     path = write(tmp_path, seeds=8, cells=20000)
@@ -89,6 +91,7 @@ def test_two_sweeps_into_one_database_compute_each_run_once(tmp_path):
         assert c.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_within_two_seconds_and_keeps_finished_runs(tmp_path):
     path = write(tmp_path, seeds=20, cells=100000)          # 60 runs, ~0.3 s each
     db = tmp_path / "s.db"

@@ -24,6 +24,7 @@ def _ensembles(cm, p: Params, runs: int) -> list[np.ndarray]:
     return [shares_of(simulate(cm, p.with_(seed=s)).field_distribution()) for s in range(runs)]
 
 
+@pytest.mark.slow
 def test_filter_against_filter_rejects_at_the_nominal_rate(four):
     # 40 independent comparisons of two filters (12 runs a side, 1000 particles). Under the
     # null the family-wise rate is LEVEL = 0.05: about 2 of 40, and 8 or more has binomial

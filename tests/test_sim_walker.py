@@ -244,6 +244,7 @@ def test_a_walk_past_64_intersections_keeps_every_credit_set():
     assert deep                               # some sets use the second word
 
 
+@pytest.mark.slow
 def test_a_gate_past_a_word_a_register_reads_its_states_field_by_field():
     # 63 intersections: the success register's 63 flip-flops fit no int64 word (nor the
     # B = 126 state): states are read a field at a time and the success rows as bits.
