@@ -24,7 +24,7 @@ from cellsynth.hdl import (
 )
 from cellsynth.sim import cell_test_vectors
 
-from ._options import add_report_options, add_rule, output_dir
+from ._options import add_report_options, add_rule, count, output_dir
 
 __all__ = ["add_budget", "add_compile"]
 
@@ -32,7 +32,7 @@ __all__ = ["add_budget", "add_compile"]
 def add_budget(sub: Any) -> None:
     budget = sub.add_parser("budget", help="the bit budget of a maze and everything behind it")
     budget.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
-    budget.add_argument("--max-steps", type=int, default=200_000,
+    budget.add_argument("--max-steps", type=count(1), default=200_000,
                         help="branch decisions to spend enumerating inside cycles "
                              "(default: 200000)")
     add_rule(budget)

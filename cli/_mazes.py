@@ -15,7 +15,7 @@ from cellsynth.compiler import (
     vascular_tree,
 )
 
-from ._options import numbers, output_file
+from ._options import count, output_file, wholes
 
 __all__ = ["add_maze"]
 
@@ -27,22 +27,22 @@ def add_maze(sub: Any) -> None:
     kinds.required = True
     tree = kinds.add_parser("vascular", help="arteries splitting DEPTH times, capillary beds, "
                             "veins merging back")
-    tree.add_argument("depth", type=int)
+    tree.add_argument("depth", type=count())
     tree.add_argument("--branching", default="2",
                       help="branches per artery: one number, or one per level (2,3,2)")
     tree.add_argument("--p-lost", type=float, default=0.0,
                       help="loss probability in each capillary bed")
     network = kinds.add_parser("network", help="links forward and back to start, like the "
                                "paper's authors' random networks")
-    network.add_argument("nodes", type=int)
-    network.add_argument("--successors", type=int, default=2)
-    network.add_argument("--seed", type=int, default=0)
+    network.add_argument("nodes", type=count())
+    network.add_argument("--successors", type=count(), default=2)
+    network.add_argument("--seed", type=count(0), default=0)
     rand = kinds.add_parser("random", help="forward jumps and optional inner cycles")
-    rand.add_argument("nodes", type=int)
-    rand.add_argument("intersections", type=int)
-    rand.add_argument("--seed", type=int, default=0)
-    rand.add_argument("--inner-cycles", type=int, default=0)
-    rand.add_argument("--max-branches", type=int, default=4)
+    rand.add_argument("nodes", type=count())
+    rand.add_argument("intersections", type=count(0))
+    rand.add_argument("--seed", type=count(0), default=0)
+    rand.add_argument("--inner-cycles", type=count(0), default=0)
+    rand.add_argument("--max-branches", type=count(), default=4)
     for parser in (tree, network, rand):
         parser.add_argument("--targets", default=None, help="default target nodes, "
                             "comma-separated")
@@ -54,7 +54,7 @@ def add_maze(sub: Any) -> None:
 
 def _build(args: argparse.Namespace) -> Maze:
     if args.kind == "vascular":
-        levels = [int(b) for b in numbers(args.branching, "--branching")]
+        levels = wholes(args.branching, "--branching")
         branching = levels[0] if len(levels) == 1 else levels
         return vascular_tree(args.depth, branching, p_lost=args.p_lost)
     if args.kind == "network":

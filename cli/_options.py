@@ -8,6 +8,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Callable
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,7 @@ from cellsynth.sim import (
 
 __all__ = ["Handler", "add_report_options", "add_sim_params", "add_rule", "scenario_from_args",
            "numbers", "positive", "ProgressBar", "UsageError", "Parser", "output_file",
-           "output_dir"]
+           "output_dir", "figure_file", "FIGURES", "whole", "count", "wholes"]
 
 #: A subcommand: parsed options in, (what to print, the JSON report) out.
 Handler = Callable[[argparse.Namespace], tuple[str, dict[str, Any]]]
@@ -77,6 +78,8 @@ def _creatable(path: Path) -> str | None:
 def output_file(text: str) -> Path:
     """An argparse type for a file cellsynth will write: checked before any work starts, so a
     bad path costs one line and no computation. Missing folders are created on writing."""
+    if not text:
+        raise argparse.ArgumentTypeError("an empty path names no file")
     path = Path(text)
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
@@ -88,9 +91,27 @@ def output_file(text: str) -> Path:
     return path
 
 
+#: The image formats a figure option writes (matplotlib's, less the raw buffers and those
+#: that need more than matplotlib brings).
+FIGURES = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
+
+
+def figure_file(text: str) -> Path:
+    """An argparse type for a figure cellsynth will write (:func:`output_file`), its format
+    known from its suffix before any work starts."""
+    path = output_file(text)
+    if path.suffix.lower().removeprefix(".") not in FIGURES:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} names no image format cellsynth writes: end it in "
+            f"{', '.join('.' + f for f in FIGURES[:-1])} or .{FIGURES[-1]}")
+    return path
+
+
 def output_dir(text: str) -> Path:
     """An argparse type for a folder cellsynth will write into (created if missing),
     checked before any work starts."""
+    if not text:
+        raise argparse.ArgumentTypeError("an empty path names no folder (use '.' for this one)")
     path = Path(text)
     if path.exists() and not path.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r} is a file, not a folder")
@@ -120,8 +141,8 @@ def add_rule(parser: argparse.ArgumentParser) -> None:
 
 def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) -> None:
     """docs/ensemble.md's parameters as options; unset ones keep the scenario's value."""
-    for flag, kind, what in (("--cells", int, "M"), ("--loops", int, "loops"),
-                             ("--seed", int, "seed"), ("--rho", float, "rho"),
+    for flag, kind, what in (("--cells", count(), "M"), ("--loops", count(), "loops"),
+                             ("--seed", count(0), "seed"), ("--rho", float, "rho"),
                              ("--p-fp", float, "false-positive probability"),
                              ("--p-fn", float, "false-negative probability"),
                              ("--p-lost", float, "global per-loop loss probability"),
@@ -177,6 +198,52 @@ def numbers(text: str, what: str) -> list[float]:
         values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise ScenarioError(f"{what} must be numbers separated by commas, not {text!r}") from None
+    if not values:
+        raise ScenarioError(f"{what} is empty")
+    return values
+
+
+def whole(text: str, least: int = 0) -> int:
+    """The whole number ``text`` spells (digits, or exactly, as ``1e6`` or ``2.0``), at least
+    ``least``; anything else (``2.7``, ``nan``, ``inf``, ``x``) raises ValueError saying so.
+
+    >>> whole("1e6"), whole("12")
+    (1000000, 12)
+    """
+    text = text.strip()
+    _, _, exponent = text.lower().partition("e")
+    if exponent.lstrip("+-").isdigit() and int(exponent) > 300:
+        raise ValueError(f"must be a whole number of a sensible size, not {text!r}")
+    try:
+        exact = Fraction(text)         # 1e30 exactly, not rounded through a float
+    except (ValueError, ZeroDivisionError):
+        raise ValueError(f"must be a whole number, not {text!r}") from None
+    if exact.denominator != 1 or "/" in text:
+        raise ValueError(f"must be a whole number, not {text!r}")
+    value = int(exact)
+    if value < least:
+        raise ValueError(f"must be at least {least}, not {text!r}")
+    return value
+
+
+def count(least: int = 0) -> Callable[[str], int]:
+    """An argparse type: :func:`whole` numbers of at least ``least``."""
+    def parse(text: str) -> int:
+        try:
+            return whole(text, least)
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+    parse.__name__ = "count"
+    return parse
+
+
+def wholes(text: str, what: str, least: int = 0) -> list[int]:
+    """A comma-separated list of :func:`whole` numbers, or a one-line error naming the
+    option."""
+    try:
+        values = [whole(v, least) for v in text.split(",") if v.strip()]
+    except ValueError as error:
+        raise ScenarioError(f"{what}: each value {error}") from None
     if not values:
         raise ScenarioError(f"{what} is empty")
     return values

@@ -39,6 +39,8 @@ from ._options import (
     ProgressBar,
     add_report_options,
     add_sim_params,
+    count,
+    figure_file,
     numbers,
     output_dir,
     output_file,
@@ -68,7 +70,7 @@ def add_simulate(sub: Any) -> None:
                      help="how walks are computed: tables for small mazes, by path where "
                           "the compiler listed every walk, else node by node (auto); or "
                           "always tables, paths or nodes; the history is the same")
-    sim.add_argument("--density", type=output_file, default=None,
+    sim.add_argument("--density", type=figure_file, default=None,
                      help="write the density plot (where the cells walk) at loops 0, T/4, "
                           "T/2 and T here (.png)")
     sim.add_argument("--animate", type=output_file, default=None,
@@ -86,8 +88,8 @@ def add_compare(sub: Any) -> None:
     comp.add_argument("--backend", default="gate", help="cell backend (default: gate)")
     comp.add_argument("--rho", dest="rhos", default="0.1,1,10", help="rho values, "
                       "comma-separated (default: 0.1,1,10)")
-    comp.add_argument("--seeds", type=int, default=5)
-    comp.add_argument("--plot", type=output_file, default=None, help="write the rho figure here")
+    comp.add_argument("--seeds", type=count(1), default=5)
+    comp.add_argument("--plot", type=figure_file, default=None, help="write the rho figure here")
     add_sim_params(comp, skip=("--rho",))
     add_report_options(comp)
     comp.set_defaults(handler=run_compare)
@@ -98,7 +100,7 @@ def add_chain(sub: Any) -> None:
                            "ensemble, particle-filter check, report")
     chain.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
     chain.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
-    chain.add_argument("--seeds", type=int, default=5)
+    chain.add_argument("--seeds", type=count(1), default=5)
     add_sim_params(chain)
     add_report_options(chain)
     chain.set_defaults(handler=run_chain_command)
@@ -109,7 +111,7 @@ def add_faults(sub: Any) -> None:
     faults.add_argument("source", metavar="MAZE-or-SCENARIO")
     faults.add_argument("--fractions", default="0,0.05,0.1,0.2,0.3,0.5,0.7,0.9",
                         help="defective fractions, comma-separated")
-    faults.add_argument("--seeds", type=int, default=3)
+    faults.add_argument("--seeds", type=count(1), default=3)
     faults.add_argument("--net", default=None, help="the net to hold, e.g. 'success[1]' or "
                         "'direction[0]' (default: a random net per defective cell)")
     faults.add_argument("--value", type=int, choices=(0, 1), default=None,

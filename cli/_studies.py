@@ -40,7 +40,17 @@ from cellsynth.sim import (
 )
 from cellsynth.sim.bench import bench_report, run_bench
 
-from ._options import ProgressBar, add_report_options, numbers, output_dir, output_file, positive
+from ._options import (
+    ProgressBar,
+    add_report_options,
+    count,
+    figure_file,
+    numbers,
+    output_dir,
+    output_file,
+    positive,
+    wholes,
+)
 
 __all__ = ["add_bench", "add_sweep", "add_paper", "add_routes", "add_rules"]
 
@@ -50,23 +60,23 @@ def add_bench(sub: Any) -> None:
                            "Amaranth's simulator, Verilator and the model")
     bench.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
     bench.add_argument("--sizes", default="10000,1000000", help="ensemble sizes M")
-    bench.add_argument("--cycles", type=int, default=8)
-    bench.add_argument("--amaranth-cells", type=int, default=10_000,
+    bench.add_argument("--cycles", type=count(1), default=8)
+    bench.add_argument("--amaranth-cells", type=count(1), default=10_000,
                        help="most Amaranth instances simulated (default 10000)")
-    bench.add_argument("--amaranth-cycles", type=int, default=2,
+    bench.add_argument("--amaranth-cycles", type=count(1), default=2,
                        help="cycles Amaranth runs (default 2: it is slow)")
     bench.add_argument("--e2e-sizes", default="10000,1000000,10000000",
                        help="ensemble sizes of the end-to-end section (simulate, model and "
                             "gate); 0 leaves it out")
-    bench.add_argument("--e2e-loops", type=int, default=30,
+    bench.add_argument("--e2e-loops", type=count(1), default=30,
                        help="loops of each end-to-end run (default 30, simulate's default)")
-    bench.add_argument("--ppsim-n", type=int, default=10**9,
+    bench.add_argument("--ppsim-n", type=count(0), default=10**9,
                        help="population for count backend against ppsim (0: skip)")
-    bench.add_argument("--large-cells", type=int, default=100_000,
+    bench.add_argument("--large-cells", type=count(0), default=100_000,
                        help="cells of the large mazes' section (circulatory beside vascular "
                             "trees of up to 304 intersections, one thread; default 100000, "
                             "0 leaves it out)")
-    bench.add_argument("--large-loops", type=int, default=10,
+    bench.add_argument("--large-loops", type=count(1), default=10,
                        help="loops of each large-maze run (default 10)")
     add_report_options(bench)
     bench.set_defaults(handler=run_bench_command)
@@ -79,10 +89,10 @@ def add_sweep(sub: Any) -> None:
                        help="results database (default: SWEEP.db beside the sweep file)")
     sweep.add_argument("--dask", metavar="ADDRESS", default=None,
                        help="run on a Dask cluster at ADDRESS ('local': a 2-worker LocalCluster)")
-    sweep.add_argument("--workers", type=int, default=None, help="local pool size")
+    sweep.add_argument("--workers", type=count(1), default=None, help="local pool size")
     sweep.add_argument("--report", metavar="DB", type=Path, default=None,
                        help="summarize a sweep database instead of running")
-    sweep.add_argument("--plot", type=output_file, default=None, help="with --report: a figure")
+    sweep.add_argument("--plot", type=figure_file, default=None, help="with --report: a figure")
     add_report_options(sweep)
     sweep.set_defaults(handler=run_sweep_command)
 
@@ -90,7 +100,7 @@ def add_sweep(sub: Any) -> None:
 def add_paper(sub: Any) -> None:
     paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
     paper.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
-    paper.add_argument("--seeds", type=int, default=5, help="seeds per experiment (default 5)")
+    paper.add_argument("--seeds", type=count(1), default=5, help="seeds per experiment (default 5)")
     add_report_options(paper)
     paper.set_defaults(handler=run_paper_command)
 
@@ -99,9 +109,9 @@ def add_routes(sub: Any) -> None:
     routes = sub.add_parser("routes", help="do ensembles learn routes several decisions deep? "
                             "Both credit rules on vascular trees and random networks")
     routes.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
-    routes.add_argument("--seeds", type=int, default=10, help="seeds per maze (default 10)")
-    routes.add_argument("--cells", type=int, default=1000)
-    routes.add_argument("--loops", type=int, default=30)
+    routes.add_argument("--seeds", type=count(1), default=10, help="seeds per maze (default 10)")
+    routes.add_argument("--cells", type=count(1), default=1000)
+    routes.add_argument("--loops", type=count(1), default=30)
     add_report_options(routes)
     routes.set_defaults(handler=run_routes_command)
 
@@ -141,10 +151,10 @@ def add_rules(sub: Any) -> None:
     rules.add_argument("--credits", default=",".join(CREDIT_RULES), help="credit rules")
     rules.add_argument("--schedulers", default="matching", help="schedulers, comma-separated")
     rules.add_argument("--rhos", default="1,10,100,1000", help="ρ values (default 1,10,100,1000)")
-    rules.add_argument("--runs", type=int, default=30, help="runs a side (default 30)")
-    rules.add_argument("--cells", type=int, default=1000)
-    rules.add_argument("--loops", type=int, default=15)
-    rules.add_argument("--seed", type=int, default=0)
+    rules.add_argument("--runs", type=count(1), default=30, help="runs a side (default 30)")
+    rules.add_argument("--cells", type=count(1), default=1000)
+    rules.add_argument("--loops", type=count(1), default=15)
+    rules.add_argument("--seed", type=count(0), default=0)
     rules.add_argument("--backend", choices=("model", "gate", "rtl"), default="model",
                        help="the ensembles' backend (the same histories; default model)")
     add_report_options(rules)
@@ -210,14 +220,14 @@ def run_rules_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 
 def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth bench``."""
-    sizes = tuple(int(v) for v in numbers(args.sizes, "--sizes"))
+    sizes = tuple(wholes(args.sizes, "--sizes", 1))
     if any(v < 2 for v in sizes):
         raise ScenarioError(f"--sizes must be at least 2 cells each, not {args.sizes!r}")
     data = run_bench(compile_maze(load_maze(args.source)), sizes,
                      positive(args.cycles, "--cycles"),
                      positive(args.amaranth_cells, "--amaranth-cells"),
                      positive(args.amaranth_cycles, "--amaranth-cycles"), max(args.ppsim_n, 0),
-                     tuple(int(v) for v in numbers(args.e2e_sizes, "--e2e-sizes") if v > 0),
+                     tuple(v for v in wholes(args.e2e_sizes, "--e2e-sizes") if v > 0),
                      positive(args.e2e_loops, "--e2e-loops"), max(args.large_cells, 0),
                      positive(args.large_loops, "--large-loops"))
     return bench_report(data, args.format), data

@@ -21,6 +21,7 @@ from . import __version__
 from ._hardware import add_budget, add_compile
 from ._mazes import add_maze
 from ._options import Handler, Parser
+from ._paths import check_paths
 from ._simulation import add_chain, add_compare, add_faults, add_simulate
 from ._studies import add_bench, add_paper, add_routes, add_rules, add_sweep
 
@@ -54,6 +55,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     try:
         args = build_parser().parse_args(argv)
+        check_paths(args)
         handler: Handler = args.handler
         text, data = handler(args)
         _emit(args, text, data)

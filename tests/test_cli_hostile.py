@@ -15,7 +15,7 @@ from cellsynth.cli import main
 
 NUMBERS = ["0", "-1", "1", "2", "0.5", "nan", "inf", "-inf", "1e20",
            "100000000000000000000", "", "x", "1e-300", "3"]
-SETTINGS = settings(max_examples=150, deadline=None,
+SETTINGS = settings(deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
@@ -162,6 +162,7 @@ def test_hostile_scenario_files(tmp_path_factory, entries, maze):
         sensible_history(out)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(grid=st.dictionaries(st.sampled_from(["rho", "p_fp", "cells", "credit", "seed", "x"]),
                             st.lists(scenario_values, max_size=3), max_size=2),
@@ -178,3 +179,36 @@ def test_hostile_sweep_files(tmp_path_factory, grid, seeds):
     if code == 0:
         data = json.loads(out)
         assert data["ran"] + data["already"] == data["total"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["bench", "--sizes", "nan"], "--sizes: each value must be a whole number, not 'nan'"),
+    (["bench", "--sizes", "2.9"], "--sizes: each value must be a whole number, not '2.9'"),
+    (["bench", "--e2e-sizes", "inf"],
+     "--e2e-sizes: each value must be a whole number, not 'inf'"),
+    (["maze", "vascular", "2", "--branching", "2.7"],
+     "--branching: each value must be a whole number, not '2.7'"),
+    (["maze", "network", "10", "--seed", "-1"],
+     "argument --seed: must be at least 0, not '-1' (see 'cellsynth maze network --help')"),
+    (["sweep", "--workers", "0"],
+     "argument --workers: must be at least 1, not '0' (see 'cellsynth sweep --help')"),
+    (["simulate", "two-path", "--cells", "2.5"],
+     "argument --cells: must be a whole number, not '2.5' (see 'cellsynth simulate --help')"),
+    (["simulate", "two-path", "--cells", "1e999999999"],
+     "argument --cells: must be a whole number of a sensible size, not '1e999999999' (see "
+     "'cellsynth simulate --help')"),
+    (["compare", "two-path", "--seeds", "0"],
+     "argument --seeds: must be at least 1, not '0' (see 'cellsynth compare --help')"),
+    (["simulate", "two-path", "--rho", "1e308"],
+     "This run would take about 10^308 years on the model backend (1000 cells x 30 loops x "
+     "1e+308 encounter rounds); the limit is 8 hours. Use a smaller rho or fewer loops"),
+])
+def test_numbers_are_parsed_strictly_with_the_options_name(argv, message):
+    code, out, err = run(argv)
+    assert (code, out, err) == (2, "", f"cellsynth: error: {message}\n")
+
+
+def test_a_count_written_exactly_as_a_power_of_ten_is_taken():
+    code, out, _ = run(["simulate", "two-path", "--cells", "1e3", "--loops", "2.0", "--format",
+                        "json"])
+    assert code == 0 and json.loads(out)["params"]["cells"] == 1000

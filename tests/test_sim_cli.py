@@ -95,13 +95,14 @@ def test_bad_scenarios_give_one_line_and_exit_2(capsys, tmp_path, case):
     (["--rho", "-1"], "Parameter 'rho' is -1.0"),
     (["--targets", "nowhere"], "Target 'nowhere' is not a node"),
     (["--backend", "quantum"], "Unknown backend 'quantum'"),
-    (["--cells", "many"], "invalid int value"),
+    (["--cells", "many"], "argument --cells: must be a whole number, not 'many'"),
 ])
 def test_bad_options_give_one_line_and_exit_2(capsys, argv, message):
     code, out, err = run(capsys, "simulate", "two-path", *argv)
     assert code == 2 and out == "" and err.count("\n") == 1 and message in err
 
 
+@pytest.mark.slow
 def test_paper_writes_figures_and_claims(capsys, tmp_path):
     code, out, err = run(capsys, "paper", "-o", str(tmp_path), "--seeds", "2")
     assert code == 0
@@ -230,6 +231,7 @@ def test_graph_files_that_a_maze_cannot_be(tmp_path):
         load_maze(gml)
 
 
+@pytest.mark.slow
 def test_simulate_draws_the_density_and_animates_it(capsys, tmp_path):
     code, _, err = run(capsys, "simulate", "circulatory", "--cells", "200", "--loops", "4",
                        "--density", str(tmp_path / "d.png"), "--animate",

@@ -101,7 +101,7 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
     total = per_cell * params.cells + history + tables + fixed
     rate = _RATE.get(backend, _RATE["model"])
     per_work = 1 / rate + (_BIT * B if backend != "count" else 0.0)
-    seconds = work * per_work + params.loops * params.rounds * _ROUND
+    seconds = work * per_work + float(params.loops) * params.rounds * _ROUND
     return Estimate(total, seconds, per_cell, history)
 
 
@@ -159,8 +159,13 @@ def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots:
                    "the count backend, fewer cells or fewer loops")
         raise ScenarioError(
             f"This run would take about {_duration(need.seconds)} on the {backend} backend "
-            f"({params.cells} cells x {params.loops} loops x {params.rounds} encounter "
-            f"rounds); the limit is {_duration(MAX_SECONDS)}. Use {instead}")
+            f"({params.cells} cells x {params.loops} loops x {_count(params.rounds)} "
+            f"encounter rounds); the limit is {_duration(MAX_SECONDS)}. Use {instead}")
+
+
+def _count(n: int) -> str:
+    """A count as written, or past 12 digits as a power of ten (2e+305)."""
+    return str(n) if n < 10**12 else f"{float(n):.3g}"
 
 
 def _gb(n: float) -> str:
@@ -176,7 +181,12 @@ def _duration(seconds: float) -> str:
         return f"{seconds / 60:.0f} minutes"
     hours = seconds / 3600
     return f"{hours:.3g} hours" if hours < 48 else f"{hours / 24:.3g} days" if (
-        hours < 24 * 3650) else f"10^{math.log10(hours / 24 / 365):.0f} years"
+        hours < 24 * 3650) else f"10^{_log10(hours / 24 / 365):.0f} years"
+
+
+def _log10(x: float) -> float:
+    """log10 of a float that may have overflowed to infinity: then of the largest float."""
+    return math.log10(min(x, sys.float_info.max))
 
 
 def measured_peak(compiled: CompiledMaze, params: Params, backend: str = "model") -> float:
