@@ -14,6 +14,7 @@ from cellsynth.compiler import (
     budget_report,
     compile_maze,
     load_maze,
+    read_input,
 )
 from cellsynth.hdl import (
     add_liberty,
@@ -66,16 +67,6 @@ def run_budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     return budget_report(compiled, args.format), budget_json(compiled)
 
 
-def _read_liberty(path: Path) -> str:
-    try:
-        return path.read_text()
-    except OSError as error:
-        raise CellsynthError(f"Cannot read Liberty file {str(path)!r}: "
-                             f"{error.strerror}") from None
-    except UnicodeDecodeError:
-        raise CellsynthError(f"Liberty file {str(path)!r} is not text") from None
-
-
 def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth compile``."""
     encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
@@ -83,11 +74,13 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         if encoding not in ENCODING_NAMES:
             raise CellsynthError(f"Unknown encoding {encoding!r}; expected some of "
                                  f"{', '.join(ENCODING_NAMES)}")
+    # The library is read first, so that an unreadable one costs no synthesis.
+    liberty = None if args.liberty is None else read_input(args.liberty, "Liberty file")
     compiled = compile_maze(load_maze(args.maze), rule=args.rule or DEFAULT_RULE)
     synthesis, report = compile_cell(compiled, encodings=encodings, prove=not args.no_prove)
     mapping = None
-    if args.liberty is not None:
-        mapping = add_liberty(synthesis, report, _read_liberty(args.liberty), args.liberty.name,
+    if liberty is not None:
+        mapping = add_liberty(synthesis, report, liberty, args.liberty.name,
                               prove=not args.no_prove)
     # The testbench's vectors come from the behavioural model, one layer up from hdl.
     bench = cell_testbench(compiled, cell_test_vectors(compiled))

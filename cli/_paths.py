@@ -18,7 +18,7 @@ import os
 import tomllib
 from pathlib import Path
 
-from cellsynth.compiler import CellsynthError
+from cellsynth.compiler import CellsynthError, read_input
 
 __all__ = ["PathClash", "check_paths", "inputs", "outputs"]
 
@@ -42,8 +42,8 @@ def _option(name: str) -> str:
 def _named_maze(path: Path) -> Path | None:
     """The maze file a scenario or sweep file names beside itself, if it names one."""
     try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        data = tomllib.loads(read_input(path, "file"))
+    except (CellsynthError, tomllib.TOMLDecodeError):
         return None              # the loader says what is wrong with it, in one line
     local = path.parent / str(data.get("maze", ""))
     return local if data.get("maze") and local.is_file() else None

@@ -13,7 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import SCHEMA_VERSION, CellsynthError
+from cellsynth.compiler import SCHEMA_VERSION, CellsynthError, read_input
 from cellsynth.hdl import Netlist, parse_netlist, prove_netlist, synthesized_netlist
 from cellsynth.sim import (
     ANIMATIONS,
@@ -150,11 +150,7 @@ def _netlist_check(scenario: Scenario, args: argparse.Namespace
         if args.unproved:
             raise ScenarioError("--unproved goes with --netlist")
         return None, None
-    try:
-        text = args.netlist.read_text()
-    except (OSError, UnicodeDecodeError) as error:
-        raise ScenarioError(f"Cannot read netlist {str(args.netlist)!r}: "
-                            f"{getattr(error, 'strerror', None) or error}") from None
+    text = read_input(args.netlist, "netlist")
     netlist = parse_netlist(text)
     if not args.unproved:
         prove_netlist(scenario.compiled, text)

@@ -21,6 +21,7 @@ from ._compile import CompiledMaze, Intersection, LoopCounts, Walk, compile_maze
 from ._credit import CREDIT_RULES, CreditMap, Segment, check_credit
 from ._encoding_bits import ENCODING_NAMES, Encoding, compare_encodings, encoding_of, packing_note
 from ._errors import CellsynthError, MazeError
+from ._files import MAX_INPUT_BYTES, InputFileError, check_input, read_input
 from ._layout import maze_layout
 from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
@@ -30,8 +31,9 @@ from ._text import FORMATS, SCHEMA_VERSION, check_format, format_table
 from ._vascular import vascular_tree
 
 __all__ = [
-    # errors
-    "CellsynthError", "MazeError",
+    # errors, and the one reader of users' files
+    "CellsynthError", "MazeError", "InputFileError", "read_input", "check_input",
+    "MAX_INPUT_BYTES",
     # mazes
     "Maze", "NodeId", "RawNode", "RawEdge", "build_maze",
     "load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes", "random_maze",

@@ -26,6 +26,7 @@ from xml.etree import ElementTree
 import networkx as nx
 
 from ._errors import MazeError
+from ._files import InputFileError, check_input, read_input
 from ._maze import Maze, RawEdge, RawNode, build_maze
 
 __all__ = ["load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes"]
@@ -57,28 +58,25 @@ def load_maze(source: str | os.PathLike[str]) -> Maze:
     if not path.exists() and str(source) in bundled_mazes():
         text = (resources.files("cellsynth.compiler") / "mazes" / f"{source}.json").read_text()
         return parse_maze_json(text, str(source))
-    if not path.is_file():
+    if not path.exists():
         known = ", ".join(bundled_mazes())
         raise MazeError(f"No maze file or bundled maze named {str(source)!r} "
                         f"(bundled: {known})")
     suffix = path.suffix.lower()
     try:
+        check_input(path, "maze")
         if suffix == ".json":
-            return parse_maze_json(_read_text(path), path.stem)
+            text = read_input(path, "maze")
+    except InputFileError as error:
+        raise MazeError(str(error)) from None
+    try:
+        if suffix == ".json":
+            return parse_maze_json(text, path.stem)
         if suffix in (".graphml", ".gml"):
             return _load_networkx(path, suffix)
     except MazeError as error:
         raise MazeError(f"{path}: {error}") from None
     raise MazeError(f"{path}: unknown maze format {suffix!r}; use .json, .graphml or .gml")
-
-
-def _read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as error:
-        raise MazeError(f"not UTF-8 text (byte {error.start})") from None
-    except OSError as error:
-        raise MazeError(f"cannot be read: {error.strerror}") from None
 
 
 def parse_maze_json(text: str, default_name: str = "maze") -> Maze:

@@ -145,6 +145,19 @@ class Maze:
         return sum(len(b) for b in self.branches)
 
 
+#: The most nodes a generator builds: past any maze whose cells could be simulated (B grows
+#: with the intersections), checked before anything is built.
+MAX_GENERATED_NODES = 10**6
+
+
+def check_generated(nodes: int, what: str) -> None:
+    """Refuse, before building it, a generated maze of more than
+    :data:`MAX_GENERATED_NODES` nodes (``what`` describes it)."""
+    if nodes > MAX_GENERATED_NODES:
+        raise MazeError(f"{what} has {nodes:,} nodes; cellsynth generates mazes of at most "
+                        f"{MAX_GENERATED_NODES:,} nodes")
+
+
 def build_maze(name: object, start: object, nodes: Sequence[RawNode],
                edges: Sequence[RawEdge], targets: Iterable[object] = ()) -> Maze:
     """Validate a maze read from a file and freeze it.

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._errors import MazeError
-from ._maze import Maze, RawEdge, RawNode, build_maze
+from ._maze import Maze, RawEdge, RawNode, build_maze, check_generated
 
 __all__ = ["random_maze", "random_network"]
 
@@ -49,6 +49,7 @@ def random_maze(n: int, intersections: int, seed: int | np.random.Generator = 0,
     if max_branches < 2 or window < 1 or inner_cycles < 0:
         raise MazeError("max_branches must be at least 2, window at least 1 and "
                         "inner_cycles non-negative")
+    check_generated(n, f"A random maze of n={n}")
     rng = np.random.default_rng(seed)
     branching = set(int(i) for i in rng.choice(np.arange(1, n), intersections, replace=False))
     # Backward edges come from distinct branching nodes spread along the spine.
@@ -88,6 +89,7 @@ def random_network(n: int, successors: int = 2, seed: int | np.random.Generator 
     if n < 3 or successors < 2:
         raise MazeError(f"A random network needs n >= 3 and successors >= 2, not n={n!r}, "
                         f"successors={successors!r}")
+    check_generated(n, f"A random network of n={n}")
     rng = np.random.default_rng(seed)
     edges: list[tuple[int, int]] = [(0, 1)]
     for u in range(1, n - 1):

@@ -12,10 +12,11 @@ there credits every one of them under the ``scope`` rule.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from ._errors import MazeError
-from ._maze import Maze, RawEdge, RawNode, build_maze
+from ._maze import Maze, RawEdge, RawNode, build_maze, check_generated
 
 __all__ = ["vascular_tree"]
 
@@ -52,6 +53,9 @@ def vascular_tree(depth: int, branching: int | Sequence[int] = 2, *,
     if depth < 1 or len(levels) != depth or any(b < 2 for b in levels):
         raise MazeError(f"A vascular tree needs depth >= 1 and at least 2 branches per "
                         f"level, not depth={depth!r}, branching={branching!r}")
+    splits = [math.prod(levels[:level]) for level in range(depth + 1)]
+    check_generated(1 + 2 * sum(splits[:-1]) + 2 * splits[-1],
+                    f"A vascular tree of depth {depth} and branching {branching!r}")
     arteries = [""]
     for b in levels[:-1]:
         arteries += [p + str(c) for p in arteries if len(p) == len(arteries[-1])

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cellsynth.compiler import InputFileError, read_input
+
 from ._emit import TOP
 from ._errors import SynthesisError
 
@@ -166,10 +168,9 @@ def read_netlist(path: str | Path, top: str = TOP) -> Netlist:
     """The netlist in the Yosys JSON file at ``path`` (``cellsynth compile``'s
     ``netlist.json``); an unreadable file raises :class:`SynthesisError`."""
     try:
-        text = Path(path).read_text()
-    except (OSError, UnicodeDecodeError) as error:
-        raise SynthesisError(f"Cannot read netlist {str(path)!r}: "
-                             f"{getattr(error, 'strerror', None) or error}") from None
+        text = read_input(path, "netlist")
+    except InputFileError as error:
+        raise SynthesisError(str(error)) from None
     return parse_netlist(text, top)
 
 

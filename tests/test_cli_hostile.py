@@ -212,3 +212,25 @@ def test_a_count_written_exactly_as_a_power_of_ten_is_taken():
     code, out, _ = run(["simulate", "two-path", "--cells", "1e3", "--loops", "2.0", "--format",
                         "json"])
     assert code == 0 and json.loads(out)["params"]["cells"] == 1000
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "scenario:/dev/zero"],
+     "scenario '/dev/zero' is not a regular file (a device); give a file"),
+    (["sweep", "/dev/zero"], "sweep '/dev/zero' is not a regular file (a device); give a file"),
+    (["simulate", "two-path", "--backend", "gate", "--netlist", "/dev/zero"],
+     "netlist '/dev/zero' is not a regular file (a device); give a file"),
+    (["budget", "/dev/zero"], "maze '/dev/zero' is not a regular file (a device); give a file"),
+    (["maze", "vascular", "30"],
+     "A vascular tree of depth 30 and branching 2 has 4,294,967,295 nodes; cellsynth "
+     "generates mazes of at most 1,000,000 nodes"),
+    (["maze", "vascular", "1", "--branching", "100000000"],
+     "A vascular tree of depth 1 and branching 100000000 has 200,000,003 nodes; cellsynth "
+     "generates mazes of at most 1,000,000 nodes"),
+    (["maze", "network", "10000000"],
+     "A random network of n=10000000 has 10,000,000 nodes; cellsynth generates mazes of at "
+     "most 1,000,000 nodes"),
+])
+def test_readers_and_generators_are_bounded(argv, message):
+    code, out, err = run(argv)
+    assert (code, out, err) == (2, "", f"cellsynth: error: {message}\n")

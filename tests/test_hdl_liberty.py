@@ -78,4 +78,4 @@ def test_bad_libraries_are_one_line(tmp_path, capsys):
     code = main(["compile", "two-path", "-o", str(tmp_path / "o2"), "--liberty",
                  str(tmp_path / "missing.lib")])
     _, err = capsys.readouterr()
-    assert code == 2 and "Cannot read Liberty file" in err
+    assert code == 2 and err.endswith("missing.lib' cannot be read: No such file or directory\n")

@@ -164,7 +164,7 @@ def test_a_given_netlist_is_proved_or_refused(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("content, message", [
-    (b"\xde\xad\xbe\xef", "Cannot read netlist"),
+    (b"\xde\xad\xbe\xef", "is not UTF-8 text"),
     (b"[]", "Not a Yosys JSON netlist with module 'cellsynth_cell'"),
     (b'{"modules": {"cellsynth_cell": []}}', "Not a Yosys JSON netlist"),
     (b'{"modules": {"cellsynth_cell": {"ports": [1]}}}', "'ports' is missing or not an object"),

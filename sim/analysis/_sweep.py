@@ -46,6 +46,7 @@ from typing import Any
 from cellsynth.compiler import (
     SCHEMA_VERSION,
     CellsynthError,
+    InputFileError,
     MazeError,
     check_format,
     compile_maze,
@@ -53,6 +54,7 @@ from cellsynth.compiler import (
     format_table,
     load_maze,
     parse_maze_json,
+    read_input,
 )
 from cellsynth.sim.engine import SIMULATORS, Params, ScenarioError, load_scenario, simulator
 
@@ -110,12 +112,12 @@ def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file; errors are one line, prefixed with the file name."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(read_input(path, "sweep"))
         return _sweep(data, path.parent)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from None
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot be read: {error.strerror}") from None
+    except InputFileError as error:
+        raise ScenarioError(str(error)) from None
     except (ScenarioError, MazeError) as error:
         raise ScenarioError(f"{path}: {error}") from None
 

@@ -25,9 +25,11 @@ from cellsynth.compiler import (
     DEFAULT_RULE,
     RULES,
     CompiledMaze,
+    InputFileError,
     MazeError,
     compile_maze,
     load_maze,
+    read_input,
 )
 
 from .._errors import ScenarioError
@@ -83,11 +85,11 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(f"No scenario file or bundled scenario named {str(path)!r} "
                             f"(bundled: {', '.join(bundled_scenarios())})")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(read_input(path, "scenario"))
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise ScenarioError(f"{path}: cannot be read: {error}") from None
+    except InputFileError as error:
+        raise ScenarioError(str(error)) from None
     try:
         return scenario_from_dict(data, path.parent)
     except (ScenarioError, MazeError) as error:
