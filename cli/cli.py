@@ -24,6 +24,7 @@ from ._options import Handler, Parser
 from ._paths import check_paths
 from ._simulation import add_chain, add_compare, add_faults, add_simulate
 from ._studies import add_bench, add_paper, add_routes, add_rules, add_sweep
+from ._warm import add_warm, notice_first_run
 
 __all__ = ["main", "build_parser"]
 
@@ -36,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     for add in (add_maze, add_budget, add_compile, add_simulate, add_compare, add_chain, add_faults,
-                add_bench, add_sweep, add_paper, add_routes, add_rules):
+                add_bench, add_sweep, add_paper, add_routes, add_rules, add_warm):
         add(sub)
     return parser
 
@@ -56,6 +57,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         check_paths(args)
+        notice_first_run(args)
         handler: Handler = args.handler
         text, data = handler(args)
         _emit(args, text, data)

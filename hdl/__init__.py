@@ -63,7 +63,7 @@ from ._synth import (
     yosys_transistors,
 )
 from ._testbench import TESTBENCH_TOP, Vector, cell_testbench
-from ._yosys import MIN_YOSYS, find_verilator, run_yosys, yosys_version
+from ._yosys import MIN_YOSYS, find_verilator, run_yosys, yosys_prepared, yosys_version
 
 __all__ = [
     # errors
@@ -79,7 +79,7 @@ __all__ = [
     "EQUIV_SCRIPT",
     "clear_caches",
     "Netlist", "Gate", "Flop", "parse_netlist", "read_netlist", "GATE_INPUTS", "TRANSISTORS",
-    "run_yosys", "yosys_version", "find_verilator", "MIN_YOSYS",
+    "run_yosys", "yosys_version", "yosys_prepared", "find_verilator", "MIN_YOSYS",
     # compile artifacts
     "build_cell", "synthesized_netlist", "prove_netlist", "compile_cell", "compile_report",
     "write_artifacts",

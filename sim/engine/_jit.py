@@ -33,7 +33,7 @@ from numba.extending import intrinsic
 from cellsynth.compiler import cache_dir
 
 __all__ = ["jit", "shared", "prefetch_read", "prefetch_write", "PREFETCH_PAST", "popcount",
-           "bswap", "kernel_cache_dir"]
+           "bswap", "kernel_cache_dir", "compiled_before"]
 
 
 @functools.cache
@@ -51,6 +51,17 @@ def kernel_cache_dir() -> Path | None:
     except OSError:
         return None
     return folder
+
+
+def compiled_before(*kernels: Any) -> bool:
+    """Whether every one of ``kernels`` (made by :func:`jit`) has compiled code cached from
+    an earlier process, so that a run starts without compiling them: their cache's index
+    file exists (numba keeps its path on the dispatcher; where it does not, True, so that
+    nobody is told of a compilation that may not come)."""
+    try:
+        return all(Path(k._cache._cache_file._index_path).is_file() for k in kernels)
+    except AttributeError:
+        return True
 
 
 def _cached(dispatcher: Any) -> Any:
