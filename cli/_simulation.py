@@ -18,6 +18,7 @@ from cellsynth.hdl import Netlist, parse_netlist, prove_netlist, synthesized_net
 from cellsynth.sim import (
     ANIMATIONS,
     WALKS,
+    Execution,
     Params,
     Scenario,
     ScenarioError,
@@ -66,6 +67,9 @@ def add_simulate(sub: Any) -> None:
                      help="write a VCD waveform (gate, rtl)")
     sim.add_argument("--trace-cells", default=None,
                      help="with --vcd: the cells traced, e.g. 0,17 (default 0)")
+    sim.add_argument("--threads", type=count(1), default=None,
+                     help="threads the run uses at most (default: CELLSYNTH_THREADS, else "
+                          "the CPUs free to the process); never changes the history")
     sim.add_argument("--walks", choices=WALKS, default="auto",
                      help="how walks are computed: tables for small mazes, by path where "
                           "the compiler listed every walk, else node by node (auto); or "
@@ -138,7 +142,8 @@ def _simulator(scenario: Scenario, args: argparse.Namespace,
             raise ScenarioError(f"Traced cell {bad[0]!r} is not among the "
                                 f"{scenario.params.cells} cells")
         trace = (args.vcd, cells)
-    return simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks)
+    return simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks,
+                     execution=Execution(threads=args.threads))
 
 
 def _netlist_check(scenario: Scenario, args: argparse.Namespace

@@ -237,6 +237,8 @@ def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth sweep``: run a sweep file, or ``--report`` a database."""
     if args.report is not None:
         return sweep_report(args.report, args.plot, args.format)
+    if args.plot is not None:
+        raise ScenarioError("--plot draws a report: it goes with --report DB")
     if args.sweep is None:
         raise ScenarioError("Give a sweep file, or --report DB")
     sweep = load_sweep(args.sweep)

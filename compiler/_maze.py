@@ -123,8 +123,10 @@ class Maze:
         return dataclasses.replace(self, targets=tuple(found))
 
     def with_name(self, name: str) -> Maze:
-        """The same maze under another name."""
-        return dataclasses.replace(self, name=str(name))
+        """The same maze under another name (a non-empty string, as a maze file's)."""
+        if not isinstance(name, str) or not name:
+            raise MazeError(f"A maze's name must be a non-empty string, not {name!r}")
+        return dataclasses.replace(self, name=name)
 
     def graph(self) -> nx.MultiDiGraph:
         """The maze as a networkx multigraph: one edge per branch, keyed by its code.

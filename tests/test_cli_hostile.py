@@ -234,3 +234,12 @@ def test_a_count_written_exactly_as_a_power_of_ten_is_taken():
 def test_readers_and_generators_are_bounded(argv, message):
     code, out, err = run(argv)
     assert (code, out, err) == (2, "", f"cellsynth: error: {message}\n")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["maze", "vascular", "2", "--name", ""], "A maze's name must be a non-empty string, not ''"),
+    (["sweep", "--plot", "p.png", "s.toml"], "--plot draws a report: it goes with --report DB"),
+])
+def test_options_that_would_be_ignored_or_unloadable_are_refused(argv, message):
+    code, out, err = run(argv)
+    assert (code, out, err) == (2, "", f"cellsynth: error: {message}\n")
