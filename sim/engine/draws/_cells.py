@@ -50,26 +50,27 @@ def initial_fields(fields, radix, key):  # pragma: no cover
 
 @jit()
 def _fields_block(fields, radix, key, first):  # pragma: no cover
-    # A field at a time: Lemire's multiply in a loop that vectorizes, then :func:`below`
-    # again (with its rejection) where a low word says it might reject, or for all where
-    # the radix is past _mul32's range.
+    # Cell by cell, field by field, draw c·I + k is the stream's next and is written where
+    # it lies, in a loop that vectorizes (Lemire's multiply, no rejection); only where a
+    # low word says a draw might be rejected, or a radix is past _mul32's range, is the
+    # block drawn again through :func:`below` (the same numbers where none is rejected).
     n, I = fields.shape
-    column = np.empty(n, dtype=np.uint64)
+    again: np.bool_ = np.bool_(False)
     for k in range(I):
-        m = np.uint64(radix[k])
-        again = m > np.uint64(0xFFFF_FFFF)
-        if not again:
-            z = (np.uint64(first) * np.uint64(I) + np.uint64(k + 1)) * GAMMA
-            for c in range(n):
-                high, low = _mul32(mix(key ^ z), m)
-                column[c] = high
-                again |= low < m
-                z += np.uint64(I) * GAMMA
-        if again:
-            for c in range(n):
-                column[c] = below(key, (first + c) * I + k, radix[k])
+        again |= np.uint64(radix[k]) > np.uint64(0xFFFF_FFFF)
+    if not again:
+        z = (np.uint64(first) * np.uint64(I) + np.uint64(1)) * GAMMA
         for c in range(n):
-            fields[c, k] = column[c]
+            for k in range(I):
+                m = np.uint64(radix[k])
+                high, low = _mul32(mix(key ^ z), m)
+                fields[c, k] = high
+                again |= low < m
+                z += GAMMA
+    if again:
+        for c in range(n):
+            for k in range(I):
+                fields[c, k] = below(key, (first + c) * I + k, radix[k])
 
 
 @jit(parallel=True)
