@@ -93,9 +93,9 @@ def test_two_sweeps_into_one_database_compute_each_run_once(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_stops_within_two_seconds_and_keeps_finished_runs(tmp_path):
-    # 300 runs of ~0.3 s each: far more than finish before the interrupt, even on a busy
-    # machine, where the sweep otherwise ended before Ctrl-C came.
-    path = write(tmp_path, seeds=100, cells=100000)
+    # 60 runs of over half a second each: on a busy machine, runs of 0.3 s let the sweep
+    # end before Ctrl-C came.
+    path = write(tmp_path, seeds=20, cells=200000)
     db = tmp_path / "s.db"
     command = [sys.executable, "-m", "cellsynth", "sweep", str(path), "--workers", "2"]
     proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
@@ -119,7 +119,7 @@ def test_ctrl_c_stops_within_two_seconds_and_keeps_finished_runs(tmp_path):
         kept = c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
         assert c.execute("SELECT COUNT(*) FROM trajectories").fetchone()[0] == kept * 7
         assert c.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
-    assert 4 <= kept < 300
+    assert 4 <= kept < 60
     resumed = subprocess.run(command + ["--format", "json"], capture_output=True, text=True,
                              timeout=300)
     data = json.loads(resumed.stdout)
