@@ -57,6 +57,7 @@ def test_rules_writes_table_figure_and_json(capsys, tmp_path):
     assert "filter (calibration)" in out
 
 
+@pytest.mark.slow
 def test_rules_with_one_cell_or_rho_zero_draws_its_figure(capsys, tmp_path):
     # One cell: SD ratios undefined; rho 0: no log axis for rho. Both used to crash the plot.
     code, _, err = run(capsys, "rules", "-o", str(tmp_path), "--mazes", "two-path", "--rhos",

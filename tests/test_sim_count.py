@@ -163,6 +163,7 @@ def test_multivariate_hypergeometric_conserves():
 
 # ----------------------------------------------------------- ppsim, a third party
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ours", ["count", "model"])
 def test_ppsim_agrees_with_our_sequential_scheduler(ours):
     # ppsim (a population-protocol simulator) runs floor(rho n/2 + 0.5) random interactions

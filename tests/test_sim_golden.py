@@ -162,9 +162,26 @@ def _check(golden, case, walks: str = "auto", execution: Execution | None = None
 
 def tiered(found) -> list:
     """The cases, the million-cell count runs on the larger mazes and the sequential
-    scheduler's (pair by pair, seconds each) in the full tier."""
-    return [pytest.param(*c, marks=pytest.mark.slow) if c[2] == "count" and (
-        c[0] in ("circulatory", "random-14-3") or c[1] == "sequential") else c for c in found]
+    scheduler's (pair by pair, seconds each) in the full tier. Of those sequential runs,
+    the region-credit ones are left out where the two credit rules agree on the maze
+    (every maze but random-14-3, as test_scope_and_region_credit_alike_where_the_paper_looks
+    holds their golden histories to): they would repeat the scope run's minute."""
+    kept = []
+    for c in found:
+        if c[1:4] == ("sequential", "count", 10**6) and c[4] == "region" and (
+                c[0] != "random-14-3"):
+            continue
+        slow = c[2] == "count" and (c[0] in ("circulatory", "random-14-3")
+                                     or c[1] == "sequential")
+        kept.append(pytest.param(*c, marks=pytest.mark.slow) if slow else c)
+    return kept
+
+
+def variants(found) -> list:
+    """The cases a way of walking or a thread count is checked on: all in the full tier,
+    the default and physics parameters in the fast one."""
+    return [c if c[1] in ("default", "physics") else pytest.param(*c, marks=pytest.mark.slow)
+            for c in found]
 
 
 @pytest.mark.parametrize("maze, params, backend, cells, credit", tiered(cases()))
@@ -173,7 +190,7 @@ def test_history_matches_golden(golden, maze, params, backend, cells, credit):
 
 
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
-                         [c for c in cases() if c[2] != "count"])
+                         variants(c for c in cases() if c[2] != "count"))
 def test_node_by_node_walks_match_the_tables(golden, maze, params, backend, cells, credit):
     # The golden histories were made with walk tables; walking node by node (how every maze
     # past TABLE_POLICIES policies runs) must give the same history to the bit.
@@ -181,7 +198,7 @@ def test_node_by_node_walks_match_the_tables(golden, maze, params, backend, cell
 
 
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
-                         [c for c in cases() if c[2] in ("model", "gate")])
+                         variants(c for c in cases() if c[2] in ("model", "gate")))
 def test_walks_by_path_match_the_tables(golden, maze, params, backend, cells, credit):
     # Numbering the walks by the branches they take (how a maze past TABLE_POLICIES
     # policies with every walk listed runs; random-14-3 has trapped walks) gives the same
@@ -192,7 +209,7 @@ def test_walks_by_path_match_the_tables(golden, maze, params, backend, cells, cr
 
 @pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
-                         [c for c in cases() if c[2] in ("model", "gate")])
+                         variants(c for c in cases() if c[2] in ("model", "gate")))
 def test_histories_do_not_depend_on_threads(golden, threads, maze, params, backend, cells,
                                             credit):
     # The gate backend's kernels split words across threads; with one-word blocks even

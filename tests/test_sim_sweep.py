@@ -94,6 +94,7 @@ def test_sweep_with_the_count_backend(tmp_path):
     assert len(runs) == 6
 
 
+@pytest.mark.slow
 def test_report(capsys, tmp_path):
     path = write(tmp_path, seeds=2)
     main(["sweep", str(path)])
