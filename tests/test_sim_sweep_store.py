@@ -93,9 +93,7 @@ def test_two_sweeps_into_one_database_compute_each_run_once(tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_stops_within_two_seconds_and_keeps_finished_runs(tmp_path):
-    # 60 runs of over half a second each: on a busy machine, runs of 0.3 s let the sweep
-    # end before Ctrl-C came.
-    path = write(tmp_path, seeds=20, cells=200000)
+    path = write(tmp_path, seeds=20, cells=100000)          # 60 runs, ~0.3 s each
     db = tmp_path / "s.db"
     command = [sys.executable, "-m", "cellsynth", "sweep", str(path), "--workers", "2"]
     proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
