@@ -33,7 +33,7 @@ from cellsynth.sim import (
 )
 
 __all__ = ["Handler", "add_report_options", "add_sim_params", "add_rule", "scenario_from_args",
-           "numbers", "positive", "ProgressBar", "UsageError", "Parser", "output_file",
+           "numbers", "ProgressBar", "UsageError", "Parser", "output_file",
            "output_dir", "figure_file", "FIGURES", "whole", "count", "wholes"]
 
 #: A subcommand: parsed options in, (what to print, the JSON report) out.
@@ -212,7 +212,7 @@ def whole(text: str, least: int = 0) -> int:
     """
     text = text.strip()
     _, _, exponent = text.lower().partition("e")
-    if exponent.lstrip("+-").isdigit() and int(exponent) > 300:
+    if exponent.lstrip("+-").isdigit() and abs(int(exponent)) > 300:
         raise ValueError(f"must be a whole number of a sensible size, not {text!r}")
     try:
         exact = Fraction(text)         # 1e30 exactly, not rounded through a float
@@ -247,13 +247,6 @@ def wholes(text: str, what: str, least: int = 0) -> list[int]:
     if not values:
         raise ScenarioError(f"{what} is empty")
     return values
-
-
-def positive(value: int, what: str) -> int:
-    """``value`` when it is at least 1, else a one-line error naming the option."""
-    if value < 1:
-        raise ScenarioError(f"{what} must be positive, not {value!r}")
-    return value
 
 
 class ProgressBar:

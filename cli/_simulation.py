@@ -45,7 +45,6 @@ from ._options import (
     numbers,
     output_dir,
     output_file,
-    positive,
     scenario_from_args,
 )
 
@@ -204,7 +203,7 @@ def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         scenario.params.with_(rho=rho)        # validates each value before any work
     simulator(scenario.backend)               # an unknown name fails before any work
     result = compare(scenario.compiled, scenario.params, scenario.backend, rhos,
-                     positive(args.seeds, "--seeds"))
+                     args.seeds)
     if args.plot is not None:
         save_comparison_plot(result, args.plot)
     return comparison_report(result, args.format), result.as_json()
@@ -216,7 +215,7 @@ def run_chain_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     bar = ProgressBar(4, "chain")
     try:
         reports, data = run_chain(scenario.compiled, args.output, params=scenario.params,
-                                  seeds=positive(args.seeds, "--seeds"), progress=bar)
+                                  seeds=args.seeds, progress=bar)
     finally:
         bar.close()
     if args.format == "json":
@@ -230,7 +229,7 @@ def run_faults(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     if any(not 0 <= f <= 1 for f in fractions):
         raise ScenarioError(f"--fractions must lie in [0, 1], not {args.fractions!r}")
     scenario = scenario_from_args(args, Params(loops=20))
-    seeds = positive(args.seeds, "--seeds")
+    seeds = args.seeds
     netlist = synthesized_netlist(scenario.compiled)
     net, fault = None, "one random stuck-at fault each"
     if args.net is not None:

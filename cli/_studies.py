@@ -48,7 +48,6 @@ from ._options import (
     numbers,
     output_dir,
     output_file,
-    positive,
     wholes,
 )
 
@@ -118,7 +117,7 @@ def add_routes(sub: Any) -> None:
 
 def run_routes_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth routes``: the credit study into ``args.output``."""
-    seeds = positive(args.seeds, "--seeds")
+    seeds = args.seeds
     params = Params(cells=args.cells, loops=args.loops)
     bar = ProgressBar(len(ROUTE_MAZES), "routes")
     try:
@@ -179,7 +178,7 @@ def _shifted(bar: ProgressBar, offset: int, done: int) -> None:
 
 def run_rules_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth rules``: the rule study into ``args.output``."""
-    runs = positive(args.runs, "--runs")
+    runs = args.runs
     if runs < 3:
         raise ScenarioError(f"--runs must be at least 3 for the two-sample test, not {runs}")
     rules = _choices(args.rules, tuple(RULES), "--rules")
@@ -220,16 +219,11 @@ def run_rules_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 
 def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth bench``."""
-    sizes = tuple(wholes(args.sizes, "--sizes", 1))
-    if any(v < 2 for v in sizes):
-        raise ScenarioError(f"--sizes must be at least 2 cells each, not {args.sizes!r}")
-    data = run_bench(compile_maze(load_maze(args.source)), sizes,
-                     positive(args.cycles, "--cycles"),
-                     positive(args.amaranth_cells, "--amaranth-cells"),
-                     positive(args.amaranth_cycles, "--amaranth-cycles"), max(args.ppsim_n, 0),
+    sizes = tuple(wholes(args.sizes, "--sizes", 2))
+    data = run_bench(compile_maze(load_maze(args.source)), sizes, args.cycles,
+                     args.amaranth_cells, args.amaranth_cycles, args.ppsim_n,
                      tuple(v for v in wholes(args.e2e_sizes, "--e2e-sizes") if v > 0),
-                     positive(args.e2e_loops, "--e2e-loops"), max(args.large_cells, 0),
-                     positive(args.large_loops, "--large-loops"))
+                     args.e2e_loops, args.large_cells, args.large_loops)
     return bench_report(data, args.format), data
 
 
@@ -266,7 +260,7 @@ def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 
 def run_paper_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth paper``: the six experiments into ``args.output``."""
-    seeds = positive(args.seeds, "--seeds")
+    seeds = args.seeds
     bar = ProgressBar(len(EXPERIMENTS), "paper")
     try:
         claims = run_paper(args.output, seeds, progress=bar)

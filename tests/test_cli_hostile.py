@@ -197,6 +197,9 @@ def test_hostile_sweep_files(tmp_path_factory, grid, seeds):
     (["simulate", "two-path", "--cells", "1e999999999"],
      "argument --cells: must be a whole number of a sensible size, not '1e999999999' (see "
      "'cellsynth simulate --help')"),
+    (["simulate", "two-path", "--cells", "1e-999999999"],
+     "argument --cells: must be a whole number of a sensible size, not '1e-999999999' (see "
+     "'cellsynth simulate --help')"),
     (["compare", "two-path", "--seeds", "0"],
      "argument --seeds: must be at least 1, not '0' (see 'cellsynth compare --help')"),
     (["simulate", "two-path", "--rho", "1e308"],
