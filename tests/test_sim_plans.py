@@ -14,7 +14,7 @@ import pytest
 
 from cellsynth.compiler import compile_maze, load_maze, vascular_tree
 from cellsynth.sim.engine._internal import evaluate
-from cellsynth.sim.engine.backends.gate import Faults, wiring_for
+from cellsynth.sim.engine.backends.gate import STEP_INPUTS, Faults, Wiring, wiring_for
 
 _ONES = np.uint64(0xFFFF_FFFF_FFFF_FFFF)
 _WORDS = 4
@@ -78,7 +78,7 @@ MAZES = {
 
 @pytest.fixture(scope="module", params=list(MAZES))
 def wiring(request):
-    return wiring_for(compile_maze(MAZES[request.param]()), None, ())
+    return wiring_for(compile_maze(MAZES[request.param]()), None, (), packed=False)
 
 
 def test_each_step_plan_is_the_netlist_with_its_other_inputs_held(wiring):
@@ -124,6 +124,60 @@ def test_a_detection_edge_holds_the_columns_no_credit_set_has(wiring):
         _, next_q = _reference(netlist, nets)
         got = _run(wiring.detect(credited), nets)
         assert (got[[f.q for f in netlist.flops]] == next_q).all()
+
+
+def _on_rows(packed, netlist, nets, step, rng):
+    """The lanes of the nets that outlive a plan (the constants, the state's flip-flops, the
+    step's inputs) on the rows a packed wiring gives them; every other row random."""
+    rows = rng.integers(0, 2**64, size=(packed.rows, _WORDS), dtype=np.uint64)
+    rows[0], rows[1] = 0, _ONES
+    rows[packed.state_nets] = nets[list(netlist.registers["success"] +
+                                        netlist.registers["policy"])]
+    for name in STEP_INPUTS[step]:
+        rows[packed.wires[name]] = nets[list(netlist.inputs[name])]
+    return rows
+
+
+def _next_state(netlist, next_q):
+    """The flip-flops' next states (in the netlist's order) in the state word's order."""
+    order = {f.q: j for j, f in enumerate(netlist.flops)}
+    return next_q[[order[q] for q in netlist.registers["success"] + netlist.registers["policy"]]]
+
+
+def test_packed_plans_compute_the_same_on_fewer_rows(wiring):
+    # Every plan of a packed wiring, its nets on shared rows, against the whole netlist:
+    # the direction output, and the next state of every flip-flop.
+    netlist, rng = wiring.netlist, np.random.default_rng(4)
+    packed = Wiring.of(netlist, packed=True)
+    assert packed.rows < netlist.nets
+    S = len(netlist.inputs["credit"])
+    credited = rng.random(S) < 0.5
+    plans = {step: packed.plans[step] for step in ("direction", "detect", "encounter", "reset")}
+    plans["credited"] = packed.detect(credited)
+    for step, plan in plans.items():
+        fixed = {"credit": {j: 0 for j in range(S) if not credited[S - 1 - j]}}
+        driven = STEP_INPUTS["detect" if step == "credited" else step]
+        held = _held(netlist, driven, rst=1 if step == "reset" else 0,
+                     **(fixed if step == "credited" else {}))
+        nets = _lanes(netlist, held, rng)
+        expected, next_q = _reference(netlist, nets)
+        got = _run(plan, _on_rows(packed, netlist, nets, "detect" if step == "credited"
+                                  else step, rng))
+        if step == "direction":
+            direction = expected[list(netlist.outputs["direction"])]
+            assert (got[packed.direction_nets] == direction).all()
+        else:
+            assert (got[packed.state_nets] == _next_state(netlist, next_q)).all(), step
+    region = 1
+    query = packed.query(region)
+    if query is not None:
+        held = _held(netlist, (), region={j: (region >> j) & 1
+                                          for j in range(len(netlist.inputs["region"]))})
+        nets = _lanes(netlist, held, rng)
+        expected, _ = _reference(netlist, nets)
+        plan, port = query
+        assert (_run(plan, _on_rows(packed, netlist, nets, "reset", rng))[port]
+                == expected[list(netlist.outputs["direction"])]).all()
 
 
 def test_every_simplification_is_the_gate_on_every_assignment():

@@ -101,7 +101,7 @@ def stimulus_ports(compiled: CompiledMaze, words: np.ndarray) -> dict[str, np.nd
 
 def _gate(compiled: CompiledMaze, words: np.ndarray) -> tuple[float, np.ndarray]:
     cycles, cells = words.shape
-    backend = GateBackend(compiled, cells, netlist=synthesized_netlist(compiled))
+    backend = GateBackend(compiled, cells, netlist=synthesized_netlist(compiled), packed=False)
     ports = stimulus_ports(compiled, words)
     lanes = []
     for t in range(cycles):
@@ -292,7 +292,7 @@ def _kernel(compiled: CompiledMaze, cells: int) -> float:
     """The compiled kernel over ``cells`` cells, block by block as the gate backend
     evaluates them, looped in compiled code on one thread (cell-cycles per second, no
     ports or clock)."""
-    gate = GateBackend(compiled, cells, netlist=synthesized_netlist(compiled))
+    gate = GateBackend(compiled, cells, netlist=synthesized_netlist(compiled), packed=False)
     repeats = max(3, 200_000_000 // cells)
     return cells * repeats / time_evaluations(gate, repeats)
 

@@ -109,7 +109,7 @@ def _best(timers: dict[int, Callable[[], float]]) -> dict[int, float]:
 
 def _compute(compiled: CompiledMaze, threads: int) -> Callable[[], float]:
     cells = 64 * Execution().block_words
-    gate = GateBackend(compiled, cells, netlist=synthesized_netlist(compiled))
+    gate = GateBackend(compiled, cells, netlist=synthesized_netlist(compiled), packed=False)
     repeats = max(3, 50_000_000 // cells)
     with _on_threads(threads):
         time_block_evaluations(gate, 1, threads)          # compiled, outside the timing

@@ -1,6 +1,7 @@
 """The bench's timings of the gate backend's own kernel, outside the product classes: a
 backend's lanes driven directly, every gate evaluated as the simulators it is compared
-with do."""
+with do. Each function takes a backend made with ``packed=False``: a row of lanes a net,
+as every gate evaluated needs."""
 
 from __future__ import annotations
 

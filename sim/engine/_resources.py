@@ -3,11 +3,11 @@ machine is refused with one line, before anything is allocated, instead of being
 
 Memory per cell is the peak resident set a run adds (:func:`measured_peak`, which sees
 numba's allocations too); :func:`estimate` sums what the engine holds a cell at that peak:
-its states (the model's field codes and success bits, the gate's net rows, a bit a net,
-and its encounter's words), the harness's rows (alive flags, hits, ids, the matching), the
-walks' (a walk index; by path a descent's node and region; node by node every
-intersection's codes and each slot's thresholds and credit sets) and the record's (the
-words, sorted once; past 64 bits their planes and limbs), each term from the arrays'
+its states (the model's field codes and success bits, the gate's rows of lanes, a bit a
+row, and its encounter's words), the harness's rows (alive flags, hits, ids, the
+matching), the walks' (a walk index; by path a descent's node and region; node by node
+every intersection's codes and each slot's thresholds and credit sets) and the record's
+(the words, sorted once; past 64 bits their planes and limbs), each term from the arrays'
 types, so that it follows B, I and the slots, and held above the measurements of the
 bundled mazes and generated ones (tests/test_sim_resources.py checks it within 1.5 times
 of them). On top come the history (two tallies of at most min(M, 2^B, 65 536) words a
@@ -122,22 +122,25 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> f
         if backend == "model":
             return 14 + 0.5 * B + I * state_dtype(width).itemsize + S + slots
         return 12 + 0.5 * B + slots
-    # The states: the model's field codes and success bits; the gate's rows, a bit a net
-    # (about 8 nets a state bit), and its encounter's words (paired where they fit, else
-    # two rows of limbs and each cell's partner).
+    # The states: the model's field codes and success bits; the gate's rows, a bit a row
+    # (the flip-flops, an encounter's B + 2 inputs, and at most about B/2 rows that the
+    # plans' other nets share), and its encounter's words (paired where they fit, else a
+    # row of limbs and each cell's partner).
+    states: float
     if backend == "model":
         states = I * state_dtype(width).itemsize + S + (8 * L if B > 64 else 0)
     else:
-        states = B + 2 + (2 * state_dtype(B + 2).itemsize if B + 2 <= 64 else 16 * L + 6)
+        states = (2.5 * B + 8) / 8 + (2 * state_dtype(B + 2).itemsize if B + 2 <= 64
+                                      else 8 * L + 6)
     # The harness: alive flags, every slot's hits, the ids, the matching's order and draws.
     harness = 12 + (1 if walks == "tables" else 2) * slots
     # The walks: by table a walk index; by path, a descent's node, region and codes; node
     # by node every intersection's codes and each slot's thresholds and credit sets.
     walked = {"tables": 4, "paths": 12}.get(walks, I + 12 + 18 * slots)
-    # The record: up to 64 bits the words, sorted once; past, the words' planes, two rows
-    # of limbs (the words, and sorted) and what the sort moves.
+    # The record: up to 64 bits the words, sorted once; past, the words' planes, a row of
+    # limbs and what the sort moves.
     record = (state_dtype(min(B, 64)).itemsize + (16 if walks == "tables" else 32) if B <= 64
-              else B / 8 + 24 * L)
+              else B / 8 + 16 * L)
     return states + harness + walked + record
 
 

@@ -94,17 +94,18 @@ def most_common(counts: np.ndarray, n: int) -> np.ndarray | None:
     return keep
 
 
-def tally_rows(rows: np.ndarray, nbytes: int, shift: int, policy_bytes: int,
-               out: np.ndarray | None = None) -> tuple[Tally, Tally]:
+def tally_rows(rows: np.ndarray, nbytes: int, shift: int,
+               policy_bytes: int) -> tuple[Tally, Tally]:
     """The tallies of words given as rows of limbs (n, L) uint64, the most significant
     first, and of those words shifted right by ``shift`` bits (the policy words of state
-    words), as keys of ``nbytes`` and ``policy_bytes`` bytes (``out``: room for the rows
-    sorted, at least their shape, or None).
+    words), as keys of ``nbytes`` and ``policy_bytes`` bytes.
 
     One order serves both: the rows sorted as the words they spell
     (:func:`ascending_rows`) are sorted by their high bits too, so the distinct words and
     the distinct shifted words are runs of that order (:func:`_runs_rows`), each tally the
     :data:`MAX_TALLY` most common of its runs (ties to the smaller word: the earlier run).
+    The rows are read through the order, never copied in it: a copy would cost as much
+    memory again as the words.
 
     >>> rows = np.array([[5], [4], [5]], dtype=np.uint64)
     >>> states, policies = tally_rows(rows, 1, 1, 1)
@@ -125,22 +126,21 @@ def tally_rows(rows: np.ndarray, nbytes: int, shift: int, policy_bytes: int,
             masks[L - 1 - i] = 0
         elif low > 0:
             masks[L - 1 - i] = ~np.uint64(0) << np.uint64(low)
-    # One gather, so that every pass after reads the rows in order.
-    ordered = np.take(rows, order, axis=0, out=None if out is None else out[:len(rows)])
-    starts, policy_starts = _runs_rows(ordered, masks)
-    states = _kept(ordered, starts, nbytes, 0)
-    return states, _kept(ordered, policy_starts, policy_bytes, shift)
+    starts, policy_starts = _runs_rows(rows, order, masks)
+    states = _kept(rows, order, starts, nbytes, 0)
+    return states, _kept(rows, order, policy_starts, policy_bytes, shift)
 
 
-def _kept(ordered: np.ndarray, starts: np.ndarray, nbytes: int, shift: int) -> Tally:
-    """The :class:`Tally` of the runs that begin at ``starts`` of the ``ordered`` rows (the
-    last run ends with them), their words shifted right by ``shift`` bits."""
-    counts = np.diff(np.append(starts, len(ordered)))
+def _kept(rows: np.ndarray, order: np.ndarray, starts: np.ndarray, nbytes: int,
+          shift: int) -> Tally:
+    """The :class:`Tally` of the runs that begin at positions ``starts`` of ``rows`` in
+    ``order`` (the last run ends with them), their words shifted right by ``shift`` bits."""
+    counts = np.diff(np.append(starts, len(order)))
     keep = most_common(counts, MAX_TALLY)
-    chosen = starts if keep is None else starts[keep]
-    other = 0 if keep is None else int(len(ordered) - counts[keep].sum())
-    words = np.empty((len(chosen), ordered.shape[1]), dtype=np.uint64)
-    _gathered(ordered, chosen, shift, sys.byteorder == "little", words)
+    chosen = order[starts if keep is None else starts[keep]]
+    other = 0 if keep is None else int(len(order) - counts[keep].sum())
+    words = np.empty((len(chosen), rows.shape[1]), dtype=np.uint64)
+    _gathered(rows, chosen, shift, sys.byteorder == "little", words)
     raw = words.view(np.uint8)                      # big-endian bytes, limb by limb
     return Tally(raw[:, raw.shape[1] - nbytes:], counts if keep is None else counts[keep],
                  other, len(starts))
@@ -151,17 +151,23 @@ def _gathered(rows, chosen, shift, swap, out):  # pragma: no cover
     """Row ``chosen[i]``'s word shifted right by ``shift`` bits into ``out[i]`` (limbs, the
     most significant first), each limb's bytes reversed with ``swap`` (so that they lie in
     memory big-endian)."""
+    # The rows copied first, then shifted in place from the last limb down (limb j of the
+    # shifted word comes from limbs j − q and j − q − 1): a plain copy keeps many reads of
+    # scattered rows in flight at once, which the shifts' dependent loads would not.
     L = rows.shape[1]
-    q, r = shift // 64, np.uint64(shift % 64)
     for i in range(len(chosen)):
         row = chosen[i]
-        for limb in range(L):               # limb j of the shifted word: from j − q
+        for limb in range(L):
+            out[i, limb] = rows[row, limb]
+    q, r = shift // 64, np.uint64(shift % 64)
+    for i in range(len(chosen)):
+        for limb in range(L - 1, -1, -1):
             j = limb - q
             value = np.uint64(0)
             if j >= 0:
-                value = rows[row, j] >> r
+                value = out[i, j] >> r
                 if r and j >= 1:
-                    value |= rows[row, j - 1] << (np.uint64(64) - r)
+                    value |= out[i, j - 1] << (np.uint64(64) - r)
             out[i, limb] = bswap(value) if swap else value
 
 
@@ -296,9 +302,9 @@ def _tied(rows, order, columns, top):  # pragma: no cover
 
 
 @jit()
-def _runs_rows(rows, masks):  # pragma: no cover
-    """Where runs of equal rows begin among sorted ``rows`` (n, L), and where runs of rows
-    equal under ``masks`` (a mask a limb) begin."""
+def _runs_rows(rows, order, masks):  # pragma: no cover
+    """Where runs of equal rows begin among ``rows`` (n, L) in ``order`` (ascending), and
+    where runs of rows equal under ``masks`` (a mask a limb) begin."""
     n, L = rows.shape
     starts = np.empty(n, dtype=np.int64)
     policy = np.empty(n, dtype=np.int64)
@@ -306,7 +312,7 @@ def _runs_rows(rows, masks):  # pragma: no cover
     for i in range(n):
         new = new_masked = i == 0
         if i:
-            a, b = i, i - 1
+            a, b = order[i], order[i - 1]
             for limb in range(L):
                 differ = rows[a, limb] ^ rows[b, limb]
                 new |= differ != 0

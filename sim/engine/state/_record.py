@@ -91,7 +91,7 @@ class HistoryBuilder:
         self.fields: list[np.ndarray] = []
         self.states: list[Tally] = []
         self.policies: list[Tally] = []
-        self._limbs = np.empty((0, 0, 0), dtype=np.uint64)
+        self._limbs = np.empty((0, 0), dtype=np.uint64)
 
     def add_cells(self, words: np.ndarray, alive: np.ndarray) -> None:
         """Record the alive cells (``alive`` (M,) bool) whose state words are ``words`` as
@@ -144,23 +144,22 @@ class HistoryBuilder:
         out = np.zeros((lay.I, 2 * self.values), dtype=np.int64)
         _planes_fields(planes, present, self._shifts, self._widths, success, out,
                        shares(lay.I * planes.shape[1], _WORDS))
-        limbs, room = self._scratch(M, -(-lay.B // 64))
+        limbs = self._scratch(M, -(-lay.B // 64))
         rows_to_limbs(planes, np.arange(lay.B, dtype=np.int64), limbs)
         if not alive.all():
             limbs = limbs[alive]
-        states, policies = tally_rows(limbs, lay.key_bytes, lay.S, self._bits, room)
+        states, policies = tally_rows(limbs, lay.key_bytes, lay.S, self._bits)
         self.alive.append(len(limbs))
         self.fields.append(out.reshape(lay.I, self.values, 2))
         self.states.append(states)
         self.policies.append(policies)
 
-    def _scratch(self, cells: int, limbs: int) -> tuple[np.ndarray, np.ndarray]:
-        """Two (cells, limbs) uint64 arrays kept from loop to loop (the words' limbs, and
-        room for them sorted): fresh arrays of megabytes each loop would cost their pages'
-        first touch every time."""
-        if self._limbs.shape != (2, cells, limbs):
-            self._limbs = np.empty((2, cells, limbs), dtype=np.uint64)
-        return self._limbs[0], self._limbs[1]
+    def _scratch(self, cells: int, limbs: int) -> np.ndarray:
+        """A (cells, limbs) uint64 array kept from loop to loop (the words' limbs): a fresh
+        array of megabytes each loop would cost its pages' first touch every time."""
+        if self._limbs.shape != (cells, limbs):
+            self._limbs = np.empty((cells, limbs), dtype=np.uint64)
+        return self._limbs
 
     def _fields(self, rows: np.ndarray, counts: np.ndarray) -> np.ndarray:
         """(I, V, 2): cells per field code and success bit, of words as rows of limbs (n,

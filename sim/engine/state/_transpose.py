@@ -16,7 +16,7 @@ import numpy as np
 
 from .._jit import jit
 
-__all__ = ["rows_to_limbs", "limbs_to_rows", "gather_limbs"]
+__all__ = ["rows_to_limbs", "limbs_to_rows", "swap_limbs"]
 
 #: Words (64 cells) per block of the transposes' parallel loops, and per tile within one:
 #: a tile's 64 rows of one limb are 64 cache lines of 8 words each, read while in L1, and
@@ -96,16 +96,17 @@ def _limbs_block(nets, ids, limbs, lo, hi):  # pragma: no cover
 
 
 @jit(parallel=True)
-def gather_limbs(limbs, partner, out):  # pragma: no cover
-    """``out[c]`` = ``limbs[partner[c]]`` (a row of limbs), zeros where ``partner[c]`` < 0:
-    each cell reads its partner's, so that every thread writes its own cells."""
-    M, L = out.shape
+def swap_limbs(limbs, a, b, partner):  # pragma: no cover
+    """Rows ``a[i]`` and ``b[i]`` of ``limbs`` (M, L) swapped for every pair i (all cells
+    distinct, so the pairs are swapped on any threads at once), and zeroed for every cell
+    c with ``partner[c]`` < 0: each cell then holds its partner's limbs, in place."""
+    M, L = limbs.shape
+    for i in numba.prange(len(a)):
+        p, q = a[i], b[i]
+        for j in range(L):
+            limbs[p, j], limbs[q, j] = limbs[q, j], limbs[p, j]
     for blk in numba.prange((M + 4095) // 4096):
         for c in range(blk * 4096, min(M, (blk + 1) * 4096)):
-            p = partner[c]
-            if p >= 0:
-                for i in range(L):
-                    out[c, i] = limbs[p, i]
-            else:
-                for i in range(L):
-                    out[c, i] = 0
+            if partner[c] < 0:
+                for j in range(L):
+                    limbs[c, j] = 0

@@ -4,9 +4,11 @@ The netlist (Yosys JSON, as ``cellsynth compile`` writes it) is read into the ch
 :class:`~cellsynth.hdl.Netlist` and turned once into an evaluation plan per protocol step
 (:mod:`._wiring`, :mod:`._plans`): the netlist partially evaluated with the inputs the
 step does not drive at 0, its gates in evaluation order as arrays a compiled kernel runs
-block by block over the lanes (:mod:`._kernels`). Every net is a row of ⌈M/64⌉ uint64
+block by block over the lanes (:mod:`._kernels`). Nets live in rows of ⌈M/64⌉ uint64
 words, 64 cells a word; flip-flops are rows too, and a clock edge copies the D rows that
-change into their Q rows in the evaluation's own pass. Ports move between integers per
+change into their Q rows in the evaluation's own pass. Nets whose values do not outlive
+a plan share rows (:mod:`._rows`), so a cell costs about its flip-flops, its widest
+step's inputs and that step's widest moment, not a row a net. Ports move between integers per
 cell and rows in compiled code (:mod:`._planes`: 64 cells a vector operation), and an
 encounter reads every cell's ``tx`` bits as a word, hands each cell its partner's as its
 ``rx`` word with ``rx_valid`` and ``listen`` above (:mod:`._exchange`), and transposes
@@ -51,7 +53,7 @@ from ._kernels import (
 )
 from ._plans import Faults, GatePlan
 from ._steps import Encounter, credit_edge, exchange_edge, query, query_cells
-from ._wiring import Wiring, wiring_for
+from ._wiring import STEP_INPUTS, Wiring, wiring_for
 
 __all__ = ["GateBackend", "StuckAt", "gate_backend"]
 
@@ -120,8 +122,9 @@ class _CreditTable:
 class GateBackend:
     """M cells as one bit-parallel gate netlist (see the module docstring).
 
-    ``nets`` (N, ⌈M/64⌉) uint64 holds every net's lanes and ``wiring`` the netlist's
-    ports and plans, for tools that drive the lanes themselves (the bench).
+    ``nets`` (rows, ⌈M/64⌉) uint64 holds the lanes and ``wiring`` the netlist's ports and
+    plans, for tools that drive the lanes themselves; ``packed=False`` (the bench) keeps a
+    row a net, as evaluating every gate at once needs (faults and traces keep one too).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> cm = compile_maze(load_maze("two-path"))
@@ -136,16 +139,17 @@ class GateBackend:
 
     def __init__(self, compiled: CompiledMaze, cells: int, *, netlist: Netlist | None = None,
                  faults: Sequence[StuckAt] = (), trace: tuple[Path, Sequence[int]] | None = None,
-                 execution: Execution | None = None) -> None:
+                 execution: Execution | None = None, packed: bool = True) -> None:
         self.compiled, self.cells = compiled, cells
         self.layout = StateLayout(compiled)
         self.block = (execution or Execution()).block_words
         fault_nets = sorted({f.net for f in faults})
-        self.wiring: Wiring = wiring_for(compiled, netlist, tuple(fault_nets))
+        self.wiring: Wiring = wiring_for(compiled, netlist, tuple(fault_nets),
+                                         packed=packed and trace is None)
         if netlist is not None:
             self._check_ports()
         self.faults = self._faults(faults, fault_nets)
-        self.nets = np.zeros((self.wiring.netlist.nets, words_for(cells)), dtype=np.uint64)
+        self.nets = np.zeros((self.wiring.rows, words_for(cells)), dtype=np.uint64)
         self.nets[1] = ONES
         self.wires = self.wiring.wires
         w = self.wires
@@ -156,9 +160,10 @@ class GateBackend:
         self._credit_detect = np.concatenate([w["credit"], w["detect"]])
         self._driven: list[np.ndarray] = []      # with faults: input rows to clear
         self._credit_words: dict[tuple, _CreditTable] = {}
-        # Past 64 bits, the words' planes and the wide exchange's limbs, kept between calls.
+        # Past 64 bits, the words' planes (nets unpacked) and the wide exchange's limbs, kept
+        # between calls.
         self._planes = np.empty((0, 0), dtype=np.uint64)
-        self._limbs = np.empty((2, 0, 0), dtype=np.uint64)
+        self._limbs = np.empty((0, 0), dtype=np.uint64)
         self.trace = None if trace is None else CellTrace(trace[0], compiled, trace[1])
 
     def _check_ports(self) -> None:
@@ -207,7 +212,10 @@ class GateBackend:
         """One clock edge with the per-cell ``ports`` given as (bits, M) bool arrays or
         ints (every cell alike), the others 0: the step's plan, or with a trace every gate,
         sampled."""
-        values = {name: ports.get(name, 0) for name in INPUTS if name in self.wires}
+        # (Traced, every gate is evaluated, so every input is driven; else the step's own,
+        # whose rows other steps' inputs may share.)
+        names = INPUTS if self.trace is not None else STEP_INPUTS[plan]
+        values = {name: ports.get(name, 0) for name in names if name in self.wires}
         inputs = [self.wires[name] for name in values]
         self._step(*inputs)
         for name, value in values.items():
@@ -322,21 +330,23 @@ class GateBackend:
         # Every field from its own rows and every success bit, each in one compiled pass
         # block by block (any B), so that a block's rows of the states stay in cache.
         states = self.layout.empty(self.cells)
-        regs, inters = self.wiring.netlist.registers, self.compiled.intersections
-        policy = np.array(regs["policy"], dtype=np.int64)
+        inters = self.compiled.intersections
+        policy = self.wires["policy"]
         fields = np.concatenate([policy[i.lsb:i.lsb + i.bits] for i in inters]
                                 or [_NONE]).astype(np.int64)
         unpack_columns(self.nets, fields, np.cumsum([0] + [i.bits for i in inters]),
                        states.fields)
-        unpack_columns(self.nets, np.array(regs["success"][::-1], dtype=np.int64),
+        unpack_columns(self.nets, self.wires["success"][::-1].copy(),
                        np.arange(self.layout.S + 1), states.success.view(np.uint8))
         return states    # (success flip-flop j is column S − 1 − j)
 
     def words(self) -> np.ndarray:
         # The state word's bits, least significant first, are the success then the policy
         # register's flip-flops: up to 64, one pass over their rows; past, the rows
-        # themselves are the planes.
+        # themselves are the planes (where nets are packed, one slice of the lanes).
         nets = self.wiring.state_nets
+        if self.layout.B > 64 and self.wiring.is_packed:
+            return self.nets[nets[0]:nets[0] + len(nets)]
         if self.layout.B > 64:
             if self._planes.shape != (len(nets), self.nets.shape[1]):
                 self._planes = np.empty((len(nets), self.nets.shape[1]), dtype=np.uint64)
@@ -347,7 +357,7 @@ class GateBackend:
 
     def decay(self, clear: np.ndarray) -> None:
         clear = np.asarray(clear, dtype=bool)
-        success = np.array(self.wiring.netlist.registers["success"], dtype=np.int64)
+        success = self.wires["success"]
         if clear.shape[0] == 1:                      # every cell alike: an AND per row
             drive_rows(self.nets, success[::-1][clear[0]].copy(), _NONE)
         else:                                        # (bit j is success column S − 1 − j)
@@ -369,6 +379,7 @@ class GateBackend:
                  else None)
         if fixed is not None:                  # the plan of that one region
             plan, port = fixed
+            self._fit(plan)
             self._step()
             query(self.nets, plan, self.faults, self.block, port, out)
             return out
@@ -392,6 +403,7 @@ class GateBackend:
         index = np.ascontiguousarray(credit)
         table = self._credit_table(sets)
         plan = self.wiring.detect(table.credited)
+        self._fit(plan)
         ports = self._credit_detect
         self._step(ports)
         if table.words is not None and compared(table.words, index):
@@ -404,6 +416,13 @@ class GateBackend:
             index = index.astype(np.uint64)
         pack_sets(self.nets, table.rows, table.starts, table.members, index)
         self._evaluate(plan)
+
+    def _fit(self, plan: GatePlan) -> None:
+        """Rows enough for a plan made after the backend (a query's, a detection's)."""
+        if plan.rows > len(self.nets):
+            grown = np.zeros((plan.rows, self.nets.shape[1]), dtype=np.uint64)
+            grown[:len(self.nets)] = self.nets
+            self.nets = grown
 
     def _credit_table(self, sets: np.ndarray) -> _CreditTable:
         """A slot's credit sets as the detection edge packs them (:class:`_CreditTable`);
@@ -426,9 +445,8 @@ class GateBackend:
         if len(self._heard) > 64:
             # Ports past a word: each cell's tx rows gathered from its partner's.
             self._step(self._heard)
-            if self._limbs.shape[1:] != (self.cells, -(-len(self._tx) // 64)):
-                self._limbs = np.empty((2, self.cells, -(-len(self._tx) // 64)),
-                                       dtype=np.uint64)
+            if self._limbs.shape != (self.cells, -(-len(self._tx) // 64)):
+                self._limbs = np.empty((self.cells, -(-len(self._tx) // 64)), dtype=np.uint64)
             exchange_rows(self.nets, self.cells, self._tx, self._rx, self._heard[-2:], a, b,
                           listen_a, self._limbs)
             self._evaluate(plan)

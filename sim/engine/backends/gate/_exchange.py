@@ -18,7 +18,7 @@ twice as many, and the OR would read the other cores'). :func:`exchange_plan` an
 :func:`scatter_into` are the same in two parts, for a caller that runs the exchange
 inside compiled code of its own (:mod:`._steps`).
 :func:`exchange_rows` serves ports too wide for a word: each cell's partner
-(:func:`partners`), and each cell's tx limbs gathered from its partner's.
+(:func:`partners`), and each pair's tx limbs swapped in place.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ import numpy as np
 from ..._execution import shares
 from ..._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write
 from ...state._layout import state_dtype
-from ...state._transpose import gather_limbs, limbs_to_rows, rows_to_limbs
+from ...state._transpose import limbs_to_rows, rows_to_limbs, swap_limbs
 from ._kernels import pack_values
 
 __all__ = ["exchange_words", "exchange_paired", "paired_dtype", "ExchangeWords",
@@ -272,18 +272,17 @@ def exchange_rows(nets: np.ndarray, cells: int, tx: np.ndarray, rx: np.ndarray,
     """For pairs ``a[i]``, ``b[i]`` (all distinct) of ``cells`` cells in lanes: rows ``rx``
     of ``nets`` each met cell's partner's rows ``tx``, and the two rows ``flags`` its
     ``rx_valid`` and ``listen`` (0 for cells that meet no one), for ports wider than a
-    word: the tx rows transposed into limbs a cell, each cell's limbs gathered from its
-    partner's (no scatter, no copies), and transposed back into the rx rows. ``room``:
-    (2, cells, ⌈tx/64⌉) uint64 for the limbs, a caller's to keep (fresh arrays of megabytes
-    would cost their pages' first touch at every encounter), or None."""
+    word: the tx rows transposed into limbs a cell, each pair's limbs swapped in place
+    (a cell that meets no one zeroed), and transposed back into the rx rows. ``room``:
+    (cells, ⌈tx/64⌉) uint64 for the limbs, a caller's to keep (a fresh array of megabytes
+    would cost its pages' first touch at every encounter), or None."""
     ids = np.int32 if cells < 1 << 31 else np.int64
-    partner, listen = partners(cells, a.astype(ids), b.astype(ids), listen_a)
-    if room is None:
-        room = np.empty((2, cells, -(-len(tx) // 64)), dtype=np.uint64)
-    words, got = room
-    rows_to_limbs(nets, tx, words)
-    gather_limbs(words, partner, got)
-    limbs_to_rows(nets, rx, got)
+    a, b = a.astype(ids), b.astype(ids)
+    partner, listen = partners(cells, a, b, listen_a)
+    limbs = np.empty((cells, -(-len(tx) // 64)), dtype=np.uint64) if room is None else room
+    rows_to_limbs(nets, tx, limbs)
+    swap_limbs(limbs, a, b, partner)
+    limbs_to_rows(nets, rx, limbs)
     pack_values(nets, flags, (partner >= 0).view(np.uint8) | (listen.view(np.uint8)
                                                                << np.uint8(1)), 0)
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from cellsynth.hdl import Netlist
 
-__all__ = ["GatePlan", "Faults", "GATE_CODES", "WORD_OPS", "plan_of", "specialized"]
+__all__ = ["GatePlan", "Faults", "GATE_CODES", "WORD_OPS", "plan_of", "specialized", "extent"]
 
 #: Gate kinds by their code in a plan.
 GATE_CODES = {"NOT": 0, "AND": 1, "NAND": 2, "OR": 3, "NOR": 4, "XOR": 5, "XNOR": 6,
@@ -45,7 +45,8 @@ class GatePlan(NamedTuple):
     kind, a, b, s, y : (G,) int64, each gate's code (:data:`GATE_CODES`), inputs (0 where
     unused) and output net, in evaluation order; fault_of : (G,) int64, the gate's row
     among the faulted nets (-1: none); d, q : (F,) int64, the clock edge's copies of D
-    nets into Q nets (none: no clock edge).
+    nets into Q nets (none: no clock edge); rows : the rows of lanes it touches (one past
+    the highest).
     """
 
     kind: np.ndarray
@@ -56,6 +57,7 @@ class GatePlan(NamedTuple):
     fault_of: np.ndarray
     d: np.ndarray
     q: np.ndarray
+    rows: int = 2
 
     @property
     def gates(self) -> int:
@@ -86,7 +88,13 @@ def plan_of(gates: Iterable[tuple[str, tuple[int, ...], int]],
     fault_of = np.array([faulted.get(r[4], -1) for r in rows], dtype=np.int64)
     pairs = np.array(list(flops), dtype=np.int64).reshape(-1, 2)
     kind, a, b, s, y = table
-    return GatePlan(kind, a, b, s, y, fault_of, pairs[:, 0].copy(), pairs[:, 1].copy())
+    return GatePlan(kind, a, b, s, y, fault_of, pairs[:, 0].copy(), pairs[:, 1].copy(),
+                    extent(table[1:], pairs))
+
+
+def extent(*nets: np.ndarray) -> int:
+    """One past the highest row of ``nets`` (arrays of rows), at least past the constants."""
+    return max([2, *(int(n.max()) + 1 for n in nets if n.size)])
 
 
 # A net's value while a plan is made: (net, inverted), the value of that net or its
