@@ -480,9 +480,10 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
     lines += large_lines(data.get("large_mazes", []), md)
     pp = data.get("ppsim")
     if pp is not None:
-        theirs = "ppsim not installed" if pp["ppsim"] is None else (
-            f"ppsim (sequential, multibatch) {pp['ppsim']:.3f} s, ratio "
-            f"{pp['ppsim'] / pp['count']:,.0f}")
+        theirs = ("ppsim not installed (pip install 'cellsynth[crosscheck]')"
+                  if pp["ppsim"] is None else
+                  f"ppsim (sequential, multibatch) {pp['ppsim']:.3f} s, ratio "
+                  f"{pp['ppsim'] / pp['count']:,.0f}")
         lines += ["", f"Communication step, n = {pp['n']:,} cells, {pp['interactions']:,} "
                   f"interactions from the same counts: count backend (matching, O(K^2) "
                   f"draws) {pp['count'] * 1000:.1f} ms; {theirs}."]
