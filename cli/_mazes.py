@@ -35,14 +35,17 @@ def add_maze(sub: Any) -> None:
     network = kinds.add_parser("network", help="links forward and back to start, like the "
                                "paper's authors' random networks")
     network.add_argument("nodes", type=count())
-    network.add_argument("--successors", type=count(), default=2)
-    network.add_argument("--seed", type=count(0), default=0)
+    network.add_argument("--successors", type=count(), default=2,
+                         help="forward links a node draws")
+    network.add_argument("--seed", type=count(0), default=0, help="seed of the draws")
     rand = kinds.add_parser("random", help="forward jumps and optional inner cycles")
     rand.add_argument("nodes", type=count())
     rand.add_argument("intersections", type=count(0))
-    rand.add_argument("--seed", type=count(0), default=0)
-    rand.add_argument("--inner-cycles", type=count(0), default=0)
-    rand.add_argument("--max-branches", type=count(), default=4)
+    rand.add_argument("--seed", type=count(0), default=0, help="seed of the draws")
+    rand.add_argument("--inner-cycles", type=count(0), default=0,
+                      help="cycles that avoid start (cells caught in one are trapped)")
+    rand.add_argument("--max-branches", type=count(), default=4,
+                      help="most branches an intersection has")
     for parser in (tree, network, rand):
         parser.add_argument("--targets", default=None, help="default target nodes, "
                             "comma-separated")

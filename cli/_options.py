@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Callable
@@ -21,9 +22,12 @@ from cellsynth.compiler import (
     CellsynthError,
     bundled_mazes,
     compile_maze,
+    did_you_mean,
     load_maze,
 )
 from cellsynth.sim import (
+    INIT_SUCCESS,
+    SCHEDULERS,
     Params,
     Scenario,
     ScenarioError,
@@ -47,9 +51,36 @@ class UsageError(CellsynthError):
     """A command line argparse rejected."""
 
 
+#: argparse's message for a value outside an option's choices (its wording since 3.9).
+_INVALID_CHOICE = re.compile(r"invalid choice: '(?P<value>[^']*)' \(choose from (?P<known>.*)\)$")
+
+
+class _Formatter(argparse.HelpFormatter):
+    """Help that ends with each option's default, where it has one its text does not
+    already state (None and off flags have none to state)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        none = default is None or default is False or default == argparse.SUPPRESS
+        if action.option_strings and not none and "default" not in text:
+            text += f" (default: {default})" if text else f"default: {default}"
+        return text.replace("%", "%%")
+
+
 class Parser(argparse.ArgumentParser):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _Formatter)
+        super().__init__(*args, **kwargs)
+
     # argparse prints usage plus a message and exits; docs/formats.md wants one line and exit 2.
     def error(self, message: str) -> None:  # type: ignore[override]
+        found = _INVALID_CHOICE.search(message)
+        if found:
+            known = [k.strip().strip("'") for k in found["known"].split(",")]
+            message = message[:found.start()] + (f"invalid choice: {found['value']!r}"
+                                                 f"{did_you_mean(found['value'], known)} "
+                                                 f"(choose from {found['known']})")
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
@@ -139,10 +170,18 @@ def add_rule(parser: argparse.ArgumentParser) -> None:
                              "the whole policy copied)")
 
 
-def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) -> None:
-    """docs/ensemble.md's parameters as options; unset ones keep the scenario's value."""
-    for flag, kind, what in (("--cells", count(), "M"), ("--loops", count(), "loops"),
-                             ("--seed", count(0), "seed"), ("--rho", float, "rho"),
+def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = (),
+                   base: Params | None = None) -> None:
+    """docs/ensemble.md's parameters as options; unset ones keep the scenario's value, and
+    for a maze ``base``'s (the command's own defaults; None: docs/ensemble.md's)."""
+    base = base or Params()
+
+    def default(name: str) -> str:
+        return f"(default: the scenario's, else {getattr(base, name)})"
+
+    for flag, kind, what in (("--cells", count(), "M, the cells"), ("--loops", count(), "loops"),
+                             ("--seed", count(0), "seed"),
+                             ("--rho", float, "rho, encounters a cell a loop"),
                              ("--p-fp", float, "false-positive probability"),
                              ("--p-fn", float, "false-negative probability"),
                              ("--p-lost", float, "global per-loop loss probability"),
@@ -150,12 +189,17 @@ def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ()) 
                              ("--p-flip", float, "bit-flip probability")):
         if flag not in skip:
             parser.add_argument(flag, type=kind, default=None,
-                                help=f"{what} (default: the scenario's, else docs/ensemble.md)")
-    parser.add_argument("--scheduler", choices=("matching", "sequential"), default=None)
-    parser.add_argument("--init-success", choices=("random", "zero"), default=None)
+                                help=f"{what} {default(flag[2:].replace('-', '_'))}")
+    parser.add_argument("--scheduler", choices=SCHEDULERS, default=None,
+                        help="who meets: matching (random matchings, ceil(rho) rounds) or "
+                             f"sequential (random pairs in turn) {default('scheduler')}")
+    parser.add_argument("--init-success", choices=INIT_SUCCESS, default=None,
+                        help="initial success bits: random (fair coins) or zero "
+                             f"{default('init_success')}")
     parser.add_argument("--credit", choices=CREDIT_RULES, default=None,
                         help="which decisions a detection credits: scope (every open "
-                             "decision, the default) or region (the last one only)")
+                             "decision) or region (the last one only) "
+                             f"{default('credit')}")
     parser.add_argument("--targets", default=None, help="target nodes, comma-separated")
     add_rule(parser)
 

@@ -51,6 +51,12 @@ from ._options import (
 __all__ = ["add_simulate", "add_compare", "add_chain", "add_faults"]
 
 
+#: What ``compare`` and ``chain`` run for a maze, where docs/ensemble.md's defaults differ:
+#: 15 loops, time enough to converge at the rho they compare. ``faults`` runs 20.
+COMPARE_BASE = Params(loops=15)
+FAULTS_BASE = Params(loops=20)
+
+
 def add_simulate(sub: Any) -> None:
     sim = sub.add_parser("simulate", help="simulate an ensemble of cells")
     sim.add_argument("source", metavar="MAZE-or-SCENARIO",
@@ -91,9 +97,10 @@ def add_compare(sub: Any) -> None:
     comp.add_argument("--backend", default="gate", help="cell backend (default: gate)")
     comp.add_argument("--rho", dest="rhos", default="0.1,1,10", help="rho values, "
                       "comma-separated (default: 0.1,1,10)")
-    comp.add_argument("--seeds", type=count(1), default=5)
+    comp.add_argument("--seeds", type=count(1), default=5,
+                      help="independent runs a side (ensemble and filter) at each rho")
     comp.add_argument("--plot", type=figure_file, default=None, help="write the rho figure here")
-    add_sim_params(comp, skip=("--rho",))
+    add_sim_params(comp, skip=("--rho",), base=COMPARE_BASE)
     add_report_options(comp)
     comp.set_defaults(handler=run_compare)
 
@@ -102,9 +109,11 @@ def add_chain(sub: Any) -> None:
     chain = sub.add_parser("chain", help="the whole chain: compile, prove, gate-level "
                            "ensemble, particle-filter check, report")
     chain.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
-    chain.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
-    chain.add_argument("--seeds", type=count(1), default=5)
-    add_sim_params(chain)
+    chain.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
+                       help="folder for the cell, the netlist, the report and its figures")
+    chain.add_argument("--seeds", type=count(1), default=5,
+                       help="independent runs a side (ensemble and filter) at each rho")
+    add_sim_params(chain, base=COMPARE_BASE)
     add_report_options(chain)
     chain.set_defaults(handler=run_chain_command)
 
@@ -114,12 +123,13 @@ def add_faults(sub: Any) -> None:
     faults.add_argument("source", metavar="MAZE-or-SCENARIO")
     faults.add_argument("--fractions", default="0,0.05,0.1,0.2,0.3,0.5,0.7,0.9",
                         help="defective fractions, comma-separated")
-    faults.add_argument("--seeds", type=count(1), default=3)
+    faults.add_argument("--seeds", type=count(1), default=3,
+                        help="runs at each defective fraction")
     faults.add_argument("--net", default=None, help="the net to hold, e.g. 'success[1]' or "
                         "'direction[0]' (default: a random net per defective cell)")
     faults.add_argument("--value", type=int, choices=(0, 1), default=None,
                         help="stuck-at value (default: random per defective cell)")
-    add_sim_params(faults)
+    add_sim_params(faults, base=FAULTS_BASE)
     add_report_options(faults)
     faults.set_defaults(handler=run_faults)
 
@@ -198,7 +208,7 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth compare``."""
     rhos = numbers(args.rhos, "--rho")
-    scenario = scenario_from_args(args, Params(loops=15))
+    scenario = scenario_from_args(args, COMPARE_BASE)
     for rho in rhos:
         scenario.params.with_(rho=rho)        # validates each value before any work
     simulator(scenario.backend)               # an unknown name fails before any work
@@ -211,7 +221,7 @@ def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 
 def run_chain_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth chain``: the whole chain into ``args.output``."""
-    scenario = scenario_from_args(args, Params(loops=15))
+    scenario = scenario_from_args(args, COMPARE_BASE)
     bar = ProgressBar(4, "chain")
     try:
         reports, data = run_chain(scenario.compiled, args.output, params=scenario.params,
@@ -228,7 +238,7 @@ def run_faults(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     fractions = numbers(args.fractions, "--fractions")
     if any(not 0 <= f <= 1 for f in fractions):
         raise ScenarioError(f"--fractions must lie in [0, 1], not {args.fractions!r}")
-    scenario = scenario_from_args(args, Params(loops=20))
+    scenario = scenario_from_args(args, FAULTS_BASE)
     seeds = args.seeds
     netlist = synthesized_netlist(scenario.compiled)
     net, fault = None, "one random stuck-at fault each"

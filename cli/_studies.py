@@ -59,7 +59,8 @@ def add_bench(sub: Any) -> None:
                            "Amaranth's simulator, Verilator and the model")
     bench.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
     bench.add_argument("--sizes", default="10000,1000000", help="ensemble sizes M")
-    bench.add_argument("--cycles", type=count(1), default=8)
+    bench.add_argument("--cycles", type=count(1), default=8,
+                       help="clock cycles each simulator runs the same stimulus for")
     bench.add_argument("--amaranth-cells", type=count(1), default=10_000,
                        help="most Amaranth instances simulated (default 10000)")
     bench.add_argument("--amaranth-cycles", type=count(1), default=2,
@@ -98,7 +99,8 @@ def add_sweep(sub: Any) -> None:
 
 def add_paper(sub: Any) -> None:
     paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
-    paper.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
+    paper.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
+                       help="folder for the figures and their data")
     paper.add_argument("--seeds", type=count(1), default=5, help="seeds per experiment (default 5)")
     add_report_options(paper)
     paper.set_defaults(handler=run_paper_command)
@@ -107,10 +109,11 @@ def add_paper(sub: Any) -> None:
 def add_routes(sub: Any) -> None:
     routes = sub.add_parser("routes", help="do ensembles learn routes several decisions deep? "
                             "Both credit rules on vascular trees and random networks")
-    routes.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
+    routes.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
+                        help="folder for the report and its figures")
     routes.add_argument("--seeds", type=count(1), default=10, help="seeds per maze (default 10)")
-    routes.add_argument("--cells", type=count(1), default=1000)
-    routes.add_argument("--loops", type=count(1), default=30)
+    routes.add_argument("--cells", type=count(1), default=1000, help="M, the cells")
+    routes.add_argument("--loops", type=count(1), default=30, help="loops")
     add_report_options(routes)
     routes.set_defaults(handler=run_routes_command)
 
@@ -142,7 +145,8 @@ def run_routes_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 def add_rules(sub: Any) -> None:
     rules = sub.add_parser("rules", help="the encounter rules compared: gates, transistors, "
                            "and the two-sample test against the particle filter along ρ")
-    rules.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True)
+    rules.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
+                       help="folder for the report and its figures")
     rules.add_argument("--mazes", default=",".join(RULE_MAZES),
                        help=f"mazes, comma-separated: files or names (default: "
                             f"{', '.join(RULE_MAZES)})")
@@ -151,9 +155,9 @@ def add_rules(sub: Any) -> None:
     rules.add_argument("--schedulers", default="matching", help="schedulers, comma-separated")
     rules.add_argument("--rhos", default="1,10,100,1000", help="ρ values (default 1,10,100,1000)")
     rules.add_argument("--runs", type=count(1), default=30, help="runs a side (default 30)")
-    rules.add_argument("--cells", type=count(1), default=1000)
-    rules.add_argument("--loops", type=count(1), default=15)
-    rules.add_argument("--seed", type=count(0), default=0)
+    rules.add_argument("--cells", type=count(1), default=1000, help="M, the cells")
+    rules.add_argument("--loops", type=count(1), default=15, help="loops")
+    rules.add_argument("--seed", type=count(0), default=0, help="seed of the first run")
     rules.add_argument("--backend", choices=("model", "gate", "rtl"), default="model",
                        help="the ensembles' backend (the same histories; default model)")
     add_report_options(rules)

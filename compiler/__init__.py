@@ -27,7 +27,7 @@ from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
 from ._random import random_maze, random_network
 from ._rules import DEFAULT_RULE, RULES, check_rule
-from ._text import FORMATS, SCHEMA_VERSION, check_format, format_table
+from ._text import FORMATS, SCHEMA_VERSION, check_format, did_you_mean, format_table
 from ._vascular import vascular_tree
 
 __all__ = [
@@ -47,6 +47,7 @@ __all__ = [
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",
     "budget_report", "budget_json", "FORMATS", "SCHEMA_VERSION", "check_format", "format_table",
+    "did_you_mean",
     # the cache
     "cache_dir",
 ]

@@ -28,6 +28,7 @@ import networkx as nx
 from ._errors import MazeError
 from ._files import InputFileError, check_input, read_input
 from ._maze import Maze, RawEdge, RawNode, build_maze
+from ._text import did_you_mean
 
 __all__ = ["load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes"]
 
@@ -60,8 +61,8 @@ def load_maze(source: str | os.PathLike[str]) -> Maze:
         return parse_maze_json(text, str(source))
     if not path.exists():
         known = ", ".join(bundled_mazes())
-        raise MazeError(f"No maze file or bundled maze named {str(source)!r} "
-                        f"(bundled: {known})")
+        raise MazeError(f"No maze file or bundled maze named {str(source)!r}"
+                        f"{did_you_mean(source, bundled_mazes())} (bundled: {known})")
     suffix = path.suffix.lower()
     try:
         check_input(path, "maze")

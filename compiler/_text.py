@@ -7,11 +7,12 @@ other name with one line, so a typo never falls back silently to text.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import difflib
+from collections.abc import Iterable, Sequence
 
 from ._errors import CellsynthError
 
-__all__ = ["FORMATS", "SCHEMA_VERSION", "check_format", "format_table"]
+__all__ = ["FORMATS", "SCHEMA_VERSION", "check_format", "format_table", "did_you_mean"]
 
 #: The version of every JSON report's layout (``docs/formats.md``); it changes when a key
 #: is removed or changes meaning, never when one is added.
@@ -19,6 +20,19 @@ SCHEMA_VERSION = 1
 
 #: The report formats every reporting command takes.
 FORMATS = ("text", "markdown", "json")
+
+
+def did_you_mean(name: object, known: Iterable[str]) -> str:
+    """A message's suggestion for a mistyped ``name``: `` (did you mean 'x'?)`` with the
+    closest of ``known``, or nothing when none is close.
+
+    >>> did_you_mean("circulatori", ["circulatory", "two-path"])
+    " (did you mean 'circulatory'?)"
+    >>> did_you_mean("xyz", ["circulatory"])
+    ''
+    """
+    close = difflib.get_close_matches(str(name), list(known), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def check_format(format: str) -> str:
@@ -32,8 +46,8 @@ def check_format(format: str) -> str:
     cellsynth.compiler._errors.CellsynthError: Unknown format 'html'; expected one of ...
     """
     if format not in FORMATS:
-        raise CellsynthError(f"Unknown format {format!r}; expected one of "
-                             f"{', '.join(FORMATS)}")
+        raise CellsynthError(f"Unknown format {format!r}{did_you_mean(format, FORMATS)}; "
+                             f"expected one of {', '.join(FORMATS)}")
     return format
 
 

@@ -113,3 +113,45 @@ def test_compile_rejects_unknown_encoding(capsys, tmp_path):
     code, _, err = run(capsys, "compile", "two-path", "-o", str(tmp_path), "--encodings", "gray")
     assert code == 2 and err == ("cellsynth: error: Unknown encoding 'gray'; expected some of "
                                  "fields, packed, one-hot\n")
+
+
+@pytest.mark.parametrize("argv, suggestion", [
+    (["budget", "circulatori"], "did you mean 'circulatory'?"),
+    (["simulte", "circulatory"], "did you mean 'simulate'?"),
+    (["simulate", "circulatory", "--backend", "gat"], "did you mean 'gate'?"),
+    (["simulate", "circulatory", "--scheduler", "match"], "did you mean 'matching'?"),
+    (["simulate", "scenario:moving-targt"], "did you mean 'moving-target'?"),
+    (["maze", "vascularr", "3"], "did you mean 'vascular'?"),
+])
+def test_a_mistyped_name_gets_the_closest_one(capsys, argv, suggestion):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert suggestion in err and len(err.strip().splitlines()) == 1
+
+
+def _options(parser, path=("cellsynth",)):
+    """(command, option action) for every option of every subcommand."""
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _options(sub, (*path, name))
+        elif action.option_strings and action.dest not in ("help", "version"):
+            yield " ".join(path), action
+
+
+def test_every_option_has_help_with_its_actual_default(capsys):
+    from cellsynth.cli import build_parser
+
+    options = list(_options(build_parser()))
+    assert len(options) > 100
+    assert [f"{c} {a.option_strings[-1]}" for c, a in options if not a.help] == []
+    # compare and chain run 15 loops on a maze, not docs/ensemble.md's 30: their help says so.
+    for command in ("compare", "chain"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        text = " ".join(capsys.readouterr().out.split())
+        assert "--loops LOOPS loops (default: the scenario's, else 15)" in text
+        assert "--seeds SEEDS independent runs a side (ensemble and filter) at each rho " \
+               "(default: 5)" in text

@@ -50,6 +50,7 @@ from cellsynth.compiler import (
     MazeError,
     check_format,
     compile_maze,
+    did_you_mean,
     dump_maze_json,
     format_table,
     load_maze,
@@ -139,7 +140,8 @@ def _sweep(data: dict[str, Any], folder: Path) -> Sweep:
     base = base.with_(**{k: data[k] for k in _PARAM_KEYS if k in data})
     backend = str(data.get("backend", "model"))
     if backend not in SIMULATORS:
-        raise ScenarioError(f"Unknown backend {backend!r}; expected one of "
+        raise ScenarioError(f"Unknown backend {backend!r}"
+                            f"{did_you_mean(backend, SIMULATORS)}; expected one of "
                             f"{', '.join(SIMULATORS)}")
     grid = data.get("grid", {})
     if not isinstance(grid, dict):

@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from cellsynth.compiler import CompiledMaze
+from cellsynth.compiler import CompiledMaze, did_you_mean
 from cellsynth.hdl import Netlist, read_netlist
 
 from ._errors import ScenarioError
@@ -85,8 +85,8 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
     cellsynth.sim.engine._errors.ScenarioError: The model backend takes no netlist (only ...)
     """
     if name not in CAPABILITIES:
-        raise ScenarioError(f"Unknown backend {name!r}; expected one of "
-                            f"{', '.join(SIMULATORS)}")
+        raise ScenarioError(f"Unknown backend {name!r}{did_you_mean(name, SIMULATORS)}; "
+                            f"expected one of {', '.join(SIMULATORS)}")
     asked = {"netlist": netlist is not None, "trace": trace is not None, "faults": bool(faults)}
     for what, given in asked.items():
         if given and what not in CAPABILITIES[name]:

@@ -28,6 +28,7 @@ from cellsynth.compiler import (
     InputFileError,
     MazeError,
     compile_maze,
+    did_you_mean,
     load_maze,
     read_input,
 )
@@ -82,7 +83,8 @@ def load_scenario(path: str | Path) -> Scenario:
         folder = resources.files("cellsynth.sim.engine.config") / "scenarios"
         path = Path(str(folder / f"{path}.toml"))
     elif not path.exists():
-        raise ScenarioError(f"No scenario file or bundled scenario named {str(path)!r} "
+        raise ScenarioError(f"No scenario file or bundled scenario named {str(path)!r}"
+                            f"{did_you_mean(path, bundled_scenarios())} "
                             f"(bundled: {', '.join(bundled_scenarios())})")
     try:
         data = tomllib.loads(read_input(path, "scenario"))
