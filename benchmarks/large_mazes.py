@@ -4,7 +4,7 @@ Generates the two mazes with ``cellsynth maze vascular``, then runs ``budget``,
 ``compile`` (the fields encoding, proved), ``simulate`` with the model and the gate
 backend (10^4 cells x 20 loops; the two histories must be identical), ``compare`` and
 ``chain``, each in a fresh interpreter so that its peak resident memory is its own.
-Prints a Markdown table (the one in the README) ::
+Prints a Markdown table (the one in docs/performance.md) ::
 
     python benchmarks/large_mazes.py [--out DIR]
 """

@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/walks.py [--cells 1000000]``. Prints a Markdown table:
 
-- the bundled ``vascular`` maze (29 intersections, B = 59) and the README's two generated
+- the bundled ``vascular`` maze (29 intersections, B = 59) and docs/performance.md's two generated
   trees (40 intersections, B = 93; 304, B = 720), the model and the gate backend, one
   thread and two, at 10^4 cells and at ``--cells``;
 - side by side on circulatory, whose walks are small enough to tabulate, the same run

@@ -1,6 +1,7 @@
 """The files in examples/ stay valid: they load, compile and run."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -59,3 +60,14 @@ def test_readme_python_example_runs():
     exec(compile(block, "README.md", "exec"), namespace)
     assert namespace["synthesis"].equivalence == "proved"
     assert namespace["history"].same(namespace["simulate"](namespace["cm"], namespace["p"]))
+
+
+def test_every_link_in_the_readme_and_docs_resolves():
+    # The README is a manual that links into docs/ for the detail; a moved page must not
+    # leave a dead link behind.
+    root = EXAMPLES.parent
+    pages = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    dead = [(page.name, link) for page in pages
+            for link in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", page.read_text())
+            if not link.startswith(("http://", "https://")) and not (page.parent / link).exists()]
+    assert dead == []

@@ -124,7 +124,7 @@ def test_paper_writes_figures_and_claims(capsys, tmp_path):
 
 def test_bundled_scenarios_by_name(capsys):
     # A name only a bundled scenario has is that scenario; a bundled maze's name is the
-    # maze; scenario:NAME forces the scenario (README, "Ensembles").
+    # maze; scenario:NAME forces the scenario (README, "Gate-level ensembles").
     code, out, _ = run(capsys, "simulate", "moving-target", "--cells", "200", "--format",
                        "json")
     assert code == 0 and json.loads(out)["params"]["schedule"][0]["targets"] == [13]

@@ -60,7 +60,7 @@ def test_rho_ten_on_four_path_differs_in_spreads(four):
     # times the filter's (p 0.001 to 0.003 over the harness's two stream layouts). The
     # means differ by little: near the edge at 30 runs (p 0.6 with the harness's earlier
     # streams, 0.02 with these seeds now), resolved at 100 and 200 runs (z 3.1 to 4.3 at
-    # loop 1); the README states both, so only the spreads are asserted.
+    # loop 1); docs/studies.md states both, so only the spreads are asserted.
     p = Params(cells=1000, loops=10)
     result = two_sample(_ensembles(four, p.with_(rho=10.0), 30), _filters(four, p, 1000, 30),
                         0)
