@@ -246,3 +246,30 @@ def test_readers_and_generators_are_bounded(argv, message):
 def test_options_that_would_be_ignored_or_unloadable_are_refused(argv, message):
     code, out, err = run(argv)
     assert (code, out, err) == (2, "", f"cellsynth: error: {message}\n")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["compare", "two-path", "--seeds", "1e9"],
+     "This comparison would take about 611 days: 5000000000 runs of 1000 cells x 15 loops on "
+     "the gate backend; the limit is 8 hours. Use fewer --seeds or rho values"),
+    (["paper", "-o", "{tmp}/p", "--seeds", "1e12"],
+     "The paper's experiments would take about 10^3 years: 6e+12 runs of 1000 cells x 90 "
+     "loops on the model backend; the limit is 8 hours. Use fewer --seeds"),
+    (["rules", "-o", "{tmp}/r", "--runs", "1e9"], "This rule study would take about"),
+    (["routes", "-o", "{tmp}/q", "--seeds", "1e9"], "The route study would take about"),
+])
+def test_a_count_of_runs_goes_through_the_time_estimate(tmp_path, argv, message):
+    # Seeds multiply runs: a study that would run for years is refused as one run is.
+    code, out, err = run([a.replace("{tmp}", str(tmp_path)) for a in argv])
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith(f"cellsynth: error: {message}"), err
+
+
+def test_an_address_that_is_no_address_is_one_line(tmp_path):
+    pytest.importorskip("dask.distributed")
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('maze = "two-path"\nseeds = 1\ncells = 100\nloops = 2\n')
+    code, out, err = run(["sweep", str(sweep), "--db", str(tmp_path / "s.db"), "--dask",
+                          "::::"])
+    assert code == 2 and err.startswith("cellsynth: error: Cannot reach the Dask scheduler at "
+                                        "'::::': invalid address")

@@ -129,3 +129,55 @@ def test_seed_counts_out_of_range(capsys, tmp_path, seeds):
     path = write(tmp_path, seeds=seeds)
     code, _, err = run(capsys, "sweep", str(path))
     assert code == 2 and "'seeds' must be a positive count (at most 1000000)" in err
+
+
+def test_a_schema_without_its_tables_is_not_a_sweep_database(capsys, tmp_path):
+    db = tmp_path / "bare.db"
+    with sqlite3.connect(db) as c:
+        c.execute("PRAGMA user_version = 2")
+    code, out, err = run(capsys, "sweep", "--report", str(db))
+    assert code == 2 and "is not a sweep database: it has no table 'sweep'" in err
+
+
+def _full_disk_error(tmp_path):
+    """The error SQLite raises on a full disk (a database capped at its one page)."""
+    with sqlite3.connect(tmp_path / "full.db") as c:
+        c.execute("CREATE TABLE t (x)")
+        c.execute("PRAGMA max_page_count = 2")
+        try:
+            c.executemany("INSERT INTO t VALUES (?)", [(b"x" * 4096,)] * 8)
+        except sqlite3.OperationalError as error:
+            return error
+    raise AssertionError("SQLite accepted pages past max_page_count")
+
+
+def test_a_full_disk_says_so_and_that_the_sweep_resumes(capsys, tmp_path, monkeypatch):
+    # The real error of a full disk, raised where the sweep writes a run: not "damaged",
+    # which would tell the user to throw the finished runs away.
+    from cellsynth.sim.analysis import _sweep
+
+    error = _full_disk_error(tmp_path)
+
+    def full(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(_sweep, "write_run", full)
+    code, out, err = run(capsys, "sweep", str(write(tmp_path, seeds=1, rho="[1]")),
+                         "--workers", "1")
+    assert code == 2 and err.count("\n") == 1
+    assert "is full" in err and "run the same command again to resume the sweep" in err
+    assert "damaged" not in err
+
+
+def test_another_hosts_claims_lapse_after_their_lease(tmp_path):
+    from cellsynth.sim.analysis._sweep_store import CLAIM_LEASE, DB_SCHEMA, SCHEMA, claim
+
+    with sqlite3.connect(tmp_path / "c.db") as c:
+        c.executescript(SCHEMA)
+        c.execute(f"PRAGMA user_version = {DB_SCHEMA}")
+        now = time.time()
+        c.executemany("INSERT INTO claims VALUES (?, ?, ?, ?)",
+                      [("fresh", "elsewhere", 1, now - CLAIM_LEASE / 2),
+                       ("lapsed", "elsewhere", 1, now - 2 * CLAIM_LEASE)])
+        c.commit()
+        assert claim(c, ["fresh", "lapsed", "free"]) == ["lapsed", "free"]

@@ -30,7 +30,14 @@ from typing import Any
 import numpy as np
 
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, format_table
-from cellsynth.sim.engine import BackendFactory, History, Params, simulate, simulator
+from cellsynth.sim.engine import (
+    BackendFactory,
+    History,
+    Params,
+    check_runs,
+    simulate,
+    simulator,
+)
 from cellsynth.sim.engine._internal import DENSE_BITS
 
 from ._figures import plot_rho_comparison, save_figure, subplots
@@ -126,6 +133,9 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
     """Run the comparison (see the module docstring); seeds are params.seed + 0..seeds−1.
 
     ``backend`` is a backend factory or a name (``count`` included)."""
+    name = backend if isinstance(backend, str) else getattr(backend, "name", "model")
+    check_runs(compiled, params.with_(rho=max(rhos, default=params.rho)), name,
+               seeds * (len(rhos) + 2), "This comparison", "--seeds or rho values")
     bayes = bayes_limit(compiled, params)
     filters = [particle_filter(compiled, params.with_(seed=params.seed + 1000 + s))
                for s in range(seeds)]

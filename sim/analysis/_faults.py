@@ -23,7 +23,7 @@ import numpy as np
 
 from cellsynth.compiler import CompiledMaze, check_format, format_table
 from cellsynth.hdl import Netlist
-from cellsynth.sim.engine import Params, StuckAt, gate_backend, simulate
+from cellsynth.sim.engine import Params, StuckAt, check_runs, gate_backend, simulate
 from cellsynth.sim.engine._internal import TABLE_POLICIES, walk_tables
 
 from ._metrics import median_range, on_target
@@ -64,6 +64,8 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
                  fractions: Sequence[float], seeds: int, net: int | None = None,
                  value: int | None = None) -> list[DefectRow]:
     """The gate-level ensemble with growing fractions of defective cells."""
+    check_runs(compiled, params, "gate", seeds * len(fractions), "This fault study",
+               "--seeds or fractions")
     small = compiled.counts.total_policies <= TABLE_POLICIES
     tables = walk_tables(compiled, params.credit) if small else None   # built once
     rows = []

@@ -31,7 +31,7 @@ from cellsynth.compiler import (
     random_network,
     vascular_tree,
 )
-from cellsynth.sim.engine import Params, ScenarioError, simulate
+from cellsynth.sim.engine import Params, ScenarioError, check_runs, simulate
 
 from ._figures import save_figure, subplots
 from ._filter import bayes_limit
@@ -117,6 +117,8 @@ def route_study(seeds: int = 10, params: Params | None = None,
     curves: dict[str, dict[str, Any]] = {}
     for done, (name, build) in enumerate(ROUTE_MAZES.items(), start=1):
         cm, target = build()
+        check_runs(cm, base, "model", seeds * len(CREDIT_RULES) * len(ROUTE_MAZES),
+                   "The route study", "--seeds")
         mask = target_policies(cm, [target])
         curves[name] = {}
         for credit in CREDIT_RULES:

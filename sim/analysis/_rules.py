@@ -42,7 +42,7 @@ from cellsynth.compiler import (
     vascular_tree,
 )
 from cellsynth.hdl import build_cell
-from cellsynth.sim.engine import Params, simulator
+from cellsynth.sim.engine import Params, check_runs, simulator
 
 from ._figures import save_figure, subplots
 from ._filter import particle_filter
@@ -148,6 +148,9 @@ def rho_axis(compiled: CompiledMaze, params: Params, rhos: Sequence[float], runs
              progress: Callable[[int], None] | None = None) -> RuleStudy:
     """The study for one maze under ``params.credit`` (see the module docstring); ensemble
     seeds are params.seed + 0..runs−1, the filter's + 1000.., the calibration's + 2000..."""
+    check_runs(compiled, params.with_(rho=max(rhos, default=params.rho)), backend,
+               runs * (len(rules) * len(schedulers) * len(rhos) + 2), "This rule study",
+               "--runs, rho values, rules or schedulers")
     neutral = neutral_fields(compiled, params)
     keep = _informative(compiled, neutral)
     filters = [particle_filter(compiled, params.with_(seed=params.seed + 1000 + s)).fields

@@ -36,6 +36,7 @@ import math
 import multiprocessing
 import os
 import signal
+import sqlite3
 import time
 import tomllib
 from collections.abc import Callable, Iterator
@@ -61,7 +62,7 @@ from cellsynth.sim.engine import SIMULATORS, Params, ScenarioError, load_scenari
 
 from ._figures import save_figure, subplots
 from ._metrics import convergence_of, on_target
-from ._sweep_store import claim, open_store, read_store, release, write_run
+from ._sweep_store import claim, open_store, read_store, release, store_error, write_run
 
 __all__ = ["Sweep", "load_sweep", "run_sweep", "sweep_report", "run_one", "MAX_RUNS"]
 
@@ -216,6 +217,8 @@ def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int |
     except KeyboardInterrupt:
         release(connection, mine - written)
         raise
+    except sqlite3.DatabaseError as error:     # a full disk, or the file changed under us
+        raise store_error(db, error) from None
     finally:
         connection.close()
     return {"ran": len(todo), "already": already, "held": total - already - len(todo),
@@ -264,7 +267,7 @@ def _dask_results(tasks: list[dict[str, Any]], address: str) -> Iterator[dict[st
     else:
         try:
             client = Client(address, timeout=10)
-        except OSError as error:
+        except (OSError, ValueError) as error:     # unreachable, or not an address at all
             raise CellsynthError(f"Cannot reach the Dask scheduler at {address!r}: {error}") \
                 from None
     try:

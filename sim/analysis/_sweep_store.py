@@ -11,7 +11,14 @@ A finished run is written in one transaction: its row in ``runs`` (parameters, s
 the cellsynth version that computed it), its trajectory in ``trajectories``, and the
 release of its claim. Before a process computes a run it **claims** it in ``claims``
 (host and process id), so two processes sweeping into one database never compute the same
-run; a claim whose process is gone (same host, pid not alive) is stale and taken over.
+run; a claim whose process is gone (same host, pid not alive) is stale and taken over, and
+so is a claim of another host that has not been renewed for :data:`CLAIM_LEASE` seconds
+(a process renews its claims whenever it writes a run, so only a process that died or
+lost the database lets them lapse; a run that outlasts the lease may be computed twice,
+and the first result written is kept: both are the same history).
+
+A full disk is not damage: SQLite rolls the transaction back, so the message says to free
+space and run the same command again, which resumes the sweep.
 """
 
 from __future__ import annotations
@@ -27,7 +34,8 @@ from typing import Any
 
 from cellsynth.sim.engine import ScenarioError
 
-__all__ = ["DB_SCHEMA", "SCHEMA", "open_store", "read_store", "claim", "release", "write_run"]
+__all__ = ["DB_SCHEMA", "SCHEMA", "CLAIM_LEASE", "open_store", "read_store", "claim", "release",
+           "write_run", "store_error"]
 
 #: The layout of a sweep database, in ``PRAGMA user_version``.
 DB_SCHEMA = 2
@@ -50,7 +58,25 @@ CREATE TABLE IF NOT EXISTS claims (
 );
 """
 
+#: Seconds after which another host's claim that has not been renewed is taken over.
+CLAIM_LEASE = 3600.0
+
+#: The tables every sweep database of this schema has.
+_TABLES = ("sweep", "runs", "trajectories", "claims")
+
 _HEADER = b"SQLite format 3\x00"
+
+
+def store_error(db: Path, error: sqlite3.DatabaseError) -> ScenarioError:
+    """The one-line message for an SQLite error on ``db``: a full disk says so (the sweep
+    resumes once there is room), anything else is damage."""
+    if (getattr(error, "sqlite_errorcode", None) == getattr(sqlite3, "SQLITE_FULL", 13)
+            or "disk is full" in str(error)):
+        return ScenarioError(f"The disk holding {str(db)!r} is full ({error}); nothing was "
+                             f"lost: free some space and run the same command again to "
+                             f"resume the sweep")
+    return ScenarioError(f"The database {str(db)!r} is damaged ({error}); it is not "
+                         f"resumed: move it away and run the sweep again")
 
 
 def _header_ok(db: Path) -> None:
@@ -66,14 +92,20 @@ def _check(connection: sqlite3.Connection, db: Path) -> None:
     try:
         health = connection.execute("PRAGMA quick_check").fetchone()[0]
         version = connection.execute("PRAGMA user_version").fetchone()[0]
+        tables = {r[0] for r in connection.execute(
+            "SELECT name FROM sqlite_master WHERE type = 'table'")}
     except sqlite3.DatabaseError as error:
-        health, version = str(error), None
+        raise store_error(db, error) from None
     if health != "ok":
         raise ScenarioError(f"The database {str(db)!r} is damaged ({health}); it is not "
                             f"resumed: move it away and run the sweep again")
     if version != DB_SCHEMA:
         raise ScenarioError(f"The database {str(db)!r} has schema {version}, not this "
                             f"cellsynth's {DB_SCHEMA} (not a sweep database of this version)")
+    missing = [t for t in _TABLES if t not in tables]
+    if missing:
+        raise ScenarioError(f"The database {str(db)!r} is not a sweep database: it has no "
+                            f"table {missing[0]!r}")
 
 
 def _checked(db: Path) -> sqlite3.Connection:
@@ -112,8 +144,7 @@ def open_store(db: Path, identity: str, version: str) -> sqlite3.Connection:
         row = connection.execute("SELECT value FROM sweep WHERE key = 'identity'").fetchone()
     except sqlite3.DatabaseError as error:
         connection.close()
-        raise ScenarioError(f"The database {str(db)!r} is damaged ({error}); it is not "
-                            f"resumed: move it away and run the sweep again") from None
+        raise store_error(db, error) from None
     except ScenarioError:
         connection.close()
         raise
@@ -131,9 +162,11 @@ def read_store(db: Path) -> sqlite3.Connection:
     return _checked(db)
 
 
-def _alive(host: str, pid: int) -> bool:
+def _alive(host: str, pid: int, since: float) -> bool:
+    """Whether a claim still holds: on this host while its process lives, on another while
+    its lease runs."""
     if host != socket.gethostname():
-        return True               # another machine's claim: trust it
+        return time.time() - since < CLAIM_LEASE
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -150,8 +183,8 @@ def claim(connection: sqlite3.Connection, ids: Iterable[str]) -> list[str]:
     with connection:   # one transaction: no other process interleaves its claims
         connection.execute("BEGIN IMMEDIATE")
         done = {r[0] for r in connection.execute("SELECT id FROM runs")}
-        held = {r[0]: (r[1], r[2]) for r in connection.execute(
-            "SELECT id, host, pid FROM claims")}
+        held = {r[0]: (r[1], r[2], r[3]) for r in connection.execute(
+            "SELECT id, host, pid, since FROM claims")}
         for run in ids:
             if run in done:
                 continue
@@ -188,3 +221,6 @@ def write_run(connection: sqlite3.Connection, result: dict[str, Any], version: s
             connection.executemany("INSERT INTO trajectories VALUES (?, ?, ?, ?)",
                                    [(result["id"], *row) for row in result["trajectory"]])
         connection.execute("DELETE FROM claims WHERE id = ?", (result["id"],))
+        # The rest of this process's claims renewed: they hold while it writes runs.
+        connection.execute("UPDATE claims SET since = ? WHERE host = ? AND pid = ?",
+                           (time.time(), socket.gethostname(), os.getpid()))

@@ -27,7 +27,7 @@ from cellsynth.hdl import clear_caches as _clear_hdl_caches
 from ._errors import ScenarioError
 from ._execution import Execution
 from ._registry import BACKENDS, CAPABILITIES, SIMULATORS, Simulator, simulator
-from ._resources import MAX_SECONDS, Estimate, check_resources, estimate
+from ._resources import MAX_SECONDS, Estimate, check_resources, check_runs, estimate
 from .backends import (
     BackendFactory,
     CellBackend,
@@ -62,7 +62,7 @@ __all__ = [
     "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "Execution", "History", "Tally",
     "key_value",
     "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "resolve_nodes",
-    "Estimate", "estimate", "check_resources", "MAX_SECONDS",
+    "Estimate", "estimate", "check_resources", "check_runs", "MAX_SECONDS",
     # states and the backend protocol
     "States", "StateLayout", "CellBackend", "BackendFactory",
     "ModelBackend", "GateBackend", "StuckAt", "gate_backend", "RtlBackend", "rtl_backend",

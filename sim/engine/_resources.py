@@ -37,7 +37,8 @@ from .state._layout import state_dtype
 from .walks._choice import auto_walks
 from .walks._tables import TABLE_POLICIES
 
-__all__ = ["Estimate", "estimate", "check_resources", "available_memory", "MAX_SECONDS",
+__all__ = ["Estimate", "estimate", "check_resources", "check_runs", "available_memory",
+           "MAX_SECONDS",
            "measured_peak"]
 
 #: Longest estimated run accepted, in seconds (a working day).
@@ -164,6 +165,21 @@ def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots:
             f"This run would take about {_duration(need.seconds)} on the {backend} backend "
             f"({params.cells} cells x {params.loops} loops x {_count(params.rounds)} "
             f"encounter rounds); the limit is {_duration(MAX_SECONDS)}. Use {instead}")
+
+
+def check_runs(compiled: CompiledMaze, params: Params, backend: str, runs: int, what: str,
+               instead: str) -> None:
+    """Raise :class:`ScenarioError` when ``runs`` runs like ``params`` (a study's seeds
+    times its points, filters counted as model runs) would take past :data:`MAX_SECONDS`
+    together, so that a count of seeds is refused as a single run is, before any work.
+    ``what`` names the study, ``instead`` what to give fewer of."""
+    need = estimate(compiled, params, backend, compiled.detection_slots(params.credit))
+    seconds = float(runs) * need.seconds
+    if seconds > MAX_SECONDS:
+        raise ScenarioError(
+            f"{what} would take about {_duration(seconds)}: {_count(runs)} runs of "
+            f"{params.cells} cells x {params.loops} loops on the {backend} backend; the "
+            f"limit is {_duration(MAX_SECONDS)}. Use fewer {instead}")
 
 
 def _count(n: int) -> str:
