@@ -20,7 +20,7 @@ from ._emit import TOP
 from ._errors import EquivalenceError, SynthesisError
 from ._yosys import run_yosys
 
-__all__ = ["LibraryMapping", "map_to_liberty", "liberty_name", "LIBERTY_SCRIPT",
+__all__ = ["LibraryMapping", "map_to_liberty", "liberty_name", "missing_cells", "LIBERTY_SCRIPT",
            "LIBERTY_EQUIV_SCRIPT"]
 
 LIBERTY_SCRIPT = f"""\
@@ -94,8 +94,15 @@ def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMa
     inverter, no flip-flop, a parse error) raises :class:`SynthesisError` with Yosys' error.
     """
     name = liberty_name(liberty)
-    outputs, log = run_yosys(LIBERTY_SCRIPT, {"cell.il": rtlil, "cells.lib": liberty},
-                             ("mapped.json", "mapped.v", "stat.txt", "ltp.txt"))
+    try:
+        outputs, log = run_yosys(LIBERTY_SCRIPT, {"cell.il": rtlil, "cells.lib": liberty},
+                                 ("mapped.json", "mapped.v", "stat.txt", "ltp.txt"))
+    except SynthesisError as error:
+        missing = missing_cells(liberty)
+        if missing:           # the real problem, before Yosys' (ABC's temporary file)
+            raise SynthesisError(f"The library {name!r} has no {' and no '.join(missing)}, "
+                                 f"which mapping onto it needs ({error})") from None
+        raise
     area, sequential, cells = _stat(outputs["stat.txt"])
     depth = re.search(r"Longest topological path in \S+ \(length=(\d+)\)", outputs["ltp.txt"])
     equivalence = "not checked"
@@ -107,6 +114,52 @@ def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMa
         equivalence = "proved"
     return LibraryMapping(name, outputs["mapped.v"], outputs["mapped.json"], area, sequential,
                           cells, int(depth.group(1)) if depth else 0, equivalence, log)
+
+
+#: What each kind of cell the mapping needs is, as :func:`missing_cells` names it.
+_NEEDED = {"buffer": "buffer (a cell whose output is its one input)",
+           "inverter": "inverter (a cell whose output is its one input negated)",
+           "flip-flop": "D flip-flop (a cell with an ff group)"}
+
+
+def missing_cells(liberty: str) -> list[str]:
+    """The kinds of cell the mapping needs that ``liberty`` (its text) lacks: a buffer and
+    an inverter (ABC maps onto a library only with both) and a D flip-flop (``dfflibmap``).
+    A cell is read from its pins' ``function`` attributes and its ``ff`` group; a library
+    that writes them in ways this does not read is never refused for it, only not
+    diagnosed.
+
+    >>> missing_cells('library(l) { cell(I) { pin(A) { direction : input; } '
+    ...               'pin(Y) { direction : output; function : "!A"; } } }')
+    ['buffer (a cell whose output is its one input)', 'D flip-flop (a cell with an ff group)']
+    """
+    have = set()
+    for body in _groups(liberty, "cell"):
+        if re.search(r"\bff\s*\(", body):
+            have.add("flip-flop")
+        inputs = re.findall(r"\bpin\s*\(\s*\"?(\w+)\"?\s*\)\s*\{[^{}]*direction\s*:\s*"
+                            r"\"?input", body)
+        if len(inputs) != 1:
+            continue
+        for function in re.findall(r"function\s*:\s*\"([^\"]*)\"", body):
+            f = re.sub(r"[\s()]", "", function)
+            if f == inputs[0]:
+                have.add("buffer")
+            elif f in (f"!{inputs[0]}", f"{inputs[0]}'"):
+                have.add("inverter")
+    return [text for kind, text in _NEEDED.items() if kind not in have]
+
+
+def _groups(text: str, kind: str) -> list[str]:
+    """The bodies of every ``kind(...) { ... }`` group of a Liberty text, braces matched."""
+    bodies = []
+    for match in re.finditer(rf"\b{kind}\s*\([^)]*\)\s*\{{", text):
+        depth, at = 1, match.end()
+        while depth and at < len(text):
+            depth += {"{": 1, "}": -1}.get(text[at], 0)
+            at += 1
+        bodies.append(text[match.end():at - 1])
+    return bodies
 
 
 def _stat(text: str) -> tuple[float, float, dict[str, int]]:

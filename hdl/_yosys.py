@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -57,6 +58,26 @@ def yosys_prepared() -> bool:
     return compiled.is_dir() and any(p.is_file() for p in compiled.rglob("*"))
 
 
+#: What wasmtime says when it cannot reserve the WebAssembly's address space.
+_RESERVE = re.compile(r"mmap failed to reserve (0x[0-9a-fA-F]+) bytes")
+
+
+def _address_space(stderr: str) -> str | None:
+    """The message for a Yosys that could not start under an address-space limit (wasmtime
+    reserves gigabytes of virtual memory for the WebAssembly, far more than it uses), or
+    None when that is not what went wrong."""
+    found = _RESERVE.search(stderr)
+    if found is None:
+        return None
+    need = int(found.group(1), 16)
+    limit = resource.getrlimit(resource.RLIMIT_AS)[0]
+    have = "unlimited" if limit == resource.RLIM_INFINITY else f"{limit / 2**30:.1f} GiB"
+    return (f"Yosys could not start: its WebAssembly runtime reserves {need / 2**30:.1f} GiB "
+            f"of address space (not memory it uses), and this process may reserve "
+            f"{have}: raise the limit (ulimit -v unlimited, or prlimit --as) to at least "
+            f"{(need + 2**30) / 2**30:.0f} GiB")
+
+
 def _command() -> list[str]:
     return [sys.executable, "-c", _LAUNCH]
 
@@ -71,7 +92,8 @@ def yosys_version() -> tuple[int, int]:
     proc = subprocess.run(_command() + ["-V"], capture_output=True, text=True)
     match = re.search(r"Yosys (\d+)\.(\d+)", proc.stdout)
     if proc.returncode != 0 or match is None:
-        raise SynthesisError(f"Yosys did not report a version: {proc.stderr.strip()!r}")
+        raise SynthesisError(_address_space(proc.stderr) or
+                             f"Yosys did not report a version: {proc.stderr.strip()!r}")
     version = (int(match.group(1)), int(match.group(2)))
     if version < MIN_YOSYS:
         raise SynthesisError(f"Yosys {version[0]}.{version[1]} is too old; cellsynth needs "
@@ -100,5 +122,5 @@ def run_yosys(script: str, files: Mapping[str, str], outputs: tuple[str, ...] = 
             lines = [line.strip() for line in (log + proc.stderr).splitlines()
                      if line.strip().startswith("ERROR")]
             detail = " ".join(dict.fromkeys(lines)) or (proc.stderr.strip() or "no message")
-            raise error(f"Yosys failed: {detail}")
+            raise error(_address_space(proc.stderr) or f"Yosys failed: {detail}")
         return {name: (folder / name).read_text() for name in outputs}, log

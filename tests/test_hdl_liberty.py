@@ -1,6 +1,7 @@
 """``cellsynth compile --liberty``: the cell on a standard-cell library the test writes."""
 
 import json
+import re
 
 import pytest
 
@@ -79,3 +80,17 @@ def test_bad_libraries_are_one_line(tmp_path, capsys):
                  str(tmp_path / "missing.lib")])
     _, err = capsys.readouterr()
     assert code == 2 and err.endswith("missing.lib' cannot be read: No such file or directory\n")
+
+
+@pytest.mark.parametrize("drop, named", [
+    ("BUF", "has no buffer (a cell whose output is its one input)"),
+    ("INV", "has no inverter (a cell whose output is its one input negated)"),
+    ("DFF", "has no D flip-flop (a cell with an ff group)"),
+])
+def test_a_library_missing_a_cell_the_mapping_needs_names_it(drop, named):
+    # Without a buffer ABC fails on its own temporary file: the message must say what the
+    # library lacks, not that "output.blif" cannot be opened.
+    text = "\n".join(line for line in liberty().splitlines() if f"cell({drop})" not in line)
+    rtlil = build_cell(compile_maze(load_maze("two-path")), prove=False, cmos=False).rtlil
+    with pytest.raises(SynthesisError, match=rf"^The library 'tiny' {re.escape(named)}, "):
+        map_to_liberty(rtlil, text)

@@ -2,6 +2,7 @@
 
 import json
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -291,3 +292,18 @@ def test_the_report_bounds_every_small_cone(synthesized):
         assert cone["bound"] is not None and 0 <= cone["bound"] <= cone["netlist"]
         assert cone["gap"] == cone["netlist"] - cone["bound"]
     assert {c["output"]: c["bound"] for c in cones if c["exact"]}["direction[0]"] == 5
+
+
+def test_yosys_under_an_address_space_limit_says_so(tmp_path):
+    # wasmtime reserves gigabytes of address space for Yosys' WebAssembly; under `ulimit
+    # -v` the error must say that and what to raise, not "did not report a version".
+    code = ("import resource, sys\n"
+            "resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, resource.RLIM_INFINITY))\n"
+            "from cellsynth.cli import main\n"
+            f"sys.exit(main(['compile', 'two-path', '-o', {str(tmp_path / 'out')!r}]))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("cellsynth: error: Yosys could not start: its WebAssembly "
+                                  "runtime reserves")
+    assert "this process may reserve 3.0 GiB: raise the limit (ulimit -v unlimited" \
+        in done.stderr
