@@ -273,3 +273,14 @@ def test_an_address_that_is_no_address_is_one_line(tmp_path):
                           "::::"])
     assert code == 2 and err.startswith("cellsynth: error: Cannot reach the Dask scheduler at "
                                         "'::::': invalid address")
+
+
+def test_a_sweep_too_long_for_its_workers_is_refused_before_its_database(tmp_path):
+    sweep = tmp_path / "big.toml"
+    sweep.write_text('maze = "two-path"\nseeds = 1000000\ncells = 1000000\nloops = 30\n')
+    code, out, err = run(["sweep", str(sweep), "--db", str(tmp_path / "big.db"),
+                          "--workers", "2"])
+    assert (code, out) == (2, "") and err.startswith(
+        "cellsynth: error: This sweep on 2 worker(s) would take about 8.75 days: 500000 runs "
+        "of 1000000 cells x 30 loops on the model backend; the limit is 8 hours.")
+    assert not (tmp_path / "big.db").exists()

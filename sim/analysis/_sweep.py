@@ -58,7 +58,14 @@ from cellsynth.compiler import (
     parse_maze_json,
     read_input,
 )
-from cellsynth.sim.engine import SIMULATORS, Params, ScenarioError, load_scenario, simulator
+from cellsynth.sim.engine import (
+    SIMULATORS,
+    Params,
+    ScenarioError,
+    check_runs,
+    load_scenario,
+    simulator,
+)
 
 from ._figures import save_figure, subplots
 from ._metrics import convergence_of, on_target
@@ -197,8 +204,10 @@ def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int |
     by another process, and how many duplicate grid points were collapsed. An interrupt
     stops at once, keeping every finished run and giving back the other claims."""
     version = _version()
-    connection = open_store(db, sweep.identity(), version)
     tasks = sweep.tasks()
+    if not dask:                            # (a cluster's size is its own to know)
+        _check_time(sweep, tasks, workers or os.cpu_count() or 1)
+    connection = open_store(db, sweep.identity(), version)
     done = {row[0] for row in connection.execute("SELECT id FROM runs")}
     mine = set(claim(connection, [t["id"] for t in tasks]))
     todo = [t for t in tasks if t["id"] in mine]
@@ -223,6 +232,17 @@ def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int |
         connection.close()
     return {"ran": len(todo), "already": already, "held": total - already - len(todo),
             "total": total, "duplicates": sweep.duplicates}
+
+
+def _check_time(sweep: Sweep, tasks: list[dict[str, Any]], workers: int) -> None:
+    """Refuse a sweep whose runs would keep each of ``workers`` processes past the limit
+    of one run, counting every run as the grid's costliest (most cells, loops and rho)."""
+    if not tasks:
+        return
+    worst = {key: max(t["params"][key] for t in tasks) for key in ("cells", "loops", "rho")}
+    check_runs(_compiled(sweep.maze_json), sweep.base.with_(**worst), sweep.backend,
+               -(-len(tasks) // workers), f"This sweep on {workers} worker(s)",
+               "seeds or grid points, or more --workers")
 
 
 def _version() -> str:
