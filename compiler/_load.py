@@ -196,9 +196,14 @@ def _load_networkx(path: Path, suffix: str) -> Maze:
 
 
 def _check_declared(path: Path) -> None:
-    """docs/mazes.md refuses an edge to an unknown node; networkx would add the node."""
+    """docs/mazes.md refuses an edge to an unknown node; networkx would add the node. A
+    graph nested inside a node (GraphML's hierarchy) is refused too: networkx drops it."""
     root = ElementTree.parse(path).getroot()
     local = {element: element.tag.rpartition("}")[2] for element in root.iter()}
+    for element, tag in local.items():
+        if tag == "node" and any(local.get(child) == "graph" for child in element):
+            raise MazeError(f"Node {element.get('id')!r} holds a nested graph; a maze is one "
+                            f"flat graph (put its nodes and edges in the top graph)")
     declared = {e.get("id") for e, tag in local.items() if tag == "node"}
     edges = [e for e, tag in local.items() if tag == "edge"]
     for position, edge in enumerate(edges):

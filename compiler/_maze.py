@@ -195,13 +195,20 @@ def _check_nodes(nodes: Sequence[RawNode]) -> tuple[NodeId, ...]:
     if not nodes:
         raise MazeError("Field 'nodes' is empty: a maze needs at least one node")
     seen: dict[NodeId, None] = {}
+    # Reports, --targets and node names on a command line spell ids as text, so two ids
+    # that read alike (1 and "1") would be one node to a reader and two to the maze.
+    spelled: dict[str, NodeId] = {}
     for position, raw in enumerate(nodes):
         if not _valid_id(raw.id):
             raise MazeError(f"Node #{position} has id {raw.id!r}, which is neither a "
                             f"string nor an integer")
         if raw.id in seen:
             raise MazeError(f"Node {raw.id!r} is listed more than once")
+        if str(raw.id) in spelled:
+            raise MazeError(f"Nodes {spelled[str(raw.id)]!r} and {raw.id!r} read alike as "
+                            f"text; give them distinct names")
         seen[raw.id] = None
+        spelled[str(raw.id)] = raw.id
     return tuple(seen)
 
 

@@ -90,6 +90,19 @@ def test_undirected_graphml_is_rejected(tmp_path):
         load_maze(path)
 
 
+def test_a_graph_nested_in_a_node_is_refused_not_dropped(tmp_path):
+    path = tmp_path / "nested.graphml"
+    path.write_text(
+        '<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">'
+        '<graph id="G" edgedefault="directed"><node id="s"/>'
+        '<node id="a"><graph id="in" edgedefault="directed"><node id="a1"/></graph></node>'
+        '<node id="b"/><edge source="s" target="a"/><edge source="s" target="b"/>'
+        '<edge source="a" target="s"/><edge source="b" target="s"/></graph></graphml>')
+    with pytest.raises(MazeError, match=r"nested\.graphml: Node 'a' holds a nested graph; a "
+                                        r"maze is one flat graph"):
+        load_maze(path)
+
+
 def test_graphml_without_start(tmp_path):
     g = _two_path_graph()
     del g.graph["start"]

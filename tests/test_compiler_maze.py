@@ -32,11 +32,15 @@ def test_duplicate_node():
             nodes=[{"id": "s"}, {"id": "a"}, {"id": "a"}, {"id": "b"}])
 
 
-def test_integer_and_string_ids_are_distinct_and_kept():
+def test_integer_and_string_ids_are_kept_and_must_read_apart():
     maze = parse_maze_json(maze_text(
-        start=1, nodes=[{"id": 1}, {"id": "1"}, {"id": "b"}],
-        edges=[[1, "1"], [1, "b"], ["1", 1], ["b", 1]]))
-    assert maze.nodes == (1, "1", "b")
+        start=1, nodes=[{"id": 1}, {"id": "a"}, {"id": "b"}],
+        edges=[[1, "a"], [1, "b"], ["a", 1], ["b", 1]]))
+    assert maze.nodes == (1, "a", "b")
+    # 1 and "1" would be two nodes to the maze and one to every report and --targets.
+    rejects("Nodes 1 and '1' read alike as text; give them distinct names",
+            start=1, nodes=[{"id": 1}, {"id": "1"}, {"id": "b"}],
+            edges=[[1, "1"], [1, "b"], ["1", 1], ["b", 1]])
 
 
 def test_edge_with_unknown_node():
