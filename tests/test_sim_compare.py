@@ -132,3 +132,46 @@ def test_a_branch_that_only_leads_to_neutral_fields_is_neutral():
     cm = compile_maze(vascular_tree(3, targets=("C010",)))
     nodes = [i.node for i in cm.intersections]
     assert [nodes[k] for k in neutral_fields(cm, Params())] == ["A1", "A00", "A10", "A11"]
+
+
+def test_three_runs_a_side_are_inconclusive_not_agree():
+    # With R = 3 the exact permutation p is at least 2 / C(6, 3) = 0.1: the test cannot
+    # reject at 0.05, so no row may say "agree" (it used to, at p 0.103).
+    from cellsynth.sim import comparison_report
+
+    c = compare(compile_maze(load_maze("four-path")), Params(cells=200, loops=4),
+                "model", (0.1,), seeds=3)
+    text = comparison_report(c, "text")
+    assert not c.calibration.conclusive and c.tests[0.1].verdict("means") == "inconclusive"
+    assert "inconclusive (p " in text and "agree (p" not in text
+    assert "every verdict is inconclusive; give --seeds 4 or more" in text
+    assert "fails by chance in at most 10% of comparisons" in text
+    assert json.loads(json.dumps(c.as_json()))  # (the JSON still carries every figure)
+
+
+def test_an_sd_ratio_without_a_value_says_why():
+    from cellsynth.sim.analysis._compare import _sd_ratio
+
+    assert _sd_ratio(1.234) == "1.23"
+    assert _sd_ratio(float("inf")) == _sd_ratio(float("nan")) == \
+        "undefined (filter's runs do not vary there)"
+
+
+def test_the_faults_summary_follows_its_table():
+    from cellsynth.sim.analysis._faults import DefectRow, _summary
+
+    inf = float("inf")
+    rows = [DefectRow(0.0, (0.98, 0.97, 0.99), (6, 5, 7)),
+            DefectRow(0.3, (0.623, 0.5, 0.7), (inf, inf, inf)),
+            DefectRow(0.7, (0.31, 0.2, 0.4), (inf, inf, inf))]
+    assert _summary(rows) == ("From a defective fraction of 0.3 the median run never puts "
+                              "90% of its alive cells on the target (it ends at 0.623); from "
+                              "0.7 fewer than half of them end on it (0.310).")
+    assert _summary(rows[:1]).startswith("At every fraction tried")
+
+
+def test_the_chain_says_what_to_expect_for_every_rule():
+    from cellsynth.compiler import RULES
+    from cellsynth.sim.analysis._chain import EXPECTED
+
+    assert set(EXPECTED) == set(RULES)

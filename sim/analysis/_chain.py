@@ -58,6 +58,27 @@ def run_chain(compiled: CompiledMaze, out: Path, *, params: Params, seeds: int =
     return reports, data
 
 
+#: What the comparison is expected to show for each encounter rule (docs/studies.md,
+#: "Encounter rules"), said before its verdicts so that a DIFFER reads as a finding.
+EXPECTED = {
+    "paper": "What to expect: under the paper's rule, which this cell has, successful cells "
+             "copy each other pair by pair, a drift the filter does not have, so the "
+             "ensemble's run-to-run spread grows with rho: the spreads are expected to "
+             "differ from the filter's from rho = 10 on, and the means often do at rho = 0.1 "
+             "and 1, where too few cells meet. That is a finding about the rule, not a "
+             "fault of the cell; the keep rule (--rule keep) approaches the filter as rho "
+             "grows (docs/studies.md, \"Encounter rules\").",
+    "keep": "What to expect: under the keep rule successful cells never listen, so the "
+            "ensemble approaches the filter as rho grows: from rho = 10 on its spreads are "
+            "expected to agree with the filter's, and its means from rho = 100 on "
+            "(docs/studies.md, \"Encounter rules\").",
+    "authors": "What to expect: under the authors' rule one success bit cannot tell which "
+               "decision a detection was about, so on a maze of more than one intersection "
+               "the means are expected to differ from the filter's at every rho "
+               "(docs/studies.md, \"Encounter rules\").",
+}
+
+
 def chain_report(compiled: CompiledMaze, cell: dict[str, Any], agrees: bool,
                  comparison: Comparison, format: str = "markdown") -> str:
     """The chain's report (``report.md`` is its Markdown form)."""
@@ -78,6 +99,7 @@ def chain_report(compiled: CompiledMaze, cell: dict[str, Any], agrees: bool,
         f"{strong}{verdict}{strong}. Figures: `states.png` (cells per state), `density.png` "
         f"(where the cells walk).", "",
         f"{h2}4. Against the particle filter", "",
+        EXPECTED.get(compiled.rule, ""), "",
         comparison_report(comparison, format).split("\n", 2)[2], "",
         "Figure: `rho.png`, field by field (the fields that carry information): each code's "
         "share per loop, the ensemble's mean over seeds with ± one run-to-run SD beside the "

@@ -22,6 +22,7 @@ the approximation :func:`~._filter.bayes_limit` states.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,7 +44,15 @@ from cellsynth.sim.engine._internal import DENSE_BITS
 from ._figures import plot_rho_comparison, save_figure, subplots
 from ._filter import PolicyTrace, bayes_limit, particle_filter
 from ._metrics import homozygosity, mean_ci, neutral_fields, tv_distance
-from ._twosample import LEVEL, PERMUTATIONS, TwoSample, two_sample
+from ._twosample import (
+    COMBINED_FALSE_ALARM,
+    LEVEL,
+    PERMUTATIONS,
+    TwoSample,
+    runs_needed,
+    smallest_p,
+    two_sample,
+)
 
 __all__ = ["Comparison", "compare", "comparison_report", "save_comparison_plot",
            "plot_field_comparison", "MAX_FIELD_COLUMNS"]
@@ -254,21 +263,37 @@ def _two_sample_section(c: Comparison, md: bool) -> str:
 
     def row(name: str, t: TwoSample) -> tuple[str, ...]:
         loop, k, v = t.mean_where
-        means = f"{'agree' if t.means_agree else 'DIFFER'} (p {t.mean_p:.3f})"
-        spreads = f"{'agree' if t.spreads_agree else 'DIFFER'} (p {t.spread_p:.3f})"
+        means = f"{t.verdict('means').replace('differ', 'DIFFER')} (p {t.mean_p:.3f})"
+        spreads = f"{t.verdict('spreads').replace('differ', 'DIFFER')} (p {t.spread_p:.3f})"
         return (name, means, f"{t.mean_z:.1f} at loop {loop}, node {nodes[k]}, code {v}",
-                spreads, f"{t.spread_ratio:.2f}", f"{t.energy:.4f} (p {t.energy_p:.3f})",
+                spreads, _sd_ratio(t.spread_ratio), f"{t.energy:.4f} (p {t.energy_p:.3f})",
                 f"{t.detectable:.4f}")
     rows = [row("filter vs filter", c.calibration)]
     rows += [row(f"rho {rho:g}", t) for rho, t in c.tests.items()]
     table = format_table(("runs", "means", "largest z", "spreads", "SD ratio",
                           "trajectories (energy)", "detectable"), rows, md)
-    return (f"\n\nTwo-sample test, {c.calibration.runs} runs a side, every (loop, field, "
+    R = c.calibration.runs
+    caveat = ("" if c.calibration.conclusive else
+              f" With {R} runs a side the test's exact p is never below "
+              f"{smallest_p(R):.2f} (the p shown is its estimate from random "
+              f"permutations), so it cannot reject at {LEVEL}: every verdict is "
+              f"inconclusive; give --seeds {runs_needed()} or more.")
+    return (f"\n\nTwo-sample test, {R} runs a side, every (loop, field, "
             f"code) share; max-statistic permutation nulls ({PERMUTATIONS} permutations, "
             f"family-wise level {LEVEL}); spreads by Brown–Forsythe; trajectories: the "
             f"energy distance between the runs' whole trajectories, with its permutation p; "
             f"detectable: the smallest mean share difference the test finds at this R and "
-            f"M. The filter-vs-filter row is the calibration and should agree.\n\n{table}")
+            f"M. The filter-vs-filter row is the calibration and should agree; where two "
+            f"ensembles are the same process, 'agree' on both means and spreads fails by "
+            f"chance in at most {COMBINED_FALSE_ALARM:.0%} of comparisons (two tests at "
+            f"level {LEVEL}).{caveat}\n\n{table}")
+
+
+def _sd_ratio(ratio: float) -> str:
+    """The SD ratio as text, or why it has no value (the filter's runs do not vary)."""
+    if math.isfinite(ratio):
+        return f"{ratio:.2f}"
+    return "undefined (filter's runs do not vary there)"
 
 
 def _ci(values: list[float]) -> tuple[str, str]:
@@ -350,5 +375,6 @@ def _verdict(c: Comparison, rho: float) -> str:
     if c.tests is None:
         return "too few seeds to test"
     t = c.tests[rho]
-    return (f"means {'agree' if t.means_agree else 'differ'}, spreads "
-            f"{'agree' if t.spreads_agree else 'differ'}")
+    if not t.conclusive:
+        return f"inconclusive at {t.runs} runs a side"
+    return f"means {t.verdict('means')}, spreads {t.verdict('spreads')}"

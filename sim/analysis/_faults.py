@@ -100,7 +100,19 @@ def defect_report(compiled: CompiledMaze, rows: list[DefectRow], seeds: int,
     body = format_table(table[0], table[1:], markdown)
     if markdown:
         head = f"# {head}"
-    lost = [r.fraction for r in rows if r.share[0] < 0.5]
-    tail = (f"The ensemble stops finding the target at a defective fraction of {lost[0]:g}."
-            if lost else "The ensemble finds the target at every fraction tried.")
-    return f"{head}\n\n{body}\n\n{tail}"
+    return f"{head}\n\n{body}\n\n{_summary(rows)}"
+
+
+def _summary(rows: list[DefectRow]) -> str:
+    """What the table says, in its own terms: the first fraction whose median run never
+    puts 90 % of its cells on the target, and the first where fewer than half end there."""
+    short = [r for r in rows if r.loop90[0] == float("inf")]
+    lost = [r for r in rows if r.share[0] < 0.5]
+    if not short:
+        return "At every fraction tried the median run puts 90% of its alive cells on the target."
+    text = (f"From a defective fraction of {short[0].fraction:g} the median run never puts "
+            f"90% of its alive cells on the target (it ends at {short[0].share[0]:.3f})")
+    if lost:
+        text += (f"; from {lost[0].fraction:g} fewer than half of them end on it "
+                 f"({lost[0].share[0]:.3f})")
+    return text + "."

@@ -25,22 +25,56 @@ correlation between cells. ``p`` is (1 + permutations at least as extreme) /
 test detects at this R and M: the null's 95 % quantile of max |z| times a cell's
 standard error (the median over cells). Cells where both samples are constant carry
 no information and are left out.
+
+A permutation test of R runs a side has no exact p below :func:`smallest_p` (the observed
+split and its mirror are two of the C(2R, R) splits; the p reported, estimated from random
+permutations, may fall a little below it by chance), so with 3 runs a side (0.1) it
+cannot reject at the 5 % level: such a test is **inconclusive**, neither "agree" nor
+"differ" (:attr:`TwoSample.conclusive`; :func:`runs_needed` gives the R that can reject).
+"Agree" on both means and spreads is two tests at the level each: at a configuration
+where the two ensembles are the same process, one of them rejects in at most
+:data:`COMBINED_FALSE_ALARM` of comparisons (Bonferroni's bound).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["TwoSample", "two_sample", "shares_of", "PERMUTATIONS", "LEVEL"]
+__all__ = ["TwoSample", "two_sample", "shares_of", "smallest_p", "runs_needed", "PERMUTATIONS",
+           "LEVEL", "COMBINED_FALSE_ALARM"]
 
 #: Permutations of the run labels drawn for each null distribution.
 PERMUTATIONS = 999
 #: Significance level of the verdicts.
 LEVEL = 0.05
+#: At most how often "means agree and spreads agree" fails between samples of one process.
+COMBINED_FALSE_ALARM = 2 * LEVEL
+
+
+def smallest_p(runs: int) -> float:
+    """The smallest exact p the permutation test has with ``runs`` runs a side.
+
+    >>> round(smallest_p(3), 3), round(smallest_p(4), 3)
+    (0.1, 0.029)
+    """
+    return max(2 / math.comb(2 * runs, runs), 1 / (1 + PERMUTATIONS))
+
+
+def runs_needed(level: float = LEVEL) -> int:
+    """The fewest runs a side with which the test can reject at ``level``.
+
+    >>> runs_needed()
+    4
+    """
+    runs = 3
+    while smallest_p(runs) >= level:
+        runs += 1
+    return runs
 
 
 @dataclass(frozen=True)
@@ -62,6 +96,19 @@ class TwoSample:
     energy_p: float = 1.0
 
     @property
+    def conclusive(self) -> bool:
+        """Whether the test could reject at all with this many runs (:func:`smallest_p`)."""
+        return smallest_p(self.runs) < LEVEL
+
+    def verdict(self, which: str) -> str:
+        """``means`` or ``spreads``: "agree", "differ", or "inconclusive" where the test
+        cannot reject at this R."""
+        if not self.conclusive:
+            return "inconclusive"
+        agree = self.means_agree if which == "means" else self.spreads_agree
+        return "agree" if agree else "differ"
+
+    @property
     def means_agree(self) -> bool:
         return self.mean_p >= LEVEL
 
@@ -70,7 +117,8 @@ class TwoSample:
         return self.spread_p >= LEVEL
 
     def as_json(self) -> dict[str, Any]:
-        return {"runs": self.runs, "means": {"agree": self.means_agree, "p": self.mean_p,
+        return {"runs": self.runs, "conclusive": self.conclusive,
+                "means": {"agree": self.means_agree, "p": self.mean_p,
                                              "largest_z": self.mean_z,
                                              "where": list(self.mean_where)},
                 "spreads": {"agree": self.spreads_agree, "p": self.spread_p,
