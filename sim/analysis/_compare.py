@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.lines import Line2D
 
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, format_table
 from cellsynth.sim.engine import (
@@ -41,7 +42,7 @@ from cellsynth.sim.engine import (
 )
 from cellsynth.sim.engine._internal import DENSE_BITS
 
-from ._figures import plot_rho_comparison, save_figure, subplots
+from ._figures import loop_ticks, plot_rho_comparison, save_figure, subplots
 from ._filter import PolicyTrace, bayes_limit, particle_filter
 from ._metrics import homozygosity, mean_ci, neutral_fields, tv_distance
 from ._twosample import (
@@ -353,6 +354,15 @@ def plot_field_comparison(c: Comparison, path: Path) -> Path:
         axes[-1][-1].legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
     for ax in axes[-1]:
         ax.set_xlabel("loop")
+        loop_ticks(ax)
+    # What the line styles are, once for the figure (each row's legend names the codes).
+    fig.legend(handles=[Line2D([], [], color="black", label="ensemble: mean over seeds, "
+                               "band ± one run-to-run SD"),
+                        Line2D([], [], color="black", linestyle="--",
+                               label="particle filter: mean"),
+                        Line2D([], [], color="black", linestyle=":", linewidth=0.6,
+                               label="particle filter: ± one SD")],
+               loc="outside lower center", ncols=3, fontsize="small")
     return save_figure(fig, path)
 
 

@@ -16,14 +16,16 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from cellsynth.compiler import CompiledMaze
 from cellsynth.sim.engine import History
+from cellsynth.sim.engine._internal import TABLE_POLICIES
 
 from ._filter import PolicyTrace
-from ._metrics import on_target
+from ._metrics import on_target, target_policies
 
-__all__ = ["plot_state_counts", "plot_rho_comparison", "subplots", "save_figure"]
+__all__ = ["plot_state_counts", "plot_rho_comparison", "subplots", "save_figure", "loop_ticks"]
 
 
 def subplots(*grid: int, figsize: tuple[float, float], **kwargs: Any) -> tuple[Figure, Any]:
@@ -33,10 +35,17 @@ def subplots(*grid: int, figsize: tuple[float, float], **kwargs: Any) -> tuple[F
     return fig, fig.subplots(*grid, **kwargs)
 
 
+def loop_ticks(ax: Any) -> None:
+    """Whole loops on an axis's x ticks: a loop 2.5 does not exist."""
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+
+
 def plot_state_counts(history: History, path: Path, *, min_share: float = 0.02,
                       most: int = 10) -> Path:
     """Cells per state word over loops: the ``most`` states with the highest peak that reach
-    ``min_share`` of the cells; the others are pooled."""
+    ``min_share`` of the cells; the others are pooled. A label shows the policy bits, a
+    bar, then the success bits; a state whose policy's walk passes a target of the last
+    loop is starred and drawn thick (where the maze's walks are tabulated)."""
     series: dict[bytes, np.ndarray] = {}
     loops = np.arange(len(history.alive))
     for t, tally in enumerate(history.states):
@@ -47,21 +56,38 @@ def plot_state_counts(history: History, path: Path, *, min_share: float = 0.02,
     shown = [keys[j] for j in np.argsort(-peak, kind="stable")[:most]
              if peak[j] >= min_share * history.params.cells]
     fig, ax = subplots(figsize=(8, 4))
-    bits = history.compiled.B
+    compiled = history.compiled
+    bits, policy_bits = compiled.B, compiled.policy_bits
+    on = _on_target_policies(history)
     for key in shown:
         word = format(int.from_bytes(key, "big"), f"0{bits}b")
-        label = word if bits <= 24 else f"{word[:10]}…{word[-6:]}"
-        ax.plot(loops, series[key], marker=".", label=label)
+        policy, success = word[:policy_bits], word[policy_bits:]
+        label = (f"{policy}|{success}" if bits <= 24 else
+                 f"{policy[:8]}…|{success[-6:]}")
+        target = on is not None and bool(on[int(policy, 2)])
+        ax.plot(loops, series[key], marker=".", linewidth=2.5 if target else 1.2,
+                label=f"{label} ★" if target else label)
     rest = history.alive - sum((series[k] for k in shown), np.zeros(len(loops), np.int64))
     if rest.any():
         ax.plot(loops, rest, color="grey", linestyle=":", label="other states")
     if history.lost.any():
         ax.plot(loops, history.lost, color="black", linestyle="--", label="lost")
     ax.set_xlabel("loop")
+    loop_ticks(ax)
     ax.set_ylabel("cells")
-    ax.set_title(f"{history.compiled.maze.name}: cells per state (policy, success bits)")
+    ax.set_title(f"{compiled.maze.name}: cells per state (policy bits | success bits"
+                 f"{'; ★ passes a target' if on is not None else ''})")
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.0, 1.0))
     return save_figure(fig, path)
+
+
+def _on_target_policies(history: History) -> np.ndarray | None:
+    """Per policy word, whether its walk passes a target of the last loop; None where the
+    policies are too many to tabulate."""
+    compiled, params = history.compiled, history.params
+    if compiled.counts.total_policies > TABLE_POLICIES:
+        return None
+    return target_policies(compiled, params.targets_at(params.loops, compiled.maze.targets))
 
 
 def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, History],
@@ -84,6 +110,7 @@ def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, Histor
                     linewidth=1)
         ax.set_title(title)
         ax.set_xlabel("loop")
+        loop_ticks(ax)
     np.atleast_1d(axes)[0].set_ylabel("share of alive cells (dotted: Bayes limit)")
     np.atleast_1d(axes)[-1].legend(fontsize="small", title="policy", loc="upper left",
                                    bbox_to_anchor=(1.0, 1.0))
@@ -100,6 +127,7 @@ def _plot_on_target(compiled: CompiledMaze, ensembles: Mapping[float, History],
         ax.plot(np.arange(len(trace.on_target)), trace.on_target, color="black",
                 linestyle=style, label=name)
     ax.set_xlabel("loop")
+    loop_ticks(ax)
     ax.set_ylabel("share of alive cells on a target route")
     ax.set_ylim(0, 1.02)
     ax.set_title(f"{compiled.maze.name}: {compiled.policy_bits}-bit policies, shares on target")

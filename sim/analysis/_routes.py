@@ -33,7 +33,7 @@ from cellsynth.compiler import (
 )
 from cellsynth.sim.engine import Params, ScenarioError, check_runs, simulate
 
-from ._figures import save_figure, subplots
+from ._figures import loop_ticks, save_figure, subplots
 from ._filter import bayes_limit
 from ._metrics import median_range, target_policies
 
@@ -173,6 +173,7 @@ def plot_routes(curves: dict[str, dict[str, Any]], path: Path) -> Path:
         ax.set_title(name, fontsize="medium")
         ax.set_ylim(0, 1.02)
         ax.set_xlabel("loop")
+        loop_ticks(ax)
     for ax in axes.ravel()[n:]:
         ax.set_axis_off()
     axes[0, 0].set_ylabel("share on the target's route")

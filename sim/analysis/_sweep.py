@@ -336,17 +336,32 @@ def sweep_report(db: Path, plot: Path | None = None,
 
 
 def _plot(rows: list[tuple], path: Path) -> None:
+    """Mean convergence loop against ρ, a line per configuration, over the runs that
+    converged; a point where some runs never did says how many, and a ρ where none did is
+    an x on the top edge, so that no run is dropped from the figure unsaid."""
     fig, ax = subplots(figsize=(6, 4))
-    groups: dict[tuple, list[tuple[float, float]]] = {}
+    groups: dict[tuple, list[tuple[float, float | None, int, int]]] = {}
     for r in rows:
-        if r[8] is not None:
-            groups.setdefault((r[0], r[1], r[13], r[3], r[4], r[6]), []).append((r[2], r[8]))
+        groups.setdefault((r[0], r[1], r[13], r[3], r[4], r[6]), []).append(
+            (r[2], r[8], r[9], r[7]))
+    top = max([r[8] for r in rows if r[8] is not None] or [1.0]) * 1.15
     for (maze, backend, credit, p_fp, p_fn, cells), points in groups.items():
-        xs, ys = zip(*sorted(points))
-        ax.plot(xs, ys, marker="o", label=f"{maze} {backend} {credit} p_fp={p_fp:g} "
-                                          f"p_fn={p_fn:g} M={cells}")
+        points.sort()
+        done = [(x, y) for x, y, _, _ in points if y is not None]
+        line, = ax.plot(*zip(*done) if done else ([], []), marker="o",
+                        label=f"{maze} {backend} {credit} p_fp={p_fp:g} p_fn={p_fn:g} "
+                              f"M={cells}")
+        for x, y, never, runs in points:
+            if y is None:
+                ax.plot([x], [top], marker="x", color=line.get_color(), clip_on=False)
+            if never:
+                ax.annotate(f"{never}/{runs} never", (x, top if y is None else y),
+                            textcoords="offset points", xytext=(4, -10), fontsize="x-small",
+                            color=line.get_color())
+    ax.set_ylim(0, top * 1.05)
     ax.set_xscale("log")
     ax.set_xlabel("ρ")
-    ax.set_ylabel("mean convergence loop")
+    ax.set_ylabel("mean convergence loop (runs that converged)")
+    ax.set_title("x on the top edge: no run converged", fontsize="small")
     ax.legend(fontsize="small")
     save_figure(fig, path)
