@@ -25,7 +25,7 @@ from cellsynth.hdl import (
 )
 from cellsynth.sim import cell_test_vectors
 
-from ._options import add_report_options, add_rule, count, output_dir
+from ._options import ProgressBar, add_report_options, add_rule, count, output_dir
 
 __all__ = ["add_budget", "add_compile"]
 
@@ -77,14 +77,22 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     # The library is read first, so that an unreadable one costs no synthesis.
     liberty = None if args.liberty is None else read_input(args.liberty, "Liberty file")
     compiled = compile_maze(load_maze(args.maze), rule=args.rule or DEFAULT_RULE)
-    synthesis, report = compile_cell(compiled, encodings=encodings, prove=not args.no_prove)
-    mapping = None
-    if liberty is not None:
-        mapping = add_liberty(synthesis, report, liberty, args.liberty.name,
-                              prove=not args.no_prove)
-    # The testbench's vectors come from the behavioural model, one layer up from hdl.
-    bench = cell_testbench(compiled, cell_test_vectors(compiled))
-    written = write_artifacts(compiled, synthesis, report, args.output, mapping, bench)
+    bar = ProgressBar(0, "compile")
+    try:
+        synthesis, report = compile_cell(compiled, encodings=encodings,
+                                         prove=not args.no_prove, stage=bar.stage)
+        mapping = None
+        if liberty is not None:
+            bar.stage(f"mapping onto {args.liberty.name}")
+            mapping = add_liberty(synthesis, report, liberty, args.liberty.name,
+                                  prove=not args.no_prove)
+        # The testbench's vectors come from the behavioural model, one layer up from hdl.
+        bar.stage("the testbench's vectors")
+        bench = cell_testbench(compiled, cell_test_vectors(compiled))
+        bar.stage("writing the files")
+        written = write_artifacts(compiled, synthesis, report, args.output, mapping, bench)
+    finally:
+        bar.close()
     text = compile_report(compiled, report, args.format)
     if args.format == "text":
         text += f"\n\nWrote {', '.join(p.name for p in written)} to {args.output}"

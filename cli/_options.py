@@ -8,6 +8,7 @@ import os
 import re
 import sys
 import tempfile
+import time
 from collections.abc import Callable
 from fractions import Fraction
 from pathlib import Path
@@ -294,19 +295,51 @@ def wholes(text: str, what: str, least: int = 0) -> list[int]:
 
 
 class ProgressBar:
-    """A tqdm bar on standard error when it is a terminal; silent otherwise."""
+    """Progress on standard error: a tqdm bar on a terminal; elsewhere (a log file, CI) a
+    line now and then, ``cellsynth: LABEL: 3/10`` or ``cellsynth: LABEL: STAGE``, once the
+    command has run :data:`QUIET_SECONDS` (a quick command prints nothing) and at most
+    every :data:`LINE_SECONDS`, stages always."""
+
+    #: A command quicker than this prints no progress lines off a terminal.
+    QUIET_SECONDS = 2.0
+    #: Least time between two count lines off a terminal.
+    LINE_SECONDS = 5.0
 
     def __init__(self, total: int, label: str) -> None:
         self.bar: Any = None
+        self.label, self.total, self.done = label, total, 0
+        self.start = time.monotonic()
+        self.last = self.start - self.LINE_SECONDS       # the first line may come at once
+        self.spoke = False
         if sys.stderr.isatty():
             self.bar = tqdm(total=total, desc=label, leave=False)
 
     def __call__(self, done: int, total: int | None = None) -> None:
+        if total is not None:
+            self.total = total
+        self.done = done
         if self.bar is not None:
-            if total is not None:
-                self.bar.total = total
+            self.bar.total = self.total
             self.bar.update(done - self.bar.n)
+            return
+        now = time.monotonic()
+        if now - self.start >= self.QUIET_SECONDS and now - self.last >= self.LINE_SECONDS:
+            self._line(f"{done}/{self.total}" if self.total else f"{done}")
+
+    def stage(self, name: str) -> None:
+        """A stage begins (``synthesis``, ``proof``): on a terminal the bar's text, else a
+        line once the command has run a while."""
+        if self.bar is not None:
+            self.bar.set_description(f"{self.label}: {name}")
+        elif time.monotonic() - self.start >= self.QUIET_SECONDS:
+            self._line(name)
+
+    def _line(self, text: str) -> None:
+        print(f"cellsynth: {self.label}: {text}", file=sys.stderr, flush=True)
+        self.last, self.spoke = time.monotonic(), True
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+        elif self.spoke:
+            self._line("done")

@@ -212,8 +212,12 @@ def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     for rho in rhos:
         scenario.params.with_(rho=rho)        # validates each value before any work
     simulator(scenario.backend)               # an unknown name fails before any work
-    result = compare(scenario.compiled, scenario.params, scenario.backend, rhos,
-                     args.seeds)
+    bar = ProgressBar(args.seeds * (len(rhos) + 2), "compare")
+    try:
+        result = compare(scenario.compiled, scenario.params, scenario.backend, rhos,
+                         args.seeds, progress=bar)
+    finally:
+        bar.close()
     if args.plot is not None:
         save_comparison_plot(result, args.plot)
     return comparison_report(result, args.format), result.as_json()
@@ -249,8 +253,12 @@ def run_faults(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         except (ValueError, CellsynthError) as error:
             raise ScenarioError(f"--net {args.net!r}: {error}") from None
         fault = f"{args.net} stuck at {args.value if args.value is not None else 'random'}"
-    rows = defect_sweep(scenario.compiled, scenario.params, netlist, fractions, seeds, net,
-                        args.value)
+    bar = ProgressBar(len(fractions) * seeds, "faults")
+    try:
+        rows = defect_sweep(scenario.compiled, scenario.params, netlist, fractions, seeds, net,
+                            args.value, progress=bar)
+    finally:
+        bar.close()
     data = {"schema_version": SCHEMA_VERSION, "maze": scenario.compiled.maze.name,
             "params": scenario.params.as_dict(),
             "fault": fault, "rows": [asdict(r) for r in rows]}

@@ -224,10 +224,14 @@ def run_rules_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth bench``."""
     sizes = tuple(wholes(args.sizes, "--sizes", 2))
-    data = run_bench(compile_maze(load_maze(args.source)), sizes, args.cycles,
-                     args.amaranth_cells, args.amaranth_cycles, args.ppsim_n,
-                     tuple(v for v in wholes(args.e2e_sizes, "--e2e-sizes") if v > 0),
-                     args.e2e_loops, args.large_cells, args.large_loops)
+    bar = ProgressBar(0, "bench")
+    try:
+        data = run_bench(compile_maze(load_maze(args.source)), sizes, args.cycles,
+                         args.amaranth_cells, args.amaranth_cycles, args.ppsim_n,
+                         tuple(v for v in wholes(args.e2e_sizes, "--e2e-sizes") if v > 0),
+                         args.e2e_loops, args.large_cells, args.large_loops, stage=bar.stage)
+    finally:
+        bar.close()
     return bench_report(data, args.format), data
 
 

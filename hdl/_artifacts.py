@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import functools
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -86,11 +86,18 @@ def prove_netlist(compiled: CompiledMaze, netlist_json: str) -> None:
 
 
 def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields", "packed",
-                 "one-hot"), prove: bool = True) -> tuple[Synthesis, dict[str, Any]]:
-    """The paper's cell synthesized, plus a report comparing the other ``encodings``."""
+                 "one-hot"), prove: bool = True,
+                 stage: Callable[[str], None] | None = None) -> tuple[Synthesis, dict[str, Any]]:
+    """The paper's cell synthesized, plus a report comparing the other ``encodings``;
+    ``stage`` is told each step as it begins (for progress)."""
+    say = stage or (lambda name: None)
+    say("synthesizing and proving the fields encoding" if prove else
+        "synthesizing the fields encoding")
     main = build_cell(compiled, "fields", prove=prove)
     compared = []
     for encoding in encodings:
+        if encoding != "fields" and _too_large(compiled, encoding) is None:
+            say(f"synthesizing the {encoding} encoding")
         if encoding == "fields":
             synthesis = main
         elif (why := _too_large(compiled, encoding)) is not None:
@@ -100,6 +107,7 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
             synthesis = build_cell(compiled, encoding, prove=prove, cmos=False)
         compared.append({"encoding": encoding, **synthesis.netlist.statistics(),
                          "equivalence": synthesis.equivalence})
+    say("exact lower bounds per output cone")
     report = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
               "rule": compiled.rule, "encoding": "fields", **main.report(),
               "exact": exact_report(main.netlist),

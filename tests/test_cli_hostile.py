@@ -6,6 +6,7 @@ import contextlib
 import io
 import json
 import math
+import re
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -31,7 +32,9 @@ def judge(code: int, out: str, err: str) -> None:
     if code == 2:
         assert out == "" and err.count("\n") == 1 and err.startswith("cellsynth: error: "), err
     else:
-        assert code == 0 and err == "", (code, err)
+        # Success says nothing on standard error but, for a command past 2 s, its progress.
+        assert code == 0 and all(re.match(r"cellsynth: (?!error:)[a-z]+: ", line)
+                                 for line in err.splitlines()), (code, err)
 
 
 def sensible_history(out: str) -> None:

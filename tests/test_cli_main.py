@@ -97,7 +97,9 @@ def test_version_matches_the_distribution():
 def test_compile_writes_spec_files(capsys, tmp_path):
     code, out, err = run(capsys, "compile", "circulatory", "-o", str(tmp_path / "c"),
                          "--encodings", "fields")
-    assert code == 0 and err == ""
+    # (nothing on standard error but progress lines, where compiling took past 2 s)
+    assert code == 0 and all(line.startswith("cellsynth: compile: ")
+                             for line in err.splitlines())
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == [
         "cell.blif", "cell.il", "cell.v", "cell_cmos.v", "cell_gates.v", "cell_tb.v",
         "equiv.ys", "netlist.json", "report.json", "report.md", "synth.ys", "yosys.log"]
@@ -155,3 +157,24 @@ def test_every_option_has_help_with_its_actual_default(capsys):
         assert "--loops LOOPS loops (default: the scenario's, else 15)" in text
         assert "--seeds SEEDS independent runs a side (ensemble and filter) at each rho " \
                "(default: 5)" in text
+
+
+def test_progress_off_a_terminal_is_a_line_now_and_then(monkeypatch, capsys):
+    # Off a terminal (a log file, CI) a long command says how far it is, a line at a time:
+    # nothing in its first 2 s, then at most a line every 5 s, every stage, and "done".
+    import time
+
+    from cellsynth._options import ProgressBar
+
+    clock = [100.0]
+    monkeypatch.setattr(time, "monotonic", lambda: clock[0])
+    bar = ProgressBar(10, "compare")
+    for step, done in ((0, 1), (1, 2), (1.5, 3), (1, 4), (6, 9)):
+        clock[0] += step
+        bar(done)
+        if done == 4:
+            bar.stage("writing")
+    bar.close()
+    assert capsys.readouterr().err.splitlines() == [
+        "cellsynth: compare: 3/10", "cellsynth: compare: writing", "cellsynth: compare: 9/10",
+        "cellsynth: compare: done"]

@@ -46,7 +46,7 @@ def test_rules_writes_table_figure_and_json(capsys, tmp_path):
     code, out, err = run(capsys, "rules", "-o", str(tmp_path), "--mazes", "two-path",
                          "--rhos", "1,10", "--runs", "4", "--loops", "3", "--cells", "100",
                          "--credits", "scope", "--rules", "paper,keep")
-    assert code == 0 and err == ""
+    assert code == 0 and all(line.startswith("cellsynth: rules: ") for line in err.splitlines())
     assert {p.name for p in tmp_path.iterdir()} == {"rules.md", "rules.json", "rules.png"}
     data = json.loads((tmp_path / "rules.json").read_text())
     [study] = data["studies"]
@@ -63,4 +63,5 @@ def test_rules_with_one_cell_or_rho_zero_draws_its_figure(capsys, tmp_path):
     code, _, err = run(capsys, "rules", "-o", str(tmp_path), "--mazes", "two-path", "--rhos",
                        "0,1", "--runs", "3", "--loops", "2", "--cells", "1", "--credits",
                        "scope", "--rules", "paper")
-    assert code == 0 and err == "" and (tmp_path / "rules.png").stat().st_size > 10_000
+    assert code == 0 and (tmp_path / "rules.png").stat().st_size > 10_000
+    assert all(line.startswith("cellsynth: rules: ") for line in err.splitlines())

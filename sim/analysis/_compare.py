@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -139,18 +139,31 @@ def _dense(history: History) -> np.ndarray | None:
 
 
 def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | str,
-            rhos: Sequence[float], seeds: int) -> Comparison:
+            rhos: Sequence[float], seeds: int,
+            progress: Callable[[int, int], None] | None = None) -> Comparison:
     """Run the comparison (see the module docstring); seeds are params.seed + 0..seeds−1.
 
-    ``backend`` is a backend factory or a name (``count`` included)."""
+    ``backend`` is a backend factory or a name (``count`` included); ``progress`` is called
+    with (runs done, runs in all) as the filters and ensembles finish."""
     name = backend if isinstance(backend, str) else getattr(backend, "name", "model")
     check_runs(compiled, params.with_(rho=max(rhos, default=params.rho)), name,
                seeds * (len(rhos) + 2), "This comparison", "--seeds or rho values")
+    total, done = seeds * (len(rhos) + 2), 0
+
+    def ran() -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
+    def filtered(offset: int, s: int) -> PolicyTrace:
+        trace = particle_filter(compiled, params.with_(seed=params.seed + offset + s))
+        ran()
+        return trace
+
     bayes = bayes_limit(compiled, params)
-    filters = [particle_filter(compiled, params.with_(seed=params.seed + 1000 + s))
-               for s in range(seeds)]
-    others = [particle_filter(compiled, params.with_(seed=params.seed + 2000 + s))
-              for s in range(seeds)]
+    filters = [filtered(1000, s) for s in range(seeds)]
+    others = [filtered(2000, s) for s in range(seeds)]
     floor = [_mean_tv(f.dense, g.dense) for f, g in zip(filters, others)]
     field_floor = [_field_tv(f.fields, g.fields) for f, g in zip(filters, others)]
     field_to_filter: dict[float, list[list[float]]] = {}
@@ -164,6 +177,7 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
             run = params.with_(rho=rho, seed=params.seed + s)
             history = (simulator(backend)(compiled, run) if isinstance(backend, str)
                        else simulate(compiled, run, backend))
+            ran()
             dist = _dense(history)
             to_filter[rho].append(_mean_tv(dist, filters[s].dense))
             to_bayes[rho].append(_mean_tv(dist, bayes.dense))

@@ -16,7 +16,7 @@ final share is below one half.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,13 +62,15 @@ class DefectRow:
 
 def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
                  fractions: Sequence[float], seeds: int, net: int | None = None,
-                 value: int | None = None) -> list[DefectRow]:
-    """The gate-level ensemble with growing fractions of defective cells."""
+                 value: int | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> list[DefectRow]:
+    """The gate-level ensemble with growing fractions of defective cells (``progress``:
+    called with (runs done, runs in all))."""
     check_runs(compiled, params, "gate", seeds * len(fractions), "This fault study",
                "--seeds or fractions")
     small = compiled.counts.total_policies <= TABLE_POLICIES
     tables = walk_tables(compiled, params.credit) if small else None   # built once
-    rows = []
+    rows: list[DefectRow] = []
     for fraction in fractions:
         shares, loops = [], []
         for s in range(seeds):
@@ -80,6 +82,8 @@ def defect_sweep(compiled: CompiledMaze, params: Params, netlist: Netlist,
             share = np.divide(on_target(history, tables if small else None), alive,
                               out=np.zeros(len(alive)), where=alive > 0)
             shares.append(float(share[-1]))
+            if progress is not None:
+                progress(len(rows) * seeds + s + 1, len(fractions) * seeds)
             reached = np.flatnonzero(share >= 0.9)
             loops.append(float(reached[0]) if len(reached) else float("inf"))
         rows.append(DefectRow(fraction, median_range(shares), median_range(loops)))

@@ -22,6 +22,7 @@ import json
 import subprocess
 import tempfile
 import time
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -301,26 +302,32 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
               cycles: int = 8, amaranth_cells: int = 10_000,
               amaranth_cycles: int = 2, ppsim_n: int = 10**9,
               e2e_sizes: tuple[int, ...] = (), e2e_loops: int = 3,
-              large_cells: int = 0, large_loops: int = 10) -> dict[str, Any]:
+              large_cells: int = 0, large_loops: int = 10,
+              stage: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Measure every simulator at every size; returns the figures (see the module docstring).
-    With ``large_cells``, also the large mazes (:func:`~._large.large_mazes`).
+    With ``large_cells``, also the large mazes (:func:`~._large.large_mazes`); ``stage`` is
+    told each section as it begins (for progress).
 
     One stimulus is drawn for the largest size; a smaller ensemble runs its first
     M cells. Amaranth is measured once, on the first ``min(max(sizes), amaranth_cells)``
     cells for ``amaranth_cycles`` cycles, and checked against the gate backend on the same.
     """
+    say = stage or (lambda name: None)
+    say("synthesis and the Verilator build")
     verilog = build_cell(compiled, prove=False).verilog
     binary = _verilator_binary(compiled, verilog)
     ops = _ops_per_cycle(compiled)
     words = stimulus(compiled, max(sizes), max(cycles, amaranth_cycles))
     k = min(max(sizes), amaranth_cells)
     sample = words[:amaranth_cycles, :k]
+    say(f"Amaranth's simulator, {k} cells")
     t_am, s_am = _amaranth(compiled, sample)
     amaranth = {"cells": k, "cycles": amaranth_cycles, "rate": k * amaranth_cycles / t_am,
                 "agree": bool((s_am == _gate(compiled, sample)[1]).all())}
     rows = []
     ceiling = kernel_ceiling(compiled)
     for cells in sizes:
+        say(f"the simulators side by side, {cells} cells")
         block = np.ascontiguousarray(words[:cycles, :cells])
         _gate(compiled, block[:1])      # untimed: a cold cache compiles this size's kernels
         t_gate, s_gate = _gate(compiled, block)
@@ -335,14 +342,19 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
         row["kernel"] = _kernel(compiled, cells)
         row["ceiling"] = ceiling
         rows.append(row)
+    say("the count backend against ppsim")
+    ppsim = count_against_ppsim(compiled, ppsim_n) if ppsim_n else None
+    say("end to end")
+    e2e = end_to_end(compiled, e2e_sizes, e2e_loops) if e2e_sizes else []
+    say("the machine's scaling")
+    machine = machine_scaling(compiled, e2e_sizes) if e2e_sizes else None
+    say("large mazes")
+    large = large_mazes(large_cells, large_loops) if large_cells else []
     return {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name,
             "gates": len(synthesized_netlist(compiled).gates),
             "word_ops_per_cycle": ops, "amaranth": amaranth, "rows": rows,
-            "kernel_ceiling": ceiling,
-            "ppsim": count_against_ppsim(compiled, ppsim_n) if ppsim_n else None,
-            "end_to_end": end_to_end(compiled, e2e_sizes, e2e_loops) if e2e_sizes else [],
-            "machine": machine_scaling(compiled, e2e_sizes) if e2e_sizes else None,
-            "large_mazes": large_mazes(large_cells, large_loops) if large_cells else []}
+            "kernel_ceiling": ceiling, "ppsim": ppsim, "end_to_end": e2e, "machine": machine,
+            "large_mazes": large}
 
 
 def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
