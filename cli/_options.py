@@ -339,7 +339,11 @@ class ProgressBar:
         self.last, self.spoke = time.monotonic(), True
 
     def close(self) -> None:
+        """The command is over: "done" off a terminal, where lines were written and the
+        work ended (called from a ``finally``, it says nothing while an error or an
+        interrupt is on its way out)."""
         if self.bar is not None:
             self.bar.close()
-        elif self.spoke:
+        elif self.spoke and sys.exc_info()[0] is None and (not self.total or
+                                                           self.done >= self.total):
             self._line("done")

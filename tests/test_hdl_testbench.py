@@ -58,7 +58,7 @@ def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
     # through their bits: any B.
     n, layout, I, pw = (len(vectors), StateLayout(compiled), compiled.success_bits,
                         compiled.policy_bits)
-    gate = GateBackend(compiled, n, netlist=synthesis.netlist)
+    gate = GateBackend(compiled, n, netlist=synthesis.netlist, packed=False)
 
     def bits(values, width):            # (n, width) bool, bit 0 first
         return np.array([[(int(v) >> j) & 1 for j in range(width)] for v in values],

@@ -112,7 +112,10 @@ def test_ctrl_c_stops_within_two_seconds_and_keeps_finished_runs(tmp_path):
     os.killpg(proc.pid, signal.SIGINT)       # what Ctrl-C sends: the whole process group
     _, err = proc.communicate(timeout=30)
     assert time.time() - start < 2.0
-    assert proc.returncode == 130 and err == "cellsynth: interrupted\n"
+    # (its progress lines first: the sweep has run past 2 s)
+    assert proc.returncode == 130 and err.endswith("cellsynth: interrupted\n")
+    assert all(line.startswith("cellsynth: sweep: ") for line in err.splitlines()[:-1])
+    assert "done" not in err
     with sqlite3.connect(db) as c:
         kept = c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
         assert c.execute("SELECT COUNT(*) FROM trajectories").fetchone()[0] == kept * 7
