@@ -169,7 +169,7 @@ def test_progress_off_a_terminal_is_a_line_now_and_then(monkeypatch, capsys):
     clock = [100.0]
     monkeypatch.setattr(time, "monotonic", lambda: clock[0])
     bar = ProgressBar(10, "compare")
-    for step, done in ((0, 1), (1, 2), (1.5, 3), (1, 4), (6, 9)):
+    for step, done in ((0, 1), (1, 2), (1.5, 3), (1, 4), (6, 9), (1, 10)):
         clock[0] += step
         bar(done)
         if done == 4:
@@ -178,3 +178,9 @@ def test_progress_off_a_terminal_is_a_line_now_and_then(monkeypatch, capsys):
     assert capsys.readouterr().err.splitlines() == [
         "cellsynth: compare: 3/10", "cellsynth: compare: writing", "cellsynth: compare: 9/10",
         "cellsynth: compare: done"]
+    # Interrupted before the end: no "done".
+    bar = ProgressBar(10, "sweep")
+    clock[0] += 3
+    bar(4)
+    bar.close()
+    assert capsys.readouterr().err.splitlines() == ["cellsynth: sweep: 4/10"]
