@@ -96,8 +96,11 @@ def test_ctrl_c_stops_within_two_seconds_and_keeps_finished_runs(tmp_path):
     path = write(tmp_path, seeds=20, cells=100000)          # 60 runs, ~0.3 s each
     db = tmp_path / "s.db"
     command = [sys.executable, "-m", "cellsynth", "sweep", str(path), "--workers", "2"]
+    # SIGINT back to its default in the child: a job started in the background by a shell
+    # (`pytest &`) ignores it, and the sweep would inherit that and never be interrupted.
     proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     done = 0
     while time.time() < deadline and done < 4:
