@@ -204,9 +204,9 @@ def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int |
     by another process, and how many duplicate grid points were collapsed. An interrupt
     stops at once, keeping every finished run and giving back the other claims."""
     version = _version()
-    tasks = sweep.tasks()
     if not dask:                            # (a cluster's size is its own to know)
-        _check_time(sweep, tasks, workers or os.cpu_count() or 1)
+        _check_time(sweep, workers or os.cpu_count() or 1)
+    tasks = sweep.tasks()
     connection = open_store(db, sweep.identity(), version)
     done = {row[0] for row in connection.execute("SELECT id FROM runs")}
     mine = set(claim(connection, [t["id"] for t in tasks]))
@@ -234,14 +234,15 @@ def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int |
             "total": total, "duplicates": sweep.duplicates}
 
 
-def _check_time(sweep: Sweep, tasks: list[dict[str, Any]], workers: int) -> None:
+def _check_time(sweep: Sweep, workers: int) -> None:
     """Refuse a sweep whose runs would keep each of ``workers`` processes past the limit
-    of one run, counting every run as the grid's costliest (most cells, loops and rho)."""
-    if not tasks:
-        return
-    worst = {key: max(t["params"][key] for t in tasks) for key in ("cells", "loops", "rho")}
+    of one run, counting every run as the grid's costliest (most cells, loops and rho),
+    before a run id is made (a million of them take a minute)."""
+    runs = len(sweep.seeds) * math.prod(len(values) for values in sweep.grid.values())
+    worst = {key: max(sweep.grid.get(key, [getattr(sweep.base, key)]))
+             for key in ("cells", "loops", "rho")}
     check_runs(_compiled(sweep.maze_json), sweep.base.with_(**worst), sweep.backend,
-               -(-len(tasks) // workers), f"This sweep on {workers} worker(s)",
+               -(-runs // workers), f"This sweep on {workers} worker(s)",
                "seeds or grid points, or more --workers")
 
 
