@@ -183,7 +183,8 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
                             "write a .gif")
     netlist, checked = _netlist_check(scenario, args)
     run = _simulator(scenario, args, netlist)
-    bar = ProgressBar(scenario.params.loops, f"{scenario.backend} x{scenario.params.cells}")
+    bar = ProgressBar(scenario.params.loops,
+                      f"simulate ({scenario.backend}, {scenario.params.cells} cells)")
     try:
         history = run(scenario.compiled, scenario.params, progress=bar)
     finally:

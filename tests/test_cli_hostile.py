@@ -33,7 +33,7 @@ def judge(code: int, out: str, err: str) -> None:
         assert out == "" and err.count("\n") == 1 and err.startswith("cellsynth: error: "), err
     else:
         # Success says nothing on standard error but, for a command past 2 s, its progress.
-        assert code == 0 and all(re.match(r"cellsynth: (?!error:)[a-z]+: ", line)
+        assert code == 0 and all(re.match(r"cellsynth: (?!error:)[^:]+: ", line)
                                  for line in err.splitlines()), (code, err)
 
 

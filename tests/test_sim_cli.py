@@ -18,7 +18,8 @@ def run(capsys, *argv):
 def test_simulate_json_follows_spec(capsys):
     code, out, err = run(capsys, "simulate", "circulatory", "--cells", "300", "--loops", "4",
                          "--format", "json", "--p-lost", "0.05")
-    assert code == 0 and err == ""
+    # (standard error holds progress lines at most: on a cold cache the kernels compile)
+    assert code == 0 and all(line.startswith("cellsynth: simulate (") for line in err.splitlines())
     data = json.loads(out)
     assert set(data) == {"schema_version", "maze", "backend", "params", "history"}
     assert data["schema_version"] == SCHEMA_VERSION == 1
