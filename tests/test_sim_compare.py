@@ -146,7 +146,9 @@ def test_three_runs_a_side_are_inconclusive_not_agree():
     assert "inconclusive (p " in text and "agree (p" not in text
     assert "every verdict is inconclusive; give --seeds 4 or more" in text
     assert "fails by chance in at most 10% of comparisons" in text
-    assert json.loads(json.dumps(c.as_json()))  # (the JSON still carries every figure)
+    tests = c.as_json()["two_sample"]
+    assert tests["calibration"]["conclusive"] is False
+    assert [t["conclusive"] for t in tests["rho"]] == [False]
 
 
 def test_an_sd_ratio_without_a_value_says_why():

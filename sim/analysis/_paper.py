@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from cellsynth.compiler import SCHEMA_VERSION, check_format, format_table
-from cellsynth.sim.engine import Scenario, check_runs, load_scenario, simulate
+from cellsynth.sim.engine import Scenario, check_runs, estimate, load_scenario, simulate
 
 from ._density import plot_density
 from ._figures import plot_rho_comparison, plot_state_counts
@@ -193,9 +193,12 @@ EXPERIMENTS: dict[str, Callable[[Path, int], list[Claim]]] = {
 def run_paper(out: Path, seeds: int = 5, progress: Callable[[int], None] | None = None
               ) -> list[Claim]:
     """Run all six experiments into folder ``out``; writes claims.md and claims.json."""
-    # The longest experiment's runs, counted for every experiment: a bound, checked first.
-    longest = load_scenario("moving-target")
-    check_runs(longest.compiled, longest.params, "model", len(EXPERIMENTS) * (seeds + 1),
+    # Each experiment runs its bundled scenario of the same name: the costliest one's run,
+    # counted for all the experiments' runs, bounds the whole before any of it runs.
+    scenarios = [load_scenario(name) for name in EXPERIMENTS]
+    costliest = max(scenarios, key=lambda s: estimate(
+        s.compiled, s.params, "model", s.compiled.detection_slots(s.params.credit)).seconds)
+    check_runs(costliest.compiled, costliest.params, "model", len(EXPERIMENTS) * (seeds + 1),
                "The paper's experiments", "--seeds")
     out.mkdir(parents=True, exist_ok=True)
     claims: list[Claim] = []

@@ -55,7 +55,7 @@ def packed(plan: GatePlan, fixed: Mapping[int, int], first: int,
                          s=plan.s[order], y=plan.y[order], fault_of=plan.fault_of[order])
     G, kept = len(plan.kind), set(keep)
     last = _last_reads(plan, kept)
-    in_place = _in_place(plan, last, kept)
+    in_place = _in_place(plan, _writers(plan), last, kept)
     where = dict(fixed)
     free: list[int] = []
     top = first
@@ -91,7 +91,7 @@ def _depth_first(plan: GatePlan, roots: list[int]) -> np.ndarray:
     """The plan's gates in depth-first order from the nets ``roots``: each root's gate
     after the gates it reads, those not yet placed, the first input's first; gates no
     root needs after them, in their own order."""
-    writer = {int(y): g for g, y in enumerate(plan.y)}
+    writer = _writers(plan)
     placed = np.zeros(len(plan.kind), dtype=bool)
     order: list[int] = []
     for root in roots:
@@ -123,11 +123,16 @@ def _last_reads(plan: GatePlan, kept: set[int]) -> dict[int, int]:
     return last
 
 
-def _in_place(plan: GatePlan, last: dict[int, int], kept: set[int]) -> dict[int, int]:
+def _writers(plan: GatePlan) -> dict[int, int]:
+    """Each net a gate writes, to that gate's index."""
+    return {int(out): g for g, out in enumerate(plan.y)}
+
+
+def _in_place(plan: GatePlan, writer: dict[int, int], last: dict[int, int],
+              kept: set[int]) -> dict[int, int]:
     """The D nets that can be written into their Q rows (D net → Q net): a gate's output
-    that feeds one flip-flop alone, read after the plan by nothing else, whose Q no gate
-    after that one reads."""
-    writer = {int(out): g for g, out in enumerate(plan.y)}
+    (``writer``: net → gate) that feeds one flip-flop alone, read after the plan by nothing
+    else, whose Q no gate after that one reads."""
     feeds: dict[int, int] = {}
     for d in plan.d:
         feeds[int(d)] = feeds.get(int(d), 0) + 1
