@@ -27,7 +27,11 @@ from cellsynth.compiler import (
     load_maze,
 )
 from cellsynth.sim import (
+    DWELL,
     INIT_SUCCESS,
+    MEET,
+    PAIRS,
+    PHYSICS,
     SCHEDULERS,
     Params,
     Scenario,
@@ -45,7 +49,8 @@ __all__ = ["Handler", "add_report_options", "add_sim_params", "add_rule", "scena
 Handler = Callable[[argparse.Namespace], tuple[str, dict[str, Any]]]
 
 _FLAGS = ("cells", "loops", "seed", "rho", "p_fp", "p_fn", "p_lost", "p_decay", "p_flip",
-          "scheduler", "init_success", "credit")
+          "scheduler", "init_success", "credit", "physics", "p_dwell", "dwell", "meet",
+          "pairs", "p_meet", "record_every")
 
 
 class UsageError(CellsynthError):
@@ -203,6 +208,32 @@ def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = (),
                              f"{default('credit')}")
     parser.add_argument("--targets", default=None, help="target nodes, comma-separated")
     add_rule(parser)
+    add_transit_params(parser, default)
+
+
+def add_transit_params(parser: argparse.ArgumentParser, default: Callable[[str], str]) -> None:
+    """docs/transit.md's parameters: how cells move, and where and whom they meet."""
+    group = parser.add_argument_group("transit physics (docs/transit.md)")
+    group.add_argument("--physics", choices=PHYSICS, default=None,
+                       help="loop (a whole loop at a time, cells meeting at start: the "
+                            "paper's model) or transit (a step at a time, cells meeting "
+                            f"where they are) {default('physics')}")
+    group.add_argument("--p-dwell", type=float, default=None,
+                       help="chance a cell at a node stays a step, where the node gives "
+                            f"none {default('p_dwell')}")
+    group.add_argument("--dwell", choices=DWELL, default=None,
+                       help="given (the nodes' own p_dwell, else --p-dwell) or authors "
+                            f"(1/(out-degree + 1) at every node) {default('dwell')}")
+    group.add_argument("--meet", choices=MEET, default=None,
+                       help=f"where cells meet: at every node or at start {default('meet')}")
+    group.add_argument("--pairs", choices=PAIRS, default=None,
+                       help="who meets at a node: a random matching, or every pair in a "
+                            f"random order {default('pairs')}")
+    group.add_argument("--p-meet", type=float, default=None,
+                       help=f"chance a pair meets {default('p_meet')}")
+    group.add_argument("--record-every", type=count(1), default=None,
+                       help="steps between records (default: the scenario's, else the "
+                            "maze's shortest loop in steps)")
 
 
 def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> Scenario:

@@ -6,11 +6,12 @@ Errors from a file are prefixed with the file's name.
 
 JSON keys accepted (anything else is rejected, to catch typos such as
 ``"target"``): top level ``name``, ``description``, ``start``, ``nodes``,
-``edges``, ``targets``; a node ``id``, ``p_lost``, ``label``; an edge object
-``from``, ``to``, ``code``. GraphML and GML carry ``start``, ``name`` and
-``targets`` (comma-separated) as graph attributes, ``p_lost`` and ``label`` as
-node attributes and ``code`` as an edge attribute; there, where every value may
-be text, a ``p_lost`` or ``code`` written as text is read as a number.
+``edges``, ``targets``; a node ``id``, ``p_lost``, ``p_dwell``, ``label``; an edge
+object ``from``, ``to``, ``code``, ``length``. GraphML and GML carry ``start``,
+``name`` and ``targets`` (comma-separated) as graph attributes, ``p_lost``,
+``p_dwell`` and ``label`` as node attributes and ``code`` and ``length`` as edge
+attributes; there, where every value may be text, a number written as text is read
+as a number.
 """
 
 from __future__ import annotations
@@ -33,8 +34,8 @@ from ._text import did_you_mean
 __all__ = ["load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes"]
 
 _TOP_KEYS = {"name", "description", "start", "nodes", "edges", "targets"}
-_NODE_KEYS = {"id", "p_lost", "label"}
-_EDGE_KEYS = {"from", "to", "code"}
+_NODE_KEYS = {"id", "p_lost", "p_dwell", "label"}
+_EDGE_KEYS = {"from", "to", "code", "length"}
 
 
 def bundled_mazes() -> tuple[str, ...]:
@@ -120,14 +121,20 @@ def dump_maze_json(maze: Maze) -> str:
     True
     """
     nodes = []
-    for node, p, label in zip(maze.nodes, maze.p_lost, maze.labels or [None] * len(maze.nodes)):
+    labels = maze.labels or [None] * len(maze.nodes)
+    for node, p, dwell, label in zip(maze.nodes, maze.p_lost, maze.p_dwell, labels):
         entry: dict[str, Any] = {"id": node}
         if p:
             entry["p_lost"] = p
+        if dwell is not None:
+            entry["p_dwell"] = dwell
         if label is not None:
             entry["label"] = label
         nodes.append(entry)
-    edges = [[u, v] for u, succ in zip(maze.nodes, maze.branches) for v in succ]
+    edges: list[Any] = []
+    for u, succ, lengths in zip(maze.nodes, maze.branches, maze.lengths):
+        edges += [[u, v] if steps == 1 else {"from": u, "to": v, "length": steps}
+                  for v, steps in zip(succ, lengths)]
     data = {"name": maze.name, "start": maze.start, "nodes": nodes, "edges": edges,
             "targets": list(maze.targets)}
     return json.dumps(data, indent=1)
@@ -158,7 +165,7 @@ def _json_node(position: int, raw: object) -> RawNode:
     label = raw.get("label")
     if label is not None and not isinstance(label, str):
         raise MazeError(f"Node {raw['id']!r} has label {label!r}, which is not a string")
-    return RawNode(raw["id"], raw.get("p_lost", 0.0), label)
+    return RawNode(raw["id"], raw.get("p_lost", 0.0), label, raw.get("p_dwell"))
 
 
 def _json_edge(position: int, raw: object) -> RawEdge:
@@ -174,7 +181,7 @@ def _json_edge(position: int, raw: object) -> RawEdge:
         code = raw.get("code")
         if code is not None and (not isinstance(code, int) or isinstance(code, bool)):
             raise MazeError(f"Edge #{position} has code {code!r}, which is not an integer")
-        return RawEdge(position, raw["from"], raw["to"], code)
+        return RawEdge(position, raw["from"], raw["to"], code, raw.get("length", 1))
     raise MazeError(f"Edge #{position} must be [from, to] or an object, not {raw!r}")
 
 
@@ -186,8 +193,9 @@ def _load_networkx(path: Path, suffix: str) -> Maze:
         _check_declared(path)
     ids = list(graph.nodes)
     nodes = [RawNode(n, _number(graph.nodes[n].get("p_lost", 0.0)),
-                     _text(graph.nodes[n].get("label"))) for n in ids]
-    edges = [RawEdge(i, u, v, _code(data.get("code")))
+                     _text(graph.nodes[n].get("label")), _number(graph.nodes[n].get("p_dwell")))
+             for n in ids]
+    edges = [RawEdge(i, u, v, _code(data.get("code")), _code(data.get("length", 1)))
              for i, (u, v, data) in enumerate(graph.edges(data=True))]
     start = _match_id(graph.graph.get("start"), ids)
     raw_targets = graph.graph.get("targets", "")

@@ -31,6 +31,7 @@ class RawNode:
     id: object
     p_lost: object = 0.0
     label: str | None = None
+    p_dwell: object = None
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,7 @@ class RawEdge:
     source: object
     target: object
     code: object = None
+    length: object = 1
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,12 @@ class Maze:
         Default target nodes (may be empty).
     labels : tuple of str or None
         Per node, an optional human-readable label.
+    lengths : tuple of tuple of int
+        Per node, the steps a cell takes on each branch's edge under transit physics
+        (docs/transit.md), by branch code; every one 1 when not given.
+    p_dwell : tuple of float or None
+        Per node, its own chance that a cell there stays a step (transit physics), or
+        None where the node gives none; all None when not given.
 
     Examples
     --------
@@ -79,11 +87,18 @@ class Maze:
     branches: tuple[tuple[NodeId, ...], ...]
     targets: tuple[NodeId, ...] = ()
     labels: tuple[str | None, ...] = ()
+    lengths: tuple[tuple[int, ...], ...] = ()
+    p_dwell: tuple[float | None, ...] = ()
     _index: dict = field(init=False, repr=False, compare=False, hash=False)
 
     def __post_init__(self) -> None:
-        # A frozen dataclass cannot assign normally; the index is derived state.
+        # A frozen dataclass cannot assign normally; the index is derived state, and a
+        # maze that names no lengths or dwell chances is the maze whose are the defaults.
         object.__setattr__(self, "_index", {n: i for i, n in enumerate(self.nodes)})
+        if not self.lengths:
+            object.__setattr__(self, "lengths", tuple((1,) * len(b) for b in self.branches))
+        if not self.p_dwell:
+            object.__setattr__(self, "p_dwell", (None,) * len(self.nodes))
 
     def index(self, node: NodeId) -> int:
         """Position of ``node`` in :attr:`nodes`; raises :class:`MazeError` if unknown."""
@@ -146,6 +161,25 @@ class Maze:
         """Number of edges (branches) in the maze."""
         return sum(len(b) for b in self.branches)
 
+    def shortest_loop(self) -> int:
+        """The length in steps of the maze's shortest loop (edges' ``length`` summed): the
+        transit physics' default ``record_every`` (docs/transit.md).
+
+        >>> from cellsynth.compiler import load_maze
+        >>> load_maze("circulatory").shortest_loop(), load_maze("two-path").shortest_loop()
+        (9, 2)
+        """
+        graph = nx.DiGraph()
+        start = self.index(self.start)
+        for u, (succ, lengths) in enumerate(zip(self.branches, self.lengths)):
+            for v, steps in zip(succ, lengths):
+                v = self.index(v)
+                # Into start, a copy of it: the shortest loop is the shortest path there.
+                v = -1 if v == start else v
+                if not graph.has_edge(u, v) or graph[u][v]["steps"] > steps:
+                    graph.add_edge(u, v, steps=steps)
+        return int(nx.shortest_path_length(graph, start, -1, weight="steps"))
+
 
 #: The most nodes a generator builds: past any maze whose cells could be simulated (B grows
 #: with the intersections), checked before anything is built.
@@ -174,8 +208,9 @@ def build_maze(name: object, start: object, nodes: Sequence[RawNode],
     ids = _check_nodes(nodes)
     index = {n: i for i, n in enumerate(ids)}
     start_id = _check_start(start, index)
-    branches = _check_edges(ids, index, edges)
+    branches, lengths = _check_edges(ids, index, edges)
     p_lost = tuple(_check_p_lost(raw) for raw in nodes)
+    p_dwell = tuple(_check_p_dwell(raw) for raw in nodes)
     target_ids = _check_targets(targets, index)
     _check_out_edges(ids, branches)
     _check_reachability(ids, index, start_id, branches)
@@ -183,7 +218,7 @@ def build_maze(name: object, start: object, nodes: Sequence[RawNode],
         raise MazeError(f"Maze {name!r} has no intersection (no node with two or more "
                         f"out-edges): there is nothing to learn")
     return Maze(name, start_id, ids, p_lost, branches, target_ids,
-                tuple(raw.label for raw in nodes))
+                tuple(raw.label for raw in nodes), lengths, p_dwell)
 
 
 def _valid_id(node: object) -> TypeGuard[NodeId]:
@@ -229,24 +264,47 @@ def _check_p_lost(raw: RawNode) -> float:
     return float(p)  # type: ignore[arg-type]  # checked to be a finite int or float above
 
 
-def _check_edges(ids: tuple[NodeId, ...], index: dict,
-                 edges: Sequence[RawEdge]) -> tuple[tuple[NodeId, ...], ...]:
+def _check_p_dwell(raw: RawNode) -> float | None:
+    p = raw.p_dwell
+    if p is None:
+        return None
+    ok = (isinstance(p, (int, float)) and not isinstance(p, bool)
+          and math.isfinite(p) and 0.0 <= p < 1.0)
+    if not ok:
+        raise MazeError(f"Node {raw.id!r} has p_dwell {p!r}, which is not a number in [0, 1) "
+                        f"(at 1 a cell there would never move on)")
+    return float(p)  # type: ignore[arg-type]  # checked to be a finite int or float above
+
+
+def _check_length(edge: RawEdge) -> int:
+    steps = edge.length
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+        raise MazeError(f"Edge #{edge.index} ({edge.source!r} -> {edge.target!r}) has length "
+                        f"{steps!r}, which is not a whole number of steps >= 1")
+    return steps
+
+
+def _check_edges(ids: tuple[NodeId, ...], index: dict, edges: Sequence[RawEdge]
+                 ) -> tuple[tuple[tuple[NodeId, ...], ...], tuple[tuple[int, ...], ...]]:
     out: list[list[RawEdge]] = [[] for _ in ids]
     for edge in edges:
         for end in (edge.source, edge.target):
             if not _valid_id(end) or end not in index:
                 raise MazeError(f"Edge #{edge.index} ({edge.source!r} -> {edge.target!r}) "
                                 f"names unknown node {end!r}")
+        _check_length(edge)
         out[index[edge.source]].append(edge)
-    return tuple(_order_branches(ids[i], out[i]) for i in range(len(ids)))
+    ordered = [_order_branches(ids[i], out[i]) for i in range(len(ids))]
+    branches = tuple(tuple(e.target for e in node) for node in ordered)
+    lengths = tuple(tuple(_check_length(e) for e in node) for node in ordered)
+    return branches, lengths  # type: ignore[return-value]  # ends checked to be ids above
 
 
-def _order_branches(node: NodeId, edges: list[RawEdge]) -> tuple[NodeId, ...]:
-    # Every end was checked to be a node id by _check_edges.
-    targets: list[NodeId] = [e.target for e in edges]  # type: ignore[misc]
+def _order_branches(node: NodeId, edges: list[RawEdge]) -> list[RawEdge]:
+    """A node's out-edges by branch code (file order where none gives a code)."""
     coded = [e for e in edges if e.code is not None]
     if not coded:
-        return tuple(targets)
+        return edges
     if len(coded) != len(edges):
         raise MazeError(f"Node {node!r} gives a code on some of its out-edges but not on "
                         f"all of them")
@@ -254,8 +312,8 @@ def _order_branches(node: NodeId, edges: list[RawEdge]) -> tuple[NodeId, ...]:
     if not _is_permutation(codes):
         raise MazeError(f"Node {node!r} has branch codes {codes!r}; they must be exactly "
                         f"0..{len(edges) - 1}")
-    by_code = dict(zip(codes, targets))
-    return tuple(by_code[k] for k in range(len(edges)))
+    by_code = dict(zip(codes, edges))
+    return [by_code[k] for k in range(len(edges))]
 
 
 def _is_permutation(codes: list[object]) -> bool:

@@ -88,8 +88,12 @@ from .analysis import (
 from .engine import (
     BACKENDS,
     CAPABILITIES,
+    DWELL,
     INIT_SUCCESS,
     MAX_SECONDS,
+    MEET,
+    PAIRS,
+    PHYSICS,
     SCHEDULERS,
     SIMULATORS,
     WALKS,
@@ -133,7 +137,8 @@ from .engine import (
 
 __all__ = [
     # engine
-    "ScenarioError", "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "Execution", "History",
+    "ScenarioError", "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL",
+    "MEET", "PAIRS", "Execution", "History",
     "Tally", "key_value", "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios",
     "resolve_nodes", "Estimate", "estimate", "check_resources", "MAX_SECONDS", "States",
     "StateLayout", "CellBackend", "BackendFactory", "ModelBackend", "GateBackend", "StuckAt",

@@ -212,3 +212,170 @@ class Reference:
 def reference_history(compiled, params) -> list[tuple[int, dict[int, int]]]:
     """Per loop t = 0..T: the alive cells and their state words' counts."""
     return Reference(compiled, params).run()
+
+
+# -- transit physics (docs/transit.md): a step at a time ---------------------------------
+
+STEP_PURPOSES = ("dwell", "loss", "detect", "leftout", "match", "order", "listen", "meet",
+                 "decay", "flip")
+
+
+def step_keys_of(seed: int, step: int) -> dict[str, int]:
+    """Step s's keys: child s of the run's seed sequence (child 0: the initial states)."""
+    sequence = np.random.SeedSequence(seed, spawn_key=(step,))
+    return {p: int(k) for p, k in zip(STEP_PURPOSES, sequence.generate_state(10, np.uint64))}
+
+
+class TransitReference(Reference):
+    """M cells of ``compiled`` under transit physics, step by step, each cell keeping the
+    nodes of its current segment as a list."""
+
+    def run(self):
+        """Per record t = 0..T, (alive cells, {state word: count}, step, mean loops)."""
+        p, M, maze = self.p, self.p.cells, self.cm.maze
+        keys = keys_of(np.random.SeedSequence(p.seed, spawn_key=(0,)))
+        fields = np.array([[below(keys["fields"], c * self.I + k, self.P[k])
+                            for k in range(self.I)] for c in range(M)], dtype=np.int64)
+        random = p.init_success == "random"
+        success = np.array([[random and bool(draw(keys["success"], c * self.S + j) >> 63)
+                             for j in range(self.S)] for c in range(M)], dtype=bool)
+        success = success.reshape(M, self.S)
+        self.at = [maze.start] * M
+        self.left, self.loops = [0] * M, [0] * M
+        self.segment: list[list] = [[] for _ in range(M)]
+        self.opened: list[set] = [set() for _ in range(M)]
+        alive = np.ones(M, dtype=bool)
+        every = p.record_every or maze.shortest_loop()
+        record = [(*self.count(fields, success, alive), 0, 0.0)]
+        for s in range(1, p.loops * every + 1):
+            keys = step_keys_of(p.seed, s)
+            targets = set(p.targets_at(-(-s // every), maze.targets))
+            arrived = self.moves(fields, success, alive, keys, targets)
+            self.meetings(fields, success, alive, keys)
+            self.arrivals(fields, success, arrived, keys)
+            if s % every == 0:
+                ids = np.flatnonzero(alive)
+                mean = float(np.mean([self.loops[c] for c in ids])) if len(ids) else 0.0
+                record.append((*self.count(fields, success, alive), s, mean))
+        return record
+
+    def dwell(self, node) -> float:
+        maze, p = self.cm.maze, self.p
+        if p.dwell == "authors":
+            return 1.0 / (len(maze.branches_of(node)) + 1)
+        own = maze.p_dwell[maze.index(node)]
+        return p.p_dwell if own is None else own
+
+    # §9.1–9.3: dwell or leave; a cut ends a segment, detected against the targets now;
+    # an arrival may be lost; at start the last segment is detected and the loop ends.
+    def moves(self, fields, success, alive, keys, targets) -> list[int]:
+        maze, p = self.cm.maze, self.p
+        number = {i.node: i.number for i in self.cm.intersections}
+        closes: dict = {}
+        if p.credit == "scope":
+            for i, m in zip(self.cm.intersections, self.cm.merge_nodes):
+                closes.setdefault(m, set()).add(i.number)
+        arrived = []
+        for c in map(int, np.flatnonzero(alive)):
+            credited: set = set()
+            if self.left[c] == 0:
+                u, chance = self.at[c], self.dwell(self.at[c])
+                if not (chance > 0 and top53(keys["dwell"], c) < threshold(chance)):
+                    k = number.get(u, 0)
+                    code = int(fields[c, k - 1]) % self.P[k - 1] if k else 0
+                    v = maze.branches_of(u)[code]
+                    cut = k > 0 or u == maze.start or bool(self.opened[c] & closes.get(v, set()))
+                    if cut and self.opened[c]:
+                        hit = 1.0 - p.p_fn if targets & set(self.segment[c]) else p.p_fp
+                        if top53(keys["detect"], 2 * c) < threshold(hit):
+                            credited |= self.opened[c]
+                    if k and p.credit == "region":
+                        self.opened[c] = set()
+                    if k:
+                        self.opened[c].add(k)
+                    self.opened[c] -= closes.get(v, set())
+                    if cut:
+                        self.segment[c] = []
+                    self.segment[c].append(v)
+                    self.at[c], self.left[c] = v, maze.lengths[maze.index(u)][code]
+            if self.left[c] > 0:
+                self.left[c] -= 1
+                if self.left[c] == 0:
+                    v = self.at[c]
+                    scale = 1.0 - p.p_lost if v == maze.start else 1.0
+                    if top53(keys["loss"], c) >= threshold(1.0 - self.p_lost[v], scale):
+                        alive[c] = False
+                        continue
+                    if v == maze.start:
+                        if self.opened[c]:
+                            hit = 1.0 - p.p_fn if targets & set(self.segment[c]) else p.p_fp
+                            if top53(keys["detect"], 2 * c + 1) < threshold(hit):
+                                credited |= self.opened[c]
+                        self.opened[c], self.segment[c] = set(), []
+                        self.loops[c] += 1
+                        arrived.append(c)
+            for k in credited:
+                success[c, self.columns[k - 1]] = True
+        return arrived
+
+    # §9.4: at each node (in node order) its alive cells meet; pairs numbered throughout.
+    def meetings(self, fields, success, alive, keys):
+        maze, p = self.cm.maze, self.p
+        self.pair_number = -1
+        for u, node in enumerate(maze.nodes):
+            if p.meet == "start" and node != maze.start:
+                continue
+            here = [c for c in map(int, np.flatnonzero(alive))
+                    if self.left[c] == 0 and self.at[c] == node]
+            for x, y, listen in self.pairs_at(u, here, keys):
+                self.meet(fields, success, x, y, listen)
+
+    def pairs_at(self, u: int, ids: list[int], keys):
+        """Node u's meetings in order, as (x, y, x listens)."""
+        p = self.p
+        if p.pairs == "matching":
+            m = len(ids)
+            if m % 2:
+                j = below(draw(keys["leftout"], u), 0, m)
+                ids[j], ids[m - 1] = ids[m - 1], ids[j]
+                m -= 1
+            key = draw(keys["match"], u)
+            for i in range(m - 1, 0, -2):
+                j = below(key, i, i)
+                ids[j], ids[i - 1] = ids[i - 1], ids[j]
+            pairs = [(ids[2 * q], ids[2 * q + 1]) for q in range(m // 2)]
+        else:
+            pairs = [(ids[i], ids[j]) for i in range(len(ids)) for j in range(i + 1, len(ids))]
+            key = draw(keys["order"], u)
+            for i in range(len(pairs) - 1, 0, -1):
+                j = below(key, i, i + 1)
+                pairs[i], pairs[j] = pairs[j], pairs[i]
+        for x, y in pairs:
+            self.pair_number += 1
+            q = self.pair_number
+            if p.p_meet >= 1.0 or uniform(keys["meet"], q) < p.p_meet:
+                yield x, y, coin(keys["listen"], q)
+
+    # §9.3: §5.1 for the cells whose loop ended, after the meetings.
+    def arrivals(self, fields, success, arrived, keys):
+        p = self.p
+        for c in arrived:
+            for j in range(self.S):
+                if p.p_decay == 1.0 or (p.p_decay > 0.0
+                                        and uniform(keys["decay"], c * self.S + j) < p.p_decay):
+                    success[c, j] = False
+            if p.p_flip > 0.0:
+                w = self.word(fields, success, c)
+                for j in range(self.B):
+                    if uniform(keys["flip"], c * self.B + j) < p.p_flip:
+                        w ^= 1 << (self.B - 1 - j)
+                for j in range(self.S - 1, -1, -1):
+                    success[c, j], w = bool(w & 1), w >> 1
+                for k in range(self.I - 1, -1, -1):
+                    fields[c, k], w = w & ((1 << self.widths[k]) - 1), w >> self.widths[k]
+
+
+def transit_history(compiled, params):
+    """Per record t = 0..T: the alive cells, their state words' counts, the step and the
+    alive cells' mean loops completed."""
+    return TransitReference(compiled, params).run()

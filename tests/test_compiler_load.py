@@ -124,3 +124,46 @@ def test_broken_networkx_files(tmp_path, suffix, text):
     with pytest.raises(MazeError, match=rf"broken\{suffix}: not a readable {suffix[1:].upper()} "
                                         rf"file: .+"):
         load_maze(path)
+
+
+_TRANSIT = ('{{"start": 0, "nodes": [{{"id": 0}}, {{"id": 1{dwell}}}, {{"id": 2}}], '
+            '"edges": [[0, 1], {{"from": 0, "to": 2, "length": {length}}}, [1, 0], [2, 0]]}}')
+
+
+def test_edge_lengths_and_dwell_chances_are_read_and_written_back():
+    from cellsynth.compiler import dump_maze_json, parse_maze_json
+
+    maze = parse_maze_json(_TRANSIT.format(dwell=', "p_dwell": 0.25', length=3))
+    assert maze.lengths == ((1, 3), (1,), (1,)) and maze.p_dwell == (None, 0.25, None)
+    assert maze.shortest_loop() == 2
+    assert parse_maze_json(dump_maze_json(maze)) == maze
+
+
+@pytest.mark.parametrize("dwell, length, words", [
+    ("", "0", "has length 0, which is not a whole number of steps >= 1"),
+    ("", "-2", "has length -2"),
+    ("", "2.5", "has length 2.5"),
+    ("", "true", "has length True"),
+    ("", '"3"', "has length '3'"),
+    (', "p_dwell": 1.0', "1", "has p_dwell 1.0, which is not a number in [0, 1)"),
+    (', "p_dwell": -0.1', "1", "has p_dwell -0.1"),
+])
+def test_bad_lengths_and_dwell_chances_name_the_edge_or_node(dwell, length, words):
+    from cellsynth.compiler import parse_maze_json
+
+    with pytest.raises(MazeError) as error:
+        parse_maze_json(_TRANSIT.format(dwell=dwell, length=length))
+    assert words in str(error.value)
+
+
+def test_graphml_carries_lengths_and_dwell(tmp_path):
+    graph = nx.MultiDiGraph(start="a")
+    graph.add_node("a")
+    graph.add_node("b", p_dwell=0.5)
+    graph.add_edge("a", "b", length=4)
+    graph.add_edge("a", "a")
+    graph.add_edge("b", "a")
+    path = tmp_path / "m.graphml"
+    nx.write_graphml(graph, path)
+    maze = load_maze(path)
+    assert maze.lengths[0] == (4, 1) and maze.p_dwell[1] == 0.5

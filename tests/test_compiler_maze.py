@@ -142,7 +142,7 @@ def test_bad_json_names_line_and_column():
     ('{"start": true, "nodes": [{"id": 1}], "edges": []}',
      "Start node True is not a node of the maze"),
     ('{"start": 1, "nodes": [{"id": 1, "colour": 2}], "edges": []}',
-     "Unknown field 'colour' in node 1; expected one of id, label, p_lost"),
+     "Unknown field 'colour' in node 1; expected one of id, label, p_dwell, p_lost"),
     ('{"start": 1, "nodes": [{"id": 1}], "edges": [[1]]}', "Edge #0 must be [from, to], not [1]"),
     ('{"start": 1, "nodes": [{"id": 1}], "edges": [{"from": 1}]}', "Edge #0 has no 'to'"),
     ('{"start": 1, "nodes": [{"id": 1}], "edges": [{"from": 1, "to": 1, "code": "0"}]}',

@@ -25,6 +25,10 @@ def _abridged(word: int, bits: int) -> str:
     return text if bits <= ABRIDGED_BITS else f"{text[:_HEAD]}…{text[-_TAIL:]}"
 
 
+def _dwell(p) -> str:
+    return "authors" if p.dwell == "authors" else f"{p.p_dwell} where a node gives none"
+
+
 def simulate_report(history: History, format: str = "text") -> str:
     """Per loop: alive, lost, the most common policy and the share on target policies.
 
@@ -40,7 +44,10 @@ def simulate_report(history: History, format: str = "text") -> str:
     cm, p = history.compiled, history.params
     exact = all(t.exact for t in history.policies)
     on_targets = on_target(history) if exact else None
-    rows = [("loop", "alive", "lost", "top policy", "share", "on target")]
+    transit = history.steps is not None and history.mean_loops is not None
+    first: tuple[str, ...] = ("record", "step", "mean loops") if transit else ("loop",)
+    rows: list[tuple[str, ...]] = [(*first, "alive", "lost", "top policy", "share",
+                                    "on target")]
     for t, tally in enumerate(history.policies):
         alive = int(history.alive[t])
         if len(tally.counts):
@@ -50,9 +57,14 @@ def simulate_report(history: History, format: str = "text") -> str:
         else:
             word, share = "-", 0.0
         on = "?" if on_targets is None else f"{on_targets[t] / alive if alive else 0.0:.3f}"
-        rows.append((str(t), str(alive), str(p.cells - alive), word, f"{share:.3f}", on))
+        first = ((str(t), str(history.steps[t]), f"{history.mean_loops[t]:.2f}")  # type: ignore[index]
+                 if transit else (str(t),))
+        rows.append((*first, str(alive), str(p.cells - alive), word, f"{share:.3f}", on))
     head = (f"Maze {cm.maze.name!r}, backend {history.backend}: {p.cells} cells, {p.loops} "
-            f"loops, seed {p.seed}, rho {p.rho}, scheduler {p.scheduler}, credit {p.credit}")
+            f"{'records' if transit else 'loops'}, seed {p.seed}, ")
+    head += (f"transit (dwell {_dwell(p)}, meet {p.meet}, pairs {p.pairs}, p_meet "
+             f"{p.p_meet}), credit {p.credit}" if transit else
+             f"rho {p.rho}, scheduler {p.scheduler}, credit {p.credit}")
     table = format_table(rows[0], rows[1:], format == "markdown")
     if cm.policy_bits > ABRIDGED_BITS:
         table += (f"\n\nPolicy words of {cm.policy_bits} bits are shown by their first "

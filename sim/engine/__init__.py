@@ -42,7 +42,11 @@ from .backends import (
 )
 from .backends.gate import clear_wiring_cache
 from .config import (
+    DWELL,
     INIT_SUCCESS,
+    MEET,
+    PAIRS,
+    PHYSICS,
     SCHEDULERS,
     Params,
     Scenario,
@@ -59,7 +63,8 @@ from .walks import WALKS, NodeWalks, PathWalks, TableWalks, Walks, clear_walk_ca
 __all__ = [
     "ScenarioError",
     # running an ensemble
-    "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "Execution", "History", "Tally",
+    "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
+    "Execution", "History", "Tally",
     "key_value",
     "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "resolve_nodes",
     "Estimate", "estimate", "check_resources", "check_runs", "MAX_SECONDS",

@@ -51,6 +51,10 @@ _ROUND = 2e-5
 #: Seconds a cell-loop costs per state bit on top of :data:`_RATE` (a long walk and wide
 #: words cost in proportion to B), also on the fast side.
 _BIT = 2e-10
+#: Cell-steps per second each per-cell backend sustains at least under transit physics,
+#: and the seconds a step costs whatever the number of cells (its stages' dispatch).
+_STEP_RATE = {"model": 5e6, "gate": 5e6, "rtl": 5e2}
+_STEP = 1e-4
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,12 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
         history = max(history, 8.0 * _power(B))       # a dense count vector, one at a time
     small = compiled.counts.total_policies <= TABLE_POLICIES
     tables = (16.0 + 8 * slots) * compiled.counts.total_policies if small else 0.0
+    if params.transit and backend != "count":
+        steps = float(params.loops) * (params.record_every or compiled.maze.shortest_loop())
+        per_cell = _per_cell(compiled, backend, slots, "nodes") + _positions(compiled)
+        seconds = (float(params.cells) * steps / _STEP_RATE.get(backend, _STEP_RATE["model"])
+                   + steps * _STEP)
+        return Estimate(per_cell * params.cells + history, seconds, per_cell, history)
     if backend == "count":
         per_cell = 0.0
         fixed = 8.0 * _power(2 * B + 1) + 8.0 * _power(B + slots)
@@ -110,6 +120,14 @@ def _power(bits: int) -> float:
     """2^bits as a float, where it is one: past 2^1000 (no machine holds it either way)
     the float's range would end, so the figure stops there."""
     return 2.0 ** min(bits, 1000)
+
+
+def _positions(compiled: CompiledMaze) -> float:
+    """Bytes a cell's position takes under transit: its node, steps left, segment's first
+    node and loops (int64), its open scopes and a step's credited sets (a word per 64
+    intersections each), its region, and the step's flags."""
+    words = max(1, -(-compiled.I // 64))
+    return 32 + 16 * words + 4 + 3
 
 
 def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> float:
@@ -153,18 +171,24 @@ def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots:
     have = 0.8 * available_memory()
     if need.bytes > have:
         instead = ("fewer loops" if need.history > have / 2 else
+                   "fewer cells" if params.transit else
                    "the count backend, or fewer cells" if backend != "count" else "fewer loops")
         raise ScenarioError(
             f"This run needs about {_gb(need.bytes)} of memory ({params.cells} cells at "
             f"{need.per_cell:.0f} bytes each, {_gb(need.history)} of history over "
             f"{params.loops} loops); this machine has {_gb(have)} to spare. Use {instead}")
     if need.seconds > MAX_SECONDS:
-        instead = ("a smaller rho or fewer loops" if params.rounds > 100 else
+        instead = ("fewer cells or fewer records" if params.transit else
+                   "a smaller rho or fewer loops" if params.rounds > 100 else
                    "the count backend, fewer cells or fewer loops")
+        work = (f"{params.cells} cells x {params.loops} records of "
+                f"{params.record_every or compiled.maze.shortest_loop()} steps"
+                if params.transit else
+                f"{params.cells} cells x {params.loops} loops x {_count(params.rounds)} "
+                f"encounter rounds")
         raise ScenarioError(
             f"This run would take about {_duration(need.seconds)} on the {backend} backend "
-            f"({params.cells} cells x {params.loops} loops x {_count(params.rounds)} "
-            f"encounter rounds); the limit is {_duration(MAX_SECONDS)}. Use {instead}")
+            f"({work}); the limit is {_duration(MAX_SECONDS)}. Use {instead}")
 
 
 def check_runs(compiled: CompiledMaze, params: Params, backend: str, runs: int, what: str,

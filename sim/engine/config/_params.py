@@ -17,15 +17,32 @@ from cellsynth.compiler import CREDIT_RULES, CompiledMaze, NodeId
 
 from .._errors import ScenarioError
 
-__all__ = ["Params", "SCHEDULERS", "INIT_SUCCESS", "MAX_COUNT", "resolve_nodes",
-           "check_targets"]
+__all__ = ["Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
+           "TRANSIT_DEFAULTS", "MAX_COUNT", "resolve_nodes", "check_targets"]
 
 #: Largest number of cells or loops: counts are 64-bit integers, with headroom for sums.
 MAX_COUNT = 2**62
 
 SCHEDULERS = ("matching", "sequential")
 INIT_SUCCESS = ("random", "zero")
-_PROBABILITIES = ("p_fp", "p_fn", "p_lost", "p_decay", "p_flip")
+#: How cells move (docs/transit.md): ``loop`` a whole loop at a time in lock-step (the
+#: paper's model), ``transit`` a node or an edge's step at a time.
+PHYSICS = ("loop", "transit")
+#: Where a node's dwell chance comes from: ``given`` (its own ``p_dwell``, else the
+#: global one) or ``authors`` (1/(out-degree + 1), the authors' self-loop).
+DWELL = ("given", "authors")
+#: Where cells at one node meet under transit: at every node, or at start only.
+MEET = ("everywhere", "start")
+#: Who meets at a node: a uniformly random matching, or every pair in a random order.
+PAIRS = ("matching", "all")
+_PROBABILITIES = ("p_fp", "p_fn", "p_lost", "p_decay", "p_flip", "p_meet")
+#: Pairs a step of ``pairs = "all"`` may have to meet at most: M(M − 1)/2 for M cells at
+#: one node, so that a run past it is refused before it starts.
+MAX_PAIRS_ALL = 10**7
+#: The transit physics' parameters and their defaults: under ``loop`` each must keep its
+#: default, and the JSON of a loop run leaves them out (its runs' ids are unchanged).
+TRANSIT_DEFAULTS = {"p_dwell": 0.0, "dwell": "given", "meet": "everywhere",
+                    "pairs": "matching", "p_meet": 1.0, "record_every": None}
 
 
 @dataclass(frozen=True)
@@ -53,6 +70,13 @@ class Params:
     init_success: str = "random"
     credit: str = "scope"
     schedule: tuple[tuple[int, tuple[NodeId, ...]], ...] = field(default=())
+    physics: str = "loop"
+    p_dwell: float = 0.0
+    dwell: str = "given"
+    meet: str = "everywhere"
+    pairs: str = "matching"
+    p_meet: float = 1.0
+    record_every: int | None = None
 
     def __post_init__(self) -> None:
         for name in ("cells", "loops"):
@@ -84,6 +108,42 @@ class Params:
             raise ScenarioError(f"init_success {self.init_success!r} is not one of "
                                 f"{', '.join(INIT_SUCCESS)}")
         _check_schedule(self.schedule, self.loops)
+        self._check_transit()
+
+    def _check_transit(self) -> None:
+        for name, allowed in (("physics", PHYSICS), ("dwell", DWELL), ("meet", MEET),
+                              ("pairs", PAIRS)):
+            if getattr(self, name) not in allowed:
+                raise ScenarioError(f"Parameter {name!r} is {getattr(self, name)!r}, not one "
+                                    f"of {', '.join(allowed)}")
+        if not _is_number(self.p_dwell) or not 0.0 <= self.p_dwell < 1.0:
+            raise ScenarioError(f"Parameter 'p_dwell' is {self.p_dwell!r}, not a number in "
+                                f"[0, 1) (at 1 no cell would ever move)")
+        object.__setattr__(self, "p_dwell", float(self.p_dwell))
+        every = self.record_every
+        if every is not None and (not isinstance(every, int) or isinstance(every, bool)
+                                  or not 1 <= every <= MAX_COUNT):
+            raise ScenarioError(f"Parameter 'record_every' is {every!r}, not a positive "
+                                f"integer of steps")
+        if self.physics == "loop":
+            for name, value in TRANSIT_DEFAULTS.items():
+                if getattr(self, name) != value:
+                    raise ScenarioError(f"Parameter {name!r} applies under physics "
+                                        f"'transit' only (physics is 'loop')")
+        elif self.pairs == "all" and self.cells * (self.cells - 1) // 2 > MAX_PAIRS_ALL:
+            raise ScenarioError(f"Pairs 'all' meets every pair of the cells at a node, up to "
+                                f"{self.cells * (self.cells - 1) // 2:,} a step for "
+                                f"{self.cells} cells; use pairs 'matching', or at most "
+                                f"{math.isqrt(2 * MAX_PAIRS_ALL)} cells")
+        elif self.rho != 1.0 or self.scheduler != "matching":
+            raise ScenarioError("Under physics 'transit' cells meet where they are, as "
+                                "'meet', 'pairs' and 'p_meet' say; 'rho' and 'scheduler' "
+                                "are the loop model's (leave them at 1 and matching)")
+
+    @property
+    def transit(self) -> bool:
+        """Whether cells move a step at a time (``physics = "transit"``)."""
+        return self.physics == "transit"
 
     @property
     def rounds(self) -> int:
@@ -118,6 +178,9 @@ class Params:
         """JSON-ready parameters (the schedule as a list of objects)."""
         data = asdict(self)
         data["schedule"] = [{"from": s, "targets": list(t)} for s, t in self.schedule]
+        if not self.transit:
+            for name in ("physics", *TRANSIT_DEFAULTS):
+                del data[name]
         return data
 
 

@@ -139,6 +139,9 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
     >>> int(h.alive[-1] + h.lost[-1]) == 10**12
     True
     """
+    if params.transit:
+        raise ScenarioError("The count backend counts whole loops of the loop model; "
+                            "physics 'transit' needs a per-cell backend (model, gate or rtl)")
     if compiled.B > MAX_COUNT_BITS:          # the occupied states only
         return simulate_occupied(compiled, params, netlist=netlist, progress=progress)
     if params.scheduler == "sequential":

@@ -36,6 +36,7 @@ from ..walks._choice import walks_for
 from ..walks._protocol import Conditions, Walks
 from ..walks._tables import WalkTables
 from ._stages import communicate, physics, record, start, walk_and_detect
+from ._transit import run_transit
 
 __all__ = ["simulate"]
 
@@ -57,14 +58,15 @@ def simulate(compiled: CompiledMaze, params: Params,
     ((6, 4), 100)
     """
     check_targets(compiled, params)
-    how = walks_for(compiled, params.credit, walks, tables)
+    how = walks_for(compiled, params.credit, "nodes" if params.transit else walks, tables)
     name = getattr(backend, "name", str(backend))
     check_resources(compiled, params, name, how.slots, how.kind)
     execution = execution or Execution()
     with execution.running(params.cells):
         cells = backend(compiled, params.cells, execution=execution)
         try:
-            history = _run(compiled, params, cells, how, progress)
+            history = (run_transit(cells, compiled, params, progress) if params.transit
+                       else _run(compiled, params, cells, how, progress))
         finally:
             cells.close()
     return history.build(params, name)

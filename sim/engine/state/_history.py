@@ -340,7 +340,9 @@ def tally_words(words: np.ndarray, counts: np.ndarray, nbytes: int) -> Tally:
 
 @dataclass(frozen=True)
 class History:
-    """A run's record (see the module docstring); ``lost[t] = cells − alive[t]``."""
+    """A run's record (see the module docstring); ``lost[t] = cells − alive[t]``. Under
+    transit physics record t also has its ``steps[t]`` and the alive cells' ``mean_loops[t]``
+    (None under the loop model, where record t is loop t)."""
 
     compiled: CompiledMaze
     params: Params
@@ -349,6 +351,8 @@ class History:
     fields: np.ndarray
     states: tuple[Tally, ...]
     policies: tuple[Tally, ...]
+    steps: np.ndarray | None = None
+    mean_loops: np.ndarray | None = None
 
     @property
     def lost(self) -> np.ndarray:
@@ -395,6 +399,7 @@ class History:
         """Identical records in every loop (what bit-exact backends must give)."""
         return (np.array_equal(self.alive, other.alive)
                 and np.array_equal(self.fields, other.fields)
+                and _same_marks(self, other)
                 and len(self.states) == len(other.states)
                 and all(a.same(b) for a, b in zip(self.states, other.states))
                 and all(a.same(b) for a, b in zip(self.policies, other.policies)))
@@ -407,6 +412,9 @@ class History:
         for t in range(len(self.alive)):
             entry: dict[str, Any] = {"loop": t, "alive": int(self.alive[t]),
                                      "lost": int(self.params.cells - self.alive[t])}
+            if self.steps is not None and self.mean_loops is not None:
+                entry["step"] = int(self.steps[t])
+                entry["mean_loops"] = float(self.mean_loops[t])
             for name, tally, bits in (("states", self.states[t], cm.B),
                                       ("policies", self.policies[t], cm.policy_bits)):
                 shown = tally.top(listed)
@@ -421,6 +429,12 @@ class History:
             history.append(entry)
         return {"schema_version": SCHEMA_VERSION, "maze": cm.maze.name, "backend": self.backend,
                 "params": self.params.as_dict(), "history": history}
+
+
+def _same_marks(a: History, b: History) -> bool:
+    if a.steps is None or b.steps is None or a.mean_loops is None or b.mean_loops is None:
+        return a.steps is None and b.steps is None
+    return np.array_equal(a.steps, b.steps) and np.array_equal(a.mean_loops, b.mean_loops)
 
 
 def _shares(counts: np.ndarray) -> np.ndarray:

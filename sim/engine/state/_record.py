@@ -91,6 +91,8 @@ class HistoryBuilder:
         self.fields: list[np.ndarray] = []
         self.states: list[Tally] = []
         self.policies: list[Tally] = []
+        self.steps: list[int] = []
+        self.mean_loops: list[float] = []
         self._limbs = np.empty((0, 0), dtype=np.uint64)
 
     def add_cells(self, words: np.ndarray, alive: np.ndarray) -> None:
@@ -171,10 +173,18 @@ class HistoryBuilder:
                       parts)
         return tables.sum(axis=0).reshape(I, V, 2)
 
+    def mark(self, step: int, mean_loops: float) -> None:
+        """The step of the record just added and its alive cells' mean loops completed
+        (transit physics: a loop run's records are its loops)."""
+        self.steps.append(step)
+        self.mean_loops.append(mean_loops)
+
     def build(self, params: Params, backend: str) -> History:
+        steps = np.array(self.steps, dtype=np.int64) if self.steps else None
+        mean = np.array(self.mean_loops, dtype=np.float64) if self.steps else None
         return History(self.compiled, params, backend, np.array(self.alive, dtype=np.int64),
                        np.array(self.fields, dtype=np.int64), tuple(self.states),
-                       tuple(self.policies))
+                       tuple(self.policies), steps, mean)
 
 
 @jit()
