@@ -78,6 +78,9 @@ def add_bench(sub: Any) -> None:
                             "0 leaves it out)")
     bench.add_argument("--large-loops", type=count(1), default=10,
                        help="loops of each large-maze run (default 10)")
+    bench.add_argument("--transit-cells", type=count(0), default=1_000_000,
+                       help="cells of the transit section (transit beside the loop model on "
+                            "the maze, gate, one thread; default 1000000, 0 leaves it out)")
     add_report_options(bench)
     bench.set_defaults(handler=run_bench_command)
 
@@ -229,7 +232,8 @@ def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         data = run_bench(compile_maze(load_maze(args.source)), sizes, args.cycles,
                          args.amaranth_cells, args.amaranth_cycles, args.ppsim_n,
                          tuple(v for v in wholes(args.e2e_sizes, "--e2e-sizes") if v > 0),
-                         args.e2e_loops, args.large_cells, args.large_loops, stage=bar.stage)
+                         args.e2e_loops, args.large_cells, args.large_loops,
+                         args.transit_cells, stage=bar.stage)
     finally:
         bar.close()
     return bench_report(data, args.format), data

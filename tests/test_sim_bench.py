@@ -27,7 +27,7 @@ def test_stimulus_round_trips_through_the_packing():
 def test_bench_agrees_across_simulators(capsys):
     code = main(["bench", "four-path", "--sizes", "130", "--cycles", "3", "--amaranth-cells",
                  "40", "--ppsim-n", "100000", "--e2e-sizes", "300", "--e2e-loops", "2",
-                 "--large-cells", "0", "--format", "json"])
+                 "--large-cells", "0", "--transit-cells", "500", "--format", "json"])
     out, err = capsys.readouterr()
     assert code == 0, err
     data = json.loads(out)
@@ -50,6 +50,9 @@ def test_bench_agrees_across_simulators(capsys):
     [exchange] = machine["exchange"]
     assert exchange["cells"] == 300 and len(exchange["rates"]) == 2
     assert all(rate > 0 for rate in exchange["rates"])
+    transit = data["transit"]         # transit beside the loop model, both measured
+    assert transit["cells"] == 500 and transit["steps_per_record"] == 2
+    assert transit["transit"] > 0 and transit["loop"] > 0
 
 
 def test_the_machines_scaling_is_printed_beside_the_runs():
@@ -90,3 +93,13 @@ def test_large_mazes_are_measured_beside_circulatory():
     assert all(r["model"] > 0 and r["gate"] > 0 and r["gate_bytes_per_cell"] > 0 for r in rows)
     text = "\n".join(large_lines(rows, md=False))
     assert "vascular (B = 59)" in text and "of circulatory's" in text
+
+
+def test_the_transit_section_reads_a_record_against_a_loop():
+    from cellsynth.sim.bench._transit import transit_lines
+
+    row = {"maze": "circulatory", "cells": 1_000_000, "records": 3, "steps_per_record": 9,
+           "loop": 9e7, "transit": 1.5e7}
+    [blank, line] = transit_lines(row)
+    assert "1.5e+07 cell-steps/s" in line and "a record costs 54.0 loops" in line
+    assert "measured 150% of it" in line and transit_lines(None) == []

@@ -63,6 +63,7 @@ from cellsynth.sim.engine._internal import (
 from ._large import large_lines, large_mazes
 from ._machine import _on_threads, machine_scaling
 from ._timing import step, time_evaluations
+from ._transit import transit_lines, transit_rates
 
 __all__ = ["run_bench", "stimulus", "stimulus_ports", "bench_report", "count_against_ppsim",
            "end_to_end", "TARGET_GATE_RATE", "TARGET_BYTES_PER_CELL"]
@@ -302,10 +303,12 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
               cycles: int = 8, amaranth_cells: int = 10_000,
               amaranth_cycles: int = 2, ppsim_n: int = 10**9,
               e2e_sizes: tuple[int, ...] = (), e2e_loops: int = 3,
-              large_cells: int = 0, large_loops: int = 10,
+              large_cells: int = 0, large_loops: int = 10, transit_cells: int = 0,
               stage: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Measure every simulator at every size; returns the figures (see the module docstring).
-    With ``large_cells``, also the large mazes (:func:`~._large.large_mazes`); ``stage`` is
+    With ``large_cells``, also the large mazes (:func:`~._large.large_mazes`); with
+    ``transit_cells``, transit beside the loop model (:func:`~._transit.transit_rates`);
+    ``stage`` is
     told each section as it begins (for progress).
 
     One stimulus is drawn for the largest size; a smaller ensemble runs its first
@@ -350,11 +353,13 @@ def run_bench(compiled: CompiledMaze, sizes: tuple[int, ...] = (10_000, 1_000_00
     machine = machine_scaling(compiled, e2e_sizes) if e2e_sizes else None
     say("large mazes")
     large = large_mazes(large_cells, large_loops) if large_cells else []
+    say("transit physics")
+    transit = transit_rates(compiled, transit_cells) if transit_cells else None
     return {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name,
             "gates": len(synthesized_netlist(compiled).gates),
             "word_ops_per_cycle": ops, "amaranth": amaranth, "rows": rows,
             "kernel_ceiling": ceiling, "ppsim": ppsim, "end_to_end": e2e, "machine": machine,
-            "large_mazes": large}
+            "large_mazes": large, "transit": transit}
 
 
 def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
@@ -490,6 +495,7 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
     lines += _end_to_end_lines(data.get("end_to_end", []), md)
     lines += _machine_lines(data.get("machine"), data.get("end_to_end", []))
     lines += large_lines(data.get("large_mazes", []), md)
+    lines += transit_lines(data.get("transit"))
     pp = data.get("ppsim")
     if pp is not None:
         theirs = ("ppsim not installed (pip install 'cellsynth[crosscheck]')"

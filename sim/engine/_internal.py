@@ -40,6 +40,7 @@ from .walks import (
     WalkTables,
     maze_arrays,
     passes_targets,
+    record_every,
     tables_for,
     walk_cells,
     walk_edges,
@@ -55,7 +56,8 @@ __all__ = [
     "DENSE_BITS", "LISTED", "MAX_TALLY", "WORD_BITS", "HistoryBuilder", "pack",
     "state_dtype", "unpack", "words_for",
     "MAX_WALK_INDEX", "TABLE_POLICIES", "MazeArrays", "WalkFacts", "WalkTables",
-    "maze_arrays", "passes_targets", "tables_for", "walk_cells", "walk_edges", "walk_tables",
+    "maze_arrays", "passes_targets", "record_every", "tables_for", "walk_cells", "walk_edges",
+    "walk_tables",
 ]
 
 

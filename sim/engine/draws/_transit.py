@@ -7,9 +7,11 @@ threads:
 
 - :func:`leaving`: each cell at a node dwells (draw c of ``dwell``) or leaves, and the
   ``region`` its logic is asked at (its node's intersection number);
-- :func:`move`: each leaving cell's branch, the detection of the segment it ends (draw
-  2c of ``detect``), its edge; each arrival's loss (draw c of ``loss``) and, at start,
-  the detection of its last segment (draw 2c + 1) and the loop's end;
+- :func:`depart`: each leaving cell's branch, the detection of the segment it ends (draw
+  2c of ``detect``), its edge;
+- :func:`arrive`: each cell on an edge a step on; each arrival's loss (draw c of
+  ``loss``) and, at start, the detection of its last segment (draw 2c + 1) and the loop's
+  end;
 - :func:`at_nodes`: the alive cells at the nodes where cells meet, grouped by node;
 - :func:`node_matchings`: a uniformly random matching at each node, pair q (numbered
   node by node) meeting on draw q of ``meet``, its first listening on coin q of
@@ -28,7 +30,7 @@ import numpy as np
 from .._jit import jit
 from ._stream import below, coin, draw, subkey, uniform
 
-__all__ = ["Positions", "Moved", "positions_at_start", "leaving", "move", "at_nodes",
+__all__ = ["Positions", "Moved", "positions_at_start", "leaving", "depart", "arrive", "at_nodes",
            "node_matchings", "node_pairs"]
 
 
@@ -89,97 +91,103 @@ def leaving(plan, at, alive, key, region):  # pragma: no cover
     return out
 
 
-# One thread: a parallel loop here left some of the positions its callees wrote unwritten.
 @jit()
-def move(plan, at, alive, codes, going, reach, hit_miss, keys, moved):  # pragma: no cover
-    """One step's moves, in place (see the module docstring); returns the cells lost.
+def depart(plan, at, alive, codes, going, reach, hit_miss, key, moved):  # pragma: no cover
+    """Each leaving cell's move onto its edge (``going`` from :func:`leaving`, ``codes``
+    (M,) unsigned its ``direction``), as the walker makes a move (walks/_nodes.py): a cut
+    where an intersection is left, at start, or where an open scope closes; the segment it
+    ends detected, if a scope is open, against the targets now (``reach``, (N,) int64, and
+    ``hit_miss``, (2,) uint64 the thresholds of 1 − p_fn and p_fp; draw 2c of ``key``);
+    then its scopes updated. Clears and writes ``moved``; updates ``at``.
 
-    plan : TransitPlan; at : Positions, updated; alive : (M,) bool, updated; codes : (M,)
-    unsigned, each leaving cell's ``direction``; going : (M,) bool, from :func:`leaving`;
-    reach : (N,) int64, :func:`~cellsynth.sim.engine.walks._transit.target_reach` of the
-    step's targets; hit_miss : (2,) uint64, the thresholds of 1 − p_fn and p_fp; keys :
-    (2,) uint64, the step's ``loss`` and ``detect``; moved : Moved, written.
+    plan : TransitPlan; at : Positions; alive : (M,) bool; key : uint64.
     """
-    M, W = at.opened.shape
-    lost = 0
-    for c in numba.prange(M):
+    # Plain locals, one loop: the same steps through the tuples' fields in helper
+    # functions compiled many times slower.
+    node, left, first, opened = at.node, at.left, at.first, at.opened
+    number, degree, succ, closes = plan.number, plan.degree, plan.succ, plan.closes
+    start, scope, end, length = plan.start, plan.scope, plan.end, plan.length
+    credited, arrived = moved.credited, moved.arrived
+    W = opened.shape[1]
+    for c in range(len(alive)):
         for w in range(W):
-            moved.credited[c, w] = 0
-        moved.arrived[c] = False
-        if not alive[c]:
+            credited[c, w] = 0
+        arrived[c] = False
+        if not going[c]:
             continue
-        if going[c]:
-            _depart(plan, at, c, codes[c], reach, hit_miss, keys[1], moved)
-        if at.left[c] > 0:
-            at.left[c] -= 1
-            if at.left[c] == 0 and not _arrive(plan, at, c, reach, hit_miss, keys, moved):
-                alive[c] = False
-                lost += 1
-                for w in range(W):
-                    moved.credited[c, w] = 0
-    return lost
-
-
-@jit()
-def _depart(plan, at, c, code, reach, hit_miss, key, moved):  # pragma: no cover
-    # The walker's move (walks/_nodes.py, _walk_block) for one cell: a cut where an
-    # intersection is left, at start, or where an open scope closes; the segment it ends
-    # detected (if a scope is open) against the targets now; then its scopes updated.
-    W = at.opened.shape[1]
-    u = at.node[c]
-    k = plan.number[u]
-    branch = np.uint64(code) % np.uint64(plan.degree[u]) if k > 0 else np.uint64(0)
-    v = plan.succ[u, branch]
-    cut = k > 0 or u == plan.start
-    any_open = False
-    for w in range(W):
-        any_open |= at.opened[c, w] != 0
-        if plan.scope:
-            cut |= (at.opened[c, w] & plan.closes[v, w]) != 0
-    if cut and any_open:
-        _detect(at, c, reach[at.first[c]] >= plan.end[u], hit_miss, key, 2 * c, moved)
-    if k > 0:
-        if not plan.scope:
-            for w in range(W):
-                at.opened[c, w] = 0
-        at.opened[c, (k - 1) >> 6] |= np.uint64(1) << np.uint64((k - 1) & 63)
-    if plan.scope:
-        for w in range(W):
-            at.opened[c, w] &= ~plan.closes[v, w]
-    if cut:
-        at.first[c] = v
-    at.node[c] = v
-    at.left[c] = plan.length[u, branch]
-
-
-@jit()
-def _arrive(plan, at, c, reach, hit_miss, keys, moved):  # pragma: no cover
-    # Entering a node: lost (draw c of the loss key), or at start the loop's last segment
-    # detected (under scope every scope has closed by then) and the loop ended.
-    v = at.node[c]
-    if (draw(keys[0], c) >> np.uint64(11)) >= plan.keep[v]:
-        return False
-    if v == plan.start:
-        W = at.opened.shape[1]
+        u = node[c]
+        k = number[u]
+        branch = np.int64(codes[c]) % degree[u] if k > 0 else 0
+        v = succ[u, branch]
+        cut = k > 0 or u == start
         any_open = False
         for w in range(W):
-            any_open |= at.opened[c, w] != 0
-        if any_open:
-            _detect(at, c, reach[at.first[c]] >= 0, hit_miss, keys[1], 2 * c + 1, moved)
-        for w in range(W):
-            at.opened[c, w] = 0
-        at.first[c] = v
-        at.loops[c] += 1
-        moved.arrived[c] = True
-    return True
+            any_open |= opened[c, w] != 0
+            if scope:
+                cut |= (opened[c, w] & closes[v, w]) != 0
+        if cut and any_open:
+            t = hit_miss[0] if reach[first[c]] >= end[u] else hit_miss[1]
+            if (draw(key, 2 * c) >> np.uint64(11)) < t:
+                for w in range(W):
+                    credited[c, w] |= opened[c, w]
+        if k > 0:
+            if not scope:
+                for w in range(W):
+                    opened[c, w] = 0
+            opened[c, (k - 1) >> 6] |= np.uint64(1) << np.uint64((k - 1) & 63)
+        if scope:
+            for w in range(W):
+                opened[c, w] &= ~closes[v, w]
+        if cut:
+            first[c] = v
+        node[c] = v
+        left[c] = length[u, branch]
 
 
 @jit()
-def _detect(at, c, hit, hit_miss, key, i, moved):  # pragma: no cover
-    t = hit_miss[0] if hit else hit_miss[1]
-    if (draw(key, i) >> np.uint64(11)) < t:
-        for w in range(at.opened.shape[1]):
-            moved.credited[c, w] |= at.opened[c, w]
+def arrive(plan, at, alive, reach, hit_miss, keys, moved):  # pragma: no cover
+    """Every alive cell on an edge a step on; one that reaches its node may be lost (draw
+    c of ``keys[0]`` against the node's ``plan.keep``), and one that reaches start has
+    its last segment detected (draw 2c + 1 of ``keys[1]``; under scope every scope has
+    closed by then) and its loop ended (``moved.arrived``). Returns the cells lost.
+
+    plan : TransitPlan; at : Positions, updated; alive : (M,) bool, updated; reach,
+    hit_miss : as :func:`depart`; keys : (2,) uint64, the step's ``loss`` and ``detect``.
+    """
+    node, left, first, opened, loops = at.node, at.left, at.first, at.opened, at.loops
+    keep, start = plan.keep, plan.start
+    credited, arrived = moved.credited, moved.arrived
+    W = opened.shape[1]
+    lost = 0
+    for c in range(len(alive)):
+        if not alive[c] or left[c] == 0:
+            continue
+        left[c] -= 1
+        if left[c] > 0:
+            continue
+        v = node[c]
+        if (draw(keys[0], c) >> np.uint64(11)) >= keep[v]:
+            alive[c] = False
+            lost += 1
+            for w in range(W):
+                credited[c, w] = 0
+            continue
+        if v != start:
+            continue
+        any_open = False
+        for w in range(W):
+            any_open |= opened[c, w] != 0
+        if any_open:
+            t = hit_miss[0] if reach[first[c]] >= 0 else hit_miss[1]
+            if (draw(keys[1], 2 * c + 1) >> np.uint64(11)) < t:
+                for w in range(W):
+                    credited[c, w] |= opened[c, w]
+        for w in range(W):
+            opened[c, w] = 0
+        first[c] = v
+        loops[c] += 1
+        arrived[c] = True
+    return lost
 
 
 @jit()

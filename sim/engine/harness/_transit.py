@@ -29,9 +29,10 @@ from ..draws._matching import pair_levels
 from ..draws._transit import (
     Moved,
     Positions,
+    arrive,
     at_nodes,
+    depart,
     leaving,
-    move,
     node_matchings,
     node_pairs,
     positions_at_start,
@@ -94,8 +95,10 @@ def step_moves(cells: CellBackend, transit: Transit, keys: dict[str, np.uint64])
     at, alive = transit.at, transit.ensemble.alive
     going = leaving(transit.plan, at, alive, keys["dwell"], transit.region)
     codes = np.asarray(cells.direction(transit.region))
-    lost = move(transit.plan, at, alive, codes, going, transit.reach, transit.hit_miss,
-                np.array([keys["loss"], keys["detect"]], dtype=np.uint64), transit.moved)
+    depart(transit.plan, at, alive, codes, going, transit.reach, transit.hit_miss,
+           keys["detect"], transit.moved)
+    lost = arrive(transit.plan, at, alive, transit.reach, transit.hit_miss,
+                  np.array([keys["loss"], keys["detect"]], dtype=np.uint64), transit.moved)
     if lost:
         transit.ensemble.lost_some()
     _detect(cells, transit)
@@ -108,7 +111,11 @@ def _detect(cells: CellBackend, transit: Transit) -> None:
     hit = np.flatnonzero(credited.any(axis=1))
     if not len(hit):
         return
-    distinct, inverse = np.unique(credited[hit], axis=0, return_inverse=True)
+    if credited.shape[1] == 1:      # one word a set: a flat unique sorts words, not rows
+        words, inverse = np.unique(credited[hit, 0], return_inverse=True)
+        distinct = words[:, None]
+    else:
+        distinct, inverse = np.unique(credited[hit], axis=0, return_inverse=True)
     sets = np.zeros((len(distinct) + 1, transit.layout.S), dtype=bool)
     sets[1:] = transit.layout.credit_columns(unpack(distinct, transit.layout.I))
     credit = np.zeros(len(credited), dtype=state_dtype(max(1, len(sets).bit_length())))
