@@ -8,6 +8,7 @@ from typing import Any
 from cellsynth.compiler import (
     Maze,
     MazeError,
+    authors_network,
     compile_maze,
     dump_maze_json,
     random_maze,
@@ -32,11 +33,15 @@ def add_maze(sub: Any) -> None:
                       help="branches per artery: one number, or one per level (2,3,2)")
     tree.add_argument("--p-lost", type=float, default=0.0,
                       help="loss probability in each capillary bed")
-    network = kinds.add_parser("network", help="links forward and back to start, like the "
-                               "paper's authors' random networks")
+    network = kinds.add_parser("network", help="the paper's authors' random networks, drawn "
+                               "as their code draws them (or a spine of forward links)")
     network.add_argument("nodes", type=count())
-    network.add_argument("--successors", type=count(), default=2,
-                         help="forward links a node draws")
+    network.add_argument("--family", choices=("authors", "spine"), default="authors",
+                         help="authors: their create_graph, exactly, for numpy.random."
+                              "seed(SEED); spine: a forward spine with --successors links a "
+                              "node (default: authors)")
+    network.add_argument("--successors", type=count(), default=None,
+                         help="links a node draws, spine family only (default 2)")
     network.add_argument("--seed", type=count(0), default=0, help="seed of the draws")
     rand = kinds.add_parser("random", help="forward jumps and optional inner cycles")
     rand.add_argument("nodes", type=count())
@@ -60,8 +65,13 @@ def _build(args: argparse.Namespace) -> Maze:
         levels = wholes(args.branching, "--branching")
         branching = levels[0] if len(levels) == 1 else levels
         return vascular_tree(args.depth, branching, p_lost=args.p_lost)
+    if args.kind == "network" and args.family == "authors":
+        if args.successors is not None:
+            raise MazeError("--successors shapes the spine family; the authors' networks "
+                            "draw their own links (give --family spine)")
+        return authors_network(args.nodes, seed=args.seed)
     if args.kind == "network":
-        return random_network(args.nodes, args.successors, seed=args.seed)
+        return random_network(args.nodes, args.successors or 2, seed=args.seed)
     return random_maze(args.nodes, args.intersections, seed=args.seed,
                        inner_cycles=args.inner_cycles, max_branches=args.max_branches)
 

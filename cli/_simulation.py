@@ -24,6 +24,8 @@ from cellsynth.sim import (
     ScenarioError,
     Simulator,
     animate_density,
+    at_loops,
+    axis_of,
     can_write_mp4,
     compare,
     comparison_report,
@@ -95,8 +97,9 @@ def add_compare(sub: Any) -> None:
                           "Bayes limit for several rho")
     comp.add_argument("source", metavar="MAZE-or-SCENARIO")
     comp.add_argument("--backend", default="gate", help="cell backend (default: gate)")
-    comp.add_argument("--rho", dest="rhos", default="0.1,1,10", help="rho values, "
-                      "comma-separated (default: 0.1,1,10)")
+    comp.add_argument("--rho", dest="rhos", default=None, help="rho values, "
+                      "comma-separated (default: 0.1,1,10); under --physics transit, "
+                      "p_meet values (default: 0.1,0.5,1)")
     comp.add_argument("--seeds", type=count(1), default=5,
                       help="independent runs a side (ensemble and filter) at each rho")
     comp.add_argument("--plot", type=figure_file, default=None, help="write the rho figure here")
@@ -208,10 +211,13 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 
 def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth compare``."""
-    rhos = numbers(args.rhos, "--rho")
     scenario = scenario_from_args(args, COMPARE_BASE)
+    axis = axis_of(scenario.params)
+    given = args.rhos or ("0.1,0.5,1" if scenario.params.transit else "0.1,1,10")
+    rhos = numbers(given, "--rho")
     for rho in rhos:
-        scenario.params.with_(rho=rho)        # validates each value before any work
+        scenario.params.with_(**{axis: rho})  # validates each value before any work
+    at_loops(scenario.compiled, scenario.params)
     simulator(scenario.backend)               # an unknown name fails before any work
     bar = ProgressBar(args.seeds * (len(rhos) + 2), "compare")
     try:

@@ -15,6 +15,7 @@ from it.
 (2, 3, 10, 11, 12, 13, 14, 15, 1)
 """
 
+from ._authors import MAX_AUTHORS_NODES, authors_network, population
 from ._budget import budget_json, budget_report
 from ._cache import cache_dir
 from ._compile import CompiledMaze, Intersection, LoopCounts, Walk, compile_maze, field_bits
@@ -37,7 +38,7 @@ __all__ = [
     # mazes
     "Maze", "NodeId", "RawNode", "RawEdge", "build_maze",
     "load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes", "random_maze",
-    "random_network", "vascular_tree",
+    "random_network", "vascular_tree", "authors_network", "MAX_AUTHORS_NODES", "population",
     "maze_layout",
     # compilation
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",

@@ -86,10 +86,47 @@ def test_maze_command_refuses_bad_input_in_one_line(capsys):
     assert err.startswith("cellsynth: error: A vascular tree needs depth >= 1")
     assert main(["maze", "network", "10", "--targets", "99"]) == 2
     assert capsys.readouterr().err == ("cellsynth: error: Target '99' is not a node of maze "
-                                       "'network-n10-s2-0'\n")
+                                       "'authors-n10-0'\n")
+    assert main(["maze", "network", "10", "--successors", "3"]) == 2
+    assert "--family spine" in capsys.readouterr().err
+    assert main(["maze", "network", "10", "--family", "spine", "--targets", "99"]) == 2
+    assert "'network-n10-s2-0'" in capsys.readouterr().err
 
 
 def test_bundled_vascular_maze():
     cm = compile_maze(load_maze("vascular"))
     assert (cm.I, cm.B, cm.counts.loops) == (29, 59, 32)
     assert cm.maze.targets == ("C2101",) and cm.credit_map().fixed
+
+
+#: Networks the authors' own create_graph(n) returned after numpy.random.seed(seed)
+#: (graph_generation.py of anapervan/temp-bayesian-particles, run under NumPy 2): their
+#: links, as (from, to). authors_network must draw the very same.
+AUTHORS = {
+    (8, 1): [(0, 1), (1, 2), (1, 3), (1, 5), (2, 4), (2, 5), (3, 0), (3, 5), (4, 0), (4, 5),
+             (4, 7), (5, 0), (5, 6), (6, 7), (7, 0)],
+    (10, 2): [(0, 1), (0, 2), (0, 3), (1, 5), (1, 6), (1, 8), (2, 6), (3, 4), (3, 7), (3, 9),
+              (4, 0), (4, 9), (5, 8), (5, 9), (6, 0), (6, 8), (7, 8), (8, 9), (9, 0)],
+    (12, 4): [(0, 1), (0, 2), (0, 4), (0, 6), (1, 0), (1, 7), (1, 9), (1, 11), (2, 3), (2, 7),
+              (3, 5), (4, 8), (5, 0), (5, 11), (6, 11), (7, 9), (8, 10), (9, 11), (10, 11),
+              (11, 0)],
+}
+
+
+@pytest.mark.parametrize("n, seed", list(AUTHORS))
+def test_the_authors_networks_are_drawn_as_their_code_draws_them(n, seed):
+    from cellsynth.compiler import authors_network
+
+    maze = authors_network(n, seed)
+    links = sorted((u, v) for u, succ in zip(maze.nodes, maze.branches) for v in succ)
+    assert links == AUTHORS[n, seed]
+    cm = compile_maze(maze)
+    assert cm.counts.trapped_policies == 0 and maze.start == 0
+
+
+def test_the_authors_population_and_bounds():
+    from cellsynth.compiler import MazeError, authors_network, population
+
+    assert population(0.1, 8) == 19           # 1/q + (log2 8)^2 = 10 + 9
+    with pytest.raises(MazeError, match="3 to 40 nodes"):
+        authors_network(41)

@@ -169,3 +169,64 @@ def test_a_transit_run_past_a_working_day_is_refused_in_steps():
     p = Params(cells=10**8, loops=1000, physics="transit")
     with pytest.raises(ScenarioError, match="records of 9 steps"):
         check_resources(compiled("circulatory"), p, "gate", 1)
+
+
+def test_a_transit_history_is_read_at_mean_loops():
+    # Every circulatory loop is 9 steps: with no dwell, mean loop k is exactly step 9k.
+    from cellsynth.sim import at_loops
+
+    cm = compiled("circulatory")
+    p = Params(cells=100, loops=3, physics="transit")
+    run = at_loops(cm, p)
+    assert run.record_every == 1 and run.loops == (3 + 1) * 9
+    h = simulator("model")(cm, run).at_loops(3)
+    assert h.steps.tolist() == [0, 9, 18, 27] and h.mean_loops.tolist() == [0, 1, 2, 3]
+    # With dwell the slowest loop takes longer; each loop k is read where the alive
+    # cells have done k loops on average.
+    slow = at_loops(cm, p.with_(dwell="authors"))
+    read = simulator("model")(cm, slow).at_loops(3)
+    assert all(m >= k for k, m in enumerate(read.mean_loops))
+
+
+def test_reading_at_loops_keeps_the_schedules_steps():
+    from cellsynth.sim import at_loops
+
+    cm = compiled("circulatory")
+    p = Params(cells=10, loops=5, physics="transit", schedule=((3, (16,)),))
+    assert at_loops(cm, p).schedule == ((2 * 9 + 1, (16,)),)
+
+
+def test_a_maze_with_a_cycle_that_avoids_start_has_no_mean_loop():
+    from cellsynth.sim import at_loops
+
+    with pytest.raises(ScenarioError, match="cycle that avoids start"):
+        at_loops(compiled("random-14-3"), Params(physics="transit"))
+
+
+def test_compare_runs_under_transit_along_p_meet():
+    from cellsynth.sim import compare
+
+    cm = compiled("circulatory")
+    c = compare(cm, Params(cells=150, loops=4, physics="transit"), "model", (0.2, 1.0), 3)
+    data = c.as_json()
+    assert [e["p_meet"] for e in data["p_meet"]] == [0.2, 1.0] and "rho" not in data
+    assert [e["p_meet"] for e in data["two_sample"]["p_meet"]] == [0.2, 1.0]
+    assert c.first[1.0].loops == 4 and c.first[1.0].mean_loops.tolist() == [0, 1, 2, 3, 4]
+
+
+def test_the_command_line_runs_transit_and_refuses_what_contradicts_it(capsys):
+    from cellsynth.cli import main
+
+    assert main(["simulate", "circulatory", "--physics", "transit", "--cells", "50",
+                 "--loops", "2", "--dwell", "authors"]) == 0
+    out = capsys.readouterr().out
+    assert "transit (dwell authors" in out and "mean loops" in out
+    assert main(["compare", "circulatory", "--physics", "transit", "--cells", "60",
+                 "--loops", "2", "--seeds", "1", "--rho", "1"]) == 0
+    assert "read at mean loops 1..2" in capsys.readouterr().out
+    for bad in (["--physics", "transit", "--backend", "count"], ["--meet", "start"],
+                ["--physics", "transit", "--rho", "2"], ["--physics", "transit",
+                                                          "--p-dwell", "1"]):
+        assert main(["simulate", "circulatory", *bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err

@@ -20,6 +20,8 @@ from ._chain import chain_report, run_chain
 from ._compare import (
                        MAX_FIELD_COLUMNS,
                        Comparison,
+                       at_loops,
+                       axis_of,
                        compare,
                        comparison_report,
                        save_comparison_plot,
@@ -86,7 +88,8 @@ __all__ = [
     "convergence_loop", "convergence_of", "neutral_fields", "homozygosity",
     "mean_ci", "median_range",
     # comparisons, faults, reports
-    "compare", "Comparison", "comparison_report", "save_comparison_plot", "MAX_FIELD_COLUMNS",
+    "compare", "Comparison", "at_loops", "axis_of", "comparison_report", "save_comparison_plot",
+    "MAX_FIELD_COLUMNS",
     "defect_sweep", "random_defects", "DefectRow", "defect_report", "simulate_report",
     # studies
     "run_paper", "Claim", "claims_report", "EXPERIMENTS",

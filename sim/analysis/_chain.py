@@ -4,7 +4,8 @@
 2. read back the written ``netlist.json`` and run the gate-level ensemble;
    cross-check it bit for bit against the behavioural model;
 3. compare the gate-level ensemble with the particle filter and the Bayes
-   limit for ρ = 0.1, 1, 10;
+   limit for ρ = 0.1, 1, 10 (under transit physics, for p_meet = 0.1, 0.5, 1, read at
+   mean loops);
 4. write figures and ``report.md`` saying what was measured.
 """
 
@@ -42,7 +43,7 @@ def run_chain(compiled: CompiledMaze, out: Path, *, params: Params, seeds: int =
     shown = sorted({t for t in (0, 2, 5, params.loops) if t <= params.loops})
     plot_density(history, shown, out / "density.png")
     step(2)
-    comparison = compare(compiled, params, gate, (0.1, 1.0, 10.0), seeds)
+    comparison = compare(compiled, params, gate, AXIS[params.physics], seeds)
     save_comparison_plot(comparison, out / "rho.png")
     step(3)
     data = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
@@ -57,6 +58,17 @@ def run_chain(compiled: CompiledMaze, out: Path, *, params: Params, seeds: int =
     step(4)
     return reports, data
 
+
+#: The values the comparison runs at, by physics: ρ, or p_meet under transit.
+AXIS = {"loop": (0.1, 1.0, 10.0), "transit": (0.1, 0.5, 1.0)}
+
+#: What a transit comparison is expected to show, whatever the rule.
+EXPECTED_TRANSIT = (
+    "What to expect: the paper's claim is about its loop model, where cells meet only at "
+    "start after a whole loop. Under transit physics they meet at every node they share, "
+    "half way round, before the loop's detections are in, so nothing says the ensemble "
+    "approaches the filter; the comparison, read at mean loops, measures how far it is "
+    "(docs/transit.md).")
 
 #: What the comparison is expected to show for each encounter rule (docs/studies.md,
 #: "Encounter rules"), said before its verdicts so that a DIFFER reads as a finding.
@@ -99,7 +111,8 @@ def chain_report(compiled: CompiledMaze, cell: dict[str, Any], agrees: bool,
         f"{strong}{verdict}{strong}. Figures: `states.png` (cells per state), `density.png` "
         f"(where the cells walk).", "",
         f"{h2}4. Against the particle filter", "",
-        EXPECTED.get(compiled.rule, ""), "",
+        EXPECTED_TRANSIT if comparison.params.transit else EXPECTED.get(compiled.rule, ""),
+        "",
         comparison_report(comparison, format).split("\n", 2)[2], "",
         "Figure: `rho.png`, field by field (the fields that carry information): each code's "
         "share per loop, the ensemble's mean over seeds with ± one run-to-run SD beside the "

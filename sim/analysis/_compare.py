@@ -36,11 +36,12 @@ from cellsynth.sim.engine import (
     BackendFactory,
     History,
     Params,
+    ScenarioError,
     check_runs,
     simulate,
     simulator,
 )
-from cellsynth.sim.engine._internal import DENSE_BITS
+from cellsynth.sim.engine._internal import DENSE_BITS, longest_loop_steps, record_every
 
 from ._figures import loop_ticks, plot_rho_comparison, save_figure, subplots
 from ._filter import PolicyTrace, bayes_limit, particle_filter
@@ -92,6 +93,7 @@ class Comparison:
 
     def as_json(self) -> dict[str, Any]:
         whole = not self.neutral       # a neutral field's drift would dominate whole words
+        axis = axis_of(self.params)    # the key of each value's entries: rho, or p_meet
 
         def words(values: list[float]) -> dict[str, Any] | None:
             return summary(values) if whole else None
@@ -108,14 +110,14 @@ class Comparison:
                 "neutral_fields": [str(self.compiled.intersections[k].node)
                                    for k in self.neutral],
                 "drift": {"filter": self.drift.get(None, []),
-                          "rho": [{"rho": rho, "homozygosity": self.drift.get(rho, [])}
-                                  for rho in self.to_filter]},
+                          axis: [{axis: rho, "homozygosity": self.drift.get(rho, [])}
+                                 for rho in self.to_filter]},
                 "floor": words(self.floor), "filter_to_bayes": words(self.filter_to_bayes),
                 "field_floor": [summary(list(v)) for v in zip(*self.field_floor)],
                 "two_sample": None if self.calibration is None or self.tests is None else {
                     "calibration": self.calibration.as_json(),
-                    "rho": [{"rho": rho, **t.as_json()} for rho, t in self.tests.items()]},
-                "rho": [{"rho": rho, "to_filter": words(self.to_filter[rho]),
+                    axis: [{axis: rho, **t.as_json()} for rho, t in self.tests.items()]},
+                axis: [{axis: rho, "to_filter": words(self.to_filter[rho]),
                          "to_bayes": words(self.to_bayes[rho]),
                          "fields_to_filter": [summary(list(v))
                                               for v in zip(*self.field_to_filter[rho])]}
@@ -138,16 +140,52 @@ def _dense(history: History) -> np.ndarray | None:
     return history.policy_distribution() if history.dense else None
 
 
+def axis_of(params: Params) -> str:
+    """What a comparison's values are: ρ under the loop model, p_meet under transit."""
+    return "p_meet" if params.transit else "rho"
+
+
+def at_loops(compiled: CompiledMaze, params: Params) -> Params:
+    """The run that reads a transit ensemble at mean loops 0..T (``params.loops``): a record
+    every step, for T + 1 times the expected steps of the maze's slowest loop (so that the
+    alive cells complete T loops on average), the target schedule's loops turned into
+    the same steps as ``params`` gives them. A loop run is its own reading."""
+    if not params.transit:
+        return params
+    longest = longest_loop_steps(compiled, params)
+    if longest is None:
+        raise ScenarioError(f"Maze {compiled.maze.name!r} has a cycle that avoids start: a "
+                            f"trapped cell never completes a loop, so a transit ensemble "
+                            f"has no mean loop to compare at")
+    every = record_every(compiled, params)
+    steps = (params.loops + 1) * max(1, math.ceil(longest))
+    schedule = tuple(((t - 1) * every + 1, targets) for t, targets in params.schedule)
+    return params.with_(record_every=1, loops=steps, schedule=schedule)
+
+
+def _ensemble(compiled: CompiledMaze, params: Params, backend: BackendFactory | str) -> History:
+    """An ensemble's history at loops 0..T (a transit run read at mean loops)."""
+    run = at_loops(compiled, params)
+    history = (simulator(backend)(compiled, run) if isinstance(backend, str)
+               else simulate(compiled, run, backend))
+    return history.at_loops(params.loops)
+
+
 def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | str,
             rhos: Sequence[float], seeds: int,
             progress: Callable[[int, int], None] | None = None) -> Comparison:
     """Run the comparison (see the module docstring); seeds are params.seed + 0..seeds−1.
 
-    ``backend`` is a backend factory or a name (``count`` included); ``progress`` is called
-    with (runs done, runs in all) as the filters and ensembles finish."""
+    ``rhos`` are ρ values, or under transit physics p_meet values (:func:`axis_of`); a
+    transit ensemble is read at mean loops 1..T against the loop-indexed filter
+    (:func:`at_loops`). ``backend`` is a backend factory or a name (``count`` included);
+    ``progress`` is called with (runs done, runs in all) as the filters and ensembles
+    finish."""
     name = backend if isinstance(backend, str) else getattr(backend, "name", "model")
-    check_runs(compiled, params.with_(rho=max(rhos, default=params.rho)), name,
-               seeds * (len(rhos) + 2), "This comparison", "--seeds or rho values")
+    axis = axis_of(params)
+    top = params.with_(**{axis: max(rhos, default=getattr(params, axis))})
+    check_runs(compiled, at_loops(compiled, top), name, seeds * (len(rhos) + 2),
+               "This comparison", f"--seeds or {axis} values")
     total, done = seeds * (len(rhos) + 2), 0
 
     def ran() -> None:
@@ -174,9 +212,8 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
     for rho in rhos:
         to_filter[rho], to_bayes[rho], field_to_filter[rho], fields[rho] = [], [], [], []
         for s in range(seeds):
-            run = params.with_(rho=rho, seed=params.seed + s)
-            history = (simulator(backend)(compiled, run) if isinstance(backend, str)
-                       else simulate(compiled, run, backend))
+            history = _ensemble(compiled, params.with_(**{axis: rho, "seed": params.seed + s}),
+                                backend)
             ran()
             dist = _dense(history)
             to_filter[rho].append(_mean_tv(dist, filters[s].dense))
@@ -227,7 +264,8 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
         fields = [f"{name} (neutral)" if k in c.neutral else name
                   for k, name in enumerate(fields)]
     whole = not c.neutral           # a neutral field's drift would dominate whole words
-    rows = [("rho", "TV to filter", "95% CI", "TV to Bayes", "95% CI", *fields)]
+    axis = axis_of(c.params)
+    rows = [(axis, "TV to filter", "95% CI", "TV to Bayes", "95% CI", *fields)]
     for rho in c.to_filter:
         f, b = ((_ci(c.to_filter[rho]), _ci(c.to_bayes[rho])) if whole else
                 (("–", ""), ("–", "")))
@@ -240,6 +278,9 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
             f"seed{'s' * (len(c.floor) != 1)}, {p.loops} loops, p_fp {p.p_fp}, p_fn {p.p_fn}")
     floor, pf = _ci(c.floor), _ci(c.filter_to_bayes)
     interval = f"; 95% CI {floor[1]}" if floor[1] and whole else ""
+    if p.transit:
+        head += (f"; transit physics (meet {p.meet}, pairs {p.pairs}), read at mean loops "
+                 f"1..{p.loops}")
     tail = (f"Mean TV distance over loops 1..{p.loops}. The floor row is two independent "
             f"filters against each other (sampling error{interval}); "
             f"filter to Bayes: {pf[0]}. Bayes limit: {c.bayes.method}.")
@@ -249,7 +290,7 @@ def comparison_report(c: Comparison, format: str = "text") -> str:
     if c.neutral:
         nodes = ", ".join(str(c.compiled.intersections[k].node) for k in c.neutral)
         drifts = "; ".join(
-            f"{'filter' if rho is None else f'rho {rho:g}'} "
+            f"{'filter' if rho is None else f'{axis} {rho:g}'} "
             f"{', '.join(f'{h:.3f}' for h in values)}" for rho, values in c.drift.items())
         tail += (f" The field of node {nodes} carries no information for these targets (every "
                  f"code is as good), so its codes drift at random in every finite ensemble and "
@@ -284,7 +325,7 @@ def _two_sample_section(c: Comparison, md: bool) -> str:
                 spreads, _sd_ratio(t.spread_ratio), f"{t.energy:.4f} (p {t.energy_p:.3f})",
                 f"{t.detectable:.4f}")
     rows = [row("filter vs filter", c.calibration)]
-    rows += [row(f"rho {rho:g}", t) for rho, t in c.tests.items()]
+    rows += [row(f"{axis_of(c.params)} {rho:g}", t) for rho, t in c.tests.items()]
     table = format_table(("runs", "means", "largest z", "spreads", "SD ratio",
                           "trajectories (energy)", "detectable"), rows, md)
     R = c.calibration.runs
@@ -323,8 +364,13 @@ def save_comparison_plot(c: Comparison, path: Path) -> Path:
     """The per-field view (:func:`plot_field_comparison`); without the seeds' shares, the
     ρ panels beside the filter (Fig. diff_rho) for the first seed."""
     if not c.runs:
-        return plot_rho_comparison(c.compiled, c.first, c.filter, c.bayes, path)
+        return plot_rho_comparison(c.compiled, c.first, c.filter, c.bayes, path, _symbol(c))
     return plot_field_comparison(c, path)
+
+
+def _symbol(c: Comparison) -> str:
+    """The comparison's values as a figure names them: ρ, or p_meet under transit."""
+    return "p_meet" if c.params.transit else "ρ"
 
 
 #: The per-field figure shows at most this many informative fields, and codes per field.
@@ -349,7 +395,8 @@ def plot_field_comparison(c: Comparison, path: Path) -> Path:
         node = c.compiled.intersections[k].node
         for ax, rho in zip(row, rhos):
             _field_panel(ax, c.runs[rho][:, :, k], pf[:, :, k], codes)
-            ax.set_title(f"ρ = {rho:g}, node {node}: {_verdict(c, rho)}", fontsize="small")
+            ax.set_title(f"{_symbol(c)} = {rho:g}, node {node}: {_verdict(c, rho)}",
+                         fontsize="small")
         row[0].set_ylabel(f"share, field {k + 1} (node {node})")
         row[-1].legend(fontsize="x-small", title="code", loc="upper left",
                        bbox_to_anchor=(1.0, 1.0))

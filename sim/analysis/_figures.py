@@ -91,12 +91,14 @@ def _on_target_policies(history: History) -> np.ndarray | None:
 
 
 def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, History],
-                        pf: PolicyTrace, bayes: PolicyTrace, path: Path) -> Path:
-    """One panel per ρ, then the particle filter: share of each policy over loops (the
-    share on a target route where the policy word is too long for dense shares)."""
+                        pf: PolicyTrace, bayes: PolicyTrace, path: Path,
+                        symbol: str = "ρ") -> Path:
+    """One panel per ρ (or another value, named ``symbol``), then the particle filter:
+    share of each policy over loops (the share on a target route where the policy word is
+    too long for dense shares)."""
     if bayes.dense is None or not all(h.dense for h in ensembles.values()):
-        return _plot_on_target(compiled, ensembles, pf, bayes, path)
-    panels = [(f"ρ = {rho:g}", h.policy_distribution()) for rho, h in ensembles.items()]
+        return _plot_on_target(compiled, ensembles, pf, bayes, path, symbol)
+    panels = [(f"{symbol} = {rho:g}", h.policy_distribution()) for rho, h in ensembles.items()]
     panels.append(("particle filter", pf.distribution))
     fig, axes = subplots(1, len(panels), figsize=(3.4 * len(panels), 3.2), sharey=True)
     # The policies that matter in the limit (at most eight, so that the legend stays legible).
@@ -118,11 +120,11 @@ def plot_rho_comparison(compiled: CompiledMaze, ensembles: Mapping[float, Histor
 
 
 def _plot_on_target(compiled: CompiledMaze, ensembles: Mapping[float, History],
-                    pf: PolicyTrace, bayes: PolicyTrace, path: Path) -> Path:
+                    pf: PolicyTrace, bayes: PolicyTrace, path: Path, symbol: str) -> Path:
     fig, ax = subplots(figsize=(7, 4))
     for rho, h in ensembles.items():
         ax.plot(np.arange(len(h.alive)), _share(on_target(h), h.alive), marker=".",
-                label=f"ensemble, ρ = {rho:g}")
+                label=f"ensemble, {symbol} = {rho:g}")
     for trace, name, style in ((pf, "particle filter", "--"), (bayes, "Bayes limit", ":")):
         ax.plot(np.arange(len(trace.on_target)), trace.on_target, color="black",
                 linestyle=style, label=name)

@@ -38,6 +38,7 @@ from .walks import (
     MazeArrays,
     WalkFacts,
     WalkTables,
+    longest_loop_steps,
     maze_arrays,
     passes_targets,
     record_every,
@@ -56,8 +57,8 @@ __all__ = [
     "DENSE_BITS", "LISTED", "MAX_TALLY", "WORD_BITS", "HistoryBuilder", "pack",
     "state_dtype", "unpack", "words_for",
     "MAX_WALK_INDEX", "TABLE_POLICIES", "MazeArrays", "WalkFacts", "WalkTables",
-    "maze_arrays", "passes_targets", "record_every", "tables_for", "walk_cells", "walk_edges",
-    "walk_tables",
+    "maze_arrays", "longest_loop_steps", "passes_targets", "record_every", "tables_for",
+    "walk_cells", "walk_edges", "walk_tables",
 ]
 
 

@@ -404,6 +404,28 @@ class History:
                 and all(a.same(b) for a, b in zip(self.states, other.states))
                 and all(a.same(b) for a, b in zip(self.policies, other.policies)))
 
+    def at_loops(self, loops: int) -> History:
+        """A transit history read at mean loops k = 0..``loops``, as the loop-indexed
+        references are: for each k its first record whose alive cells have completed k
+        loops on average (the last record where none has), the others left out. A loop
+        run's history is its own reading.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> from cellsynth.sim.engine import simulate
+        >>> h = simulate(compile_maze(load_maze("two-path")),
+        ...              Params(cells=50, loops=8, physics="transit", record_every=1))
+        >>> h.at_loops(3).steps.tolist()
+        [0, 2, 4, 6]
+        """
+        if self.steps is None or self.mean_loops is None:
+            return self
+        reached = self.mean_loops[None, :] >= np.arange(loops + 1)[:, None] - 1e-9
+        picked = np.where(reached.any(axis=1), reached.argmax(axis=1), len(self.steps) - 1)
+        return History(self.compiled, self.params, self.backend, self.alive[picked],
+                       self.fields[picked], tuple(self.states[i] for i in picked),
+                       tuple(self.policies[i] for i in picked), self.steps[picked],
+                       self.mean_loops[picked])
+
     def as_json(self, listed: int = LISTED) -> dict[str, Any]:
         """docs/formats.md's ``simulate`` JSON (at most ``listed`` words a loop)."""
         cm = self.compiled

@@ -33,7 +33,13 @@ from ._tables import (
     tables_for,
     walk_tables,
 )
-from ._transit import TransitPlan, record_every, target_reach, transit_plan
+from ._transit import (
+    TransitPlan,
+    longest_loop_steps,
+    record_every,
+    target_reach,
+    transit_plan,
+)
 
 __all__ = [
     "Walks", "Walked", "WalkFacts", "Conditions", "Direction", "WALKS", "walks_for",
@@ -43,5 +49,5 @@ __all__ = [
     "PathWalks", "WalkPaths", "walk_paths", "paths_for", "descend", "PATH_WALKS",
     "NodeWalks", "MazeArrays", "maze_arrays", "walk_cells", "walk_thresholds",
     "direction_codes", "walk_edges", "passes_targets",
-    "TransitPlan", "transit_plan", "target_reach", "record_every",
+    "TransitPlan", "transit_plan", "target_reach", "record_every", "longest_loop_steps",
 ]

@@ -29,7 +29,8 @@ from ..config._params import Params
 from ._nodes import _as_words, maze_arrays
 from ._protocol import thresholds
 
-__all__ = ["TransitPlan", "transit_plan", "target_reach", "targets_mask", "record_every"]
+__all__ = ["TransitPlan", "transit_plan", "target_reach", "targets_mask", "record_every",
+           "longest_loop_steps"]
 
 
 class TransitPlan(NamedTuple):
@@ -136,3 +137,33 @@ def targets_mask(nodes: Sequence[NodeId], targets: Sequence[NodeId]) -> np.ndarr
     """(N,) bool: which of ``nodes`` are ``targets``."""
     wanted = set(targets)
     return np.array([n in wanted for n in nodes], dtype=bool)
+
+
+def longest_loop_steps(compiled: CompiledMaze, params: Params) -> float | None:
+    """The expected steps of the maze's slowest loop under ``params``' dwell: each edge's
+    ``length`` plus, at the node it leaves, d/(1 − d) steps of dwelling (d its dwell
+    chance), summed along the longest path from start back to start; None where a cycle
+    avoids start (a trapped cell never completes its loop). After (T + 1) times as many
+    steps the alive cells have completed T loops on average at least.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> cm = compile_maze(load_maze("two-path"))
+    >>> longest_loop_steps(cm, Params(physics="transit", p_dwell=0.5))
+    4.0
+    """
+    import networkx as nx
+
+    plan, maze = transit_plan(compiled, params), compiled.maze
+    dwell = plan.dwell.astype(np.float64) / 2.0 ** 53
+    graph = nx.DiGraph()
+    for u, succ in enumerate(maze.branches):
+        wait = dwell[u] / (1.0 - dwell[u])
+        for code, target in enumerate(succ):
+            v = maze.index(target)
+            v = -1 if v == plan.start else v        # into start: the path's end
+            steps = wait + float(plan.length[u, code])
+            if not graph.has_edge(u, v) or graph[u][v]["steps"] < steps:
+                graph.add_edge(u, v, steps=steps)
+    if not nx.is_directed_acyclic_graph(graph):
+        return None
+    return float(nx.dag_longest_path_length(graph, weight="steps"))
