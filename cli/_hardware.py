@@ -63,7 +63,7 @@ def add_compile(sub: Any) -> None:
 def run_budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth budget``."""
     compiled = compile_maze(load_maze(args.maze), max_steps=args.max_steps,
-                            rule=args.rule or DEFAULT_RULE)
+                            rule=args.rule or DEFAULT_RULE, charge=bool(args.charge))
     return budget_report(compiled, args.format), budget_json(compiled)
 
 
@@ -76,7 +76,8 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
                                  f"{', '.join(ENCODING_NAMES)}")
     # The library is read first, so that an unreadable one costs no synthesis.
     liberty = None if args.liberty is None else read_input(args.liberty, "Liberty file")
-    compiled = compile_maze(load_maze(args.maze), rule=args.rule or DEFAULT_RULE)
+    compiled = compile_maze(load_maze(args.maze), rule=args.rule or DEFAULT_RULE,
+                            charge=bool(args.charge))
     bar = ProgressBar(0, "compile")
     try:
         synthesis, report = compile_cell(compiled, encodings=encodings,

@@ -174,6 +174,10 @@ def add_rule(parser: argparse.ArgumentParser) -> None:
                         help="the cell's encounter rule: paper (the default), keep "
                              "(successful cells never listen) or authors (one success bit, "
                              "the whole policy copied)")
+    parser.add_argument("--charge", action="store_true", default=None,
+                        help="build the cell with the charge: a listener that takes a field "
+                             "sets that field's success bit, so it tells the route on at once "
+                             "(the authors' cell; no extra bits)")
 
 
 def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = (),
@@ -255,6 +259,8 @@ def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> 
     compiled = scenario.compiled
     if getattr(args, "rule", None) is not None:
         compiled = compiled.with_rule(args.rule)
+    if getattr(args, "charge", None):
+        compiled = compiled.with_charge()
     return Scenario(compiled, scenario.params.with_(**changes), backend, scenario.description)
 
 

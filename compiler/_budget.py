@@ -42,6 +42,7 @@ def budget_json(compiled: CompiledMaze) -> dict[str, Any]:
         "success_bits": compiled.success_bits,
         "B": compiled.B,
         "rule": compiled.rule,
+        "charge": compiled.charge,
         "loops": counts.loops,
         "trapped_policies": counts.trapped_policies,
         "policies": counts.total_policies,
@@ -145,8 +146,9 @@ def _totals(compiled: CompiledMaze, md: bool) -> str:
         f"LOWER BOUND: enumeration stopped after {c.steps} steps ({c.method})")
     rows = [["policy bits", str(compiled.policy_bits), "Σ ⌈log₂ P_i⌉"],
             ["success bits", str(compiled.success_bits),
-             "one for the whole cell (rule authors)" if compiled.rule == "authors" else
-             "I, one per intersection"],
+             ("one for the whole cell (rule authors)" if compiled.rule == "authors" else
+              "I, one per intersection")
+             + ("; charged by the fields a listener takes" if compiled.charge else "")],
             ["B", str(compiled.B), "the paper's Eq. 1" if compiled.rule != "authors" else
              "Σ ⌈log₂ P_i⌉ + 1"],
             ["loops", _big(c.loops), how],

@@ -158,6 +158,20 @@ class CompiledMaze:
     graph: Graph = field(repr=False, compare=False)
     #: The encounter rule the cell is built with (:data:`~cellsynth.compiler.RULES`).
     rule: str = DEFAULT_RULE
+    #: Whether a listener that takes a field sets that field's success bit (the authors'
+    #: charge, docs/cell.md): so a cell taught a route tells it on at once.
+    charge: bool = False
+
+    def with_charge(self, charge: bool = True) -> CompiledMaze:
+        """The same maze with its cell built with or without the charge.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> compile_maze(load_maze("circulatory")).with_charge().charge
+        True
+        """
+        if not isinstance(charge, bool):
+            raise MazeError(f"charge must be true or false, not {charge!r}")
+        return replace(self, charge=charge)
 
     def with_rule(self, rule: str) -> CompiledMaze:
         """The same maze with its cell built for encounter rule ``rule``.
@@ -364,8 +378,8 @@ def _integer_graph(maze: Maze) -> Graph:
 
 
 def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
-                 max_listed: int = DEFAULT_MAX_LISTED, rule: str = DEFAULT_RULE
-                 ) -> CompiledMaze:
+                 max_listed: int = DEFAULT_MAX_LISTED, rule: str = DEFAULT_RULE,
+                 charge: bool = False) -> CompiledMaze:
     """Compile a validated maze: intersections, fields, B, loops, trapped policies.
 
     Parameters
@@ -381,6 +395,9 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
         depend on the listing.
     rule : str
         The encounter rule the cell is built with (:data:`RULES`; default ``paper``).
+    charge : bool
+        Whether the cell's listener sets the success bit of a field it takes
+        (:meth:`CompiledMaze.with_charge`).
     """
     check_rule(rule)
     if max_steps < 1 or max_listed < 0:
@@ -397,7 +414,7 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
     complete = counts.complete and len(loops) == counts.loops and (
         sum(draft.policies_taking(w) for w in trapped) == counts.trapped_policies)
     return CompiledMaze(maze, intersections, counts, loops, trapped, complete, merges, graph,
-                        rule)
+                        rule).with_charge(charge)
 
 
 def _intersections(maze: Maze) -> tuple[Intersection, ...]:

@@ -109,7 +109,8 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
                          "equivalence": synthesis.equivalence})
     say("exact lower bounds per output cone")
     report = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
-              "rule": compiled.rule, "encoding": "fields", **main.report(),
+              "rule": compiled.rule, "charge": compiled.charge, "encoding": "fields",
+              **main.report(),
               "exact": exact_report(main.netlist),
               "encodings": compared, "budget": budget_json(compiled)}
     return main, report

@@ -34,7 +34,7 @@ import operator
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from amaranth.hdl import Const, Module, Mux, Signal, Value
+from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -262,8 +262,6 @@ class Cell(wiring.Component):
         selected = [Mux(here[k], self.decode(self.policy, k), 0)
                     for k in range(1, self.compiled.I + 1)]
         m.d.comb += self.direction.eq(balanced(operator.or_, selected))
-        with m.If(self.detect):
-            m.d.sync += self.success.eq(self.success | self.credit)
         adopt = []
         for k in range(1, self.compiled.I + 1):
             told = self.success_bit(self.rx.success, k)
@@ -272,4 +270,18 @@ class Cell(wiring.Component):
             free = (~mine | self.listen) if self.compiled.successful_listen else ~mine
             adopt.append(self.rx_valid & told & free)
         self.update_policy(m, adopt)
+        m.d.sync += self.success.eq(self.success | Mux(self.detect, self.credit, 0)
+                                    | self.charged(adopt))
         return m
+
+    def charged(self, adopt: list[Any]) -> Value:
+        """The success bits a clock edge's encounter sets (the charge: those of the fields
+        taken; none without it), laid out as ``success``."""
+        S = self.compiled.success_bits
+        if not self.compiled.charge or not S:
+            return Const(0, max(S, 1))
+        bits: list[list[Any]] = [[] for _ in range(S)]  # by column, 0 the most significant
+        for k, taken in enumerate(adopt, start=1):
+            bits[self.compiled.success_columns[k - 1]].append(taken)
+        return Cat(*(balanced(operator.or_, bits[S - 1 - j]) if bits[S - 1 - j] else Const(0, 1)
+                     for j in range(S)))

@@ -199,14 +199,18 @@ class Reference:
     # own is clear or one listens (under ``keep`` only when it is clear).
     def meet(self, fields, success, x: int, y: int, listen_x: bool):
         listens = self.cm.successful_listen
+        before = success.copy()           # the rule reads the bits from before the edge
         for k in range(self.I):
             col = self.columns[k]
-            sx, sy = success[x, col], success[y, col]
+            sx, sy = before[x, col], before[y, col]
             take_x = sy and (not sx or (listens and listen_x))
             take_y = sx and (not sy or (listens and not listen_x))
             fx, fy = fields[x, k], fields[y, k]
             fields[x, k] = fy if take_x else fx
             fields[y, k] = fx if take_y else fy
+            if self.cm.charge:            # a field taken sets its success bit (the charge)
+                success[x, col] |= bool(take_x)
+                success[y, col] |= bool(take_y)
 
 
 def reference_history(compiled, params) -> list[tuple[int, dict[int, int]]]:

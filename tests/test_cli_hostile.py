@@ -233,9 +233,12 @@ def test_a_count_written_exactly_as_a_power_of_ten_is_taken():
     (["maze", "vascular", "1", "--branching", "100000000"],
      "A vascular tree of depth 1 and branching 100000000 has 200,000,003 nodes; cellsynth "
      "generates mazes of at most 1,000,000 nodes"),
-    (["maze", "network", "10000000"],
+    (["maze", "network", "10000000", "--family", "spine"],
      "A random network of n=10000000 has 10,000,000 nodes; cellsynth generates mazes of at "
      "most 1,000,000 nodes"),
+    (["maze", "network", "10000000"],
+     "An authors' network needs 3 to 40 nodes (their search of its cycles grows "
+     "exponentially), not 10000000"),
 ])
 def test_readers_and_generators_are_bounded(argv, message):
     code, out, err = run(argv)

@@ -70,3 +70,34 @@ def test_keep_drops_the_coin_and_authors_the_per_field_bits(circulatory):
     cost = {rule: build_cell(circulatory.with_rule(rule), cmos=False).report()["transistors"]
             for rule in ("paper", "keep", "authors")}
     assert cost["keep"] < cost["paper"] and cost["authors"] < cost["paper"]
+
+
+@pytest.mark.parametrize("rule", ["paper", "keep", "authors"])
+def test_the_charge_sets_the_bit_of_every_field_taken(circulatory, rule):
+    # Field k taken (the rule's condition on the bits from before the edge) sets success
+    # bit k; a detection on the same edge still ORs its credit in; nothing else changes.
+    cm = circulatory.with_rule(rule).with_charge()
+    listens = rule != "keep"
+    full, S = (1 << cm.policy_bits) - 1, cm.success_bits
+    steps, expected = [], []
+    for mine, told, listen, detect in itertools.product(range(1 << S), range(1 << S),
+                                                        (0, 1), (0, 1)):
+        steps.append({**quiet(cm), "policy": 0, "success": mine, "rx_policy": full,
+                      "rx_success": told, "listen": listen, "rx_valid": 1,
+                      "detect": detect, "credit": 1})
+        policy, charged = 0, 0
+        for k in range(1, cm.I + 1):
+            bit = 1 << (S - 1 - cm.success_columns[k - 1])
+            if told & bit and (not mine & bit or (listens and listen)):
+                policy |= field_mask(cm, k)
+                charged |= bit
+        expected.append((policy, mine | charged | (1 if detect else 0)))
+    got = [(policy, success) for _, policy, success in simulate(Cell(cm), steps)]
+    assert got == expected
+
+
+def test_a_charged_cell_is_b_flip_flops_and_proved(circulatory):
+    cm = circulatory.with_charge()
+    synthesis = build_cell(cm, cmos=False)
+    assert synthesis.equivalence == "proved"
+    assert synthesis.report()["flip_flops"] == cm.B == 7

@@ -38,7 +38,11 @@ def circ():
     return compile_maze(load_maze("circulatory"))
 
 
-def test_tables_match_the_model_on_every_pair(circ):
+@pytest.mark.parametrize("charge", [False, True])
+def test_tables_match_the_model_on_every_pair(circ, charge):
+    # The count backend's encounter table is the gate netlist's, so a charged cell's
+    # (a listener's taken fields set their success bits) counts as the model runs it.
+    circ = circ.with_charge(charge)
     tables = transition_tables(circ)
     S = 1 << circ.B
     own, other = np.meshgrid(np.arange(S), np.arange(S), indexing="ij")

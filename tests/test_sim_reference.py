@@ -111,3 +111,20 @@ def test_a_history_in_which_cells_meet_and_learn():
     policies = [{w >> cm.success_bits for w in tally} for tally in counts]
     assert len(policies[-1]) < len(policies[0])
     assert np.all([sum(t.values()) == 90 for t in counts])
+
+
+@pytest.mark.parametrize("maze, rule", [
+    (m, r) if m == "circulatory" else pytest.param(m, r, marks=pytest.mark.slow)
+    for m, r in itertools.product(MAZES, RULES)])
+def test_a_charged_cell_on_every_backend_equals_the_reference(maze, rule):
+    # The charge: a listener that takes a field sets its success bit. The gate and rtl
+    # backends program a charged cell's policy with an encounter that charges every bit,
+    # cleared before the detect pulse sets the drawn ones.
+    cm = compiled(maze, rule).with_charge()
+    for backend, cells in (("model", 90), ("gate", 90), ("rtl", 12)):
+        p = params(cm, cells, "scope", "matching")
+        got = as_reference(simulator(backend)(cm, p))
+        assert first_difference(reference_history(cm, p), got) is None, backend
+    p = params(cm, 90, "scope", "matching")
+    plain = as_reference(simulator("model")(compiled(maze, rule), p))
+    assert first_difference(reference_history(cm, p), plain) is not None

@@ -76,7 +76,15 @@ GRID = list(itertools.product(MAZES, ("scope", "region"), ("everywhere", "start"
                               ("matching", "all")))
 
 
-@pytest.mark.parametrize("maze, credit, meet, pairs", GRID)
+def tiered(grid):
+    """Meeting everywhere by matching and at start by every pair in the fast tier, the two
+    other combinations in the full one (each option is in the fast tier once)."""
+    fast = {("everywhere", "matching"), ("start", "all")}
+    return [case if case[2:] in fast else pytest.param(*case, marks=pytest.mark.slow)
+            for case in grid]
+
+
+@pytest.mark.parametrize("maze, credit, meet, pairs", tiered(GRID))
 def test_every_backend_equals_the_reference_under_transit(maze, credit, meet, pairs):
     cm = compiled(maze)
     for backend, cells in (("model", 40), ("gate", 40), ("rtl", 8)):
@@ -230,3 +238,12 @@ def test_the_command_line_runs_transit_and_refuses_what_contradicts_it(capsys):
         assert main(["simulate", "circulatory", *bad]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("maze", list(MAZES))
+def test_a_charged_cell_under_transit_equals_the_reference(maze):
+    cm = compiled(maze).with_charge()
+    for backend, cells in (("model", 40), ("gate", 40), ("rtl", 8)):
+        p = params(cm, cells, "scope", "everywhere", "all")
+        got = as_reference(simulator(backend)(cm, p))
+        assert first_difference(transit_history(cm, p), got) is None, backend

@@ -45,6 +45,7 @@ class ModelBackend:
                  execution: Execution | None = None) -> None:
         self.layout = StateLayout(compiled)
         self.listen_when_successful = compiled.successful_listen
+        self.charge = compiled.charge
         self.states = self.layout.empty(cells)
 
     def initialize(self, states: States) -> None:
@@ -85,7 +86,7 @@ class ModelBackend:
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         _encounter(self.states.fields, self.states.success, self.layout.columns,
                    np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_),
-                   self.listen_when_successful, shares(len(a), _PAIRS))
+                   self.listen_when_successful, self.charge, shares(len(a), _PAIRS))
 
     def close(self) -> None:
         pass
@@ -98,18 +99,20 @@ _AHEAD = 16
 
 
 @shared
-def _encounter(fields, success, columns, a, b, listen, successful_listen,
+def _encounter(fields, success, columns, a, b, listen, successful_listen, charge,
                parts):  # pragma: no cover
     """The rule, pair by pair (the pairs of one call share no cell, so shares of them run
     on several threads): field k is taken from the partner whose success bit (column
     ``columns[k]``) is set when one's own is clear or, if ``successful_listen``, when
-    listening."""
+    listening; with ``charge`` the bit of every field taken is set after."""
     ahead = _ahead(fields, success)
     n = len(a)
     for f in numba.prange(parts):
         lo, hi = f * n // parts, (f + 1) * n // parts
         _pairs(fields, success, columns, a[lo:hi], b[lo:hi], listen[lo:hi], successful_listen,
                ahead)
+        if charge:
+            _charge(success, columns, a[lo:hi], b[lo:hi], listen[lo:hi], successful_listen)
 
 
 @jit()
@@ -146,6 +149,24 @@ def _pairs(fields, success, columns, a, b, listen, successful_listen,
             take_y = sx & ((sy ^ one) | ly)
             fields[x, k] = fx ^ ((fx ^ fy) * take_x)
             fields[y, k] = fy ^ ((fx ^ fy) * take_y)
+
+
+@jit()
+def _charge(success, columns, a, b, listen, successful_listen):  # pragma: no cover
+    # The success bits of the fields :func:`_pairs` took, from the bits before the pair met
+    # (the rule reads them, never the charge's): a column read by one field only is set as
+    # its take says; the one column every field reads (``authors``) is read once first.
+    one = np.uint8(1)
+    listens = np.uint8(successful_listen)
+    I, S = len(columns), success.shape[1]
+    for i in range(len(a)):
+        x, y = a[i], b[i]
+        lx = listens & np.uint8(listen[i])
+        ly = listens & (np.uint8(listen[i]) ^ one)
+        for c in range(S if S == I else min(S, 1)):
+            sx, sy = np.uint8(success[x, c]), np.uint8(success[y, c])
+            success[x, c] = sx | (sy & ((sx ^ one) | lx))
+            success[y, c] = sy | (sx & ((sy ^ one) | ly))
 
 
 @shared

@@ -135,6 +135,9 @@ class RtlBackend:
             await self._edge(ctx, {"rst": [1] * n})
             await self._edge(ctx, {"rx_valid": [1] * n, "listen": [1] * n,
                                    "rx_success": [full] * n, "rx_policy": policies})
+            if self.compiled.charge:        # the programming encounter charged every bit
+                for cell in self.cell:
+                    ctx.set(cell.success, 0)
             await self._edge(ctx, {"detect": [1] * n, "credit": successes})
         self._run(command)
 

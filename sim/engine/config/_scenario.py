@@ -39,7 +39,8 @@ from ._params import Params, check_targets, resolve_nodes
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios"]
 
 _PARAM_KEYS = {f.name for f in fields(Params)} - {"schedule"}
-_KEYS = _PARAM_KEYS | {"maze", "description", "backend", "targets", "schedule", "rule"}
+_KEYS = _PARAM_KEYS | {"maze", "description", "backend", "targets", "schedule", "rule",
+                       "charge"}
 
 
 @dataclass(frozen=True)
@@ -116,7 +117,11 @@ def scenario_from_dict(data: dict[str, Any], folder: Path = Path(".")) -> Scenar
     rule = data.get("rule", DEFAULT_RULE)
     if not isinstance(rule, str) or rule not in RULES:
         raise ScenarioError(f"Key 'rule' must be one of {', '.join(RULES)}, not {rule!r}")
-    compiled = compile_maze(load_maze(local if local.is_file() else maze_name), rule=rule)
+    charge = data.get("charge", False)
+    if not isinstance(charge, bool):
+        raise ScenarioError(f"Key 'charge' must be true or false, not {charge!r}")
+    compiled = compile_maze(load_maze(local if local.is_file() else maze_name), rule=rule,
+                            charge=charge)
     schedule = []
     if "targets" in data:
         schedule.append((1, _targets(compiled, data["targets"], "targets")))

@@ -276,6 +276,7 @@ class GateBackend:
         if self.trace is not None:
             self.meet(States(states.fields, np.ones_like(states.success)),
                       np.ones(M, dtype=bool))
+            self._uncharge()
             self._edge("detect", detect=np.ones((1, M), dtype=bool),
                        credit=states.success[:, ::-1].T)
             return
@@ -291,10 +292,17 @@ class GateBackend:
                                                     w["rx_success"]]))
         self._pack_words(w["rx_policy"], policy)
         self._evaluate(self.wiring.plans["encounter"])
+        self._uncharge()
         self._step(self._credit_detect)
         drive_rows(self.nets, _NONE, w["detect"])
         self._pack_words(w["credit"], state)                     # its low S bits
         self._evaluate(self.wiring.plans["detect"])
+
+    def _uncharge(self) -> None:
+        """A charged cell's programming encounter set every success bit (it took every
+        field): they are cleared as decay clears them, written into the flip-flops."""
+        if self.compiled.charge and self.layout.S:
+            self.decay(np.ones((1, self.layout.S), dtype=bool))
 
     def _state_words(self, states: States) -> np.ndarray:
         """Every cell's state word (B <= 64) or its limbs."""
