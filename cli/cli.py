@@ -22,6 +22,7 @@ from ._hardware import add_budget, add_compile
 from ._mazes import add_maze
 from ._options import Handler, Parser
 from ._paths import check_paths
+from ._physics import add_physics
 from ._simulation import add_chain, add_compare, add_faults, add_simulate
 from ._studies import add_bench, add_paper, add_routes, add_rules, add_sweep
 from ._warm import add_warm, notice_first_run
@@ -37,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     for add in (add_maze, add_budget, add_compile, add_simulate, add_compare, add_chain, add_faults,
-                add_bench, add_sweep, add_paper, add_routes, add_rules, add_warm):
+                add_bench, add_sweep, add_paper, add_routes, add_rules, add_physics, add_warm):
         add(sub)
     return parser
 

@@ -11,6 +11,7 @@ start, a matching or every pair, and p_meet below 1.
 from __future__ import annotations
 
 import itertools
+import json
 
 import numpy as np
 import pytest
@@ -247,3 +248,18 @@ def test_a_charged_cell_under_transit_equals_the_reference(maze):
         p = params(cm, cells, "scope", "everywhere", "all")
         got = as_reference(simulator(backend)(cm, p))
         assert first_difference(transit_history(cm, p), got) is None, backend
+
+
+@pytest.mark.slow
+def test_the_physics_study_reports_every_physics_against_the_filter(tmp_path):
+    from cellsynth.cli import main
+    from cellsynth.sim.analysis import VARIANTS
+
+    assert main(["physics", "-o", str(tmp_path), "--seeds", "3", "--cells", "60",
+                 "--loops", "3", "--mazes", "circulatory", "--format", "json"]) == 0
+    data = json.loads((tmp_path / "physics.json").read_text())
+    assert [r["physics"] for r in data["rows"]] == list(VARIANTS)
+    assert all(0.0 <= r["last"] <= 1.0 and r["means"] in ("agree", "differ", "inconclusive")
+               for r in data["rows"])
+    assert (tmp_path / "physics.png").stat().st_size > 0
+    assert main(["physics", "-o", str(tmp_path), "--mazes", "heart"]) == 2

@@ -57,6 +57,15 @@ from ._metrics import (
                        tv_distance,
 )
 from ._paper import EXPERIMENTS, Claim, claims_report, run_paper
+from ._physics import (
+                       CONVERGED,
+                       PHYSICS_MAZES,
+                       VARIANTS,
+                       PhysicsRow,
+                       physics_report,
+                       physics_study,
+                       plot_physics,
+                       )
 from ._routes import (
                        ROUTE_MAZES,
                        RouteRow,
@@ -90,6 +99,8 @@ __all__ = [
     # comparisons, faults, reports
     "compare", "Comparison", "at_loops", "axis_of", "comparison_report", "save_comparison_plot",
     "MAX_FIELD_COLUMNS",
+    "physics_study", "physics_report", "plot_physics", "PhysicsRow", "PHYSICS_MAZES",
+    "VARIANTS", "CONVERGED",
     "defect_sweep", "random_defects", "DefectRow", "defect_report", "simulate_report",
     # studies
     "run_paper", "Claim", "claims_report", "EXPERIMENTS",

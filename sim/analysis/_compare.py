@@ -24,7 +24,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +45,7 @@ from cellsynth.sim.engine._internal import DENSE_BITS, longest_loop_steps, recor
 
 from ._figures import loop_ticks, plot_rho_comparison, save_figure, subplots
 from ._filter import PolicyTrace, bayes_limit, particle_filter
-from ._metrics import homozygosity, mean_ci, neutral_fields, tv_distance
+from ._metrics import homozygosity, mean_ci, neutral_fields, on_target, tv_distance
 from ._twosample import (
     COMBINED_FALSE_ALARM,
     LEVEL,
@@ -90,6 +90,9 @@ class Comparison:
     #: Per ρ (and for the filter, key None) every seed's field shares, stacked:
     #: (seeds, loops + 1, I, V); the per-field figure draws their means and spreads.
     runs: dict[float | None, np.ndarray] = field(default_factory=dict, repr=False)
+    #: Per ρ (and for the filter, key None) every seed's share of alive cells on a target's
+    #: route, (seeds, loops + 1).
+    on_route: dict[float | None, np.ndarray] = field(default_factory=dict, repr=False)
 
     def as_json(self) -> dict[str, Any]:
         whole = not self.neutral       # a neutral field's drift would dominate whole words
@@ -164,11 +167,12 @@ def at_loops(compiled: CompiledMaze, params: Params) -> Params:
 
 
 def _ensemble(compiled: CompiledMaze, params: Params, backend: BackendFactory | str) -> History:
-    """An ensemble's history at loops 0..T (a transit run read at mean loops)."""
+    """An ensemble's history at loops 0..T (a transit run read at mean loops, its records
+    then loop t's under ``params``, as the filter's are)."""
     run = at_loops(compiled, params)
     history = (simulator(backend)(compiled, run) if isinstance(backend, str)
                else simulate(compiled, run, backend))
-    return history.at_loops(params.loops)
+    return replace(history.at_loops(params.loops), params=params) if params.transit else history
 
 
 def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | str,
@@ -209,6 +213,7 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
     to_bayes: dict[float, list[float]] = {}
     first: dict[float, History] = {}
     fields: dict[float, list[np.ndarray]] = {}
+    routes: dict[float | None, list[np.ndarray]] = {None: [f.on_target for f in filters]}
     for rho in rhos:
         to_filter[rho], to_bayes[rho], field_to_filter[rho], fields[rho] = [], [], [], []
         for s in range(seeds):
@@ -219,6 +224,7 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
             to_filter[rho].append(_mean_tv(dist, filters[s].dense))
             to_bayes[rho].append(_mean_tv(dist, bayes.dense))
             fields[rho].append(history.field_distribution())
+            routes.setdefault(rho, []).append(_share(on_target(history), history.alive))
             field_to_filter[rho].append(_field_tv(fields[rho][-1], filters[s].fields))
             first.setdefault(rho, history)
     neutral = neutral_fields(compiled, params)
@@ -241,7 +247,12 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
     return Comparison(compiled, params, name, to_filter,
                       to_bayes, floor, [_mean_tv(f.dense, bayes.dense)
                                         for f in filters], field_to_filter, field_floor,
-                      first, filters[0], bayes, tests, calibration, neutral, drift, runs)
+                      first, filters[0], bayes, tests, calibration, neutral, drift, runs,
+                      {key: np.array(value) for key, value in routes.items()})
+
+
+def _share(counts: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    return np.divide(counts, alive, out=np.zeros(len(alive)), where=alive > 0)
 
 
 def comparison_report(c: Comparison, format: str = "text") -> str:
