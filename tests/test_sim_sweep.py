@@ -134,3 +134,16 @@ def test_credit_rule_as_a_grid_key(capsys, tmp_path):
     data = json.loads(capsys.readouterr().out)
     assert sorted((r["credit"], r["runs"]) for r in data["rows"]) == [("region", 2),
                                                                       ("scope", 2)]
+
+
+@pytest.mark.slow
+def test_a_transit_grid_is_reported_one_row_a_physics(capsys, tmp_path):
+    path = tmp_path / "t.toml"
+    path.write_text('maze = "two-path"\nseeds = 1\ncells = 40\nloops = 2\n'
+                    'physics = "transit"\n[grid]\nmeet = ["start", "everywhere"]\n')
+    assert main(["sweep", str(path), "--db", str(tmp_path / "t.db")]) == 0
+    capsys.readouterr()
+    assert main(["sweep", "--report", str(tmp_path / "t.db"), "--format", "json"]) == 0
+    physics = sorted(r["physics"] for r in json.loads(capsys.readouterr().out)["rows"])
+    assert physics == ["transit, meet everywhere, pairs matching, p_meet 1.0, dwell 0.0",
+                       "transit, meet start, pairs matching, p_meet 1.0, dwell 0.0"]

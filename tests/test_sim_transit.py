@@ -263,3 +263,12 @@ def test_the_physics_study_reports_every_physics_against_the_filter(tmp_path):
                for r in data["rows"])
     assert (tmp_path / "physics.png").stat().st_size > 0
     assert main(["physics", "-o", str(tmp_path), "--mazes", "heart"]) == 2
+
+
+def test_a_traced_gate_run_under_transit_is_the_untraced_one(tmp_path):
+    # The traced gate backend drives every port through its own path (a waveform per
+    # edge): under transit it must give the same history as the fast path.
+    cm = compiled("circulatory")
+    p = Params(cells=30, loops=2, physics="transit", pairs="all", dwell="authors")
+    traced = simulator("gate", trace=(tmp_path / "t.vcd", [0, 5]))(cm, p)
+    assert traced.same(simulator("gate")(cm, p)) and (tmp_path / "t.vcd").stat().st_size

@@ -301,6 +301,16 @@ def _dask_results(tasks: list[dict[str, Any]], address: str) -> Iterator[dict[st
             cluster.close()
 
 
+#: A run's physics as the report groups it: ``loop``, or ``transit`` with its meeting and
+#: dwell parameters (SQL over the stored parameters).
+_TRANSIT = ("CASE WHEN json_extract(params, '$.physics') = 'transit' THEN "
+            "'transit, meet ' || json_extract(params, '$.meet') || ', pairs ' || "
+            "json_extract(params, '$.pairs') || ', p_meet ' || json_extract(params, '$.p_meet') "
+            "|| ', dwell ' || CASE WHEN json_extract(params, '$.dwell') = 'authors' "
+            "THEN 'authors' ELSE json_extract(params, '$.p_dwell') END "
+            "ELSE 'loop' END")
+
+
 def sweep_report(db: Path, plot: Path | None = None,
                  format: str = "text") -> tuple[str, dict[str, Any]]:
     """Summaries per parameter combination (means over seeds) and, with ``plot``, the
@@ -309,23 +319,26 @@ def sweep_report(db: Path, plot: Path | None = None,
     connection = read_store(db)
     # Runs stored before the credit rule existed have no 'credit' parameter: they ran under
     # what is now called 'region'.
+    # Loop runs store no transit parameters (docs/transit.md): their physics reads 'loop'.
     rows = connection.execute(
         "SELECT maze, backend, rho, p_fp, p_fn, p_lost, cells, COUNT(*), AVG(convergence_loop), "
         "SUM(convergence_loop IS NULL), AVG(final_on_target), AVG(final_alive), AVG(seconds), "
-        "COALESCE(json_extract(params, '$.credit'), 'region') AS credit "
-        "FROM runs GROUP BY maze, backend, credit, rho, p_fp, p_fn, p_lost, cells "
-        "ORDER BY maze, backend, credit, p_fp, p_fn, p_lost, cells, rho").fetchall()
+        "COALESCE(json_extract(params, '$.credit'), 'region') AS credit, "
+        f"{_TRANSIT} AS physics "
+        "FROM runs GROUP BY maze, backend, credit, physics, rho, p_fp, p_fn, p_lost, cells "
+        "ORDER BY maze, backend, credit, physics, p_fp, p_fn, p_lost, cells, rho").fetchall()
     connection.close()
     names = ("maze", "backend", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs",
              "mean convergence loop", "never converged", "mean on target", "mean alive",
-             "mean seconds", "credit")
+             "mean seconds", "credit", "physics")
     data = {"schema_version": SCHEMA_VERSION, "db": str(db),
             "rows": [dict(zip(names, r)) for r in rows]}
-    header = ("maze", "backend", "credit", "rho", "p_fp", "p_fn", "p_lost", "cells", "runs",
-              "conv. loop", "never", "on target", "alive")
-    cells = [(str(r[0]), str(r[1]), str(r[13]), f"{r[2]:g}", f"{r[3]:g}", f"{r[4]:g}", f"{r[5]:g}",
-              str(r[6]), str(r[7]), "-" if r[8] is None else f"{r[8]:.2f}", str(r[9]),
-              f"{r[10]:.3f}", f"{r[11]:.1f}") for r in rows]
+    header = ("maze", "backend", "credit", "physics", "rho", "p_fp", "p_fn", "p_lost", "cells",
+              "runs", "conv. loop", "never", "on target", "alive")
+    cells = [(str(r[0]), str(r[1]), str(r[13]), str(r[14]), f"{r[2]:g}", f"{r[3]:g}",
+              f"{r[4]:g}", f"{r[5]:g}", str(r[6]), str(r[7]),
+              "-" if r[8] is None else f"{r[8]:.2f}", str(r[9]), f"{r[10]:.3f}",
+              f"{r[11]:.1f}") for r in rows]
     text = format_table(header, cells, format == "markdown")
     if plot is not None and rows:
         _plot(rows, plot)
@@ -343,15 +356,15 @@ def _plot(rows: list[tuple], path: Path) -> None:
     fig, ax = subplots(figsize=(6, 4))
     groups: dict[tuple, list[tuple[float, float | None, int, int]]] = {}
     for r in rows:
-        groups.setdefault((r[0], r[1], r[13], r[3], r[4], r[6]), []).append(
+        groups.setdefault((r[0], r[1], r[13], r[3], r[4], r[6], r[14]), []).append(
             (r[2], r[8], r[9], r[7]))
     top = max([r[8] for r in rows if r[8] is not None] or [1.0]) * 1.15
-    for (maze, backend, credit, p_fp, p_fn, cells), points in groups.items():
+    for (maze, backend, credit, p_fp, p_fn, cells, physics), points in groups.items():
         points.sort()
         done = [(x, y) for x, y, _, _ in points if y is not None]
         line, = ax.plot(*zip(*done) if done else ([], []), marker="o",
                         label=f"{maze} {backend} {credit} p_fp={p_fp:g} p_fn={p_fn:g} "
-                              f"M={cells}")
+                              f"M={cells}" + ("" if physics == "loop" else f" ({physics})"))
         for x, y, never, runs in points:
             if y is None:
                 ax.plot([x], [top], marker="x", color=line.get_color(), clip_on=False)
