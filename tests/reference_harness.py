@@ -124,15 +124,19 @@ class Reference:
                         success[c, j] = False
         if p.p_flip > 0.0:
             for c in range(M):
-                w = self.word(fields, success, c)
-                for j in range(self.B):
-                    if uniform(keys["flip"], c * self.B + j) < p.p_flip:
-                        w ^= 1 << (self.B - 1 - j)
-                for j in range(self.S - 1, -1, -1):
-                    success[c, j], w = bool(w & 1), w >> 1
-                for k in range(self.I - 1, -1, -1):
-                    fields[c, k], w = w & ((1 << self.widths[k]) - 1), w >> self.widths[k]
+                self.flip(fields, success, c, keys["flip"])
         return fields, success
+
+    def flip(self, fields, success, c: int, key: int):
+        """Cell c's B bits, each flipped on draw c·B + j of ``key`` below p_flip."""
+        w = self.word(fields, success, c)
+        for j in range(self.B):
+            if uniform(key, c * self.B + j) < self.p.p_flip:
+                w ^= 1 << (self.B - 1 - j)
+        for j in range(self.S - 1, -1, -1):
+            success[c, j], w = bool(w & 1), w >> 1
+        for k in range(self.I - 1, -1, -1):
+            fields[c, k], w = w & ((1 << self.widths[k]) - 1), w >> self.widths[k]
 
     def walk(self, codes: tuple[int, ...], targets: frozenset):
         """(survival threshold, [(detection threshold, credited columns)] per slot)."""
@@ -369,14 +373,7 @@ class TransitReference(Reference):
                                         and uniform(keys["decay"], c * self.S + j) < p.p_decay):
                     success[c, j] = False
             if p.p_flip > 0.0:
-                w = self.word(fields, success, c)
-                for j in range(self.B):
-                    if uniform(keys["flip"], c * self.B + j) < p.p_flip:
-                        w ^= 1 << (self.B - 1 - j)
-                for j in range(self.S - 1, -1, -1):
-                    success[c, j], w = bool(w & 1), w >> 1
-                for k in range(self.I - 1, -1, -1):
-                    fields[c, k], w = w & ((1 << self.widths[k]) - 1), w >> self.widths[k]
+                self.flip(fields, success, c, keys["flip"])
 
 
 def transit_history(compiled, params):
