@@ -272,3 +272,12 @@ def test_a_traced_gate_run_under_transit_is_the_untraced_one(tmp_path):
     p = Params(cells=30, loops=2, physics="transit", pairs="all", dwell="authors")
     traced = simulator("gate", trace=(tmp_path / "t.vcd", [0, 5]))(cm, p)
     assert traced.same(simulator("gate")(cm, p)) and (tmp_path / "t.vcd").stat().st_size
+
+
+@pytest.mark.parametrize("rule", ["keep", "authors"])
+def test_every_rule_under_transit_equals_the_reference(rule):
+    cm = compiled("random-14-3").with_rule(rule)
+    for backend in ("model", "gate"):
+        p = params(cm, 40, "scope", "everywhere", "matching")
+        got = as_reference(simulator(backend)(cm, p))
+        assert first_difference(transit_history(cm, p), got) is None, backend
