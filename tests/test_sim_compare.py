@@ -159,6 +159,20 @@ def test_an_sd_ratio_without_a_value_says_why():
         "undefined (filter's runs do not vary there)"
 
 
+def test_the_comparison_json_is_strict_json():
+    # Where the filter's runs do not vary, the SD ratio is undefined: null, not Infinity,
+    # which strict JSON readers refuse.
+    import json
+
+    from cellsynth.compiler import compile_maze, load_maze
+    from cellsynth.sim import Params, compare
+
+    c = compare(compile_maze(load_maze("circulatory")), Params(cells=60, loops=3), "model",
+                (1.0,), 3)
+    text = json.dumps(c.as_json())
+    json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in the JSON"))
+
+
 def test_the_faults_summary_follows_its_table():
     from cellsynth.sim.analysis._faults import DefectRow, _summary
 

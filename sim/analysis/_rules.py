@@ -47,7 +47,7 @@ from cellsynth.sim.engine import Params, check_runs, simulator
 from ._figures import save_figure, subplots
 from ._filter import particle_filter
 from ._metrics import neutral_fields
-from ._twosample import TwoSample, shares_of, two_sample
+from ._twosample import TwoSample, finite, shares_of, two_sample
 
 __all__ = ["AxisPoint", "RuleStudy", "RULE_MAZES", "LOCK_SHARE", "rule_hardware", "rho_axis",
            "rules_report", "plot_rho_axis"]
@@ -78,7 +78,7 @@ class AxisPoint:
 
     def as_json(self) -> dict[str, Any]:
         return {"rule": self.rule, "scheduler": self.scheduler, "rho": self.rho,
-                **self.test.as_json(), "loop1_sd_ratio": self.sd_ratio,
+                **self.test.as_json(), "loop1_sd_ratio": finite(self.sd_ratio),
                 "lock_in": self.lock_in}
 
 

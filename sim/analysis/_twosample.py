@@ -122,10 +122,20 @@ class TwoSample:
                                              "largest_z": self.mean_z,
                                              "where": list(self.mean_where)},
                 "spreads": {"agree": self.spreads_agree, "p": self.spread_p,
-                            "largest_z": self.spread_z, "sd_ratio": self.spread_ratio,
+                            "largest_z": self.spread_z, "sd_ratio": finite(self.spread_ratio),
                             "where": list(self.spread_where)},
                 "detectable_mean_difference": self.detectable,
                 "trajectories": {"energy_distance": self.energy, "p": self.energy_p}}
+
+
+def finite(value: float) -> float | None:
+    """``value``, or None where it is not finite (an SD ratio over a filter whose runs do
+    not vary): strict JSON has no Infinity or NaN.
+
+    >>> finite(0.5), finite(float("inf"))
+    (0.5, None)
+    """
+    return float(value) if np.isfinite(value) else None
 
 
 def shares_of(fields: np.ndarray) -> np.ndarray:
