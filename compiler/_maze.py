@@ -276,11 +276,17 @@ def _check_p_dwell(raw: RawNode) -> float | None:
     return float(p)  # type: ignore[arg-type]  # checked to be a finite int or float above
 
 
+#: The longest edge, in steps: past any vessel a run could cross (and within the 64-bit
+#: counts a run keeps of a cell's steps).
+MAX_LENGTH = 2**31 - 1
+
+
 def _check_length(edge: RawEdge) -> int:
     steps = edge.length
-    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 1:
+    if not isinstance(steps, int) or isinstance(steps, bool) or not 1 <= steps <= MAX_LENGTH:
         raise MazeError(f"Edge #{edge.index} ({edge.source!r} -> {edge.target!r}) has length "
-                        f"{steps!r}, which is not a whole number of steps >= 1")
+                        f"{steps!r}, which is not a whole number of steps from 1 to "
+                        f"{MAX_LENGTH}")
     return steps
 
 

@@ -140,7 +140,8 @@ def test_edge_lengths_and_dwell_chances_are_read_and_written_back():
 
 
 @pytest.mark.parametrize("dwell, length, words", [
-    ("", "0", "has length 0, which is not a whole number of steps >= 1"),
+    ("", "0", "has length 0, which is not a whole number of steps from 1 to 2147483647"),
+    ("", "100000000000000000000", "has length 100000000000000000000"),
     ("", "-2", "has length -2"),
     ("", "2.5", "has length 2.5"),
     ("", "true", "has length True"),
