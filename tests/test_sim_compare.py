@@ -159,18 +159,20 @@ def test_an_sd_ratio_without_a_value_says_why():
         "undefined (filter's runs do not vary there)"
 
 
-def test_the_comparison_json_is_strict_json():
+def test_an_undefined_sd_ratio_is_strict_json():
     # Where the filter's runs do not vary, the SD ratio is undefined: null, not Infinity,
     # which strict JSON readers refuse.
     import json
 
-    from cellsynth.compiler import compile_maze, load_maze
-    from cellsynth.sim import Params, compare
+    from cellsynth.sim.analysis._twosample import two_sample
 
-    c = compare(compile_maze(load_maze("circulatory")), Params(cells=60, loops=3), "model",
-                (1.0,), 3)
-    text = json.dumps(c.as_json())
-    json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in the JSON"))
+    rng = np.random.default_rng(2)
+    varied, constant = rng.random((4, 3, 1, 2)), np.full((4, 3, 1, 2), 0.5)
+    result = two_sample(varied, constant, 0)
+    assert not np.isfinite(result.spread_ratio)
+    text = json.dumps(result.as_json())
+    assert json.loads(text, parse_constant=lambda name: pytest.fail(name))["spreads"][
+        "sd_ratio"] is None
 
 
 def test_the_faults_summary_follows_its_table():

@@ -114,7 +114,8 @@ def test_a_history_in_which_cells_meet_and_learn():
 
 
 @pytest.mark.parametrize("maze, rule", [
-    (m, r) if m == "circulatory" else pytest.param(m, r, marks=pytest.mark.slow)
+    (m, r) if (m, r) in (("circulatory", "paper"), ("circulatory", "authors"))
+    else pytest.param(m, r, marks=pytest.mark.slow)
     for m, r in itertools.product(MAZES, RULES)])
 def test_a_charged_cell_on_every_backend_equals_the_reference(maze, rule):
     # The charge: a listener that takes a field sets its success bit. The gate and rtl

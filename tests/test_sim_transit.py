@@ -78,10 +78,10 @@ GRID = list(itertools.product(MAZES, ("scope", "region"), ("everywhere", "start"
 
 
 def tiered(grid):
-    """Meeting everywhere by matching and at start by every pair in the fast tier, the two
-    other combinations in the full one (each option is in the fast tier once)."""
-    fast = {("everywhere", "matching"), ("start", "all")}
-    return [case if case[2:] in fast else pytest.param(*case, marks=pytest.mark.slow)
+    """Under scope credit, meeting everywhere by matching and at start by every pair in the
+    fast tier; the rest in the full one (each option is in the fast tier once)."""
+    fast = {("scope", "everywhere", "matching"), ("scope", "start", "all")}
+    return [case if case[1:] in fast else pytest.param(*case, marks=pytest.mark.slow)
             for case in grid]
 
 
@@ -241,7 +241,8 @@ def test_the_command_line_runs_transit_and_refuses_what_contradicts_it(capsys):
         assert err.count("\n") == 1 and "Traceback" not in err
 
 
-@pytest.mark.parametrize("maze", list(MAZES))
+@pytest.mark.parametrize("maze", [m if m == "circulatory" else pytest.param(
+    m, marks=pytest.mark.slow) for m in MAZES])
 def test_a_charged_cell_under_transit_equals_the_reference(maze):
     cm = compiled(maze).with_charge()
     for backend, cells in (("model", 40), ("gate", 40), ("rtl", 8)):
@@ -274,7 +275,7 @@ def test_a_traced_gate_run_under_transit_is_the_untraced_one(tmp_path):
     assert traced.same(simulator("gate")(cm, p)) and (tmp_path / "t.vcd").stat().st_size
 
 
-@pytest.mark.parametrize("rule", ["keep", "authors"])
+@pytest.mark.parametrize("rule", [pytest.param("keep", marks=pytest.mark.slow), "authors"])
 def test_every_rule_under_transit_equals_the_reference(rule):
     cm = compiled("random-14-3").with_rule(rule)
     for backend in ("model", "gate"):
