@@ -9,6 +9,7 @@ JSON, GraphML or GML file is held to exactly the same rules.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -169,6 +170,12 @@ class Maze:
         >>> load_maze("circulatory").shortest_loop(), load_maze("two-path").shortest_loop()
         (9, 2)
         """
+        return self._shortest_loop
+
+    # Kept once found (the instance is frozen): a run and its estimate each ask, and on a
+    # maze of thousands of edges the search costs a tenth of a second.
+    @functools.cached_property
+    def _shortest_loop(self) -> int:
         graph = nx.DiGraph()
         start = self.index(self.start)
         for u, (succ, lengths) in enumerate(zip(self.branches, self.lengths)):

@@ -40,7 +40,7 @@ from ..draws._transit import (
 from ..state._lanes import unpack
 from ..state._layout import StateLayout, state_dtype
 from ..state._record import HistoryBuilder
-from ..walks._nodes import _set_words
+from ..walks._nodes import _set_words, distinct_sets
 from ..walks._protocol import thresholds
 from ..walks._transit import TransitPlan, record_every, target_reach, targets_mask, transit_plan
 from ._stages import Ensemble, record, start
@@ -111,13 +111,13 @@ def _detect(cells: CellBackend, transit: Transit) -> None:
     hit = np.flatnonzero(credited.any(axis=1))
     if not len(hit):
         return
-    if credited.shape[1] == 1:      # one word a set: a flat unique sorts words, not rows
-        words, inverse = np.unique(credited[hit, 0], return_inverse=True)
-        distinct = words[:, None]
-    else:
-        distinct, inverse = np.unique(credited[hit], axis=0, return_inverse=True)
-    sets = np.zeros((len(distinct) + 1, transit.layout.S), dtype=bool)
-    sets[1:] = transit.layout.credit_columns(unpack(distinct, transit.layout.I))
+    distinct, inverse = distinct_sets(credited[hit])
+    # A last row of every column, which no cell takes: the table then credits every
+    # success bit whatever sets a step has, so a gate backend keeps one detect plan for
+    # the run instead of making one for each step's mix of sets.
+    sets = np.ones((len(distinct) + 2, transit.layout.S), dtype=bool)
+    sets[0] = False
+    sets[1:-1] = transit.layout.credit_columns(unpack(distinct, transit.layout.I))
     credit = np.zeros(len(credited), dtype=state_dtype(max(1, len(sets).bit_length())))
     credit[hit] = inverse.ravel() + 1
     cells.detect(credit, sets)

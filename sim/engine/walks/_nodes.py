@@ -48,7 +48,7 @@ from ..state._layout import StateLayout, state_dtype
 from ._protocol import Conditions, Direction, Walked, WalkFacts, prepared, thresholds
 
 __all__ = ["MazeArrays", "maze_arrays", "clear_arrays", "NodeWalks", "walk_cells",
-           "walk_thresholds",
+           "walk_thresholds", "distinct_sets",
            "direction_codes", "walk_edges", "passes_targets"]
 
 
@@ -306,6 +306,34 @@ def _intern(sets, table, found, key):  # pragma: no cover
     sets[found] = key
     table[i] = found
     return found, sets, table, found + 1
+
+
+def distinct_sets(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of ``rows`` (n, W) uint64 (sets of intersections as words), in
+    order of first sight, and each row's index among them: (distinct (K, W), index (n,)
+    int64), through the walker's hash table (linear, where a sort of rows of words is
+    not).
+
+    >>> d, i = distinct_sets(np.array([[4], [1], [4]], dtype=np.uint64))
+    >>> d.ravel().tolist(), i.tolist()
+    ([4, 1], [0, 1, 0])
+    """
+    index = np.empty(len(rows), dtype=np.int64)
+    distinct = _distinct(np.ascontiguousarray(rows, dtype=np.uint64), index)
+    return distinct, index
+
+
+@jit()
+def _distinct(rows, index):  # pragma: no cover
+    # The walker's table, without the empty set it starts with there: ids from 0 in order
+    # of first sight.
+    W = rows.shape[1]
+    sets = np.zeros((64, W), dtype=np.uint64)
+    table = np.full(128, -1, dtype=np.int64)
+    found = 0
+    for j in range(len(rows)):
+        index[j], sets, table, found = _intern(sets, table, found, rows[j])
+    return sets[:found].copy()
 
 
 @jit()
