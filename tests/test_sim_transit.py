@@ -282,3 +282,12 @@ def test_every_rule_under_transit_equals_the_reference(rule):
         p = params(cm, 40, "scope", "everywhere", "matching")
         got = as_reference(simulator(backend)(cm, p))
         assert first_difference(transit_history(cm, p), got) is None, backend
+
+
+def test_a_study_on_the_count_backend_under_transit_is_refused_before_any_run(capsys):
+    from cellsynth.cli import main
+
+    assert main(["compare", "circulatory", "--physics", "transit", "--backend", "count",
+                 "--seeds", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "count backend counts whole loops" in err and "compare:" not in err

@@ -38,8 +38,13 @@ from .walks._choice import auto_walks
 from .walks._tables import TABLE_POLICIES
 
 __all__ = ["Estimate", "estimate", "check_resources", "check_runs", "available_memory",
+           "COUNT_TRANSIT",
            "MAX_SECONDS",
            "measured_peak"]
+
+#: Why the count backend refuses transit physics.
+COUNT_TRANSIT = ("The count backend counts whole loops of the loop model; physics 'transit' "
+                 "needs a per-cell backend (model, gate or rtl)")
 
 #: Longest estimated run accepted, in seconds (a working day).
 MAX_SECONDS = 8 * 3600
@@ -83,6 +88,8 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
     """The memory and time a run of ``backend`` (``model``, ``gate``, ``rtl``, ``count``) with
     ``slots`` detection slots per walk needs; ``walks``: how its walks are made,
     ``tables``, ``paths`` or ``nodes`` (None: as ``walks = "auto"`` decides)."""
+    if params.transit and backend == "count":   # refused where every study asks first
+        raise ScenarioError(COUNT_TRANSIT)
     I, B, loops = compiled.I, compiled.B, params.loops + 1
     key = 8 + max(1, -(-B // 8))
     distinct = min(float(params.cells), _power(B), float(MAX_TALLY))

@@ -45,7 +45,7 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import synthesized_netlist
 
 from .._errors import ScenarioError
-from .._resources import check_resources
+from .._resources import COUNT_TRANSIT, check_resources
 from ..backends.gate._backend import GateBackend
 from ..config._params import Params, check_targets
 from ..state._history import History
@@ -140,8 +140,7 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
     True
     """
     if params.transit:
-        raise ScenarioError("The count backend counts whole loops of the loop model; "
-                            "physics 'transit' needs a per-cell backend (model, gate or rtl)")
+        raise ScenarioError(COUNT_TRANSIT)
     if compiled.B > MAX_COUNT_BITS:          # the occupied states only
         return simulate_occupied(compiled, params, netlist=netlist, progress=progress)
     if params.scheduler == "sequential":
