@@ -10,8 +10,9 @@ codes included), then one ``detect`` pulse with the wanted success bits as
 ``credit``; it checks that state on ``tx_policy``/``tx_success``, drives the
 vector's inputs, checks ``direction`` before the clock edge and the registers
 after it. It prints ``PASS <module> <n>`` or ``FAIL <module> <errors>`` per cell
-module and ends with ``$finish``; it needs Verilator's ``--timing`` (or any
-event-driven simulator).
+module and ends with ``$finish`` when every module passed, else with ``$fatal`` (a
+non-zero exit, so that a flow need not read the output); it needs Verilator's
+``--timing`` (or any event-driven simulator).
 
 The vectors come from the behavioural model
 (:func:`cellsynth.sim.cell_test_vectors`); this module only writes text.
@@ -81,15 +82,18 @@ def cell_testbench(compiled: CompiledMaze, vectors: Sequence[Vector],
             word = (word << w) | (getattr(vec, name) & ((1 << w) - 1))
         lines.append(f"    vectors[{j}] = {width}'h{word:x};")
     lines += ["    for (i = 0; i < " + str(len(vectors)) + "; i = i + 1) begin",
-              "      v = vectors[i];", *_apply(fields, modules, width),
+              "      v = vectors[i];", *_apply(fields, modules, width, compiled.charge),
               "    end", *(f'    if (errors_{n} == 0) $display("PASS {m} %0d", i); '
                           f'else $display("FAIL {m} %0d", errors_{n});'
                           for n, m in enumerate(modules)),
+              "    if (" + " || ".join(f"errors_{n} != 0" for n in range(len(modules)))
+              + ') $fatal(1, "cellsynth testbench: a module failed");',
               "    $finish;", "  end", "endmodule", ""]
     return "\n".join(lines)
 
 
-def _apply(fields: list[tuple[str, int]], modules: Sequence[str], width: int) -> list[str]:
+def _apply(fields: list[tuple[str, int]], modules: Sequence[str], width: int,
+           charge: bool) -> list[str]:
     """The body of the loop over vectors: reach the state, apply, check."""
     at, top = {}, width
     for name, w in fields:
@@ -97,8 +101,12 @@ def _apply(fields: list[tuple[str, int]], modules: Sequence[str], width: int) ->
         top -= w
     quiet = ["region = 0;", "detect = 0;", "credit = 0;", "rx_valid = 0;", "rx_policy = 0;",
              "rx_success = 0;", "listen = 0;"]
+    # A charged cell takes a field only from a partner successful on it, and is charged
+    # there: the partner claims the state's own success bits (a state's nonzero fields
+    # among them), so the cell takes those fields and keeps the zeros of the others.
+    told = at["success"] if charge else "~0"
     body = ["      " + " ".join(quiet), "      rst = 1; @(posedge clk); #1 rst = 0;",
-            f"      rx_valid = 1; listen = 1; rx_success = ~0; rx_policy = {at['policy']};",
+            f"      rx_valid = 1; listen = 1; rx_success = {told}; rx_policy = {at['policy']};",
             "      @(posedge clk); #1 " + " ".join(quiet),
             f"      detect = 1; credit = {at['success']};",
             "      @(posedge clk); #1 " + " ".join(quiet)]

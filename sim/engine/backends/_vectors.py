@@ -7,7 +7,13 @@ own success bits, partner success bits (all clear, all set) and ``listen``, an
 encounter, so that every case of the rule is met. The expected ``direction`` and next
 state are what :class:`~._model.ModelBackend` answers: the policy after the encounter
 (on the old success bits) and the success bits after the detect pulse, which the cell
-updates on the same edge without interference (docs/cell.md).
+updates on the same edge without interference (docs/cell.md); with the charge, also the
+bits the encounter sets (both only set bits, so the next success bits are their union).
+
+A charged cell's state is reached by a programming encounter that charges the fields it
+takes: so its states have the success bit of every field whose code is not 0 (the
+reset's) set, and the testbench programs it with those bits as the partner's
+(:func:`~cellsynth.hdl.cell_testbench`).
 """
 
 from __future__ import annotations
@@ -51,6 +57,8 @@ def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
     region = rng.integers(0, I + 1, n)
     detect = rng.integers(0, 2, n)
     credit = _words(rng, n, S)
+    if compiled.charge:
+        success = success | _nonzero_fields(compiled, word)
     own, other = _states(layout, word, success), _states(layout, partner, rx_success)
     model = ModelBackend(compiled, 2 * n)
     model.load(States(np.concatenate([own.fields, other.fields]),
@@ -58,16 +66,28 @@ def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
     direction = model.direction(np.concatenate([region, np.zeros(n, dtype=np.int64)]))[:n]
     meet = np.flatnonzero(rx_valid)
     model.encounter(meet, n + meet, listen[meet].astype(bool))
-    policy_after = [value >> S for value in _values(layout, model.read())[:n]]
+    met = _values(layout, model.read())[:n]
+    policy_after = [value >> S for value in met]
     pulse = ModelBackend(compiled, n)             # the detect pulse, on a second model
     pulse.load(own)
     rows = (np.where(detect == 1, credit, 0)[:, None] >> (S - 1 - np.arange(S))) & 1 == 1
     pulse.detect(np.arange(n), rows)                          # one credit set a cell
-    success_after = [value & full for value in _values(layout, pulse.read())]
+    success_after = [(value | (charged if compiled.charge else 0)) & full
+                     for value, charged in zip(_values(layout, pulse.read()), met)]
     return [Vector(int(word[j]), int(success[j]), int(region[j]), int(detect[j]),
                    int(credit[j]), int(rx_valid[j]), int(partner[j]), int(rx_success[j]),
                    int(listen[j]), int(direction[j]), policy_after[j], success_after[j])
             for j in range(n)]
+
+
+def _nonzero_fields(compiled: CompiledMaze, words: np.ndarray) -> np.ndarray:
+    """Per policy word, the success bits of its fields whose code is not 0 (as a word)."""
+    S, out = compiled.success_bits, np.zeros(len(words), dtype=object)
+    for i in compiled.intersections:
+        bit = 1 << (S - 1 - compiled.success_columns[i.number - 1])
+        out |= np.array([bit if (int(w) >> i.lsb) & ((1 << i.bits) - 1) else 0
+                         for w in words], dtype=object)
+    return out if S > _CHUNK else out.astype(np.int64)
 
 
 def _words(rng: np.random.Generator, n: int, bits: int) -> np.ndarray:
