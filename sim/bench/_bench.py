@@ -10,9 +10,10 @@ interface, runs the protocol's closest operation (an encounter edge with every
 cell paired) and is listed for scale. Amaranth runs at most
 ``amaranth_cells`` instances (its rate per cell-cycle barely depends on M).
 
-The physical limit of the gate backend is estimated as 64 lanes × word
-operations per second ÷ word operations per cell-cycle, with numpy's word
-rate measured here on rows of the same length.
+The "numpy bound" column is 64 lanes × numpy's word operations per second ÷
+word operations per cell-cycle, numpy's word rate measured here on rows of the
+same length: what the netlist would run at as numpy array operations, not a
+ceiling (a compiled kernel passes it; the kernel ceiling is measured beside it).
 """
 
 from __future__ import annotations
@@ -470,7 +471,7 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
         rows.append((str(r["cells"]), f"{r['gate']:,.0f}", f"{r['amaranth']:,.0f}",
                      f"{v:,.0f}" if v else "n/a", f"{r['model']:,.0f}", f"{r['limit']:,.0f}",
                      f"{r['gate'] / r['amaranth']:,.0f}", f"{r['gate'] / v:.2f}" if v else "n/a"))
-    table = format_table(("cells", "gate", "amaranth", "verilator", "model", "limit",
+    table = format_table(("cells", "gate", "amaranth", "verilator", "model", "numpy bound",
                           "gate/amaranth", "gate/verilator"), rows, md)
     am = data["amaranth"]
     same_v = all(r.get("verilator_agrees", True) for r in data["rows"])
@@ -482,8 +483,9 @@ def bench_report(data: dict[str, Any], format: str = "text") -> str:
              f"states as the gate backend: {'yes' if am['agree'] else 'NO'}. Verilator: same "
              f"final states as the gate backend at every size: {'yes' if same_v else 'NO'}.",
              "The model column is an encounter edge with every cell paired (the model has no "
-             "per-port interface); limit = 64 lanes x numpy word rate / word operations per "
-             "cycle.",
+             "per-port interface); numpy bound = 64 lanes x numpy word rate / word "
+             "operations per cycle, the netlist as numpy array operations (no ceiling: the "
+             "compiled kernel passes it).",
              f"Kernel ceiling: the project's compiled kernel on one cache-resident block of "
              f"16,384 cells, one thread, {data['kernel_ceiling']:.3g} cell-cycles/s. The gate "
              f"backend's kernel over the whole ensemble, block by block, reaches "
