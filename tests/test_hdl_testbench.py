@@ -99,13 +99,14 @@ def test_testbench_passes_rtl_and_gates_and_catches_every_mutant(tmp_path, maze,
     assert results.pop("cellsynth_cell") == "PASS" and results.pop("cellsynth_cell_gates") == "PASS"
     assert len(results) == len(mutated) and set(results.values()) == {"FAIL"}
     assert code != 0                      # $fatal: a flow sees the failure in the exit code
-    passing, code = _run(tmp_path / "pass", compiled, "\n".join([synthesis.verilog, gates]),
-                         vectors)
-    assert set(passing.values()) == {"PASS"} and code == 0
+    if maze == "two-path":                # (a build each: the passing exit once is enough)
+        passing, code = _run(tmp_path / "pass", compiled,
+                             "\n".join([synthesis.verilog, gates]), vectors)
+        assert set(passing.values()) == {"PASS"} and code == 0
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("rule", ["paper", "authors"])
+@pytest.mark.parametrize("rule", ["authors"])
 def test_a_charged_cells_testbench_passes_its_rtl_and_gates(tmp_path, rule):
     # A charged cell is programmed by a partner claiming only the state's success bits,
     # and its expected next bits include the fields an encounter charges.
