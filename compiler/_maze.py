@@ -172,8 +172,8 @@ class Maze:
         """
         return self._shortest_loop
 
-    # Kept once found (the instance is frozen): a run and its estimate each ask, and on a
-    # maze of thousands of edges the search costs a tenth of a second.
+    # Kept once found (the instance is frozen): a run and its estimate each ask, and the
+    # search builds a graph of every edge.
     @functools.cached_property
     def _shortest_loop(self) -> int:
         graph = nx.DiGraph()

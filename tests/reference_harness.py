@@ -81,12 +81,7 @@ class Reference:
         p, M = self.p, self.p.cells
         streams = np.random.SeedSequence(p.seed).spawn(p.loops + 1)
         keys = keys_of(streams[0])
-        fields = np.array([[below(keys["fields"], c * self.I + k, self.P[k])
-                            for k in range(self.I)] for c in range(M)], dtype=np.int64)
-        random = p.init_success == "random"
-        success = np.array([[random and bool(draw(keys["success"], c * self.S + j) >> 63)
-                             for j in range(self.S)] for c in range(M)], dtype=bool)
-        success = success.reshape(M, self.S)
+        fields, success = self.initial(keys)
         alive = np.ones(M, dtype=bool)
         record = [self.count(fields, success, alive)]
         for t in range(1, p.loops + 1):
@@ -96,6 +91,17 @@ class Reference:
             self.communicate(fields, success, alive, keys)
             record.append(self.count(fields, success, alive))
         return record
+
+    def initial(self, keys):
+        """Field k of cell c draw c·I + k of ``fields`` below P_k; success column j the top
+        bit of draw c·S + j of ``success`` (all clear under ``init_success = "zero"``)."""
+        M = self.p.cells
+        fields = np.array([[below(keys["fields"], c * self.I + k, self.P[k])
+                            for k in range(self.I)] for c in range(M)], dtype=np.int64)
+        random = self.p.init_success == "random"
+        success = np.array([[random and bool(draw(keys["success"], c * self.S + j) >> 63)
+                             for j in range(self.S)] for c in range(M)], dtype=bool)
+        return fields.reshape(M, self.I), success.reshape(M, self.S)
 
     def word(self, fields, success, c: int) -> int:
         w = 0
@@ -242,12 +248,7 @@ class TransitReference(Reference):
         """Per record t = 0..T, (alive cells, {state word: count}, step, mean loops)."""
         p, M, maze = self.p, self.p.cells, self.cm.maze
         keys = keys_of(np.random.SeedSequence(p.seed, spawn_key=(0,)))
-        fields = np.array([[below(keys["fields"], c * self.I + k, self.P[k])
-                            for k in range(self.I)] for c in range(M)], dtype=np.int64)
-        random = p.init_success == "random"
-        success = np.array([[random and bool(draw(keys["success"], c * self.S + j) >> 63)
-                             for j in range(self.S)] for c in range(M)], dtype=bool)
-        success = success.reshape(M, self.S)
+        fields, success = self.initial(keys)
         self.at = [maze.start] * M
         self.left, self.loops = [0] * M, [0] * M
         self.segment: list[list] = [[] for _ in range(M)]

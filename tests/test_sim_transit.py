@@ -110,8 +110,9 @@ def test_transit_starts_from_the_loop_models_initial_states():
 
 
 def test_lengths_set_the_time_a_loop_takes():
-    # With no dwell, a cell on the uneven maze completes a loop every 3 or 5 steps as its
-    # policy says: after 30 steps the alive cells have done 10 or 6 loops.
+    # A cell on the uneven maze completes a loop every 5 steps by B, or every 3 by A plus
+    # A's own dwell (p_dwell 0.4, 2/3 of a step on average): after 30 steps the alive
+    # cells have done 6 loops (by B) to at most 10 (by A).
     cm = compiled("uneven")
     h = simulator("model")(cm, Params(cells=200, loops=1, physics="transit",
                                       record_every=30, p_fp=0.0, p_fn=0.0, p_lost=0.0))
@@ -157,7 +158,7 @@ def test_transit_json_carries_step_and_mean_loops():
     ({"physics": "transit", "pairs": "some"}, "not one of matching, all"),
 ])
 def test_contradicting_parameters_are_refused(change, words):
-    with pytest.raises(ScenarioError, match=None) as error:
+    with pytest.raises(ScenarioError) as error:
         Params(**change)
     assert words in str(error.value)
 

@@ -45,7 +45,7 @@ from cellsynth.sim.engine._internal import DENSE_BITS, longest_loop_steps, recor
 
 from ._figures import loop_ticks, plot_rho_comparison, save_figure, subplots
 from ._filter import PolicyTrace, bayes_limit, particle_filter
-from ._metrics import homozygosity, mean_ci, neutral_fields, on_target, tv_distance
+from ._metrics import homozygosity, mean_ci, neutral_fields, on_target_share, tv_distance
 from ._twosample import (
     COMBINED_FALSE_ALARM,
     LEVEL,
@@ -224,7 +224,7 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
             to_filter[rho].append(_mean_tv(dist, filters[s].dense))
             to_bayes[rho].append(_mean_tv(dist, bayes.dense))
             fields[rho].append(history.field_distribution())
-            routes.setdefault(rho, []).append(_share(on_target(history), history.alive))
+            routes.setdefault(rho, []).append(on_target_share(history))
             field_to_filter[rho].append(_field_tv(fields[rho][-1], filters[s].fields))
             first.setdefault(rho, history)
     neutral = neutral_fields(compiled, params)
@@ -249,10 +249,6 @@ def compare(compiled: CompiledMaze, params: Params, backend: BackendFactory | st
                                         for f in filters], field_to_filter, field_floor,
                       first, filters[0], bayes, tests, calibration, neutral, drift, runs,
                       {key: np.array(value) for key, value in routes.items()})
-
-
-def _share(counts: np.ndarray, alive: np.ndarray) -> np.ndarray:
-    return np.divide(counts, alive, out=np.zeros(len(alive)), where=alive > 0)
 
 
 def comparison_report(c: Comparison, format: str = "text") -> str:

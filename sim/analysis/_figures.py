@@ -23,7 +23,7 @@ from cellsynth.sim.engine import History
 from cellsynth.sim.engine._internal import TABLE_POLICIES
 
 from ._filter import PolicyTrace
-from ._metrics import on_target, target_policies
+from ._metrics import on_target_share, target_policies
 
 __all__ = ["plot_state_counts", "plot_rho_comparison", "subplots", "save_figure", "loop_ticks"]
 
@@ -123,7 +123,7 @@ def _plot_on_target(compiled: CompiledMaze, ensembles: Mapping[float, History],
                     pf: PolicyTrace, bayes: PolicyTrace, path: Path, symbol: str) -> Path:
     fig, ax = subplots(figsize=(7, 4))
     for rho, h in ensembles.items():
-        ax.plot(np.arange(len(h.alive)), _share(on_target(h), h.alive), marker=".",
+        ax.plot(np.arange(len(h.alive)), on_target_share(h), marker=".",
                 label=f"ensemble, {symbol} = {rho:g}")
     for trace, name, style in ((pf, "particle filter", "--"), (bayes, "Bayes limit", ":")):
         ax.plot(np.arange(len(trace.on_target)), trace.on_target, color="black",
@@ -135,10 +135,6 @@ def _plot_on_target(compiled: CompiledMaze, ensembles: Mapping[float, History],
     ax.set_title(f"{compiled.maze.name}: {compiled.policy_bits}-bit policies, shares on target")
     ax.legend(fontsize="small", loc="lower right")
     return save_figure(fig, path)
-
-
-def _share(count: np.ndarray, alive: np.ndarray) -> np.ndarray:
-    return np.divide(count, alive, out=np.zeros(len(alive)), where=np.asarray(alive) > 0)
 
 
 def save_figure(fig: Figure, path: Path) -> Path:

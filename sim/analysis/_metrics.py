@@ -25,8 +25,8 @@ from cellsynth.sim.engine._internal import (
 )
 
 __all__ = ["tv_distance", "field_marginals", "target_policies", "on_target",
-           "on_target_tallies", "convergence_loop", "convergence_of", "mean_ci", "median_range",
-           "neutral_fields", "homozygosity"]
+           "on_target_share", "on_target_tallies", "convergence_loop", "convergence_of",
+           "mean_ci", "median_range", "neutral_fields", "homozygosity"]
 
 # Two-sided 95 % Student-t quantiles by degrees of freedom (1..30); 1.96 beyond.
 _T95 = [12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -99,6 +99,20 @@ def on_target(history: History, tables: WalkTables | None = None) -> np.ndarray:
             masks[targets] = target_policies(cm, targets, tables)
         counts[t] = row[masks[targets]].sum()
     return counts
+
+
+def on_target_share(history: History) -> np.ndarray:
+    """:func:`on_target` as a share of the alive cells, per loop (0 where none is alive).
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> from cellsynth.sim import Params, simulate
+    >>> h = simulate(compile_maze(load_maze("two-path")), Params(cells=100, loops=12,
+    ...                                                         p_fp=0.2, p_fn=0.2))
+    >>> float(on_target_share(h)[-1])
+    1.0
+    """
+    alive = np.asarray(history.alive)
+    return np.divide(on_target(history), alive, out=np.zeros(len(alive)), where=alive > 0)
 
 
 def on_target_tallies(compiled: CompiledMaze, params: Params, tallies: Sequence[Tally],

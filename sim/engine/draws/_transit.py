@@ -102,8 +102,8 @@ def depart(plan, at, alive, codes, going, reach, hit_miss, key, moved):  # pragm
 
     plan : TransitPlan; at : Positions; alive : (M,) bool; key : uint64.
     """
-    # Plain locals, one loop: the same steps through the tuples' fields in helper
-    # functions compiled many times slower.
+    # Plain locals in one loop, not helper functions reading the tuples' fields: numba
+    # compiles the helpers' field accesses into far slower code.
     node, left, first, opened = at.node, at.left, at.first, at.opened
     number, degree, succ, closes = plan.number, plan.degree, plan.succ, plan.closes
     start, scope, end, length = plan.start, plan.scope, plan.end, plan.length
@@ -212,6 +212,18 @@ def at_nodes(plan, at, alive):  # pragma: no cover
 
 
 @jit()
+def _pairs_out(offsets, every):  # pragma: no cover
+    """(a, b, listen) arrays for the most pairs the nodes' groups (``offsets``) can have:
+    a matching's, or with ``every`` each group's every pair."""
+    n = 0
+    for u in range(len(offsets) - 1):
+        size = offsets[u + 1] - offsets[u]
+        n += size * (size - 1) // 2 if every else size // 2
+    return (np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64),
+            np.empty(n, dtype=np.bool_))
+
+
+@jit()
 def node_matchings(ids, offsets, keys, p_meet):  # pragma: no cover
     """At each node u, a uniformly random matching of its cells (``ids`` grouped by
     ``offsets``, reordered in place) drawn as :func:`~._matching.match` draws one, with
@@ -219,12 +231,7 @@ def node_matchings(ids, offsets, keys, p_meet):  # pragma: no cover
     meets on draw q of ``meet`` below ``p_meet`` (every pair at 1), its first listening
     on coin q of ``listen``. ``keys`` (4,): leftout, match, listen, meet. Returns
     (a, b, listen_a)."""
-    n = 0
-    for u in range(len(offsets) - 1):
-        n += (offsets[u + 1] - offsets[u]) // 2
-    a = np.empty(n, dtype=np.int64)
-    b = np.empty(n, dtype=np.int64)
-    listen = np.empty(n, dtype=np.bool_)
+    a, b, listen = _pairs_out(offsets, False)
     q, m = 0, 0
     for u in range(len(offsets) - 1):
         group = ids[offsets[u]:offsets[u + 1]]
@@ -255,13 +262,7 @@ def node_pairs(ids, offsets, keys, p_meet):  # pragma: no cover
     q, numbered node by node in that order, meets and listens as in
     :func:`node_matchings`. ``keys`` (3,): order, listen, meet. Returns (a, b,
     listen_a), in the order the pairs meet."""
-    n = 0
-    for u in range(len(offsets) - 1):
-        size = offsets[u + 1] - offsets[u]
-        n += size * (size - 1) // 2
-    a = np.empty(n, dtype=np.int64)
-    b = np.empty(n, dtype=np.int64)
-    listen = np.empty(n, dtype=np.bool_)
+    a, b, listen = _pairs_out(offsets, True)
     q, m = 0, 0
     for u in range(len(offsets) - 1):
         group = ids[offsets[u]:offsets[u + 1]]

@@ -40,9 +40,9 @@ from ..draws._transit import (
 from ..state._lanes import unpack
 from ..state._layout import StateLayout, state_dtype
 from ..state._record import HistoryBuilder
-from ..walks._nodes import _set_words, distinct_sets
+from ..walks._nodes import _set_words, distinct_sets, maze_arrays
 from ..walks._protocol import thresholds
-from ..walks._transit import TransitPlan, record_every, target_reach, targets_mask, transit_plan
+from ..walks._transit import TransitPlan, record_every, target_reach, transit_plan
 from ._stages import Ensemble, record, start
 
 __all__ = ["Transit", "run_transit", "step_moves", "step_meetings", "step_physics",
@@ -66,7 +66,7 @@ class Transit:
     def __init__(self, compiled: CompiledMaze, params: Params, ensemble: Ensemble) -> None:
         self.plan: TransitPlan = transit_plan(compiled, params)
         self.layout, self.params, self.ensemble = StateLayout(compiled), params, ensemble
-        self.nodes = compiled.maze.nodes
+        self.arrays = maze_arrays(compiled, params.credit)
         M, W = params.cells, _set_words(compiled.I)
         self.at: Positions = positions_at_start(M, self.plan.start, W)
         self.moved = Moved(np.zeros((M, W), dtype=np.uint64), np.zeros(M, dtype=bool))
@@ -79,7 +79,7 @@ class Transit:
         """The targets in force this step."""
         if targets != self._targets:
             self._targets = targets
-            self.reach = target_reach(self.plan, targets_mask(self.nodes, targets))
+            self.reach = target_reach(self.plan, self.arrays.on(targets))
 
     def mean_loops(self) -> float:
         """The mean number of loops the alive cells have completed (0 when none is)."""

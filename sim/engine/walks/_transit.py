@@ -18,18 +18,18 @@ and its detection is drawn against the targets in force when it leaves the segme
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import NamedTuple
 
+import networkx as nx
 import numpy as np
 
-from cellsynth.compiler import CompiledMaze, NodeId
+from cellsynth.compiler import CompiledMaze
 
 from ..config._params import Params
 from ._nodes import _as_words, maze_arrays
 from ._protocol import thresholds
 
-__all__ = ["TransitPlan", "transit_plan", "target_reach", "targets_mask", "record_every",
+__all__ = ["TransitPlan", "transit_plan", "target_reach", "record_every",
            "longest_loop_steps"]
 
 
@@ -133,12 +133,6 @@ def record_every(compiled: CompiledMaze, params: Params) -> int:
     return params.record_every or compiled.maze.shortest_loop()
 
 
-def targets_mask(nodes: Sequence[NodeId], targets: Sequence[NodeId]) -> np.ndarray:
-    """(N,) bool: which of ``nodes`` are ``targets``."""
-    wanted = set(targets)
-    return np.array([n in wanted for n in nodes], dtype=bool)
-
-
 def longest_loop_steps(compiled: CompiledMaze, params: Params) -> float | None:
     """The expected steps of the maze's slowest loop under ``params``' dwell: each edge's
     ``length`` plus, at the node it leaves, d/(1 − d) steps of dwelling (d its dwell
@@ -151,8 +145,6 @@ def longest_loop_steps(compiled: CompiledMaze, params: Params) -> float | None:
     >>> longest_loop_steps(cm, Params(physics="transit", p_dwell=0.5))
     4.0
     """
-    import networkx as nx
-
     plan, maze = transit_plan(compiled, params), compiled.maze
     dwell = plan.dwell.astype(np.float64) / 2.0 ** 53
     graph = nx.DiGraph()
