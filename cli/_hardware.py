@@ -6,32 +6,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import (
-    DEFAULT_RULE,
-    ENCODING_NAMES,
-    CellsynthError,
-    budget_json,
-    budget_report,
-    compile_maze,
-    load_maze,
-    read_input,
-)
-from cellsynth.hdl import (
-    add_liberty,
-    cell_testbench,
-    compile_cell,
-    compile_report,
-    write_artifacts,
-)
-from cellsynth.sim import cell_test_vectors
+from cellsynth import compiler, hdl, sim
 
 from ._options import ProgressBar, add_report_options, add_rule, count, output_dir
 
 __all__ = ["add_budget", "add_compile"]
 
 
-def add_budget(sub: Any) -> None:
-    budget = sub.add_parser("budget", help="the bit budget of a maze and everything behind it")
+def add_budget(budget: argparse.ArgumentParser) -> None:
     budget.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
     budget.add_argument("--max-steps", type=count(1), default=200_000,
                         help="branch decisions to spend enumerating inside cycles "
@@ -41,14 +23,12 @@ def add_budget(sub: Any) -> None:
     budget.set_defaults(handler=run_budget)
 
 
-def add_compile(sub: Any) -> None:
-    compile_ = sub.add_parser("compile", help="generate the cell, synthesize it to gates and "
-                              "prove the two equivalent")
+def add_compile(compile_: argparse.ArgumentParser) -> None:
     compile_.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
     compile_.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
                           help="folder for the RTL, the gate netlist (JSON, Verilog, BLIF), "
                                "the Yosys scripts and log, and the reports")
-    compile_.add_argument("--encodings", default=",".join(ENCODING_NAMES),
+    compile_.add_argument("--encodings", default=",".join(compiler.ENCODING_NAMES),
                           help="encodings synthesized side by side (default: all three)")
     compile_.add_argument("--no-prove", action="store_true",
                           help="skip the equivalence proof (equivalence: 'not checked')")
@@ -62,39 +42,42 @@ def add_compile(sub: Any) -> None:
 
 def run_budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth budget``."""
-    compiled = compile_maze(load_maze(args.maze), max_steps=args.max_steps,
-                            rule=args.rule or DEFAULT_RULE, charge=bool(args.charge))
-    return budget_report(compiled, args.format), budget_json(compiled)
+    maze = compiler.load_maze(args.maze)     # (an unknown maze fails before the compiler loads)
+    compiled = compiler.compile_maze(maze, max_steps=args.max_steps,
+                                     rule=args.rule or compiler.DEFAULT_RULE,
+                                     charge=bool(args.charge))
+    return compiler.budget_report(compiled, args.format), compiler.budget_json(compiled)
 
 
 def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth compile``."""
     encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
     for encoding in encodings:
-        if encoding not in ENCODING_NAMES:
-            raise CellsynthError(f"Unknown encoding {encoding!r}; expected some of "
-                                 f"{', '.join(ENCODING_NAMES)}")
+        if encoding not in compiler.ENCODING_NAMES:
+            raise compiler.CellsynthError(f"Unknown encoding {encoding!r}; expected some of "
+                                          f"{', '.join(compiler.ENCODING_NAMES)}")
     # The library is read first, so that an unreadable one costs no synthesis.
-    liberty = None if args.liberty is None else read_input(args.liberty, "Liberty file")
-    compiled = compile_maze(load_maze(args.maze), rule=args.rule or DEFAULT_RULE,
-                            charge=bool(args.charge))
+    liberty = None if args.liberty is None else compiler.read_input(args.liberty, "Liberty file")
+    compiled = compiler.compile_maze(compiler.load_maze(args.maze),
+                                     rule=args.rule or compiler.DEFAULT_RULE,
+                                     charge=bool(args.charge))
     bar = ProgressBar(0, "compile")
     try:
-        synthesis, report = compile_cell(compiled, encodings=encodings,
-                                         prove=not args.no_prove, stage=bar.stage)
+        synthesis, report = hdl.compile_cell(compiled, encodings=encodings,
+                                             prove=not args.no_prove, stage=bar.stage)
         mapping = None
         if liberty is not None:
             bar.stage(f"mapping onto {args.liberty.name}")
-            mapping = add_liberty(synthesis, report, liberty, args.liberty.name,
-                                  prove=not args.no_prove)
+            mapping = hdl.add_liberty(synthesis, report, liberty, args.liberty.name,
+                                      prove=not args.no_prove)
         # The testbench's vectors come from the behavioural model, one layer up from hdl.
         bar.stage("the testbench's vectors")
-        bench = cell_testbench(compiled, cell_test_vectors(compiled))
+        bench = hdl.cell_testbench(compiled, sim.cell_test_vectors(compiled))
         bar.stage("writing the files")
-        written = write_artifacts(compiled, synthesis, report, args.output, mapping, bench)
+        written = hdl.write_artifacts(compiled, synthesis, report, args.output, mapping, bench)
     finally:
         bar.close()
-    text = compile_report(compiled, report, args.format)
+    text = hdl.compile_report(compiled, report, args.format)
     if args.format == "text":
         text += f"\n\nWrote {', '.join(p.name for p in written)} to {args.output}"
     return text, report

@@ -5,25 +5,14 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from cellsynth.compiler import (
-    Maze,
-    MazeError,
-    authors_network,
-    compile_maze,
-    dump_maze_json,
-    random_maze,
-    random_network,
-    vascular_tree,
-)
+from cellsynth import compiler
 
 from ._options import count, output_file, wholes
 
 __all__ = ["add_maze"]
 
 
-def add_maze(sub: Any) -> None:
-    maze = sub.add_parser("maze", help="generate a maze: a vascular tree, a random network "
-                          "or a random maze, as a JSON file")
+def add_maze(maze: argparse.ArgumentParser) -> None:
     kinds = maze.add_subparsers(dest="kind", metavar="KIND", parser_class=type(maze))
     kinds.required = True
     tree = kinds.add_parser("vascular", help="arteries splitting DEPTH times, capillary beds, "
@@ -60,20 +49,20 @@ def add_maze(sub: Any) -> None:
         parser.set_defaults(handler=run_maze, json=None)
 
 
-def _build(args: argparse.Namespace) -> Maze:
+def _build(args: argparse.Namespace) -> compiler.Maze:
     if args.kind == "vascular":
         levels = wholes(args.branching, "--branching")
         branching = levels[0] if len(levels) == 1 else levels
-        return vascular_tree(args.depth, branching, p_lost=args.p_lost)
+        return compiler.vascular_tree(args.depth, branching, p_lost=args.p_lost)
     if args.kind == "network" and args.family == "authors":
         if args.successors is not None:
-            raise MazeError("--successors shapes the spine family; the authors' networks "
-                            "draw their own links (give --family spine)")
-        return authors_network(args.nodes, seed=args.seed)
+            raise compiler.MazeError("--successors shapes the spine family; the authors' networks "
+                                     "draw their own links (give --family spine)")
+        return compiler.authors_network(args.nodes, seed=args.seed)
     if args.kind == "network":
-        return random_network(args.nodes, args.successors or 2, seed=args.seed)
-    return random_maze(args.nodes, args.intersections, seed=args.seed,
-                       inner_cycles=args.inner_cycles, max_branches=args.max_branches)
+        return compiler.random_network(args.nodes, args.successors or 2, seed=args.seed)
+    return compiler.random_maze(args.nodes, args.intersections, seed=args.seed,
+                                inner_cycles=args.inner_cycles, max_branches=args.max_branches)
 
 
 def run_maze(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
@@ -83,8 +72,8 @@ def run_maze(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         maze = maze.with_targets(t.strip() for t in args.targets.split(",") if t.strip())
     if args.name is not None:
         maze = maze.with_name(args.name)
-    text = dump_maze_json(maze)
-    cm = compile_maze(maze)
+    text = compiler.dump_maze_json(maze)
+    cm = compiler.compile_maze(maze)
     data = {"maze": maze.name, "nodes": len(maze.nodes), "intersections": cm.I, "B": cm.B}
     if args.output is None:
         return text, data
@@ -92,6 +81,6 @@ def run_maze(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         args.output.parent.mkdir(parents=True, exist_ok=True)
         args.output.write_text(text + "\n")
     except OSError as error:
-        raise MazeError(f"Cannot write {str(args.output)!r}: {error.strerror}") from None
+        raise compiler.MazeError(f"Cannot write {str(args.output)!r}: {error.strerror}") from None
     return (f"Wrote maze {maze.name!r} to {args.output}: {len(maze.nodes)} nodes, "
             f"{cm.I} intersections, B = {cm.B}"), data

@@ -14,32 +14,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from tqdm import tqdm
-
-from cellsynth.compiler import (
-    CREDIT_RULES,
-    FORMATS,
-    RULES,
-    CellsynthError,
-    bundled_mazes,
-    compile_maze,
-    did_you_mean,
-    load_maze,
-)
-from cellsynth.sim import (
-    DWELL,
-    INIT_SUCCESS,
-    MEET,
-    PAIRS,
-    PHYSICS,
-    SCHEDULERS,
-    Params,
-    Scenario,
-    ScenarioError,
-    bundled_scenarios,
-    load_scenario,
-    resolve_nodes,
-)
+from cellsynth import compiler, sim
 
 __all__ = ["Handler", "add_report_options", "add_sim_params", "add_rule", "scenario_from_args",
            "numbers", "ProgressBar", "UsageError", "Parser", "output_file",
@@ -53,7 +28,7 @@ _FLAGS = ("cells", "loops", "seed", "rho", "p_fp", "p_fn", "p_lost", "p_decay", 
           "pairs", "p_meet", "record_every")
 
 
-class UsageError(CellsynthError):
+class UsageError(compiler.CellsynthError):
     """A command line argparse rejected."""
 
 
@@ -85,7 +60,7 @@ class Parser(argparse.ArgumentParser):
         if found:
             known = [k.strip().strip("'") for k in found["known"].split(",")]
             message = message[:found.start()] + (f"invalid choice: {found['value']!r}"
-                                                 f"{did_you_mean(found['value'], known)} "
+                                                 f"{compiler.did_you_mean(found['value'], known)} "
                                                  f"(choose from {found['known']})")
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
@@ -162,7 +137,7 @@ def output_dir(text: str) -> Path:
 
 def add_report_options(parser: argparse.ArgumentParser) -> None:
     """``--format`` and ``--json``, which every reporting subcommand takes."""
-    parser.add_argument("--format", choices=FORMATS, default="text",
+    parser.add_argument("--format", choices=compiler.FORMATS, default="text",
                         help="report format on standard output (default: text)")
     parser.add_argument("--json", metavar="FILE", type=output_file,
                         help="also write the JSON report to FILE")
@@ -170,7 +145,7 @@ def add_report_options(parser: argparse.ArgumentParser) -> None:
 
 def add_rule(parser: argparse.ArgumentParser) -> None:
     """``--rule``: the encounter rule the cell is built with (docs/cell.md)."""
-    parser.add_argument("--rule", choices=tuple(RULES), default=None,
+    parser.add_argument("--rule", choices=tuple(compiler.RULES), default=None,
                         help="the cell's encounter rule: paper (the default), keep "
                              "(successful cells never listen) or authors (one success bit, "
                              "the whole policy copied)")
@@ -181,10 +156,10 @@ def add_rule(parser: argparse.ArgumentParser) -> None:
 
 
 def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = (),
-                   base: Params | None = None) -> None:
+                   base: sim.Params | None = None) -> None:
     """docs/ensemble.md's parameters as options; unset ones keep the scenario's value, and
     for a maze ``base``'s (the command's own defaults; None: docs/ensemble.md's)."""
-    base = base or Params()
+    base = base or sim.Params()
 
     def default(name: str) -> str:
         return f"(default: the scenario's, else {getattr(base, name)})"
@@ -200,13 +175,13 @@ def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = (),
         if flag not in skip:
             parser.add_argument(flag, type=kind, default=None,
                                 help=f"{what} {default(flag[2:].replace('-', '_'))}")
-    parser.add_argument("--scheduler", choices=SCHEDULERS, default=None,
+    parser.add_argument("--scheduler", choices=sim.SCHEDULERS, default=None,
                         help="who meets: matching (random matchings, ceil(rho) rounds) or "
                              f"sequential (random pairs in turn) {default('scheduler')}")
-    parser.add_argument("--init-success", choices=INIT_SUCCESS, default=None,
+    parser.add_argument("--init-success", choices=sim.INIT_SUCCESS, default=None,
                         help="initial success bits: random (fair coins) or zero "
                              f"{default('init_success')}")
-    parser.add_argument("--credit", choices=CREDIT_RULES, default=None,
+    parser.add_argument("--credit", choices=compiler.CREDIT_RULES, default=None,
                         help="which decisions a detection credits: scope (every open "
                              "decision) or region (the last one only) "
                              f"{default('credit')}")
@@ -218,19 +193,19 @@ def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = (),
 def add_transit_params(parser: argparse.ArgumentParser, default: Callable[[str], str]) -> None:
     """docs/transit.md's parameters: how cells move, and where and whom they meet."""
     group = parser.add_argument_group("transit physics (docs/transit.md)")
-    group.add_argument("--physics", choices=PHYSICS, default=None,
+    group.add_argument("--physics", choices=sim.PHYSICS, default=None,
                        help="loop (a whole loop at a time, cells meeting at start: the "
                             "paper's model) or transit (a step at a time, cells meeting "
                             f"where they are) {default('physics')}")
     group.add_argument("--p-dwell", type=float, default=None,
                        help="chance a cell at a node stays a step, where the node gives "
                             f"none {default('p_dwell')}")
-    group.add_argument("--dwell", choices=DWELL, default=None,
+    group.add_argument("--dwell", choices=sim.DWELL, default=None,
                        help="given (the nodes' own p_dwell, else --p-dwell) or authors "
                             f"(1/(out-degree + 1) at every node) {default('dwell')}")
-    group.add_argument("--meet", choices=MEET, default=None,
+    group.add_argument("--meet", choices=sim.MEET, default=None,
                        help=f"where cells meet: at every node or at start {default('meet')}")
-    group.add_argument("--pairs", choices=PAIRS, default=None,
+    group.add_argument("--pairs", choices=sim.PAIRS, default=None,
                        help="who meets at a node: a random matching, or every pair in a "
                             f"random order {default('pairs')}")
     group.add_argument("--p-meet", type=float, default=None,
@@ -240,20 +215,24 @@ def add_transit_params(parser: argparse.ArgumentParser, default: Callable[[str],
                             "maze's shortest loop in steps)")
 
 
-def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> Scenario:
+def scenario_from_args(args: argparse.Namespace, base: sim.Params | None = None) -> sim.Scenario:
     """The scenario a maze or scenario file names, with the options' parameters applied."""
     source = str(args.source)
-    if _names_scenario(source):
-        scenario = load_scenario(source.removeprefix("scenario:"))
-    else:
-        scenario = Scenario(compile_maze(load_maze(source)), base or Params())
     changes: dict[str, Any] = {flag: getattr(args, flag) for flag in _FLAGS
                                if getattr(args, flag, None) is not None}
+    if _names_scenario(source):
+        scenario = sim.load_scenario(source.removeprefix("scenario:"))
+    else:
+        # The options' values checked before the maze is read and compiled: a bad one costs
+        # a line, not the compiler's start.
+        (base or sim.Params()).with_(**changes)
+        scenario = sim.Scenario(compiler.compile_maze(compiler.load_maze(source)),
+                                base or sim.Params())
     if args.targets is not None:
         names = [t.strip() for t in args.targets.split(",") if t.strip()]
         if not names:
-            raise ScenarioError(f"--targets names no node: {args.targets!r}")
-        changes["schedule"] = ((1, resolve_nodes(scenario.compiled, names, "Target")),)
+            raise sim.ScenarioError(f"--targets names no node: {args.targets!r}")
+        changes["schedule"] = ((1, sim.resolve_nodes(scenario.compiled, names, "Target")),)
     backend = getattr(args, "backend", None)
     backend = scenario.backend if backend is None else backend
     compiled = scenario.compiled
@@ -261,7 +240,7 @@ def scenario_from_args(args: argparse.Namespace, base: Params | None = None) -> 
         compiled = compiled.with_rule(args.rule)
     if getattr(args, "charge", None):
         compiled = compiled.with_charge()
-    return Scenario(compiled, scenario.params.with_(**changes), backend, scenario.description)
+    return sim.Scenario(compiled, scenario.params.with_(**changes), backend, scenario.description)
 
 
 def _names_scenario(source: str) -> bool:
@@ -270,8 +249,9 @@ def _names_scenario(source: str) -> bool:
     shares it; a name only a bundled scenario has (``moving-target``) is that scenario."""
     if source.endswith(".toml") or source.startswith("scenario:"):
         return True
-    return source in bundled_scenarios() and source not in bundled_mazes() and not (
-        Path(source).exists())
+    # (The maze names asked first: the scenarios' names cost the compiler's start.)
+    return source not in compiler.bundled_mazes() and not Path(source).exists() and (
+        source in sim.bundled_scenarios())
 
 
 def numbers(text: str, what: str) -> list[float]:
@@ -279,9 +259,10 @@ def numbers(text: str, what: str) -> list[float]:
     try:
         values = [float(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise ScenarioError(f"{what} must be numbers separated by commas, not {text!r}") from None
+        raise sim.ScenarioError(f"{what} must be numbers separated by commas, not "
+                                f"{text!r}") from None
     if not values:
-        raise ScenarioError(f"{what} is empty")
+        raise sim.ScenarioError(f"{what} is empty")
     return values
 
 
@@ -325,9 +306,9 @@ def wholes(text: str, what: str, least: int = 0) -> list[int]:
     try:
         values = [whole(v, least) for v in text.split(",") if v.strip()]
     except ValueError as error:
-        raise ScenarioError(f"{what}: each value {error}") from None
+        raise sim.ScenarioError(f"{what}: each value {error}") from None
     if not values:
-        raise ScenarioError(f"{what} is empty")
+        raise sim.ScenarioError(f"{what} is empty")
     return values
 
 
@@ -349,6 +330,9 @@ class ProgressBar:
         self.last = self.start - self.LINE_SECONDS       # the first line may come at once
         self.spoke = False
         if sys.stderr.isatty():
+            # Imported only for a bar on a terminal: tqdm costs a tenth of a second to load,
+            # more than many commands' own work.
+            from tqdm import tqdm
             self.bar = tqdm(total=total, desc=label, leave=False)
 
     def __call__(self, done: int, total: int | None = None) -> None:

@@ -18,7 +18,7 @@ import os
 import tomllib
 from pathlib import Path
 
-from cellsynth.compiler import CellsynthError, read_input
+from cellsynth import compiler
 
 __all__ = ["PathClash", "check_paths", "inputs", "outputs"]
 
@@ -30,7 +30,7 @@ _OUTPUTS = ("json", "vcd", "density", "animate", "plot", "db", "output")
 _FOLDERS = frozenset({"compile", "chain", "paper", "routes", "rules"})
 
 
-class PathClash(CellsynthError):
+class PathClash(compiler.CellsynthError):
     """An output of a command would replace one of its inputs, or another output."""
 
 
@@ -42,8 +42,8 @@ def _option(name: str) -> str:
 def _named_maze(path: Path) -> Path | None:
     """The maze file a scenario or sweep file names beside itself, if it names one."""
     try:
-        data = tomllib.loads(read_input(path, "file"))
-    except (CellsynthError, tomllib.TOMLDecodeError):
+        data = tomllib.loads(compiler.read_input(path, "file"))
+    except (compiler.CellsynthError, tomllib.TOMLDecodeError):
         return None              # the loader says what is wrong with it, in one line
     local = path.parent / str(data.get("maze", ""))
     return local if data.get("maze") and local.is_file() else None

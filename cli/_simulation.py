@@ -13,30 +13,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import SCHEMA_VERSION, CellsynthError, read_input
-from cellsynth.hdl import Netlist, parse_netlist, prove_netlist, synthesized_netlist
-from cellsynth.sim import (
-    ANIMATIONS,
-    WALKS,
-    Execution,
-    Params,
-    Scenario,
-    ScenarioError,
-    Simulator,
-    animate_density,
-    at_loops,
-    axis_of,
-    can_write_mp4,
-    compare,
-    comparison_report,
-    defect_report,
-    defect_sweep,
-    plot_density,
-    run_chain,
-    save_comparison_plot,
-    simulate_report,
-    simulator,
-)
+from cellsynth import compiler, hdl, sim
 
 from ._options import (
     ProgressBar,
@@ -55,46 +32,43 @@ __all__ = ["add_simulate", "add_compare", "add_chain", "add_faults"]
 
 #: What ``compare`` and ``chain`` run for a maze, where docs/ensemble.md's defaults differ:
 #: 15 loops, time enough to converge at the rho they compare. ``faults`` runs 20.
-COMPARE_BASE = Params(loops=15)
-FAULTS_BASE = Params(loops=20)
+COMPARE_BASE = sim.Params(loops=15)
+FAULTS_BASE = sim.Params(loops=20)
 
 
-def add_simulate(sub: Any) -> None:
-    sim = sub.add_parser("simulate", help="simulate an ensemble of cells")
-    sim.add_argument("source", metavar="MAZE-or-SCENARIO",
-                     help="maze file, bundled maze name, or scenario .toml file")
-    sim.add_argument("--backend", default=None, help="model, gate, rtl or count "
-                     "(default: model)")
-    sim.add_argument("--netlist", type=Path, default=None,
-                     help="gate or count backend: the netlist.json to run (default: "
-                          "synthesize)")
-    sim.add_argument("--unproved", action="store_true",
-                     help="run a --netlist without proving it equivalent to the maze's cell")
-    sim.add_argument("--vcd", type=output_file, default=None,
-                     help="write a VCD waveform (gate, rtl)")
-    sim.add_argument("--trace-cells", default=None,
-                     help="with --vcd: the cells traced, e.g. 0,17 (default 0)")
-    sim.add_argument("--threads", type=count(1), default=None,
-                     help="threads the run uses at most (default: CELLSYNTH_THREADS, else "
-                          "the CPUs free to the process); never changes the history")
-    sim.add_argument("--walks", choices=WALKS, default="auto",
-                     help="how walks are computed: tables for small mazes, by path where "
-                          "the compiler listed every walk, else node by node (auto); or "
-                          "always tables, paths or nodes; the history is the same")
-    sim.add_argument("--density", type=figure_file, default=None,
-                     help="write the density plot (where the cells walk) at loops 0, T/4, "
-                          "T/2 and T here (.png)")
-    sim.add_argument("--animate", type=output_file, default=None,
-                     help="write the density over every loop as an animation here (.gif, "
-                          "or .mp4 where ffmpeg is installed)")
-    add_sim_params(sim)
-    add_report_options(sim)
-    sim.set_defaults(handler=run_simulate)
+def add_simulate(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("source", metavar="MAZE-or-SCENARIO",
+                        help="maze file, bundled maze name, or scenario .toml file")
+    parser.add_argument("--backend", default=None, help="model, gate, rtl or count "
+                        "(default: model)")
+    parser.add_argument("--netlist", type=Path, default=None,
+                        help="gate or count backend: the netlist.json to run (default: "
+                             "synthesize)")
+    parser.add_argument("--unproved", action="store_true",
+                        help="run a --netlist without proving it equivalent to the maze's cell")
+    parser.add_argument("--vcd", type=output_file, default=None,
+                        help="write a VCD waveform (gate, rtl)")
+    parser.add_argument("--trace-cells", default=None,
+                        help="with --vcd: the cells traced, e.g. 0,17 (default 0)")
+    parser.add_argument("--threads", type=count(1), default=None,
+                        help="threads the run uses at most (default: CELLSYNTH_THREADS, else "
+                             "the CPUs free to the process); never changes the history")
+    parser.add_argument("--walks", choices=sim.WALKS, default="auto",
+                        help="how walks are computed: tables for small mazes, by path where "
+                             "the compiler listed every walk, else node by node (auto); or "
+                             "always tables, paths or nodes; the history is the same")
+    parser.add_argument("--density", type=figure_file, default=None,
+                        help="write the density plot (where the cells walk) at loops 0, T/4, "
+                             "T/2 and T here (.png)")
+    parser.add_argument("--animate", type=output_file, default=None,
+                        help="write the density over every loop as an animation here (.gif, "
+                             "or .mp4 where ffmpeg is installed)")
+    add_sim_params(parser)
+    add_report_options(parser)
+    parser.set_defaults(handler=run_simulate)
 
 
-def add_compare(sub: Any) -> None:
-    comp = sub.add_parser("compare", help="an ensemble against the particle filter and the "
-                          "Bayes limit for several rho")
+def add_compare(comp: argparse.ArgumentParser) -> None:
     comp.add_argument("source", metavar="MAZE-or-SCENARIO")
     comp.add_argument("--backend", default="gate", help="cell backend (default: gate)")
     comp.add_argument("--rho", dest="rhos", default=None, help="rho values, "
@@ -108,9 +82,7 @@ def add_compare(sub: Any) -> None:
     comp.set_defaults(handler=run_compare)
 
 
-def add_chain(sub: Any) -> None:
-    chain = sub.add_parser("chain", help="the whole chain: compile, prove, gate-level "
-                           "ensemble, particle-filter check, report")
+def add_chain(chain: argparse.ArgumentParser) -> None:
     chain.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
     chain.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
                        help="folder for the cell, the netlist, the report and its figures")
@@ -121,8 +93,7 @@ def add_chain(sub: Any) -> None:
     chain.set_defaults(handler=run_chain_command)
 
 
-def add_faults(sub: Any) -> None:
-    faults = sub.add_parser("faults", help="how convergence degrades with defective cells")
+def add_faults(faults: argparse.ArgumentParser) -> None:
     faults.add_argument("source", metavar="MAZE-or-SCENARIO")
     faults.add_argument("--fractions", default="0,0.05,0.1,0.2,0.3,0.5,0.7,0.9",
                         help="defective fractions, comma-separated")
@@ -137,40 +108,40 @@ def add_faults(sub: Any) -> None:
     faults.set_defaults(handler=run_faults)
 
 
-def _simulator(scenario: Scenario, args: argparse.Namespace,
-               netlist: Netlist | None) -> Simulator:
+def _simulator(scenario: sim.Scenario, args: argparse.Namespace,
+               netlist: hdl.Netlist | None) -> sim.Simulator:
     """The scenario's simulator, bound to the checked netlist and a VCD trace where asked."""
     trace = None
     if args.trace_cells is not None and args.vcd is None:
-        raise ScenarioError("--trace-cells goes with --vcd")
+        raise sim.ScenarioError("--trace-cells goes with --vcd")
     if args.vcd is not None:
         try:
             cells = [int(c) for c in str(args.trace_cells or "0").split(",") if c.strip()]
         except ValueError:
-            raise ScenarioError(f"--trace-cells must be cell numbers separated by commas, "
-                                f"not {args.trace_cells!r}") from None
+            raise sim.ScenarioError(f"--trace-cells must be cell numbers separated by commas, "
+                                    f"not {args.trace_cells!r}") from None
         bad = [c for c in cells if not 0 <= c < scenario.params.cells]
         if bad:
-            raise ScenarioError(f"Traced cell {bad[0]!r} is not among the "
-                                f"{scenario.params.cells} cells")
+            raise sim.ScenarioError(f"Traced cell {bad[0]!r} is not among the "
+                                    f"{scenario.params.cells} cells")
         trace = (args.vcd, cells)
-    return simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks,
-                     execution=Execution(threads=args.threads))
+    return sim.simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks,
+                         execution=sim.Execution(threads=args.threads))
 
 
-def _netlist_check(scenario: Scenario, args: argparse.Namespace
-                   ) -> tuple[Netlist | None, dict[str, str] | None]:
+def _netlist_check(scenario: sim.Scenario, args: argparse.Namespace
+                   ) -> tuple[hdl.Netlist | None, dict[str, str] | None]:
     """A ``--netlist`` is untrusted: read and parsed once (malformed is one line), and proved
     equivalent to the maze's cell before it runs, unless ``--unproved`` says to run it as it
     is. Returns the netlist and what the output says of it."""
     if args.netlist is None:
         if args.unproved:
-            raise ScenarioError("--unproved goes with --netlist")
+            raise sim.ScenarioError("--unproved goes with --netlist")
         return None, None
-    text = read_input(args.netlist, "netlist")
-    netlist = parse_netlist(text)
+    text = compiler.read_input(args.netlist, "netlist")
+    netlist = hdl.parse_netlist(text)
     if not args.unproved:
-        prove_netlist(scenario.compiled, text)
+        hdl.prove_netlist(scenario.compiled, text)
     return netlist, {"file": str(args.netlist),
                      "equivalence": "not checked" if args.unproved else "proved"}
 
@@ -178,12 +149,12 @@ def _netlist_check(scenario: Scenario, args: argparse.Namespace
 def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth simulate``."""
     scenario = scenario_from_args(args)
-    if args.animate is not None and args.animate.suffix not in ANIMATIONS:
-        raise ScenarioError(f"--animate writes {' or '.join(ANIMATIONS)}, not "
-                            f"{args.animate.name!r}")
-    if args.animate is not None and args.animate.suffix == ".mp4" and not can_write_mp4():
-        raise ScenarioError("--animate writes MP4 through ffmpeg, which is not installed; "
-                            "write a .gif")
+    if args.animate is not None and args.animate.suffix not in sim.ANIMATIONS:
+        raise sim.ScenarioError(f"--animate writes {' or '.join(sim.ANIMATIONS)}, not "
+                                f"{args.animate.name!r}")
+    if args.animate is not None and args.animate.suffix == ".mp4" and not sim.can_write_mp4():
+        raise sim.ScenarioError("--animate writes MP4 through ffmpeg, which is not installed; "
+                                "write a .gif")
     netlist, checked = _netlist_check(scenario, args)
     run = _simulator(scenario, args, netlist)
     bar = ProgressBar(scenario.params.loops,
@@ -194,15 +165,15 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         bar.close()
     loops = scenario.params.loops
     if args.density is not None:
-        plot_density(history, sorted({0, loops // 4, loops // 2, loops}), args.density)
+        sim.plot_density(history, sorted({0, loops // 4, loops // 2, loops}), args.density)
     if args.animate is not None:
-        animate_density(history, args.animate)
+        sim.animate_density(history, args.animate)
     data = history.as_json()
     if checked is not None:
         data["netlist"] = checked
     if args.format == "json":
         return json.dumps(data, indent=2), data
-    text = simulate_report(history, args.format)
+    text = sim.simulate_report(history, args.format)
     if checked is not None:
         text += (f"\n\nNetlist {checked['file']}: equivalence to the maze's cell "
                  f"{checked['equivalence']}")
@@ -212,22 +183,22 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth compare``."""
     scenario = scenario_from_args(args, COMPARE_BASE)
-    axis = axis_of(scenario.params)
+    axis = sim.axis_of(scenario.params)
     given = args.rhos or ("0.1,0.5,1" if scenario.params.transit else "0.1,1,10")
     rhos = numbers(given, "--rho")
     for rho in rhos:
         scenario.params.with_(**{axis: rho})  # validates each value before any work
-    at_loops(scenario.compiled, scenario.params)
-    simulator(scenario.backend)               # an unknown name fails before any work
+    sim.at_loops(scenario.compiled, scenario.params)
+    sim.simulator(scenario.backend)               # an unknown name fails before any work
     bar = ProgressBar(args.seeds * (len(rhos) + 2), "compare")
     try:
-        result = compare(scenario.compiled, scenario.params, scenario.backend, rhos,
-                         args.seeds, progress=bar)
+        result = sim.compare(scenario.compiled, scenario.params, scenario.backend, rhos,
+                             args.seeds, progress=bar)
     finally:
         bar.close()
     if args.plot is not None:
-        save_comparison_plot(result, args.plot)
-    return comparison_report(result, args.format), result.as_json()
+        sim.save_comparison_plot(result, args.plot)
+    return sim.comparison_report(result, args.format), result.as_json()
 
 
 def run_chain_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
@@ -235,8 +206,8 @@ def run_chain_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     scenario = scenario_from_args(args, COMPARE_BASE)
     bar = ProgressBar(4, "chain")
     try:
-        reports, data = run_chain(scenario.compiled, args.output, params=scenario.params,
-                                  seeds=args.seeds, progress=bar)
+        reports, data = sim.run_chain(scenario.compiled, args.output, params=scenario.params,
+                                      seeds=args.seeds, progress=bar)
     finally:
         bar.close()
     if args.format == "json":
@@ -248,27 +219,27 @@ def run_faults(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth faults``: the defect sweep at gate level."""
     fractions = numbers(args.fractions, "--fractions")
     if any(not 0 <= f <= 1 for f in fractions):
-        raise ScenarioError(f"--fractions must lie in [0, 1], not {args.fractions!r}")
+        raise sim.ScenarioError(f"--fractions must lie in [0, 1], not {args.fractions!r}")
     scenario = scenario_from_args(args, FAULTS_BASE)
     seeds = args.seeds
-    netlist = synthesized_netlist(scenario.compiled)
+    netlist = hdl.synthesized_netlist(scenario.compiled)
     net, fault = None, "one random stuck-at fault each"
     if args.net is not None:
         name, _, bit = args.net.rstrip("]").partition("[")
         try:
             net = netlist.net(name, int(bit or 0))
-        except (ValueError, CellsynthError) as error:
-            raise ScenarioError(f"--net {args.net!r}: {error}") from None
+        except (ValueError, compiler.CellsynthError) as error:
+            raise sim.ScenarioError(f"--net {args.net!r}: {error}") from None
         fault = f"{args.net} stuck at {args.value if args.value is not None else 'random'}"
     bar = ProgressBar(len(fractions) * seeds, "faults")
     try:
-        rows = defect_sweep(scenario.compiled, scenario.params, netlist, fractions, seeds, net,
-                            args.value, progress=bar)
+        rows = sim.defect_sweep(scenario.compiled, scenario.params, netlist, fractions, seeds, net,
+                                args.value, progress=bar)
     finally:
         bar.close()
-    data = {"schema_version": SCHEMA_VERSION, "maze": scenario.compiled.maze.name,
+    data = {"schema_version": compiler.SCHEMA_VERSION, "maze": scenario.compiled.maze.name,
             "params": scenario.params.as_dict(),
             "fault": fault, "rows": [asdict(r) for r in rows]}
     if args.format == "json":
         return json.dumps(data, indent=2), data
-    return defect_report(scenario.compiled, rows, seeds, fault, args.format), data
+    return sim.defect_report(scenario.compiled, rows, seeds, fault, args.format), data

@@ -10,35 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from cellsynth.compiler import (
-    CREDIT_RULES,
-    RULES,
-    SCHEMA_VERSION,
-    CompiledMaze,
-    compile_maze,
-    load_maze,
-)
-from cellsynth.sim import (
-    EXPERIMENTS,
-    ROUTE_MAZES,
-    RULE_MAZES,
-    Params,
-    RuleStudy,
-    ScenarioError,
-    claims_report,
-    load_sweep,
-    plot_rho_axis,
-    plot_routes,
-    rho_axis,
-    route_study,
-    routes_report,
-    rule_hardware,
-    rules_report,
-    run_paper,
-    run_sweep,
-    sweep_report,
-)
-from cellsynth.sim.bench import bench_report, run_bench
+from cellsynth import compiler, sim
 
 from ._options import (
     ProgressBar,
@@ -54,9 +26,7 @@ from ._options import (
 __all__ = ["add_bench", "add_sweep", "add_paper", "add_routes", "add_rules"]
 
 
-def add_bench(sub: Any) -> None:
-    bench = sub.add_parser("bench", help="cell-cycles per second: gate backend against "
-                           "Amaranth's simulator, Verilator and the model")
+def add_bench(bench: argparse.ArgumentParser) -> None:
     bench.add_argument("source", metavar="MAZE", nargs="?", default="circulatory")
     bench.add_argument("--sizes", default="10000,1000000", help="ensemble sizes M")
     bench.add_argument("--cycles", type=count(1), default=8,
@@ -85,8 +55,7 @@ def add_bench(sub: Any) -> None:
     bench.set_defaults(handler=run_bench_command)
 
 
-def add_sweep(sub: Any) -> None:
-    sweep = sub.add_parser("sweep", help="a grid of parameters x seeds into SQLite, resumable")
+def add_sweep(sweep: argparse.ArgumentParser) -> None:
     sweep.add_argument("sweep", metavar="SWEEP.toml", nargs="?", default=None)
     sweep.add_argument("--db", type=output_file, default=None,
                        help="results database (default: SWEEP.db beside the sweep file)")
@@ -100,8 +69,7 @@ def add_sweep(sub: Any) -> None:
     sweep.set_defaults(handler=run_sweep_command)
 
 
-def add_paper(sub: Any) -> None:
-    paper = sub.add_parser("paper", help="run the paper's six experiments: figures and claims")
+def add_paper(paper: argparse.ArgumentParser) -> None:
     paper.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
                        help="folder for the figures and their data")
     paper.add_argument("--seeds", type=count(1), default=5, help="seeds per experiment (default 5)")
@@ -109,9 +77,7 @@ def add_paper(sub: Any) -> None:
     paper.set_defaults(handler=run_paper_command)
 
 
-def add_routes(sub: Any) -> None:
-    routes = sub.add_parser("routes", help="do ensembles learn routes several decisions deep? "
-                            "Both credit rules on vascular trees and random networks")
+def add_routes(routes: argparse.ArgumentParser) -> None:
     routes.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
                         help="folder for the report and its figures")
     routes.add_argument("--seeds", type=count(1), default=10, help="seeds per maze (default 10)")
@@ -124,37 +90,35 @@ def add_routes(sub: Any) -> None:
 def run_routes_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth routes``: the credit study into ``args.output``."""
     seeds = args.seeds
-    params = Params(cells=args.cells, loops=args.loops)
-    bar = ProgressBar(len(ROUTE_MAZES), "routes")
+    params = sim.Params(cells=args.cells, loops=args.loops)
+    bar = ProgressBar(len(sim.ROUTE_MAZES), "routes")
     try:
-        rows, curves = route_study(seeds, params, progress=bar)
+        rows, curves = sim.route_study(seeds, params, progress=bar)
     finally:
         bar.close()
     try:
         args.output.mkdir(parents=True, exist_ok=True)
-        (args.output / "routes.md").write_text(routes_report(rows, seeds, "markdown"))
-        (args.output / "routes.json").write_text(routes_report(rows, seeds, "json") + "\n")
+        (args.output / "routes.md").write_text(sim.routes_report(rows, seeds, "markdown"))
+        (args.output / "routes.json").write_text(sim.routes_report(rows, seeds, "json") + "\n")
     except OSError as error:
-        raise ScenarioError(f"Cannot write into {str(args.output)!r}: "
-                            f"{error.strerror}") from None
-    plot_routes(curves, args.output / "routes.png")
-    data = json.loads(routes_report(rows, seeds, "json"))
-    text = routes_report(rows, seeds, args.format)
+        raise sim.ScenarioError(f"Cannot write into {str(args.output)!r}: "
+                                f"{error.strerror}") from None
+    sim.plot_routes(curves, args.output / "routes.png")
+    data = json.loads(sim.routes_report(rows, seeds, "json"))
+    text = sim.routes_report(rows, seeds, args.format)
     if args.format != "json":
         text += f"\nTable and figure written to {args.output}"
     return text, data
 
 
-def add_rules(sub: Any) -> None:
-    rules = sub.add_parser("rules", help="the encounter rules compared: gates, transistors, "
-                           "and the two-sample test against the particle filter along ρ")
+def add_rules(rules: argparse.ArgumentParser) -> None:
     rules.add_argument("-o", "--output", metavar="DIR", type=output_dir, required=True,
                        help="folder for the report and its figures")
-    rules.add_argument("--mazes", default=",".join(RULE_MAZES),
+    rules.add_argument("--mazes", default=",".join(sim.RULE_MAZES),
                        help=f"mazes, comma-separated: files or names (default: "
-                            f"{', '.join(RULE_MAZES)})")
-    rules.add_argument("--rules", default=",".join(RULES), help="encounter rules compared")
-    rules.add_argument("--credits", default=",".join(CREDIT_RULES), help="credit rules")
+                            f"{', '.join(sim.RULE_MAZES)})")
+    rules.add_argument("--rules", default=",".join(compiler.RULES), help="encounter rules compared")
+    rules.add_argument("--credits", default=",".join(compiler.CREDIT_RULES), help="credit rules")
     rules.add_argument("--schedulers", default="matching", help="schedulers, comma-separated")
     rules.add_argument("--rhos", default="1,10,100,1000", help="ρ values (default 1,10,100,1000)")
     rules.add_argument("--runs", type=count(1), default=30, help="runs a side (default 30)")
@@ -171,12 +135,14 @@ def _choices(text: str, allowed: Sequence[str], what: str) -> list[str]:
     chosen = [v.strip() for v in text.split(",") if v.strip()]
     bad = [v for v in chosen if v not in allowed]
     if bad or not chosen:
-        raise ScenarioError(f"{what} must be some of {', '.join(allowed)}, not {text!r}")
+        raise sim.ScenarioError(f"{what} must be some of {', '.join(allowed)}, not {text!r}")
     return chosen
 
 
-def _study_maze(name: str) -> CompiledMaze:
-    return RULE_MAZES[name]() if name in RULE_MAZES else compile_maze(load_maze(name))
+def _study_maze(name: str) -> compiler.CompiledMaze:
+    if name in sim.RULE_MAZES:
+        return sim.RULE_MAZES[name]()
+    return compiler.compile_maze(compiler.load_maze(name))
 
 
 def _shifted(bar: ProgressBar, offset: int, done: int) -> None:
@@ -187,41 +153,41 @@ def run_rules_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth rules``: the rule study into ``args.output``."""
     runs = args.runs
     if runs < 3:
-        raise ScenarioError(f"--runs must be at least 3 for the two-sample test, not {runs}")
-    rules = _choices(args.rules, tuple(RULES), "--rules")
-    credits = _choices(args.credits, CREDIT_RULES, "--credits")
+        raise sim.ScenarioError(f"--runs must be at least 3 for the two-sample test, not {runs}")
+    rules = _choices(args.rules, tuple(compiler.RULES), "--rules")
+    credits = _choices(args.credits, compiler.CREDIT_RULES, "--credits")
     schedulers = _choices(args.schedulers, ("matching", "sequential"), "--schedulers")
     rhos = numbers(args.rhos, "--rhos")
     mazes = [_study_maze(m.strip()) for m in args.mazes.split(",") if m.strip()]
     if not mazes:
-        raise ScenarioError(f"--mazes names no maze: {args.mazes!r}")
-    base = Params(cells=args.cells, loops=args.loops, seed=args.seed)
+        raise sim.ScenarioError(f"--mazes names no maze: {args.mazes!r}")
+    base = sim.Params(cells=args.cells, loops=args.loops, seed=args.seed)
     per_study = len(rules) * len(schedulers) * len(rhos)
     bar = ProgressBar(per_study * len(mazes) * len(credits), "rules")
-    studies: list[RuleStudy] = []
+    studies: list[sim.RuleStudy] = []
     try:
         for compiled in mazes:
-            hardware = rule_hardware(compiled, rules)       # once per maze, both credits
+            hardware = sim.rule_hardware(compiled, rules)       # once per maze, both credits
             for credit in credits:
                 offset = len(studies) * per_study
-                study = rho_axis(compiled, base.with_(credit=credit), rhos, runs, rules=rules,
-                                 schedulers=schedulers, backend=args.backend, hardware=False,
-                                 progress=functools.partial(_shifted, bar, offset))
+                study = sim.rho_axis(compiled, base.with_(credit=credit), rhos, runs, rules=rules,
+                                     schedulers=schedulers, backend=args.backend, hardware=False,
+                                     progress=functools.partial(_shifted, bar, offset))
                 studies.append(dataclasses.replace(study, hardware=hardware))
     finally:
         bar.close()
     try:
         args.output.mkdir(parents=True, exist_ok=True)
-        (args.output / "rules.md").write_text(rules_report(studies, "markdown"))
-        (args.output / "rules.json").write_text(rules_report(studies, "json") + "\n")
+        (args.output / "rules.md").write_text(sim.rules_report(studies, "markdown"))
+        (args.output / "rules.json").write_text(sim.rules_report(studies, "json") + "\n")
     except OSError as error:
-        raise ScenarioError(f"Cannot write into {str(args.output)!r}: "
-                            f"{error.strerror}") from None
-    plot_rho_axis(studies, args.output / "rules.png")
-    text = rules_report(studies, args.format)
+        raise sim.ScenarioError(f"Cannot write into {str(args.output)!r}: "
+                                f"{error.strerror}") from None
+    sim.plot_rho_axis(studies, args.output / "rules.png")
+    text = sim.rules_report(studies, args.format)
     if args.format != "json":
         text += f"\nTable and figure written to {args.output}"
-    return text, json.loads(rules_report(studies, "json"))
+    return text, json.loads(sim.rules_report(studies, "json"))
 
 
 def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
@@ -229,32 +195,33 @@ def run_bench_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     sizes = tuple(wholes(args.sizes, "--sizes", 2))
     bar = ProgressBar(0, "bench")
     try:
-        data = run_bench(compile_maze(load_maze(args.source)), sizes, args.cycles,
-                         args.amaranth_cells, args.amaranth_cycles, args.ppsim_n,
-                         tuple(v for v in wholes(args.e2e_sizes, "--e2e-sizes") if v > 0),
-                         args.e2e_loops, args.large_cells, args.large_loops,
-                         args.transit_cells, stage=bar.stage)
+        compiled = compiler.compile_maze(compiler.load_maze(args.source))
+        data = sim.bench.run_bench(compiled, sizes, args.cycles, args.amaranth_cells,
+                                   args.amaranth_cycles, args.ppsim_n,
+                                   tuple(v for v in wholes(args.e2e_sizes, "--e2e-sizes") if v > 0),
+                                   args.e2e_loops, args.large_cells, args.large_loops,
+                                   args.transit_cells, stage=bar.stage)
     finally:
         bar.close()
-    return bench_report(data, args.format), data
+    return sim.bench.bench_report(data, args.format), data
 
 
 def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth sweep``: run a sweep file, or ``--report`` a database."""
     if args.report is not None:
-        return sweep_report(args.report, args.plot, args.format)
+        return sim.sweep_report(args.report, args.plot, args.format)
     if args.plot is not None:
-        raise ScenarioError("--plot draws a report: it goes with --report DB")
+        raise sim.ScenarioError("--plot draws a report: it goes with --report DB")
     if args.sweep is None:
-        raise ScenarioError("Give a sweep file, or --report DB")
-    sweep = load_sweep(args.sweep)
+        raise sim.ScenarioError("Give a sweep file, or --report DB")
+    sweep = sim.load_sweep(args.sweep)
     db = args.db if args.db is not None else Path(args.sweep).with_suffix(".db")
     bar = ProgressBar(0, "sweep")
     try:
-        counts = run_sweep(sweep, db, dask=args.dask, workers=args.workers, progress=bar)
+        counts = sim.run_sweep(sweep, db, dask=args.dask, workers=args.workers, progress=bar)
     finally:
         bar.close()
-    data = {"schema_version": SCHEMA_VERSION, "db": str(db), **counts}
+    data = {"schema_version": compiler.SCHEMA_VERSION, "db": str(db), **counts}
     text = (f"Sweep {args.sweep}: {counts['ran']} runs done now, {counts['already']} found "
             f"done before, {counts['total']} in all; results in {db}")
     if counts["held"]:
@@ -273,14 +240,14 @@ def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
 def run_paper_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth paper``: the six experiments into ``args.output``."""
     seeds = args.seeds
-    bar = ProgressBar(len(EXPERIMENTS), "paper")
+    bar = ProgressBar(len(sim.EXPERIMENTS), "paper")
     try:
-        claims = run_paper(args.output, seeds, progress=bar)
+        claims = sim.run_paper(args.output, seeds, progress=bar)
     finally:
         bar.close()
-    data = {"schema_version": SCHEMA_VERSION, "seeds": seeds,
+    data = {"schema_version": compiler.SCHEMA_VERSION, "seeds": seeds,
             "claims": [c.as_json() for c in claims]}
-    text = claims_report(claims, seeds, args.format)
+    text = sim.claims_report(claims, seeds, args.format)
     if args.format != "json":
         text += f"\nFigures and claims written to {args.output}"
     return text, data

@@ -9,10 +9,7 @@ import sys
 import time
 from typing import Any
 
-from cellsynth.compiler import compile_maze, load_maze, vascular_tree
-from cellsynth.hdl import compile_cell, yosys_prepared
-from cellsynth.sim import Params, simulator
-from cellsynth.sim.engine._internal import kernels_compiled
+from cellsynth import compiler, hdl, sim
 
 __all__ = ["add_warm", "notice_first_run"]
 
@@ -26,25 +23,25 @@ def _needs(args: argparse.Namespace) -> list[str]:
     """What the command would prepare on its first run here, in words."""
     command = getattr(args, "command", None)
     needs = []
-    if command in _KERNELS and not kernels_compiled():
+    if command in _KERNELS and not sim.kernels_compiled():
         needs.append("compiling the simulation kernels (about 2 minutes)")
     gate = getattr(args, "backend", None) in ("gate", "rtl")
-    if (command in _YOSYS or command in _KERNELS and gate) and not yosys_prepared():
+    if (command in _YOSYS or command in _KERNELS and gate) and not hdl.yosys_prepared():
         needs.append("compiling Yosys for this machine (about a minute)")
     return needs
 
 
 def notice_first_run(args: argparse.Namespace) -> None:
     """On a terminal, one line on standard error before a first run prepares anything."""
+    if not sys.stderr.isatty():          # (asked first: what _needs asks loads the engine)
+        return
     needs = _needs(args)
-    if needs and sys.stderr.isatty():
+    if needs:
         print(f"cellsynth: first run here: {' and '.join(needs)}, once; `cellsynth warm` "
               f"prepares everything ahead", file=sys.stderr)
 
 
-def add_warm(sub: Any) -> None:
-    warm = sub.add_parser("warm", help="prepare everything a first run would (Yosys, the "
-                          "simulation kernels) once, so that later commands start at once")
+def add_warm(warm: argparse.ArgumentParser) -> None:
     warm.set_defaults(handler=run_warm, format="text", json=None)
 
 
@@ -56,7 +53,9 @@ _RUNS = (("two-path", "model"), ("two-path", "gate"), ("two-path", "count"),
 
 
 def _maze(name: str):
-    return vascular_tree(4, (3, 3, 3, 2)) if name == "tree-93" else load_maze(name)
+    if name == "tree-93":
+        return compiler.vascular_tree(4, (3, 3, 3, 2))
+    return compiler.load_maze(name)
 
 
 def run_warm(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
@@ -70,12 +69,12 @@ def run_warm(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         print(f"cellsynth warm: {name}: {stages[-1]['seconds']} s", file=sys.stderr)
 
     stage("Yosys (the circulatory cell synthesized and proved)",
-          lambda: compile_cell(compile_maze(load_maze("circulatory"))))
+          lambda: hdl.compile_cell(compiler.compile_maze(compiler.load_maze("circulatory"))))
     for maze, backend in _RUNS:
         cells = 10**6 if backend == "count" else 300
         stage(f"kernels: {maze}, {backend}",
-              lambda m=maze, b=backend, c=cells: simulator(b)(compile_maze(_maze(m)),
-                                                              Params(cells=c, loops=2)))
+              lambda m=maze, b=backend, c=cells: sim.simulator(b)(
+                  compiler.compile_maze(_maze(m)), sim.Params(cells=c, loops=2)))
     total = sum(s["seconds"] for s in stages)
     return (f"Prepared in {total:.0f} s: Yosys and the simulation kernels are compiled for "
             f"this machine; later commands start at once.", {"stages": stages})

@@ -12,10 +12,10 @@ import argparse
 import json
 import sys
 import traceback
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
-from cellsynth.compiler import CellsynthError
+from cellsynth import compiler
 
 from . import __version__
 from ._hardware import add_budget, add_compile
@@ -30,16 +30,54 @@ from ._warm import add_warm, notice_first_run
 __all__ = ["main", "build_parser"]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand."""
+#: Each command: its one-line help, and the function that adds its arguments to its parser.
+COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
+    "maze": ("generate a maze: a vascular tree, a random network or a random maze, as a JSON "
+             "file", add_maze),
+    "budget": ("the bit budget of a maze and everything behind it", add_budget),
+    "compile": ("generate the cell, synthesize it to gates and prove the two equivalent",
+                add_compile),
+    "simulate": ("simulate an ensemble of cells", add_simulate),
+    "compare": ("an ensemble against the particle filter and the Bayes limit for several rho",
+                add_compare),
+    "chain": ("the whole chain: compile, prove, gate-level ensemble, particle-filter check, "
+              "report", add_chain),
+    "faults": ("how convergence degrades with defective cells", add_faults),
+    "bench": ("cell-cycles per second: gate backend against Amaranth's simulator, Verilator "
+              "and the model", add_bench),
+    "sweep": ("a grid of parameters x seeds into SQLite, resumable", add_sweep),
+    "paper": ("run the paper's six experiments: figures and claims", add_paper),
+    "routes": ("do ensembles learn routes several decisions deep? Both credit rules on "
+               "vascular trees and random networks", add_routes),
+    "rules": ("the encounter rules compared: gates, transistors, and the two-sample test "
+              "against the particle filter along ρ", add_rules),
+    "physics": ("the loop model against transit physics: loops to convergence and the "
+                "two-sample verdicts against the filter", add_physics),
+    "warm": ("prepare everything a first run would (Yosys, the simulation kernels) once, so "
+             "that later commands start at once", add_warm),
+}
+
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser: every command, with the arguments of each command that
+    ``argv`` may run (default: of every command).
+
+    A command's arguments name choices and defaults from the layers below, and loading
+    those costs more than most commands' own work; so a command line gets the arguments
+    of the command it names, and ``--version``, ``--help`` or a mistyped command none.
+    """
     parser = Parser(prog="cellsynth", description="Hardware-design toolchain for "
                     "synthetic cells that learn a cyclic maze.")
     parser.add_argument("--version", action="version", version=f"cellsynth {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
-    for add in (add_maze, add_budget, add_compile, add_simulate, add_compare, add_chain, add_faults,
-                add_bench, add_sweep, add_paper, add_routes, add_rules, add_physics, add_warm):
-        add(sub)
+    # The top level takes no option with a value, so the first word not an option is the
+    # command.
+    named = None if argv is None else next((a for a in argv if not a.startswith("-")), "")
+    for name, (help_, add) in COMMANDS.items():
+        command = sub.add_parser(name, help=help_)
+        if named is None or named == name:
+            add(command)
     return parser
 
 
@@ -49,21 +87,23 @@ def _emit(args: argparse.Namespace, text: str, data: dict[str, Any]) -> None:
             args.json.parent.mkdir(parents=True, exist_ok=True)
             args.json.write_text(json.dumps(data, indent=2) + "\n")
         except OSError as error:
-            raise CellsynthError(f"Cannot write {str(args.json)!r}: {error.strerror}") from None
+            raise compiler.CellsynthError(f"Cannot write {str(args.json)!r}: "
+                                          f"{error.strerror}") from None
     print(text)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     try:
-        args = build_parser().parse_args(argv)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = build_parser(argv).parse_args(argv)
         check_paths(args)
         notice_first_run(args)
         handler: Handler = args.handler
         text, data = handler(args)
         _emit(args, text, data)
         return 0
-    except CellsynthError as error:
+    except compiler.CellsynthError as error:
         print(f"cellsynth: error: {_one_line(str(error))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

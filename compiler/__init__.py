@@ -15,40 +15,8 @@ from it.
 (2, 3, 10, 11, 12, 13, 14, 15, 1)
 """
 
-from ._authors import MAX_AUTHORS_NODES, authors_network, population
-from ._budget import budget_json, budget_report
-from ._cache import cache_dir
-from ._compile import CompiledMaze, Intersection, LoopCounts, Walk, compile_maze, field_bits
-from ._credit import CREDIT_RULES, CreditMap, Segment, check_credit
-from ._encoding_bits import ENCODING_NAMES, Encoding, compare_encodings, encoding_of, packing_note
-from ._errors import CellsynthError, MazeError
-from ._files import MAX_INPUT_BYTES, InputFileError, check_input, read_input
-from ._layout import maze_layout
-from ._load import bundled_mazes, dump_maze_json, load_maze, parse_maze_json
-from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
-from ._random import random_maze, random_network
-from ._rules import DEFAULT_RULE, RULES, check_rule
-from ._text import FORMATS, SCHEMA_VERSION, check_format, did_you_mean, format_table
-from ._vascular import vascular_tree
+import lazy_loader as _lazy
 
-__all__ = [
-    # errors, and the one reader of users' files
-    "CellsynthError", "MazeError", "InputFileError", "read_input", "check_input",
-    "MAX_INPUT_BYTES",
-    # mazes
-    "Maze", "NodeId", "RawNode", "RawEdge", "build_maze",
-    "load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes", "random_maze",
-    "random_network", "vascular_tree", "authors_network", "MAX_AUTHORS_NODES", "population",
-    "maze_layout",
-    # compilation
-    "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",
-    # credit and encounter rules
-    "CREDIT_RULES", "Segment", "CreditMap", "check_credit", "RULES", "DEFAULT_RULE",
-    "check_rule",
-    # encodings and reports
-    "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",
-    "budget_report", "budget_json", "FORMATS", "SCHEMA_VERSION", "check_format", "format_table",
-    "did_you_mean",
-    # the cache
-    "cache_dir",
-]
+# Each name is imported from its module when first used (the names and their modules
+# are in __init__.pyi), so that a command loads only what it runs.
+__getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)

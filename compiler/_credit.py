@@ -33,12 +33,10 @@ import networkx as nx
 
 from ._errors import MazeError
 from ._maze import Maze, NodeId
+from ._rules import CREDIT_RULES
 
-__all__ = ["CREDIT_RULES", "Segment", "merge_nodes", "segments", "credit_by_node",
+__all__ = ["Segment", "merge_nodes", "segments", "credit_by_node",
            "credited_nodes", "CreditMap", "check_credit", "most_credited_segments"]
-
-#: The credit rules, the default first.
-CREDIT_RULES = ("scope", "region")
 
 #: Most (node, open scopes) states :func:`credit_by_node` explores before giving up.
 MAX_CREDIT_STATES = 200_000

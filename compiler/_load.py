@@ -19,33 +19,23 @@ from __future__ import annotations
 import json
 import os
 import re
-from importlib import resources
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree
 
 import networkx as nx
 
+from ._bundled import bundled_mazes, bundled_text
 from ._errors import MazeError
 from ._files import InputFileError, check_input, read_input
 from ._maze import Maze, RawEdge, RawNode, build_maze
 from ._text import did_you_mean
 
-__all__ = ["load_maze", "parse_maze_json", "dump_maze_json", "bundled_mazes"]
+__all__ = ["load_maze", "parse_maze_json", "dump_maze_json"]
 
 _TOP_KEYS = {"name", "description", "start", "nodes", "edges", "targets"}
 _NODE_KEYS = {"id", "p_lost", "p_dwell", "label"}
 _EDGE_KEYS = {"from", "to", "code", "length"}
-
-
-def bundled_mazes() -> tuple[str, ...]:
-    """Names of the mazes that ship with cellsynth.
-
-    >>> bundled_mazes()
-    ('circulatory', 'four-path', 'two-path', 'vascular')
-    """
-    folder = resources.files("cellsynth.compiler") / "mazes"
-    return tuple(sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".json")))
 
 
 def load_maze(source: str | os.PathLike[str]) -> Maze:
@@ -58,8 +48,7 @@ def load_maze(source: str | os.PathLike[str]) -> Maze:
     """
     path = Path(source)
     if not path.exists() and str(source) in bundled_mazes():
-        text = (resources.files("cellsynth.compiler") / "mazes" / f"{source}.json").read_text()
-        return parse_maze_json(text, str(source))
+        return parse_maze_json(bundled_text(str(source)), str(source))
     if not path.exists():
         known = ", ".join(bundled_mazes())
         raise MazeError(f"No maze file or bundled maze named {str(source)!r}"

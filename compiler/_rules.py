@@ -23,7 +23,12 @@ from __future__ import annotations
 
 from ._errors import MazeError
 
-__all__ = ["RULES", "DEFAULT_RULE", "check_rule"]
+__all__ = ["RULES", "DEFAULT_RULE", "check_rule", "CREDIT_RULES"]
+
+#: The credit rules (:mod:`cellsynth.compiler._credit`, docs/ensemble.md), the default
+#: first: named here, beside the encounter rules, so that a command line can offer them
+#: without loading the graph reasoning.
+CREDIT_RULES = ("scope", "region")
 
 #: Every encounter rule, with one line on what it does.
 RULES: dict[str, str] = {

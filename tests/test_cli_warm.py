@@ -11,7 +11,7 @@ import pytest
 
 import cellsynth._warm as warm
 from cellsynth.cli import main
-from cellsynth.sim.engine._internal import kernels_compiled
+from cellsynth.sim import kernels_compiled
 from cellsynth.sim.engine._jit import compiled_before
 
 
@@ -24,8 +24,8 @@ class Terminal(io.StringIO):
 def cold(monkeypatch):
     """Neither the kernels nor Yosys prepared; a terminal for standard error (set in the
     test itself: pytest puts back its own capture between a fixture and the test)."""
-    monkeypatch.setattr(warm, "kernels_compiled", lambda: False)
-    monkeypatch.setattr(warm, "yosys_prepared", lambda: False)
+    monkeypatch.setattr(warm.sim, "kernels_compiled", lambda: False)
+    monkeypatch.setattr(warm.hdl, "yosys_prepared", lambda: False)
     return Terminal()
 
 
@@ -49,7 +49,7 @@ def test_nothing_is_said_where_nothing_is_prepared_or_nobody_reads(cold, monkeyp
     monkeypatch.setattr("sys.stderr", io.StringIO())       # not a terminal: a log, a pipe
     warm.notice_first_run(argparse.Namespace(command="simulate", backend="gate"))
     monkeypatch.setattr("sys.stderr", cold)
-    monkeypatch.setattr(warm, "kernels_compiled", lambda: True)
+    monkeypatch.setattr(warm.sim, "kernels_compiled", lambda: True)
     warm.notice_first_run(argparse.Namespace(command="simulate", backend="model"))
     assert cold.getvalue() == ""
 

@@ -1,4 +1,5 @@
-"""The layers import downwards only, through public APIs, with no cycles and no lazy imports.
+"""The layers import downwards only, through public APIs, with no cycles and no imports
+inside functions (a package loads its names lazily through its ``__init__.pyi`` instead).
 
 compiler (graph reasoning) <- hdl (hardware) <- sim.engine (simulation engine) <-
 sim.analysis (references, metrics, studies) <- sim.bench (the bench) <- sim (the facade of
@@ -55,7 +56,11 @@ def imports(name: str, path: Path) -> list[tuple[str, list[str], int, bool]]:
     import of a module."""
     tree = ast.parse(path.read_text(), str(path))
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    top = {id(node) for node in tree.body}
+    # Module level: the body, and the imports for type checkers only (``if TYPE_CHECKING:``).
+    top = {id(node) for node in tree.body} | {
+        id(inner) for node in tree.body
+        if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING"
+        for inner in node.body}
     found = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):

@@ -247,7 +247,7 @@ def test_animation_formats_are_checked_first(capsys, tmp_path, monkeypatch):
     assert code == 2 and err == "cellsynth: error: --animate writes .gif or .mp4, not 'a.avi'\n"
     # MP4 without ffmpeg: refused before the run, not after it.
     from cellsynth import _simulation
-    monkeypatch.setattr(_simulation, "can_write_mp4", lambda: False)
+    monkeypatch.setattr(_simulation.sim, "can_write_mp4", lambda: False)
     code, _, err = run(capsys, "simulate", "two-path", "--animate", str(tmp_path / "a.mp4"))
     assert code == 2 and err == ("cellsynth: error: --animate writes MP4 through ffmpeg, which "
                                  "is not installed; write a .gif\n")

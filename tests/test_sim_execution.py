@@ -37,13 +37,13 @@ def test_the_environment_variable_sets_the_default(monkeypatch):
 def test_threads_option_reaches_the_run(capsys, monkeypatch):
     import cellsynth._simulation as command
     seen = []
-    real = command.simulator
+    real = command.sim.simulator
 
     def spy(name, **options):
         seen.append(options["execution"])
         return real(name, **options)
 
-    monkeypatch.setattr(command, "simulator", spy)
+    monkeypatch.setattr(command.sim, "simulator", spy)
     assert main(["simulate", "two-path", "--cells", "100", "--loops", "1", "--threads",
                  "1"]) == 0
     assert main(["simulate", "two-path", "--cells", "100", "--loops", "1"]) == 0

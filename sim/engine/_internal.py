@@ -2,7 +2,7 @@
 users do not: the engine's own parts, named once here so that no caller reaches into a
 private module."""
 
-from ._jit import compiled_before, jit
+from ._jit import jit
 from ._resources import available_memory, measured_peak
 from .backends import MAX_RTL_CELLS, SIGNALS
 from .backends.gate import WORD_OPS, GatePlan, evaluate
@@ -19,7 +19,7 @@ from .count import (
     physics_matrix,
     transition_tables,
 )
-from .draws import initial_fields, pair_levels
+from .draws import pair_levels
 from .harness import initial_states
 from .state import (
     DENSE_BITS,
@@ -49,7 +49,7 @@ from .walks import (
 )
 
 __all__ = [
-    "kernels_compiled", "jit", "MAX_RTL_CELLS", "SIGNALS", "GatePlan", "WORD_OPS", "evaluate",
+    "jit", "MAX_RTL_CELLS", "SIGNALS", "GatePlan", "WORD_OPS", "evaluate",
     "MAX_COUNT", "available_memory", "check_targets", "measured_peak",
     "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES", "NUMPY_LIMIT", "TransitionTables",
     "communicate_counts", "hypergeometric", "multivariate_hypergeometric", "pair_rule",
@@ -60,10 +60,3 @@ __all__ = [
     "maze_arrays", "longest_loop_steps", "passes_targets", "record_every", "tables_for",
     "walk_cells", "walk_edges", "walk_tables",
 ]
-
-
-def kernels_compiled() -> bool:
-    """Whether the kernels every run takes (the draws of the initial states, the gate
-    netlist's evaluation) were compiled and cached by an earlier process: where not, the
-    first run compiles the engine, a matter of minutes."""
-    return compiled_before(initial_fields, evaluate)

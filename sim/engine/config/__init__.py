@@ -1,19 +1,7 @@
 """Configuration of runs: parameters and scenario files."""
 
-from ._params import (
-    DWELL,
-    INIT_SUCCESS,
-    MAX_COUNT,
-    MEET,
-    PAIRS,
-    PHYSICS,
-    SCHEDULERS,
-    Params,
-    check_targets,
-    resolve_nodes,
-)
-from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
+import lazy_loader as _lazy
 
-__all__ = ["Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
-           "MAX_COUNT", "check_targets", "resolve_nodes", "Scenario", "load_scenario",
-           "scenario_from_dict", "bundled_scenarios"]
+# Each name is imported from its module when first used (the names and their modules
+# are in __init__.pyi), so that a command loads only what it runs.
+__getattr__, __dir__, __all__ = _lazy.attach_stub(__name__, __file__)

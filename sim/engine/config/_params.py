@@ -11,13 +11,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from cellsynth.compiler import CREDIT_RULES, CompiledMaze, NodeId
+from cellsynth.compiler import CREDIT_RULES
+
+if TYPE_CHECKING:   # (annotations only: the command line reads Params without the compiler)
+    from cellsynth.compiler import CompiledMaze, NodeId
 
 from .._errors import ScenarioError
 
-__all__ = ["Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
+__all__ = ["Params", "WALKS", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
            "TRANSIT_DEFAULTS", "MAX_COUNT", "resolve_nodes", "check_targets"]
 
 #: Largest number of cells or loops: counts are 64-bit integers, with headroom for sums.
@@ -35,6 +38,9 @@ DWELL = ("given", "authors")
 MEET = ("everywhere", "start")
 #: Who meets at a node: a uniformly random matching, or every pair in a random order.
 PAIRS = ("matching", "all")
+#: How a run makes its walks (:mod:`~cellsynth.sim.engine.walks`; never its history):
+#: ``auto``, ``tables``, ``paths``, ``nodes``.
+WALKS = ("auto", "tables", "paths", "nodes")
 _PROBABILITIES = ("p_fp", "p_fn", "p_lost", "p_decay", "p_flip", "p_meet")
 #: Pairs a step of ``pairs = "all"`` may have to meet at most: M(M − 1)/2 for M cells at
 #: one node, so that a run past it is refused before it starts.

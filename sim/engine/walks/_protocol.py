@@ -30,14 +30,12 @@ import numpy as np
 from cellsynth.compiler import NodeId
 
 from .._jit import jit
+from ..config._params import WALKS
 from ..draws._cells import ExecutionPlan, plan_execution
 from ..state._layout import StateLayout, state_dtype
 
 __all__ = ["Walks", "Walked", "Conditions", "WalkFacts", "Direction", "thresholds",
            "prepared", "WALKS", "COMPILED_THRESHOLDS"]
-
-#: How a run makes its walks: ``auto``, ``tables``, ``paths``, ``nodes``.
-WALKS = ("auto", "tables", "paths", "nodes")
 
 #: A backend's ``direction``: every cell's code with ``region`` driven to an int (every
 #: cell alike) or to one region a cell.
