@@ -3,9 +3,12 @@
 Compiled code is cached between runs. Numba's default puts the cache beside the source
 files, that is inside an installed package, where it outlives an uninstall (and leaves
 folders behind that make the package a namespace); so each kernel's cache is placed with
-cellsynth's other rebuildable files, ``cache_dir() / "numba"``, as the kernel is made,
-unless the user has chosen a folder (``NUMBA_CACHE_DIR``) or that one cannot be written.
-Numba's own setting is never changed: other numba code in the process keeps its cache.
+cellsynth's other rebuildable files, ``cache_dir() / "numba"`` (or the user's
+``NUMBA_CACHE_DIR``), in a folder named by the kernel's module and stamped by its source
+file's content: an installed copy of cellsynth and an editable checkout of the same source
+share compiled code, where numba's own folders (named by where the file lies) would make
+each compile everything again. Numba's settings are never changed: other numba code in the
+process keeps its cache, and a user's ``NUMBA_CACHE_LOCATOR_CLASSES`` still decides.
 
 Numba keys a cached function by its own source file only: a kernel that calls an
 inlined helper or a kernel from another module keeps its compiled code when only that
@@ -19,6 +22,7 @@ line some steps ahead, a word's population count, its bytes reversed.
 from __future__ import annotations
 
 import functools
+import hashlib
 import tempfile
 import types as pytypes
 from collections.abc import Callable
@@ -28,6 +32,7 @@ from typing import Any
 import numba
 from llvmlite import ir
 from numba.core import cgutils, types
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
 from numba.extending import intrinsic
 
 from cellsynth.compiler import cache_dir
@@ -64,16 +69,59 @@ def compiled_before(*kernels: Any) -> bool:
         return True
 
 
+class _PackageLocator(_CacheLocator):
+    """Numba's cache locator for a kernel of cellsynth: the folder
+    :func:`kernel_cache_dir` / the kernel's package (``cellsynth.sim.engine.state``), the
+    source stamped by a hash of its bytes (numba before 0.61 stamps it by time and size,
+    which differ between two copies of one file)."""
+
+    def __init__(self, py_func: Any, py_file: str, folder: Path) -> None:
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = str(folder / py_func.__module__.rpartition(".")[0])
+
+    def get_cache_path(self) -> str:
+        return self._cache_path
+
+    def get_source_stamp(self) -> str:
+        stat = Path(self._py_file).stat()
+        return _source_hash(self._py_file, stat.st_mtime_ns, stat.st_size)
+
+    def get_disambiguator(self) -> str:
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func: Any, py_file: str) -> _PackageLocator | None:
+        folder = kernel_cache_dir()
+        if folder is None or not Path(py_file).is_file():
+            return None                    # (numba's own locators are asked next)
+        locator = cls(py_func, py_file, folder)
+        try:
+            locator.ensure_cache_path()
+        except OSError:
+            return None
+        return locator
+
+
+@functools.cache
+def _source_hash(path: str, mtime_ns: int, size: int) -> str:
+    """The SHA-256 of the file ``path``, once per version of it (its time and size key the
+    memo, so that a file changed while the process runs is hashed again)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+class _CacheImpl(CompileResultCacheImpl):
+    _locator_classes: list[Any] = [_PackageLocator, *CompileResultCacheImpl._locator_classes]
+
+
+class _FunctionCache(FunctionCache):
+    _impl_class = _CacheImpl
+
+
 def _cached(dispatcher: Any) -> Any:
-    """``dispatcher`` with its cache in :func:`kernel_cache_dir`. Numba picks a function's
-    cache folder from its setting when caching is enabled, so the setting is ours only
-    for that moment."""
-    folder, chosen = kernel_cache_dir(), numba.config.CACHE_DIR  # type: ignore[attr-defined]
-    numba.config.CACHE_DIR = str(folder) if folder is not None else chosen  # type: ignore[attr-defined]
-    try:
-        dispatcher.enable_caching()
-    finally:
-        numba.config.CACHE_DIR = chosen  # type: ignore[attr-defined]
+    """``dispatcher`` with its cache in :func:`kernel_cache_dir` (what numba's
+    ``enable_caching`` does, with cellsynth's locator)."""
+    dispatcher._cache = _FunctionCache(dispatcher.py_func)
     return dispatcher
 
 
