@@ -30,7 +30,9 @@ from ._liberty import (
     LIBERTY_SCRIPT,
     LibraryMapping,
     liberty_name,
+    library_pins,
     map_to_liberty,
+    mapped_depth,
 )
 from ._netlist import GATE_INPUTS, TRANSISTORS, Flop, Gate, Netlist, parse_netlist, read_netlist
 from ._synth import (
@@ -73,5 +75,5 @@ __all__ = [
     "Vector", "cell_testbench", "TESTBENCH_TOP",
     # standard-cell libraries
     "LibraryMapping", "map_to_liberty", "liberty_name", "LIBERTY_SCRIPT", "LIBERTY_EQUIV_SCRIPT",
-    "add_liberty",
+    "add_liberty", "library_pins", "mapped_depth",
 ]

@@ -143,8 +143,9 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
     with a ``testbench`` (:func:`cell_testbench`'s text) ``cell_tb.v``."""
     files = {"cell.il": synthesis.rtlil, "cell.v": synthesis.verilog,
              "netlist.json": synthesis.netlist_json, "cell_gates.v": synthesis.gates_verilog,
-             "cell.blif": synthesis.blif, **({"cell_cmos.v": synthesis.cmos_verilog}
-                                             if synthesis.cmos_verilog else {}),
+             "cell.blif": synthesis.blif,
+             **({"cell_cmos.v": synthesis.cmos_verilog, "cmos.json": synthesis.cmos_json}
+                if synthesis.cmos_verilog else {}),
              "synth.ys": SYNTH_SCRIPT, "equiv.ys": PROVE_SCRIPT,
              "report.json": json.dumps(report, indent=2) + "\n",
              "report.md": compile_report(compiled, report, "markdown") + "\n",

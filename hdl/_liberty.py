@@ -4,24 +4,27 @@
 maps the flip-flops with ``dfflibmap`` and the logic with ``abc -liberty`` onto
 the library's cells, and reads back what Yosys reports: the area by
 ``stat -liberty`` (the library's own units, µm² by convention), the count of
-every library cell, and the longest topological path in library cells
-(``ltp -noff``, what a timing analysis walks; the library's delays are not
-modelled). A fresh Yosys then proves the mapped netlist equivalent to the RTL,
-the library's cells read with their Liberty functions (``read_liberty``).
+every library cell, and the longest path in library cells between ports and flip-flops
+(:func:`mapped_depth`, what a timing analysis walks). A fresh Yosys then proves the
+mapped netlist equivalent to the RTL, the library's cells read with their Liberty
+functions (``read_liberty``).
 """
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass
 from typing import Any
+
+import networkx as nx
 
 from ._emit import TOP
 from ._errors import EquivalenceError, SynthesisError
 from ._yosys import run_yosys
 
 __all__ = ["LibraryMapping", "map_to_liberty", "liberty_name", "missing_cells", "LIBERTY_SCRIPT",
-           "LIBERTY_EQUIV_SCRIPT"]
+           "LIBERTY_EQUIV_SCRIPT", "library_pins", "mapped_depth"]
 
 LIBERTY_SCRIPT = f"""\
 read_rtlil cell.il
@@ -38,7 +41,6 @@ write_verilog -noattr mapped.v
 tee -q -o stat.txt stat -liberty cells.lib
 read_liberty -lib cells.lib
 check -assert
-tee -q -o ltp.txt ltp -noff
 """
 
 LIBERTY_EQUIV_SCRIPT = f"""\
@@ -96,7 +98,7 @@ def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMa
     name = liberty_name(liberty)
     try:
         outputs, log = run_yosys(LIBERTY_SCRIPT, {"cell.il": rtlil, "cells.lib": liberty},
-                                 ("mapped.json", "mapped.v", "stat.txt", "ltp.txt"))
+                                 ("mapped.json", "mapped.v", "stat.txt"))
     except SynthesisError as error:
         missing = missing_cells(liberty)
         if missing:           # the real problem, before Yosys' (ABC's temporary file)
@@ -104,7 +106,6 @@ def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMa
                                  f"which mapping onto it needs ({error})") from None
         raise
     area, sequential, cells = _stat(outputs["stat.txt"])
-    depth = re.search(r"Longest topological path in \S+ \(length=(\d+)\)", outputs["ltp.txt"])
     equivalence = "not checked"
     if prove:
         _, proof = run_yosys(LIBERTY_EQUIV_SCRIPT, {"cell.il": rtlil, "cells.lib": liberty,
@@ -113,7 +114,8 @@ def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMa
         log += proof
         equivalence = "proved"
     return LibraryMapping(name, outputs["mapped.v"], outputs["mapped.json"], area, sequential,
-                          cells, int(depth.group(1)) if depth else 0, equivalence, log)
+                          cells, mapped_depth(outputs["mapped.json"], liberty), equivalence,
+                          log)
 
 
 #: What each kind of cell the mapping needs is, as :func:`missing_cells` names it.
@@ -152,14 +154,72 @@ def missing_cells(liberty: str) -> list[str]:
 
 def _groups(text: str, kind: str) -> list[str]:
     """The bodies of every ``kind(...) { ... }`` group of a Liberty text, braces matched."""
-    bodies = []
-    for match in re.finditer(rf"\b{kind}\s*\([^)]*\)\s*\{{", text):
+    return list(_named_groups(text, kind).values())
+
+
+def _named_groups(text: str, kind: str) -> dict[str, str]:
+    """Every ``kind(NAME) { ... }`` group of a Liberty text: its body by NAME, braces
+    matched."""
+    bodies = {}
+    for match in re.finditer(rf"\b{kind}\s*\(\s*\"?([^)\"]*?)\"?\s*\)\s*\{{", text):
         depth, at = 1, match.end()
         while depth and at < len(text):
             depth += {"{": 1, "}": -1}.get(text[at], 0)
             at += 1
-        bodies.append(text[match.end():at - 1])
+        bodies[match.group(1).strip()] = text[match.end():at - 1]
     return bodies
+
+
+def library_pins(liberty: str) -> dict[str, tuple[frozenset[str], bool]]:
+    """Each cell of a Liberty text: its output pins, and whether it is sequential (an
+    ``ff`` or ``latch`` group).
+
+    >>> library_pins('library(l) { cell(I) { pin(A) { direction : input; } '
+    ...              'pin(Y) { direction : output; function : "!A"; } } }')
+    {'I': (frozenset({'Y'}), False)}
+    """
+    cells = {}
+    for name, body in _named_groups(liberty, "cell").items():
+        outputs = frozenset(re.findall(r"\bpin\s*\(\s*\"?(\w+)\"?\s*\)\s*\{[^{}]*direction"
+                                       r"\s*:\s*\"?output", body))
+        cells[name] = (outputs, bool(re.search(r"\b(ff|latch)\s*\(", body)))
+    return cells
+
+
+def mapped_depth(netlist_json: str, liberty: str) -> int:
+    """Library cells on the longest path of a mapped netlist (Yosys JSON) between its
+    ports and its flip-flops: a sequential cell (:func:`library_pins`) ends a path and
+    starts one, so no path runs through it (Yosys' ``ltp`` sees a library's flip-flop as
+    one more cell and does). A cell of a type the library lacks counts as logic.
+
+    >>> nets = {"cells": {"f": {"type": "DFF", "connections": {"D": [3], "Q": [2]}},
+    ...                   "a": {"type": "INV", "connections": {"A": [2], "Y": [4]}},
+    ...                   "b": {"type": "INV", "connections": {"A": [4], "Y": [3]}}}}
+    >>> lib = ('library(l) { cell(INV) { pin(A) { direction : input; } pin(Y) '
+    ...        '{ direction : output; } } cell(DFF) { ff(IQ, IQN) { } pin(D) { direction : '
+    ...        'input; } pin(Q) { direction : output; } } }')
+    >>> mapped_depth(json.dumps({"modules": {"m": nets}}), lib)
+    2
+    """
+    pins = library_pins(liberty)
+    modules = json.loads(netlist_json)["modules"]
+    module = modules[TOP] if TOP in modules else next(iter(modules.values()))
+    graph = nx.DiGraph()
+    drivers: dict[int, str] = {}
+    logic = {name: cell for name, cell in module["cells"].items()
+             if not pins.get(cell["type"], (frozenset(), False))[1]}
+    for name, cell in logic.items():
+        graph.add_node(name)
+        outputs = pins.get(cell["type"], (frozenset(), False))[0]
+        for port, bits in cell["connections"].items():
+            if port in outputs:
+                drivers.update((bit, name) for bit in bits if isinstance(bit, int))
+    for name, cell in logic.items():
+        outputs = pins.get(cell["type"], (frozenset(), False))[0]
+        for port, bits in cell["connections"].items():
+            if port not in outputs:
+                graph.add_edges_from((drivers[bit], name) for bit in bits if bit in drivers)
+    return nx.dag_longest_path_length(graph) + 1 if len(graph) else 0
 
 
 def _stat(text: str) -> tuple[float, float, dict[str, int]]:

@@ -130,6 +130,8 @@ class Synthesis:
     #: The CMOS complex-gate mapping: {gates, gate_count, transistors, sets, equivalence}.
     cmos: dict[str, Any] | None = None
     cmos_verilog: str = ""
+    #: The CMOS mapping as Yosys JSON (what ``equiv.ys`` proves beside the gate netlist).
+    cmos_json: str = ""
 
     def report(self) -> dict[str, Any]:
         """Gate statistics, equivalence, the Yosys version, the ABC candidates and the CMOS
@@ -183,7 +185,8 @@ def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesi
                          "proved" if prove else "not checked", f"{major}.{minor}", log + more,
                          written["cell_gates.v"], written["cell.blif"], candidates,
                          _cmos_report(chosen_set, outputs, prove) if chosen_set else None,
-                         written.get("cell_cmos.v", ""))
+                         written.get("cell_cmos.v", ""),
+                         outputs[f"{chosen_set}.json"] if chosen_set else "")
     assert error is not None
     raise error
 

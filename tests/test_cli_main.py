@@ -102,7 +102,8 @@ def test_compile_writes_spec_files(capsys, tmp_path):
                              for line in err.splitlines())
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == [
         "cell.blif", "cell.il", "cell.v", "cell_cmos.v", "cell_gates.v", "cell_tb.v",
-        "equiv.ys", "netlist.json", "report.json", "report.md", "synth.ys", "yosys.log"]
+        "cmos.json", "equiv.ys", "netlist.json", "report.json", "report.md", "synth.ys",
+        "yosys.log"]
     assert "Equivalence successfully proven" in (tmp_path / "c" / "yosys.log").read_text()
     report = json.loads((tmp_path / "c" / "report.json").read_text())
     assert {"B", "flip_flops", "gates", "gate_count", "transistors", "equivalence"} <= set(report)

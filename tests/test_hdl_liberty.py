@@ -7,7 +7,7 @@ import pytest
 
 from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze
-from cellsynth.hdl import SynthesisError, build_cell, liberty_name, map_to_liberty
+from cellsynth.hdl import SynthesisError, build_cell, liberty_name, map_to_liberty, mapped_depth
 
 # A small library: a buffer and an inverter (ABC needs both), NAND2, NOR2, an AOI21 and a
 # rising-edge D flip-flop, with areas that make every sum distinct.
@@ -94,3 +94,28 @@ def test_a_library_missing_a_cell_the_mapping_needs_names_it(drop, named):
     rtlil = build_cell(compile_maze(load_maze("two-path")), prove=False, cmos=False).rtlil
     with pytest.raises(SynthesisError, match=rf"^The library 'tiny' {re.escape(named)}, "):
         map_to_liberty(rtlil, text)
+
+
+def _chain(*cells: tuple[str, str, list[int], list[int]]) -> str:
+    """A mapped netlist (Yosys JSON) of cells (name, type, input bits, output bits)."""
+    pins = {"INV": ("A", "Y"), "NAND2": ("AB", "Y"), "DFF": ("D", "Q")}
+    return json.dumps({"modules": {"cellsynth_cell": {"cells": {
+        name: {"type": kind, "connections": {
+            **{p: [bit] for p, bit in zip(pins[kind][0], ins, strict=True)},
+            pins[kind][1]: outs}} for name, kind, ins, outs in cells}}}})
+
+
+def test_the_depth_stops_at_flip_flops():
+    # in -> INV -> INV -> DFF -> INV -> NAND2 (with in) -> out: two paths of two cells each,
+    # and five cells end to end through the flip-flop, which no path may cross.
+    netlist = _chain(("a", "INV", [2], [3]), ("b", "INV", [3], [4]), ("f", "DFF", [4], [5]),
+                     ("c", "INV", [5], [6]), ("d", "NAND2", [6, 2], [7]))
+    assert mapped_depth(netlist, liberty()) == 2
+    # The same cells with the flip-flop a buffer of logic instead: one path of five.
+    assert mapped_depth(netlist.replace('"DFF"', '"INV"').replace('"D"', '"A"')
+                        .replace('"Q"', '"Y"'), liberty()) == 5
+
+
+def test_the_mapped_cells_depth_is_its_logic_between_flip_flops(mapped):
+    # The circulatory cell's logic is a few cells deep; its seven flip-flops are not on it.
+    assert 0 < mapped.depth < 7

@@ -36,6 +36,8 @@ def test_bench_agrees_across_simulators(capsys):
     assert row.get("verilator_agrees", True) is True
     assert {"gate", "amaranth", "model", "limit"} <= set(row)
     assert data["ppsim"]["interactions"] == 50000 and data["ppsim"]["count"] > 0
+    # Like for like: the count backend's sequential scheduler at the same (small) n.
+    assert data["ppsim"]["sequential_n"] == 100000 and data["ppsim"]["count_sequential"] > 0
     e2e = data["end_to_end"]          # one row per thread count the machine has (1, 2)
     assert [(r["cells"], r["loops"], r["threads"]) for r in e2e][:1] == [(300, 2, 1)]
     assert {r["threads"] for r in e2e} <= {1, 2} and len(e2e) in (1, 2)

@@ -26,7 +26,7 @@ from cellsynth.sim.engine._internal import (
     physics_matrix,
     transition_tables,
 )
-from cellsynth.sim.engine.count._dense import _collision_free_run, _sequential
+from cellsynth.sim.engine.count._dense import _collision_free_run, sequential_counts
 from cellsynth.sim.engine.draws._stream import loop_keys
 
 # The harness's own communication step, tested on purpose against count space.
@@ -188,7 +188,7 @@ def test_ppsim_agrees_with_our_sequential_scheduler(ours):
     for rep in range(150):
         params, rng = Params(rho=rho, scheduler="sequential"), np.random.default_rng(rep)
         if ours == "count":
-            mine.append(_sequential(start, encounter, params, rng))
+            mine.append(sequential_counts(start, encounter, params, rng))
         else:
             layout = StateLayout(cm)
             model = ModelBackend(cm, n)

@@ -17,6 +17,7 @@ from .count import (
     multivariate_hypergeometric,
     pair_rule,
     physics_matrix,
+    sequential_counts,
     transition_tables,
 )
 from .draws import pair_levels
@@ -52,7 +53,8 @@ __all__ = [
     "jit", "MAX_RTL_CELLS", "SIGNALS", "GatePlan", "WORD_OPS", "evaluate",
     "MAX_COUNT", "available_memory", "check_targets", "measured_peak",
     "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES", "NUMPY_LIMIT", "TransitionTables",
-    "communicate_counts", "hypergeometric", "multivariate_hypergeometric", "pair_rule",
+    "communicate_counts", "sequential_counts", "hypergeometric", "multivariate_hypergeometric",
+    "pair_rule",
     "physics_matrix", "transition_tables", "pair_levels", "initial_states",
     "DENSE_BITS", "LISTED", "MAX_TALLY", "WORD_BITS", "HistoryBuilder", "pack",
     "state_dtype", "unpack", "words_for",

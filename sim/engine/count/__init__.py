@@ -8,6 +8,7 @@ from ._dense import (
     communicate_counts,
     pair_rule,
     physics_matrix,
+    sequential_counts,
     simulate_counts,
     transition_tables,
 )
@@ -15,5 +16,6 @@ from ._sampling import NUMPY_LIMIT, hypergeometric, multivariate_hypergeometric
 from ._sparse import MAX_OCCUPIED
 
 __all__ = ["simulate_counts", "transition_tables", "TransitionTables", "pair_rule",
-           "physics_matrix", "communicate_counts", "MAX_COUNT_BITS", "MAX_SEQUENTIAL_BATCHES",
+           "physics_matrix", "communicate_counts", "sequential_counts", "MAX_COUNT_BITS",
+           "MAX_SEQUENTIAL_BATCHES",
            "MAX_OCCUPIED", "hypergeometric", "multivariate_hypergeometric", "NUMPY_LIMIT"]

@@ -55,7 +55,8 @@ from ..walks._tables import WalkTables, tables_for
 from ._sampling import multivariate_hypergeometric, pair_counts
 from ._sparse import simulate_occupied
 
-__all__ = ["TransitionTables", "transition_tables", "simulate_counts", "MAX_COUNT_BITS",
+__all__ = ["TransitionTables", "transition_tables", "simulate_counts", "sequential_counts",
+           "MAX_COUNT_BITS",
            "physics_matrix", "pair_rule", "MAX_SEQUENTIAL_BATCHES", "communicate_counts"]
 
 #: The encounter table has 2^(2B+1) entries.
@@ -168,7 +169,7 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
         targets = params.targets_at(t, compiled.maze.targets)
         detect = walks.detect_probability(targets, params.p_fp, params.p_fn)[walk]
         current = _execute(current, survive, detect, after_detect, exe)
-        step = _sequential if params.scheduler == "sequential" else communicate_counts
+        step = sequential_counts if params.scheduler == "sequential" else communicate_counts
         current = step(current, cell.encounter, params, comm)
         record.add_dense(current)
         if progress is not None:
@@ -301,9 +302,10 @@ def _pick(pool: np.ndarray, rng: np.random.Generator) -> int:
     return int(np.flatnonzero(multivariate_hypergeometric(rng, pool, 1))[0])
 
 
-def _sequential(counts: np.ndarray, encounter: np.ndarray, params: Params,
-                rng: np.random.Generator) -> np.ndarray:
-    """⌊ρn/2 + 0.5⌋ random ordered pairs, in collision-free batches (module docstring)."""
+def sequential_counts(counts: np.ndarray, encounter: np.ndarray, params: Params,
+                      rng: np.random.Generator) -> np.ndarray:
+    """One loop's ``sequential`` communication in count space: ⌊ρn/2 + 0.5⌋ random ordered
+    pairs, in collision-free batches (module docstring)."""
     n = int(counts.sum())
     if params.rho == 0.0 or n < 2:
         return counts.copy()
