@@ -12,6 +12,22 @@ from ._options import ProgressBar, add_report_options, add_rule, count, output_d
 
 __all__ = ["add_budget", "add_compile"]
 
+#: ``--sta``'s choices (:data:`cellsynth.hdl.STA_TOOLS`, named here so that the parser
+#: needs no hardware layer) and the clock the timing is reported at by default.
+STA_CHOICES = ("auto", "opensta", "none")
+DEFAULT_CLOCK_NS = 10.0
+
+
+def positive_ns(text: str) -> float:
+    """An argparse type: a clock period in ns, a positive finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a clock period in ns, not {text!r}") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"a positive clock period in ns, not {text!r}")
+    return value
+
 
 def add_budget(budget: argparse.ArgumentParser) -> None:
     budget.add_argument("maze", metavar="MAZE", help="maze file or bundled maze name")
@@ -34,7 +50,13 @@ def add_compile(compile_: argparse.ArgumentParser) -> None:
                           help="skip the equivalence proof (equivalence: 'not checked')")
     compile_.add_argument("--liberty", metavar="FILE", type=Path, default=None,
                           help="also map the cell onto this standard-cell library (Liberty): "
-                               "area, cells, longest path, proved equivalent")
+                               "area, cells, longest path, static timing, proved equivalent")
+    compile_.add_argument("--clock-ns", type=positive_ns, default=None,
+                          help="with --liberty: the clock period the SDC sets and the timing "
+                               "is reported at (default: 10)")
+    compile_.add_argument("--sta", choices=STA_CHOICES, default=None,
+                          help="with --liberty: static timing by OpenSTA where installed "
+                               "(auto), by OpenSTA or refuse (opensta), or none (default: auto)")
     add_rule(compile_)
     add_report_options(compile_)
     compile_.set_defaults(handler=run_compile)
@@ -56,6 +78,11 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         if encoding not in compiler.ENCODING_NAMES:
             raise compiler.CellsynthError(f"Unknown encoding {encoding!r}; expected some of "
                                           f"{', '.join(compiler.ENCODING_NAMES)}")
+    if args.liberty is None and (args.clock_ns is not None or args.sta is not None):
+        raise compiler.CellsynthError("--clock-ns and --sta go with --liberty")
+    if args.sta == "opensta" and hdl.find_opensta() is None:
+        raise compiler.CellsynthError(f"--sta opensta: OpenSTA (command 'sta') is not "
+                                      f"installed; {hdl.OPENSTA_INSTALL}")
     # The library is read first, so that an unreadable one costs no synthesis.
     liberty = None if args.liberty is None else compiler.read_input(args.liberty, "Liberty file")
     compiled = compiler.compile_maze(compiler.load_maze(args.maze),
@@ -69,7 +96,9 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         if liberty is not None:
             bar.stage(f"mapping onto {args.liberty.name}")
             mapping = hdl.add_liberty(synthesis, report, liberty, args.liberty.name,
-                                      prove=not args.no_prove)
+                                      prove=not args.no_prove,
+                                      clock_ns=args.clock_ns or DEFAULT_CLOCK_NS,
+                                      sta=args.sta or "auto")
         # The testbench's vectors come from the behavioural model, one layer up from hdl.
         bar.stage("the testbench's vectors")
         bench = hdl.cell_testbench(compiled, sim.cell_test_vectors(compiled))

@@ -47,6 +47,16 @@ from ._synth import (
     yosys_transistors,
 )
 from ._testbench import TESTBENCH_TOP, Vector, cell_testbench
+from ._timing import (
+    OPENSTA_INSTALL,
+    STA_TOOLS,
+    Timing,
+    cell_sdc,
+    find_opensta,
+    sta_script,
+    static_timing,
+    time_unit_ns,
+)
 from ._yosys import MIN_YOSYS, find_verilator, run_yosys, yosys_prepared, yosys_version
 
 __all__ = [
@@ -76,4 +86,7 @@ __all__ = [
     # standard-cell libraries
     "LibraryMapping", "map_to_liberty", "liberty_name", "LIBERTY_SCRIPT", "LIBERTY_EQUIV_SCRIPT",
     "add_liberty", "library_pins", "mapped_depth",
+    # static timing
+    "Timing", "cell_sdc", "sta_script", "static_timing", "find_opensta", "time_unit_ns",
+    "STA_TOOLS", "OPENSTA_INSTALL",
 ]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import json
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -32,11 +33,12 @@ from cellsynth.compiler import (
 from ._cell import policy_layout
 from ._cell_encodings import make_cell
 from ._emit import generate_rtlil
-from ._errors import EquivalenceError
+from ._errors import EquivalenceError, SynthesisError
 from ._exact import MAX_EXACT_INPUTS, exact_report
 from ._liberty import LIBERTY_EQUIV_SCRIPT, LIBERTY_SCRIPT, LibraryMapping, map_to_liberty
 from ._netlist import Netlist, parse_netlist
 from ._synth import PROVE_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
+from ._timing import OPENSTA_INSTALL, cell_sdc, sta_script, static_timing, time_unit_ns
 
 __all__ = ["build_cell", "synthesized_netlist", "clear_caches", "prove_netlist", "compile_cell",
            "write_artifacts",
@@ -127,12 +129,32 @@ def _too_large(compiled: CompiledMaze, encoding: str) -> str | None:
 
 
 def add_liberty(synthesis: Synthesis, report: dict[str, Any], liberty: str, file: str, *,
-                prove: bool = True) -> LibraryMapping:
+                prove: bool = True, clock_ns: float = 10.0,
+                sta: str = "auto") -> LibraryMapping:
     """Map the synthesized cell onto the Liberty library ``liberty`` (text, read from
-    ``file``) and add its figures to ``report`` as ``liberty``."""
+    ``file``), write its constraints at ``clock_ns`` (:func:`cell_sdc`) and time it
+    (:func:`static_timing`, with ``sta``), and add the figures to ``report`` as
+    ``liberty`` (``timing`` None where nothing was timed)."""
     mapping = map_to_liberty(synthesis.rtlil, liberty, prove=prove)
-    report["liberty"] = {"file": file, **mapping.report()}
+    note = None
+    try:
+        timing = static_timing(mapping, liberty, clock_ns, sta)
+    except SynthesisError as error:
+        if sta == "opensta":
+            raise
+        # A library without timing data (no tables, no thresholds) still maps and proves.
+        timing, note = None, f"OpenSTA could not time the library: {error}"
+    mapping = replace(mapping, sdc=cell_sdc(mapping.netlist_json, clock_ns,
+                                            time_unit_ns(liberty)))
+    report["liberty"] = {"file": file, **mapping.report(), "clock_ns": clock_ns,
+                         "timing": None if timing is None else timing.report(),
+                         **({} if timing else {"timing_note": note or _untimed(sta)})}
     return mapping
+
+
+def _untimed(sta: str) -> str:
+    return ("not asked for (--sta none)" if sta == "none" else
+            f"OpenSTA is not installed ({OPENSTA_INSTALL})")
 
 
 def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[str, Any],
@@ -153,9 +175,14 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
     if testbench is not None:
         files["cell_tb.v"] = testbench
     if mapping is not None:
-        files.update({f"cell_{mapping.library}.v": mapping.verilog,
-                      f"cell_{mapping.library}.json": mapping.netlist_json,
-                      "liberty.ys": LIBERTY_SCRIPT, "liberty_equiv.ys": LIBERTY_EQUIV_SCRIPT})
+        name = f"cell_{mapping.library}"
+        # The scripts as they rerun in this folder, the library beside them as cells.lib.
+        files.update({f"{name}.v": mapping.verilog, f"{name}.json": mapping.netlist_json,
+                      "liberty.ys": LIBERTY_SCRIPT,
+                      "liberty_equiv.ys": LIBERTY_EQUIV_SCRIPT.replace("mapped.json",
+                                                                       f"{name}.json"),
+                      "cell.sdc": mapping.sdc,
+                      "sta.tcl": sta_script("cells.lib", f"{name}.v", "cell.sdc")})
     try:
         out.mkdir(parents=True, exist_ok=True)
         for name, text in files.items():
@@ -215,8 +242,21 @@ def _liberty_section(report: dict[str, Any]) -> list[str]:
                 ("of which sequential", f"{lib['sequential_area']:g}"),
                 ("library cells", str(lib["cell_count"])),
                 ("longest path (library cells)", str(lib["depth"])),
+                *_timing_rows(lib),
                 ("equivalence RTL = mapped cells", lib["equivalence"])], True, "lr"),
-            "", f"Cells: {cells}. Netlist: `cell_{lib['library']}.v`.", ""]
+            "", f"Cells: {cells}. Netlist: `cell_{lib['library']}.v`; constraints `cell.sdc`, "
+            f"timing script `sta.tcl` (the library beside it as `cells.lib`).", ""]
+
+
+def _timing_rows(lib: dict[str, Any]) -> list[tuple[str, str]]:
+    timing = lib.get("timing")
+    if timing is None:
+        return [("static timing", lib.get("timing_note", "not run"))]
+    return [(f"worst path at {lib['clock_ns']:g} ns ({timing['tool']})",
+             f"{timing['startpoint']} -> {timing['endpoint']}, {timing['arrival_ns']:.3f} ns"),
+            ("slack at the clock", f"{timing['slack_ns']:.3f} ns"),
+            ("least period, highest clock",
+             f"{timing['min_period_ns']:.3f} ns, {timing['max_mhz']:.0f} MHz")]
 
 
 def _stable_log(log: str) -> str:
@@ -256,6 +296,11 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
             text += (f"\n\nIn library {lib['library']!r}: area {lib['area']:g} "
                      f"({lib['sequential_area']:g} sequential), {lib['cell_count']} cells, "
                      f"longest path {lib['depth']} cells, equivalence {lib['equivalence']}")
+            timing = lib.get("timing")
+            text += (f"; static timing: {lib.get('timing_note', 'not run')}" if timing is None
+                     else f"; least period {timing['min_period_ns']:.3f} ns "
+                          f"({timing['max_mhz']:.0f} MHz), worst path {timing['startpoint']} "
+                          f"-> {timing['endpoint']} ({timing['tool']})")
         return text
     gates = ", ".join(f"{kind} {n}" for kind, n in report["gates"].items())
     cell = format_table(("quantity", "value"), [

@@ -35,6 +35,7 @@ dfflegalize -cell $_DFF_P_ 01
 dfflibmap -liberty cells.lib
 abc -liberty cells.lib
 opt_clean
+rename -enumerate
 write_json mapped.json
 attrmap -remove init
 write_verilog -noattr mapped.v
@@ -72,6 +73,8 @@ class LibraryMapping:
     depth: int
     equivalence: str
     log: str
+    #: Its timing constraints (``cell.sdc``), where a clock was given.
+    sdc: str = ""
 
     def report(self) -> dict[str, Any]:
         """JSON-ready figures (``report.json``'s ``liberty``)."""
