@@ -2,6 +2,7 @@
 by their registers; OpenSTA itself on OSU's 0.18 µm library where both are installed."""
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -22,7 +23,10 @@ from cellsynth.hdl import (
 )
 from cellsynth.hdl._timing import _registers, _worst_path
 
-OSU018 = Path("/usr/share/qflow/tech/osu018/osu018_stdcells.lib")
+# OSU's 0.18 µm library: where CELLSYNTH_OSU018 says (.ci/silicon-tools unpacks it), else
+# where Debian's qflow-tech-osu018 installs it.
+OSU018 = Path(os.environ.get("CELLSYNTH_OSU018")
+              or "/usr/share/qflow/tech/osu018/osu018_stdcells.lib")
 
 # OpenSTA 2.0.17's report_checks on the circulatory cell mapped onto OSU018 at 10 ns.
 REPORT = """OpenSTA 2.0.17 GITDIR-NOT Copyright (c) 2019, Parallax Software, Inc.
@@ -130,7 +134,8 @@ def test_a_library_without_timing_data_maps_and_says_why_it_is_not_timed(capsys,
 
 def test_opensta_times_the_cell_on_osu018(capsys, tmp_path):
     if find_opensta() is None or not OSU018.is_file():
-        pytest.skip("OpenSTA or OSU018 missing (apt-get install opensta qflow-tech-osu018)")
+        pytest.skip("OpenSTA or OSU018 missing (apt-get install opensta qflow-tech-osu018, "
+                    "or CELLSYNTH_OSU018=FILE)")
     assert main(["compile", "circulatory", "-o", str(tmp_path / "c"), "--encodings", "fields",
                  "--liberty", str(OSU018), "--clock-ns", "5", "--sta", "opensta",
                  "--format", "json"]) == 0
