@@ -54,6 +54,10 @@ def add_compile(compile_: argparse.ArgumentParser) -> None:
     compile_.add_argument("--clock-ns", type=positive_ns, default=None,
                           help="with --liberty: the clock period the SDC sets and the timing "
                                "is reported at (default: 10)")
+    compile_.add_argument("--spice", metavar="FILE", type=Path, default=None,
+                          help="with --liberty: the library's cells as SPICE subcircuits, "
+                               "for exact transistor counts (default: a .sp, .spi or .spice "
+                               "file beside the Liberty file, where there is one)")
     compile_.add_argument("--sta", choices=STA_CHOICES, default=None,
                           help="with --liberty: static timing by OpenSTA where installed "
                                "(auto), by OpenSTA or refuse (opensta), or none (default: auto)")
@@ -71,6 +75,14 @@ def run_budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     return compiler.budget_report(compiled, args.format), compiler.budget_json(compiled)
 
 
+def _beside(liberty: Path) -> Path | None:
+    """A SPICE netlist of the library's cells beside its Liberty file, as OSU ships them."""
+    for suffix in (".sp", ".spi", ".spice"):
+        if liberty.with_suffix(suffix).is_file():
+            return liberty.with_suffix(suffix)
+    return None
+
+
 def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth compile``."""
     encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
@@ -78,13 +90,17 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         if encoding not in compiler.ENCODING_NAMES:
             raise compiler.CellsynthError(f"Unknown encoding {encoding!r}; expected some of "
                                           f"{', '.join(compiler.ENCODING_NAMES)}")
-    if args.liberty is None and (args.clock_ns is not None or args.sta is not None):
-        raise compiler.CellsynthError("--clock-ns and --sta go with --liberty")
+    if args.liberty is None and (args.clock_ns is not None or args.sta is not None
+                                 or args.spice is not None):
+        raise compiler.CellsynthError("--clock-ns, --sta and --spice go with --liberty")
     if args.sta == "opensta" and hdl.find_opensta() is None:
         raise compiler.CellsynthError(f"--sta opensta: OpenSTA (command 'sta') is not "
                                       f"installed; {hdl.OPENSTA_INSTALL}")
     # The library is read first, so that an unreadable one costs no synthesis.
     liberty = None if args.liberty is None else compiler.read_input(args.liberty, "Liberty file")
+    spice_file = args.spice or (None if args.liberty is None else _beside(args.liberty))
+    spice = None if spice_file is None else (
+        spice_file.name, compiler.read_input(spice_file, "SPICE file"))
     compiled = compiler.compile_maze(compiler.load_maze(args.maze),
                                      rule=args.rule or compiler.DEFAULT_RULE,
                                      charge=bool(args.charge))
@@ -98,7 +114,7 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
             mapping = hdl.add_liberty(synthesis, report, liberty, args.liberty.name,
                                       prove=not args.no_prove,
                                       clock_ns=args.clock_ns or DEFAULT_CLOCK_NS,
-                                      sta=args.sta or "auto")
+                                      sta=args.sta or "auto", spice=spice)
         # The testbench's vectors come from the behavioural model, one layer up from hdl.
         bar.stage("the testbench's vectors")
         bench = hdl.cell_testbench(compiled, sim.cell_test_vectors(compiled))

@@ -35,6 +35,7 @@ from ._liberty import (
     mapped_depth,
 )
 from ._netlist import GATE_INPUTS, TRANSISTORS, Flop, Gate, Netlist, parse_netlist, read_netlist
+from ._spice import library_transistors, subckt_transistors
 from ._synth import (
     ABC_SCRIPTS,
     CMOS_SETS,
@@ -89,4 +90,6 @@ __all__ = [
     # static timing
     "Timing", "cell_sdc", "sta_script", "static_timing", "find_opensta", "time_unit_ns",
     "STA_TOOLS", "OPENSTA_INSTALL",
+    # transistors from a library's SPICE
+    "subckt_transistors", "library_transistors",
 ]

@@ -37,6 +37,7 @@ from ._errors import EquivalenceError, SynthesisError
 from ._exact import MAX_EXACT_INPUTS, exact_report
 from ._liberty import LIBERTY_EQUIV_SCRIPT, LIBERTY_SCRIPT, LibraryMapping, map_to_liberty
 from ._netlist import Netlist, parse_netlist
+from ._spice import library_transistors
 from ._synth import PROVE_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
 from ._timing import OPENSTA_INSTALL, cell_sdc, sta_script, static_timing, time_unit_ns
 
@@ -129,12 +130,13 @@ def _too_large(compiled: CompiledMaze, encoding: str) -> str | None:
 
 
 def add_liberty(synthesis: Synthesis, report: dict[str, Any], liberty: str, file: str, *,
-                prove: bool = True, clock_ns: float = 10.0,
-                sta: str = "auto") -> LibraryMapping:
+                prove: bool = True, clock_ns: float = 10.0, sta: str = "auto",
+                spice: tuple[str, str] | None = None) -> LibraryMapping:
     """Map the synthesized cell onto the Liberty library ``liberty`` (text, read from
     ``file``), write its constraints at ``clock_ns`` (:func:`cell_sdc`) and time it
-    (:func:`static_timing`, with ``sta``), and add the figures to ``report`` as
-    ``liberty`` (``timing`` None where nothing was timed)."""
+    (:func:`static_timing`, with ``sta``), count its transistors from the library's SPICE
+    subcircuits where given (``spice``: file name and text), and add the figures to
+    ``report`` as ``liberty`` (``timing`` and ``transistors`` None where not known)."""
     mapping = map_to_liberty(synthesis.rtlil, liberty, prove=prove)
     note = None
     try:
@@ -146,7 +148,13 @@ def add_liberty(synthesis: Synthesis, report: dict[str, Any], liberty: str, file
         timing, note = None, f"OpenSTA could not time the library: {error}"
     mapping = replace(mapping, sdc=cell_sdc(mapping.netlist_json, clock_ns,
                                             time_unit_ns(liberty)))
-    report["liberty"] = {"file": file, **mapping.report(), "clock_ns": clock_ns,
+    spice_file, transistors = None, None
+    if spice is not None:
+        transistors = library_transistors(mapping.cells, spice[1])
+        spice_file = None if transistors is None else spice[0]
+    report["liberty"] = {"file": file, **mapping.report(),
+                         "transistors": transistors, "transistors_from": spice_file,
+                         "clock_ns": clock_ns,
                          "timing": None if timing is None else timing.report(),
                          **({} if timing else {"timing_note": note or _untimed(sta)})}
     return mapping
@@ -241,6 +249,10 @@ def _liberty_section(report: dict[str, Any]) -> list[str]:
                 ("area (library units, µm² by convention)", f"{lib['area']:g}"),
                 ("of which sequential", f"{lib['sequential_area']:g}"),
                 ("library cells", str(lib["cell_count"])),
+                ("transistors" + (f" ({lib['transistors_from']})" if lib.get("transistors")
+                                  is not None else ""),
+                 "unknown: no SPICE netlist of the cells" if lib.get("transistors") is None
+                 else str(lib["transistors"])),
                 ("longest path (library cells)", str(lib["depth"])),
                 *_timing_rows(lib),
                 ("equivalence RTL = mapped cells", lib["equivalence"])], True, "lr"),
@@ -294,7 +306,9 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
         if "liberty" in report:
             lib = report["liberty"]
             text += (f"\n\nIn library {lib['library']!r}: area {lib['area']:g} "
-                     f"({lib['sequential_area']:g} sequential), {lib['cell_count']} cells, "
+                     f"({lib['sequential_area']:g} sequential), {lib['cell_count']} cells"
+                     + (f" ({lib['transistors']} transistors)" if lib.get("transistors")
+                        is not None else "") + ", "
                      f"longest path {lib['depth']} cells, equivalence {lib['equivalence']}")
             timing = lib.get("timing")
             text += (f"; static timing: {lib.get('timing_note', 'not run')}" if timing is None

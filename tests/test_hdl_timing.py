@@ -109,7 +109,7 @@ def test_nothing_is_timed_when_asked_for_nothing(mapped):
 def test_the_command_lines_timing_options_are_checked_first(capsys, monkeypatch, tmp_path):
     assert hardware.STA_CHOICES == STA_TOOLS     # (named twice: the parser loads no hdl)
     for argv, message in [
-            (["--clock-ns", "5"], "--clock-ns and --sta go with --liberty"),
+            (["--clock-ns", "5"], "--clock-ns, --sta and --spice go with --liberty"),
             (["--liberty", "x.lib", "--clock-ns", "0"], "a positive clock period in ns, not '0'"),
             (["--liberty", "x.lib", "--clock-ns", "fast"], "a clock period in ns, not 'fast'")]:
         assert main(["compile", "two-path", "-o", str(tmp_path / "c"), *argv]) == 2
@@ -142,6 +142,8 @@ def test_opensta_times_the_cell_on_osu018(capsys, tmp_path):
     lib = json.loads(capsys.readouterr().out)["liberty"]
     timing = lib["timing"]
     assert lib["depth"] == 4 and timing["tool"].startswith("OpenSTA")
+    # The package ships the cells' SPICE beside the library: 22 transistors a flip-flop.
+    assert (lib["transistors"], lib["transistors_from"]) == (310, "osu018_stdcells.sp")
     # Flip-flop to flip-flop through the four cells of the deepest path, well inside 5 ns.
     assert timing["startpoint"].split(" ")[0].startswith(("policy[", "success["))
     assert 0 < timing["arrival_ns"] < timing["min_period_ns"] < 5.0
