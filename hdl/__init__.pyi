@@ -21,6 +21,7 @@ from ._exact import (
     CONFLICT_BUDGET,
     MAX_EXACT_INPUTS,
     Cone,
+    essential_inputs,
     exact_minimum,
     exact_report,
     output_cones,
@@ -80,7 +81,8 @@ __all__ = [
     "write_artifacts",
     "PACKED_LIMIT", "ONE_HOT_LIMIT",
     # how far from minimal
-    "Cone", "output_cones", "exact_minimum", "exact_report", "MAX_EXACT_INPUTS",
+    "Cone", "output_cones", "exact_minimum", "exact_report", "essential_inputs",
+    "MAX_EXACT_INPUTS",
     "CONFLICT_BUDGET",
     # the testbench
     "Vector", "cell_testbench", "TESTBENCH_TOP",

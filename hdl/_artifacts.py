@@ -214,16 +214,20 @@ def _exact_section(report: dict[str, Any]) -> list[str]:
     cones = report.get("exact")
     if not cones:
         return []
-    rows = [(c["output"], str(c["inputs"]), str(c["netlist"]),
+    rows = [(c["output"], str(c["inputs"]), "-" if c.get("essential") is None
+             else str(c["essential"]), str(c["netlist"]),
              "-" if c["bound"] is None else ("" if c["exact"] else ">= ") + str(c["bound"]),
-             "-" if c["gap"] is None else str(c["gap"])) for c in cones]
-    return ["## How far from minimal", "", "Per output of the logic: its inputs, its gates in "
-            "the netlist as two-input gates (MUX 3, NOT 0), and the fewest two-input gates "
-            "that can compute it by SAT-based exact synthesis (`>=`: a lower bound, the search "
-            f"stopped at its budget; `-`: more than {MAX_EXACT_INPUTS} inputs). Cones share "
-            "gates, so the rows do not add up to the cell.", "",
-            format_table(("output", "inputs", "netlist", "exact minimum", "gap"), rows, True,
-                         "lrrrr"), ""]
+             "-" if c["gap"] is None else str(c["gap"]),
+             "yes" if c.get("minimal") else "not proved") for c in cones]
+    return ["## How far from minimal", "", "Per output of the logic: its inputs (and those it "
+            "depends on), its gates in the netlist as two-input gates (MUX 3, NOT 0), and the "
+            "fewest two-input gates that can compute it: the larger of SAT-based exact "
+            f"synthesis's bound (cones of up to {MAX_EXACT_INPUTS} inputs) and the inputs' (m "
+            "inputs need m - 1 gates); `>=`: a lower bound, not known to be reached; `-`: too "
+            "many inputs to tabulate. Minimal only where the bound meets the netlist. Cones "
+            "share gates, so the rows do not add up to the cell.", "",
+            format_table(("output", "inputs", "depends on", "netlist", "least gates", "gap",
+                          "minimal"), rows, True, "lrrrrrl"), ""]
 
 
 def _cmos_section(report: dict[str, Any]) -> list[str]:

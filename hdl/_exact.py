@@ -33,11 +33,13 @@ from cellsynth.compiler import cache_dir
 
 from ._netlist import Netlist
 
-__all__ = ["Cone", "output_cones", "exact_minimum", "exact_report", "MAX_EXACT_INPUTS",
-           "CONFLICT_BUDGET"]
+__all__ = ["Cone", "output_cones", "exact_minimum", "exact_report", "essential_inputs",
+           "MAX_EXACT_INPUTS", "CONFLICT_BUDGET"]
 
 #: Cones with more support inputs are not searched.
 MAX_EXACT_INPUTS = 7
+#: Cones with more support inputs get no truth table, so not even the inputs' bound.
+_TABLE_INPUTS = 16
 #: SAT conflicts allowed per call (deterministic, unlike a time limit).
 CONFLICT_BUDGET = 20_000
 #: Two-input gate equivalents of each gate of the library.
@@ -80,7 +82,7 @@ def _cone(name: str, net: int, driver: dict, order: dict[int, int]) -> Cone:
             support.add(n)
     inputs = tuple(sorted(support))
     size = sum(_EQUIVALENTS.get(g.kind, 1) for g in gates)
-    if len(inputs) > MAX_EXACT_INPUTS:            # no truth table: too many rows to search
+    if len(inputs) > _TABLE_INPUTS:               # no truth table: too many rows
         return Cone(name, inputs, size, np.zeros(0, bool))
     rows = 1 << len(inputs)
     values = {0: np.zeros(rows, bool), 1: np.ones(rows, bool)}
@@ -201,18 +203,45 @@ def _clauses(table: np.ndarray, n: int, r: int):
         yield [x[(last, t)] if table[t] else -x[(last, t)]]
 
 
+def essential_inputs(table: np.ndarray) -> int:
+    """How many inputs the function with truth table ``table`` (row t: input j is bit j of
+    t) depends on: input j where flipping it changes some row.
+
+    >>> t = np.arange(8)
+    >>> essential_inputs(((t & 1) ^ (t >> 2 & 1)) == 1)      # x0 xor x2: x1 is no input
+    2
+    """
+    rows = np.arange(len(table))
+    return sum(bool((table != table[rows ^ (1 << j)]).any())
+               for j in range(int(len(table)).bit_length() - 1))
+
+
 def exact_report(netlist: Netlist) -> list[dict[str, Any]]:
-    """Per output cone: support size, the netlist's two-input gate equivalents, the exact
-    lower bound, whether it is exact, and the gap (docs/cell.md)."""
+    """Per output cone: support size, the inputs it depends on, the netlist's two-input
+    gate equivalents, the lower bound, whether it is exact, the gap, and whether the cone
+    is proved minimal (docs/cell.md).
+
+    The bound is the larger of two proved ones: SAT's (every smaller gate count shown
+    impossible) and the inputs' (a function of m inputs it depends on needs at least m − 1
+    two-input gates, each gate joining two parts). Where it meets the netlist's own count,
+    that count is the minimum, whatever SAT left open."""
     rows = []
     for cone in output_cones(netlist):
         row: dict[str, Any] = {"output": cone.name, "inputs": len(cone.support),
                                "netlist": cone.equivalents}
-        if len(cone.support) > MAX_EXACT_INPUTS:
-            row.update(bound=None, exact=False, gap=None)
-        else:
-            bound, exact = exact_minimum(cone.table, cone.equivalents)
-            bound = min(bound, cone.equivalents)
-            row.update(bound=bound, exact=exact, gap=cone.equivalents - bound)
+        if not len(cone.table):
+            row.update(essential=None, bound=None, exact=False, gap=None, minimal=False)
+            rows.append(row)
+            continue
+        essential = essential_inputs(cone.table)
+        bound, exact = max(essential - 1, 0), False
+        if len(cone.support) <= MAX_EXACT_INPUTS:
+            found, exact = exact_minimum(cone.table, cone.equivalents)
+            exact = exact and found >= bound
+            bound = max(bound, found)
+        bound = min(bound, cone.equivalents)
+        minimal = bound == cone.equivalents
+        row.update(essential=essential, bound=bound, exact=exact or minimal,
+                   gap=cone.equivalents - bound, minimal=minimal)
         rows.append(row)
     return rows

@@ -292,7 +292,13 @@ def test_the_report_bounds_every_small_cone(synthesized):
     for cone in cones:
         assert cone["bound"] is not None and 0 <= cone["bound"] <= cone["netlist"]
         assert cone["gap"] == cone["netlist"] - cone["bound"]
+        # At least the inputs' bound: m inputs it depends on need m - 1 two-input gates.
+        assert cone["bound"] >= cone["essential"] - 1
+        assert cone["minimal"] == (cone["bound"] == cone["netlist"])
     assert {c["output"]: c["bound"] for c in cones if c["exact"]}["direction[0]"] == 5
+    # The policy bits' next states: SAT stops at 5, the 7 inputs they depend on prove 6.
+    policy = [c for c in cones if c["output"].startswith("next policy")]
+    assert all((c["essential"], c["bound"], c["minimal"]) == (7, 6, False) for c in policy)
 
 
 def test_yosys_under_an_address_space_limit_says_so(tmp_path):
