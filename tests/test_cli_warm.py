@@ -62,7 +62,9 @@ def test_a_kernel_is_compiled_before_when_its_cache_index_exists(tmp_path):
     index.write_bytes(b"")
     assert compiled_before(kernel)
     assert compiled_before(object())         # no cache numba tells of: nothing to announce
-    main(["simulate", "two-path", "--cells", "10", "--loops", "1"])
+    # A gate run takes both kernels kernels_compiled asks of (the initial draws, the gate
+    # evaluation), so they are cached after it whatever ran before.
+    main(["simulate", "two-path", "--cells", "10", "--loops", "1", "--backend", "gate"])
     assert kernels_compiled()
 
 

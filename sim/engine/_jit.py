@@ -71,14 +71,14 @@ def compiled_before(*kernels: Any) -> bool:
 
 class _PackageLocator(_CacheLocator):
     """Numba's cache locator for a kernel of cellsynth: the folder
-    :func:`kernel_cache_dir` / the kernel's package (``cellsynth.sim.engine.state``), the
+    :func:`kernel_cache_dir` / the kernel's module (``cellsynth.sim.engine.state._lanes``), the
     source stamped by a hash of its bytes (numba before 0.61 stamps it by time and size,
     which differ between two copies of one file)."""
 
     def __init__(self, py_func: Any, py_file: str, folder: Path) -> None:
         self._py_file = py_file
         self._lineno = py_func.__code__.co_firstlineno
-        self._cache_path = str(folder / py_func.__module__.rpartition(".")[0])
+        self._cache_path = str(folder / py_func.__module__)
 
     def get_cache_path(self) -> str:
         return self._cache_path
