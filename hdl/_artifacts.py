@@ -237,7 +237,8 @@ def _cmos_section(report: dict[str, Any]) -> list[str]:
     gates = ", ".join(f"{kind} {n}" for kind, n in cmos["gates"].items())
     sets = ", ".join(f"{name} {t}" for name, t in cmos["sets"].items())
     return ["## In CMOS complex gates", "", f"For a designer with no cell library: the same "
-            f"logic mapped onto static-CMOS gates (Yosys' `abc -g {cmos['set']}`), "
+            f"logic mapped onto static-CMOS gates (Yosys' `abc -g {cmos['set']}`, ABC script "
+            f"{cmos.get('script', 'default')!r}), "
             f"{cmos['gate_count']} gates ({gates}) and the flip-flops, "
             f"{cmos['transistors']} transistors by `stat -tech cmos` (gate sets: {sets}); "
             f"equivalence {cmos['equivalence']}. Netlist: `cell_cmos.v`.", ""]

@@ -51,12 +51,24 @@ def _candidate(name: str, script: str) -> str:
 
 
 #: Yosys' CMOS gate sets for designers with no cell library: NAND/NOR/NOT (cmos2), with
-#: AOI3/OAI3 (cmos3), with AOI4/OAI4 too (cmos4); the fewest transistors is reported.
+#: AOI3/OAI3 (cmos3), with AOI4/OAI4 too (cmos4); each mapped by the ABC scripts of
+#: :data:`CMOS_SCRIPTS`, and the fewest transistors is reported.
 CMOS_SETS = ("cmos2", "cmos3", "cmos4")
+#: The ABC scripts each CMOS set is mapped with (of :data:`ABC_SCRIPTS`): Yosys' own
+#: mapping ranks gates by its delay-oriented defaults; an area map over choices often
+#: needs fewer transistors.
+CMOS_SCRIPTS = ("default", "choices", "deep")
 
 
-def _cmos(name: str) -> str:
-    return (f"design -load mapped\nabc -g {name}\nopt_clean\n"
+def _cmos_candidates() -> tuple[tuple[str, str, str], ...]:
+    """(candidate name, CMOS set, ABC script name) of every CMOS mapping tried."""
+    return tuple((gates if script == "default" else f"{gates}-{script}", gates, script)
+                 for gates in CMOS_SETS for script in CMOS_SCRIPTS)
+
+
+def _cmos(name: str, gates: str, script: str) -> str:
+    option = f" -script {ABC_SCRIPTS[script]}" if ABC_SCRIPTS[script] else ""
+    return (f"design -load mapped\nabc -g {gates}{option}\nopt_clean\n"
             f"tee -q -o {name}.stat stat -tech cmos\nwrite_json {name}.json\n")
 
 
@@ -75,7 +87,7 @@ synth -flatten -top {TOP} -noabc
 dfflegalize -cell $_DFF_P_ 01
 design -save mapped
 """ + "".join(_candidate(name, script) for name, script in ABC_SCRIPTS.items()) + "".join(
-        _cmos(name) for name in (CMOS_SETS if cmos else ()))
+        _cmos(*candidate) for candidate in (_cmos_candidates() if cmos else ()))
 
 
 SYNTH_SCRIPT = _synth_script(cmos=True)
@@ -151,7 +163,7 @@ def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesi
     onto Yosys' CMOS gate sets (:data:`CMOS_SETS`) and the fewest-transistor one proved.
     """
     names = tuple(ABC_SCRIPTS)
-    sets = CMOS_SETS if cmos else ()
+    sets = tuple(name for name, _, _ in _cmos_candidates()) if cmos else ()
     outputs, log = run_yosys(_synth_script(cmos), {"cell.il": rtlil},
                              ("cell.v",) + tuple(f"{n}.{x}" for n in names + sets
                                                   for x in ("json", "stat")))
@@ -197,10 +209,14 @@ def _cmos_report(chosen: str, outputs: dict[str, str], prove: bool) -> dict[str,
     gates = {kind: int(n) for n, kind in re.findall(r"^\s+(\d+)\s+\$_(\w+)_\s*$",
                                                      outputs[f"{chosen}.stat"], re.MULTILINE)
              if kind != "DFF_P"}
-    return {"set": chosen, "gates": dict(sorted(gates.items())),
-            "gate_count": sum(gates.values()),
+    kept = {name: (gates_set, script) for name, gates_set, script in _cmos_candidates()}
+    return {"set": kept[chosen][0], "script": kept[chosen][1],
+            "gates": dict(sorted(gates.items())), "gate_count": sum(gates.values()),
             "transistors": yosys_transistors(outputs[f"{chosen}.stat"]),
-            "sets": {n: yosys_transistors(outputs[f"{n}.stat"]) for n in CMOS_SETS},
+            "sets": {n: min(yosys_transistors(outputs[f"{name}.stat"])
+                            for name, g, _ in _cmos_candidates() if g == n) for n in CMOS_SETS},
+            "candidates": {name: yosys_transistors(outputs[f"{name}.stat"])
+                           for name, _, _ in _cmos_candidates()},
             "equivalence": "proved" if prove else "not checked"}
 
 

@@ -261,13 +261,15 @@ def test_the_search_keeps_the_smallest_proved_candidate():
 
 def test_cmos_complex_gates_for_designers_with_no_library():
     # Yosys' CMOS gate sets: the fewest transistors kept, proved, and cheaper than the gate
-    # library here (AOI/OAI gates absorb inverters); the circulatory cell: 292 in cmos4.
+    # library here (AOI/OAI gates absorb inverters); the circulatory cell: 266 in cmos4 by an
+    # area map over choices (Yosys' own mapping: 292).
     synthesis = build_cell(compile_maze(load_maze("circulatory")))
     cmos = synthesis.report()["cmos"]
     assert cmos["equivalence"] == "proved" and cmos["transistors"] == min(cmos["sets"].values())
     assert set(cmos["gates"]) <= {"NOT", "NAND", "NOR", "AOI3", "OAI3", "AOI4", "OAI4"}
     assert cmos["transistors"] < synthesis.netlist.transistors()
-    assert (cmos["set"], cmos["transistors"]) == ("cmos4", 292)
+    assert (cmos["set"], cmos["script"], cmos["transistors"]) == ("cmos4", "choices", 266)
+    assert cmos["candidates"]["cmos4"] == 292 and len(cmos["candidates"]) == 9
     assert "module cellsynth_cell(" in synthesis.cmos_verilog
 
 
