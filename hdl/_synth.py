@@ -23,6 +23,7 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+from ._absorb import absorb_inverters
 from ._emit import TOP
 from ._errors import EquivalenceError, SynthesisError
 from ._netlist import GATE_INPUTS, Netlist, parse_netlist
@@ -156,8 +157,10 @@ class Synthesis:
 def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesis:
     """Synthesize a cell's RTLIL (top module :data:`TOP`) to the gate library.
 
-    Every script of :data:`ABC_SCRIPTS` maps the logic in one Yosys run; the candidates
-    are ranked by transistors, then gates (then the order of the table), and with
+    Every script of :data:`ABC_SCRIPTS` maps the logic in one Yosys run, each netlist's
+    inverters then absorbed into their readers where they can take them
+    (:func:`~._absorb.absorb_inverters`); the candidates are ranked by transistors, then
+    gates (then the order of the table), and with
     ``prove`` (the default) the smallest that is proved equivalent to the RTL is kept
     (none proved raises :class:`EquivalenceError`). With ``cmos`` the logic is also mapped
     onto Yosys' CMOS gate sets (:data:`CMOS_SETS`) and the fewest-transistor one proved.
@@ -176,11 +179,16 @@ def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesi
         if counted != netlist.transistors():
             raise SynthesisError(f"Yosys counts {counted} transistors in the {name} netlist, "
                                  f"the gate library's table {netlist.transistors()}")
-        found.append((counted, len(netlist.gates), rank, name, netlist))
+        # ABC's netlist with its inverters absorbed where their readers can take them.
+        text = absorb_inverters(outputs[f"{name}.json"], TOP) or outputs[f"{name}.json"]
+        absorbed = len(netlist.gates)
+        netlist = parse_netlist(text, TOP)
+        found.append((netlist.transistors(), len(netlist.gates), rank, name, netlist, text,
+                      absorbed - len(netlist.gates)))
     error: EquivalenceError | None = None
-    for _, _, _, name, netlist in sorted(found, key=lambda c: c[:3]):
+    for _, _, _, name, netlist, text, _ in sorted(found, key=lambda c: c[:3]):
         try:
-            files = {"cell.il": rtlil, "netlist.json": outputs[f"{name}.json"]}
+            files = {"cell.il": rtlil, "netlist.json": text}
             steps = _WRITE + (EQUIV_SCRIPT if prove else "")
             if chosen_set is not None:
                 files["cmos.json"] = outputs[f"{chosen_set}.json"]
@@ -190,10 +198,11 @@ def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesi
         except EquivalenceError as failed:
             error = failed
             continue
-        candidates = tuple({"script": n, "gate_count": g, "transistors": t, "chosen": n == name}
-                           for t, g, _, n, _ in found)
+        candidates = tuple({"script": n, "gate_count": g, "transistors": t,
+                            "inverters_absorbed": k, "chosen": n == name}
+                           for t, g, _, n, _, _, k in found)
         major, minor = yosys_version()
-        return Synthesis(rtlil, outputs["cell.v"], outputs[f"{name}.json"], netlist,
+        return Synthesis(rtlil, outputs["cell.v"], text, netlist,
                          "proved" if prove else "not checked", f"{major}.{minor}", log + more,
                          written["cell_gates.v"], written["cell.blif"], candidates,
                          _cmos_report(chosen_set, outputs, prove) if chosen_set else None,

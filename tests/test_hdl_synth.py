@@ -233,19 +233,20 @@ def test_gate_level_verilog_is_proved_equal_to_the_rtl(synthesized):
 @pytest.mark.parametrize("maze", ["two-path", "four-path", "circulatory", "vascular"])
 def test_transistors_are_what_yosys_counts(maze):
     # A fresh Yosys reads the written netlist and counts with stat -tech cmos; the report's
-    # figure must be that number (the circulatory cell: 318).
+    # figure must be that number (the circulatory cell: 316).
     synthesis = build_cell(compile_maze(load_maze(maze)), prove=False)
     _, log = run_yosys("read_json netlist.json\ntee -o stat.txt stat -tech cmos\n",
                        {"netlist.json": synthesis.netlist_json})
     assert synthesis.report()["transistors"] == yosys_transistors(log)
     if maze == "circulatory":
-        assert synthesis.report()["transistors"] == 318
+        assert synthesis.report()["transistors"] == 316
 
 
 def test_the_search_keeps_the_smallest_proved_candidate():
     # docs/cell.md: every ABC script maps the same logic; the smallest by transistors, then
-    # gates, is kept and proved. The circulatory cell is no larger than 32 gates, 318
-    # transistors and 7 flip-flops.
+    # gates, is kept and proved, its inverters absorbed where their readers can take them.
+    # The circulatory cell: 31 gates, 316 transistors, 7 flip-flops (ABC alone: 32, 318,
+    # the reset's NOT feeding seven ANDs that ANDNOT makes one).
     synthesis = build_cell(compile_maze(load_maze("circulatory")))
     candidates = synthesis.report()["abc_candidates"]
     assert [c["script"] for c in candidates] == ["default", "resyn2", "choices", "deep"]
@@ -255,7 +256,8 @@ def test_the_search_keeps_the_smallest_proved_candidate():
     stats = synthesis.netlist.statistics()
     assert (stats["transistors"], stats["gate_count"]) == (kept["transistors"],
                                                           kept["gate_count"])
-    assert stats["gate_count"] <= 32 and stats["transistors"] <= 318
+    assert (stats["gate_count"], stats["transistors"]) == (31, 316)
+    assert kept["inverters_absorbed"] == 1 and "NOT" not in stats["gates"]
     assert stats["flip_flops"] == 7 and synthesis.equivalence == "proved"
 
 
@@ -337,3 +339,26 @@ def test_the_written_scripts_rerun_in_the_output_folder(tmp_path, capsys):
     done = subprocess.run([*yosys, "-s", "equiv.ys"], cwd=out, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert {name: (out / name).read_text() for name in written} == written
+
+
+def test_an_inverter_is_absorbed_only_where_every_reader_takes_it():
+    from cellsynth.hdl._absorb import absorb_inverters
+
+    def netlist(cells, outputs=()):
+        return json.dumps({"modules": {"m": {"netnames": {}, "cells": cells, "ports": {
+            "y": {"direction": "output", "bits": list(outputs)}}}}})
+
+    def gate(kind, **connections):
+        return {"type": kind, "connections": {k: [v] for k, v in connections.items()}}
+    inverter = gate("$_NOT_", A=2, Y=4)
+    # NAND(NOT a, b) is ORNOT(a, b); a MUX whose select is inverted swaps its data inputs.
+    both = absorb_inverters(netlist({"n": inverter, "g": gate("$_NAND_", A=4, B=3, Y=5),
+                                     "m": gate("$_MUX_", A=6, B=7, S=4, Y=8)}), "m")
+    cells = json.loads(both)["modules"]["m"]["cells"]
+    assert cells == {"g": gate("$_ORNOT_", A=2, B=3, Y=5),
+                     "m": gate("$_MUX_", A=7, B=6, S=2, Y=8)}
+    # A MUX's data input cannot take it, nor an output port: the NOT stays.
+    assert absorb_inverters(netlist({"n": inverter, "m": gate("$_MUX_", A=4, B=7, S=6, Y=8)}),
+                            "m") is None
+    assert absorb_inverters(netlist({"n": inverter, "g": gate("$_AND_", A=4, B=3, Y=5)},
+                                    outputs=(4,)), "m") is None
