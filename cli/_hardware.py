@@ -13,9 +13,8 @@ from ._options import ProgressBar, add_report_options, add_rule, count, output_d
 __all__ = ["add_budget", "add_compile"]
 
 #: ``--sta``'s choices (:data:`cellsynth.hdl.STA_TOOLS`, named here so that the parser
-#: needs no hardware layer) and the clock the timing is reported at by default.
+#: needs no hardware layer).
 STA_CHOICES = ("auto", "opensta", "none")
-DEFAULT_CLOCK_NS = 10.0
 
 
 def positive_ns(text: str) -> float:
@@ -113,7 +112,7 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
             bar.stage(f"mapping onto {args.liberty.name}")
             mapping = hdl.add_liberty(synthesis, report, liberty, args.liberty.name,
                                       prove=not args.no_prove,
-                                      clock_ns=args.clock_ns or DEFAULT_CLOCK_NS,
+                                      clock_ns=args.clock_ns or hdl.DEFAULT_CLOCK_NS,
                                       sta=args.sta or "auto", spice=spice)
         # The testbench's vectors come from the behavioural model, one layer up from hdl.
         bar.stage("the testbench's vectors")

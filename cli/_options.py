@@ -330,8 +330,8 @@ class ProgressBar:
         self.last = self.start - self.LINE_SECONDS       # the first line may come at once
         self.spoke = False
         if sys.stderr.isatty():
-            # Imported only for a bar on a terminal: tqdm costs a tenth of a second to load,
-            # more than many commands' own work.
+            # Imported only for a bar on a terminal: tqdm is slow to import beside a quick
+            # command's own work, and most runs off a terminal never need it.
             from tqdm import tqdm
             self.bar = tqdm(total=total, desc=label, leave=False)
 

@@ -50,6 +50,7 @@ from ._synth import (
 )
 from ._testbench import TESTBENCH_TOP, Vector, cell_testbench
 from ._timing import (
+    DEFAULT_CLOCK_NS,
     OPENSTA_INSTALL,
     STA_TOOLS,
     Timing,
@@ -91,7 +92,7 @@ __all__ = [
     "add_liberty", "library_pins", "mapped_depth",
     # static timing
     "Timing", "cell_sdc", "sta_script", "static_timing", "find_opensta", "time_unit_ns",
-    "STA_TOOLS", "OPENSTA_INSTALL",
+    "STA_TOOLS", "OPENSTA_INSTALL", "DEFAULT_CLOCK_NS",
     # transistors from a library's SPICE
     "subckt_transistors", "library_transistors",
 ]

@@ -39,7 +39,14 @@ from ._liberty import LIBERTY_EQUIV_SCRIPT, LIBERTY_SCRIPT, LibraryMapping, map_
 from ._netlist import Netlist, parse_netlist
 from ._spice import library_transistors
 from ._synth import PROVE_SCRIPT, SYNTH_SCRIPT, Synthesis, prove_equivalent, synthesize
-from ._timing import OPENSTA_INSTALL, cell_sdc, sta_script, static_timing, time_unit_ns
+from ._timing import (
+    DEFAULT_CLOCK_NS,
+    OPENSTA_INSTALL,
+    cell_sdc,
+    sta_script,
+    static_timing,
+    time_unit_ns,
+)
 
 __all__ = ["build_cell", "synthesized_netlist", "clear_caches", "prove_netlist", "compile_cell",
            "write_artifacts",
@@ -130,7 +137,7 @@ def _too_large(compiled: CompiledMaze, encoding: str) -> str | None:
 
 
 def add_liberty(synthesis: Synthesis, report: dict[str, Any], liberty: str, file: str, *,
-                prove: bool = True, clock_ns: float = 10.0, sta: str = "auto",
+                prove: bool = True, clock_ns: float = DEFAULT_CLOCK_NS, sta: str = "auto",
                 spice: tuple[str, str] | None = None) -> LibraryMapping:
     """Map the synthesized cell onto the Liberty library ``liberty`` (text, read from
     ``file``), write its constraints at ``clock_ns`` (:func:`cell_sdc`) and time it

@@ -237,7 +237,6 @@ def exact_report(netlist: Netlist) -> list[dict[str, Any]]:
         bound, exact = max(essential - 1, 0), False
         if len(cone.support) <= MAX_EXACT_INPUTS:
             found, exact = exact_minimum(cone.table, cone.equivalents)
-            exact = exact and found >= bound
             bound = max(bound, found)
         bound = min(bound, cone.equivalents)
         minimal = bound == cone.equivalents

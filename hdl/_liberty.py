@@ -24,7 +24,7 @@ from ._errors import EquivalenceError, SynthesisError
 from ._yosys import run_yosys
 
 __all__ = ["LibraryMapping", "map_to_liberty", "liberty_name", "missing_cells", "LIBERTY_SCRIPT",
-           "LIBERTY_EQUIV_SCRIPT", "library_pins", "mapped_depth"]
+           "LIBERTY_EQUIV_SCRIPT", "library_pins", "mapped_depth", "UNKNOWN_CELL"]
 
 LIBERTY_SCRIPT = f"""\
 read_rtlil cell.il
@@ -173,6 +173,10 @@ def _named_groups(text: str, kind: str) -> dict[str, str]:
     return bodies
 
 
+#: What :func:`library_pins` says of a cell type the library lacks: no known outputs, logic.
+UNKNOWN_CELL: tuple[frozenset[str], bool] = (frozenset(), False)
+
+
 def library_pins(liberty: str) -> dict[str, tuple[frozenset[str], bool]]:
     """Each cell of a Liberty text: its output pins, and whether it is sequential (an
     ``ff`` or ``latch`` group).
@@ -207,21 +211,18 @@ def mapped_depth(netlist_json: str, liberty: str) -> int:
     pins = library_pins(liberty)
     modules = json.loads(netlist_json)["modules"]
     module = modules[TOP] if TOP in modules else next(iter(modules.values()))
+    # Each logic cell's output pins (a sequential cell is no node: paths end at it).
+    logic = {name: (cell, outputs) for name, cell in module["cells"].items()
+             for outputs, sequential in [pins.get(cell["type"], UNKNOWN_CELL)]
+             if not sequential}
+    drivers = {bit: name for name, (cell, outputs) in logic.items()
+               for port, bits in cell["connections"].items() if port in outputs
+               for bit in bits if isinstance(bit, int)}
     graph = nx.DiGraph()
-    drivers: dict[int, str] = {}
-    logic = {name: cell for name, cell in module["cells"].items()
-             if not pins.get(cell["type"], (frozenset(), False))[1]}
-    for name, cell in logic.items():
-        graph.add_node(name)
-        outputs = pins.get(cell["type"], (frozenset(), False))[0]
-        for port, bits in cell["connections"].items():
-            if port in outputs:
-                drivers.update((bit, name) for bit in bits if isinstance(bit, int))
-    for name, cell in logic.items():
-        outputs = pins.get(cell["type"], (frozenset(), False))[0]
-        for port, bits in cell["connections"].items():
-            if port not in outputs:
-                graph.add_edges_from((drivers[bit], name) for bit in bits if bit in drivers)
+    graph.add_nodes_from(logic)
+    graph.add_edges_from((drivers[bit], name) for name, (cell, outputs) in logic.items()
+                         for port, bits in cell["connections"].items() if port not in outputs
+                         for bit in bits if bit in drivers)
     return nx.dag_longest_path_length(graph) + 1 if len(graph) else 0
 
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from ._absorb import absorb_inverters
 from ._emit import TOP
@@ -154,6 +154,20 @@ class Synthesis:
                 "cmos": self.cmos}
 
 
+class _Candidate(NamedTuple):
+    """One ABC script's netlist, inverters absorbed, ordered as the search ranks them:
+    transistors, then gates, then the script's place in :data:`ABC_SCRIPTS` (distinct, so
+    the later fields never compare)."""
+
+    transistors: int
+    gates: int
+    rank: int
+    name: str
+    netlist: Netlist
+    text: str
+    absorbed: int              # inverters absorbed into their readers
+
+
 def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesis:
     """Synthesize a cell's RTLIL (top module :data:`TOP`) to the gate library.
 
@@ -174,19 +188,19 @@ def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesi
                                           sets.index(n))) if cmos else None
     found = []
     for rank, name in enumerate(names):
-        netlist = parse_netlist(outputs[f"{name}.json"], TOP)
+        mapped = parse_netlist(outputs[f"{name}.json"], TOP)
         counted = yosys_transistors(outputs[f"{name}.stat"])
-        if counted != netlist.transistors():
+        if counted != mapped.transistors():
             raise SynthesisError(f"Yosys counts {counted} transistors in the {name} netlist, "
-                                 f"the gate library's table {netlist.transistors()}")
+                                 f"the gate library's table {mapped.transistors()}")
         # ABC's netlist with its inverters absorbed where their readers can take them.
         text = absorb_inverters(outputs[f"{name}.json"], TOP) or outputs[f"{name}.json"]
-        absorbed = len(netlist.gates)
         netlist = parse_netlist(text, TOP)
-        found.append((netlist.transistors(), len(netlist.gates), rank, name, netlist, text,
-                      absorbed - len(netlist.gates)))
+        found.append(_Candidate(netlist.transistors(), len(netlist.gates), rank, name,
+                                netlist, text, len(mapped.gates) - len(netlist.gates)))
     error: EquivalenceError | None = None
-    for _, _, _, name, netlist, text, _ in sorted(found, key=lambda c: c[:3]):
+    for candidate in sorted(found):
+        name, netlist, text = candidate.name, candidate.netlist, candidate.text
         try:
             files = {"cell.il": rtlil, "netlist.json": text}
             steps = _WRITE + (EQUIV_SCRIPT if prove else "")
@@ -198,9 +212,9 @@ def synthesize(rtlil: str, *, prove: bool = True, cmos: bool = True) -> Synthesi
         except EquivalenceError as failed:
             error = failed
             continue
-        candidates = tuple({"script": n, "gate_count": g, "transistors": t,
-                            "inverters_absorbed": k, "chosen": n == name}
-                           for t, g, _, n, _, _, k in found)
+        candidates = tuple({"script": c.name, "gate_count": c.gates,
+                            "transistors": c.transistors, "inverters_absorbed": c.absorbed,
+                            "chosen": c.name == name} for c in found)
         major, minor = yosys_version()
         return Synthesis(rtlil, outputs["cell.v"], text, netlist,
                          "proved" if prove else "not checked", f"{major}.{minor}", log + more,
@@ -219,13 +233,13 @@ def _cmos_report(chosen: str, outputs: dict[str, str], prove: bool) -> dict[str,
                                                      outputs[f"{chosen}.stat"], re.MULTILINE)
              if kind != "DFF_P"}
     kept = {name: (gates_set, script) for name, gates_set, script in _cmos_candidates()}
+    counted = {name: yosys_transistors(outputs[f"{name}.stat"]) for name in kept}
     return {"set": kept[chosen][0], "script": kept[chosen][1],
             "gates": dict(sorted(gates.items())), "gate_count": sum(gates.values()),
-            "transistors": yosys_transistors(outputs[f"{chosen}.stat"]),
-            "sets": {n: min(yosys_transistors(outputs[f"{name}.stat"])
-                            for name, g, _ in _cmos_candidates() if g == n) for n in CMOS_SETS},
-            "candidates": {name: yosys_transistors(outputs[f"{name}.stat"])
-                           for name, _, _ in _cmos_candidates()},
+            "transistors": counted[chosen],
+            "sets": {n: min(t for name, t in counted.items() if kept[name][0] == n)
+                     for n in CMOS_SETS},
+            "candidates": counted,
             "equivalence": "proved" if prove else "not checked"}
 
 

@@ -23,13 +23,15 @@ from typing import Any
 
 from ._emit import TOP
 from ._errors import SynthesisError
-from ._liberty import LibraryMapping, library_pins
+from ._liberty import UNKNOWN_CELL, LibraryMapping, library_pins
 
 __all__ = ["Timing", "cell_sdc", "sta_script", "static_timing", "find_opensta", "STA_TOOLS",
-           "OPENSTA_INSTALL", "time_unit_ns"]
+           "OPENSTA_INSTALL", "time_unit_ns", "DEFAULT_CLOCK_NS"]
 
 #: ``--sta``: OpenSTA where installed (``auto``), OpenSTA or refuse (``opensta``), none.
 STA_TOOLS = ("auto", "opensta", "none")
+#: The clock period the constraints set and the timing is reported at unless told (ns).
+DEFAULT_CLOCK_NS = 10.0
 #: How to install OpenSTA, for the messages that need it.
 OPENSTA_INSTALL = "on Debian or Ubuntu: apt-get install opensta"
 
@@ -159,7 +161,7 @@ def _registers(netlist_json: str, liberty: str) -> dict[str, str]:
             names.setdefault(bit, name if len(net["bits"]) == 1 else f"{name}[{i}]")
     found = {}
     for instance, cell in module["cells"].items():
-        outputs, sequential = pins.get(cell["type"], (frozenset(), False))
+        outputs, sequential = pins.get(cell["type"], UNKNOWN_CELL)
         bits = [b for port, bs in cell["connections"].items() if port in outputs for b in bs]
         if sequential and bits and bits[0] in names:
             found[instance] = f"{names[bits[0]]} ({instance})"

@@ -112,7 +112,7 @@ def test_a_charged_cells_testbench_passes_its_rtl_and_gates(tmp_path, rule):
     # and its expected next bits include the fields an encounter charges.
     compiled = compile_maze(load_maze("circulatory"), rule=rule, charge=True)
     synthesis = build_cell(compiled, prove=False)
-    # (400 vectors: of the twelve mutants, the one inverting detect & credit passed 160.)
+    # (400 vectors: the mutant that inverts detect & credit shows only in a few of them.)
     vectors = cell_test_vectors(compiled, 400)
     assert _gate_backend_agrees(compiled, synthesis, vectors)
     gates = synthesis.gates_verilog.replace("module cellsynth_cell(",

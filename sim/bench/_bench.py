@@ -38,6 +38,7 @@ from amaranth.sim import Simulator
 
 from cellsynth.compiler import SCHEMA_VERSION, CompiledMaze, cache_dir, check_format, format_table
 from cellsynth.hdl import (
+    TOP,
     Cell,
     build_cell,
     find_verilator,
@@ -156,10 +157,12 @@ def _amaranth(compiled: CompiledMaze, words: np.ndarray) -> tuple[float, np.ndar
 #: instruction cache. Each port of a model is wider than 64 bits, the one kind of port
 #: (``VlWide``) the harness writes.
 VERILATOR_CELLS = 128
+#: The Verilog module of a model's cells (the harness includes its ``V<name>.h``).
+ARRAY_TOP = "cellsynth_array"
 
 
 def array_verilog(compiled: CompiledMaze, cells: int) -> str:
-    """A Verilog module ``cellsynth_array`` of ``cells`` instances of the cell, each port
+    """A Verilog module :data:`ARRAY_TOP` of ``cells`` instances of the cell, each port
     the instances' ports side by side (cell i at bits i·w..i·w + w − 1); ``credit`` held at
     0, as the bench drives it."""
     width = port_widths(compiled)
@@ -170,10 +173,10 @@ def array_verilog(compiled: CompiledMaze, cells: int) -> str:
     wires = ", ".join(f".{n}({n}[i*{width[n]} +: {width[n]}])"
                       for n in (*ins, "tx_policy", "tx_success"))
     return "\n".join([
-        "module cellsynth_array (", "  input clk,", "  input rst,", *ports, ");",
+        f"module {ARRAY_TOP} (", "  input clk,", "  input rst,", *ports, ");",
         "  genvar i;",
         f"  generate for (i = 0; i < {cells}; i = i + 1) begin : cells",  # ("cell" is a keyword)
-        f"    cellsynth_cell u (.clk(clk), .rst(rst), .credit({width['credit']}'b0), {wires});",
+        f"    {TOP} u (.clk(clk), .rst(rst), .credit({width['credit']}'b0), {wires});",
         "  end endgenerate", "endmodule", ""])
 
 
@@ -189,13 +192,13 @@ def _verilator_binary(compiled: CompiledMaze, verilog: str, cells: int) -> Path 
     design = verilog + "\n" + array_verilog(compiled, cells)
     key = hashlib.sha256((design + source + flags).encode()).hexdigest()[:16]
     folder = cache_dir() / f"verilator-{key}"
-    binary = folder / "obj_dir" / "Vcellsynth_array"
+    binary = folder / "obj_dir" / f"V{ARRAY_TOP}"
     if binary.exists():
         return binary
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "cell.v").write_text(design)
     (folder / "harness.cpp").write_text(source)
-    proc = subprocess.run([tool, "--cc", "cell.v", "--top-module", "cellsynth_array", "--exe",
+    proc = subprocess.run([tool, "--cc", "cell.v", "--top-module", ARRAY_TOP, "--exe",
                            "harness.cpp", "--build", "-j", "2", "-O3", "-Wno-fatal",
                            # (one C++ file: split ones race on their precompiled header)
                            "--output-split", "0",
