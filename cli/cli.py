@@ -9,6 +9,7 @@ an internal failure (a bug) exits 1 with its traceback.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 import traceback
@@ -18,43 +19,40 @@ from typing import Any
 from cellsynth import compiler
 
 from . import __version__
-from ._hardware import add_budget, add_compile
-from ._mazes import add_maze
 from ._options import Handler, Parser
 from ._paths import check_paths
-from ._physics import add_physics
-from ._simulation import add_chain, add_compare, add_faults, add_simulate
-from ._studies import add_bench, add_paper, add_routes, add_rules, add_sweep
-from ._warm import add_warm, notice_first_run
+from ._warm import notice_first_run
 
 __all__ = ["main", "build_parser"]
 
 
-#: Each command: its one-line help, and the function that adds its arguments to its parser.
-COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None]]] = {
+#: Each command: its one-line help, and the function that adds its arguments to its parser
+#: as ``module:function`` within this package, imported only for the command that runs
+#: (a command's module loads what its handlers need).
+COMMANDS: dict[str, tuple[str, str]] = {
     "maze": ("generate a maze: a vascular tree, a random network or a random maze, as a JSON "
-             "file", add_maze),
-    "budget": ("the bit budget of a maze and everything behind it", add_budget),
+             "file", "_mazes:add_maze"),
+    "budget": ("the bit budget of a maze and everything behind it", "_hardware:add_budget"),
     "compile": ("generate the cell, synthesize it to gates and prove the two equivalent",
-                add_compile),
-    "simulate": ("simulate an ensemble of cells", add_simulate),
+                "_hardware:add_compile"),
+    "simulate": ("simulate an ensemble of cells", "_simulation:add_simulate"),
     "compare": ("an ensemble against the particle filter and the Bayes limit for several rho",
-                add_compare),
+                "_simulation:add_compare"),
     "chain": ("the whole chain: compile, prove, gate-level ensemble, particle-filter check, "
-              "report", add_chain),
-    "faults": ("how convergence degrades with defective cells", add_faults),
+              "report", "_simulation:add_chain"),
+    "faults": ("how convergence degrades with defective cells", "_simulation:add_faults"),
     "bench": ("cell-cycles per second: gate backend against Amaranth's simulator, Verilator "
-              "and the model", add_bench),
-    "sweep": ("a grid of parameters x seeds into SQLite, resumable", add_sweep),
-    "paper": ("run the paper's six experiments: figures and claims", add_paper),
+              "and the model", "_studies:add_bench"),
+    "sweep": ("a grid of parameters x seeds into SQLite, resumable", "_studies:add_sweep"),
+    "paper": ("run the paper's six experiments: figures and claims", "_studies:add_paper"),
     "routes": ("do ensembles learn routes several decisions deep? Both credit rules on "
-               "vascular trees and random networks", add_routes),
+               "vascular trees and random networks", "_studies:add_routes"),
     "rules": ("the encounter rules compared: gates, transistors, and the two-sample test "
-              "against the particle filter along ρ", add_rules),
+              "against the particle filter along ρ", "_studies:add_rules"),
     "physics": ("the loop model against transit physics: loops to convergence and the "
-                "two-sample verdicts against the filter", add_physics),
+                "two-sample verdicts against the filter", "_physics:add_physics"),
     "warm": ("prepare everything a first run would (Yosys, the simulation kernels) once, so "
-             "that later commands start at once", add_warm),
+             "that later commands start at once", "_warm:add_warm"),
 }
 
 
@@ -77,8 +75,16 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     for name, (help_, add) in COMMANDS.items():
         command = sub.add_parser(name, help=help_)
         if named is None or named == name:
-            add(command)
+            _adder(add)(command)
     return parser
+
+
+def _adder(where: str) -> Callable[[argparse.ArgumentParser], None]:
+    """The function ``module:function`` of :data:`COMMANDS` names."""
+    module, _, function = where.partition(":")
+    adder: Callable[[argparse.ArgumentParser], None] = getattr(
+        importlib.import_module(f".{module}", __package__), function)
+    return adder
 
 
 def _emit(args: argparse.Namespace, text: str, data: dict[str, Any]) -> None:
