@@ -8,7 +8,7 @@ from typing import Any
 
 from cellsynth import compiler, hdl, sim
 
-from ._options import ProgressBar, add_report_options, add_rule, count, output_dir
+from ._options import ProgressBar, add_report_options, add_rule, cell_options, count, output_dir
 
 __all__ = ["add_budget", "add_compile"]
 
@@ -68,9 +68,7 @@ def add_compile(compile_: argparse.ArgumentParser) -> None:
 def run_budget(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     """``cellsynth budget``."""
     maze = compiler.load_maze(args.maze)     # (an unknown maze fails before the compiler loads)
-    compiled = compiler.compile_maze(maze, max_steps=args.max_steps,
-                                     rule=args.rule or compiler.DEFAULT_RULE,
-                                     charge=bool(args.charge))
+    compiled = compiler.compile_maze(maze, max_steps=args.max_steps, **cell_options(args))
     return compiler.budget_report(compiled, args.format), compiler.budget_json(compiled)
 
 
@@ -100,9 +98,7 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     spice_file = args.spice or (None if args.liberty is None else _beside(args.liberty))
     spice = None if spice_file is None else (
         spice_file.name, compiler.read_input(spice_file, "SPICE file"))
-    compiled = compiler.compile_maze(compiler.load_maze(args.maze),
-                                     rule=args.rule or compiler.DEFAULT_RULE,
-                                     charge=bool(args.charge))
+    compiled = compiler.compile_maze(compiler.load_maze(args.maze), **cell_options(args))
     bar = ProgressBar(0, "compile")
     try:
         synthesis, report = hdl.compile_cell(compiled, encodings=encodings,

@@ -143,16 +143,103 @@ def add_report_options(parser: argparse.ArgumentParser) -> None:
                         help="also write the JSON report to FILE")
 
 
+def rule_name(text: str) -> str:
+    """An argparse type: an encounter rule's name (one that was renamed says so)."""
+    if text in compiler.RENAMED:
+        raise argparse.ArgumentTypeError(f"{text!r} {compiler.RENAMED[text]}")
+    if text not in compiler.RULES:
+        raise argparse.ArgumentTypeError(f"invalid choice: {text!r} (choose from "
+                                         f"{', '.join(compiler.RULES)})")
+    return text
+
+
 def add_rule(parser: argparse.ArgumentParser) -> None:
-    """``--rule``: the encounter rule the cell is built with (docs/cell.md)."""
-    parser.add_argument("--rule", choices=tuple(compiler.RULES), default=None,
-                        help="the cell's encounter rule: paper (the default), keep "
-                             "(successful cells never listen) or authors (one success bit, "
-                             "the whole policy copied)")
-    parser.add_argument("--charge", action="store_true", default=None,
-                        help="build the cell with the charge: a listener that takes a field "
-                             "sets that field's success bit, so it tells the route on at once "
-                             "(the authors' cell; no extra bits)")
+    """The cell's options (docs/cell.md): its encounter rule, the charge, a timer, fresh
+    codes, and ``--authors``, all of the authors' at once."""
+    group = parser.add_argument_group("the cell (docs/cell.md)")
+    group.add_argument("--rule", type=rule_name, default=None, metavar="RULE",
+                       help="the encounter rule: paper (the default), keep (successful "
+                            "cells never listen), whole (one success bit, the whole policy "
+                            "copied) or teach (as whole, a successful listener copying only "
+                            "a policy unlike its own: the authors' encounter)")
+    group.add_argument("--charge", action="store_true", default=None,
+                       help="a listener that takes a field sets that field's success, so "
+                            "it tells the route on at once (no extra bits)")
+    group.add_argument("--timer", type=count(1), default=None, metavar="L",
+                       help="each success field a timer of L steps (ceil(log2(L + 1)) "
+                            "bits): loaded by a detection, counted down each step (each "
+                            "loop under the loop model); successful while not at 0")
+    group.add_argument("--delta", type=count(1), default=None, metavar="STEPS",
+                       help="with --timer and --charge: what a charge loads (default L)")
+    group.add_argument("--rerandomize", action="store_true", default=None,
+                       help="a cell at the start takes a fresh random code for every field "
+                            "it is not successful on")
+    group.add_argument("--authors", action="store_true", default=None,
+                       help="the paper's authors' cell and dynamics at once: rule teach, "
+                            "charge, timer 36, delta 12, rerandomize; transit, dwell "
+                            "authors, meetings everywhere, every pair, p_meet 1; p_fp, p_fn "
+                            "and p_decay 0 unless given (docs/transit.md)")
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def cell_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The cell options the command line gives, as :func:`~cellsynth.compiler.compile_maze`
+    takes them (``--authors``: the authors' cell, which a contradicting option may not
+    change)."""
+    given = {name: getattr(args, name, None) for name in compiler.AUTHORS_CELL}
+    given = {name: value for name, value in given.items() if value is not None}
+    if getattr(args, "authors", None):
+        for name, value in given.items():
+            if value != compiler.AUTHORS_CELL[name]:
+                raise compiler.CellsynthError(
+                    f"--authors builds the authors' cell ({_setting(name)}); "
+                    f"{_setting(name, value)} contradicts it")
+        given = dict(compiler.AUTHORS_CELL)
+    if "delta" in given and not given.get("charge"):
+        raise compiler.CellsynthError("--delta is what a charge loads into a timer: it needs "
+                                      "--charge (and --timer)")
+    return given
+
+
+def _setting(name: str, value: Any = None) -> str:
+    """An option as the command line spells it, with ``--authors``' value by default."""
+    value = compiler.AUTHORS_CELL.get(name) if value is None else value
+    if value is True:
+        return _flag(name)
+    return f"{_flag(name)} {value}"
+
+
+def with_cell(compiled: compiler.CompiledMaze, options: dict[str, Any]) -> compiler.CompiledMaze:
+    """``compiled`` with the cell options ``options`` (:func:`cell_options`) applied."""
+    if "rule" in options:
+        compiled = compiled.with_rule(options["rule"])
+    if options.get("charge"):
+        compiled = compiled.with_charge()
+    if "timer" in options or "delta" in options:
+        compiled = compiled.with_timer(options.get("timer", compiled.timer),
+                                       options.get("delta", compiled.delta))
+    if options.get("rerandomize"):
+        compiled = compiled.with_rerandomize()
+    return compiled
+
+
+def authors_changes(args: argparse.Namespace, changes: dict[str, Any]) -> dict[str, Any]:
+    """``changes`` (the parameters the options give) with ``--authors``' dynamics: a given
+    option that contradicts them is refused in one line."""
+    if not getattr(args, "authors", None):
+        return changes
+    for name, value in sim.AUTHORS_PARAMS.items():
+        if name in changes and changes[name] != value:
+            raise compiler.CellsynthError(f"--authors runs the authors' dynamics ("
+                                          f"{_flag(name)} {value}); {_flag(name)} "
+                                          f"{changes[name]} contradicts it")
+    if "p_dwell" in changes:
+        raise compiler.CellsynthError("--authors runs the authors' dwell (1/(out-degree + 1)); "
+                                      "--p-dwell contradicts it")
+    return {**sim.AUTHORS_DEFAULTS, **changes, **sim.AUTHORS_PARAMS}
 
 
 def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = (),
@@ -220,6 +307,9 @@ def scenario_from_args(args: argparse.Namespace, base: sim.Params | None = None)
     source = str(args.source)
     changes: dict[str, Any] = {flag: getattr(args, flag) for flag in _FLAGS
                                if getattr(args, flag, None) is not None}
+    cell, changes = cell_options(args), authors_changes(args, changes)
+    if "timer" in cell:                 # the timer is the success fields' decay
+        changes.setdefault("p_decay", 0.0)
     if _names_scenario(source):
         scenario = sim.load_scenario(source.removeprefix("scenario:"))
     else:
@@ -235,11 +325,7 @@ def scenario_from_args(args: argparse.Namespace, base: sim.Params | None = None)
         changes["schedule"] = ((1, sim.resolve_nodes(scenario.compiled, names, "Target")),)
     backend = getattr(args, "backend", None)
     backend = scenario.backend if backend is None else backend
-    compiled = scenario.compiled
-    if getattr(args, "rule", None) is not None:
-        compiled = compiled.with_rule(args.rule)
-    if getattr(args, "charge", None):
-        compiled = compiled.with_charge()
+    compiled = with_cell(scenario.compiled, cell)
     return sim.Scenario(compiled, scenario.params.with_(**changes), backend, scenario.description)
 
 

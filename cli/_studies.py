@@ -117,7 +117,11 @@ def add_rules(rules: argparse.ArgumentParser) -> None:
     rules.add_argument("--mazes", default=",".join(sim.RULE_MAZES),
                        help=f"mazes, comma-separated: files or names (default: "
                             f"{', '.join(sim.RULE_MAZES)})")
-    rules.add_argument("--rules", default=",".join(compiler.RULES), help="encounter rules compared")
+    rules.add_argument("--rules", default=",".join(compiler.STUDIED_RULES),
+                       help="encounter rules compared, some of "
+                            f"{', '.join(compiler.RULES)} (default: "
+                            f"{','.join(compiler.STUDIED_RULES)}; teach is whole without a "
+                            "timer)")
     rules.add_argument("--credits", default=",".join(compiler.CREDIT_RULES), help="credit rules")
     rules.add_argument("--schedulers", default="matching", help="schedulers, comma-separated")
     rules.add_argument("--rhos", default="1,10,100,1000", help="ρ values (default 1,10,100,1000)")

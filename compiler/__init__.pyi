@@ -14,7 +14,16 @@ from ._layout import maze_layout
 from ._load import dump_maze_json, load_maze, parse_maze_json
 from ._maze import Maze, NodeId, RawEdge, RawNode, build_maze
 from ._random import random_maze, random_network
-from ._rules import CREDIT_RULES, DEFAULT_RULE, RULES, check_rule
+from ._rules import (
+    AUTHORS_CELL,
+    CREDIT_RULES,
+    DEFAULT_RULE,
+    RENAMED,
+    RULES,
+    STUDIED_RULES,
+    WHOLE_RULES,
+    check_rule,
+)
 from ._text import FORMATS, SCHEMA_VERSION, check_format, did_you_mean, format_table
 from ._vascular import vascular_tree
 
@@ -31,6 +40,7 @@ __all__ = [
     "CompiledMaze", "Intersection", "Walk", "LoopCounts", "compile_maze", "field_bits",
     # credit and encounter rules
     "CREDIT_RULES", "Segment", "CreditMap", "check_credit", "RULES", "DEFAULT_RULE",
+    "WHOLE_RULES", "RENAMED", "STUDIED_RULES", "AUTHORS_CELL",
     "check_rule",
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",

@@ -7,6 +7,8 @@ back to the heart (node 0) kept, no self-links; a node with no out-link gets one
 random node ahead (the last node: to the heart), a node with no in-link one from a random
 node behind; a node with more than 5 out-links loses random ones until it has 5; the
 whole drawn again until the longest cycle its depth-first search finds is under 3 ln N.
+Their ``main`` then draws the target, a node of 1..N − 2, from the same generator: it is
+the network's default target.
 
 :func:`authors_network` makes exactly those calls, in that order, on
 ``numpy.random.RandomState(seed)``: so it returns the network their ``create_graph(N)``
@@ -52,10 +54,13 @@ def authors_network(n: int, seed: int = 0) -> Maze:
         if _longest_cycle(graph) < _CYCLE * np.log(n):
             break
     edges = [(i, j) for i in range(n) for j in range(n) if links[i, j] == 1]
+    # Their main draws the target next, from the same generator: a node of 1..n − 2.
+    target = int(rng.choice(np.arange(1, n - 1)))
     name = f"authors-n{n}-{seed}"
     try:
         return build_maze(name, 0, [RawNode(i) for i in range(n)],
-                          [RawEdge(k, u, v) for k, (u, v) in enumerate(edges)])
+                          [RawEdge(k, u, v) for k, (u, v) in enumerate(edges)],
+                          targets=(target,))
     except MazeError as error:
         raise MazeError(f"The authors' generator drew, for n={n} and seed {seed}, a network "
                         f"cellsynth cannot walk ({error}); try another seed") from None

@@ -13,6 +13,7 @@ from typing import Any
 
 from ._compile import CompiledMaze, Walk
 from ._encoding_bits import compare_encodings, packing_note
+from ._rules import WHOLE_RULES
 from ._text import SCHEMA_VERSION, check_format, format_table
 
 __all__ = ["budget_json", "budget_report"]
@@ -43,6 +44,9 @@ def budget_json(compiled: CompiledMaze) -> dict[str, Any]:
         "B": compiled.B,
         "rule": compiled.rule,
         "charge": compiled.charge,
+        "timer": compiled.timer,
+        "charge_load": compiled.charge_load if compiled.timer else None,
+        "rerandomize": compiled.rerandomize,
         "loops": counts.loops,
         "trapped_policies": counts.trapped_policies,
         "policies": counts.total_policies,
@@ -145,12 +149,9 @@ def _totals(compiled: CompiledMaze, md: bool) -> str:
     how = f"exact: {c.method}" if c.complete else (
         f"LOWER BOUND: enumeration stopped after {c.steps} steps ({c.method})")
     rows = [["policy bits", str(compiled.policy_bits), "Σ ⌈log₂ P_i⌉"],
-            ["success bits", str(compiled.success_bits),
-             ("one for the whole cell (rule authors)" if compiled.rule == "authors" else
-              "I, one per intersection")
-             + ("; charged by the fields a listener takes" if compiled.charge else "")],
-            ["B", str(compiled.B), "the paper's Eq. 1" if compiled.rule != "authors" else
-             "Σ ⌈log₂ P_i⌉ + 1"],
+            ["success bits", str(compiled.success_bits), _success_note(compiled)],
+            ["B", str(compiled.B), "the paper's Eq. 1" if compiled.success_bits == compiled.I
+             else "Σ ⌈log₂ P_i⌉ + the success bits"],
             ["loops", _big(c.loops), how],
             ["trapped", _big(c.trapped_policies),
              f"of {_big(c.total_policies)} policies"]]
@@ -159,6 +160,22 @@ def _totals(compiled: CompiledMaze, md: bool) -> str:
     width = max(len(r[0]) for r in rows)
     vwidth = max(len(r[1]) for r in rows)
     return "\n".join(f"{r[0].ljust(width)}  {r[1].ljust(vwidth)}  ({r[2]})" for r in rows)
+
+
+def _success_note(compiled: CompiledMaze) -> str:
+    """What the success bits are, for the totals' table."""
+    note = (f"one for the whole cell (rule {compiled.rule})"
+            if compiled.rule in WHOLE_RULES else "I, one per intersection")
+    if compiled.timer:
+        note = (f"{note.replace('one', 'a timer', 1)}, each {compiled.timer_bits} bits: "
+                f"{compiled.timer} steps")
+    if compiled.charge:
+        note += "; charged by the fields a listener takes"
+        if compiled.timer:
+            note += f" ({compiled.charge_load} steps)"
+    if compiled.rerandomize:
+        note += "; fresh codes at the start where unsuccessful"
+    return note
 
 
 def _encoding_table(compiled: CompiledMaze, md: bool) -> str:

@@ -29,7 +29,7 @@ from ._credit import (
 )
 from ._errors import MazeError
 from ._maze import Maze, NodeId
-from ._rules import DEFAULT_RULE, check_rule
+from ._rules import DEFAULT_RULE, WHOLE_RULES, check_rule
 from ._walks import Graph, WalkTrace, count_walks, iter_walks, trace_walk
 
 __all__ = ["Intersection", "Walk", "LoopCounts", "CompiledMaze", "compile_maze",
@@ -161,6 +161,15 @@ class CompiledMaze:
     #: Whether a listener that takes a field sets that field's success bit (the authors'
     #: charge, docs/cell.md): so a cell taught a route tells it on at once.
     charge: bool = False
+    #: L, where each success field is a counter of ⌈log₂(L + 1)⌉ bits loaded with L on a
+    #: detection, with :attr:`charge_load` on a charge, and counted down by each ``tick``
+    #: (docs/cell.md, "The authors' features"); 0: one success bit a field, as the paper.
+    timer: int = 0
+    #: δ, what a charge loads into a timer (0: L itself).
+    delta: int = 0
+    #: Whether a cell that comes ``home`` (to the start) unsuccessful on a field takes a
+    #: fresh code for it from its ``rand`` input.
+    rerandomize: bool = False
 
     def with_charge(self, charge: bool = True) -> CompiledMaze:
         """The same maze with its cell built with or without the charge.
@@ -173,11 +182,41 @@ class CompiledMaze:
             raise MazeError(f"charge must be true or false, not {charge!r}")
         return replace(self, charge=charge)
 
+    def with_timer(self, timer: int, delta: int = 0) -> CompiledMaze:
+        """The same maze with each success field a counter of ``timer`` steps (0: a bit),
+        a charge loading ``delta`` (0: ``timer``).
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cm = compile_maze(load_maze("circulatory")).with_timer(36, 12)
+        >>> cm.timer_bits, cm.success_bits, cm.B, cm.charge_load
+        (6, 12, 17, 12)
+        """
+        for name, value in (("timer", timer), ("delta", delta)):
+            if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+                raise MazeError(f"The {name} must be a whole number of steps (0 or more), "
+                                f"not {value!r}")
+        if delta and not timer:
+            raise MazeError(f"A charge of {delta!r} steps needs a timer (--timer L)")
+        if delta > timer:
+            raise MazeError(f"The charge's {delta!r} steps do not fit a timer of {timer!r}")
+        return replace(self, timer=timer, delta=delta)
+
+    def with_rerandomize(self, rerandomize: bool = True) -> CompiledMaze:
+        """The same maze with its cell taking fresh codes at the start where unsuccessful.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> compile_maze(load_maze("circulatory")).with_rerandomize().rerandomize
+        True
+        """
+        if not isinstance(rerandomize, bool):
+            raise MazeError(f"rerandomize must be true or false, not {rerandomize!r}")
+        return replace(self, rerandomize=rerandomize)
+
     def with_rule(self, rule: str) -> CompiledMaze:
         """The same maze with its cell built for encounter rule ``rule``.
 
         >>> from cellsynth.compiler import compile_maze, load_maze
-        >>> cm = compile_maze(load_maze("circulatory")).with_rule("authors")
+        >>> cm = compile_maze(load_maze("circulatory")).with_rule("whole")
         >>> cm.B, cm.success_bits, cm.success_columns
         (6, 1, (0, 0))
         """
@@ -197,16 +236,32 @@ class CompiledMaze:
         return sum(i.bits for i in self.intersections)
 
     @property
+    def success_fields(self) -> int:
+        """I, one success field per intersection; 1 under the rules that keep one for the
+        whole cell (:data:`~cellsynth.compiler.WHOLE_RULES`; none without intersections)."""
+        return min(self.I, 1) if self.rule in WHOLE_RULES else self.I
+
+    @property
+    def timer_bits(self) -> int:
+        """Bits of a success field: ⌈log₂(L + 1)⌉ with a timer of L, else 1."""
+        return self.timer.bit_length() if self.timer else 1
+
+    @property
     def success_bits(self) -> int:
-        """I, one success bit per intersection; 1 under the ``authors`` rule (none when the
-        maze has no intersection)."""
-        return min(self.I, 1) if self.rule == "authors" else self.I
+        """The success register's width: :attr:`success_fields` × :attr:`timer_bits`."""
+        return self.success_fields * self.timer_bits
+
+    @property
+    def charge_load(self) -> int:
+        """What a charge loads into a success field: δ, or L (1 without a timer)."""
+        return self.delta or self.timer or 1
 
     @functools.cached_property
     def success_columns(self) -> tuple[int, ...]:
-        """For each intersection, the success bit its field's detections set and its
-        encounters read, as a column of the success register (0 = most significant)."""
-        return (0,) * self.I if self.rule == "authors" else tuple(range(self.I))
+        """For each intersection, the success field its detections set and its
+        encounters read, as a column of the success register (0 = most significant;
+        a column is :attr:`timer_bits` wide)."""
+        return (0,) * self.I if self.rule in WHOLE_RULES else tuple(range(self.I))
 
     @property
     def successful_listen(self) -> bool:
@@ -216,7 +271,8 @@ class CompiledMaze:
 
     @functools.cached_property
     def B(self) -> int:
-        """The bit budget Σ⌈log₂ P_i⌉ + I (the paper's Eq. 1; + 1 under ``authors``)."""
+        """The bit budget Σ⌈log₂ P_i⌉ + I (the paper's Eq. 1; + 1 under ``whole`` and
+        ``teach``; each success field ⌈log₂(L + 1)⌉ bits with a timer)."""
         return self.policy_bits + self.success_bits
 
     @property
@@ -379,7 +435,8 @@ def _integer_graph(maze: Maze) -> Graph:
 
 def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
                  max_listed: int = DEFAULT_MAX_LISTED, rule: str = DEFAULT_RULE,
-                 charge: bool = False) -> CompiledMaze:
+                 charge: bool = False, timer: int = 0, delta: int = 0,
+                 rerandomize: bool = False) -> CompiledMaze:
     """Compile a validated maze: intersections, fields, B, loops, trapped policies.
 
     Parameters
@@ -398,6 +455,12 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
     charge : bool
         Whether the cell's listener sets the success bit of a field it takes
         (:meth:`CompiledMaze.with_charge`).
+    timer, delta : int
+        Each success field a counter of ``timer`` steps, a charge loading ``delta``
+        (:meth:`CompiledMaze.with_timer`; 0: one success bit a field).
+    rerandomize : bool
+        Whether a cell unsuccessful at the start takes fresh codes
+        (:meth:`CompiledMaze.with_rerandomize`).
     """
     check_rule(rule)
     if max_steps < 1 or max_listed < 0:
@@ -414,7 +477,8 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
     complete = counts.complete and len(loops) == counts.loops and (
         sum(draft.policies_taking(w) for w in trapped) == counts.trapped_policies)
     return CompiledMaze(maze, intersections, counts, loops, trapped, complete, merges, graph,
-                        rule).with_charge(charge)
+                        rule).with_charge(charge).with_timer(timer, delta).with_rerandomize(
+                            rerandomize)
 
 
 def _intersections(maze: Maze) -> tuple[Intersection, ...]:

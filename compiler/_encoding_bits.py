@@ -1,7 +1,7 @@
 """Encodings of the policy compared: is the paper's Σ⌈log₂ P_i⌉ the least?
 
 Three ways to store a policy, each with the same success bits (I, or one under the
-``authors`` rule):
+``whole`` and ``teach`` rules; a timer's bits a field with one):
 
 - ``fields`` (the paper's, the default): one binary field per intersection,
   w_i = ⌈log₂ P_i⌉ bits, so Σ w_i policy bits.

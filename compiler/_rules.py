@@ -13,17 +13,24 @@ generates; every simulator reads it from the :class:`~cellsynth.compiler.Compile
     As ``paper``, but a cell whose bit k is set never listens on field k: successful
     cells keep their fields and only unsuccessful ones copy. The coin plays no part.
     B = Σ w_i + I.
-``authors``
-    The rule of the paper's authors' public code: one success bit for the whole cell,
-    set by a detection anywhere in the loop, and the whole policy word copied under
-    the paper's condition. B = Σ w_i + 1; it cannot tell targets in series apart.
+``whole``
+    One success bit for the whole cell, set by a detection anywhere in the loop, and the
+    whole policy word copied under the paper's condition. B = Σ w_i + 1; it cannot tell
+    targets in series apart. (Named ``authors`` before: it is two of the features of the
+    paper's authors' code, not their dynamics, which ``--authors`` is.)
+``teach``
+    The authors' encounter: as ``whole``, but of two successful cells the listener
+    copies only a policy that differs from its own, so that two successful cells that
+    agree leave each other alone (which matters to a timer, that a copy reloads).
+    B = Σ w_i + 1.
 """
 
 from __future__ import annotations
 
 from ._errors import MazeError
 
-__all__ = ["RULES", "DEFAULT_RULE", "check_rule", "CREDIT_RULES"]
+__all__ = ["RULES", "DEFAULT_RULE", "check_rule", "CREDIT_RULES", "WHOLE_RULES", "RENAMED",
+           "STUDIED_RULES", "AUTHORS_CELL"]
 
 #: The credit rules (:mod:`cellsynth.compiler._credit`, docs/ensemble.md), the default
 #: first: named here, beside the encounter rules, so that a command line can offer them
@@ -35,9 +42,32 @@ RULES: dict[str, str] = {
     "paper": "a successful cell tells an unsuccessful one; of two successful ones a fair "
              "coin picks the listener (one success bit per intersection)",
     "keep": "as paper, but successful cells never listen (one success bit per intersection)",
-    "authors": "one success bit for the whole cell, the whole policy copied as in paper "
-               "(the authors' code; B = sum of w_i + 1)",
+    "whole": "one success bit for the whole cell, the whole policy copied as in paper "
+             "(B = sum of w_i + 1)",
+    "teach": "as whole, but a successful listener copies only a policy that differs from "
+             "its own (the authors' encounter; B = sum of w_i + 1)",
 }
+
+#: The rules whose cell keeps one success field for the whole cell (so every field reads
+#: it, and the whole policy is copied).
+WHOLE_RULES = ("whole", "teach")
+
+#: Rules known by an earlier name: the name, and what to say to whoever uses it.
+RENAMED: dict[str, str] = {
+    "authors": "was renamed 'whole' (one success bit, the whole policy copied); the "
+               "authors' dynamics in full is --authors (scenario key 'authors')",
+}
+
+#: The rules a study compares by default: those whose dynamics differ in a cell without a
+#: timer (there ``teach`` is ``whole``: a copy of an equal policy changes nothing).
+STUDIED_RULES = ("paper", "keep", "whole")
+
+#: The cell of the authors' dynamics (docs/transit.md): their encounter, the charge, a timer
+#: of 36 steps and fresh codes at the start. Their code's timer counts up from a detection's
+#: 1 and from a charge's 24 to 36: a charge leaves 12 steps, so δ = 12 here, where a timer
+#: counts the steps left down.
+AUTHORS_CELL = {"rule": "teach", "charge": True, "timer": 36, "delta": 12,
+                "rerandomize": True}
 
 #: The rule a cell is built with unless told otherwise: the paper's.
 DEFAULT_RULE = "paper"
@@ -48,11 +78,13 @@ def check_rule(rule: str) -> str:
 
     >>> check_rule("keep")
     'keep'
-    >>> check_rule("voter")
+    >>> check_rule("voter")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    cellsynth.compiler._errors.MazeError: Encounter rule 'voter' is not one of paper, keep, authors
+    cellsynth.compiler._errors.MazeError: Encounter rule 'voter' is not one of paper, ...
     """
+    if rule in RENAMED:
+        raise MazeError(f"Encounter rule {rule!r} {RENAMED[rule]}")
     if rule not in RULES:
         raise MazeError(f"Encounter rule {rule!r} is not one of {', '.join(RULES)}")
     return rule

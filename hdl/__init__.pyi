@@ -13,7 +13,17 @@ from ._artifacts import (
     synthesized_netlist,
     write_artifacts,
 )
-from ._cell import INPUTS, PORTS, Cell, cell_signature, link_signature, policy_layout, port_widths
+from ._cell import (
+    INPUTS,
+    OPTIONAL_PORTS,
+    PORTS,
+    Cell,
+    cell_ports,
+    cell_signature,
+    link_signature,
+    policy_layout,
+    port_widths,
+)
 from ._cell_encodings import ENCODINGS, OneHotCell, PackedCell, make_cell
 from ._emit import TOP, generate_rtlil, generate_verilog
 from ._errors import EquivalenceError, SynthesisError
@@ -67,6 +77,7 @@ __all__ = [
     "SynthesisError", "EquivalenceError",
     # the cell
     "Cell", "PackedCell", "OneHotCell", "ENCODINGS", "make_cell", "PORTS", "INPUTS",
+    "OPTIONAL_PORTS", "cell_ports",
     "cell_signature", "link_signature", "policy_layout", "port_widths",
     # text forms
     "TOP", "generate_rtlil", "generate_verilog",

@@ -119,7 +119,8 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
                          "equivalence": synthesis.equivalence})
     say("exact lower bounds per output cone")
     report = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
-              "rule": compiled.rule, "charge": compiled.charge, "encoding": "fields",
+              "rule": compiled.rule, "charge": compiled.charge, "timer": compiled.timer,
+              "rerandomize": compiled.rerandomize, "encoding": "fields",
               **main.report(),
               "exact": exact_report(main.netlist),
               "encodings": compared, "budget": budget_json(compiled)}
@@ -129,6 +130,8 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
 def _too_large(compiled: CompiledMaze, encoding: str) -> str | None:
     """Why a comparison encoding is not synthesized, estimated before any Yosys run: the
     packed word's dividers grow with its width, one-hot's flip-flops with Σ P_i."""
+    if encoding == "packed" and compiled.rerandomize:
+        return "a packed word has no fields for a fresh code to replace (rerandomize)"
     bits = encoding_of(compiled, encoding).policy_bits
     limit = {"packed": PACKED_LIMIT, "one-hot": ONE_HOT_LIMIT}.get(encoding)
     if limit is None or bits <= limit:

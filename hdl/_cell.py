@@ -4,17 +4,21 @@ documented in ``docs/cell.md``).
 :class:`Cell` is generated from a :class:`~cellsynth.compiler.CompiledMaze`.
 Its only state is B flip-flops: ``policy`` (Σ w_i bits, intersection 1 in the
 most significant bits) and ``success`` (I bits, intersection 1 first, so in the
-most significant bit). Everything else is combinational.
+most significant bit; with a timer, a counter of ⌈log₂(L + 1)⌉ bits a field).
+Everything else is combinational.
 
 The encounter rule lives here and nowhere else in hardware (the compiled maze's
 ``rule``, :data:`~cellsynth.compiler.RULES`): on a clock edge with ``rx_valid``
 set, field k is replaced by the partner's field k when the partner's success bit
 k is set and (our own bit k is clear or ``listen`` is set); under ``keep`` the
-``listen`` term is dropped, and under ``authors`` the success register is one bit
+``listen`` term is dropped; under ``whole`` the success register is one field
 that every field reads (so the whole policy is copied) and a detection with any
-credit sets. Success bits are never changed by an encounter, and the encounter
-reads the success bits from before the edge, so a detection and an encounter on
-the same edge do not interfere.
+credit sets, and ``teach`` is ``whole`` with a successful listener copying only a
+policy unlike its own. Success bits are changed by an encounter only with the
+charge, and the encounter reads them from before the edge, so a detection and an
+encounter on the same edge do not interfere. The authors' features (docs/cell.md)
+are options of the compiled maze: a timer a success field (``tick``), fresh codes at
+the start (``home``, ``rand_policy``) and the charge.
 
 What a cell tells its partner travels on a link (:func:`link_signature`):
 ``tx`` is an ``Out`` link, ``rx`` an ``In`` one, so two cells that meet are
@@ -38,10 +42,10 @@ from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from cellsynth.compiler import CompiledMaze, encoding_of, format_table
+from cellsynth.compiler import WHOLE_RULES, CompiledMaze, encoding_of, format_table
 
 __all__ = ["Cell", "cell_signature", "link_signature", "port_widths", "policy_layout", "PORTS",
-           "INPUTS"]
+           "INPUTS", "OPTIONAL_PORTS", "cell_ports"]
 
 #: The cell's ports by the flat names of docs/cell.md, each with its direction and meaning.
 PORTS: dict[str, tuple[str, str]] = {
@@ -55,11 +59,32 @@ PORTS: dict[str, tuple[str, str]] = {
     "listen": ("in", "pair arbitration: the two partners always get opposite values"),
     "tx_policy": ("out", "this cell's policy register (tx.policy)"),
     "tx_success": ("out", "this cell's success register (tx.success)"),
+    "tick": ("in", "a step passed: every success timer not at 0 counts down (a cell with a "
+                   "timer)"),
+    "home": ("in", "the cell is at the start: each field it is not successful on takes its "
+                   "code from `rand_policy` (a cell that rerandomizes)"),
+    "rand_policy": ("in", "a uniform code per field, laid out as `policy`, taken on `home` "
+                          "(a cell that rerandomizes; SPEC's `rand`, a SystemVerilog "
+                          "keyword)"),
 }
+
+#: The ports only some cells have, and the compiled maze's attribute that gives them.
+OPTIONAL_PORTS = {"tick": "timer", "home": "rerandomize", "rand_policy": "rerandomize"}
 
 
 #: The input ports, in :data:`PORTS` order.
 INPUTS = tuple(name for name, (flow, _) in PORTS.items() if flow == "in")
+
+
+def cell_ports(compiled: CompiledMaze) -> tuple[str, ...]:
+    """The names of the ports ``compiled``'s cell has, in :data:`PORTS` order.
+
+    >>> from cellsynth.compiler import compile_maze, load_maze
+    >>> cell_ports(compile_maze(load_maze("circulatory")).with_timer(4))[-1]
+    'tick'
+    """
+    return tuple(name for name in PORTS
+                 if name not in OPTIONAL_PORTS or getattr(compiled, OPTIONAL_PORTS[name]))
 
 
 def balanced(op: Callable[[Any, Any], Any], items: Sequence[Any]) -> Any:
@@ -89,8 +114,9 @@ def port_widths(compiled: CompiledMaze, policy_bits: int | None = None) -> dict[
     pw = compiled.policy_bits if policy_bits is None else policy_bits
     S = compiled.success_bits
     return {"region": compiled.region_bits, "direction": compiled.direction_bits, "detect": 1,
-            "credit": S, "rx_valid": 1, "rx_policy": pw, "rx_success": S, "listen": 1,
-            "tx_policy": pw, "tx_success": S, "policy": pw, "success": S}
+            "credit": compiled.success_fields, "rx_valid": 1, "rx_policy": pw,
+            "rx_success": S, "listen": 1, "tx_policy": pw, "tx_success": S, "policy": pw,
+            "success": S, "tick": 1, "home": 1, "rand_policy": pw}
 
 
 def link_signature(policy_bits: int, success_bits: int) -> wiring.Signature:
@@ -113,7 +139,7 @@ def cell_signature(compiled: CompiledMaze, policy_bits: int | None = None) -> wi
     """
     width = port_widths(compiled, policy_bits)
     link = link_signature(width["policy"], width["success"])
-    return wiring.Signature({
+    members = {
         "region": In(width["region"]),
         "direction": Out(width["direction"]),
         "detect": In(1),
@@ -122,7 +148,10 @@ def cell_signature(compiled: CompiledMaze, policy_bits: int | None = None) -> wi
         "rx": In(link),
         "listen": In(1),
         "tx": Out(link),
-    })
+    }
+    members.update({name: In(width[name]) for name in cell_ports(compiled)
+                    if name in OPTIONAL_PORTS})
+    return wiring.Signature(members)
 
 
 def policy_layout(compiled: CompiledMaze) -> str:
@@ -138,11 +167,13 @@ def policy_layout(compiled: CompiledMaze) -> str:
     """
     rows = [("policy", f"[{i.lsb}:{i.lsb + i.bits}]", str(i.number), repr(i.node), str(i.P))
             for i in compiled.intersections]
-    S = compiled.success_bits
-    if compiled.rule == "authors":
-        rows += [("success", "[0]", "all", "", "")] if S else []
+    t, F = compiled.timer_bits, compiled.success_fields
+    bits = [f"[{(F - 1 - c) * t}]" if t == 1 else f"[{(F - 1 - c) * t}:{(F - c) * t}]"
+            for c in range(F)]
+    if compiled.rule in WHOLE_RULES:
+        rows += [("success", bits[0], "all", "", "")] if F else []
     else:
-        rows += [("success", f"[{S - i.number}]", str(i.number), repr(i.node), str(i.P))
+        rows += [("success", bits[i.number - 1], str(i.number), repr(i.node), str(i.P))
                  for i in compiled.intersections]
     return format_table(("register", "bits", "intersection", "node", "branches"), rows, False,
                         "lllll")
@@ -166,7 +197,7 @@ class Cell(wiring.Component):
         The sensor fired: on the clock edge, the success bits set in ``credit`` are set.
     credit : In(S)
         The credit set of the segment the cell is in (docs/mazes.md), a mask laid out
-        as ``success`` (S = I success bits, or 1 under the ``authors`` rule).
+        as ``success`` (a bit a success field: I, or 1 under ``whole`` and ``teach``).
     rx_valid : In(1)
         An encounter this cycle.
     rx : In(link_signature(Σ w_i, S))
@@ -204,6 +235,8 @@ class Cell(wiring.Component):
         self.compiled = compiled
         width = encoding_of(compiled, self.encoding).policy_bits
         super().__init__(cell_signature(compiled, width))
+        #: The names of this cell's ports (:func:`cell_ports`).
+        self.names = cell_ports(compiled)
         self.policy = Signal(width, name="policy")
         self.success = Signal(compiled.success_bits, name="success")
         self.__doc__ = (f"{type(self).__doc__}\n    Register layout for maze "
@@ -218,7 +251,7 @@ class Cell(wiring.Component):
         >>> cell.port("rx_policy") is cell.rx.policy
         True
         """
-        if name not in PORTS:
+        if name not in self.names:
             raise KeyError(f"The cell has no port {name!r}")
         link, _, member = name.partition("_")
         if link in ("rx", "tx") and member != "valid":
@@ -227,7 +260,7 @@ class Cell(wiring.Component):
 
     def ports(self) -> dict[str, tuple[Value, str]]:
         """Every port by its docs/cell.md name, with its direction (``in``/``out``)."""
-        return {name: (self.port(name), flow) for name, (flow, _) in PORTS.items()}
+        return {name: (self.port(name), PORTS[name][0]) for name in self.names}
 
     def layout(self) -> str:
         """The register layout of this cell, for its docstring and reports."""
@@ -248,10 +281,17 @@ class Cell(wiring.Component):
             with m.If(condition):
                 m.d.sync += self.field(self.policy, k).eq(self.field(self.rx.policy, k))
 
+    def success_field(self, word: Value, c: int) -> Value:
+        """Success field ``c`` (a column, 0 the most significant) of a success-word signal:
+        one bit, or a timer of :attr:`~cellsynth.compiler.CompiledMaze.timer_bits`."""
+        t, F = self.compiled.timer_bits, self.compiled.success_fields
+        return word[(F - 1 - c) * t:(F - c) * t]
+
     def success_bit(self, word: Value, k: int) -> Value:
-        """The success bit field k (1-based) reads in a success-word signal (bit k; the
-        one bit under ``authors``)."""
-        return word[self.compiled.success_bits - 1 - self.compiled.success_columns[k - 1]]
+        """Whether a success word is successful on field k (1-based): its column's bit, or
+        its timer not at 0."""
+        column = self.success_field(word, self.compiled.success_columns[k - 1])
+        return column.any() if self.compiled.timer else column
 
     def elaborate(self, platform: object) -> Module:
         m = Module()
@@ -262,26 +302,51 @@ class Cell(wiring.Component):
         selected = [Mux(here[k], self.decode(self.policy, k), 0)
                     for k in range(1, self.compiled.I + 1)]
         m.d.comb += self.direction.eq(balanced(operator.or_, selected))
+        # teach: of two successful cells, only a listener whose policy differs copies.
+        listens = (self.listen & (self.policy != self.rx.policy)
+                   if self.compiled.rule == "teach" else self.listen)
         adopt = []
         for k in range(1, self.compiled.I + 1):
             told = self.success_bit(self.rx.success, k)
             mine = self.success_bit(self.success, k)
             # keep: a successful cell never listens, so the coin drops out of the logic.
-            free = (~mine | self.listen) if self.compiled.successful_listen else ~mine
+            free = (~mine | listens) if self.compiled.successful_listen else ~mine
             adopt.append(self.rx_valid & told & free)
         self.update_policy(m, adopt)
-        m.d.sync += self.success.eq(self.success | Mux(self.detect, self.credit, 0)
-                                    | self.charged(adopt))
+        if self.compiled.rerandomize:
+            for k in range(1, self.compiled.I + 1):
+                with m.If(self.home & ~self.success_bit(self.success, k)):
+                    m.d.sync += self.field(self.policy, k).eq(self.field(self.rand_policy, k))
+        if self.compiled.timer:
+            self.update_timers(m, adopt)
+        else:
+            m.d.sync += self.success.eq(self.success | Mux(self.detect, self.credit, 0)
+                                        | self.charged(adopt))
         return m
 
+    def update_timers(self, m: Module, adopt: list[Any]) -> None:
+        """Each success timer on the clock edge: loaded with L by a detection that credits
+        it, else with δ by a charge, else counted down by ``tick`` while not at 0."""
+        c = self.compiled
+        charged = self.charged(adopt)
+        for col in range(c.success_fields):
+            timer = self.success_field(self.success, col)
+            bit = c.success_fields - 1 - col
+            with m.If(self.detect & self.credit[bit]):
+                m.d.sync += timer.eq(c.timer)
+            with m.Elif(charged[bit]):
+                m.d.sync += timer.eq(c.charge_load)
+            with m.Elif(self.tick & timer.any()):
+                m.d.sync += timer.eq(timer - 1)
+
     def charged(self, adopt: list[Any]) -> Value:
-        """The success bits a clock edge's encounter sets (the charge: those of the fields
-        taken; none without it), laid out as ``success``."""
-        S = self.compiled.success_bits
-        if not self.compiled.charge or not S:
-            return Const(0, max(S, 1))
-        bits: list[list[Any]] = [[] for _ in range(S)]  # by column, 0 the most significant
+        """The success fields a clock edge's encounter charges (those of the fields taken;
+        none without the charge), a bit a field laid out as ``credit``."""
+        F = self.compiled.success_fields
+        if not self.compiled.charge or not F:
+            return Const(0, max(F, 1))
+        bits: list[list[Any]] = [[] for _ in range(F)]  # by column, 0 the most significant
         for k, taken in enumerate(adopt, start=1):
             bits[self.compiled.success_columns[k - 1]].append(taken)
-        return Cat(*(balanced(operator.or_, bits[S - 1 - j]) if bits[S - 1 - j] else Const(0, 1)
-                     for j in range(S)))
+        return Cat(*(balanced(operator.or_, bits[F - 1 - j]) if bits[F - 1 - j] else Const(0, 1)
+                     for j in range(F)))

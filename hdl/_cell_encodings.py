@@ -118,4 +118,7 @@ def make_cell(compiled: CompiledMaze, encoding: str = "fields") -> Cell:
     if encoding not in ENCODINGS:
         raise CellsynthError(f"Unknown encoding {encoding!r}; expected one of "
                              f"{', '.join(ENCODING_NAMES)}")
+    if encoding == "packed" and compiled.rerandomize:
+        raise CellsynthError("A cell that rerandomizes takes fresh codes field by field; the "
+                             "packed encoding has no fields (use fields or one-hot)")
     return ENCODINGS[encoding](compiled)

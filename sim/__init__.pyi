@@ -48,6 +48,7 @@ from .analysis import (
     median_range,
     neutral_fields,
     on_target,
+    on_target_share,
     on_target_tallies,
     particle_filter,
     physics_report,
@@ -77,6 +78,8 @@ from .analysis import (
     tv_distance,
 )
 from .engine import (
+    AUTHORS_DEFAULTS,
+    AUTHORS_PARAMS,
     BACKENDS,
     CAPABILITIES,
     DWELL,
@@ -131,7 +134,8 @@ __all__ = [
     # the layers below, as subpackages
     "engine", "analysis", "bench",
     # engine
-    "ScenarioError", "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL",
+    "ScenarioError", "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
+    "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "DWELL",
     "MEET", "PAIRS", "Execution", "History",
     "Tally", "key_value", "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios",
     "resolve_nodes", "Estimate", "estimate", "check_resources", "MAX_SECONDS", "States",
@@ -141,7 +145,8 @@ __all__ = [
     "Simulator", "SIMULATORS", "BACKENDS", "CAPABILITIES", "clear_caches", "kernels_compiled",
     # analysis
     "particle_filter", "bayes_limit", "PolicyTrace", "EXACT_POLICIES", "APPROXIMATE_PARTICLES",
-    "tv_distance", "field_marginals", "target_policies", "on_target", "on_target_tallies",
+    "tv_distance", "field_marginals", "target_policies", "on_target", "on_target_share",
+    "on_target_tallies",
     "convergence_loop", "convergence_of", "neutral_fields", "homozygosity", "mean_ci",
     "median_range", "compare", "at_loops", "axis_of", "Comparison", "comparison_report",
     "save_comparison_plot",

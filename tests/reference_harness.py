@@ -16,7 +16,7 @@ import numpy as np
 MASK = (1 << 64) - 1
 GAMMA = 0x9E3779B97F4A7C15
 PURPOSES = ("decay", "flip", "loss", "detect", "leftout", "match", "listen", "meet",
-            "first", "second", "fields", "success")
+            "first", "second", "fields", "success", "rand")
 ONE = 1 << 53                      # a probability p is the threshold ⌈p·2^53⌉
 
 
@@ -54,7 +54,7 @@ def coin(key: int, i: int) -> bool:
 
 
 def keys_of(sequence: np.random.SeedSequence) -> dict[str, int]:
-    return {p: int(k) for p, k in zip(PURPOSES, sequence.generate_state(12, np.uint64))}
+    return {p: int(k) for p, k in zip(PURPOSES, sequence.generate_state(13, np.uint64))}
 
 
 def threshold(p: float, scale: float = 1.0) -> int:
@@ -64,11 +64,13 @@ def threshold(p: float, scale: float = 1.0) -> int:
 # -- the cells ---------------------------------------------------------------------------
 
 class Reference:
-    """M cells of ``compiled`` under ``params``, run loop by loop."""
+    """M cells of ``compiled`` under ``params``, run loop by loop; each cell's success
+    fields are counts (0 or 1, or a timer's 0..L)."""
 
     def __init__(self, compiled, params):
         self.cm, self.p = compiled, params
-        self.I, self.S, self.B = compiled.I, compiled.success_bits, compiled.B
+        self.I, self.S, self.B = compiled.I, compiled.success_fields, compiled.B
+        self.t, self.L = compiled.timer_bits, compiled.timer or 1
         self.P = [i.P for i in compiled.intersections]
         self.widths = [i.bits for i in compiled.intersections]
         self.columns = compiled.success_columns
@@ -87,20 +89,22 @@ class Reference:
         for t in range(1, p.loops + 1):
             keys = keys_of(streams[t])
             fields, success = self.physics(fields, success, keys)
+            self.tick(success)
+            self.home(fields, success, np.flatnonzero(alive), keys["rand"])
             self.execute(fields, success, alive, keys, p.targets_at(t, self.cm.maze.targets))
             self.communicate(fields, success, alive, keys)
             record.append(self.count(fields, success, alive))
         return record
 
     def initial(self, keys):
-        """Field k of cell c draw c·I + k of ``fields`` below P_k; success column j the top
-        bit of draw c·S + j of ``success`` (all clear under ``init_success = "zero"``)."""
+        """Field k of cell c draw c·I + k of ``fields`` below P_k; success field j set (to
+        L) by the top bit of draw c·F + j of ``success`` (clear under "zero")."""
         M = self.p.cells
         fields = np.array([[below(keys["fields"], c * self.I + k, self.P[k])
                             for k in range(self.I)] for c in range(M)], dtype=np.int64)
         random = self.p.init_success == "random"
-        success = np.array([[random and bool(draw(keys["success"], c * self.S + j) >> 63)
-                             for j in range(self.S)] for c in range(M)], dtype=bool)
+        success = np.array([[self.L * (random and draw(keys["success"], c * self.S + j) >> 63)
+                             for j in range(self.S)] for c in range(M)], dtype=np.int64)
         return fields.reshape(M, self.I), success.reshape(M, self.S)
 
     def word(self, fields, success, c: int) -> int:
@@ -108,7 +112,7 @@ class Reference:
         for k in range(self.I):
             w = (w << self.widths[k]) | int(fields[c, k])
         for j in range(self.S):
-            w = (w << 1) | int(success[c, j])
+            w = (w << self.t) | int(success[c, j])
         return w
 
     def count(self, fields, success, alive) -> tuple[int, dict[int, int]]:
@@ -122,12 +126,12 @@ class Reference:
     def physics(self, fields, success, keys):
         M, p = len(fields), self.p
         if p.p_decay == 1.0:
-            success[:] = False
+            success[:] = 0
         elif p.p_decay > 0.0:
             for c in range(M):
                 for j in range(self.S):
                     if uniform(keys["decay"], c * self.S + j) < p.p_decay:
-                        success[c, j] = False
+                        success[c, j] = 0
         if p.p_flip > 0.0:
             for c in range(M):
                 self.flip(fields, success, c, keys["flip"])
@@ -140,7 +144,7 @@ class Reference:
             if uniform(key, c * self.B + j) < self.p.p_flip:
                 w ^= 1 << (self.B - 1 - j)
         for j in range(self.S - 1, -1, -1):
-            success[c, j], w = bool(w & 1), w >> 1
+            success[c, j], w = w & ((1 << self.t) - 1), w >> self.t
         for k in range(self.I - 1, -1, -1):
             fields[c, k], w = w & ((1 << self.widths[k]) - 1), w >> self.widths[k]
 
@@ -174,7 +178,7 @@ class Reference:
                 continue
             for s, (hit, columns) in enumerate(slots):
                 if top53(keys["detect"], c * self.slots + s) < hit:
-                    success[c, list(columns)] = True
+                    success[c, list(columns)] = self.L
 
     # §5.3: the matching's rounds or the sequential pairs; a coin says who listens.
     def communicate(self, fields, success, alive, keys):
@@ -205,22 +209,39 @@ class Reference:
                 if p.rho / rounds >= 1.0 or uniform(meet, q) < p.rho / rounds:
                     self.meet(fields, success, ids[2 * q], ids[2 * q + 1], coin(listen, q))
 
-    # docs/cell.md: field k is taken from a partner whose success bit k is set, when one's
-    # own is clear or one listens (under ``keep`` only when it is clear).
+    # §9: a timer counts down each tick; at the start an unsuccessful field takes a fresh
+    # code, field k of cell c draw c·I + k of ``key`` below P_k.
+    def tick(self, success):
+        if self.cm.timer:
+            success[:] = np.maximum(success - 1, 0)
+
+    def home(self, fields, success, cells, key):
+        for c in map(int, cells) if self.cm.rerandomize else ():
+            for k in range(self.I):
+                if success[c, self.columns[k]] == 0:
+                    fields[c, k] = below(key, c * self.I + k, self.P[k])
+
+    # docs/cell.md: field k is taken from a partner successful on it, when one is not or
+    # one listens (under ``keep`` only when it is not; under ``teach`` a listener only
+    # where the policies differ); with the charge a field taken loads δ (or sets the bit).
     def meet(self, fields, success, x: int, y: int, listen_x: bool):
         listens = self.cm.successful_listen
-        before = success.copy()           # the rule reads the bits from before the edge
+        if self.cm.rule == "teach":
+            listens = listens and bool((fields[x] != fields[y]).any())
+        before = success.copy()           # the rule reads the fields from before the edge
         for k in range(self.I):
             col = self.columns[k]
-            sx, sy = before[x, col], before[y, col]
+            sx, sy = before[x, col] > 0, before[y, col] > 0
             take_x = sy and (not sx or (listens and listen_x))
             take_y = sx and (not sy or (listens and not listen_x))
             fx, fy = fields[x, k], fields[y, k]
             fields[x, k] = fy if take_x else fx
             fields[y, k] = fx if take_y else fy
-            if self.cm.charge:            # a field taken sets its success bit (the charge)
-                success[x, col] |= bool(take_x)
-                success[y, col] |= bool(take_y)
+            if self.cm.charge:
+                if take_x:
+                    success[x, col] = self.cm.charge_load
+                if take_y:
+                    success[y, col] = self.cm.charge_load
 
 
 def reference_history(compiled, params) -> list[tuple[int, dict[int, int]]]:
@@ -231,13 +252,13 @@ def reference_history(compiled, params) -> list[tuple[int, dict[int, int]]]:
 # -- transit physics (docs/transit.md): a step at a time ---------------------------------
 
 STEP_PURPOSES = ("dwell", "loss", "detect", "leftout", "match", "order", "listen", "meet",
-                 "decay", "flip")
+                 "decay", "flip", "rand")
 
 
 def step_keys_of(seed: int, step: int) -> dict[str, int]:
     """Step s's keys: child s of the run's seed sequence (child 0: the initial states)."""
     sequence = np.random.SeedSequence(seed, spawn_key=(step,))
-    return {p: int(k) for p, k in zip(STEP_PURPOSES, sequence.generate_state(10, np.uint64))}
+    return {p: int(k) for p, k in zip(STEP_PURPOSES, sequence.generate_state(11, np.uint64))}
 
 
 class TransitReference(Reference):
@@ -259,9 +280,11 @@ class TransitReference(Reference):
         for s in range(1, p.loops * every + 1):
             keys = step_keys_of(p.seed, s)
             targets = set(p.targets_at(-(-s // every), maze.targets))
+            self.tick(success)
             arrived = self.moves(fields, success, alive, keys, targets)
             self.meetings(fields, success, alive, keys)
             self.arrivals(fields, success, arrived, keys)
+            self.home(fields, success, [c for c in arrived if alive[c]], keys["rand"])
             if s % every == 0:
                 ids = np.flatnonzero(alive)
                 mean = float(np.mean([self.loops[c] for c in ids])) if len(ids) else 0.0
@@ -324,7 +347,7 @@ class TransitReference(Reference):
                         self.loops[c] += 1
                         arrived.append(c)
             for k in credited:
-                success[c, self.columns[k - 1]] = True
+                success[c, self.columns[k - 1]] = self.L
         return arrived
 
     # §9.4: at each node (in node order) its alive cells meet; pairs numbered throughout.
@@ -372,7 +395,7 @@ class TransitReference(Reference):
             for j in range(self.S):
                 if p.p_decay == 1.0 or (p.p_decay > 0.0
                                         and uniform(keys["decay"], c * self.S + j) < p.p_decay):
-                    success[c, j] = False
+                    success[c, j] = 0
             if p.p_flip > 0.0:
                 self.flip(fields, success, c, keys["flip"])
 

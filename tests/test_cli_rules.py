@@ -14,9 +14,9 @@ def run(capsys, *argv):
 
 
 def test_budget_and_simulate_take_the_rule(capsys):
-    code, out, _ = run(capsys, "budget", "circulatory", "--rule", "authors", "--format", "json")
+    code, out, _ = run(capsys, "budget", "circulatory", "--rule", "whole", "--format", "json")
     assert code == 0 and json.loads(out)["B"] == 6
-    code, out, _ = run(capsys, "simulate", "circulatory", "--rule", "authors", "--cells", "50",
+    code, out, _ = run(capsys, "simulate", "circulatory", "--rule", "whole", "--cells", "50",
                        "--loops", "2", "--format", "json")
     data = json.loads(out)
     assert code == 0 and all(len(k) == 6 for k in data["history"][-1]["states"])
@@ -38,7 +38,7 @@ def test_rule_errors_are_one_line(capsys, tmp_path):
                               "two-sample test, not 2\n")
     code, _, err = run(capsys, "rules", "-o", str(tmp_path), "--rules", "paper,voter")
     assert (code, err) == (2, "cellsynth: error: --rules must be some of paper, keep, "
-                              "authors, not 'paper,voter'\n")
+                              "whole, teach, not 'paper,voter'\n")
 
 
 @pytest.mark.slow

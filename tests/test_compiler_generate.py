@@ -120,6 +120,8 @@ def test_the_authors_networks_are_drawn_as_their_code_draws_them(n, seed):
     maze = authors_network(n, seed)
     links = sorted((u, v) for u, succ in zip(maze.nodes, maze.branches) for v in succ)
     assert links == AUTHORS[n, seed]
+    # Their main draws the target next: node 5, 7 and 6 for these seeds.
+    assert maze.targets == ({(8, 1): 5, (10, 2): 7, (12, 4): 6}[n, seed],)
     cm = compile_maze(maze)
     assert cm.counts.trapped_policies == 0 and maze.start == 0
 

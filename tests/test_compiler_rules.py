@@ -21,11 +21,12 @@ def circulatory():
 
 
 def test_the_paper_rule_is_the_default(circulatory):
-    assert circulatory.rule == "paper" and tuple(RULES) == ("paper", "keep", "authors")
+    assert circulatory.rule == "paper" and tuple(RULES) == ("paper", "keep", "whole", "teach")
 
 
 @pytest.mark.parametrize("rule, B, success, columns", [
-    ("paper", 7, 2, (0, 1)), ("keep", 7, 2, (0, 1)), ("authors", 6, 1, (0, 0))])
+    ("paper", 7, 2, (0, 1)), ("keep", 7, 2, (0, 1)), ("whole", 6, 1, (0, 0)),
+    ("teach", 6, 1, (0, 0))])
 def test_success_register_and_bit_budget_per_rule(circulatory, rule, B, success, columns):
     cm = circulatory.with_rule(rule)
     assert (cm.B, cm.success_bits, cm.success_columns) == (B, success, columns)
@@ -33,8 +34,8 @@ def test_success_register_and_bit_budget_per_rule(circulatory, rule, B, success,
     assert cm.successful_listen == (rule != "keep")
 
 
-def test_the_authors_rule_costs_one_success_bit_on_any_maze():
-    cm = compile_maze(load_maze("vascular"), rule="authors")
+def test_the_whole_rules_cost_one_success_bit_on_any_maze():
+    cm = compile_maze(load_maze("vascular"), rule="whole")
     assert cm.I == 29 and cm.B == cm.policy_bits + 1
 
 
@@ -46,7 +47,7 @@ def test_with_rule_keeps_everything_else(circulatory):
 
 
 def test_unknown_rules_are_refused_in_one_line(circulatory):
-    message = "Encounter rule 'voter' is not one of paper, keep, authors"
+    message = "Encounter rule 'voter' is not one of paper, keep, whole, teach"
     for call in (lambda: check_rule("voter"), lambda: circulatory.with_rule("voter"),
                  lambda: compile_maze(load_maze("two-path"), rule="voter")):
         with pytest.raises(MazeError) as error:
@@ -55,9 +56,9 @@ def test_unknown_rules_are_refused_in_one_line(circulatory):
 
 
 def test_budget_reports_the_rule(circulatory):
-    data = budget_json(circulatory.with_rule("authors"))
-    assert (data["rule"], data["success_bits"], data["B"]) == ("authors", 1, 6)
+    data = budget_json(circulatory.with_rule("whole"))
+    assert (data["rule"], data["success_bits"], data["B"]) == ("whole", 1, 6)
     assert json.loads(json.dumps(budget_json(circulatory)))["rule"] == "paper"
-    text = budget_report(circulatory.with_rule("authors"))
-    assert "one for the whole cell (rule authors)" in text
+    text = budget_report(circulatory.with_rule("whole"))
+    assert "one for the whole cell (rule whole)" in text
     assert "I, one per intersection" in budget_report(circulatory)

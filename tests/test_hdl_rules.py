@@ -30,8 +30,8 @@ def test_keep_never_lets_a_successful_cell_listen(circulatory):
     assert got == expected
 
 
-def test_authors_copies_the_whole_policy_on_one_success_bit(circulatory):
-    cm = circulatory.with_rule("authors")
+def test_whole_copies_the_whole_policy_on_one_success_bit(circulatory):
+    cm = circulatory.with_rule("whole")
     full = (1 << cm.policy_bits) - 1
     steps, expected = [], []
     for mine, told, listen in itertools.product((0, 1), repeat=3):
@@ -47,15 +47,15 @@ def test_authors_copies_the_whole_policy_on_one_success_bit(circulatory):
     assert got == expected
 
 
-def test_authors_ports_and_layout(circulatory):
-    cm = circulatory.with_rule("authors")
+def test_whole_ports_and_layout(circulatory):
+    cm = circulatory.with_rule("whole")
     widths = port_widths(cm)
     assert widths["success"] == widths["credit"] == widths["rx_success"] == 1
     assert len(Cell(cm).success) == 1 and len(make_cell(cm, "packed").success) == 1
     assert policy_layout(cm).splitlines()[-1].split() == ["success", "[0]", "all"]
 
 
-@pytest.mark.parametrize("rule", ["paper", "keep", "authors"])
+@pytest.mark.parametrize("rule", ["paper", "keep", "whole"])
 def test_every_rule_synthesizes_to_exactly_b_flip_flops_and_is_proved(circulatory, rule):
     cm = circulatory.with_rule(rule)
     synthesis = build_cell(cm, cmos=False)
@@ -65,14 +65,14 @@ def test_every_rule_synthesizes_to_exactly_b_flip_flops_and_is_proved(circulator
 
 
 @pytest.mark.slow
-def test_keep_drops_the_coin_and_authors_the_per_field_bits(circulatory):
+def test_keep_drops_the_coin_and_whole_the_per_field_bits(circulatory):
     # Dropping the listen term and the second success bit can only remove logic.
     cost = {rule: build_cell(circulatory.with_rule(rule), cmos=False).report()["transistors"]
-            for rule in ("paper", "keep", "authors")}
-    assert cost["keep"] < cost["paper"] and cost["authors"] < cost["paper"]
+            for rule in ("paper", "keep", "whole")}
+    assert cost["keep"] < cost["paper"] and cost["whole"] < cost["paper"]
 
 
-@pytest.mark.parametrize("rule", ["paper", "keep", "authors"])
+@pytest.mark.parametrize("rule", ["paper", "keep", "whole"])
 def test_the_charge_sets_the_bit_of_every_field_taken(circulatory, rule):
     # Field k taken (the rule's condition on the bits from before the edge) sets success
     # bit k; a detection on the same edge still ORs its credit in; nothing else changes.

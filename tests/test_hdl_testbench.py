@@ -84,7 +84,7 @@ def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
 @pytest.mark.slow
 @pytest.mark.parametrize("maze, rule, mutants", [
     ("two-path", "paper", 8), ("four-path", "paper", 12), ("circulatory", "paper", 29),
-    ("vascular", "paper", 24), ("circulatory", "keep", 26), ("circulatory", "authors", 22)])
+    ("vascular", "paper", 24), ("circulatory", "keep", 26), ("circulatory", "whole", 22)])
 def test_testbench_passes_rtl_and_gates_and_catches_every_mutant(tmp_path, maze, rule,
                                                                  mutants):
     compiled = compile_maze(load_maze(maze), rule=rule)
@@ -106,7 +106,7 @@ def test_testbench_passes_rtl_and_gates_and_catches_every_mutant(tmp_path, maze,
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("rule", ["authors"])
+@pytest.mark.parametrize("rule", ["whole"])
 def test_a_charged_cells_testbench_passes_its_rtl_and_gates(tmp_path, rule):
     # A charged cell is programmed by a partner claiming only the state's success bits,
     # and its expected next bits include the fields an encounter charges.
@@ -181,3 +181,24 @@ def test_the_testbench_commands_docs_cell_md_shows_run_as_written(tmp_path, caps
         run = subprocess.run([str(tmp_path / "obj_dir" / f"V{TESTBENCH_TOP}")], cwd=tmp_path,
                              capture_output=True, text=True)
         assert run.returncode == 0 and "PASS cellsynth_cell" in run.stdout, line
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("options", [
+    {"rule": "teach", "charge": True, "timer": 36, "delta": 12, "rerandomize": True},
+    {"charge": True, "timer": 5, "rerandomize": True}], ids=["authors", "paper-timer"])
+def test_a_timer_cells_testbench_passes_its_rtl_and_gates_and_catches_mutants(tmp_path,
+                                                                             options):
+    # A timer cell reaches its state by the detect pulse (loading L) and ticks (each set
+    # timer at the vector's level); the vectors drive tick, home and rand_policy too.
+    compiled = compile_maze(load_maze("circulatory"), **options)
+    synthesis = build_cell(compiled, prove=False)
+    vectors = cell_test_vectors(compiled, 400)
+    assert {v.tick for v in vectors} == {0, 1} and {v.home for v in vectors} == {0, 1}
+    gates = synthesis.gates_verilog.replace("module cellsynth_cell(",
+                                            "module cellsynth_cell_gates(")
+    mutated = _mutants(synthesis.gates_verilog, 30)
+    results, code = _run(tmp_path, compiled, "\n".join([synthesis.verilog, gates, *mutated]),
+                         vectors)
+    assert results.pop("cellsynth_cell") == "PASS" and results.pop("cellsynth_cell_gates") == "PASS"
+    assert len(results) == len(mutated) and set(results.values()) == {"FAIL"} and code != 0

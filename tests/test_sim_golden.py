@@ -9,9 +9,13 @@ of its own. Each history is kept as its alive cells and occupied state words per
 that fails says where two histories part: the loop, then the intersection's node and code
 whose count differs, or the state word.
 
+The authors' cell (docs/cell.md, "The authors' features": timer, fresh codes, teach, the
+charge) has cases of its own under both physics, model = gate = rtl.
+
 Regenerate only where an issue changes the semantics on purpose::
 
-    python tests/test_sim_golden.py --write
+    python tests/test_sim_golden.py --write           # every case
+    python tests/test_sim_golden.py --write-new       # only the cases the file lacks
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from pathlib import Path
 import numba
 import pytest
 
-from cellsynth.compiler import compile_maze, load_maze, random_maze
+from cellsynth.compiler import AUTHORS_CELL, compile_maze, load_maze, random_maze
 from cellsynth.sim import Params, simulator
 from cellsynth.sim.engine import Execution, key_value
 
@@ -78,6 +82,35 @@ def _compiled(maze: str):
     if maze not in _COMPILED:
         _COMPILED[maze] = compile_maze(MAZES[maze]())
     return _COMPILED[maze]
+
+
+#: The authors' cell under the loop model (decay below 1, so timers outlast a loop) and
+#: under their dynamics with the paper's sensing.
+AUTHORS = {
+    "authors-loop": Params(cells=90, loops=6, seed=4, p_decay=0.3, p_flip=0.02, rho=1.5),
+    "authors-transit": Params(cells=60, loops=4, seed=6, physics="transit", dwell="authors",
+                              pairs="all", p_decay=0.0, init_success="zero", p_lost=0.02,
+                              record_every=6),
+}
+
+
+def authors_cases():
+    for maze in ("circulatory", "random-14-3"):
+        for params in AUTHORS:
+            for backend, cells in (("model", None), ("gate", None), ("rtl", 16)):
+                yield maze, params, backend, cells
+
+
+def _authors_key(maze: str, params: str, backend: str, cells: int | None) -> str:
+    return f"{maze}/{params}/{backend}" + (f"/{cells}" if cells else "") + "/authors"
+
+
+def run_authors_case(maze: str, params: str, backend: str, cells: int | None) -> dict:
+    cm = compile_maze(MAZES[maze](), **AUTHORS_CELL)
+    run = AUTHORS[params]
+    if not cm.maze.targets:
+        run = run.with_(schedule=((1, (cm.maze.nodes[5],)),))
+    return recorded(simulator(backend)(cm, run if cells is None else run.with_(cells=cells)))
 
 
 def recorded(history) -> dict:
@@ -221,6 +254,14 @@ def test_histories_do_not_depend_on_threads(golden, threads, maze, params, backe
            execution=Execution(threads=threads, cells_per_thread=1, block_words=1))
 
 
+@pytest.mark.parametrize("maze, params, backend, cells", list(authors_cases()))
+def test_the_authors_cell_matches_golden(golden, maze, params, backend, cells):
+    cm = compile_maze(MAZES[maze](), **AUTHORS_CELL)
+    difference = first_difference(cm, golden[_authors_key(maze, params, backend, cells)],
+                                  run_authors_case(maze, params, backend, cells))
+    assert difference is None, f"{_authors_key(maze, params, backend, cells)}: {difference}"
+
+
 def test_bit_exact_backends_share_the_golden(golden):
     # Model and gate agree at full size, model and rtl at the rtl's few cells.
     for maze in MAZES:
@@ -231,6 +272,10 @@ def test_bit_exact_backends_share_the_golden(golden):
                 small, rtl = (golden[_key(maze, params, b, 20, credit)]
                               for b in ("model", "rtl"))
                 assert model == gate and small == rtl
+    for maze in ("circulatory", "random-14-3"):
+        for params in AUTHORS:
+            assert (golden[_authors_key(maze, params, "model", None)]
+                    == golden[_authors_key(maze, params, "gate", None)])
 
 
 def test_scope_and_region_credit_alike_where_the_paper_looks(golden):
@@ -266,7 +311,17 @@ def test_a_perturbed_history_says_where_it_parts(golden):
         f"loop 2: {expected['alive'][2] - 1} cells alive against {expected['alive'][2]}")
 
 
-if __name__ == "__main__" and "--write" in sys.argv:
-    histories = {_key(*case): run_case(*case) for case in cases()}
+def _all_cases() -> dict[str, tuple]:
+    """Every case's key, with the function and arguments that run it."""
+    found: dict[str, tuple] = {_key(*c): (run_case, c) for c in cases()}
+    found.update({_authors_key(*c): (run_authors_case, c) for c in authors_cases()})
+    return found
+
+
+if __name__ == "__main__" and ("--write" in sys.argv or "--write-new" in sys.argv):
+    kept = load_golden() if "--write-new" in sys.argv else {}
+    histories = {key: kept[key] if key in kept else run(*case)
+                 for key, (run, case) in _all_cases().items()}
     write_golden(histories)
-    print(f"wrote {len(histories)} golden histories to {GOLDEN}")
+    print(f"wrote {len(histories)} golden histories ({len(histories) - len(kept)} new) to "
+          f"{GOLDEN}")

@@ -114,7 +114,7 @@ def test_a_history_in_which_cells_meet_and_learn():
 
 
 @pytest.mark.parametrize("maze, rule", [
-    (m, r) if (m, r) in (("circulatory", "paper"), ("circulatory", "authors"))
+    (m, r) if (m, r) in (("circulatory", "paper"), ("circulatory", "whole"))
     else pytest.param(m, r, marks=pytest.mark.slow)
     for m, r in itertools.product(MAZES, RULES)])
 def test_a_charged_cell_on_every_backend_equals_the_reference(maze, rule):

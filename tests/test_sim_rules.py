@@ -16,7 +16,7 @@ from cellsynth.sim import (
 from cellsynth.sim.engine import StateLayout
 from cellsynth.sim.engine._internal import transition_tables
 
-RULES = ("paper", "keep", "authors")
+RULES = ("paper", "keep", "whole")
 
 
 @pytest.fixture(scope="module")
@@ -41,11 +41,11 @@ def test_the_rules_give_different_ensembles(circulatory):
     words = {rule: simulate(circulatory.with_rule(rule), params).policies[-1]
              for rule in RULES}
     assert not np.array_equal(words["paper"].counts, words["keep"].counts)
-    assert len(words["authors"].keys[0]) == 1           # a 5-bit policy word
+    assert len(words["whole"].keys[0]) == 1           # a 5-bit policy word
 
 
-def test_authors_fields_share_the_one_success_bit(circulatory):
-    history = simulate(circulatory.with_rule("authors"), Params(cells=300, loops=3))
+def test_whole_fields_share_the_one_success_bit(circulatory):
+    history = simulate(circulatory.with_rule("whole"), Params(cells=300, loops=3))
     with_success = history.fields[..., 1].sum(axis=2)    # (loops + 1, I): cells per field
     assert (with_success[:, 0] == with_success[:, 1]).all()
     assert (history.fields.sum(axis=(2, 3)) == history.alive[:, None]).all()
@@ -60,8 +60,8 @@ def test_count_tables_follow_the_rule(circulatory):
     assert tables.encounter[a, b].tolist() == [a, a]
     paper = transition_tables(circulatory)
     assert paper.encounter[a, b].tolist() == [a, b]      # listening, it takes b's fields
-    authors = transition_tables(circulatory.with_rule("authors"))
-    assert authors.detect.shape == (1 << 6, 2)
+    whole = transition_tables(circulatory.with_rule("whole"))
+    assert whole.detect.shape == (1 << 6, 2)
 
 
 @pytest.mark.slow

@@ -276,7 +276,7 @@ def test_a_traced_gate_run_under_transit_is_the_untraced_one(tmp_path):
     assert traced.same(simulator("gate")(cm, p)) and (tmp_path / "t.vcd").stat().st_size
 
 
-@pytest.mark.parametrize("rule", [pytest.param("keep", marks=pytest.mark.slow), "authors"])
+@pytest.mark.parametrize("rule", [pytest.param("keep", marks=pytest.mark.slow), "whole", "teach"])
 def test_every_rule_under_transit_equals_the_reference(rule):
     cm = compiled("random-14-3").with_rule(rule)
     for backend in ("model", "gate"):

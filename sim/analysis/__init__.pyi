@@ -37,6 +37,7 @@ from ._metrics import (
     median_range,
     neutral_fields,
     on_target,
+    on_target_share,
     on_target_tallies,
     target_policies,
     tv_distance,
@@ -78,7 +79,8 @@ __all__ = [
     # references
     "particle_filter", "bayes_limit", "PolicyTrace", "EXACT_POLICIES", "APPROXIMATE_PARTICLES",
     # metrics
-    "tv_distance", "field_marginals", "target_policies", "on_target", "on_target_tallies",
+    "tv_distance", "field_marginals", "target_policies", "on_target", "on_target_share",
+    "on_target_tallies",
     "convergence_loop", "convergence_of", "neutral_fields", "homozygosity",
     "mean_ci", "median_range",
     # comparisons, faults, reports

@@ -84,11 +84,12 @@ EXPECTED = {
             "ensemble approaches the filter as rho grows: from rho = 10 on its spreads are "
             "expected to agree with the filter's, and its means from rho = 100 on "
             "(docs/studies.md, \"Encounter rules\").",
-    "authors": "What to expect: under the authors' rule one success bit cannot tell which "
-               "decision a detection was about, so on a maze of more than one intersection "
-               "the means are expected to differ from the filter's at every rho "
-               "(docs/studies.md, \"Encounter rules\").",
+    "whole": "What to expect: under the whole rule one success bit cannot tell which "
+             "decision a detection was about, so on a maze of more than one intersection "
+             "the means are expected to differ from the filter's at every rho "
+             "(docs/studies.md, \"Encounter rules\").",
 }
+EXPECTED["teach"] = EXPECTED["whole"].replace("the whole rule", "the teach rule")
 
 
 def chain_report(compiled: CompiledMaze, cell: dict[str, Any], agrees: bool,

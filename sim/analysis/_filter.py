@@ -104,7 +104,7 @@ def particle_filter(compiled: CompiledMaze, params: Params, *,
     1.0
     """
     check_targets(compiled, params)
-    compiled = compiled.with_rule(DEFAULT_RULE)   # the filter's own rule, not the cell's
+    compiled = _filters_cell(compiled)
     how = walks_for(compiled, params.credit, walks, tables)
     # A particle costs as a cell of the general path (its own per-cell rows).
     check_resources(compiled, params, "model", how.slots, "nodes")
@@ -169,10 +169,13 @@ def bayes_limit(compiled: CompiledMaze, params: Params, *,
     ([[0.5, 0.5], [0.8, 0.2], [0.941, 0.059]], 'exact')
     """
     check_targets(compiled, params)
-    compiled = compiled.with_rule(DEFAULT_RULE)   # the filter's own rule, not the cell's
+    compiled = _filters_cell(compiled)
     if compiled.counts.total_policies > EXACT_POLICIES or compiled.policy_bits > DENSE_BITS:
-        trace = particle_filter(compiled, params.with_(cells=APPROXIMATE_PARTICLES,
-                                                       seed=params.seed + 7919))
+        # (The filter's particles meet no one: a transit run's "every pair" is not theirs,
+        # and would be refused at this many cells.)
+        run = params.with_(cells=APPROXIMATE_PARTICLES, seed=params.seed + 7919,
+                           **({"pairs": "matching"} if params.pairs == "all" else {}))
+        trace = particle_filter(compiled, run)
         error = 0.5 / math.sqrt(APPROXIMATE_PARTICLES)
         return PolicyTrace(trace.alive, trace.fields, trace.policies, trace.dense,
                            f"approximated by a particle filter of {APPROXIMATE_PARTICLES} "
@@ -237,3 +240,10 @@ def _resample(a: np.ndarray, detect: np.ndarray, shape: tuple[int, ...]) -> np.n
         view[k] = shape[k]
         result = result * q.reshape(view)
     return result
+
+
+def _filters_cell(compiled: CompiledMaze) -> CompiledMaze:
+    """The maze as the filter reads it: the paper's rule, one success bit a field, none of
+    the cell's options (the filter's own rule, not the cell's)."""
+    return (compiled.with_rule(DEFAULT_RULE).with_charge(False).with_timer(0)
+            .with_rerandomize(False))

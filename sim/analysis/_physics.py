@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from cellsynth.compiler import (
+    AUTHORS_CELL,
     SCHEMA_VERSION,
     CompiledMaze,
     NodeId,
@@ -32,7 +33,14 @@ from cellsynth.compiler import (
     format_table,
     load_maze,
 )
-from cellsynth.sim.engine import MAX_SECONDS, Params, ScenarioError, estimate
+from cellsynth.sim.engine import (
+    AUTHORS_DEFAULTS,
+    AUTHORS_PARAMS,
+    MAX_SECONDS,
+    Params,
+    ScenarioError,
+    estimate,
+)
 
 from ._compare import at_loops, axis_of, compare
 from ._figures import loop_ticks, save_figure, subplots
@@ -58,17 +66,18 @@ PHYSICS_MAZES: dict[str, Callable[[], tuple[CompiledMaze, NodeId]]] = {
     "authors n12 #4": lambda: _authors(12, 4),
 }
 
-#: The physics compared: their parameters over the study's, and whether the cell is
-#: built with the charge. The authors' dynamics in full (their timer and fresh policies at
-#: start) are not built yet; the last two rows have what of them is, from their start (no
-#: cell successful), with the study's sensing and with theirs (no false detections).
-_AUTHORS = {"physics": "transit", "dwell": "authors", "init_success": "zero"}
-VARIANTS: dict[str, tuple[dict[str, Any], bool]] = {
-    "loop (the paper)": ({}, False),
-    "transit, meeting at start": ({"physics": "transit", "meet": "start"}, False),
-    "transit, meeting everywhere": ({"physics": "transit"}, False),
-    "transit, the authors' dwell, charge and start": (_AUTHORS, True),
-    "the same, sensing without errors": ({**_AUTHORS, "p_fp": 0.0, "p_fn": 0.0}, True),
+#: The physics compared: their parameters over the study's, and the cell's options
+#: (:func:`~cellsynth.compiler.compile_maze`'s). The last two rows are the authors'
+#: dynamics in full (``--authors``: their cell, their transit), with the paper's sensing
+#: and with theirs (no false detections).
+_AUTHORS = {**AUTHORS_DEFAULTS, **AUTHORS_PARAMS}
+VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
+    "loop (the paper)": ({}, {}),
+    "transit, meeting at start": ({"physics": "transit", "meet": "start"}, {}),
+    "transit, meeting everywhere": ({"physics": "transit"}, {}),
+    "the authors' dynamics, the paper's sensing": (
+        {**_AUTHORS, "p_fp": 0.1, "p_fn": 0.1}, AUTHORS_CELL),
+    "the authors' dynamics (--authors)": (_AUTHORS, AUTHORS_CELL),
 }
 
 
@@ -108,6 +117,14 @@ def _check_time(built: dict[str, tuple[CompiledMaze, NodeId]], base: Params,
                             f"fewer --seeds, cells or loops")
 
 
+def _with_cell(compiled: CompiledMaze, cell: dict[str, Any]) -> CompiledMaze:
+    """``compiled``'s cell built with the options ``cell`` (none: the paper's)."""
+    if not cell:
+        return compiled
+    return (compiled.with_rule(cell["rule"]).with_charge(cell["charge"])
+            .with_timer(cell["timer"], cell["delta"]).with_rerandomize(cell["rerandomize"]))
+
+
 def physics_study(seeds: int = 5, params: Params | None = None,
                   mazes: tuple[str, ...] = tuple(PHYSICS_MAZES),
                   progress: Callable[[int], None] | None = None
@@ -121,10 +138,10 @@ def physics_study(seeds: int = 5, params: Params | None = None,
     curves: dict[str, dict[str, Any]] = {}
     for done, (name, (cm, target)) in enumerate(built.items(), start=1):
         curves[name] = {}
-        for physics, (change, charge) in VARIANTS.items():
+        for physics, (change, cell) in VARIANTS.items():
             run = base.with_(**change, schedule=((1, (target,)),))
             value = getattr(run, axis_of(run))
-            c = compare(cm.with_charge(charge), run, "model", [value], seeds)
+            c = compare(_with_cell(cm, cell), run, "model", [value], seeds)
             ours, theirs = c.on_route[value].mean(axis=0), c.on_route[None].mean(axis=0)
             test = None if c.tests is None else c.tests[value]
             rows.append(PhysicsRow(name, str(target), physics, _first(ours), _first(theirs),
@@ -163,7 +180,8 @@ def physics_report(rows: list[PhysicsRow], seeds: int, params: Params,
             f"{params.cells} cells, {params.loops} loops; transit read at mean loops)")
     note = ("Means and spreads: the two-sample test of the ensemble's runs against the "
             "filter's (compare's), on every loop's field shares. 'never': not within the "
-            "loops run. The authors' timer and fresh policies at start are not built yet.")
+            "loops run. The authors' dynamics: their cell and transit (--authors), with "
+            "their perfect sensing and with the paper's p_fp = p_fn = 0.1.")
     return f"{'# ' * md}{head}\n\n{table}\n\n{note}\n"
 
 

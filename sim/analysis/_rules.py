@@ -32,8 +32,8 @@ from typing import Any
 import numpy as np
 
 from cellsynth.compiler import (
-    RULES,
     SCHEMA_VERSION,
+    STUDIED_RULES,
     CompiledMaze,
     check_format,
     compile_maze,
@@ -105,13 +105,13 @@ class RuleStudy:
                 "points": [p.as_json() for p in self.points]}
 
 
-def rule_hardware(compiled: CompiledMaze, rules: Sequence[str] = tuple(RULES)
+def rule_hardware(compiled: CompiledMaze, rules: Sequence[str] = STUDIED_RULES
                   ) -> dict[str, dict[str, Any]]:
     """Each rule's cell synthesized and proved: B, flip-flops, gates, transistors.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
-    >>> hw = rule_hardware(compile_maze(load_maze("circulatory")), ("paper", "authors"))
-    >>> hw["paper"]["flip_flops"], hw["authors"]["flip_flops"], hw["authors"]["equivalence"]
+    >>> hw = rule_hardware(compile_maze(load_maze("circulatory")), ("paper", "whole"))
+    >>> hw["paper"]["flip_flops"], hw["whole"]["flip_flops"], hw["whole"]["equivalence"]
     (7, 6, 'proved')
     """
     out = {}
@@ -143,7 +143,7 @@ def _loop1_ratio(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def rho_axis(compiled: CompiledMaze, params: Params, rhos: Sequence[float], runs: int, *,
-             rules: Sequence[str] = tuple(RULES), schedulers: Sequence[str] = ("matching",),
+             rules: Sequence[str] = STUDIED_RULES, schedulers: Sequence[str] = ("matching",),
              backend: str = "model", hardware: bool = True,
              progress: Callable[[int], None] | None = None) -> RuleStudy:
     """The study for one maze under ``params.credit`` (see the module docstring); ensemble

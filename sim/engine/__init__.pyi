@@ -19,6 +19,8 @@ from .backends import (
     rtl_backend,
 )
 from .config import (
+    AUTHORS_DEFAULTS,
+    AUTHORS_PARAMS,
     DWELL,
     INIT_SUCCESS,
     MEET,
@@ -41,7 +43,8 @@ from .walks import NodeWalks, PathWalks, TableWalks, Walks, walks_for
 __all__ = [
     "ScenarioError",
     # running an ensemble
-    "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
+    "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
+    "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "DWELL", "MEET", "PAIRS",
     "Execution", "History", "Tally",
     "key_value",
     "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "resolve_nodes",

@@ -38,13 +38,27 @@ from .walks._choice import auto_walks
 from .walks._tables import TABLE_POLICIES
 
 __all__ = ["Estimate", "estimate", "check_resources", "check_runs", "available_memory",
-           "COUNT_TRANSIT",
+           "COUNT_TRANSIT", "count_refuses",
            "MAX_SECONDS",
            "measured_peak"]
 
 #: Why the count backend refuses transit physics.
 COUNT_TRANSIT = ("The count backend counts whole loops of the loop model; physics 'transit' "
                  "needs a per-cell backend (model, gate or rtl)")
+
+#: Why the count backend refuses a cell with a timer or fresh codes.
+COUNT_TIMED = ("The count backend tabulates one loop's transitions of cells without a timer "
+               "or fresh codes; a cell with {} needs a per-cell backend (model, gate or rtl)")
+
+
+def count_refuses(compiled: CompiledMaze, params: Params) -> str | None:
+    """Why the count backend cannot run ``compiled`` under ``params``, or None."""
+    if params.transit:
+        return COUNT_TRANSIT
+    features = [name for name, on in (("a timer", compiled.timer),
+                                      ("rerandomize", compiled.rerandomize)) if on]
+    return COUNT_TIMED.format(" and ".join(features)) if features else None
+
 
 #: Longest estimated run accepted, in seconds (a working day).
 MAX_SECONDS = 8 * 3600
@@ -88,8 +102,8 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
     """The memory and time a run of ``backend`` (``model``, ``gate``, ``rtl``, ``count``) with
     ``slots`` detection slots per walk needs; ``walks``: how its walks are made,
     ``tables``, ``paths`` or ``nodes`` (None: as ``walks = "auto"`` decides)."""
-    if params.transit and backend == "count":   # refused where every study asks first
-        raise ScenarioError(COUNT_TRANSIT)
+    if backend == "count" and (why := count_refuses(compiled, params)):
+        raise ScenarioError(why)                 # refused where every study asks first
     I, B, loops = compiled.I, compiled.B, params.loops + 1
     key = 8 + max(1, -(-B // 8))
     distinct = min(float(params.cells), _power(B), float(MAX_TALLY))

@@ -6,7 +6,9 @@ field codes (M, I) and success bits (M, S). The encounter rule is stated here on
 the model, as a compiled loop over the pairs (numba; several threads, any number giving
 the same states): field k is taken from the partner where "partner's bit k set and (own bit k
 clear or listening)"; under ``keep`` without "or listening", and under
-``authors`` every field reads the one success bit (docs/cell.md).
+``whole`` and ``teach`` every field reads the one success field (docs/cell.md). A cell
+with a timer (or the ``teach`` rule's "only a policy that differs", which only a timer can
+tell from ``whole``) runs :mod:`._timers`' plain numpy statement of the same rule.
 
 The pairs' random reads and writes have their lines prefetched some pairs ahead where the
 states pass a core's cache (a pair's cells are random, so each would otherwise wait on
@@ -23,6 +25,7 @@ from cellsynth.compiler import CompiledMaze
 from .._execution import Execution, shares
 from .._jit import PREFETCH_PAST, jit, prefetch_read, prefetch_write, shared
 from ..state._layout import StateLayout, States, state_dtype
+from ._timers import timer_decay, timer_detect, timer_encounter, timer_home, timer_tick
 
 __all__ = ["ModelBackend"]
 
@@ -44,25 +47,36 @@ class ModelBackend:
     def __init__(self, compiled: CompiledMaze, cells: int, *,
                  execution: Execution | None = None) -> None:
         self.layout = StateLayout(compiled)
+        self.compiled = compiled
         self.listen_when_successful = compiled.successful_listen
         self.charge = compiled.charge
+        self.timed = compiled.timer > 0
         self.states = self.layout.empty(cells)
+        self.counts = np.zeros((cells, self.layout.F), dtype=np.int64)
 
     def initialize(self, states: States) -> None:
         self.load(states)
 
     def load(self, states: States) -> None:
         self.states = self.layout.coerce(states).copy()
+        if self.timed:        # a timer cell's counts are kept as counts (module _timers)
+            self.counts = self.layout.timers(self.states.success)
 
     def read(self) -> States:
+        if self.timed:
+            return States(self.states.fields.copy(), self.layout.from_timers(self.counts))
         return self.states.copy()
 
     def words(self) -> np.ndarray:
+        states = self.read() if self.timed else self.states
         if self.layout.B > 64:
-            return self.layout.planes(self.states)
-        return self.layout.words(self.states, state_dtype(self.layout.B))
+            return self.layout.planes(states)
+        return self.layout.words(states, state_dtype(self.layout.B))
 
     def decay(self, clear: np.ndarray) -> None:
+        if self.timed:
+            timer_decay(self.counts, clear)
+            return
         success = self.states.success
         _decay(success, np.ascontiguousarray(np.atleast_2d(clear), dtype=np.bool_),
                shares(len(success), _PAIRS))
@@ -79,14 +93,30 @@ class ModelBackend:
         return np.where(region > 0, codes, 0).astype(np.int64)
 
     def detect(self, credit: np.ndarray, sets: np.ndarray) -> None:
+        if self.timed:
+            timer_detect(self.counts, credit, sets, self.compiled.timer)
+            return
         success = self.states.success
         _detect(success, np.asarray(credit), np.asarray(sets, dtype=np.bool_),
                 shares(len(success), _PAIRS))
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
+        if self.timed:
+            timer_encounter(self.compiled, self.states.fields, self.counts,
+                            self.layout.columns, a, b, listen_a)
+            return
         _encounter(self.states.fields, self.states.success, self.layout.columns,
                    np.asarray(a), np.asarray(b), np.asarray(listen_a, dtype=np.bool_),
                    self.listen_when_successful, self.charge, shares(len(a), _PAIRS))
+
+    def tick(self) -> None:
+        if self.timed:
+            timer_tick(self.counts)
+
+    def home(self, cells: np.ndarray, codes: np.ndarray) -> None:
+        if self.compiled.rerandomize:
+            counts = self.counts if self.timed else self.states.success.astype(np.int64)
+            timer_home(self.states.fields, counts, self.layout.columns, cells, codes)
 
     def close(self) -> None:
         pass
@@ -155,7 +185,7 @@ def _pairs(fields, success, columns, a, b, listen, successful_listen,
 def _charge(success, columns, a, b, listen, successful_listen):  # pragma: no cover
     # The success bits of the fields :func:`_pairs` took, from the bits before the pair met
     # (the rule reads them, never the charge's): a column read by one field only is set as
-    # its take says; the one column every field reads (``authors``) is read once first.
+    # its take says; the one column every field reads (``whole``, ``teach``) is read once first.
     one = np.uint8(1)
     listens = np.uint8(successful_listen)
     I, S = len(columns), success.shape[1]

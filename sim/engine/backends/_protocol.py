@@ -22,21 +22,29 @@ cell's ports, vectorized:
     :mod:`~cellsynth.sim.engine.state._lanes`); the caller reads it before the next call
     (a backend may reuse the array);
 ``decay(clear)``
-    clear the success bits set in ``clear``, (M, S) bool, or (1, S) for every cell
-    alike (physics, written into the flip-flops; no clock edge);
+    clear the success fields set in ``clear``, (M, F) bool, or (1, F) for every cell
+    alike (physics, written into the flip-flops; no clock edge; F success fields, a bit
+    each or a timer's t bits, :class:`~cellsynth.sim.engine.StateLayout`);
 ``direction(region)``
     the combinational ``direction`` output of every cell with its ``region``
     input driven to ``region[cell]`` (an int: every cell alike), integers of shape (M,)
     (no clock edge);
 ``detect(credit, sets)``
     one clock edge on which every cell whose credit set, row ``credit[cell]`` of
-    ``sets`` ((M,) integers into a (K, S) bool table laid out as the success bits; the
+    ``sets`` ((M,) integers into a (K, F) bool table laid out as the success fields; the
     harness's row 0 is the empty set), is not empty sees ``detect`` = 1 and ``credit`` =
     that row, and every other cell ``detect`` = 0 (a table, as a maze has few credit
     sets: a byte a cell, whatever S is);
 ``encounter(a, b, listen_a)``
     one clock edge on which cells ``a[i]`` and ``b[i]`` (all distinct) meet,
     ``a[i]`` with ``listen`` = ``listen_a[i]`` and ``b[i]`` with the opposite;
+``tick()``
+    one clock edge on which every cell sees ``tick`` = 1 (a cell with a timer counts its
+    success timers down; for a cell without, no edge);
+``home(cells, codes)``
+    one clock edge on which the cells ``cells`` ((n,) ids) see ``home`` = 1 and ``rand_policy``
+    = the field codes ``codes[i]`` ((n, I)), every other cell ``home`` = 0 (a cell that
+    rerandomizes takes them where unsuccessful; for a cell that does not, no edge);
 ``close()``
     the run is over (flush waveforms).
 """
@@ -73,6 +81,10 @@ class CellBackend(Protocol):
     def detect(self, credit: np.ndarray, sets: np.ndarray) -> None: ...
 
     def encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None: ...
+
+    def tick(self) -> None: ...
+
+    def home(self, cells: np.ndarray, codes: np.ndarray) -> None: ...
 
     def close(self) -> None: ...
 

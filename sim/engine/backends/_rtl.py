@@ -129,7 +129,8 @@ class RtlBackend:
         states = self.layout.coerce(states)
         n, full = len(self.cell), (1 << self.S) - 1
         policies = [self._policy(row) for row in states.fields.tolist()]
-        successes = [self._bits(row) for row in states.success.tolist()]
+        # The detect pulse's credit: the success fields set (a timer: loaded with L).
+        successes = [self._bits(row) for row in self.layout.successful(states.success).tolist()]
 
         async def command(ctx) -> None:
             await self._edge(ctx, {"rst": [1] * n})
@@ -155,7 +156,7 @@ class RtlBackend:
 
     def decay(self, clear: np.ndarray) -> None:
         states = self.read()
-        states.success[...] &= ~np.asarray(clear, dtype=bool)
+        states.success[...] &= ~np.repeat(np.asarray(clear, dtype=bool), self.layout.t, axis=1)
         self.load(states)
 
     def read(self) -> States:
@@ -175,7 +176,8 @@ class RtlBackend:
         return sum(int(c) << i.lsb for c, i in zip(codes, self.compiled.intersections))
 
     def _bits(self, row: list[bool]) -> int:
-        return sum(int(bit) << (self.S - 1 - c) for c, bit in enumerate(row))
+        """The word of bits ``row``, column 0 the most significant."""
+        return sum(int(bit) << (len(row) - 1 - c) for c, bit in enumerate(row))
 
     def words(self) -> np.ndarray:
         states = self.read()
@@ -215,6 +217,25 @@ class RtlBackend:
                     inputs["rx_policy"][me], inputs["rx_success"][me] = tx[other]
                     inputs["listen"][me] = int(hears)
             await self._edge(ctx, inputs)
+        self._run(command)
+
+    def tick(self) -> None:
+        if not self.compiled.timer:
+            return
+
+        async def command(ctx) -> None:
+            await self._edge(ctx, {"tick": [1] * len(self.cell)})
+        self._run(command)
+
+    def home(self, cells: np.ndarray, codes: np.ndarray) -> None:
+        if not self.compiled.rerandomize:
+            return
+        at, rand = [0] * len(self.cell), [0] * len(self.cell)
+        for c, row in zip(np.asarray(cells).tolist(), np.asarray(codes).tolist()):
+            at[c], rand[c] = 1, self._policy(row)
+
+        async def command(ctx) -> None:
+            await self._edge(ctx, {"home": at, "rand_policy": rand})
         self._run(command)
 
     def close(self) -> None:

@@ -18,12 +18,13 @@ import numpy as np
 from vcd import VCDWriter
 
 from cellsynth.compiler import CompiledMaze
-from cellsynth.hdl import PORTS, port_widths
+from cellsynth.hdl import PORTS, cell_ports, port_widths
 
 __all__ = ["CellTrace", "SIGNALS"]
 
 
-#: The signals traced per cell, in file order: the cell's ports, then its registers.
+#: The signals a cell may have traced, in file order: the ports, then its registers (a
+#: trace holds those of its cell, :attr:`CellTrace.signals`).
 SIGNALS = (*PORTS, "policy", "success")
 
 
@@ -37,11 +38,13 @@ class CellTrace:
         # No date: the same run writes the same file.
         self.writer = VCDWriter(self.file, timescale="1 ns", date="", version="cellsynth")
         widths = port_widths(compiled)
+        #: The signals traced per cell: the ports this cell has, then its registers.
+        self.signals = (*cell_ports(compiled), "policy", "success")
         self.clock = self.writer.register_var("ensemble", "clk", "wire", size=1, init=0)
         self.reset = self.writer.register_var("ensemble", "rst", "wire", size=1, init=0)
         self.vars = {(c, name): self.writer.register_var(
             f"ensemble.cell{c}", name, "reg" if name in ("policy", "success") else "wire",
-            size=widths[name], init=0) for c in self.cells for name in SIGNALS}
+            size=widths[name], init=0) for c in self.cells for name in self.signals}
         self.time = 0
 
     def sample(self, values: Mapping[str, np.ndarray]) -> None:
@@ -51,7 +54,7 @@ class CellTrace:
         rst = values.get("rst")
         self.writer.change(self.reset, self.time, int(np.asarray(rst).any()) if rst is not None
                            else 0)
-        for name in SIGNALS:
+        for name in self.signals:
             row = values.get(name)
             if row is None:
                 continue

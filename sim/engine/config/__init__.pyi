@@ -2,6 +2,8 @@
 and for the package's lazy loading (``__init__.py``)."""
 
 from ._params import (
+    AUTHORS_DEFAULTS,
+    AUTHORS_PARAMS,
     DWELL,
     INIT_SUCCESS,
     MAX_COUNT,
@@ -16,6 +18,7 @@ from ._params import (
 )
 from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
 
-__all__ = ["Params", "WALKS", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
+__all__ = ["Params", "WALKS", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
+           "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "DWELL", "MEET", "PAIRS",
            "MAX_COUNT", "check_targets", "resolve_nodes", "Scenario", "load_scenario",
            "scenario_from_dict", "bundled_scenarios"]

@@ -21,7 +21,8 @@ if TYPE_CHECKING:   # (annotations only: the command line reads Params without t
 from .._errors import ScenarioError
 
 __all__ = ["Params", "WALKS", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
-           "TRANSIT_DEFAULTS", "MAX_COUNT", "resolve_nodes", "check_targets"]
+           "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "TRANSIT_DEFAULTS", "MAX_COUNT",
+           "resolve_nodes", "check_targets"]
 
 #: Largest number of cells or loops: counts are 64-bit integers, with headroom for sums.
 MAX_COUNT = 2**62
@@ -38,6 +39,14 @@ DWELL = ("given", "authors")
 MEET = ("everywhere", "start")
 #: Who meets at a node: a uniformly random matching, or every pair in a random order.
 PAIRS = ("matching", "all")
+#: The authors' dynamics (docs/transit.md), what ``authors`` sets: transit, their dwell,
+#: meetings everywhere, every pair in turn, each pair meeting.
+AUTHORS_PARAMS = {"physics": "transit", "dwell": "authors", "meet": "everywhere",
+                  "pairs": "all", "p_meet": 1.0}
+#: What ``authors`` sets where the run does not say: their sensor (no false positives or
+#: negatives), no decay at the start (their timer is the decay), and cells that start
+#: unsuccessful (their agents' success counts start at 0).
+AUTHORS_DEFAULTS = {"p_fp": 0.0, "p_fn": 0.0, "p_decay": 0.0, "init_success": "zero"}
 #: How a run makes its walks (:mod:`~cellsynth.sim.engine.walks`; never its history):
 #: ``auto``, ``tables``, ``paths``, ``nodes``.
 WALKS = ("auto", "tables", "paths", "nodes")

@@ -22,7 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from cellsynth.compiler import (
+    AUTHORS_CELL,
     DEFAULT_RULE,
+    RENAMED,
     RULES,
     CompiledMaze,
     InputFileError,
@@ -34,13 +36,13 @@ from cellsynth.compiler import (
 )
 
 from .._errors import ScenarioError
-from ._params import Params, check_targets, resolve_nodes
+from ._params import AUTHORS_DEFAULTS, AUTHORS_PARAMS, Params, check_targets, resolve_nodes
 
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios"]
 
 _PARAM_KEYS = {f.name for f in fields(Params)} - {"schedule"}
 _KEYS = _PARAM_KEYS | {"maze", "description", "backend", "targets", "schedule", "rule",
-                       "charge"}
+                       "charge", "timer", "delta", "rerandomize", "authors"}
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,30 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(f"{path}: {error}") from None
 
 
+def _cell(data: dict[str, Any]) -> dict[str, Any]:
+    """The cell options of a scenario's keys (docs/formats.md), ``authors`` the authors'."""
+    given = {key: data[key] for key in AUTHORS_CELL if key in data}
+    rule = given.get("rule", DEFAULT_RULE)
+    if not isinstance(rule, str) or rule not in RULES:
+        hint = RENAMED.get(rule, f"must be one of {', '.join(RULES)}") \
+            if isinstance(rule, str) else f"must be one of {', '.join(RULES)}"
+        raise ScenarioError(f"Key 'rule' {hint}, not {rule!r}")
+    for key in ("charge", "rerandomize", "authors"):
+        if not isinstance(data.get(key, False), bool):
+            raise ScenarioError(f"Key {key!r} must be true or false, not {data[key]!r}")
+    for key in ("timer", "delta"):
+        value = data.get(key, 0)
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            raise ScenarioError(f"Key {key!r} must be a whole number of steps, not {value!r}")
+    if data.get("authors"):
+        for key, value in given.items():
+            if value != AUTHORS_CELL[key]:
+                raise ScenarioError(f"Key 'authors' builds the authors' cell ({key} = "
+                                    f"{AUTHORS_CELL[key]!r}); {key} = {value!r} contradicts it")
+        return dict(AUTHORS_CELL)
+    return given
+
+
 def scenario_from_dict(data: dict[str, Any], folder: Path = Path(".")) -> Scenario:
     """Build a scenario from parsed TOML; ``folder`` anchors a relative maze path.
 
@@ -114,14 +140,8 @@ def scenario_from_dict(data: dict[str, Any], folder: Path = Path(".")) -> Scenar
         raise ScenarioError("Key 'maze' is missing")
     maze_name = str(data["maze"])
     local = folder / maze_name
-    rule = data.get("rule", DEFAULT_RULE)
-    if not isinstance(rule, str) or rule not in RULES:
-        raise ScenarioError(f"Key 'rule' must be one of {', '.join(RULES)}, not {rule!r}")
-    charge = data.get("charge", False)
-    if not isinstance(charge, bool):
-        raise ScenarioError(f"Key 'charge' must be true or false, not {charge!r}")
-    compiled = compile_maze(load_maze(local if local.is_file() else maze_name), rule=rule,
-                            charge=charge)
+    compiled = compile_maze(load_maze(local if local.is_file() else maze_name),
+                            **_cell(data))
     schedule = []
     if "targets" in data:
         schedule.append((1, _targets(compiled, data["targets"], "targets")))
@@ -136,7 +156,16 @@ def scenario_from_dict(data: dict[str, Any], folder: Path = Path(".")) -> Scenar
     if len(schedule) > 1 and schedule[0][0] == schedule[1][0] == 1:
         raise ScenarioError("Give the loop-1 targets either as 'targets' or in [[schedule]], "
                             "not both")
-    params = Params(**{k: data[k] for k in _PARAM_KEYS if k in data}, schedule=tuple(schedule))
+    given = {k: data[k] for k in _PARAM_KEYS if k in data}
+    if data.get("authors"):                     # the authors' dynamics (docs/transit.md)
+        for key, value in AUTHORS_PARAMS.items():
+            if key in given and given[key] != value:
+                raise ScenarioError(f"Key 'authors' runs the authors' dynamics ({key} = "
+                                    f"{value!r}); {key} = {given[key]!r} contradicts it")
+        given = {**AUTHORS_DEFAULTS, **given, **AUTHORS_PARAMS}
+    elif data.get("timer"):                     # the timer is the success fields' decay
+        given.setdefault("p_decay", 0.0)
+    params = Params(**given, schedule=tuple(schedule))
     return Scenario(compiled, params, str(data.get("backend", "model")),
                     str(data.get("description", "")))
 

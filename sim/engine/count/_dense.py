@@ -45,7 +45,7 @@ from cellsynth.compiler import CompiledMaze
 from cellsynth.hdl import synthesized_netlist
 
 from .._errors import ScenarioError
-from .._resources import COUNT_TRANSIT, check_resources
+from .._resources import check_resources, count_refuses
 from ..backends.gate._backend import GateBackend
 from ..config._params import Params, check_targets
 from ..state._history import History
@@ -140,8 +140,8 @@ def simulate_counts(compiled: CompiledMaze, params: Params, *, netlist=None,
     >>> int(h.alive[-1] + h.lost[-1]) == 10**12
     True
     """
-    if params.transit:
-        raise ScenarioError(COUNT_TRANSIT)
+    if why := count_refuses(compiled, params):
+        raise ScenarioError(why)
     if compiled.B > MAX_COUNT_BITS:          # the occupied states only
         return simulate_occupied(compiled, params, netlist=netlist, progress=progress)
     if params.scheduler == "sequential":

@@ -6,6 +6,7 @@ from ._cells import (
     ExecutionPlan,
     bernoulli,
     execute,
+    fields_of,
     initial_fields,
     initial_success,
     plan_execution,
@@ -14,6 +15,6 @@ from ._matching import alive_ids, match, meetings, pair_levels, random_pairs, ro
 from ._stream import GAMMA, PURPOSES, below, bit, coin, draw, loop_keys, mix, subkey, uniform
 
 __all__ = ["GAMMA", "PURPOSES", "mix", "draw", "uniform", "below", "bit", "coin", "subkey",
-           "loop_keys", "initial_fields", "initial_success", "bernoulli", "ExecutionPlan",
-           "plan_execution", "execute", "ONE", "alive_ids", "match", "meetings",
+           "loop_keys", "initial_fields", "fields_of", "initial_success", "bernoulli",
+           "ExecutionPlan", "plan_execution", "execute", "ONE", "alive_ids", "match", "meetings",
            "random_pairs", "pair_levels", "round_keys"]

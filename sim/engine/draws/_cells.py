@@ -26,7 +26,7 @@ from .._execution import shares
 from .._jit import jit, shared
 from ._stream import GAMMA, _mul32, below, mix, uniform
 
-__all__ = ["initial_fields", "initial_success", "bernoulli", "ExecutionPlan",
+__all__ = ["initial_fields", "fields_of", "initial_success", "bernoulli", "ExecutionPlan",
            "plan_execution", "execute", "ONE"]
 
 #: The threshold of probability 1: a uniform k·2^-53 is below p exactly when k < ⌈p·2^53⌉.
@@ -71,6 +71,28 @@ def _fields_block(fields, radix, key, first):  # pragma: no cover
         for c in range(n):
             for k in range(I):
                 fields[c, k] = below(key, (first + c) * I + k, radix[k])
+
+
+@jit()
+def fields_of(ids, radix, key):  # pragma: no cover
+    """Fields uniform over 0..radix[k] − 1 for the cells ``ids`` only: row i field k is
+    draw ids[i]·I + k of ``key``, as :func:`initial_fields` draws it for cell ids[i].
+
+    ids : (n,) integers; radix : (I,) int64; key : uint64. Returns (n, I) int64.
+
+    >>> import numpy as np
+    >>> radix, key = np.array([7, 4]), np.uint64(5)
+    >>> every = np.zeros((3, 2), np.uint8)
+    >>> initial_fields(every, radix, key)
+    >>> bool((fields_of(np.array([2, 0]), radix, key) == every[[2, 0]]).all())
+    True
+    """
+    I = len(radix)
+    out = np.empty((len(ids), I), dtype=np.int64)
+    for i in range(len(ids)):
+        for k in range(I):
+            out[i, k] = below(key, np.int64(ids[i]) * I + k, radix[k])
+    return out
 
 
 @jit(parallel=True)

@@ -37,7 +37,7 @@ _LOW = np.uint64(0xFFFF_FFFF)
 
 #: The keys of one loop, in the order :func:`loop_keys` gives them (docs/ensemble.md).
 PURPOSES = ("decay", "flip", "loss", "detect", "leftout", "match", "listen", "meet",
-            "first", "second", "fields", "success")
+            "first", "second", "fields", "success", "rand")
 
 
 @jit(inline=True)

@@ -10,6 +10,7 @@ identically produce identical histories, on any number of threads. A loop is its
     ensemble = start(cells, ...)                         # initial states
     for t in 1..T:
         physics(cells, ...)                              # decay, flips      (§5.1)
+        tick(cells, ...); home(cells, ...)               # timers, fresh codes (§9)
         walk_and_detect(cells, walks, ensemble, ...)     # walks, loss, hits (§5.2)
         communicate(cells, ensemble, ...)                # encounter rounds  (§5.3)
         record(history, cells, ensemble)                 # counts            (§5.4)
@@ -35,7 +36,7 @@ from ..state._record import HistoryBuilder
 from ..walks._choice import walks_for
 from ..walks._protocol import Conditions, Walks
 from ..walks._tables import WalkTables
-from ._stages import communicate, physics, record, start, walk_and_detect
+from ._stages import communicate, home, physics, record, start, tick, walk_and_detect
 from ._transit import run_transit
 
 __all__ = ["simulate"]
@@ -84,6 +85,8 @@ def _run(compiled: CompiledMaze, params: Params, cells, how: Walks,
         now = Conditions(params.targets_at(t, compiled.maze.targets), params.p_fp,
                          params.p_fn, params.p_lost)
         physics(cells, layout, params, keys)
+        tick(cells, compiled)
+        home(cells, compiled, ensemble.ids(), keys["rand"])
         walk_and_detect(cells, how, ensemble, now, keys)
         communicate(cells, ensemble, params, keys)
         record(history, cells, ensemble)

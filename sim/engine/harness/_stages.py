@@ -6,6 +6,8 @@ each draw a function of its key and index (:mod:`~cellsynth.sim.engine.draws`):
 
 - :func:`start`: the initial states, drawn and brought into the cells;
 - :func:`physics`: each success bit's decay and each bit's flip (§5.1);
+- :func:`tick` and :func:`home`: a timer cell's countdown, and the fresh codes a cell that
+  rerandomizes takes at the start where it is unsuccessful (docs/transit.md);
 - :func:`walk_and_detect`: every cell's walk from its logic, its loss and its detections,
   each slot one ``detect`` clock edge (§5.2);
 - :func:`communicate`: the matching's rounds or the sequential pairs, each batch of
@@ -26,15 +28,15 @@ from cellsynth.compiler import CompiledMaze
 
 from ..backends._protocol import CellBackend
 from ..config._params import Params
-from ..draws._cells import bernoulli, execute, initial_fields, initial_success
+from ..draws._cells import bernoulli, execute, fields_of, initial_fields, initial_success
 from ..draws._matching import alive_ids, match, meetings, pair_levels, random_pairs, round_keys
 from ..draws._stream import loop_keys
 from ..state._layout import StateLayout, States
 from ..state._record import HistoryBuilder
 from ..walks._protocol import Conditions, Walks
 
-__all__ = ["Ensemble", "initial_states", "start", "physics", "walk_and_detect",
-           "communicate", "record"]
+__all__ = ["Ensemble", "initial_states", "start", "physics", "tick", "home",
+           "walk_and_detect", "communicate", "record"]
 
 Keys = dict[str, np.uint64]
 
@@ -65,9 +67,10 @@ class Ensemble:
 
 def initial_states(compiled: CompiledMaze, params: Params,
                    sequence: np.random.SeedSequence) -> States:
-    """Fields uniform over 0..P_i − 1; success bits fair coins or zero (``init_success``),
-    drawn from the keys of ``sequence``: field k of cell c is draw c·I + k of key
-    ``fields``, success column j draw c·S + j of key ``success``.
+    """Fields uniform over 0..P_i − 1; success fields fair coins or zero
+    (``init_success``), drawn from the keys of ``sequence``: field k of cell c is draw
+    c·I + k of key ``fields``, success field j draw c·F + j of key ``success`` (a timer
+    set is loaded with its full count, as a detection leaves it).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> s = initial_states(compile_maze(load_maze("circulatory")), Params(cells=4),
@@ -80,7 +83,9 @@ def initial_states(compiled: CompiledMaze, params: Params,
     states = layout.empty(params.cells)
     initial_fields(states.fields, layout.radix, keys["fields"])
     if params.init_success == "random" and layout.S:
-        initial_success(states.success, keys["success"])
+        drawn = states.success if layout.t == 1 else np.zeros((params.cells, layout.F), bool)
+        initial_success(drawn, keys["success"])
+        states.success[...] = layout.loaded(drawn)
     return states
 
 
@@ -94,20 +99,36 @@ def start(cells: CellBackend, compiled: CompiledMaze, params: Params,
 
 
 def physics(cells: CellBackend, layout: StateLayout, params: Params, keys: Keys) -> None:
-    """Each set success bit cleared with probability p_decay (draw c·S + j of ``decay``;
-    every bit at 1, none at 0, undrawn), then each of the B bits flipped with probability
+    """Each success field cleared with probability p_decay (draw c·F + j of ``decay``;
+    every one at 1, none at 0, undrawn), then each of the B bits flipped with probability
     p_flip (draw c·B + j of ``flip``, bit 0 the state word's most significant)."""
     M = params.cells
     if params.p_decay == 1.0:
-        cells.decay(np.ones((1, layout.S), dtype=bool))
+        cells.decay(np.ones((1, layout.F), dtype=bool))
     elif params.p_decay > 0.0:
-        clear = np.empty((M, layout.S), dtype=bool)
+        clear = np.empty((M, layout.F), dtype=bool)
         bernoulli(clear, params.p_decay, keys["decay"])
         cells.decay(clear)
     if params.p_flip > 0.0:
         flips = np.empty((M, layout.B), dtype=bool)
         bernoulli(flips, params.p_flip, keys["flip"])
         cells.load(layout.from_bits(layout.bits(cells.read()) ^ flips))
+
+
+def tick(cells: CellBackend, compiled: CompiledMaze) -> None:
+    """One ``tick`` clock edge, on which every timer not at 0 counts down (a cell with a
+    timer; else nothing)."""
+    if compiled.timer:
+        cells.tick()
+
+
+def home(cells: CellBackend, compiled: CompiledMaze, ids: np.ndarray, key: np.uint64) -> None:
+    """The cells ``ids`` at the start: a cell that rerandomizes takes, for every field it
+    is unsuccessful on, the code its ``rand_policy`` input gives, field k of cell c draw c·I + k
+    of ``key`` (uniform over 0..P_k − 1); one ``home`` clock edge (else nothing)."""
+    if compiled.rerandomize and len(ids):
+        radix = np.array([i.P for i in compiled.intersections], dtype=np.int64)
+        cells.home(ids, fields_of(ids, radix, key))
 
 
 def walk_and_detect(cells: CellBackend, walks: Walks, ensemble: Ensemble, now: Conditions,

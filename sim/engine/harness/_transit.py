@@ -4,9 +4,11 @@ Under ``physics = "transit"`` time advances in steps, and a step is these stages
 turn, each a function over plain state, the cells asked through the same protocol
 (:class:`~cellsynth.sim.engine.CellBackend`) as under the loop model::
 
+    tick(cells, ...)            # a timer cell's countdown (one clock edge)
     step_moves(cells, ...)      # dwell or leave; the segment ended detected; edges; loss
     step_meetings(cells, ...)   # the cells sharing a node meet (a clock edge a batch)
     step_physics(cells, ...)    # decay and flips of the cells whose loop just ended
+    home(cells, ...)            # their fresh codes, where they rerandomize
 
 and every ``record_every`` steps :func:`~._stages.record`, with the step and the alive
 cells' mean loops completed. The draws of step s come from the run's seed sequence's
@@ -43,14 +45,14 @@ from ..state._record import HistoryBuilder
 from ..walks._nodes import _set_words, distinct_sets, maze_arrays
 from ..walks._protocol import thresholds
 from ..walks._transit import TransitPlan, record_every, target_reach, transit_plan
-from ._stages import Ensemble, record, start
+from ._stages import Ensemble, home, record, start, tick
 
 __all__ = ["Transit", "run_transit", "step_moves", "step_meetings", "step_physics",
            "STEP_PURPOSES"]
 
 #: The keys of one step, in the order :func:`step_keys` gives them (docs/transit.md).
 STEP_PURPOSES = ("dwell", "loss", "detect", "leftout", "match", "order", "listen", "meet",
-                 "decay", "flip")
+                 "decay", "flip", "rand")
 
 
 def step_keys(sequence: np.random.SeedSequence) -> dict[str, np.uint64]:
@@ -115,7 +117,7 @@ def _detect(cells: CellBackend, transit: Transit) -> None:
     # A last row of every column, which no cell takes: the table then credits every
     # success bit whatever sets a step has, so a gate backend keeps one detect plan for
     # the run instead of making one for each step's mix of sets.
-    sets = np.ones((len(distinct) + 2, transit.layout.S), dtype=bool)
+    sets = np.ones((len(distinct) + 2, transit.layout.F), dtype=bool)
     sets[0] = False
     sets[1:-1] = transit.layout.credit_columns(unpack(distinct, transit.layout.I))
     credit = np.zeros(len(credited), dtype=state_dtype(max(1, len(sets).bit_length())))
@@ -144,13 +146,13 @@ def step_meetings(cells: CellBackend, transit: Transit, keys: dict[str, np.uint6
 
 def step_physics(cells: CellBackend, transit: Transit, keys: dict[str, np.uint64]) -> None:
     """§5.1 for the cells whose loop ended this step, after the meetings at start: each
-    set success bit cleared with p_decay (draw c·S + j of ``decay``), then each bit
+    success field cleared with p_decay (draw c·F + j of ``decay``), then each bit
     flipped with p_flip (draw c·B + j of ``flip``)."""
     arrived, layout, p = transit.moved.arrived, transit.layout, transit.params
     if not arrived.any():
         return
     if p.p_decay > 0.0 and layout.S:
-        clear = np.repeat(arrived[:, None], layout.S, axis=1)
+        clear = np.repeat(arrived[:, None], layout.F, axis=1)
         if p.p_decay < 1.0:
             drawn = np.empty(clear.shape, dtype=bool)
             bernoulli(drawn, p.p_decay, keys["decay"])
@@ -177,9 +179,13 @@ def run_transit(cells: CellBackend, compiled: CompiledMaze, params: Params,
     for s in range(1, params.loops * every + 1):
         keys = step_keys(np.random.SeedSequence(seed, spawn_key=(s,)))
         transit.aim(params.targets_at(-(-s // every), compiled.maze.targets))
+        tick(cells, compiled)
         step_moves(cells, transit, keys)
         step_meetings(cells, transit, keys)
         step_physics(cells, transit, keys)
+        if compiled.rerandomize:          # (else no cell's arrival is read)
+            home(cells, compiled, np.flatnonzero(transit.moved.arrived
+                                                 & transit.ensemble.alive), keys["rand"])
         if s % every == 0:
             record(history, cells, ensemble)
             history.mark(s, transit.mean_loops())

@@ -1,8 +1,10 @@
 """Cells' states (docs/mazes.md): field codes and success bits, and the words they spell.
 
 The backend protocol's unit is :class:`States`: for each of M cells its I field
-codes and its S success bits, as cell-major arrays of shape (M, I) and (M, S); S
-is I, or 1 under the ``authors`` encounter rule (one bit for the whole cell). Nothing in
+codes and its S success bits, as cell-major arrays of shape (M, I) and (M, S). The
+success register holds F success fields (I, or 1 under the ``whole`` and ``teach``
+encounter rules), each one bit, or t bits where the cell has a timer (S = F·t; field c's
+bits are columns c·t to c·t + t − 1, the most significant first). Nothing in
 it grows with 2^B, so a maze of hundreds of intersections costs a few hundred
 bytes a cell. Reports name a state by its **state word** (policy word, then the
 success bits); :class:`StateLayout` converts, computed once per maze:
@@ -76,6 +78,8 @@ class StateLayout:
 
     def __init__(self, compiled: CompiledMaze) -> None:
         self.I, self.S, self.B = compiled.I, compiled.success_bits, compiled.B
+        #: Success fields, and each one's bits (1 without a timer); a timer's full count.
+        self.F, self.t, self.timer = compiled.success_fields, compiled.timer_bits, compiled.timer
         #: For each field, the success column it reads (compiled.success_columns).
         self.columns = np.array(compiled.success_columns, dtype=np.int64)
         self.widths = [i.bits for i in compiled.intersections]
@@ -173,14 +177,46 @@ class StateLayout:
         return states
 
     def credit_columns(self, credit: np.ndarray) -> np.ndarray:
-        """(n, S) bool: credit rows over the I intersections laid out as the success bits
-        (under ``authors``, any credit sets the one bit)."""
-        if self.S == self.I:
+        """(n, F) bool: credit rows over the I intersections laid out as the success fields
+        (under ``whole`` and ``teach``, any credit sets the one field)."""
+        if self.F == self.I:
             return credit
-        out = np.zeros((len(credit), self.S), dtype=bool)
-        for c in range(self.S):
+        out = np.zeros((len(credit), self.F), dtype=bool)
+        for c in range(self.F):
             out[:, c] = credit[:, self.columns == c].any(axis=1)
         return out
+
+    def timers(self, success: np.ndarray) -> np.ndarray:
+        """(M, F) int64: each success field's value (its bit, or its timer's count) of the
+        success bits ``success`` (M, S).
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> layout = StateLayout(compile_maze(load_maze("circulatory")).with_timer(5))
+        >>> layout.timers(np.array([[0, 1, 1, 1, 0, 0]], dtype=bool)).tolist()
+        [[3, 4]]
+        """
+        weights = np.int64(1) << np.arange(self.t - 1, -1, -1, dtype=np.int64)
+        return np.asarray(success, dtype=np.int64).reshape(len(success), self.F, self.t) @ weights
+
+    def from_timers(self, timers: np.ndarray) -> np.ndarray:
+        """(M, S) bool: the success bits of success fields ``timers`` (M, F)."""
+        shifts = np.arange(self.t - 1, -1, -1, dtype=np.int64)
+        bits = (np.asarray(timers, dtype=np.int64)[:, :, None] >> shifts) & 1
+        return bits.reshape(len(timers), self.S).astype(bool)
+
+    def successful(self, success: np.ndarray) -> np.ndarray:
+        """(M, F) bool: which success fields are set (a timer: not at 0)."""
+        if self.t == 1:
+            return np.asarray(success, dtype=bool)
+        fields = np.asarray(success, dtype=bool).reshape(len(success), self.F, self.t)
+        return np.asarray(fields.any(axis=2))
+
+    def loaded(self, set_: np.ndarray) -> np.ndarray:
+        """(M, S) bool: the success bits of fields set where ``set_`` (M, F) is: a bit, or a
+        timer loaded with its full count (how a detection leaves it)."""
+        if self.t == 1:
+            return np.asarray(set_, dtype=bool)
+        return self.from_timers(np.where(set_, self.timer, 0))
 
     def bits(self, states: States) -> np.ndarray:
         """(M, B) bool: the bits of every state word, column 0 the most significant."""

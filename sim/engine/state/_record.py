@@ -143,6 +143,10 @@ class HistoryBuilder:
         lay, M = self.layout, len(alive)
         present = pack(alive[None, :], M)[0]
         success = (lay.S - 1 - lay.columns).astype(np.int64)
+        if lay.t > 1:          # a timer's field is set where any of its planes is: one more
+            ors = np.bitwise_or.reduce(planes[:lay.S].reshape(lay.F, lay.t, -1), axis=1)
+            planes = np.concatenate([planes, ors])          # plane a field, the lowest last
+            success = (lay.B + lay.F - 1 - lay.columns).astype(np.int64)
         out = np.zeros((lay.I, 2 * self.values), dtype=np.int64)
         _planes_fields(planes, present, self._shifts, self._widths, success, out,
                        shares(lay.I * planes.shape[1], _WORDS))
@@ -169,8 +173,9 @@ class HistoryBuilder:
         I, V, lay = self.layout.I, self.values, self.layout
         parts = max(1, min(-(-len(rows) // _WORDS), 4 * shares(len(rows), _WORDS)))
         tables = np.zeros((parts, I, 2 * V), dtype=np.int64)
-        _field_counts(rows, counts, self._shifts, self._widths, lay.columns, lay.S, tables,
-                      parts)
+        # Each field's success field: its lowest bit in the word, and its bits.
+        at = ((lay.F - 1 - lay.columns) * lay.t).astype(np.int64)
+        _field_counts(rows, counts, self._shifts, self._widths, at, lay.t, tables, parts)
         return tables.sum(axis=0).reshape(I, V, 2)
 
     def mark(self, step: int, mean_loops: float) -> None:
@@ -203,28 +208,27 @@ def _runs(ordered, weights, distinct, counts):  # pragma: no cover
 
 
 @shared
-def _field_counts(rows, counts, shifts, widths, columns, S, tables, parts):  # pragma: no cover
+def _field_counts(rows, counts, shifts, widths, at, t, tables, parts):  # pragma: no cover
     """Share f of the words ``rows`` (n, L) into ``tables[f]`` (I, 2V), :data:`_WORDS` at
-    a time: per field k, the count of 2·code + success bit (field k at bit ``shifts[k]``
-    of the word, ``widths[k]`` bits; its success column ``columns[k]`` at bit S − 1 −
-    column)."""
+    a time: per field k, the count of 2·code + success (field k at bit ``shifts[k]`` of
+    the word, ``widths[k]`` bits; its success field the ``t`` bits from bit ``at[k]``,
+    set where any is)."""
     n = len(rows)
     for f in numba.prange(parts):
         for lo in range(f * n // parts, (f + 1) * n // parts, _WORDS):
             hi = min((f + 1) * n // parts, lo + _WORDS)
             _field_block(rows[lo:hi], counts[lo:hi] if len(counts) else counts, shifts,
-                         widths, columns, S, tables[f])
+                         widths, at, t, tables[f])
 
 
 @jit()
-def _field_block(rows, counts, shifts, widths, columns, S, table):  # pragma: no cover
+def _field_block(rows, counts, shifts, widths, at, t, table):  # pragma: no cover
     bins = np.empty(len(rows), dtype=np.int64)
     L = rows.shape[1]
     for k in range(len(shifts)):
-        bit = S - 1 - columns[k]
         for i in range(len(rows)):
             code = _bits(rows, i, L, shifts[k], widths[k])
-            bins[i] = 2 * code + _bits(rows, i, L, bit, 1)
+            bins[i] = 2 * code + np.int64(_bits(rows, i, L, at[k], t) != 0)
         _count_bins(bins, counts, table[k])
 
 

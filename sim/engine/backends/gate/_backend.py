@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from cellsynth.compiler import CompiledMaze
-from cellsynth.hdl import INPUTS, Netlist, port_widths, read_netlist
+from cellsynth.hdl import INPUTS, Netlist, cell_ports, port_widths, read_netlist
 
 from ..._errors import ScenarioError
 from ..._execution import Execution
@@ -168,7 +168,13 @@ class GateBackend:
 
     def _check_ports(self) -> None:
         n, cm = self.wiring.netlist, self.compiled
+        has = {*cell_ports(cm), "policy", "success"}
         for name, width in port_widths(cm).items():
+            if name not in has:
+                if name in n.names:
+                    raise ScenarioError(f"The netlist has a {name!r} port that maze "
+                                        f"{cm.maze.name!r}'s cell does not")
+                continue
             if len(n.names.get(name, ())) != width:
                 raise ScenarioError(f"The netlist's {name!r} is {len(n.names.get(name, ()))} "
                                     f"bits wide; maze {cm.maze.name!r} needs {width}")
@@ -278,7 +284,7 @@ class GateBackend:
                       np.ones(M, dtype=bool))
             self._uncharge()
             self._edge("detect", detect=np.ones((1, M), dtype=bool),
-                       credit=states.success[:, ::-1].T)
+                       credit=self.layout.successful(states.success)[:, ::-1].T)
             return
         # The same two edges with the per-cell ports packed in compiled code, from the
         # state words (past 64 bits, their limbs): the policy word above the success bits,
@@ -293,6 +299,10 @@ class GateBackend:
         self._pack_words(w["rx_policy"], policy)
         self._evaluate(self.wiring.plans["encounter"])
         self._uncharge()
+        if self.layout.t > 1:                # a timer set is credited: the detection loads L
+            self._edge("detect", detect=np.ones((1, M), dtype=bool),
+                       credit=self.layout.successful(states.success)[:, ::-1].T)
+            return
         self._step(self._credit_detect)
         drive_rows(self.nets, _NONE, w["detect"])
         self._pack_words(w["credit"], state)                     # its low S bits
@@ -302,7 +312,7 @@ class GateBackend:
         """A charged cell's programming encounter set every success bit (it took every
         field): they are cleared as decay clears them, written into the flip-flops."""
         if self.compiled.charge and self.layout.S:
-            self.decay(np.ones((1, self.layout.S), dtype=bool))
+            self.decay(np.ones((1, self.layout.F), dtype=bool))
 
     def _state_words(self, states: States) -> np.ndarray:
         """Every cell's state word (B <= 64) or its limbs."""
@@ -364,7 +374,8 @@ class GateBackend:
         return out
 
     def decay(self, clear: np.ndarray) -> None:
-        clear = np.asarray(clear, dtype=bool)
+        # (A success field of t bits is t flip-flops, all cleared.)
+        clear = np.repeat(np.asarray(clear, dtype=bool), self.layout.t, axis=1)
         success = self.wires["success"]
         if clear.shape[0] == 1:                      # every cell alike: an AND per row
             drive_rows(self.nets, success[::-1][clear[0]].copy(), _NONE)
@@ -479,6 +490,23 @@ class GateBackend:
                       plan, self.faults, self.block)
         if len(self.faults.nets):
             self._apply_faults()
+
+    def tick(self) -> None:
+        if self.compiled.timer:
+            self._edge("tick", tick=1)
+
+    def home(self, cells: np.ndarray, codes: np.ndarray) -> None:
+        if not self.compiled.rerandomize:
+            return
+        cells = np.asarray(cells, dtype=np.int64)
+        at = np.zeros((1, self.cells), dtype=bool)
+        at[0, cells] = True
+        rand = np.zeros((self.compiled.policy_bits, self.cells), dtype=bool)
+        codes = np.asarray(codes, dtype=np.int64)
+        for k, inter in enumerate(self.compiled.intersections):   # rand's bit 0 first
+            for j in range(inter.bits):
+                rand[inter.lsb + j, cells] = (codes[:, k] >> j) & 1 == 1
+        self._edge("home", home=at, rand_policy=rand)
 
     def _traced_encounter(self, a: np.ndarray, b: np.ndarray, listen_a: np.ndarray) -> None:
         tx_p = unpack(self.nets[self.wires["tx_policy"]], self.cells)

@@ -25,6 +25,8 @@ STEP_INPUTS = {
     "encounter": ("rx_valid", "rx_policy", "rx_success", "listen"),
     "reset": (),
     "tx": (),
+    "tick": ("tick",),
+    "home": ("home", "rand_policy"),
 }
 
 
@@ -99,7 +101,7 @@ class Wiring:
         tx = netlist.outputs["tx_policy"] + netlist.outputs["tx_success"]
         outputs = {"direction": netlist.outputs["direction"], "tx": tx}
         resolved: dict[str, dict[int, int]] = {}
-        for step, driven in STEP_INPUTS.items():
+        for step, driven in _steps(netlist):
             held = _held(netlist, driven, rst=1 if step == "reset" else 0)
             plans[step], resolved[step] = specialized(
                 netlist, held, outputs.get(step, ()), flops=step not in outputs, faulted=rows)
@@ -119,18 +121,18 @@ class Wiring:
         for net in (*self.state_nets, *(f.q for f in n.flops)):
             fixed.setdefault(int(net), len(fixed))
         layout, width = {}, 0
-        for step, driven in STEP_INPUTS.items():
+        for step, driven in _steps(n):
             nets = [net for name in driven for net in n.inputs[name]]
             layout[step] = {**fixed, **{net: len(fixed) + k for k, net in enumerate(nets)}}
             width = max(width, len(nets))
         wiring = replace(self, _layout=layout, _first=len(fixed) + width,
                          state_nets=np.arange(2, 2 + len(self.state_nets), dtype=np.int64))
         plans, where = {}, {}
-        for step in STEP_INPUTS:
+        for step, _ in _steps(n):
             keep = {"direction": self.direction_nets, "tx": self.tx_nets}.get(step, ())
             plans[step], where[step] = wiring._onto_rows(step, self.plans[step], keep)
         wires = {name: np.array([layout[step][net] for net in n.inputs[name]], dtype=np.int64)
-                 for step, driven in STEP_INPUTS.items() for name in driven}
+                 for step, driven in _steps(n) for name in driven}
         wires.update({name: np.array([fixed[net] for net in nets], dtype=np.int64)
                       for name, nets in n.registers.items()})
         direction = np.array([where["direction"][net] for net in self.direction_nets],
@@ -174,6 +176,13 @@ class Wiring:
 #: Gates a direction plan times the regions may have for a plan to be made per region (each
 #: is a pass over the netlist in Python, made once and kept).
 _SPECIALIZED = 1 << 20
+
+
+def _steps(netlist: Netlist) -> list[tuple[str, tuple[str, ...]]]:
+    """The protocol steps a netlist has: those whose inputs it has (a cell without a timer
+    has no ``tick``, one that does not rerandomize no ``home``)."""
+    return [(step, driven) for step, driven in STEP_INPUTS.items()
+            if all(name in netlist.inputs for name in driven)]
 
 
 def _held(netlist: Netlist, driven: tuple[str, ...], rst: int) -> dict[int, int]:
