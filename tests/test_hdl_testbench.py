@@ -54,6 +54,19 @@ def _run(tmp_path, compiled, sources: str, vectors) -> tuple[dict[str, str], int
             run.returncode)
 
 
+def _verdicts(tmp_path, compiled, synthesis, vectors, mutants: int
+              ) -> tuple[tuple[str, str], list[str], int]:
+    """The testbench run on the RTL, the gates and up to ``mutants`` one-gate mutants: the
+    first two's verdicts, the mutants', and the exit status."""
+    gates = synthesis.gates_verilog.replace("module cellsynth_cell(",
+                                            "module cellsynth_cell_gates(")
+    mutated = _mutants(synthesis.gates_verilog, mutants)
+    results, code = _run(tmp_path, compiled, "\n".join([synthesis.verilog, gates, *mutated]),
+                         vectors)
+    own = (results.pop("cellsynth_cell"), results.pop("cellsynth_cell_gates"))
+    return own, [results.get(f"cellsynth_cell_m{n}", "") for n in range(len(mutated))], code
+
+
 def _gate_backend_agrees(compiled, synthesis, vectors) -> bool:
     # The JSON netlist, evaluated by the gate backend with every input of a vector on one
     # clock edge, gives the vector's direction and next state. Words as Python integers,
@@ -115,13 +128,8 @@ def test_a_charged_cells_testbench_passes_its_rtl_and_gates(tmp_path, rule):
     # (400 vectors: the mutant that inverts detect & credit shows only in a few of them.)
     vectors = cell_test_vectors(compiled, 400)
     assert _gate_backend_agrees(compiled, synthesis, vectors)
-    gates = synthesis.gates_verilog.replace("module cellsynth_cell(",
-                                            "module cellsynth_cell_gates(")
-    mutated = _mutants(synthesis.gates_verilog, 12)
-    results, code = _run(tmp_path, compiled, "\n".join([synthesis.verilog, gates, *mutated]),
-                         vectors)
-    assert results.pop("cellsynth_cell") == "PASS" and results.pop("cellsynth_cell_gates") == "PASS"
-    assert set(results.values()) == {"FAIL"} and code != 0
+    own, mutants, code = _verdicts(tmp_path, compiled, synthesis, vectors, 12)
+    assert own == ("PASS", "PASS") and set(mutants) == {"FAIL"} and code != 0
 
 
 def test_compile_writes_the_testbench(tmp_path, capsys):
@@ -195,10 +203,5 @@ def test_a_timer_cells_testbench_passes_its_rtl_and_gates_and_catches_mutants(tm
     synthesis = build_cell(compiled, prove=False)
     vectors = cell_test_vectors(compiled, 400)
     assert {v.tick for v in vectors} == {0, 1} and {v.home for v in vectors} == {0, 1}
-    gates = synthesis.gates_verilog.replace("module cellsynth_cell(",
-                                            "module cellsynth_cell_gates(")
-    mutated = _mutants(synthesis.gates_verilog, 30)
-    results, code = _run(tmp_path, compiled, "\n".join([synthesis.verilog, gates, *mutated]),
-                         vectors)
-    assert results.pop("cellsynth_cell") == "PASS" and results.pop("cellsynth_cell_gates") == "PASS"
-    assert len(results) == len(mutated) and set(results.values()) == {"FAIL"} and code != 0
+    own, mutants, code = _verdicts(tmp_path, compiled, synthesis, vectors, 30)
+    assert own == ("PASS", "PASS") and mutants == ["FAIL"] * 30 and code != 0
