@@ -167,8 +167,9 @@ def _success_note(compiled: CompiledMaze) -> str:
     note = (f"one for the whole cell (rule {compiled.rule})"
             if compiled.rule in WHOLE_RULES else "I, one per intersection")
     if compiled.timer:
-        note = (f"{note.replace('one', 'a timer', 1)}, each {compiled.timer_bits} bits: "
-                f"{compiled.timer} steps")
+        each = "" if compiled.success_fields == 1 else "each "
+        note = (f"{note.replace('one', 'a timer', 1)}, {each}{compiled.timer_bits} bits "
+                f"counting {compiled.timer} steps")
     if compiled.charge:
         note += "; charged by the fields a listener takes"
         if compiled.timer:
