@@ -196,6 +196,7 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
         name = f"cell_{mapping.library}"
         # The scripts as they rerun in this folder, the library beside them as cells.lib.
         files.update({f"{name}.v": mapping.verilog, f"{name}.json": mapping.netlist_json,
+                      f"{name}_gates.json": mapping.gates_json,
                       "liberty.ys": LIBERTY_SCRIPT,
                       "liberty_equiv.ys": LIBERTY_EQUIV_SCRIPT.replace("mapped.json",
                                                                        f"{name}.json"),

@@ -24,7 +24,8 @@ from ._errors import EquivalenceError, SynthesisError
 from ._yosys import run_yosys
 
 __all__ = ["LibraryMapping", "map_to_liberty", "liberty_name", "missing_cells", "LIBERTY_SCRIPT",
-           "LIBERTY_EQUIV_SCRIPT", "library_pins", "mapped_depth", "UNKNOWN_CELL"]
+           "LIBERTY_EQUIV_SCRIPT", "LIBRARY_GATES_SCRIPT", "library_gates", "library_pins",
+           "mapped_depth", "UNKNOWN_CELL"]
 
 LIBERTY_SCRIPT = f"""\
 read_rtlil cell.il
@@ -60,6 +61,22 @@ equiv_status -assert
 """
 
 
+#: The mapped cell with every library cell replaced by its Liberty ``function`` (and its
+#: ``ff`` group), flattened into Yosys' own gates: a netlist the gate backend simulates
+#: (``simulate --netlist``), so that a gate-level ensemble runs the library mapping itself.
+#: Its port and register names are the mapped cell's; ``opt_clean`` without ``-purge``
+#: keeps the ``policy`` and ``success`` wires the gate backend finds the state by.
+LIBRARY_GATES_SCRIPT = f"""\
+read_liberty -ignore_miss_func cells.lib
+read_json mapped.json
+hierarchy -top {TOP}
+flatten -noscopeinfo
+techmap
+opt_clean
+write_json gates.json
+"""
+
+
 @dataclass(frozen=True)
 class LibraryMapping:
     """The cell in a library's cells: netlist, area, cells by name, depth and proof."""
@@ -75,6 +92,8 @@ class LibraryMapping:
     log: str
     #: Its timing constraints (``cell.sdc``), where a clock was given.
     sdc: str = ""
+    #: The mapping as Yosys' gates, each library cell its function (:func:`library_gates`).
+    gates_json: str = ""
 
     def report(self) -> dict[str, Any]:
         """JSON-ready figures (``report.json``'s ``liberty``)."""
@@ -118,7 +137,16 @@ def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMa
         equivalence = "proved"
     return LibraryMapping(name, outputs["mapped.v"], outputs["mapped.json"], area, sequential,
                           cells, mapped_depth(outputs["mapped.json"], liberty), equivalence,
-                          log)
+                          log, gates_json=library_gates(outputs["mapped.json"], liberty))
+
+
+def library_gates(netlist_json: str, liberty: str) -> str:
+    """The mapped cell ``netlist_json`` (Yosys JSON of library cells) as Yosys' own gates,
+    each library cell its ``function`` (:data:`LIBRARY_GATES_SCRIPT`): Yosys JSON that
+    :func:`~cellsynth.hdl.parse_netlist` reads."""
+    outputs, _ = run_yosys(LIBRARY_GATES_SCRIPT, {"cells.lib": liberty,
+                                                  "mapped.json": netlist_json}, ("gates.json",))
+    return outputs["gates.json"]
 
 
 #: What each kind of cell the mapping needs is, as :func:`missing_cells` names it.

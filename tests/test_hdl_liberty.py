@@ -119,3 +119,27 @@ def test_the_depth_stops_at_flip_flops():
 def test_the_mapped_cells_depth_is_its_logic_between_flip_flops(mapped):
     # The circulatory cell's logic is a few cells deep; its seven flip-flops are not on it.
     assert 0 < mapped.depth < 7
+
+
+def test_the_library_mapping_runs_as_a_gate_level_ensemble(mapped):
+    # The mapped cell, each library cell its Liberty function, is a netlist the gate
+    # backend runs: its ensemble is the synthesized cell's, history for history.
+    from cellsynth.hdl import parse_netlist
+    from cellsynth.sim import Params, simulate, simulator
+    from cellsynth.sim.engine import gate_backend
+    cm = compile_maze(load_maze("circulatory"))
+    netlist = parse_netlist(mapped.gates_json)
+    assert netlist.statistics()["flip_flops"] == cm.B
+    p = Params(cells=500, loops=4, p_flip=0.01, p_decay=0.5)
+    assert simulate(cm, p, gate_backend(netlist)).same(simulator("gate")(cm, p))
+
+
+def test_compile_writes_the_mapping_as_gates_that_simulate_runs(tmp_path, capsys):
+    lib = tmp_path / "tiny.lib"
+    lib.write_text(liberty())
+    assert main(["compile", "two-path", "-o", str(tmp_path / "out"), "--liberty", str(lib),
+                 "--encodings", "fields", "--sta", "none"]) == 0
+    gates = tmp_path / "out" / "cell_tiny_gates.json"
+    assert main(["simulate", "two-path", "--backend", "gate", "--netlist", str(gates),
+                 "--cells", "50", "--loops", "2"]) == 0
+    assert "proved" in capsys.readouterr().out

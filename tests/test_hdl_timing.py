@@ -148,3 +148,22 @@ def test_opensta_times_the_cell_on_osu018(capsys, tmp_path):
     assert timing["startpoint"].split(" ")[0].startswith(("policy[", "success["))
     assert 0 < timing["arrival_ns"] < timing["min_period_ns"] < 5.0
     assert timing["slack_ns"] == pytest.approx(5.0 - timing["min_period_ns"])
+
+
+@pytest.mark.parametrize("maze", ["circulatory", "vascular"])
+def test_the_cells_map_prove_and_simulate_on_osu018(maze):
+    # OSU018: each cell mapped onto the library, proved equal to the RTL, and its mapping,
+    # each library cell its own function, run as a gate-level ensemble: the history is the
+    # synthesized netlist's.
+    if not OSU018.is_file():
+        pytest.skip("OSU018 missing (apt-get install qflow-tech-osu018, or "
+                    "CELLSYNTH_OSU018=FILE)")
+    from cellsynth.hdl import parse_netlist
+    from cellsynth.sim import Params, simulate, simulator
+    from cellsynth.sim.engine import gate_backend
+    cm = compile_maze(load_maze(maze))
+    mapping = map_to_liberty(build_cell(cm, prove=False).rtlil, OSU018.read_text())
+    assert mapping.equivalence == "proved" and mapping.cells["DFFPOSX1"] == cm.B
+    p = Params(cells=400, loops=4, p_flip=0.01, p_decay=0.5)
+    library = simulate(cm, p, gate_backend(parse_netlist(mapping.gates_json)))
+    assert library.same(simulator("gate")(cm, p))
