@@ -168,7 +168,8 @@ def add_rule(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--timer", type=count(1), default=None, metavar="L",
                        help="each success field a timer of L steps (ceil(log2(L + 1)) "
                             "bits): loaded by a detection, counted down each step (each "
-                            "loop under the loop model); successful while not at 0")
+                            "loop under the loop model); successful while not at 0; "
+                            "--p-decay then defaults to 0")
     group.add_argument("--delta", type=count(1), default=None, metavar="STEPS",
                        help="with --timer and --charge: what a charge loads (default L)")
     group.add_argument("--rerandomize", action="store_true", default=None,
@@ -178,7 +179,8 @@ def add_rule(parser: argparse.ArgumentParser) -> None:
                        help="the paper's authors' cell and dynamics at once: rule teach, "
                             "charge, timer 36, delta 12, rerandomize; transit, dwell "
                             "authors, meetings everywhere, every pair, p_meet 1; p_fp, p_fn "
-                            "and p_decay 0 unless given (docs/transit.md)")
+                            "and p_decay 0 and no cell successful at first unless given "
+                            "(docs/transit.md)")
 
 
 def _flag(name: str) -> str:
