@@ -183,8 +183,10 @@ def add_rule(parser: argparse.ArgumentParser) -> None:
                             "(docs/transit.md)")
 
 
-def _flag(name: str) -> str:
-    return "--" + name.replace("_", "-")
+def _spell(name: str, value: Any) -> str:
+    """An option as the command line spells it (``--timer 36``; a flag alone for True)."""
+    flag = "--" + name.replace("_", "-")
+    return flag if value is True else f"{flag} {value}"
 
 
 def cell_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -193,55 +195,11 @@ def cell_options(args: argparse.Namespace) -> dict[str, Any]:
     change)."""
     given = {name: getattr(args, name, None) for name in compiler.AUTHORS_CELL}
     given = {name: value for name, value in given.items() if value is not None}
-    if getattr(args, "authors", None):
-        for name, value in given.items():
-            if value != compiler.AUTHORS_CELL[name]:
-                raise compiler.CellsynthError(
-                    f"--authors builds the authors' cell ({_setting(name)}); "
-                    f"{_setting(name, value)} contradicts it")
-        given = dict(compiler.AUTHORS_CELL)
-    if "delta" in given and not given.get("charge"):
+    cell = compiler.cell_with_authors(given, bool(getattr(args, "authors", None)), _spell)
+    if "delta" in cell and not cell.get("charge"):
         raise compiler.CellsynthError("--delta is what a charge loads into a timer: it needs "
                                       "--charge (and --timer)")
-    return given
-
-
-def _setting(name: str, value: Any = None) -> str:
-    """An option as the command line spells it, with ``--authors``' value by default."""
-    value = compiler.AUTHORS_CELL.get(name) if value is None else value
-    if value is True:
-        return _flag(name)
-    return f"{_flag(name)} {value}"
-
-
-def with_cell(compiled: compiler.CompiledMaze, options: dict[str, Any]) -> compiler.CompiledMaze:
-    """``compiled`` with the cell options ``options`` (:func:`cell_options`) applied."""
-    if "rule" in options:
-        compiled = compiled.with_rule(options["rule"])
-    if options.get("charge"):
-        compiled = compiled.with_charge()
-    if "timer" in options or "delta" in options:
-        compiled = compiled.with_timer(options.get("timer", compiled.timer),
-                                       options.get("delta", compiled.delta))
-    if options.get("rerandomize"):
-        compiled = compiled.with_rerandomize()
-    return compiled
-
-
-def authors_changes(args: argparse.Namespace, changes: dict[str, Any]) -> dict[str, Any]:
-    """``changes`` (the parameters the options give) with ``--authors``' dynamics: a given
-    option that contradicts them is refused in one line."""
-    if not getattr(args, "authors", None):
-        return changes
-    for name, value in sim.AUTHORS_PARAMS.items():
-        if name in changes and changes[name] != value:
-            raise compiler.CellsynthError(f"--authors runs the authors' dynamics ("
-                                          f"{_flag(name)} {value}); {_flag(name)} "
-                                          f"{changes[name]} contradicts it")
-    if "p_dwell" in changes:
-        raise compiler.CellsynthError("--authors runs the authors' dwell (1/(out-degree + 1)); "
-                                      "--p-dwell contradicts it")
-    return {**sim.AUTHORS_DEFAULTS, **changes, **sim.AUTHORS_PARAMS}
+    return cell
 
 
 def add_sim_params(parser: argparse.ArgumentParser, skip: tuple[str, ...] = (),
@@ -309,9 +267,9 @@ def scenario_from_args(args: argparse.Namespace, base: sim.Params | None = None)
     source = str(args.source)
     changes: dict[str, Any] = {flag: getattr(args, flag) for flag in _FLAGS
                                if getattr(args, flag, None) is not None}
-    cell, changes = cell_options(args), authors_changes(args, changes)
-    if "timer" in cell:                 # the timer is the success fields' decay
-        changes.setdefault("p_decay", 0.0)
+    cell = cell_options(args)
+    changes = sim.params_for_cell(changes, authors=bool(getattr(args, "authors", None)),
+                                  timer="timer" in cell, spell=_spell)
     if _names_scenario(source):
         scenario = sim.load_scenario(source.removeprefix("scenario:"))
     else:
@@ -327,7 +285,7 @@ def scenario_from_args(args: argparse.Namespace, base: sim.Params | None = None)
         changes["schedule"] = ((1, sim.resolve_nodes(scenario.compiled, names, "Target")),)
     backend = getattr(args, "backend", None)
     backend = scenario.backend if backend is None else backend
-    compiled = with_cell(scenario.compiled, cell)
+    compiled = scenario.compiled.with_cell(cell)
     return sim.Scenario(compiled, scenario.params.with_(**changes), backend, scenario.description)
 
 

@@ -22,6 +22,8 @@ from ._rules import (
     RULES,
     STUDIED_RULES,
     WHOLE_RULES,
+    Spell,
+    cell_with_authors,
     check_rule,
 )
 from ._text import FORMATS, SCHEMA_VERSION, check_format, did_you_mean, format_table
@@ -41,6 +43,7 @@ __all__ = [
     # credit and encounter rules
     "CREDIT_RULES", "Segment", "CreditMap", "check_credit", "RULES", "DEFAULT_RULE",
     "WHOLE_RULES", "RENAMED", "STUDIED_RULES", "AUTHORS_CELL",
+    "cell_with_authors", "Spell",
     "check_rule",
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",

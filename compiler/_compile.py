@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 from ._credit import (
     CreditMap,
@@ -211,6 +212,20 @@ class CompiledMaze:
         if not isinstance(rerandomize, bool):
             raise MazeError(f"rerandomize must be true or false, not {rerandomize!r}")
         return replace(self, rerandomize=rerandomize)
+
+    def with_cell(self, options: Mapping[str, Any]) -> CompiledMaze:
+        """The same maze with the cell options ``options`` (:func:`compile_maze`'s
+        ``rule``, ``charge``, ``timer``, ``delta``, ``rerandomize``) applied; those not
+        given keep this cell's.
+
+        >>> from cellsynth.compiler import AUTHORS_CELL, compile_maze, load_maze
+        >>> compile_maze(load_maze("circulatory")).with_cell(AUTHORS_CELL).B
+        11
+        """
+        cell = self.with_rule(options.get("rule", self.rule))
+        cell = cell.with_charge(options.get("charge", self.charge))
+        cell = cell.with_timer(options.get("timer", self.timer), options.get("delta", self.delta))
+        return cell.with_rerandomize(options.get("rerandomize", self.rerandomize))
 
     def with_rule(self, rule: str) -> CompiledMaze:
         """The same maze with its cell built for encounter rule ``rule``.

@@ -27,10 +27,16 @@ generates; every simulator reads it from the :class:`~cellsynth.compiler.Compile
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from typing import Any
+
 from ._errors import MazeError
 
+#: How a caller spells an option and its value in a message (``--timer 36``, ``timer = 36``).
+Spell = Callable[[str, Any], str]
+
 __all__ = ["RULES", "DEFAULT_RULE", "check_rule", "CREDIT_RULES", "WHOLE_RULES", "RENAMED",
-           "STUDIED_RULES", "AUTHORS_CELL"]
+           "STUDIED_RULES", "AUTHORS_CELL", "cell_with_authors", "Spell"]
 
 #: The credit rules (:mod:`cellsynth.compiler._credit`, docs/ensemble.md), the default
 #: first: named here, beside the encounter rules, so that a command line can offer them
@@ -88,3 +94,26 @@ def check_rule(rule: str) -> str:
     if rule not in RULES:
         raise MazeError(f"Encounter rule {rule!r} is not one of {', '.join(RULES)}")
     return rule
+
+
+def cell_with_authors(given: Mapping[str, Any], authors: bool, spell: Spell) -> dict[str, Any]:
+    """The cell options ``given`` (keys of :data:`AUTHORS_CELL`), or with ``authors`` the
+    authors' cell, which a given option may repeat but not contradict (raises
+    :class:`MazeError`, naming both as ``spell`` writes them).
+
+    >>> flag = lambda name, value: f"--{name}" + ("" if value is True else f" {value}")
+    >>> cell_with_authors({"timer": 36}, True, flag)["rule"]
+    'teach'
+    >>> cell_with_authors({"timer": 10}, True, flag)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    cellsynth.compiler._errors.MazeError: --authors builds ... (--timer 36); --timer 10 ...
+    """
+    if not authors:
+        return dict(given)
+    for name, value in given.items():
+        if value != AUTHORS_CELL[name]:
+            raise MazeError(f"{spell('authors', True)} builds the authors' cell "
+                            f"({spell(name, AUTHORS_CELL[name])}); {spell(name, value)} "
+                            f"contradicts it")
+    return dict(AUTHORS_CELL)

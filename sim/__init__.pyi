@@ -121,6 +121,7 @@ from .engine import (
     kernels_compiled,
     key_value,
     load_scenario,
+    params_for_cell,
     resolve_nodes,
     rtl_backend,
     scenario_from_dict,
@@ -135,7 +136,7 @@ __all__ = [
     "engine", "analysis", "bench",
     # engine
     "ScenarioError", "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
-    "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "DWELL",
+    "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "params_for_cell", "DWELL",
     "MEET", "PAIRS", "Execution", "History",
     "Tally", "key_value", "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios",
     "resolve_nodes", "Estimate", "estimate", "check_resources", "MAX_SECONDS", "States",

@@ -117,14 +117,6 @@ def _check_time(built: dict[str, tuple[CompiledMaze, NodeId]], base: Params,
                             f"fewer --seeds, cells or loops")
 
 
-def _with_cell(compiled: CompiledMaze, cell: dict[str, Any]) -> CompiledMaze:
-    """``compiled``'s cell built with the options ``cell`` (none: the paper's)."""
-    if not cell:
-        return compiled
-    return (compiled.with_rule(cell["rule"]).with_charge(cell["charge"])
-            .with_timer(cell["timer"], cell["delta"]).with_rerandomize(cell["rerandomize"]))
-
-
 def physics_study(seeds: int = 5, params: Params | None = None,
                   mazes: tuple[str, ...] = tuple(PHYSICS_MAZES),
                   progress: Callable[[int], None] | None = None
@@ -141,7 +133,7 @@ def physics_study(seeds: int = 5, params: Params | None = None,
         for physics, (change, cell) in VARIANTS.items():
             run = base.with_(**change, schedule=((1, (target,)),))
             value = getattr(run, axis_of(run))
-            c = compare(_with_cell(cm, cell), run, "model", [value], seeds)
+            c = compare(cm.with_cell(cell), run, "model", [value], seeds)
             ours, theirs = c.on_route[value].mean(axis=0), c.on_route[None].mean(axis=0)
             test = None if c.tests is None else c.tests[value]
             rows.append(PhysicsRow(name, str(target), physics, _first(ours), _first(theirs),

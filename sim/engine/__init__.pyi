@@ -32,6 +32,7 @@ from .config import (
     Scenario,
     bundled_scenarios,
     load_scenario,
+    params_for_cell,
     resolve_nodes,
     scenario_from_dict,
 )
@@ -44,7 +45,7 @@ __all__ = [
     "ScenarioError",
     # running an ensemble
     "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
-    "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "DWELL", "MEET", "PAIRS",
+    "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "params_for_cell", "DWELL", "MEET", "PAIRS",
     "Execution", "History", "Tally",
     "key_value",
     "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios", "resolve_nodes",

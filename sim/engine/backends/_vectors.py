@@ -64,7 +64,7 @@ def cell_test_vectors(compiled: CompiledMaze, count: int = 256,
     credit = _words(rng, n, F)
     if compiled.charge:
         programmed = programmed | _nonzero_fields(compiled, word)
-    timed = _Timed.draw(compiled, rng, n, programmed)
+    timed = _Timed.draw(compiled, rng, n, programmed, len(corners))
     # A tick is checked on an edge of its own (no detection, no encounter): where the two
     # meet a timer, the charge decides the count, and the model answers them apart.
     detect, rx_valid = detect * (1 - timed.tick), rx_valid * (1 - timed.tick)
@@ -101,7 +101,7 @@ class _Timed(NamedTuple):
 
     @classmethod
     def draw(cls, compiled: CompiledMaze, rng: np.random.Generator, n: int,
-             programmed: np.ndarray) -> _Timed:
+             programmed: np.ndarray, corners: int) -> _Timed:
         zeros = np.zeros(n, dtype=np.int64)
         home = rng.integers(0, 2, n) if compiled.rerandomize else zeros
         rand = _words(rng, n, compiled.policy_bits) if compiled.rerandomize else zeros
@@ -109,7 +109,7 @@ class _Timed(NamedTuple):
             return cls(programmed, zeros, zeros, home, rand)
         L, t, F = compiled.timer, compiled.timer_bits, compiled.success_fields
         level = rng.integers(1, L + 1, n)
-        level[:16] = L                                 # the corners at the full count
+        level[:corners] = L                            # the corners at the full count
         success = np.zeros(n, dtype=object)
         for c in range(F):                             # field c's timer at its place
             on = (np.asarray(programmed, dtype=object) >> (F - 1 - c)) & 1

@@ -14,11 +14,12 @@ from ._params import (
     WALKS,
     Params,
     check_targets,
+    params_for_cell,
     resolve_nodes,
 )
 from ._scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
 
 __all__ = ["Params", "WALKS", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
-           "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "DWELL", "MEET", "PAIRS",
+           "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "params_for_cell", "DWELL", "MEET", "PAIRS",
            "MAX_COUNT", "check_targets", "resolve_nodes", "Scenario", "load_scenario",
            "scenario_from_dict", "bundled_scenarios"]

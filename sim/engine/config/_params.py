@@ -9,7 +9,7 @@ the maze's own default targets apply.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
@@ -21,7 +21,8 @@ if TYPE_CHECKING:   # (annotations only: the command line reads Params without t
 from .._errors import ScenarioError
 
 __all__ = ["Params", "WALKS", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS", "DWELL", "MEET", "PAIRS",
-           "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "TRANSIT_DEFAULTS", "MAX_COUNT",
+           "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "params_for_cell", "TRANSIT_DEFAULTS",
+           "MAX_COUNT",
            "resolve_nodes", "check_targets"]
 
 #: Largest number of cells or loops: counts are 64-bit integers, with headroom for sums.
@@ -47,6 +48,29 @@ AUTHORS_PARAMS = {"physics": "transit", "dwell": "authors", "meet": "everywhere"
 #: negatives), no decay at the start (their timer is the decay), and cells that start
 #: unsuccessful (their agents' success counts start at 0).
 AUTHORS_DEFAULTS = {"p_fp": 0.0, "p_fn": 0.0, "p_decay": 0.0, "init_success": "zero"}
+
+
+def params_for_cell(given: dict[str, Any], *, authors: bool, timer: bool,
+                    spell: Callable[[str, Any], str]) -> dict[str, Any]:
+    """The run's parameters ``given`` with what its cell implies: with ``authors`` the
+    authors' dynamics (a given parameter that contradicts them raises
+    :class:`ScenarioError`, named as ``spell`` writes it), else with a ``timer`` no decay
+    unless given (the timer is the success fields' decay).
+
+    >>> params_for_cell({"cells": 9}, authors=False, timer=True, spell=str)
+    {'p_decay': 0.0, 'cells': 9}
+    """
+    if not authors:
+        return {"p_decay": 0.0, **given} if timer else dict(given)
+    for name, value in AUTHORS_PARAMS.items():
+        if name in given and given[name] != value:
+            raise ScenarioError(f"{spell('authors', True)} runs the authors' dynamics "
+                                f"({spell(name, value)}); {spell(name, given[name])} "
+                                f"contradicts it")
+    if "p_dwell" in given:
+        raise ScenarioError(f"{spell('authors', True)} runs the authors' dwell (1/(out-degree"
+                            f" + 1)); {spell('p_dwell', True)} contradicts it")
+    return {**AUTHORS_DEFAULTS, **given, **AUTHORS_PARAMS}
 #: How a run makes its walks (:mod:`~cellsynth.sim.engine.walks`; never its history):
 #: ``auto``, ``tables``, ``paths``, ``nodes``.
 WALKS = ("auto", "tables", "paths", "nodes")

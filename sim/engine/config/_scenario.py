@@ -29,6 +29,7 @@ from cellsynth.compiler import (
     CompiledMaze,
     InputFileError,
     MazeError,
+    cell_with_authors,
     compile_maze,
     did_you_mean,
     load_maze,
@@ -36,7 +37,7 @@ from cellsynth.compiler import (
 )
 
 from .._errors import ScenarioError
-from ._params import AUTHORS_DEFAULTS, AUTHORS_PARAMS, Params, check_targets, resolve_nodes
+from ._params import Params, check_targets, params_for_cell, resolve_nodes
 
 __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios"]
 
@@ -116,13 +117,15 @@ def _cell(data: dict[str, Any]) -> dict[str, Any]:
         value = data.get(key, 0)
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise ScenarioError(f"Key {key!r} must be a whole number of steps, not {value!r}")
-    if data.get("authors"):
-        for key, value in given.items():
-            if value != AUTHORS_CELL[key]:
-                raise ScenarioError(f"Key 'authors' builds the authors' cell ({key} = "
-                                    f"{AUTHORS_CELL[key]!r}); {key} = {value!r} contradicts it")
-        return dict(AUTHORS_CELL)
-    return given
+    try:
+        return cell_with_authors(given, bool(data.get("authors")), _spell)
+    except MazeError as error:
+        raise ScenarioError(str(error)) from None
+
+
+def _spell(key: str, value: Any) -> str:
+    """A key as a scenario file spells it (``timer = 36``; the key alone for true)."""
+    return key if value is True else f"{key} = {value!r}"
 
 
 def scenario_from_dict(data: dict[str, Any], folder: Path = Path(".")) -> Scenario:
@@ -156,15 +159,9 @@ def scenario_from_dict(data: dict[str, Any], folder: Path = Path(".")) -> Scenar
     if len(schedule) > 1 and schedule[0][0] == schedule[1][0] == 1:
         raise ScenarioError("Give the loop-1 targets either as 'targets' or in [[schedule]], "
                             "not both")
-    given = {k: data[k] for k in _PARAM_KEYS if k in data}
-    if data.get("authors"):                     # the authors' dynamics (docs/transit.md)
-        for key, value in AUTHORS_PARAMS.items():
-            if key in given and given[key] != value:
-                raise ScenarioError(f"Key 'authors' runs the authors' dynamics ({key} = "
-                                    f"{value!r}); {key} = {given[key]!r} contradicts it")
-        given = {**AUTHORS_DEFAULTS, **given, **AUTHORS_PARAMS}
-    elif data.get("timer"):                     # the timer is the success fields' decay
-        given.setdefault("p_decay", 0.0)
+    given = params_for_cell({k: data[k] for k in _PARAM_KEYS if k in data},
+                            authors=bool(data.get("authors")), timer=bool(compiled.timer),
+                            spell=_spell)
     params = Params(**given, schedule=tuple(schedule))
     return Scenario(compiled, params, str(data.get("backend", "model")),
                     str(data.get("description", "")))

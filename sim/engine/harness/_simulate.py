@@ -86,7 +86,7 @@ def _run(compiled: CompiledMaze, params: Params, cells, how: Walks,
                          params.p_fn, params.p_lost)
         physics(cells, layout, params, keys)
         tick(cells, compiled)
-        home(cells, compiled, ensemble.ids(), keys["rand"])
+        home(cells, compiled, layout, ensemble.ids(), keys["rand"])
         walk_and_detect(cells, how, ensemble, now, keys)
         communicate(cells, ensemble, params, keys)
         record(history, cells, ensemble)

@@ -122,13 +122,14 @@ def tick(cells: CellBackend, compiled: CompiledMaze) -> None:
         cells.tick()
 
 
-def home(cells: CellBackend, compiled: CompiledMaze, ids: np.ndarray, key: np.uint64) -> None:
+def home(cells: CellBackend, compiled: CompiledMaze, layout: StateLayout, ids: np.ndarray,
+         key: np.uint64) -> None:
     """The cells ``ids`` at the start: a cell that rerandomizes takes, for every field it
-    is unsuccessful on, the code its ``rand_policy`` input gives, field k of cell c draw c·I + k
-    of ``key`` (uniform over 0..P_k − 1); one ``home`` clock edge (else nothing)."""
+    is unsuccessful on, the code its ``rand_policy`` input gives, field k of cell c draw
+    c·I + k of ``key`` (uniform over 0..P_k − 1, ``layout.radix``); one ``home`` clock
+    edge (else nothing)."""
     if compiled.rerandomize and len(ids):
-        radix = np.array([i.P for i in compiled.intersections], dtype=np.int64)
-        cells.home(ids, fields_of(ids, radix, key))
+        cells.home(ids, fields_of(ids, layout.radix, key))
 
 
 def walk_and_detect(cells: CellBackend, walks: Walks, ensemble: Ensemble, now: Conditions,

@@ -184,8 +184,8 @@ def run_transit(cells: CellBackend, compiled: CompiledMaze, params: Params,
         step_meetings(cells, transit, keys)
         step_physics(cells, transit, keys)
         if compiled.rerandomize:          # (else no cell's arrival is read)
-            home(cells, compiled, np.flatnonzero(transit.moved.arrived
-                                                 & transit.ensemble.alive), keys["rand"])
+            home(cells, compiled, transit.layout, np.flatnonzero(
+                transit.moved.arrived & transit.ensemble.alive), keys["rand"])
         if s % every == 0:
             record(history, cells, ensemble)
             history.mark(s, transit.mean_loops())
