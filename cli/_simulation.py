@@ -57,6 +57,17 @@ def add_simulate(parser: argparse.ArgumentParser) -> None:
                         help="how walks are computed: tables for small mazes, by path where "
                              "the compiler listed every walk, else node by node (auto); or "
                              "always tables, paths or nodes; the history is the same")
+    parser.add_argument("--workers", type=count(1), default=None,
+                        help="run the one ensemble over N local worker processes (a Dask "
+                             "cluster made for the run; 1: this process); the history is the "
+                             "same (default: one process, no partitions)")
+    parser.add_argument("--cluster", metavar="ADDRESS", default=None,
+                        help="run the one ensemble on the existing Dask cluster whose "
+                             "scheduler is at ADDRESS (tcp://host:8786), a partition a worker "
+                             "unless --workers says")
+    parser.add_argument("--checkpoint", metavar="DIR", type=Path, default=None,
+                        help="with --workers or --cluster: keep the last completed loop in "
+                             "DIR, and resume the run DIR holds from it")
     parser.add_argument("--density", type=figure_file, default=None,
                         help="write the density plot (where the cells walk) at loops 0, T/4, "
                              "T/2 and T here (.png)")
@@ -125,6 +136,15 @@ def _simulator(scenario: sim.Scenario, args: argparse.Namespace,
             raise sim.ScenarioError(f"Traced cell {bad[0]!r} is not among the "
                                     f"{scenario.params.cells} cells")
         trace = (args.vcd, cells)
+    spread = {"workers": args.workers, "cluster": args.cluster, "checkpoint": args.checkpoint}
+    if any(v is not None for v in spread.values()):
+        if args.threads is not None:
+            raise sim.ScenarioError("--threads sets one process's threads; a distributed run "
+                                    "gives each worker its share of the CPUs")
+        if args.checkpoint is not None and args.workers is None and args.cluster is None:
+            raise sim.ScenarioError("--checkpoint goes with --workers or --cluster")
+        return sim.simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks,
+                             **spread)
     return sim.simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks,
                          execution=sim.Execution(threads=args.threads))
 

@@ -94,6 +94,7 @@ from .engine import (
     BackendFactory,
     CellBackend,
     CellTrace,
+    ClusterError,
     Estimate,
     Execution,
     GateBackend,
@@ -127,6 +128,7 @@ from .engine import (
     scenario_from_dict,
     simulate,
     simulate_counts,
+    simulate_distributed,
     simulator,
     walks_for,
 )
@@ -135,7 +137,8 @@ __all__ = [
     # the layers below, as subpackages
     "engine", "analysis", "bench",
     # engine
-    "ScenarioError", "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
+    "ScenarioError", "ClusterError", "simulate", "simulate_distributed", "Params", "SCHEDULERS",
+    "INIT_SUCCESS", "PHYSICS",
     "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "params_for_cell", "DWELL",
     "MEET", "PAIRS", "Execution", "History",
     "Tally", "key_value", "Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios",

@@ -15,7 +15,7 @@ import numpy as np
 
 MASK = (1 << 64) - 1
 GAMMA = 0x9E3779B97F4A7C15
-PURPOSES = ("decay", "flip", "loss", "detect", "leftout", "match", "listen", "meet",
+PURPOSES = ("decay", "flip", "loss", "detect", "shuffle", "match", "listen", "meet",
             "first", "second", "fields", "success", "rand")
 ONE = 1 << 53                      # a probability p is the threshold ⌈p·2^53⌉
 
@@ -194,20 +194,25 @@ class Reference:
                 self.meet(fields, success, ids[first], ids[second], coin(keys["listen"], i))
             return
         rounds = math.ceil(p.rho)
+        bits = max(0, p.cells.bit_length() - 11)     # 2^bits buckets, ~1 024 cells each
         for r in range(rounds):
-            leftout, match, listen, meet = (draw(keys[k], r)
-                                            for k in ("leftout", "match", "listen", "meet"))
-            m = n
-            if m % 2:
-                j = below(leftout, 0, m)
-                ids[j], ids[m - 1] = ids[m - 1], ids[j]
-                m -= 1
-            for i in range(m - 1, 0, -2):
-                j = below(match, i, i)
-                ids[j], ids[i - 1] = ids[i - 1], ids[j]
-            for q in range(m // 2):
+            match, shuffle, listen, meet = (draw(keys[k], r)
+                                            for k in ("match", "shuffle", "listen", "meet"))
+            # Cell c draws its bucket (the top bits of draw c); the buckets in turn, each
+            # its cells ascending shuffled by Fisher-Yates with the bucket's own key.
+            buckets: list[list[int]] = [[] for _ in range(1 << bits)]
+            for c in ids:
+                buckets[draw(match, c) >> (64 - bits) if bits else 0].append(c)
+            order = []
+            for b, cells in enumerate(buckets):
+                k = draw(shuffle, b)
+                for i in range(len(cells) - 1, 0, -1):
+                    j = below(k, i, i + 1)
+                    cells[i], cells[j] = cells[j], cells[i]
+                order += cells
+            for q in range(n // 2):
                 if p.rho / rounds >= 1.0 or uniform(meet, q) < p.rho / rounds:
-                    self.meet(fields, success, ids[2 * q], ids[2 * q + 1], coin(listen, q))
+                    self.meet(fields, success, order[2 * q], order[2 * q + 1], coin(listen, q))
 
     # §9: a timer counts down each tick; at the start an unsuccessful field takes a fresh
     # code, field k of cell c draw c·I + k of ``key`` below P_k.

@@ -90,6 +90,16 @@ def test_a_maze_past_the_tables_and_past_64_bits_equals_the_reference():
             assert first_difference(reference_history(cm, p), got) is None, (branching, backend)
 
 
+def test_a_matching_over_several_buckets_equals_the_reference():
+    # 4 500 cells draw one of 4 buckets (docs/ensemble.md, "Randomness"), with loss, so
+    # that the buckets' cells are not a block of ids; both per-cell backends.
+    cm = compiled("circulatory")
+    p = params(cm, 4500, "scope", "matching").with_(loops=3)
+    expected = reference_history(cm, p)
+    for backend in ("model", "gate"):
+        assert first_difference(expected, as_reference(simulator(backend)(cm, p))) is None
+
+
 def test_the_comparison_sees_a_changed_history():
     # The check is not vacuous: one seed apart, or one changed draw's probability apart,
     # the reference and the harness part at a loop it names.

@@ -160,7 +160,7 @@ def test_the_record_counts_the_alive_cells_per_word(size, threads):
 
 def test_bernoulli_rows_follow_the_cell_major_index():
     out = np.empty((1000, 3), dtype=bool)
-    bernoulli(out, 0.3, KEY)
+    bernoulli(out, 0.3, KEY, 0)
     expected = np.array([[uniform(KEY, 3 * c + j) < 0.3 for j in range(3)]
                          for c in range(1000)])
     assert np.array_equal(out, expected)
@@ -195,8 +195,8 @@ def test_initial_states_are_the_documented_draws():
     radix = np.array([7, 4, 3, 2 ** 40 + 1], dtype=np.int64)
     M = 5000                                                  # over two blocks of cells
     fields, success = np.empty((M, 4), dtype=np.uint64), np.empty((M, 3), dtype=bool)
-    initial_fields(fields, radix, KEY)
-    initial_success(success, KEY ^ GAMMA)
+    initial_fields(fields, radix, KEY, 0)
+    initial_success(success, KEY ^ GAMMA, 0)
     expected = np.empty_like(fields), np.empty_like(success)
     _initial_as_documented(*expected, radix, KEY)
     assert np.array_equal(fields, expected[0]) and np.array_equal(success, expected[1])
@@ -248,50 +248,97 @@ def test_alive_ids_are_the_alive_cells_ascending():
     assert ids.dtype == np.int32 and np.array_equal(ids, np.flatnonzero(alive))
 
 
-@numba.njit
-def _match_step_by_step(ids, leftout, key):
-    """The matching as docs/ensemble.md states it, one step after the other."""
-    n = len(ids)
-    if n % 2 == 1:
-        j = below(leftout, 0, n)
-        ids[j], ids[n - 1] = ids[n - 1], ids[j]
-        n -= 1
-    for i in range(n - 1, 0, -2):
-        j = below(key, i, i)
-        ids[j], ids[i - 1] = ids[i - 1], ids[j]
+def _match_plainly(ids, key, shuffle, bits):
+    """The matching as docs/ensemble.md states it, in Python integers."""
+    mask = (1 << 64) - 1
+
+    def mixed(z):
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+        return z ^ (z >> 31)
+
+    def drawn(k, i):
+        return mixed(k ^ (((i + 1) * int(GAMMA)) & mask))
+
+    buckets = [[] for _ in range(1 << bits)]
+    for c in ids.tolist():
+        buckets[drawn(int(key), c) >> (64 - bits) if bits else 0].append(c)
+    order = []
+    for b, cells in enumerate(buckets):
+        k = drawn(int(shuffle), b)
+        for i in range(len(cells) - 1, 0, -1):
+            j = int(below(np.uint64(k), i, i + 1))
+            cells[i], cells[j] = cells[j], cells[i]
+        order += cells
+    return order
 
 
 @pytest.mark.parametrize("threads", [1, 2])
-@pytest.mark.parametrize("n", [0, 1, 2, 3, 131_073, 300_000])
-def test_the_matching_draws_ahead_and_swaps_as_documented(n, threads):
-    # Its draws are made first, blocks of steps on several threads, then the swaps in
-    # order (past 2^18 cells prefetching): the same matching as one step after the other.
+@pytest.mark.parametrize("n, bits", [(0, 0), (1, 0), (2, 1), (3, 0), (5000, 2),
+                                     (60_001, 5)])
+def test_the_matching_is_the_documented_buckets_and_shuffles(n, bits, threads):
+    # Every third cell alive, so that a bucket's cells are not a block of ids; the buckets
+    # drawn by shares of the cells on several threads, the same order as one at a time.
     if threads > numba.config.NUMBA_NUM_THREADS:
         pytest.skip(f"the machine runs at most {numba.config.NUMBA_NUM_THREADS} threads")
-    fast = np.arange(n, dtype=np.int32)
-    slow = fast.copy()
+    ids = np.arange(0, 3 * n, 3, dtype=np.int32)
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        match(fast, KEY, KEY ^ GAMMA)
+        fast = match(ids, KEY, KEY ^ GAMMA, bits)
     finally:
         numba.set_num_threads(before)
-    _match_step_by_step(slow, KEY, KEY ^ GAMMA)
-    assert np.array_equal(fast, slow)
+    assert fast.tolist() == _match_plainly(ids, KEY, KEY ^ GAMMA, bits)
 
 
-@pytest.mark.parametrize("n", [4, 5])
-def test_the_matching_is_perfect_and_uniform(n):
-    # n = 4: 3 matchings; n = 5: 15 (5 left-out cells x 3). 30 000 keys: chi-square with
-    # 2 or 14 degrees of freedom below 19 or 45 (P about 1e-4 each).
-    seen = {}
+def _matching_of(order):
+    n = len(order)
+    return (frozenset(frozenset(order[2 * p:2 * p + 2]) for p in range(n // 2)),
+            order[-1] if n % 2 else None)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 6])
+@pytest.mark.parametrize("bits", [0, 1, 2])
+def test_the_matching_is_exactly_uniform_by_enumeration(n, bits):
+    # Given uniform draws, every outcome of the procedure (each cell's bucket, each
+    # bucket's Fisher-Yates choices) enumerated with its exact probability: each of the
+    # matchings (n - 1)!! for even n, n·(n - 2)!! with the left-out cell for odd, has the
+    # same probability.
+    from fractions import Fraction
+    from itertools import product
+
+    chance: dict = {}
+    for buckets in product(range(1 << bits), repeat=n):
+        groups = [[c for c in range(n) if buckets[c] == b] for b in range(1 << bits)]
+        choices = [list(product(*(range(i + 1) for i in range(len(g) - 1, 0, -1))))
+                   for g in groups]
+        for picks in product(*choices):
+            order = []
+            for group, pick in zip(groups, picks):
+                cells = list(group)
+                for i, j in zip(range(len(cells) - 1, 0, -1), pick):
+                    cells[i], cells[j] = cells[j], cells[i]
+                order += cells
+            weight = Fraction(1, (1 << bits) ** n)
+            for g in groups:
+                weight /= math.factorial(len(g))
+            matching = _matching_of(order)
+            chance[matching] = chance.get(matching, 0) + weight
+    kinds = n * math.prod(range(n - 2, 0, -2)) if n % 2 else math.prod(range(n - 1, 0, -2))
+    assert len(chance) == kinds and set(chance.values()) == {Fraction(1, kinds)}
+
+
+@pytest.mark.parametrize("n, bits", [(4, 0), (5, 1), (6, 2)])
+def test_the_matching_of_drawn_keys_is_uniform(n, bits):
+    # The stream's draws in place of ideal ones: 30 000 round keys, the matchings' counts
+    # against uniform, chi-square with 2, 14 or 14 degrees of freedom below 19, 45 or 45
+    # (P about 1e-4 each). n = 6 has 15 matchings.
+    seen: dict = {}
     for k in range(30_000):
-        ids = np.arange(n, dtype=np.int32)
-        match(ids, np.uint64(k), np.uint64(k) ^ GAMMA)
-        pairs = frozenset(frozenset(ids[2 * p:2 * p + 2].tolist()) for p in range(n // 2))
-        assert sorted(ids.tolist()) == list(range(n))
-        key = (pairs, int(ids[-1]) if n % 2 else None)
-        seen[key] = seen.get(key, 0) + 1
+        order = match(np.arange(n, dtype=np.int32), np.uint64(k), np.uint64(k) ^ GAMMA,
+                      bits).tolist()
+        assert sorted(order) == list(range(n))
+        seen[_matching_of(order)] = seen.get(_matching_of(order), 0) + 1
     kinds = 3 if n == 4 else 15
     assert len(seen) == kinds
     expected = 30_000 / kinds

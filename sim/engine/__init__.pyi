@@ -2,7 +2,7 @@
 and for the package's lazy loading (``__init__.py``)."""
 
 from ._caches import clear_caches, kernels_compiled
-from ._errors import ScenarioError
+from ._errors import ClusterError, ScenarioError
 from ._execution import Execution
 from ._registry import BACKENDS, CAPABILITIES, SIMULATORS, Simulator, simulator
 from ._resources import MAX_SECONDS, Estimate, check_resources, check_runs, estimate
@@ -18,6 +18,7 @@ from .backends import (
     gate_backend,
     rtl_backend,
 )
+from .cluster import simulate_distributed
 from .config import (
     AUTHORS_DEFAULTS,
     AUTHORS_PARAMS,
@@ -42,9 +43,9 @@ from .state import History, StateLayout, States, Tally, key_value
 from .walks import NodeWalks, PathWalks, TableWalks, Walks, walks_for
 
 __all__ = [
-    "ScenarioError",
+    "ScenarioError", "ClusterError",
     # running an ensemble
-    "simulate", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
+    "simulate", "simulate_distributed", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
     "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "params_for_cell", "DWELL", "MEET", "PAIRS",
     "Execution", "History", "Tally",
     "key_value",

@@ -26,6 +26,7 @@ from .backends._model import ModelBackend
 from .backends._protocol import BackendFactory
 from .backends._rtl import RtlBackend, rtl_backend
 from .backends.gate._backend import GateBackend, StuckAt, gate_backend
+from .cluster._simulate import simulate_distributed
 from .config._params import Params
 from .count._dense import simulate_counts
 from .harness._simulate import simulate
@@ -67,12 +68,16 @@ class Simulator:
 def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
               trace: tuple[Path, Sequence[int]] | None = None,
               faults: Sequence[StuckAt] = (), walks: str = "auto",
-              execution: Execution | None = None) -> Simulator:
+              execution: Execution | None = None, workers: int | None = None,
+              cluster: str | None = None, checkpoint: str | Path | None = None) -> Simulator:
     """The simulator called ``name``, bound to a netlist, a VCD trace and faults.
 
     ``walks`` is how the per-cell backends compute walks
     (:data:`~cellsynth.sim.engine.WALKS`) and ``execution`` their threads and blocks (the
-    history depends on neither); the count backend always tabulates walks.
+    history depends on neither); the count backend always tabulates walks. ``workers``,
+    ``cluster`` or ``checkpoint`` run one ensemble over several processes or a Dask
+    cluster's workers (:func:`~cellsynth.sim.engine.cluster.simulate_distributed`; the
+    history is the same).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> run = simulator("count")
@@ -92,9 +97,16 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
         if given and what not in CAPABILITIES[name]:
             able = ", ".join(n for n, c in CAPABILITIES.items() if what in c)
             raise ScenarioError(f"The {name} backend takes no {_WHAT[what]} (only {able} do)")
+    check_walks(walks)
+    if workers is not None or cluster is not None or checkpoint is not None:
+        if any(asked.values()) or walks != "auto":
+            raise ScenarioError("A distributed run takes the maze's own cell, no netlist, "
+                                "trace, faults or --walks")
+        return Simulator(name, functools.partial(simulate_distributed, backend=name,
+                                                 workers=workers, cluster=cluster,
+                                                 checkpoint=checkpoint))
     if isinstance(netlist, (str, Path)):
         netlist = read_netlist(netlist)
-    check_walks(walks)
     if name == "count":
         if walks == "nodes":
             raise ScenarioError("The count backend tabulates walks; it cannot walk node by "

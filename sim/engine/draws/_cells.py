@@ -37,15 +37,16 @@ _BLOCK = 2048
 
 
 @jit(parallel=True)
-def initial_fields(fields, radix, key):  # pragma: no cover
-    """Field k of cell c uniform over 0..radix[k] − 1: draw c·I + k of ``key``.
+def initial_fields(fields, radix, key, first):  # pragma: no cover
+    """Field k of cell c uniform over 0..radix[k] − 1: draw c·I + k of ``key``, row i of
+    ``fields`` being cell ``first`` + i (a share of a run's cells).
 
-    fields : (M, I) unsigned, written; radix : (I,) int64, P_k; key : uint64.
+    fields : (M, I) unsigned, written; radix : (I,) int64, P_k; key : uint64; first : int.
     """
     M = fields.shape[0]
     for blk in numba.prange((M + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
-        _fields_block(fields[lo:lo + _BLOCK], radix, key, lo)
+        _fields_block(fields[lo:lo + _BLOCK], radix, key, first + lo)
 
 
 @jit()
@@ -83,7 +84,7 @@ def fields_of(ids, radix, key):  # pragma: no cover
     >>> import numpy as np
     >>> radix, key = np.array([7, 4]), np.uint64(5)
     >>> every = np.zeros((3, 2), np.uint8)
-    >>> initial_fields(every, radix, key)
+    >>> initial_fields(every, radix, key, 0)
     >>> bool((fields_of(np.array([2, 0]), radix, key) == every[[2, 0]]).all())
     True
     """
@@ -96,15 +97,16 @@ def fields_of(ids, radix, key):  # pragma: no cover
 
 
 @jit(parallel=True)
-def initial_success(success, key):  # pragma: no cover
-    """Success column j of cell c a fair coin: the top bit of draw c·S + j of ``key``.
+def initial_success(success, key, first):  # pragma: no cover
+    """Success column j of cell c a fair coin: the top bit of draw c·S + j of ``key``, row
+    i of ``success`` being cell ``first`` + i.
 
-    success : (M, S) bool, C-contiguous, written; key : uint64.
+    success : (M, S) bool, C-contiguous, written; key : uint64; first : int.
     """
     M = success.shape[0]
     for blk in numba.prange((M + _BLOCK - 1) // _BLOCK):
         lo = blk * _BLOCK
-        _success_block(success[lo:lo + _BLOCK], key, lo)
+        _success_block(success[lo:lo + _BLOCK], key, first + lo)
 
 
 @jit()
@@ -119,15 +121,16 @@ def _success_block(success, key, first):  # pragma: no cover
 
 
 @jit(parallel=True)
-def bernoulli(out, p, key):  # pragma: no cover
-    """``out[c, j]`` set with probability ``p``: draw c·n + j of ``key`` below p.
+def bernoulli(out, p, key, first):  # pragma: no cover
+    """``out[i, j]`` set with probability ``p``: draw c·n + j of ``key`` below p, for cell
+    c = ``first`` + i.
 
-    out : (M, n) bool, written; p : float64; key : uint64.
+    out : (M, n) bool, written; p : float64; key : uint64; first : int.
     """
     M, n = out.shape
-    for c in numba.prange(M):
+    for i in numba.prange(M):
         for j in range(n):
-            out[c, j] = uniform(key, c * n + j) < p
+            out[i, j] = uniform(key, (first + i) * n + j) < p
 
 
 class ExecutionPlan(NamedTuple):
@@ -177,11 +180,11 @@ def plan_execution(survive: np.ndarray, detect: np.ndarray,
 
 
 def execute(alive: np.ndarray, walk: np.ndarray, plan: ExecutionPlan, loss_key: np.uint64,
-            detect_key: np.uint64) -> np.ndarray:
+            detect_key: np.uint64, first: int = 0) -> np.ndarray:
     """One loop's losses and detections: alive cell c survives when draw c of ``loss_key``
     is below ``plan.survive[walk[c]]`` (no draw where no walk can be lost) and, alive,
     hits in slot s when draw c·S + s of ``detect_key`` is below ``plan.detect[s,
-    walk[c]]``.
+    walk[c]]``; element i of the arrays is cell ``first`` + i (a share of a run's cells).
 
     alive : (M,) bool, updated; walk : (M,) unsigned walk indices. Returns ``hits``, (S, M)
     of the credit rows' type: ``plan.credit[s, walk[c]]`` where cell c hits in slot s,
@@ -197,7 +200,8 @@ def execute(alive: np.ndarray, walk: np.ndarray, plan: ExecutionPlan, loss_key: 
     hits = (np.empty if len(plan.live) == S else np.zeros)((S, len(alive)),
                                                            dtype=plan.credit.dtype)
     if len(alive):
-        _execute(hits, alive, walk, plan, loss_key, detect_key, shares(len(alive), _BLOCK))
+        _execute(hits, alive, walk, plan, loss_key, detect_key, np.uint64(first),
+                 shares(len(alive), _BLOCK))
     return hits
 
 
@@ -230,25 +234,25 @@ def _two_valued(detect, credit):  # pragma: no cover
 
 
 @shared
-def _execute(hits, alive, walk, plan, loss_key, detect_key, parts):  # pragma: no cover
+def _execute(hits, alive, walk, plan, loss_key, detect_key, first, parts):  # pragma: no cover
     # ``parts`` shares of the blocks, one a thread (numba's own count here would make the
     # function uncacheable).
     blocks = (len(alive) + _BLOCK - 1) // _BLOCK
     for f in numba.prange(parts):
         for blk in range(f * blocks // parts, (f + 1) * blocks // parts):
-            _execute_block(hits, alive, walk, plan, loss_key, detect_key, blk)
+            _execute_block(hits, alive, walk, plan, loss_key, detect_key, blk, first)
 
 
 @jit()
-def _execute_block(hits, alive, walk, plan, loss_key, detect_key, blk):  # pragma: no cover
+def _execute_block(hits, alive, walk, plan, loss_key, detect_key, blk, cell):  # pragma: no cover
     a, b = blk * _BLOCK, min(len(alive), (blk + 1) * _BLOCK)
     drawn = np.empty(b - a, dtype=np.uint64)
     slots = np.uint64(plan.detect.shape[0])
     if not plan.certain:
-        _uniform_bits(drawn, loss_key, np.uint64(a), np.uint64(1))
+        _uniform_bits(drawn, loss_key, cell + np.uint64(a), np.uint64(1))
         _losses(alive[a:b], walk[a:b], plan.survive, drawn)
     for s in plan.live:
-        first = np.uint64(a) * slots + np.uint64(s)
+        first = (cell + np.uint64(a)) * slots + np.uint64(s)
         if plan.two:
             _hits_two_valued(hits[s, a:b], alive[a:b], walk[a:b], detect_key, first, slots,
                              plan, s)

@@ -2,15 +2,23 @@
 listens, and the sequential scheduler's pairs (docs/ensemble.md, "Randomness").
 
 - :func:`alive_ids`: the alive cells' ids, ascending;
-- :func:`match`: a uniformly random perfect matching of ids, in place;
+- :func:`match`: a uniformly random matching of ids, as its order: pairs of neighbours;
+- :func:`bucket_bits`, :func:`buckets_of`, :func:`shuffle_buckets`: its parts, which
+  bucket each cell draws and each bucket's own shuffle (how a distributed run matches);
 - :func:`meetings`: of a matching's pairs, those that meet, and whose first listens;
+  :func:`pair_draws`, the same draws for pairs by their numbers;
 - :func:`random_pairs`: the sequential scheduler's uniformly random pairs;
 - :func:`pair_levels`: a sequence of pairs cut into batches of disjoint pairs;
 - :func:`round_keys`: an encounter round's keys, draw r of each purpose's key.
 
-The matching's steps depend on each other only through the order of the ids, their draws
-not at all: so every step's position is drawn first, blocks of steps on the run's
-threads, and the swaps follow in order on one.
+The matching is drawn in two steps whose draws depend on the cells alone, never on how
+they are split among threads or workers: each cell c draws one of 2^k buckets (the top k
+bits of draw c of the round's ``match`` key), and each bucket's cells, ascending, are
+shuffled by Fisher–Yates with a key of the bucket's own; the order is bucket 0's cells,
+then bucket 1's, and so on. The procedure is symmetric in the cells (the buckets are
+independent and uniform, each shuffle uniform whatever the cells it holds), so its order
+is a uniformly random permutation, and the pairs of neighbours in a uniform permutation a
+uniformly random matching (tests/test_sim_stream.py enumerates it exactly).
 """
 
 from __future__ import annotations
@@ -19,16 +27,14 @@ import numba
 import numpy as np
 
 from .._execution import shares
-from .._jit import PREFETCH_PAST, jit, prefetch_write, shared
-from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
+from .._jit import jit, shared
+from ._stream import below, coin, draw, subkey, uniform
 
-__all__ = ["alive_ids", "match", "meetings", "random_pairs", "pair_levels", "round_keys"]
+__all__ = ["alive_ids", "match", "bucket_bits", "buckets_of", "shuffle_buckets", "meetings",
+           "pair_draws", "random_pairs", "pair_levels", "round_keys"]
 
 #: Steps or pairs per block of the parallel loops here.
 _BLOCK = 2048
-#: Steps ahead whose ids the swaps prefetch, where the ids pass a core's cache (a swap
-#: waits on a random line of memory, unless it was asked for some steps before).
-_AHEAD = 32
 
 
 def alive_ids(alive: np.ndarray) -> np.ndarray:
@@ -41,74 +47,114 @@ def alive_ids(alive: np.ndarray) -> np.ndarray:
     return np.flatnonzero(alive).astype(np.int32 if len(alive) < 1 << 31 else np.int64)
 
 
-def match(ids: np.ndarray, leftout: np.uint64, key: np.uint64) -> None:
-    """Reorder ``ids`` (n,) in place so that (ids[2p], ids[2p + 1]) are a uniformly random
-    perfect matching of them: with an odd count the cell at draw 0 of ``leftout`` (below
-    n) is swapped to the end, left out; then for i = m − 1, m − 3, …, 1 the cell at i is
-    paired with position j, draw i of ``key`` below i, which is swapped to i − 1.
+def bucket_bits(cells: int) -> int:
+    """The matching's k, 2^k buckets, for a run of ``cells`` cells: about 1 024 cells a
+    bucket, so that a bucket's shuffle stays in a core's cache (0 up to 2 047 cells).
 
-    >>> ids = np.arange(6, dtype=np.int32)
-    >>> match(ids, np.uint64(1), np.uint64(2))
-    >>> sorted(ids.tolist())
+    >>> bucket_bits(130), bucket_bits(10**6)
+    (0, 9)
+    """
+    return max(0, int(cells).bit_length() - 11)
+
+
+def match(ids: np.ndarray, key: np.uint64, shuffle_key: np.uint64, bits: int) -> np.ndarray:
+    """The cells ``ids`` (n,), ascending, in the order of a uniformly random matching of
+    them: (order[2p], order[2p + 1]) is pair p and, with an odd count, the last cell is
+    left out. Cell c's bucket is the top ``bits`` bits of draw c of ``key``
+    (:func:`buckets_of`); the buckets in turn, each shuffled (:func:`shuffle_buckets`).
+
+    Returns (n,) of ``ids``' type.
+
+    >>> order = match(np.arange(6, dtype=np.int32), np.uint64(2), np.uint64(3), 1)
+    >>> sorted(order.tolist())
     [0, 1, 2, 3, 4, 5]
     """
-    n = len(ids)
-    if n % 2 == 1:
-        _leave_out(ids, leftout)
-        n -= 1
-    if n < 2:
-        return
-    positions = np.empty(n // 2, dtype=ids.dtype)
-    _positions(positions, key, n - 1, shares(len(positions), _BLOCK))
-    _swaps(ids, positions, n - 1)
+    order, starts = buckets_of(ids, key, bits)
+    shuffle_buckets(order, starts, shuffle_key, 0)
+    return order
 
 
-@jit()
-def _leave_out(ids, key):  # pragma: no cover
-    j = below(key, 0, len(ids))
-    ids[j], ids[len(ids) - 1] = ids[len(ids) - 1], ids[j]
+def buckets_of(ids: np.ndarray, key: np.uint64, bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cells ``ids`` (n,) by bucket, each bucket's ascending where ``ids`` is: cell c's
+    bucket is draw c of ``key`` shifted right by 64 − ``bits`` (bucket 0 at 0 bits).
+
+    Returns (order (n,) of ``ids``' type, starts (2^bits + 1,) int64), bucket b's cells
+    ``order[starts[b]:starts[b + 1]]``.
+
+    >>> order, starts = buckets_of(np.arange(4), np.uint64(1), 0)
+    >>> order.tolist(), starts.tolist()
+    ([0, 1, 2, 3], [0, 4])
+    """
+    ids = np.asarray(ids)
+    starts = np.zeros((1 << bits) + 1, dtype=np.int64)
+    order = np.empty_like(ids)
+    if bits == 0:
+        order[:] = ids
+        starts[1] = len(ids)
+    elif len(ids):
+        parts = shares(len(ids), _BLOCK)
+        counts = np.zeros((parts, (1 << bits) + 1), dtype=np.int64)
+        _buckets(order, starts, counts, ids, key, np.uint64(bits), parts)
+    return order, starts
+
+
+@jit(parallel=True)
+def _buckets(order, starts, counts, ids, key, bits, parts):  # pragma: no cover
+    # Each share of the cells draws its buckets and counts them; the shares' places in
+    # each bucket follow from the counts, in share order (so a bucket's cells stay
+    # ascending); then each share writes its cells to them.
+    n, shift = len(ids), np.uint64(64) - bits
+    bucket = np.empty(n, dtype=np.uint32)
+    for f in numba.prange(parts):
+        for i in range(f * n // parts, (f + 1) * n // parts):
+            drawn = np.uint32(draw(key, ids[i]) >> shift)
+            bucket[i] = drawn
+            counts[f, np.int64(drawn) + 1] += 1
+    place = 0
+    for b in range(counts.shape[1] - 1):
+        for f in range(parts):
+            here = counts[f, b + 1]
+            counts[f, b] = place
+            place += here
+        starts[b + 1] = place
+    for f in numba.prange(parts):
+        for i in range(f * n // parts, (f + 1) * n // parts):
+            at = np.int64(bucket[i])
+            order[counts[f, at]] = ids[i]
+            counts[f, at] += 1
+
+
+def shuffle_buckets(order: np.ndarray, starts: np.ndarray, key: np.uint64,
+                    first: int) -> None:
+    """Shuffle each bucket of ``order`` (n,) in place, bucket b (``order[starts[b]:starts[b
+    + 1]]``, ``starts`` (buckets + 1,) int64) as the run's bucket ``first`` + b: by
+    Fisher–Yates with that bucket's key k = draw (first + b) of ``key``, for i = m − 1
+    down to 1 of its m cells, position i swapped with draw i of k below i + 1. The buckets
+    on the run's threads.
+
+    >>> order = np.arange(5)
+    >>> shuffle_buckets(order, np.array([0, 5]), np.uint64(7), 0)
+    >>> sorted(order.tolist())
+    [0, 1, 2, 3, 4]
+    """
+    buckets = len(starts) - 1
+    _shuffle(order, starts, key, np.int64(first),
+             shares(len(order), _BLOCK) if buckets > 1 else 1)
 
 
 @shared
-def _positions(out, key, top, parts):  # pragma: no cover
-    """Step t, from i = ``top`` down: i = top − 2t pairs with draw i of ``key`` below i."""
-    blocks = (len(out) + _BLOCK - 1) // _BLOCK
+def _shuffle(order, starts, key, first, parts):  # pragma: no cover
+    buckets = len(starts) - 1
     for f in numba.prange(parts):
-        for blk in range(f * blocks // parts, (f + 1) * blocks // parts):
-            lo = blk * _BLOCK
-            _positions_block(out[lo:lo + _BLOCK], key, top - 2 * lo)
+        for b in range(f * buckets // parts, (f + 1) * buckets // parts):
+            _shuffle_one(order[starts[b]:starts[b + 1]], subkey(key, first + b))
 
 
 @jit()
-def _positions_block(out, key, top):  # pragma: no cover
-    # Lemire's multiply for every step in a loop that vectorizes, then :func:`below` again
-    # (with its rejection) for the rare steps whose low word says it might reject.
-    if top >= 1 << 32:                       # past _mul32's range
-        for t in range(len(out)):
-            out[t] = below(key, top - 2 * t, top - 2 * t)
-        return
-    again = False
-    z, step = (np.uint64(top) + np.uint64(1)) * GAMMA, np.uint64(2) * GAMMA
-    for t in range(len(out)):
-        i = np.uint64(top - 2 * t)
-        high, low = _mul32(mix(key ^ z), i)     # draw i of key, its (i + 1)·γ as a sum
-        out[t] = high
-        again |= low < i
-        z -= step
-    if again:
-        for t in range(len(out)):
-            i = top - 2 * t
-            out[t] = below(key, i, i)
-
-
-@jit()
-def _swaps(ids, positions, top):  # pragma: no cover
-    ahead = _AHEAD if ids.nbytes > PREFETCH_PAST else 0
-    for t in range(len(positions)):
-        if ahead and t + ahead < len(positions):
-            prefetch_write(ids, positions[t + ahead])
-        i, j = top - 2 * t, positions[t]
-        ids[j], ids[i - 1] = ids[i - 1], ids[j]
+def _shuffle_one(cells, key):  # pragma: no cover
+    for i in range(len(cells) - 1, 0, -1):
+        j = below(key, i, i + 1)
+        cells[i], cells[j] = cells[j], cells[i]
 
 
 def meetings(ids: np.ndarray, q: float, listen_key: np.uint64,
@@ -168,6 +214,29 @@ def _meetings(ids, half, q, listen_key, meet_key):  # pragma: no cover
     return pairs[:, 0], pairs[:, 1], listen
 
 
+def pair_draws(pairs: np.ndarray, q: float, listen_key: np.uint64,
+               meet_key: np.uint64) -> tuple[np.ndarray, np.ndarray]:
+    """The draws :func:`meetings` makes for the pairs numbered ``pairs`` (n,) int64 of a
+    matching: whether each meets (draw p of ``meet_key`` below q; every pair when q >= 1)
+    and whether its first listens (coin p of ``listen_key``). Returns two (n,) bool.
+
+    >>> meet, listen = pair_draws(np.arange(3), 1.0, np.uint64(3), np.uint64(4))
+    >>> meet.tolist(), listen.tolist() == meetings(np.arange(6), 1.0, np.uint64(3),
+    ...                                            np.uint64(4))[2].tolist()
+    ([True, True, True], True)
+    """
+    meet, listen = np.empty(len(pairs), dtype=np.bool_), np.empty(len(pairs), dtype=np.bool_)
+    _pair_draws(meet, listen, np.asarray(pairs, dtype=np.int64), q, listen_key, meet_key)
+    return meet, listen
+
+
+@jit()
+def _pair_draws(meet, listen, pairs, q, listen_key, meet_key):  # pragma: no cover
+    for i in range(len(pairs)):
+        meet[i] = q >= 1.0 or uniform(meet_key, pairs[i]) < q
+        listen[i] = coin(listen_key, pairs[i])
+
+
 @jit(parallel=True)
 def random_pairs(ids, pairs, first_key, second_key, listen_key):  # pragma: no cover
     """``pairs`` uniformly random pairs of distinct cells of ``ids`` (n,), the sequential
@@ -215,9 +284,9 @@ def _levels(a, b, cells):  # pragma: no cover
 
 
 def round_keys(keys: dict[str, np.uint64], r: int) -> tuple[np.uint64, ...]:
-    """Encounter round r's keys (left-out, matching, listen, meet): draw r of each
-    purpose's key."""
-    return tuple(_subkeys(np.array([keys["leftout"], keys["match"], keys["listen"],
+    """Encounter round r's keys (match, shuffle, listen, meet): draw r of each purpose's
+    key."""
+    return tuple(_subkeys(np.array([keys["match"], keys["shuffle"], keys["listen"],
                                     keys["meet"]], dtype=np.uint64), np.uint64(r)))
 
 

@@ -36,7 +36,7 @@ _M2 = np.uint64(0x94D049BB133111EB)
 _LOW = np.uint64(0xFFFF_FFFF)
 
 #: The keys of one loop, in the order :func:`loop_keys` gives them (docs/ensemble.md).
-PURPOSES = ("decay", "flip", "loss", "detect", "leftout", "match", "listen", "meet",
+PURPOSES = ("decay", "flip", "loss", "detect", "shuffle", "match", "listen", "meet",
             "first", "second", "fields", "success", "rand")
 
 

@@ -84,7 +84,7 @@ def _run(compiled: CompiledMaze, params: Params, cells, how: Walks,
         keys = loop_keys(streams[t])
         now = Conditions(params.targets_at(t, compiled.maze.targets), params.p_fp,
                          params.p_fn, params.p_lost)
-        physics(cells, layout, params, keys)
+        physics(cells, layout, params, keys, ensemble)
         tick(cells, compiled)
         home(cells, compiled, layout, ensemble.ids(), keys["rand"])
         walk_and_detect(cells, how, ensemble, now, keys)

@@ -29,7 +29,15 @@ from cellsynth.compiler import CompiledMaze
 from ..backends._protocol import CellBackend
 from ..config._params import Params
 from ..draws._cells import bernoulli, execute, fields_of, initial_fields, initial_success
-from ..draws._matching import alive_ids, match, meetings, pair_levels, random_pairs, round_keys
+from ..draws._matching import (
+    alive_ids,
+    bucket_bits,
+    match,
+    meetings,
+    pair_levels,
+    random_pairs,
+    round_keys,
+)
 from ..draws._stream import loop_keys
 from ..state._layout import StateLayout, States
 from ..state._record import HistoryBuilder
@@ -44,9 +52,14 @@ Keys = dict[str, np.uint64]
 @dataclass
 class Ensemble:
     """The cells' state the stages share: ``alive`` (M,) bool, and the alive cells' ids,
-    ascending (:meth:`ids`), worked out again only after a loop that lost a cell."""
+    ascending (:meth:`ids`), worked out again only after a loop that lost a cell.
+
+    ``first`` is the run's index of cell 0 here: 0 for a whole run, else where a share of
+    its cells starts (a distributed run's partition, :mod:`~cellsynth.sim.engine.cluster`);
+    every draw is indexed by the run's index of its cell."""
 
     alive: np.ndarray
+    first: int = 0
     _ids: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -65,12 +78,13 @@ class Ensemble:
         self._ids = None
 
 
-def initial_states(compiled: CompiledMaze, params: Params,
-                   sequence: np.random.SeedSequence) -> States:
+def initial_states(compiled: CompiledMaze, params: Params, sequence: np.random.SeedSequence,
+                   share: tuple[int, int] | None = None) -> States:
     """Fields uniform over 0..P_i − 1; success fields fair coins or zero
     (``init_success``), drawn from the keys of ``sequence``: field k of cell c is draw
     c·I + k of key ``fields``, success field j draw c·F + j of key ``success`` (a timer
-    set is loaded with its full count, as a detection leaves it).
+    set is loaded with its full count, as a detection leaves it). Of every cell, or of
+    the cells ``share`` = (first, end) only.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> s = initial_states(compile_maze(load_maze("circulatory")), Params(cells=4),
@@ -80,11 +94,12 @@ def initial_states(compiled: CompiledMaze, params: Params,
     """
     layout = StateLayout(compiled)
     keys = loop_keys(sequence)
-    states = layout.empty(params.cells)
-    initial_fields(states.fields, layout.radix, keys["fields"])
+    first, end = share or (0, params.cells)
+    states = layout.empty(end - first)
+    initial_fields(states.fields, layout.radix, keys["fields"], first)
     if params.init_success == "random" and layout.S:
-        drawn = states.success if layout.t == 1 else np.zeros((params.cells, layout.F), bool)
-        initial_success(drawn, keys["success"])
+        drawn = states.success if layout.t == 1 else np.zeros((end - first, layout.F), bool)
+        initial_success(drawn, keys["success"], first)
         states.success[...] = layout.loaded(drawn)
     return states
 
@@ -98,20 +113,21 @@ def start(cells: CellBackend, compiled: CompiledMaze, params: Params,
     return Ensemble(np.ones(params.cells, dtype=bool))
 
 
-def physics(cells: CellBackend, layout: StateLayout, params: Params, keys: Keys) -> None:
+def physics(cells: CellBackend, layout: StateLayout, params: Params, keys: Keys,
+            ensemble: Ensemble) -> None:
     """Each success field cleared with probability p_decay (draw c·F + j of ``decay``;
     every one at 1, none at 0, undrawn), then each of the B bits flipped with probability
     p_flip (draw c·B + j of ``flip``, bit 0 the state word's most significant)."""
-    M = params.cells
+    M = ensemble.cells
     if params.p_decay == 1.0:
         cells.decay(np.ones((1, layout.F), dtype=bool))
     elif params.p_decay > 0.0:
         clear = np.empty((M, layout.F), dtype=bool)
-        bernoulli(clear, params.p_decay, keys["decay"])
+        bernoulli(clear, params.p_decay, keys["decay"], ensemble.first)
         cells.decay(clear)
     if params.p_flip > 0.0:
         flips = np.empty((M, layout.B), dtype=bool)
-        bernoulli(flips, params.p_flip, keys["flip"])
+        bernoulli(flips, params.p_flip, keys["flip"], ensemble.first)
         cells.load(layout.from_bits(layout.bits(cells.read()) ^ flips))
 
 
@@ -123,13 +139,13 @@ def tick(cells: CellBackend, compiled: CompiledMaze) -> None:
 
 
 def home(cells: CellBackend, compiled: CompiledMaze, layout: StateLayout, ids: np.ndarray,
-         key: np.uint64) -> None:
+         key: np.uint64, first: int = 0) -> None:
     """The cells ``ids`` at the start: a cell that rerandomizes takes, for every field it
     is unsuccessful on, the code its ``rand_policy`` input gives, field k of cell c draw
-    c·I + k of ``key`` (uniform over 0..P_k − 1, ``layout.radix``); one ``home`` clock
-    edge (else nothing)."""
+    c·I + k of ``key`` (uniform over 0..P_k − 1, ``layout.radix``; c = ``first`` + the
+    id); one ``home`` clock edge (else nothing)."""
     if compiled.rerandomize and len(ids):
-        cells.home(ids, fields_of(ids, layout.radix, key))
+        cells.home(ids, fields_of(np.asarray(ids, dtype=np.int64) + first, layout.radix, key))
 
 
 def walk_and_detect(cells: CellBackend, walks: Walks, ensemble: Ensemble, now: Conditions,
@@ -138,7 +154,8 @@ def walk_and_detect(cells: CellBackend, walks: Walks, ensemble: Ensemble, now: C
     then its loss (draw c of ``loss``) and, alive, one detection a slot (draw c·S + s of
     ``detect``), each slot one ``detect`` clock edge carrying every cell's credit set."""
     walked = walks.walked(cells.direction, ensemble.cells, now)
-    hits = execute(ensemble.alive, walked.walk, walked.plan, keys["loss"], keys["detect"])
+    hits = execute(ensemble.alive, walked.walk, walked.plan, keys["loss"], keys["detect"],
+                   ensemble.first)
     if not walked.plan.certain:
         ensemble.lost_some()
     for slot in walked.plan.live:               # (a slot no walk has cannot hit)
@@ -147,10 +164,10 @@ def walk_and_detect(cells: CellBackend, walks: Walks, ensemble: Ensemble, now: C
 
 def communicate(cells: CellBackend, ensemble: Ensemble, params: Params, keys: Keys) -> None:
     """The alive cells' encounters: ``matching``, ⌈ρ⌉ rounds of a uniformly random
-    matching (round r's from round r − 1's order), each pair meeting with probability
-    ρ/⌈ρ⌉; ``sequential``, ⌊ρn/2 + 0.5⌋ random pairs in turn, pairs that share no cell on
-    one clock edge, in an order that keeps every cell's encounters in sequence. A coin per
-    meeting says which of the two listens."""
+    matching (each its own, :func:`~cellsynth.sim.engine.draws.match`), each pair meeting
+    with probability ρ/⌈ρ⌉; ``sequential``, ⌊ρn/2 + 0.5⌋ random pairs in turn, pairs that
+    share no cell on one clock edge, in an order that keeps every cell's encounters in
+    sequence. A coin per meeting says which of the two listens."""
     ids = ensemble.ids()
     if params.rho == 0.0 or len(ids) < 2:
         return
@@ -161,10 +178,10 @@ def communicate(cells: CellBackend, ensemble: Ensemble, params: Params, keys: Ke
         for batch in pair_levels(a, b):
             cells.encounter(a[batch], b[batch], listen_a[batch])
         return
-    order = ids.copy()
+    bits = bucket_bits(ensemble.cells)
     for r in range(params.rounds):
-        leftout, key, listen, meet = round_keys(keys, r)
-        match(order, leftout, key)
+        key, shuffle, listen, meet = round_keys(keys, r)
+        order = match(ids, key, shuffle, bits)
         cells.encounter(*meetings(order, params.rho / params.rounds, listen, meet))
 
 

@@ -155,12 +155,12 @@ def step_physics(cells: CellBackend, transit: Transit, keys: dict[str, np.uint64
         clear = np.repeat(arrived[:, None], layout.F, axis=1)
         if p.p_decay < 1.0:
             drawn = np.empty(clear.shape, dtype=bool)
-            bernoulli(drawn, p.p_decay, keys["decay"])
+            bernoulli(drawn, p.p_decay, keys["decay"], 0)
             clear &= drawn
         cells.decay(clear)
     if p.p_flip > 0.0:
         flips = np.empty((len(arrived), layout.B), dtype=bool)
-        bernoulli(flips, p.p_flip, keys["flip"])
+        bernoulli(flips, p.p_flip, keys["flip"], 0)
         flips &= arrived[:, None]
         cells.load(layout.from_bits(layout.bits(cells.read()) ^ flips))
 
