@@ -15,6 +15,7 @@ import signal
 
 import pytest
 
+from cellsynth.cli import main
 from cellsynth.compiler import compile_maze, load_maze, vascular_tree
 from cellsynth.sim import ClusterError, Params, ScenarioError, simulator
 from cellsynth.sim.engine import simulate_distributed
@@ -98,24 +99,50 @@ def test_what_cannot_be_distributed_is_refused_before_any_work(tmp_path):
                              checkpoint=tmp_path / "ck")
 
 
+def test_the_command_line_runs_and_refuses_distributed_runs(capsys, tmp_path):
+    # --workers 1 with a checkpoint runs in this process: the same JSON as without.
+    argv = ["simulate", "circulatory", "--backend", "gate", "--cells", "300", "--loops", "3",
+            "--format", "json"]
+    assert main(argv) == 0
+    alone = capsys.readouterr().out
+    assert main([*argv, "--workers", "1", "--checkpoint", str(tmp_path / "ck")]) == 0
+    assert capsys.readouterr().out == alone
+    for extra, says in ((["--checkpoint", str(tmp_path / "x")], "goes with --workers"),
+                        (["--workers", "2", "--threads", "2"], "--threads sets one"),
+                        (["--workers", "301"], "between 1 and the 300 cells"),
+                        (["--workers", "2", "--vcd", str(tmp_path / "w.vcd")], "no netlist")):
+        assert main([*argv, *extra]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and says in err[0], (extra, err)
+
+
 # -- on a Dask cluster of worker processes ------------------------------------------------
+
+def _local_cluster():
+    distributed = pytest.importorskip("dask.distributed", reason="needs dask.distributed "
+                                      "(pip install 'cellsynth[dask]')")
+    return distributed, distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                                 processes=True, memory_limit=0,
+                                                 dashboard_address=":0", silence_logs=40)
+
 
 @pytest.fixture
 def cluster():
-    distributed = pytest.importorskip("dask.distributed", reason="needs dask.distributed "
-                                      "(pip install 'cellsynth[dask]')")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  memory_limit=0, dashboard_address=None,
-                                  silence_logs=40) as made, distributed.Client(made) as client:
+    distributed, made = _local_cluster()
+    with made, distributed.Client(made) as client:
         yield made, client
 
 
 @pytest.mark.slow
-def test_worker_processes_give_the_whole_runs_history():
+def test_worker_processes_give_the_whole_runs_history(cluster):
+    # Two partitions a worker of the cluster, then three on its two workers; and a
+    # cluster made for the run (--workers), under the sequential scheduler.
+    made, _ = cluster
     cm, p = compiled(), RUNS["physics"].with_(cells=3000)
     whole = simulator("gate")(cm, p)
-    for parts in (2, 3):
-        assert simulate_distributed(cm, p, "gate", workers=parts).same(whole), parts
+    for parts in (None, 3):
+        got = simulate_distributed(cm, p, "gate", workers=parts, cluster=made.scheduler_address)
+        assert got.same(whole), parts
     assert simulator("model", workers=2)(cm, RUNS["sequential"]).same(
         simulator("model")(cm, RUNS["sequential"]))
 

@@ -13,7 +13,8 @@ interfaces.
 The subpackages hold the parts: ``config`` (parameters, scenarios, resources), ``draws``
 (the random stream and every draw made of it), ``state`` (states, the record),
 ``walks``, ``backends`` (``backends.gate`` the gate backend's plans and kernels),
-``count``, ``harness`` (the loop's stages).
+``count``, ``harness`` (the loop's stages), ``cluster`` (one run over many partitions:
+:func:`simulate_distributed`).
 
 >>> from cellsynth.compiler import compile_maze, load_maze
 >>> from cellsynth.sim.engine import GateBackend, ModelBackend, Params, simulate

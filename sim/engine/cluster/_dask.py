@@ -48,7 +48,7 @@ def dask_client(workers: int | None, address: str | None) -> Iterator[Any]:
             # No memory limit: Dask would pause, then kill, a worker whose actor's cells
             # pass a share of the machine, which is what a large run is.
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   memory_limit=0, dashboard_address=None, silence_logs=40)
+                                   memory_limit=0, dashboard_address=":0", silence_logs=40)
             client = Client(cluster)
         else:
             try:

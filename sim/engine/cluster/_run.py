@@ -34,7 +34,7 @@ from ..config._params import Params
 from ..draws._matching import bucket_bits, pair_levels, random_pairs
 from ..draws._stream import loop_keys
 from ..state._history import DENSE_BITS, History
-from ..state._layout import StateLayout, States
+from ..state._layout import StateLayout
 from ..state._record import HistoryBuilder
 from ._checkpoint import Checkpoint
 from ._partition import Meetings, Partition, shares_of
@@ -137,6 +137,7 @@ def _round(pool: Pool, r: int, holders: np.ndarray, cells: np.ndarray, alive: in
     N = pool.size
     pieces = pool.spread("bucket", [(r, holders)] * N)
     segments = pool.each("shuffle", [(r, [pieces[p][q] for p in range(N)]) for q in range(N)])
+    del pieces                                # (so that their workers may free them)
     counts = [s[0] for s in segments]
     offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     before, after = [None] * N, [None] * N
@@ -168,19 +169,13 @@ def _sequential(pool: Pool, params: Params, cells: np.ndarray, keys: dict[str, n
         listen = np.concatenate([listen_a[batch], ~listen_a[batch]])
         owner = np.searchsorted(cells, partner, side="right") - 1
         asked = [np.flatnonzero(owner == p) for p in range(N)]
-        got = pool.each("states_of", [(partner[i],) for i in asked])
-        fields = np.empty((len(met), got[0].fields.shape[1]), dtype=got[0].fields.dtype)
-        success = np.empty((len(met), got[0].success.shape[1]), dtype=bool)
-        for i, states in zip(asked, got):
-            fields[i], success[i] = states.fields, states.success
+        got = pool.each("words_of", [(partner[i],) for i in asked])
+        words = np.empty(len(met), dtype=got[0].dtype)
+        for i, w in zip(asked, got):
+            words[i] = w
         home = np.searchsorted(cells, met, side="right") - 1
-        pool.each("receive", [([_meetings(met, fields, success, listen, home == p)],)
-                              for p in range(N)])
-
-
-def _meetings(met: np.ndarray, fields: np.ndarray, success: np.ndarray, listen: np.ndarray,
-              mine: np.ndarray) -> Meetings:
-    return Meetings(met[mine], States(fields[mine], success[mine]), listen[mine])
+        pool.each("receive", [([Meetings(met[mine], words[mine], listen[mine])],)
+                              for mine in (home == p for p in range(N))])
 
 
 def _merged(records: list[tuple[int, np.ndarray, np.ndarray]],

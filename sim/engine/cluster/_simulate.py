@@ -11,11 +11,13 @@ from typing import Any
 from cellsynth.compiler import CompiledMaze
 
 from .._errors import ClusterError, ScenarioError
+from .._resources import available_memory, check_resources, estimate
 from ..backends._model import ModelBackend
 from ..backends.gate._backend import GateBackend
 from ..config._params import Params, check_targets
 from ..state._history import History
 from ..state._layout import WORD_BITS, StateLayout
+from ..walks._choice import walks_for
 from ._checkpoint import Checkpoint, run_identity
 from ._dask import ActorPool, dask_client
 from ._run import LocalPool, run_partitioned
@@ -44,6 +46,24 @@ def check_distributed(compiled: CompiledMaze, params: Params, backend: str,
     check_targets(compiled, params)
 
 
+#: A distributed run's memory at its peak, as a multiple of a whole run's in one process:
+#: each partition also holds the pieces in flight and its segment of the order during a
+#: round (docs/performance.md, "One ensemble over many workers").
+IN_FLIGHT = 3.6
+
+
+def _check_memory(compiled: CompiledMaze, params: Params, backend: str) -> None:
+    """Refuse a run on this machine's workers that would not fit its memory."""
+    how = walks_for(compiled, params.credit, "auto", None)
+    check_resources(compiled, params, backend, how.slots, how.kind)
+    need = IN_FLIGHT * estimate(compiled, params, backend, how.slots, how.kind).bytes
+    if need > 0.8 * available_memory():
+        raise ScenarioError(f"This run over local workers needs about {need / 2**30:.1f} GiB "
+                            f"of memory at its peak ({params.cells} cells), more than this "
+                            f"machine has free ({available_memory() / 2**30:.1f} GiB): run it "
+                            f"on a cluster (--cluster), or with fewer cells")
+
+
 def simulate_distributed(compiled: CompiledMaze, params: Params, backend: str = "gate", *,
                          workers: int | None = None, cluster: str | None = None,
                          checkpoint: str | Path | None = None, local: bool = False,
@@ -63,6 +83,8 @@ def simulate_distributed(compiled: CompiledMaze, params: Params, backend: str = 
     True
     """
     check_distributed(compiled, params, backend, workers)
+    if cluster is None:
+        _check_memory(compiled, params, backend)
     factory = DISTRIBUTED_BACKENDS[backend]
     saved = (Checkpoint(checkpoint, run_identity(compiled, params, backend))
              if checkpoint is not None else None)

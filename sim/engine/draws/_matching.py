@@ -28,7 +28,7 @@ import numpy as np
 
 from .._execution import shares
 from .._jit import jit, shared
-from ._stream import below, coin, draw, subkey, uniform
+from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
 __all__ = ["alive_ids", "match", "bucket_bits", "buckets_of", "shuffle_buckets", "meetings",
            "pair_draws", "random_pairs", "pair_levels", "round_keys"]
@@ -94,22 +94,21 @@ def buckets_of(ids: np.ndarray, key: np.uint64, bits: int) -> tuple[np.ndarray, 
     elif len(ids):
         parts = shares(len(ids), _BLOCK)
         counts = np.zeros((parts, (1 << bits) + 1), dtype=np.int64)
-        _buckets(order, starts, counts, ids, key, np.uint64(bits), parts)
+        bucket = np.empty(len(ids), dtype=np.uint16 if bits <= 16 else np.uint32)
+        _buckets(order, starts, counts, bucket, ids, key, np.uint64(bits), parts)
     return order, starts
 
 
 @jit(parallel=True)
-def _buckets(order, starts, counts, ids, key, bits, parts):  # pragma: no cover
+def _buckets(order, starts, counts, bucket, ids, key, bits, parts):  # pragma: no cover
     # Each share of the cells draws its buckets and counts them; the shares' places in
     # each bucket follow from the counts, in share order (so a bucket's cells stay
     # ascending); then each share writes its cells to them.
     n, shift = len(ids), np.uint64(64) - bits
-    bucket = np.empty(n, dtype=np.uint32)
     for f in numba.prange(parts):
-        for i in range(f * n // parts, (f + 1) * n // parts):
-            drawn = np.uint32(draw(key, ids[i]) >> shift)
-            bucket[i] = drawn
-            counts[f, np.int64(drawn) + 1] += 1
+        lo, hi = f * n // parts, (f + 1) * n // parts
+        _draw_buckets(bucket[lo:hi], ids[lo:hi], key, shift)
+        _count_buckets(bucket[lo:hi], counts[f])
     place = 0
     for b in range(counts.shape[1] - 1):
         for f in range(parts):
@@ -122,6 +121,19 @@ def _buckets(order, starts, counts, ids, key, bits, parts):  # pragma: no cover
             at = np.int64(bucket[i])
             order[counts[f, at]] = ids[i]
             counts[f, at] += 1
+
+
+@jit()
+def _draw_buckets(out, ids, key, shift):  # pragma: no cover
+    # Its own loop, not inlined into the parallel one: so it vectorizes.
+    for i in range(len(out)):
+        out[i] = draw(key, ids[i]) >> shift
+
+
+@jit()
+def _count_buckets(bucket, counts):  # pragma: no cover
+    for i in range(len(bucket)):
+        counts[np.int64(bucket[i]) + 1] += 1
 
 
 def shuffle_buckets(order: np.ndarray, starts: np.ndarray, key: np.uint64,
@@ -138,23 +150,49 @@ def shuffle_buckets(order: np.ndarray, starts: np.ndarray, key: np.uint64,
     [0, 1, 2, 3, 4]
     """
     buckets = len(starts) - 1
-    _shuffle(order, starts, key, np.int64(first),
+    largest = int(np.diff(starts).max(initial=0))
+    _shuffle(order, starts, key, np.int64(first), largest,
              shares(len(order), _BLOCK) if buckets > 1 else 1)
 
 
 @shared
-def _shuffle(order, starts, key, first, parts):  # pragma: no cover
+def _shuffle(order, starts, key, first, largest, parts):  # pragma: no cover
     buckets = len(starts) - 1
     for f in numba.prange(parts):
+        positions = np.empty(largest, dtype=np.int64)
         for b in range(f * buckets // parts, (f + 1) * buckets // parts):
-            _shuffle_one(order[starts[b]:starts[b + 1]], subkey(key, first + b))
+            _shuffle_one(order[starts[b]:starts[b + 1]], subkey(key, first + b), positions)
 
 
 @jit()
-def _shuffle_one(cells, key):  # pragma: no cover
-    for i in range(len(cells) - 1, 0, -1):
-        j = below(key, i, i + 1)
+def _shuffle_one(cells, key, positions):  # pragma: no cover
+    # Every step's position drawn first, in a loop that vectorizes (Lemire's multiply; the
+    # steps whose low word says they might reject drawn again through :func:`below`), then
+    # the swaps in order.
+    m = len(cells)
+    if m < 2:
+        return
+    if _positions(positions[:m], key):
+        for i in range(1, m):
+            positions[i] = below(key, i, i + 1)
+    for i in range(m - 1, 0, -1):
+        j = positions[i]
         cells[i], cells[j] = cells[j], cells[i]
+
+
+@jit()
+def _positions(out, key):  # pragma: no cover
+    """``out[i]`` = draw i of ``key`` below i + 1 for i >= 1, by the multiply alone;
+    whether any step might have rejected (or i + 1 passes 32 bits)."""
+    again = len(out) >= 1 << 32
+    z = np.uint64(2) * GAMMA                      # (i + 1)·γ at i = 1, kept as a sum
+    for i in range(1, len(out)):
+        n = np.uint64(i + 1)
+        high, low = _mul32(mix(key ^ z), n)
+        out[i] = high
+        again |= low < n
+        z += GAMMA
+    return again
 
 
 def meetings(ids: np.ndarray, q: float, listen_key: np.uint64,

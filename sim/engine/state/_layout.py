@@ -167,13 +167,14 @@ class StateLayout:
         return out
 
     def from_words(self, words: np.ndarray) -> States:
-        """The states whose words are ``words`` (B <= 64)."""
-        words = np.asarray(words, dtype=np.uint64)
+        """The states whose words are ``words`` (B <= 64), in one compiled pass."""
+        words = np.asarray(words)
+        if words.dtype.kind != "u":
+            words = words.astype(np.uint64)
         states = self.empty(len(words))
-        for k, (shift, width) in enumerate(zip(self.shifts, self.widths)):
-            states.fields[:, k] = (words >> np.uint64(shift)) & np.uint64((1 << width) - 1)
-        for c in range(self.S):
-            states.success[:, c] = (words >> np.uint64(self.S - 1 - c)) & np.uint64(1) == 1
+        _from_words(states.fields, states.success.view(np.uint8), words,
+                    np.array(self.shifts, dtype=np.int64).reshape(-1),
+                    np.array(self.widths, dtype=np.int64).reshape(-1))
         return states
 
     def credit_columns(self, credit: np.ndarray) -> np.ndarray:
@@ -266,6 +267,20 @@ def words_to_keys(words: np.ndarray, nbytes: int) -> np.ndarray:
 def key_value(key: np.ndarray) -> int:
     """The word a key row spells, as a Python integer (any size)."""
     return int.from_bytes(bytes(np.asarray(key, dtype=np.uint8)), "big")
+
+
+@jit(parallel=True)
+def _from_words(fields, success, words, shifts, widths):  # pragma: no cover
+    """Field k of word c at bit ``shifts[k]``, ``widths[k]`` bits; success column j at bit
+    S − 1 − j."""
+    S = success.shape[1]
+    for c in numba.prange(len(words)):
+        w = np.uint64(words[c])
+        for k in range(len(shifts)):
+            fields[c, k] = (w >> np.uint64(shifts[k])) & ((np.uint64(1) << np.uint64(
+                widths[k])) - np.uint64(1))
+        for j in range(S):
+            success[c, j] = np.uint8((w >> np.uint64(S - 1 - j)) & np.uint64(1))
 
 
 @jit(parallel=True)

@@ -9,7 +9,7 @@ stage (each as the driving process waits for every partition: execution, the mat
 buckets, shuffles and pairs, the meetings, the records), peak resident memory per worker
 and of the one process ::
 
-    python benchmarks/distributed.py [--cells 4e8] [--loops 10] [--workers 4]
+    python benchmarks/workers.py [--cells 4e8] [--loops 10] [--workers 4]
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ def distributed(maze: str, cells: int, loops: int, workers: int) -> dict[str, An
     cm = compile_maze(load_maze(maze))
     p = Params(cells=cells, loops=loops, seed=1)
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, memory_limit=0,
-                      dashboard_address=None, silence_logs=40) as cluster, \
+                      dashboard_address=":0", silence_logs=40) as cluster, \
             Client(cluster) as client:
         start = time.perf_counter()
         pool = TimedPool(ActorPool(client, cm, p, GateBackend, workers))
