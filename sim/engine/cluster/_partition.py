@@ -38,7 +38,7 @@ from ..draws._matching import bucket_bits, buckets_of, round_keys, shuffle_bucke
 from ..draws._stream import coin, loop_keys, uniform
 from ..harness._stages import Ensemble, home, initial_states, physics, tick, walk_and_detect
 from ..state._history import DENSE_BITS
-from ..state._layout import StateLayout, States
+from ..state._layout import StateLayout
 from ..state._record import count_words
 from ..walks._choice import walks_for
 from ..walks._protocol import Conditions
