@@ -150,3 +150,13 @@ def test_no_import_cycles():
     # ways (a module importing its package's public names would close a loop through it).
     cycles = list(nx.simple_cycles(graph))
     assert cycles == [], f"import cycles: {cycles[:3]}"
+
+
+def test_every_package_is_installed():
+    # pyproject.toml lists the packages by name (the folders map to cellsynth.*): a new
+    # subpackage missing there imports in a checkout and fails in an installed copy.
+    import tomllib
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+                 ["packages"])
+    packages = {name for name, path in MODULES.items() if path.name == "__init__.py"}
+    assert packages - listed == set()
