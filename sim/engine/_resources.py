@@ -161,7 +161,7 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> f
         # The compiled path: a cell's states and a few bytes of the harness's rows.
         if backend == "model":
             return 14 + 0.5 * B + I * state_dtype(width).itemsize + S + slots
-        return 12 + 0.5 * B + slots
+        return 13 + 0.5 * B + slots          # (the matching: its order, each cell's bucket)
     # The states: the model's field codes and success bits; the gate's rows, a bit a row
     # (the flip-flops, an encounter's B + 2 inputs, and at most about B/2 rows that the
     # plans' other nets share), and its encounter's words (paired where they fit, else a
