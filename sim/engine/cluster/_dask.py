@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import os
 import time
+from collections import Counter
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -71,6 +72,15 @@ def _call(actor: Any, method: str, *args: Any) -> Any:
     return getattr(actor, method)(*args).result()
 
 
+def _threads(client: Any, where: list[str]) -> list[int]:
+    """Threads for each partition's kernels: its machine's CPUs shared among the
+    partitions placed on that machine (workers on one host share its cores)."""
+    cpus = client.run(os.cpu_count)
+    host = {w: w.rpartition(":")[0] for w in cpus}
+    sharing = Counter(host[w] for w in where)
+    return [max(1, (cpus[w] or 1) // sharing[host[w]]) for w in where]
+
+
 class ActorPool:
     """``parts`` partitions of a run as actors on ``client``'s workers. Each call is a task
     on the partition's worker that calls its actor; what :meth:`spread` leaves are the
@@ -82,12 +92,12 @@ class ActorPool:
         workers = sorted(client.scheduler_info()["workers"])
         if not workers:
             raise ClusterError("The Dask cluster has no workers")
-        threads = max(1, (os.cpu_count() or 1) // min(parts, len(workers)))
         self.size, self.client = parts, client
         self.where = [workers[p % len(workers)] for p in range(parts)]
+        threads = _threads(client, self.where)
         # The futures are kept: an actor lives only as long as its future is held.
-        self._made = [client.submit(Partition, compiled, params, backend, p, parts, threads,
-                                    actor=True, workers=[w], pure=False)
+        self._made = [client.submit(Partition, compiled, params, backend, p, parts,
+                                    threads[p], actor=True, workers=[w], pure=False)
                       for p, w in enumerate(self.where)]
         self.actors = self._results(self._made, "start")
 

@@ -255,7 +255,7 @@ class Partition:
              cells: np.ndarray) -> list[Meetings]:
         """As the holder of its segment, at positions ``offset``.. of the whole order of
         ``total`` cells: pair q is positions (2q, 2q + 1), its meeting and who listens
-        drawn for q (:func:`~cellsynth.sim.engine.draws.pair_draws`); ``before`` and
+        drawn for q as :func:`~cellsynth.sim.engine.draws.meetings` draws pair q; ``before`` and
         ``after`` are the cells (id, word) just outside the segment. Returns each
         partition's :class:`Meetings` (``cells`` (parts + 1,), as :func:`shares_of`)."""
         if self.segment is None:

@@ -6,7 +6,6 @@ listens, and the sequential scheduler's pairs (docs/ensemble.md, "Randomness").
 - :func:`bucket_bits`, :func:`buckets_of`, :func:`shuffle_buckets`: its parts, which
   bucket each cell draws and each bucket's own shuffle (how a distributed run matches);
 - :func:`meetings`: of a matching's pairs, those that meet, and whose first listens;
-  :func:`pair_draws`, the same draws for pairs by their numbers;
 - :func:`random_pairs`: the sequential scheduler's uniformly random pairs;
 - :func:`pair_levels`: a sequence of pairs cut into batches of disjoint pairs;
 - :func:`round_keys`: an encounter round's keys, draw r of each purpose's key.
@@ -31,7 +30,7 @@ from .._jit import jit, shared
 from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
 __all__ = ["alive_ids", "match", "bucket_bits", "buckets_of", "shuffle_buckets", "meetings",
-           "pair_draws", "random_pairs", "pair_levels", "round_keys"]
+           "random_pairs", "pair_levels", "round_keys"]
 
 #: Steps or pairs per block of the parallel loops here.
 _BLOCK = 2048
@@ -250,29 +249,6 @@ def _meetings(ids, half, q, listen_key, meet_key):  # pragma: no cover
             pairs[m, 0], pairs[m, 1], listen[m] = ids[2 * p], ids[2 * p + 1], coin(listen_key, p)
             m += 1
     return pairs[:, 0], pairs[:, 1], listen
-
-
-def pair_draws(pairs: np.ndarray, q: float, listen_key: np.uint64,
-               meet_key: np.uint64) -> tuple[np.ndarray, np.ndarray]:
-    """The draws :func:`meetings` makes for the pairs numbered ``pairs`` (n,) int64 of a
-    matching: whether each meets (draw p of ``meet_key`` below q; every pair when q >= 1)
-    and whether its first listens (coin p of ``listen_key``). Returns two (n,) bool.
-
-    >>> meet, listen = pair_draws(np.arange(3), 1.0, np.uint64(3), np.uint64(4))
-    >>> meet.tolist(), listen.tolist() == meetings(np.arange(6), 1.0, np.uint64(3),
-    ...                                            np.uint64(4))[2].tolist()
-    ([True, True, True], True)
-    """
-    meet, listen = np.empty(len(pairs), dtype=np.bool_), np.empty(len(pairs), dtype=np.bool_)
-    _pair_draws(meet, listen, np.asarray(pairs, dtype=np.int64), q, listen_key, meet_key)
-    return meet, listen
-
-
-@jit()
-def _pair_draws(meet, listen, pairs, q, listen_key, meet_key):  # pragma: no cover
-    for i in range(len(pairs)):
-        meet[i] = q >= 1.0 or uniform(meet_key, pairs[i]) < q
-        listen[i] = coin(listen_key, pairs[i])
 
 
 @jit(parallel=True)
