@@ -62,6 +62,9 @@ def add_sweep(sweep: argparse.ArgumentParser) -> None:
     sweep.add_argument("--dask", metavar="ADDRESS", default=None,
                        help="run on a Dask cluster at ADDRESS ('local': a 2-worker LocalCluster)")
     sweep.add_argument("--workers", type=count(1), default=None, help="local pool size")
+    sweep.add_argument("--spread", action="store_true",
+                       help="with --dask: one run at a time, each one ensemble over every "
+                            "worker of the cluster (model or gate, loop physics)")
     sweep.add_argument("--report", metavar="DB", type=Path, default=None,
                        help="summarize a sweep database instead of running")
     sweep.add_argument("--plot", type=figure_file, default=None, help="with --report: a figure")
@@ -222,7 +225,8 @@ def run_sweep_command(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     db = args.db if args.db is not None else Path(args.sweep).with_suffix(".db")
     bar = ProgressBar(0, "sweep")
     try:
-        counts = sim.run_sweep(sweep, db, dask=args.dask, workers=args.workers, progress=bar)
+        counts = sim.run_sweep(sweep, db, dask=args.dask, workers=args.workers,
+                               spread=args.spread, progress=bar)
     finally:
         bar.close()
     data = {"schema_version": compiler.SCHEMA_VERSION, "db": str(db), **counts}

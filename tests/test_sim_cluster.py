@@ -48,6 +48,18 @@ def test_partitions_give_the_whole_runs_history(run, backend):
         assert split.same(whole), parts
 
 
+@pytest.mark.parametrize("run", ["buckets", "sequential"])
+def test_pairs_met_a_few_at_a_time_give_the_same_history(run):
+    # Chunks of 5 pairs: many chunks a segment, and segments that start at odd places.
+    from cellsynth.sim.engine import GateBackend
+    from cellsynth.sim.engine.cluster import LocalPool, run_partitioned
+    cm, p = compiled(), RUNS[run]
+    pool = LocalPool(cm, p, GateBackend, 3)
+    for part in pool.partitions:
+        part.chunk = 5
+    assert run_partitioned(cm, p, pool, "gate").same(simulator("gate")(cm, p))
+
+
 def test_a_timer_cell_split_gives_its_history():
     cm, p = compiled(timer=5), RUNS["physics"]
     whole = simulator("gate")(cm, p)

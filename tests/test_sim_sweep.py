@@ -86,6 +86,39 @@ def test_sweep_on_a_two_worker_local_dask_cluster(capsys, tmp_path):
     assert len(rows(tmp_path / "d.db")[0]) == 6
 
 
+def results(db):
+    """Each run's id, summary and trajectory (not its time)."""
+    with sqlite3.connect(db) as c:
+        runs = c.execute("SELECT id, final_alive, final_on_target, convergence_loop FROM runs "
+                         "ORDER BY id").fetchall()
+        traj = c.execute("SELECT * FROM trajectories ORDER BY 1, 2").fetchall()
+    return runs, traj
+
+
+@pytest.mark.slow
+def test_a_sweep_of_distributed_runs_writes_what_one_process_writes(tmp_path):
+    # Each run one ensemble over both workers of the local cluster: the same histories, so
+    # the same rows, as the runs in single processes.
+    pytest.importorskip("dask.distributed")
+    path = write(tmp_path, backend="gate", seeds=1, cells=3000)
+    assert main(["sweep", str(path), "--workers", "2", "--db", str(tmp_path / "a.db")]) == 0
+    assert main(["sweep", str(path), "--dask", "local", "--spread",
+                 "--db", str(tmp_path / "b.db")]) == 0
+    assert results(tmp_path / "a.db") == results(tmp_path / "b.db")
+
+
+@pytest.mark.parametrize(("extra", "backend", "message"), [
+    ([], "model", "--spread runs each run over a cluster's workers"),
+    (["--dask", "127.0.0.1:1"], "rtl", "A distributed run takes backend model or gate"),
+])
+def test_a_sweep_that_cannot_spread_is_refused_before_any_run(capsys, tmp_path, extra, backend,
+                                                             message):
+    path = write(tmp_path, backend=backend, seeds=1)
+    assert main(["sweep", str(path), "--spread", *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "s.db").exists()
+
+
 @pytest.mark.slow
 def test_sweep_with_the_count_backend(tmp_path):
     path = write(tmp_path, backend="count", seeds=1, cells=10**9)

@@ -22,7 +22,10 @@ and loses none: an interrupted transaction leaves nothing behind, and the id
 is the primary key.
 
 Runs go to a local process pool, or with ``dask`` to a dask.distributed
-cluster (an address, or ``local`` for a LocalCluster of two workers).
+cluster (an address, or ``local`` for a LocalCluster of two workers): a run a worker, or
+with ``spread`` one run at a time, each one ensemble over every worker of the cluster
+(:func:`~cellsynth.sim.engine.cluster.simulate_distributed`; its history, and so its row,
+is the same as in one process).
 """
 
 from __future__ import annotations
@@ -62,8 +65,10 @@ from cellsynth.sim.engine import (
     SIMULATORS,
     Params,
     ScenarioError,
+    check_distributed,
     check_runs,
     load_scenario,
+    simulate_distributed,
     simulator,
 )
 
@@ -180,12 +185,16 @@ def _compiled(maze_json: str):
     return compile_maze(parse_maze_json(maze_json))
 
 
-def run_one(task: dict[str, Any]) -> dict[str, Any]:
-    """Run one task (in a worker): its summary and trajectory."""
+def run_one(task: dict[str, Any], client: Any = None) -> dict[str, Any]:
+    """Run one task (in a worker; or with a Dask ``client``, over every worker of its
+    cluster): its summary and trajectory."""
     compiled = _compiled(task["maze_json"])
     params = Params.from_dict(task["params"])
     start = time.perf_counter()
-    history = simulator(task["backend"])(compiled, params)
+    if client is None:
+        history = simulator(task["backend"])(compiled, params)
+    else:
+        history = simulate_distributed(compiled, params, task["backend"], client=client)
     seconds = time.perf_counter() - start
     on = on_target(history)
     alive = history.alive
@@ -198,15 +207,23 @@ def run_one(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int | None = None,
+              spread: bool = False,
               progress: Callable[[int, int], None] | None = None) -> dict[str, int]:
     """Run every task of ``sweep`` that ``db`` does not hold yet and no other live process
-    has claimed (docs/formats.md). Returns how many ran now, were there before, are held
-    by another process, and how many duplicate grid points were collapsed. An interrupt
-    stops at once, keeping every finished run and giving back the other claims."""
+    has claimed (docs/formats.md); with ``spread``, on the ``dask`` cluster one run at a
+    time, each over all its workers. Returns how many ran now, were there before, are
+    held by another process, and how many duplicate grid points were collapsed. An
+    interrupt stops at once, keeping every finished run and giving back the other
+    claims."""
     version = _version()
     if not dask:                            # (a cluster's size is its own to know)
+        if spread:
+            raise ScenarioError("--spread runs each run over a cluster's workers: it goes "
+                                "with --dask ADDRESS")
         _check_time(sweep, workers or os.cpu_count() or 1)
     tasks = sweep.tasks()
+    if spread:
+        _check_spread(tasks)
     connection = open_store(db, sweep.identity(), version)
     done = {row[0] for row in connection.execute("SELECT id FROM runs")}
     mine = set(claim(connection, [t["id"] for t in tasks]))
@@ -217,7 +234,7 @@ def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int |
     report(finished, total)
     written: set[str] = set()
     try:
-        results = _dask_results(todo, dask) if dask else _pool_results(todo, workers)
+        results = _dask_results(todo, dask, spread) if dask else _pool_results(todo, workers)
         for result in results:
             write_run(connection, result, version)
             written.add(result["id"])
@@ -244,6 +261,13 @@ def _check_time(sweep: Sweep, workers: int) -> None:
     check_runs(_compiled(sweep.maze_json), sweep.base.with_(**worst), sweep.backend,
                -(-runs // workers), f"This sweep on {workers} worker(s)",
                "seeds or grid points, or more --workers")
+
+
+def _check_spread(tasks: list[dict[str, Any]]) -> None:
+    """Refuse, before any run, a sweep with a run that cannot be one distributed run."""
+    for task in tasks:
+        check_distributed(_compiled(task["maze_json"]), Params.from_dict(task["params"]),
+                          task["backend"], None)
 
 
 def _version() -> str:
@@ -273,7 +297,8 @@ def _pool_results(tasks: list[dict[str, Any]], workers: int | None) -> Iterator[
         pool.join()
 
 
-def _dask_results(tasks: list[dict[str, Any]], address: str) -> Iterator[dict[str, Any]]:
+def _dask_results(tasks: list[dict[str, Any]], address: str,
+                  spread: bool = False) -> Iterator[dict[str, Any]]:
     try:
         from dask.distributed import Client, LocalCluster
         from dask.distributed import as_completed as dask_completed
@@ -292,7 +317,10 @@ def _dask_results(tasks: list[dict[str, Any]], address: str) -> Iterator[dict[st
             raise CellsynthError(f"Cannot reach the Dask scheduler at {address!r}: {error}") \
                 from None
     try:
-        if tasks:
+        if spread:
+            for task in tasks:
+                yield run_one(task, client)
+        elif tasks:
             for future in dask_completed(client.map(run_one, tasks, pure=False)):
                 yield future.result()
     finally:

@@ -18,7 +18,7 @@ from .backends import (
     gate_backend,
     rtl_backend,
 )
-from .cluster import simulate_distributed
+from .cluster import check_distributed, simulate_distributed
 from .config import (
     AUTHORS_DEFAULTS,
     AUTHORS_PARAMS,
@@ -45,7 +45,8 @@ from .walks import NodeWalks, PathWalks, TableWalks, Walks, walks_for
 __all__ = [
     "ScenarioError", "ClusterError",
     # running an ensemble
-    "simulate", "simulate_distributed", "Params", "SCHEDULERS", "INIT_SUCCESS", "PHYSICS",
+    "simulate", "simulate_distributed", "check_distributed", "Params", "SCHEDULERS",
+    "INIT_SUCCESS", "PHYSICS",
     "AUTHORS_PARAMS", "AUTHORS_DEFAULTS", "params_for_cell", "DWELL", "MEET", "PAIRS",
     "Execution", "History", "Tally",
     "key_value",

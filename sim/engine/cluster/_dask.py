@@ -16,7 +16,7 @@ import contextlib
 import os
 import time
 from collections import Counter
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from cellsynth.compiler import CompiledMaze
@@ -85,10 +85,11 @@ class ActorPool:
     """``parts`` partitions of a run as actors on ``client``'s workers. Each call is a task
     on the partition's worker that calls its actor; what :meth:`spread` leaves are the
     items of those tasks' results, so that the pieces a partition sends another go from
-    worker to worker, never through this process."""
+    worker to worker, never through this process. ``kind`` makes each actor, called as
+    :class:`~._partition.Partition` is (the exchange benchmark gives its own)."""
 
     def __init__(self, client: Any, compiled: CompiledMaze, params: Params, backend: Any,
-                 parts: int) -> None:
+                 parts: int, kind: Callable[..., Any] = Partition) -> None:
         workers = sorted(client.scheduler_info()["workers"])
         if not workers:
             raise ClusterError("The Dask cluster has no workers")
@@ -96,7 +97,7 @@ class ActorPool:
         self.where = [workers[p % len(workers)] for p in range(parts)]
         threads = _threads(client, self.where)
         # The futures are kept: an actor lives only as long as its future is held.
-        self._made = [client.submit(Partition, compiled, params, backend, p, parts,
+        self._made = [client.submit(kind, compiled, params, backend, p, parts,
                                     threads[p], actor=True, workers=[w], pure=False)
                       for p, w in enumerate(self.where)]
         self.actors = self._results(self._made, "start")

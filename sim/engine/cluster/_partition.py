@@ -7,12 +7,15 @@ the cell it decides, so a partition draws exactly what a whole run draws for its
 
 - :meth:`Partition.start`, :meth:`Partition.execute`: the initial states, then a loop's
   physics, timers, fresh codes, walks, losses and detections, of its cells alone;
-- :meth:`Partition.bucket`: a round's matching keys of its alive cells, their ids and
-  states cut by the partition that holds each bucket;
+- :meth:`Partition.bucket`: a round's matching keys of its alive cells, their state words
+  cut by the partition that holds each bucket (which cells they are stays here);
 - :meth:`Partition.shuffle`, :meth:`Partition.pair`: as the holder of some buckets, their
-  cells from every partition, shuffled, then paired with their neighbours in the whole
-  order (its segment's first and last partner from the segments beside it);
-- :meth:`Partition.receive`: its cells' meetings, each with its partner's state;
+  cells' words from every partition, shuffled, then paired with their neighbours in the
+  whole order (its segment's first and last partner from the segments beside it) and met
+  there; each piece answered with its cells' new words;
+- :meth:`Partition.receive`: its cells' new words, from every holder;
+- :meth:`Partition.meet`: the sequential scheduler's meetings, each with its partner's
+  state;
 - :meth:`Partition.record`: the counts of its alive cells' words;
 - :meth:`Partition.save`, :meth:`Partition.restore`: its cells in a checkpoint folder.
 
@@ -60,12 +63,11 @@ def shares_of(total: int, parts: int) -> np.ndarray:
 
 
 class Piece(NamedTuple):
-    """Cells on their way to the partition holding their buckets: ``ids`` (n,), the run's
-    indices, grouped by bucket and ascending in each; ``starts`` (b + 1,) int64, the
-    holder's bucket j as ``ids[starts[j]:starts[j + 1]]``; ``words`` (n,), their state
-    words."""
+    """Cells on their way to the partition holding their buckets: ``starts`` (b + 1,)
+    int64, the holder's bucket j as ``words[starts[j]:starts[j + 1]]``; ``words`` (n,),
+    the cells' state words, bucket by bucket and in each ascending by cell. Nothing names
+    the cells: the holder answers a piece with its cells' new words in the same order."""
 
-    ids: np.ndarray
     starts: np.ndarray
     words: np.ndarray
 
@@ -77,6 +79,27 @@ class Meetings(NamedTuple):
     cells: np.ndarray
     partners: np.ndarray
     listen: np.ndarray
+
+
+@jit()
+def _gather(out, words, places):  # pragma: no cover
+    """``out[i] = words[places[i]]``: numpy's fancy indexing widens int32 places first."""
+    for i in range(len(places)):
+        out[i] = words[places[i]]
+
+
+@jit()
+def _scatter(out, places, words):  # pragma: no cover
+    """``out[places[i]] = words[i]``."""
+    for i in range(len(places)):
+        out[places[i]] = words[i]
+
+
+def _taken(words: np.ndarray, places: np.ndarray) -> np.ndarray:
+    """``words[places]`` (n,), compiled."""
+    out = np.empty(len(places), dtype=words.dtype)
+    _gather(out, words, places)
+    return out
 
 
 @jit()
@@ -98,58 +121,49 @@ def _merge(gathered, starts, each, firsts):  # pragma: no cover
 
 
 class _Pairing(NamedTuple):
-    """A holder's segment in the whole order: its first position, the order's length,
-    each pair's chance to meet (a round's ρ/⌈ρ⌉) and the round's listen and meet keys."""
+    """A holder's segment in the whole order: its first position, its length, the order's
+    length, each pair's chance to meet (a round's ρ/⌈ρ⌉), the round's listen and meet keys,
+    and the words of the cells just outside the segment (0 where there are none)."""
 
     offset: np.int64
+    n: np.int64
     total: np.int64
     q: float
     listen_key: np.uint64
     meet_key: np.uint64
+    outside: np.ndarray
 
 
 @jit()
-def _meets(plan, i):  # pragma: no cover
-    """Whether the cell at place i of the segment meets: its partner is in the order, and
-    its pair's draw is below q."""
-    g = plan.offset + i
-    return (g ^ 1) < plan.total and (plan.q >= 1.0 or uniform(plan.meet_key, g >> 1) < plan.q)
+def _fill_pairs(both, half, slots, listen, words, plan, pairs):  # pragma: no cover
+    """The pairs ``pairs`` = (first, end) of the whole order (pair Q: positions 2Q and
+    2Q + 1) in a backend's words: pair first + k's cells at k and half + k, from the
+    segment ``words`` or the cells outside it. The meeting ones' k in ``slots``, whether
+    each one's first listens in ``listen``; returns their count."""
+    m = 0
+    for Q in range(pairs[0], pairs[1]):
+        k = Q - pairs[0]
+        a = 2 * Q - plan.offset
+        both[k] = plan.outside[0] if a < 0 else words[a]
+        both[half + k] = plan.outside[1] if a + 1 >= plan.n else words[a + 1]
+        if 2 * Q + 1 < plan.total and (plan.q >= 1.0 or uniform(plan.meet_key, Q) < plan.q):
+            slots[m] = k
+            listen[m] = coin(plan.listen_key, Q)
+            m += 1
+    return m
 
 
 @jit()
-def _count_meetings(owner, starts, ids, plan, cells):  # pragma: no cover
-    # Each cell's partition by a binary search of the few boundaries, and each partition's
-    # count of meeting cells.
-    for i in range(len(ids)):
-        lo, hi = 0, len(cells) - 2
-        while lo < hi:
-            mid = (lo + hi + 1) // 2
-            if cells[mid] <= ids[i]:
-                lo = mid
-            else:
-                hi = mid - 1
-        owner[i] = lo
-        starts[lo + 1] += _meets(plan, i)
-    for p in range(len(starts) - 1):
-        starts[p + 1] += starts[p]
-
-
-@jit()
-def _fill_meetings(met, partner, listen, fill, owner, ids, words, outside,
-                   plan):  # pragma: no cover
-    # The partner is the neighbour in the order (place i ^ 1 of the whole), from the
-    # segments beside at the two ends; a pair's first listens on its coin.
-    n = len(ids)
-    for i in range(n):
-        if not _meets(plan, i):
-            continue
-        g = plan.offset + i
-        j = (g ^ 1) - plan.offset
-        at = fill[owner[i]]
-        met[at] = ids[i]
-        partner[at] = outside[0] if j < 0 else outside[1] if j >= n else words[j]
-        listen[at] = coin(plan.listen_key, g >> 1) ^ ((g & 1) == 1)
-        fill[owner[i]] += 1
+def _take_pairs(new, met, half, plan, pairs):  # pragma: no cover
+    """The segment's cells of pairs ``pairs`` = (first, end) take their words after the
+    edge, ``met`` (the backend's words, laid out as :func:`_fill_pairs` put them)."""
+    for Q in range(pairs[0], pairs[1]):
+        k = Q - pairs[0]
+        a = 2 * Q - plan.offset
+        if a >= 0:
+            new[a] = met[k]
+        if a + 1 < plan.n:
+            new[a + 1] = met[half + k]
 
 
 class Partition:
@@ -172,9 +186,12 @@ class Partition:
         self.streams = np.random.SeedSequence(params.seed).spawn(params.loops + 1)
         self.ensemble = Ensemble(np.ones(self.end - self.first, dtype=bool), self.first)
         self.keys = loop_keys(self.streams[0])
-        self.segment: tuple[np.ndarray, np.ndarray] | None = None
+        self.segment: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.sent: np.ndarray | None = None
         self.started = False
         self._scratch: tuple[Any, int] | None = None
+        #: Pairs met at a time in the kept small backend (:data:`CHUNK`).
+        self.chunk = CHUNK
         #: The type of the run's cell indices: int32 up to 2^31 cells.
         self.id_type = np.int32 if params.cells < 1 << 31 else np.int64
 
@@ -210,80 +227,103 @@ class Partition:
 
     def words_of(self, ids: np.ndarray) -> np.ndarray:
         """The state words of its cells ``ids`` (n,), the run's indices."""
-        return self.cells.words()[np.asarray(ids, dtype=np.int64) - self.first]
+        return self.cells.words()[np.asarray(ids) - np.asarray(ids).dtype.type(self.first)]
 
     def bucket(self, r: int, holders: np.ndarray) -> list[Piece]:
         """Round ``r``'s buckets of its alive cells, cut into one :class:`Piece` for each
         partition, by where ``holders`` ((parts + 1,) int64, as :func:`shares_of`) puts
-        each partition's first bucket."""
+        each partition's first bucket. Which cells they are is kept here, for
+        :meth:`receive`."""
         key = round_keys(self.keys, r)[0]
         order, starts = buckets_of(self.alive_ids(), key, self.bits)
-        words = self.words_of(order)
+        order -= order.dtype.type(self.first)            # (in place: the cells' places here)
+        self.sent = order
+        words = _taken(self.cells.words(), order)
         pieces = []
         for q in range(len(holders) - 1):
             lo, hi = int(starts[holders[q]]), int(starts[holders[q + 1]])
-            pieces.append(Piece(order[lo:hi], starts[holders[q]:holders[q + 1] + 1] - lo,
-                                words[lo:hi]))
+            pieces.append(Piece(starts[holders[q]:holders[q + 1] + 1] - lo, words[lo:hi]))
         return pieces
 
     def shuffle(self, r: int, pieces: list[Piece]) -> tuple[int, Any, Any]:
         """As the holder of its buckets: their cells from every partition's ``pieces`` (in
         partition order, so a bucket's cells are ascending), each bucket shuffled. Returns
-        the count of its segment of the matching's order, and its first and last cells as
-        (id, word) (None where empty), for the segments beside it."""
+        the count of its segment of the matching's order, and the words of its first and
+        last cells (None where empty), for the segments beside it."""
         buckets = self.buckets[1] - self.buckets[0]
-        ids = np.concatenate([p.ids for p in pieces])
         words = np.concatenate([p.words for p in pieces])
         each = np.array([p.starts for p in pieces], dtype=np.int64).reshape(len(pieces), -1)
-        firsts = np.concatenate([[0], np.cumsum([len(p.ids) for p in pieces])])
-        gathered: np.ndarray = np.empty(len(ids), dtype=np.int32 if len(ids) < 1 << 31
-                                        else np.int64)
+        firsts = np.concatenate([[0], np.cumsum([len(p.words) for p in pieces])])
+        n = len(words)
+        gathered: np.ndarray = np.empty(n, dtype=np.int32 if n < 1 << 31 else np.int64)
         starts = np.zeros(buckets + 1, dtype=np.int64)
         _merge(gathered, starts, each, firsts.astype(np.int64))
         shuffle_buckets(gathered, starts, round_keys(self.keys, r)[1], self.buckets[0])
-        words = words[gathered]
-        ids = ids[gathered]
-        del gathered
-        self.segment = (ids, words)
-        n = len(ids)
+        self.segment = (gathered, _taken(words, gathered), firsts)
         if not n:
             return 0, None, None
-        ids = self.segment[0]
-        return n, (int(ids[0]), words[0]), (int(ids[-1]), words[-1])
+        ordered = self.segment[1]
+        return n, ordered[0], ordered[-1]
 
-    def pair(self, r: int, offset: int, total: int, before: Any, after: Any,
-             cells: np.ndarray) -> list[Meetings]:
+    def pair(self, r: int, offset: int, total: int, before: Any,
+             after: Any) -> list[np.ndarray]:
         """As the holder of its segment, at positions ``offset``.. of the whole order of
-        ``total`` cells: pair q is positions (2q, 2q + 1), its meeting and who listens
-        drawn for q as :func:`~cellsynth.sim.engine.draws.meetings` draws pair q; ``before`` and
-        ``after`` are the cells (id, word) just outside the segment. Returns each
-        partition's :class:`Meetings` (``cells`` (parts + 1,), as :func:`shares_of`)."""
+        ``total`` cells: pair Q is positions (2Q, 2Q + 1), its meeting and who listens
+        drawn for Q as :func:`~cellsynth.sim.engine.draws.meetings` draws pair Q;
+        ``before`` and ``after`` are the words of the cells just outside the segment. The
+        pairs meet here, on one encounter clock edge (:data:`CHUNK` pairs at a time, in a
+        backend of their own; a pair across two segments meets in both, each keeping its
+        own cell). Returns, for each partition's piece, its cells' words after the edge,
+        in the piece's order."""
         if self.segment is None:
             raise ClusterError("A pairing asked of a partition that holds no segment")
-        ids, words = self.segment
+        gathered, words, firsts = self.segment
         self.segment = None
-        n = len(ids)
-        if not n:
-            return [Meetings(ids, words, np.zeros(0, bool)) for _ in range(len(cells) - 1)]
-        _, listen_key, meet_key = round_keys(self.keys, r)[1:]
-        outside = np.array([before[1] if before is not None else 0,
-                            after[1] if after is not None else 0], dtype=words.dtype)
-        owner = np.empty(n, dtype=np.int32)
-        starts = np.zeros(len(cells), dtype=np.int64)
-        plan = _Pairing(np.int64(offset), np.int64(total),
-                        self.params.rho / self.params.rounds, listen_key, meet_key)
-        _count_meetings(owner, starts, ids, plan, cells)
-        met = np.empty(int(starts[-1]), dtype=ids.dtype)
-        partner, listen = np.empty(len(met), dtype=words.dtype), np.empty(len(met), bool)
-        _fill_meetings(met, partner, listen, starts.copy(), owner, ids, words, outside, plan)
-        return [Meetings(met[a:b], partner[a:b], listen[a:b])
-                for a, b in zip(starts[:-1], starts[1:])]
+        n = len(words)
+        if n:
+            _, listen_key, meet_key = round_keys(self.keys, r)[1:]
+            outside = np.array([0 if before is None else before,
+                                0 if after is None else after], dtype=words.dtype)
+            plan = _Pairing(np.int64(offset), np.int64(n), np.int64(total),
+                            self.params.rho / self.params.rounds, listen_key, meet_key,
+                            outside)
+            self._meet_pairs(words, plan)
+            answer = np.empty_like(words)
+            _scatter(answer, gathered, words)
+            words = answer
+        return [words[a:b] for a, b in zip(firsts[:-1], firsts[1:])]
 
-    def receive(self, meetings: list[Meetings]) -> None:
+    def _meet_pairs(self, words: np.ndarray, plan: _Pairing) -> None:
+        """The segment's pairs of ``plan`` met: ``words`` (n,) replaced, in place, by each
+        cell's word after the encounter edge."""
+        first, end = int(plan.offset) // 2, (int(plan.offset + plan.n) - 1) // 2 + 1
+        for lo in range(first, end, self.chunk):
+            pairs = np.array([lo, min(lo + self.chunk, end)], dtype=np.int64)
+            backend, half = self._pairs(int(pairs[1] - pairs[0]))
+            both = np.zeros(2 * half, dtype=words.dtype)
+            slots, listen = np.empty(half, dtype=np.int64), np.empty(half, dtype=bool)
+            m = _fill_pairs(both, half, slots, listen, words, plan, pairs)
+            backend.load(self.layout.from_words(both))
+            backend.encounter(slots[:m], slots[:m] + half, listen[:m])
+            _take_pairs(words, backend.words(), half, plan, pairs)
+
+    def receive(self, answers: list[np.ndarray]) -> None:
+        """Its cells sent in this round's pieces take the words each holder answers
+        (``answers``: holder q's answer to the piece sent to q)."""
+        new = np.concatenate(answers)
+        order, self.sent = self.sent, None
+        if order is None or len(new) != len(order):
+            raise ClusterError("A partition got answers for cells it did not send")
+        if len(new):
+            words = self.cells.words().copy()
+            _scatter(words, order, new)
+            self.cells.load(self.layout.from_words(words))
+
+    def meet(self, meetings: list[Meetings]) -> None:
         """One encounter clock edge on which its cells in ``meetings`` meet their partners'
-        states: each cell and a copy of its partner meet in a backend of their own (so each
-        answers as its circuit would to that partner; :data:`CHUNK` cells at a time), and
-        the cell takes its new state."""
+        states (the sequential scheduler's): each cell and a copy of its partner meet in a
+        backend of their own (:data:`CHUNK` cells at a time), and the cell takes its new
+        state."""
         cells = np.concatenate([m.cells for m in meetings])
         if not len(cells):
             return
@@ -291,8 +331,9 @@ class Partition:
         partners = np.concatenate([m.partners for m in meetings])
         listen = np.concatenate([m.listen for m in meetings])
         words = self.cells.words().copy()
-        for lo in range(0, len(cells), CHUNK):
-            mine, k = cells[lo:lo + CHUNK], len(cells[lo:lo + CHUNK])
+        for lo in range(0, len(cells), self.chunk):
+            mine = cells[lo:lo + self.chunk]
+            k = len(mine)
             pairs, half = self._pairs(k)
             both = np.zeros(2 * half, dtype=words.dtype)
             both[:k], both[half:half + k] = words[mine], partners[lo:lo + k]
@@ -302,10 +343,9 @@ class Partition:
         self.cells.load(self.layout.from_words(words))
 
     def _pairs(self, k: int) -> tuple[Any, int]:
-        """A backend of 2·h cells for k <= h meetings (h a power of two, at most
-        :data:`CHUNK`), kept from round to round: the cells at 0.. and their partners at
-        h.., the rest word 0 and meeting no one."""
-        half = min(CHUNK, 1 << max(0, k - 1).bit_length())
+        """A backend of 2·h cells for k <= h pairs (h a power of two, at most
+        :attr:`chunk`), kept from round to round: pair i's cells at i and h + i."""
+        half = min(self.chunk, 1 << max(0, k - 1).bit_length())
         if self._scratch is None or self._scratch[1] < half:
             self._scratch = (self.factory(self.compiled, 2 * half, execution=self.execution),
                              half)

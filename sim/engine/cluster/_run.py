@@ -12,11 +12,11 @@ the whole run (docs/ensemble.md, "One ensemble over many workers")::
     for t in 1..T:
         execute(t)                                  # physics, walks, losses, detections
         matching, per round r:
-            bucket(r)   -> pieces to the buckets' holders
-            shuffle(r)  -> each holder's segment of the order: count, first, last
-            pair(r)     -> meetings to the cells' partitions
+            bucket(r)   -> pieces (words only) to the buckets' holders
+            shuffle(r)  -> each holder's segment of the order: count, first, last word
+            pair(r)     -> the pairs meet at their holder; new words back to the pieces
             receive
-        sequential: the pairs drawn here, their levels, partners' states, receive
+        sequential: the pairs drawn here, their levels, partners' states, meet
         record      -> merged here
 """
 
@@ -113,7 +113,7 @@ def run_partitioned(compiled: CompiledMaze, params: Params, pool: Pool, name: st
                 _sequential(pool, params, cells, loop_keys(streams[t]), alive)
             else:
                 for r in range(params.rounds):
-                    _round(pool, r, holders, cells, alive)
+                    _round(pool, r, holders, alive)
         records.append(_merged(pool.each("record", [()] * N), dense))
         _save(pool, checkpoint, t, records)
         if progress is not None:
@@ -131,9 +131,9 @@ def _save(pool: Pool, checkpoint: Checkpoint | None, t: int,
         checkpoint.save(t, records)
 
 
-def _round(pool: Pool, r: int, holders: np.ndarray, cells: np.ndarray, alive: int) -> None:
+def _round(pool: Pool, r: int, holders: np.ndarray, alive: int) -> None:
     """One matching round: buckets to their holders, the segments' places in the order,
-    the pairs' meetings to the cells' partitions."""
+    the pairs met where they are held and their cells' new words back home."""
     N = pool.size
     pieces = pool.spread("bucket", [(r, holders)] * N)
     segments = pool.each("shuffle", [(r, [pieces[p][q] for p in range(N)]) for q in range(N)])
@@ -149,9 +149,9 @@ def _round(pool: Pool, r: int, holders: np.ndarray, cells: np.ndarray, alive: in
     for q in reversed(range(N)):
         after[q] = first
         first = segments[q][1] if counts[q] else first
-    meetings = pool.spread("pair", [(r, int(offsets[q]), alive, before[q], after[q], cells)
-                                    for q in range(N)])
-    pool.each("receive", [([meetings[q][p] for q in range(N)],) for p in range(N)])
+    answers = pool.spread("pair", [(r, int(offsets[q]), alive, before[q], after[q])
+                                   for q in range(N)])
+    pool.each("receive", [([answers[q][p] for q in range(N)],) for p in range(N)])
 
 
 def _sequential(pool: Pool, params: Params, cells: np.ndarray, keys: dict[str, np.uint64],
@@ -174,7 +174,7 @@ def _sequential(pool: Pool, params: Params, cells: np.ndarray, keys: dict[str, n
         for i, w in zip(asked, got):
             words[i] = w
         home = np.searchsorted(cells, met, side="right") - 1
-        pool.each("receive", [([Meetings(met[mine], words[mine], listen[mine])],)
+        pool.each("meet", [([Meetings(met[mine], words[mine], listen[mine])],)
                               for mine in (home == p for p in range(N))])
 
 

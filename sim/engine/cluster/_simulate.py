@@ -47,16 +47,22 @@ def check_distributed(compiled: CompiledMaze, params: Params, backend: str,
 
 
 #: A distributed run's memory at its peak, as a multiple of a whole run's in one process:
-#: each partition also holds the pieces in flight and its segment of the order during a
-#: round (docs/performance.md, "One ensemble over many workers").
-IN_FLIGHT = 3.6
+#: during a round each partition also holds its cells' places and words on their way out,
+#: and as a holder the words it was sent and the places that undo their shuffle
+#: (docs/performance.md, "One ensemble over many workers").
+IN_FLIGHT = 1.6
+#: A worker process's own memory, cells aside (Python, numpy, numba, Dask).
+WORKER_BYTES = 300 * 2**20
 
 
-def _check_memory(compiled: CompiledMaze, params: Params, backend: str) -> None:
-    """Refuse a run on this machine's workers that would not fit its memory."""
+def _check_memory(compiled: CompiledMaze, params: Params, backend: str,
+                  workers: int) -> None:
+    """Refuse a run on ``workers`` of this machine's worker processes that would not fit
+    its memory."""
     how = walks_for(compiled, params.credit, "auto", None)
     check_resources(compiled, params, backend, how.slots, how.kind)
-    need = IN_FLIGHT * estimate(compiled, params, backend, how.slots, how.kind).bytes
+    need = (IN_FLIGHT * estimate(compiled, params, backend, how.slots, how.kind).bytes
+            + workers * WORKER_BYTES)
     if need > 0.8 * available_memory():
         raise ScenarioError(f"This run over local workers needs about {need / 2**30:.1f} GiB "
                             f"of memory at its peak ({params.cells} cells), more than this "
@@ -67,13 +73,15 @@ def _check_memory(compiled: CompiledMaze, params: Params, backend: str) -> None:
 def simulate_distributed(compiled: CompiledMaze, params: Params, backend: str = "gate", *,
                          workers: int | None = None, cluster: str | None = None,
                          checkpoint: str | Path | None = None, local: bool = False,
+                         client: Any = None,
                          progress: Callable[[int], None] | None = None) -> History:
     """Run one ensemble of ``params.cells`` cells over ``workers`` partitions: on as many
     local worker processes (a Dask ``LocalCluster`` made for the run), on the existing Dask
-    cluster at ``cluster`` (one partition a worker unless ``workers`` says), or with
-    ``local`` all in this process. The history is the one :func:`~cellsynth.sim.engine.
-    simulate` gives for the seed, whatever the number of partitions. With
-    ``checkpoint``, a folder that keeps the last completed loop: the run resumes from it.
+    cluster at ``cluster`` or of the Dask ``client`` (one partition a worker unless
+    ``workers`` says), or with ``local`` all in this process. The history is the one
+    :func:`~cellsynth.sim.engine.simulate` gives for the seed, whatever the number of
+    partitions. With ``checkpoint``, a folder that keeps the last completed loop: the run
+    resumes from it.
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> from cellsynth.sim.engine import simulate
@@ -83,24 +91,33 @@ def simulate_distributed(compiled: CompiledMaze, params: Params, backend: str = 
     True
     """
     check_distributed(compiled, params, backend, workers)
-    if cluster is None:
-        _check_memory(compiled, params, backend)
+    if cluster is None and client is None:
+        _check_memory(compiled, params, backend, workers or 1)
     factory = DISTRIBUTED_BACKENDS[backend]
     saved = (Checkpoint(checkpoint, run_identity(compiled, params, backend))
              if checkpoint is not None else None)
-    if local or (cluster is None and workers in (None, 1)):
+    if local or (cluster is None and client is None and workers in (None, 1)):
         pool: Any = LocalPool(compiled, params, factory, workers or 1)
         try:
             return run_partitioned(compiled, params, pool, backend, progress, saved)
         finally:
             pool.close()
-    with dask_client(workers, cluster) as client:
-        parts = workers or len(client.scheduler_info()["workers"])
-        if parts > params.cells:
-            raise ClusterError(f"The cluster's {parts} workers are more than the "
-                               f"{params.cells} cells")
-        pool = ActorPool(client, compiled, params, factory, parts)
-        try:
-            return run_partitioned(compiled, params, pool, backend, progress, saved)
-        finally:
-            pool.close()
+    if client is not None:
+        return _on(client, compiled, params, backend, workers, progress, saved)
+    with dask_client(workers, cluster) as made:
+        return _on(made, compiled, params, backend, workers, progress, saved)
+
+
+def _on(client: Any, compiled: CompiledMaze, params: Params, backend: str,
+        workers: int | None, progress: Callable[[int], None] | None,
+        saved: Checkpoint | None) -> History:
+    """The run over ``workers`` partitions (or one a worker) of ``client``'s cluster."""
+    parts = workers or len(client.scheduler_info()["workers"])
+    if parts > params.cells:
+        raise ClusterError(f"The cluster's {parts} workers are more than the "
+                           f"{params.cells} cells")
+    pool = ActorPool(client, compiled, params, DISTRIBUTED_BACKENDS[backend], parts)
+    try:
+        return run_partitioned(compiled, params, pool, backend, progress, saved)
+    finally:
+        pool.close()
