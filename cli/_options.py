@@ -175,6 +175,11 @@ def add_rule(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--rerandomize", action="store_true", default=None,
                        help="a cell at the start takes a fresh random code for every field "
                             "it is not successful on")
+    group.add_argument("--reset", choices=compiler.RESETS, default=None,
+                       help="how the flip-flops reset: sync (on a clock edge), async (a "
+                            "flip-flop with a clear) or none on the policy flip-flops, which "
+                            "the programming encounter sets (default: none, or sync for a "
+                            "charged cell: the least logic)")
     group.add_argument("--authors", action="store_true", default=None,
                        help="the paper's authors' cell and dynamics at once: rule teach, "
                             "charge, timer 36, delta 12, rerandomize; transit, dwell "
@@ -199,6 +204,8 @@ def cell_options(args: argparse.Namespace) -> dict[str, Any]:
     if "delta" in cell and not cell.get("charge"):
         raise compiler.CellsynthError("--delta is what a charge loads into a timer: it needs "
                                       "--charge (and --timer)")
+    if getattr(args, "reset", None) is not None:
+        cell["reset"] = args.reset
     return cell
 
 

@@ -19,6 +19,7 @@ from ._rules import (
     CREDIT_RULES,
     DEFAULT_RULE,
     RENAMED,
+    RESETS,
     RULES,
     STUDIED_RULES,
     WHOLE_RULES,
@@ -43,7 +44,7 @@ __all__ = [
     # credit and encounter rules
     "CREDIT_RULES", "Segment", "CreditMap", "check_credit", "RULES", "DEFAULT_RULE",
     "WHOLE_RULES", "RENAMED", "STUDIED_RULES", "AUTHORS_CELL",
-    "cell_with_authors", "Spell",
+    "cell_with_authors", "Spell", "RESETS",
     "check_rule",
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",

@@ -30,7 +30,7 @@ from ._credit import (
 )
 from ._errors import MazeError
 from ._maze import Maze, NodeId
-from ._rules import DEFAULT_RULE, WHOLE_RULES, check_rule
+from ._rules import DEFAULT_RULE, RESETS, WHOLE_RULES, check_rule
 from ._walks import Graph, WalkTrace, count_walks, iter_walks, trace_walk
 
 __all__ = ["Intersection", "Walk", "LoopCounts", "CompiledMaze", "compile_maze",
@@ -171,6 +171,31 @@ class CompiledMaze:
     #: Whether a cell that comes ``home`` (to the start) unsuccessful on a field takes a
     #: fresh code for it from its ``rand`` input.
     rerandomize: bool = False
+    #: How the flip-flops reset (:data:`~cellsynth.compiler.RESETS`); "" for the least
+    #: logic the cell allows (:attr:`reset_style`).
+    reset: str = ""
+
+    @property
+    def reset_style(self) -> str:
+        """How the cell's flip-flops reset: :attr:`reset` where given, else the least logic
+        the cell allows: ``none`` (no reset logic on the policy flip-flops, which the
+        programming encounter sets), or ``sync`` for a charged cell, whose programming
+        leaves the fields it does not take at their reset value.
+
+        >>> from cellsynth.compiler import compile_maze, load_maze
+        >>> cm = compile_maze(load_maze("circulatory"))
+        >>> cm.reset_style, cm.with_charge().reset_style, cm.with_reset("async").reset_style
+        ('none', 'sync', 'async')
+        """
+        return self.reset or ("sync" if self.charge else "none")
+
+    def with_reset(self, reset: str) -> CompiledMaze:
+        """The same maze with its cell's flip-flops reset as ``reset`` says (one of
+        :data:`~cellsynth.compiler.RESETS`, or "" for the least logic)."""
+        if reset not in ("", *RESETS):
+            raise MazeError(f"Unknown reset {reset!r}; expected one of {', '.join(RESETS)}")
+        _check_reset(reset, self.charge)
+        return replace(self, reset=reset)
 
     def with_charge(self, charge: bool = True) -> CompiledMaze:
         """The same maze with its cell built with or without the charge.
@@ -181,6 +206,7 @@ class CompiledMaze:
         """
         if not isinstance(charge, bool):
             raise MazeError(f"charge must be true or false, not {charge!r}")
+        _check_reset(self.reset, charge)
         return replace(self, charge=charge)
 
     def with_timer(self, timer: int, delta: int = 0) -> CompiledMaze:
@@ -215,15 +241,16 @@ class CompiledMaze:
 
     def with_cell(self, options: Mapping[str, Any]) -> CompiledMaze:
         """The same maze with the cell options ``options`` (:func:`compile_maze`'s
-        ``rule``, ``charge``, ``timer``, ``delta``, ``rerandomize``) applied; those not
-        given keep this cell's.
+        ``rule``, ``charge``, ``timer``, ``delta``, ``rerandomize``, ``reset``) applied;
+        those not given keep this cell's.
 
         >>> from cellsynth.compiler import AUTHORS_CELL, compile_maze, load_maze
         >>> compile_maze(load_maze("circulatory")).with_cell(AUTHORS_CELL).B
         11
         """
-        cell = self.with_rule(options.get("rule", self.rule))
+        cell = self.with_rule(options.get("rule", self.rule)).with_reset("")
         cell = cell.with_charge(options.get("charge", self.charge))
+        cell = cell.with_reset(options.get("reset", self.reset))
         cell = cell.with_timer(options.get("timer", self.timer), options.get("delta", self.delta))
         return cell.with_rerandomize(options.get("rerandomize", self.rerandomize))
 
@@ -451,7 +478,7 @@ def _integer_graph(maze: Maze) -> Graph:
 def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
                  max_listed: int = DEFAULT_MAX_LISTED, rule: str = DEFAULT_RULE,
                  charge: bool = False, timer: int = 0, delta: int = 0,
-                 rerandomize: bool = False) -> CompiledMaze:
+                 rerandomize: bool = False, reset: str = "") -> CompiledMaze:
     """Compile a validated maze: intersections, fields, B, loops, trapped policies.
 
     Parameters
@@ -476,6 +503,9 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
     rerandomize : bool
         Whether a cell unsuccessful at the start takes fresh codes
         (:meth:`CompiledMaze.with_rerandomize`).
+    reset : str
+        How the cell's flip-flops reset (:meth:`CompiledMaze.with_reset`; default the
+        least logic, :attr:`CompiledMaze.reset_style`).
     """
     check_rule(rule)
     if max_steps < 1 or max_listed < 0:
@@ -493,7 +523,14 @@ def compile_maze(maze: Maze, *, max_steps: int = DEFAULT_MAX_STEPS,
         sum(draft.policies_taking(w) for w in trapped) == counts.trapped_policies)
     return CompiledMaze(maze, intersections, counts, loops, trapped, complete, merges, graph,
                         rule).with_charge(charge).with_timer(timer, delta).with_rerandomize(
-                            rerandomize)
+                            rerandomize).with_reset(reset)
+
+
+def _check_reset(reset: str, charge: bool) -> None:
+    if reset == "none" and charge:
+        raise MazeError("--reset none leaves the policy flip-flops unreset, and a charged "
+                        "cell's programming keeps the fields it does not take at their reset "
+                        "value: use --reset sync or async")
 
 
 def _intersections(maze: Maze) -> tuple[Intersection, ...]:

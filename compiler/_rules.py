@@ -36,7 +36,7 @@ from ._errors import MazeError
 Spell = Callable[[str, Any], str]
 
 __all__ = ["RULES", "DEFAULT_RULE", "check_rule", "CREDIT_RULES", "WHOLE_RULES", "RENAMED",
-           "STUDIED_RULES", "AUTHORS_CELL", "cell_with_authors", "Spell"]
+           "STUDIED_RULES", "AUTHORS_CELL", "cell_with_authors", "Spell", "RESETS"]
 
 #: The credit rules (:mod:`cellsynth.compiler._credit`, docs/ensemble.md), the default
 #: first: named here, beside the encounter rules, so that a command line can offer them
@@ -52,6 +52,16 @@ RULES: dict[str, str] = {
              "(B = sum of w_i + 1)",
     "teach": "as whole, but a successful listener copies only a policy that differs from "
              "its own (the authors' encounter; B = sum of w_i + 1)",
+}
+
+#: How the cell's flip-flops come out of reset (docs/cell.md, "Reset"), with one line each:
+#: a hardware choice that changes no state the cell reaches, only its logic.
+RESETS: dict[str, str] = {
+    "sync": "every flip-flop cleared on a clock edge while rst is 1 (logic before each D)",
+    "async": "every flip-flop cleared by rst at once, a flip-flop with a clear input (no "
+             "logic before the D)",
+    "none": "the success flip-flops cleared as sync, the policy flip-flops not at all: the "
+            "programming encounter sets them (not for a charged cell)",
 }
 
 #: The rules whose cell keeps one success field for the whole cell (so every field reads

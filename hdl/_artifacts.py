@@ -91,8 +91,24 @@ def prove_netlist(compiled: CompiledMaze, netlist_json: str) -> None:
     try:
         prove_equivalent(generate_rtlil(make_cell(compiled)), netlist_json)
     except EquivalenceError as error:
-        raise EquivalenceError(f"The netlist is not the cell of maze {compiled.maze.name!r}: "
-                               f"{error}") from None
+        raise EquivalenceError(f"The netlist is not the cell of maze {compiled.maze.name!r}"
+                               f"{_reset_hint(compiled, netlist_json)}: {error}") from None
+
+
+def _reset_hint(compiled: CompiledMaze, netlist_json: str) -> str:
+    """Where a netlist that is not ``compiled``'s cell is that cell under another
+    ``--reset``, the option that says so (its flip-flops tell: a clear, or not)."""
+    cleared = any(f.clear is not None for f in parse_netlist(netlist_json).flops)
+    for style in ("async",) if cleared else ("none", "sync"):
+        if style == compiled.reset_style or (style == "none" and compiled.charge):
+            continue
+        try:
+            prove_equivalent(generate_rtlil(make_cell(compiled.with_reset(style))),
+                             netlist_json)
+        except EquivalenceError:
+            continue
+        return f" with its reset (it is the cell under --reset {style}: give that option)"
+    return ""
 
 
 def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields", "packed",
@@ -120,7 +136,8 @@ def compile_cell(compiled: CompiledMaze, *, encodings: Sequence[str] = ("fields"
     say("exact lower bounds per output cone")
     report = {"schema_version": SCHEMA_VERSION, "maze": compiled.maze.name, "B": compiled.B,
               "rule": compiled.rule, "charge": compiled.charge, "timer": compiled.timer,
-              "rerandomize": compiled.rerandomize, "encoding": "fields",
+              "rerandomize": compiled.rerandomize, "reset": compiled.reset_style,
+              "encoding": "fields",
               **main.report(),
               "exact": exact_report(main.netlist),
               "encodings": compared, "budget": budget_json(compiled)}
@@ -157,7 +174,7 @@ def add_liberty(synthesis: Synthesis, report: dict[str, Any], liberty: str, file
         # A library without timing data (no tables, no thresholds) still maps and proves.
         timing, note = None, f"OpenSTA could not time the library: {error}"
     mapping = replace(mapping, sdc=cell_sdc(mapping.netlist_json, clock_ns,
-                                            time_unit_ns(liberty)))
+                                            time_unit_ns(liberty), mapping.asynchronous_reset))
     spice_file, transistors = None, None
     if spice is not None:
         transistors = library_transistors(mapping.cells, spice[1])
@@ -307,6 +324,10 @@ def _encoding_rows(report: dict[str, Any]) -> list[tuple[str, ...]]:
 
 _ENCODING_HEADERS = ("encoding", "flip-flops", "gates", "depth", "transistors", "equivalence")
 
+#: How a report says each reset style (docs/cell.md, "Reset").
+_RESET_NOTE = {"sync": "synchronous reset", "async": "asynchronous clear",
+               "none": "policy flip-flops without reset"}
+
 
 def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str = "text") -> str:
     """The ``cellsynth compile`` report: a summary (``text``), ``report.md`` (``markdown``:
@@ -317,8 +338,9 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
                              "lrrrrl")
     if format == "text":
         text = (f"Cell for maze {report['maze']!r}: B = {report['B']}, "
-                f"{report['flip_flops']} flip-flops, {report['gate_count']} gates, "
-                f"equivalence {report['equivalence']}\n\n{encodings}")
+                f"{report['flip_flops']} flip-flops ({_RESET_NOTE[report['reset']]}), "
+                f"{report['gate_count']} gates, equivalence {report['equivalence']}\n\n"
+                f"{encodings}")
         if "liberty" in report:
             lib = report["liberty"]
             text += (f"\n\nIn library {lib['library']!r}: area {lib['area']:g} "
@@ -334,7 +356,9 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
         return text
     gates = ", ".join(f"{kind} {n}" for kind, n in report["gates"].items())
     cell = format_table(("quantity", "value"), [
-        ("flip-flops", str(report["flip_flops"])), ("gates", str(report["gate_count"])),
+        ("flip-flops", str(report["flip_flops"])),
+        ("reset (--reset)", f"{report['reset']}: {_RESET_NOTE[report['reset']]}"),
+        ("gates", str(report["gate_count"])),
         ("logic depth", str(report["logic_depth"])),
         ("transistors (Yosys stat -tech cmos)", str(report["transistors"])),
         ("equivalence RTL = gates", report["equivalence"])], True, "lr")
@@ -346,5 +370,6 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
         *_liberty_section(report),
         "## Encodings in hardware", "", encodings,
         "", f"Synthesized with Yosys {report['yosys']} onto 2-input gates, NOT, MUX and "
-        "plain D flip-flops; transistors as Yosys' `stat -tech cmos` counts them: NOT 2, "
-        "NAND/NOR 4, AND/OR/ANDNOT/ORNOT 6, XOR/XNOR/MUX 12, DFF 16."])
+        "D flip-flops (with a clear under --reset async); transistors as Yosys' `stat -tech "
+        "cmos` counts them: NOT 2, NAND/NOR 4, AND/OR/ANDNOT/ORNOT 6, XOR/XNOR/MUX 12, DFF 16 "
+        "(a flip-flop with a clear 20, which Yosys does not count)."])

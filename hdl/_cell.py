@@ -38,7 +38,7 @@ import operator
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from amaranth.hdl import Cat, Const, Module, Mux, Signal, Value
+from amaranth.hdl import Cat, ClockDomain, Const, Module, Mux, Signal, Value
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -185,7 +185,12 @@ class Cell(wiring.Component):
     Parameters
     ----------
     compiled : CompiledMaze
-        The maze the cell is built for.
+        The maze the cell is built for (its cell options, and how its flip-flops reset:
+        :attr:`~cellsynth.compiler.CompiledMaze.reset_style`).
+    own_domain : bool
+        Under ``--reset async``, whether the cell makes its own ``sync`` clock domain with
+        an asynchronous reset (and so ``clk`` and ``rst`` ports): a cell alone, as the
+        generated files have it. False: the design it is in gives it its ``sync`` domain.
 
     Members
     -------
@@ -231,14 +236,23 @@ class Cell(wiring.Component):
     #: Name of the encoding, as ``cellsynth compile --encodings`` spells it.
     encoding = "fields"
 
-    def __init__(self, compiled: CompiledMaze) -> None:
+    def __init__(self, compiled: CompiledMaze, *, own_domain: bool = True) -> None:
         self.compiled = compiled
         width = encoding_of(compiled, self.encoding).policy_bits
         super().__init__(cell_signature(compiled, width))
         #: The names of this cell's ports (:func:`cell_ports`).
         self.names = cell_ports(compiled)
-        self.policy = Signal(width, name="policy")
+        # --reset none: the programming encounter sets every policy flip-flop, so they need
+        # no reset (and no logic before their D for it); async: flip-flops with a clear, in
+        # a clock domain of this cell's own, whose clk and rst are its ports.
+        style = compiled.reset_style
+        self.policy = Signal(width, name="policy", reset_less=style == "none")
         self.success = Signal(compiled.success_bits, name="success")
+        #: The cell's clock domain where it makes its own (``--reset async``, unless
+        #: ``own_domain`` is false: a design of many cells gives them one), else None: the
+        #: ``sync`` domain of the design it is in (Amaranth's default: a synchronous reset).
+        self.domain = (ClockDomain("sync", async_reset=True)
+                       if style == "async" and own_domain else None)
         self.__doc__ = (f"{type(self).__doc__}\n    Register layout for maze "
                         f"{compiled.maze.name!r}::\n\n" +
                         "\n".join("        " + line for line in self.layout().splitlines()))
@@ -295,6 +309,8 @@ class Cell(wiring.Component):
 
     def elaborate(self, platform: object) -> Module:
         m = Module()
+        if self.domain is not None:
+            m.domains += self.domain
         m.d.comb += [self.tx.policy.eq(self.policy), self.tx.success.eq(self.success)]
         # direction: an OR of masked fields rather than a Switch, which would become an
         # overlapping casez in Verilog; each region value selects at most one field.

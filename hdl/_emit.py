@@ -19,8 +19,12 @@ TOP = "cellsynth_cell"
 
 def _ports(cell: Cell) -> dict[str, tuple[object, None]]:
     # Directions left to Amaranth (None): a port the cell drives is an output, any other
-    # an input, which is exactly the signature's flow.
-    return {name: (value, None) for name, (value, _) in cell.ports().items()}
+    # an input, which is exactly the signature's flow. A clock domain of the cell's own
+    # (--reset async) brings its clk and rst, where Amaranth adds its default domain's.
+    ports = {name: (value, None) for name, (value, _) in cell.ports().items()}
+    if cell.domain is not None:
+        ports = {"clk": (cell.domain.clk, None), "rst": (cell.domain.rst, None), **ports}
+    return ports
 
 
 def generate_rtlil(cell: Cell) -> str:

@@ -25,14 +25,14 @@ from ._yosys import run_yosys
 
 __all__ = ["LibraryMapping", "map_to_liberty", "liberty_name", "missing_cells", "LIBERTY_SCRIPT",
            "LIBERTY_EQUIV_SCRIPT", "LIBRARY_GATES_SCRIPT", "library_gates", "library_pins",
-           "mapped_depth", "UNKNOWN_CELL"]
+           "mapped_depth", "UNKNOWN_CELL", "asynchronous_reset"]
 
 LIBERTY_SCRIPT = f"""\
 read_rtlil cell.il
 hierarchy -check -top {TOP}
 proc
 synth -flatten -top {TOP} -noabc
-dfflegalize -cell $_DFF_P_ 01
+dfflegalize -cell $_DFF_P_ 01 -cell $_DFF_PP0_ 01
 dfflibmap -liberty cells.lib
 abc -liberty cells.lib
 opt_clean
@@ -53,6 +53,7 @@ read_liberty cells.lib
 read_json mapped.json
 rename {TOP} gate
 flatten gate
+async2sync
 equiv_make gold gate equiv
 hierarchy -top equiv
 equiv_simple -seq 2
@@ -94,6 +95,8 @@ class LibraryMapping:
     sdc: str = ""
     #: The mapping as Yosys' gates, each library cell its function (:func:`library_gates`).
     gates_json: str = ""
+    #: Whether its flip-flops have a clear that ``rst`` drives (``--reset async``).
+    asynchronous_reset: bool = False
 
     def report(self) -> dict[str, Any]:
         """JSON-ready figures (``report.json``'s ``liberty``)."""
@@ -122,7 +125,7 @@ def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMa
         outputs, log = run_yosys(LIBERTY_SCRIPT, {"cell.il": rtlil, "cells.lib": liberty},
                                  ("mapped.json", "mapped.v", "stat.txt"))
     except SynthesisError as error:
-        missing = missing_cells(liberty)
+        missing = missing_cells(liberty, clear=asynchronous_reset(rtlil))
         if missing:           # the real problem, before Yosys' (ABC's temporary file)
             raise SynthesisError(f"The library {name!r} has no {' and no '.join(missing)}, "
                                  f"which mapping onto it needs ({error})") from None
@@ -137,7 +140,13 @@ def map_to_liberty(rtlil: str, liberty: str, *, prove: bool = True) -> LibraryMa
         equivalence = "proved"
     return LibraryMapping(name, outputs["mapped.v"], outputs["mapped.json"], area, sequential,
                           cells, mapped_depth(outputs["mapped.json"], liberty), equivalence,
-                          log, gates_json=library_gates(outputs["mapped.json"], liberty))
+                          log, gates_json=library_gates(outputs["mapped.json"], liberty),
+                          asynchronous_reset=asynchronous_reset(rtlil))
+
+
+def asynchronous_reset(rtlil: str) -> bool:
+    """Whether the cell's RTLIL (``--reset async``) has flip-flops with a clear."""
+    return re.search(r"^\s*cell \$adff\b", rtlil, re.MULTILINE) is not None
 
 
 def library_gates(netlist_json: str, liberty: str) -> str:
@@ -155,10 +164,15 @@ _NEEDED = {"buffer": "buffer (a cell whose output is its one input)",
            "flip-flop": "D flip-flop (a cell with an ff group)"}
 
 
-def missing_cells(liberty: str) -> list[str]:
+#: The flip-flop ``--reset async`` needs, as :func:`missing_cells` names it.
+_CLEAR = "flip-flop with a clear (an ff group with a clear, for --reset async)"
+
+
+def missing_cells(liberty: str, clear: bool = False) -> list[str]:
     """The kinds of cell the mapping needs that ``liberty`` (its text) lacks: a buffer and
-    an inverter (ABC maps onto a library only with both) and a D flip-flop (``dfflibmap``).
-    A cell is read from its pins' ``function`` attributes and its ``ff`` group; a library
+    an inverter (ABC maps onto a library only with both) and a D flip-flop (``dfflibmap``),
+    with ``clear`` one with a clear (``--reset async``). A cell is read from its pins'
+    ``function`` attributes and its ``ff`` group; a library
     that writes them in ways this does not read is never refused for it, only not
     diagnosed.
 
@@ -170,6 +184,8 @@ def missing_cells(liberty: str) -> list[str]:
     for body in _groups(liberty, "cell"):
         if re.search(r"\bff\s*\(", body):
             have.add("flip-flop")
+            if re.search(r"\bclear\s*:", body):
+                have.add("clear")
         inputs = re.findall(r"\bpin\s*\(\s*\"?(\w+)\"?\s*\)\s*\{[^{}]*direction\s*:\s*"
                             r"\"?input", body)
         if len(inputs) != 1:
@@ -180,7 +196,8 @@ def missing_cells(liberty: str) -> list[str]:
                 have.add("buffer")
             elif f in (f"!{inputs[0]}", f"{inputs[0]}'"):
                 have.add("inverter")
-    return [text for kind, text in _NEEDED.items() if kind not in have]
+    needed = {**_NEEDED, **({"clear": _CLEAR} if clear else {})}
+    return [text for kind, text in needed.items() if kind not in have]
 
 
 def _groups(text: str, kind: str) -> list[str]:

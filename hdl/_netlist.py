@@ -7,8 +7,8 @@ drive its inputs) and :class:`Flop` records. Registers are named as in the
 RTL (``policy``, ``success``), so simulators can find and write them.
 
 The gate library is small and documented (docs/cell.md): two-input gates,
-NOT, a 2:1 MUX and a plain rising-edge D flip-flop. :data:`TRANSISTORS` gives
-each a static-CMOS transistor cost.
+NOT, a 2:1 MUX and a rising-edge D flip-flop, plain or with an asynchronous clear (the
+cell's ``--reset async``). :data:`TRANSISTORS` gives each a static-CMOS transistor cost.
 """
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ from cellsynth.compiler import InputFileError, read_input
 from ._emit import TOP
 from ._errors import SynthesisError
 
-__all__ = ["Gate", "Flop", "Netlist", "parse_netlist", "read_netlist", "GATE_INPUTS", "TRANSISTORS"]
+__all__ = ["Gate", "Flop", "Netlist", "parse_netlist", "read_netlist", "GATE_INPUTS", "TRANSISTORS",
+           "FLOP_PINS"]
 
 #: Input pins of each gate type, in the order :class:`Gate` stores them.
 #: ``ANDNOT`` is A & ~B, ``ORNOT`` A | ~B, ``MUX`` is S ? B : A (Yosys' conventions).
@@ -37,11 +38,20 @@ GATE_INPUTS: dict[str, tuple[str, ...]] = {
 #: Static-CMOS transistor counts, Yosys' own (``stat -tech cmos``, CellCosts::cmos_gate_cost):
 #: NAND2/NOR2 4, NOT 2, AND2/OR2 a NAND/NOR plus an inverter (6), ANDNOT/ORNOT likewise 6,
 #: XOR2/XNOR2 and MUX2 12, a D flip-flop 16. Synthesis reads Yosys' figure for its own
-#: netlist and checks that it equals this table's.
+#: netlist and checks that it equals this table's. Yosys has no figure for a flip-flop with
+#: an asynchronous clear (``DFFR``): 20 is its 16-transistor flip-flop with one inverter of
+#: each latch a NOR2 that the clear also drives.
 TRANSISTORS: dict[str, int] = {
     "NOT": 2, "NAND": 4, "NOR": 4, "AND": 6, "OR": 6, "ANDNOT": 6, "ORNOT": 6,
-    "XOR": 12, "XNOR": 12, "MUX": 12, "DFF": 16,
+    "XOR": 12, "XNOR": 12, "MUX": 12, "DFF": 16, "DFFR": 20,
 }
+
+#: The flip-flops a netlist may have, by Yosys' type, with their pins (D and Q first): the
+#: gate library's plain one and its one with a clear, and the one with a set and a clear
+#: (both active high, the clear first) that a library's flip-flop flattens into
+#: (:func:`~cellsynth.hdl.library_gates`).
+FLOP_PINS: dict[str, tuple[str, ...]] = {"DFF_P": ("D", "Q"), "DFF_PP0": ("D", "Q", "R"),
+                                         "DFFSR_PPP": ("D", "Q", "R", "S")}
 
 
 @dataclass(frozen=True)
@@ -55,10 +65,14 @@ class Gate:
 
 @dataclass(frozen=True)
 class Flop:
-    """A rising-edge D flip-flop: ``d`` is sampled into ``q`` on every clock edge."""
+    """A rising-edge D flip-flop: ``d`` is sampled into ``q`` on every clock edge; with a
+    ``clear`` net, ``q`` is 0 at once while that net is 1 (an asynchronous clear), else with
+    a ``preset`` net 1 while that one is."""
 
     d: int
     q: int
+    clear: int | None = None
+    preset: int | None = None
 
 
 @dataclass(frozen=True)
@@ -124,7 +138,38 @@ class Netlist:
     def transistors(self) -> int:
         """Transistor estimate from :data:`TRANSISTORS`."""
         return (sum(TRANSISTORS[g.kind] for g in self.gates)
-                + TRANSISTORS["DFF"] * len(self.flops))
+                + sum(TRANSISTORS["DFF" if f.clear is None and f.preset is None else "DFFR"]
+                      for f in self.flops))
+
+    def clocked(self) -> Netlist:
+        """The netlist as its clock edges see it, for a simulator that steps from edge to
+        edge: each flip-flop's asynchronous clear and preset as if sampled on the edge (its
+        D through an OR with the preset and an ANDNOT with the clear, into a plain
+        flip-flop). Where the clear is held over an
+        edge, as the harness holds ``rst``, the states after every edge are the netlist's
+        own; only the outputs between the clear and the edge differ, which no simulator
+        reads. A netlist without clears is itself.
+
+        >>> n = Netlist(5, {"d": (2,), "rst": (3,)}, {"q": (4,)}, (), (Flop(2, 4, 3),), {}, ())
+        >>> c = n.clocked()
+        >>> [(g.kind, g.inputs) for g in c.gates], [(f.d, f.clear) for f in c.flops]
+        ([('ANDNOT', (2, 3))], [(5, None)])
+        """
+        if all(f.clear is None and f.preset is None for f in self.flops):
+            return self
+        gates, flops, nets = list(self.gates), [], self.nets
+        for f in self.flops:
+            d = f.d
+            if f.preset is not None:
+                gates.append(Gate("OR", (d, f.preset), nets))
+                d, nets = nets, nets + 1
+            if f.clear is not None:
+                gates.append(Gate("ANDNOT", (d, f.clear), nets))
+                d, nets = nets, nets + 1
+            flops.append(Flop(d, f.q))
+        ordered, levels = _levelize(gates, nets)
+        return Netlist(nets, self.inputs, self.outputs, tuple(ordered), tuple(flops),
+                       self.registers, tuple(levels), self.names)
 
     def statistics(self) -> dict[str, Any]:
         """Flip-flops, gates by type, gate count, logic depth and transistors."""
@@ -150,7 +195,8 @@ def _sanity_check(netlist: Netlist) -> None:
                 raise SynthesisError(f"Gate {gate!r} reads net {b}, which nothing before it "
                                      f"drives (a combinational loop or a dangling net)")
         _drive(driven, gate.output, "a gate")
-    used = [b for bits in netlist.outputs.values() for b in bits] + [f.d for f in netlist.flops]
+    used = ([b for bits in netlist.outputs.values() for b in bits] + [f.d for f in netlist.flops]
+            + [n for f in netlist.flops for n in (f.clear, f.preset) if n is not None])
     for b in used:
         if not driven[b]:
             raise SynthesisError(f"Net {b} is read by an output or flip-flop but never driven")
@@ -230,16 +276,16 @@ def _parse_module(module: dict[str, Any]) -> Netlist:
         if not isinstance(cell, dict) or not isinstance(cell.get("type"), str):
             raise _Malformed(f"cell {name!r}: not an object with a type")
         kind = cell["type"].strip("$_")
-        pins = ("D", "Q") if kind == "DFF_P" else (*GATE_INPUTS.get(kind, ()), "Y")
-        if kind != "DFF_P" and kind not in GATE_INPUTS:
+        pins = FLOP_PINS.get(kind) or (*GATE_INPUTS.get(kind, ()), "Y")
+        if kind not in FLOP_PINS and kind not in GATE_INPUTS:
             raise SynthesisError(f"Cell {name!r} has type {cell['type']!r}, which is not in "
                                  f"the gate library")
         conn = cell.get("connections")
         if not isinstance(conn, dict):
             raise _Malformed(f"cell {name!r}: 'connections' is missing or not an object")
         net = {p: _pin(name, p, conn, numbering) for p in pins}
-        if kind == "DFF_P":
-            flops.append(Flop(net["D"], net["Q"]))
+        if kind in FLOP_PINS:
+            flops.append(Flop(net["D"], net["Q"], net.get("R"), net.get("S")))
         else:
             raw_gates.append(Gate(kind, tuple(net[p] for p in GATE_INPUTS[kind]), net["Y"]))
     names = {name: tuple(numbering(b) for b in _bits(f"netname {name!r}", net.get("bits")

@@ -2,8 +2,9 @@
 
 :func:`synthesize` takes the cell's RTLIL (from :mod:`cellsynth.hdl`) and runs
 one Yosys script: elaborate processes, write the RTL as Verilog, synthesize
-flat, turn every flip-flop with enable or reset into a plain D flip-flop plus
-logic (``dfflegalize``), and map the logic onto the gate library with ABC, once
+flat, turn every flip-flop with enable or synchronous reset into a plain D flip-flop
+plus logic, and one with an asynchronous clear into the library's flip-flop with a clear
+(``dfflegalize``), and map the logic onto the gate library with ABC, once
 per script of :data:`ABC_SCRIPTS` (Yosys' default, ``resyn2``-style rewriting,
 choice-based mapping, a deeper rewrite-and-remap), counting each candidate's
 transistors with ``stat -tech cmos``. Each result is written as Yosys JSON and
@@ -14,7 +15,8 @@ writes it as gate-level Verilog and BLIF and proves it.
 :func:`prove_equivalent` reads the RTLIL and the *written* JSON netlist in a
 fresh Yosys and proves them equivalent with ``equiv_make``, ``equiv_simple``
 and ``equiv_induct``: registers are matched by name and every output and
-next-state function is proved equal for all inputs and all reachable states.
+next-state function is proved equal for all inputs and all reachable states (after
+``async2sync``, so that asynchronous clears meet in one model).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from typing import Any, NamedTuple
 from ._absorb import absorb_inverters
 from ._emit import TOP
 from ._errors import EquivalenceError, SynthesisError
-from ._netlist import GATE_INPUTS, Netlist, parse_netlist
+from ._netlist import FLOP_PINS, GATE_INPUTS, TRANSISTORS, Netlist, parse_netlist
 from ._yosys import run_yosys, yosys_version
 
 __all__ = ["Synthesis", "synthesize", "prove_equivalent", "yosys_transistors", "SYNTH_SCRIPT",
@@ -85,7 +87,7 @@ attrmap -remove init
 write_verilog -noattr cell.v
 design -load rtl
 synth -flatten -top {TOP} -noabc
-dfflegalize -cell $_DFF_P_ 01
+dfflegalize -cell $_DFF_P_ 01 -cell $_DFF_PP0_ 01
 design -save mapped
 """ + "".join(_candidate(name, script) for name, script in ABC_SCRIPTS.items()) + "".join(
         _cmos(*candidate) for candidate in (_cmos_candidates() if cmos else ()))
@@ -105,7 +107,7 @@ design -reset
 def _equiv(netlist: str) -> str:
     """Prove the gate netlist in ``netlist`` (Yosys JSON) equal to the RTL in cell.il."""
     return (f"read_rtlil cell.il\nproc\nrename {TOP} gold\nread_json {netlist}\n"
-            f"rename {TOP} gate\nequiv_make gold gate equiv\nhierarchy -top equiv\n"
+            f"rename {TOP} gate\nasync2sync\nequiv_make gold gate equiv\nhierarchy -top equiv\n"
             f"equiv_simple -seq 2\nequiv_induct -seq 2\nequiv_status -assert\n")
 
 
@@ -231,7 +233,7 @@ def _cmos_report(chosen: str, outputs: dict[str, str], prove: bool) -> dict[str,
     gate set's transistors."""
     gates = {kind: int(n) for n, kind in re.findall(r"^\s+(\d+)\s+\$_(\w+)_\s*$",
                                                      outputs[f"{chosen}.stat"], re.MULTILINE)
-             if kind != "DFF_P"}
+             if kind not in FLOP_PINS}
     kept = {name: (gates_set, script) for name, gates_set, script in _cmos_candidates()}
     counted = {name: yosys_transistors(outputs[f"{name}.stat"]) for name in kept}
     return {"set": kept[chosen][0], "script": kept[chosen][1],
@@ -244,11 +246,19 @@ def _cmos_report(chosen: str, outputs: dict[str, str], prove: bool) -> dict[str,
 
 
 def yosys_transistors(stat: str) -> int:
-    """The transistor count in the output of Yosys' ``stat -tech cmos``."""
-    match = re.search(r"Estimated number of transistors:\s+(\d+)", stat)
+    """The transistor count in the output of Yosys' ``stat -tech cmos``, with the gate
+    library's figure for each flip-flop with a clear (``DFFR``), which Yosys does not count
+    (it marks its sum with a ``+``)."""
+    match = re.search(r"Estimated number of transistors:\s+(\d+)(\+?)", stat)
     if match is None:
         raise SynthesisError("Yosys' stat -tech cmos gave no transistor count")
-    return int(match.group(1))
+    if not match.group(2):
+        return int(match.group(1))
+    cleared = re.search(r"^\s*(\d+)\s+\$_DFF_PP0_\s*$", stat, re.MULTILINE)
+    if cleared is None:
+        raise SynthesisError("Yosys' stat -tech cmos left cells out of its transistor count "
+                             "that are not flip-flops with a clear")
+    return int(match.group(1)) + TRANSISTORS["DFFR"] * int(cleared.group(1))
 
 
 def prove_equivalent(rtlil: str, netlist_json: str) -> str:

@@ -82,16 +82,23 @@ def time_unit_ns(liberty: str) -> float:
     return _UNITS_NS[unit]
 
 
-def cell_sdc(netlist_json: str, clock_ns: float, unit_ns: float = 1.0) -> str:
+def cell_sdc(netlist_json: str, clock_ns: float, unit_ns: float = 1.0,
+             asynchronous_reset: bool = False) -> str:
     """The SDC of the mapped cell (Yosys JSON) at a clock of ``clock_ns`` ns, written in
-    the library's time unit ``unit_ns`` (ns a unit), as the timing tools read it."""
+    the library's time unit ``unit_ns`` (ns a unit), as the timing tools read it; with
+    ``asynchronous_reset`` (``--reset async``), ``rst`` a false path: it clears the
+    flip-flops at once, and its release is for the design around the cell to synchronize."""
     ports = _ports(netlist_json)
     period = f"{clock_ns / unit_ns:g}"
-    return (f"# cellsynth: the cell clocked at {clock_ns:g} ns; inputs arrive and outputs are\n"
+    text = (f"# cellsynth: the cell clocked at {clock_ns:g} ns; inputs arrive and outputs are\n"
             f"# required at the clock edge (its neighbours are cells on the same clock).\n"
             f"create_clock -name clk -period {period} [get_ports clk]\n"
             f"set_input_delay 0 -clock clk [get_ports {{{_selection(ports, 'input')}}}]\n"
             f"set_output_delay 0 -clock clk [get_ports {{{_selection(ports, 'output')}}}]\n")
+    if asynchronous_reset:
+        text += ("# rst clears the flip-flops asynchronously; its release is synchronized "
+                 "outside the cell.\nset_false_path -from [get_ports rst]\n")
+    return text
 
 
 def sta_script(liberty_file: str, verilog_file: str, sdc_file: str) -> str:
@@ -121,7 +128,8 @@ def static_timing(mapping: LibraryMapping, liberty: str, clock_ns: float,
         folder = Path(scratch)
         (folder / "cells.lib").write_text(liberty)
         (folder / "cell.v").write_text(mapping.verilog)
-        (folder / "cell.sdc").write_text(cell_sdc(mapping.netlist_json, clock_ns, unit))
+        (folder / "cell.sdc").write_text(cell_sdc(mapping.netlist_json, clock_ns, unit,
+                                                  mapping.asynchronous_reset))
         (folder / "sta.tcl").write_text(sta_script("cells.lib", "cell.v", "cell.sdc"))
         done = subprocess.run([tool, "-no_init", "-exit", "sta.tcl"], cwd=folder,
                               capture_output=True, text=True, timeout=600)

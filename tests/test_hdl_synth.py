@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cellsynth.cli import main
-from cellsynth.compiler import compile_maze, load_maze, random_maze
+from cellsynth.compiler import MazeError, compile_maze, load_maze, random_maze
 from cellsynth.hdl import (
     TOP,
     EquivalenceError,
@@ -246,9 +246,10 @@ def test_transistors_are_what_yosys_counts(maze):
 def test_the_search_keeps_the_smallest_proved_candidate():
     # docs/cell.md: every ABC script maps the same logic; the smallest by transistors, then
     # gates, is kept and proved, its inverters absorbed where their readers can take them.
-    # The circulatory cell: 31 gates, 316 transistors, 7 flip-flops (ABC alone: 32, 318,
-    # the reset's NOT feeding seven ANDs that ANDNOT makes one).
-    synthesis = build_cell(compile_maze(load_maze("circulatory")))
+    # The circulatory cell with a synchronous reset: 31 gates, 316 transistors, 7
+    # flip-flops (ABC alone: 32, 318, the reset's NOT feeding seven ANDs that ANDNOT makes
+    # one).
+    synthesis = build_cell(compile_maze(load_maze("circulatory"), reset="sync"))
     candidates = synthesis.report()["abc_candidates"]
     assert [c["script"] for c in candidates] == ["default", "resyn2", "choices", "deep"]
     [kept] = [c for c in candidates if c["chosen"]]
@@ -265,8 +266,8 @@ def test_the_search_keeps_the_smallest_proved_candidate():
 def test_cmos_complex_gates_for_designers_with_no_library():
     # Yosys' CMOS gate sets: the fewest transistors kept, proved, and cheaper than the gate
     # library here (AOI/OAI gates absorb inverters); the circulatory cell: 266 in cmos4 by an
-    # area map over choices (Yosys' own mapping: 292).
-    synthesis = build_cell(compile_maze(load_maze("circulatory")))
+    # area map over choices (Yosys' own mapping: 292), with a synchronous reset.
+    synthesis = build_cell(compile_maze(load_maze("circulatory"), reset="sync"))
     cmos = synthesis.report()["cmos"]
     assert cmos["equivalence"] == "proved" and cmos["transistors"] == min(cmos["sets"].values())
     assert set(cmos["gates"]) <= {"NOT", "NAND", "NOR", "AOI3", "OAI3", "AOI4", "OAI4"}
@@ -274,6 +275,51 @@ def test_cmos_complex_gates_for_designers_with_no_library():
     assert (cmos["set"], cmos["script"], cmos["transistors"]) == ("cmos4", "choices", 266)
     assert cmos["candidates"]["cmos4"] == 292 and len(cmos["candidates"]) == 9
     assert "module cellsynth_cell(" in synthesis.cmos_verilog
+
+
+@pytest.mark.parametrize(("reset", "gates", "transistors", "cmos"), [
+    ("none", 26, 278, 246), ("sync", 31, 316, 266), ("async", 24, 302, 274)])
+def test_each_reset_is_synthesized_and_proved(reset, gates, transistors, cmos):
+    # docs/cell.md, "Reset": the circulatory cell under each reset, proved on the gates and
+    # in CMOS; none (the default) the fewest transistors, async the fewest gates (a
+    # flip-flop with a clear counts 20 transistors, which Yosys leaves out of its sum).
+    compiled = compile_maze(load_maze("circulatory"), reset=reset)
+    synthesis = build_cell(compiled)
+    stats, report = synthesis.netlist.statistics(), synthesis.report()
+    assert (stats["gate_count"], stats["transistors"], report["cmos"]["transistors"]) == (
+        gates, transistors, cmos)
+    assert synthesis.equivalence == "proved" and report["cmos"]["equivalence"] == "proved"
+    clears = [f.clear is not None for f in synthesis.netlist.flops]
+    assert clears == [reset == "async"] * 7
+    assert ("$_DFF_PP0_" in synthesis.netlist_json) == (reset == "async")
+    assert compile_maze(load_maze("circulatory")).reset_style == "none"
+
+
+def test_a_reset_the_cell_cannot_take_is_refused(capsys, tmp_path):
+    with pytest.raises(MazeError, match="--reset none leaves the policy"):
+        compile_maze(load_maze("circulatory"), charge=True, reset="none")
+    with pytest.raises(MazeError, match="Unknown reset 'later'"):
+        compile_maze(load_maze("circulatory")).with_reset("later")
+    assert main(["compile", "circulatory", "--charge", "--reset", "none",
+                 "-o", str(tmp_path / "out")]) == 2
+    assert "--reset none leaves" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+    # A charged cell resets its policy (its programming keeps the fields it does not take).
+    assert compile_maze(load_maze("circulatory"), charge=True).reset_style == "sync"
+
+
+def test_a_netlist_of_another_reset_is_named_so():
+    # A netlist compiled under --reset async, given to a cell of the default reset: the
+    # proof fails, and the message says which --reset the netlist is.
+    from cellsynth.hdl import EquivalenceError, prove_netlist
+    maze = compile_maze(load_maze("two-path"))
+    cleared = build_cell(maze.with_reset("async"), cmos=False).netlist_json
+    with pytest.raises(EquivalenceError, match="it is the cell under --reset async"):
+        prove_netlist(maze, cleared)
+    prove_netlist(maze.with_reset("async"), cleared)
+    unreset = build_cell(maze, cmos=False).netlist_json
+    with pytest.raises(EquivalenceError, match="it is the cell under --reset none"):
+        prove_netlist(maze.with_reset("sync"), unreset)
 
 
 def test_exact_synthesis_knows_small_functions():
@@ -291,7 +337,7 @@ def test_exact_synthesis_knows_small_functions():
 
 
 def test_the_report_bounds_every_small_cone(synthesized):
-    cones = compile_cell(compile_maze(load_maze("circulatory")),
+    cones = compile_cell(compile_maze(load_maze("circulatory"), reset="sync"),
                          encodings=("fields",))[1]["exact"]
     assert len(cones) == 3 + 7                 # direction bits, then every flip-flop
     for cone in cones:
@@ -301,7 +347,8 @@ def test_the_report_bounds_every_small_cone(synthesized):
         assert cone["bound"] >= cone["essential"] - 1
         assert cone["minimal"] == (cone["bound"] == cone["netlist"])
     assert {c["output"]: c["bound"] for c in cones if c["exact"]}["direction[0]"] == 5
-    # The policy bits' next states: SAT stops at 5, the 7 inputs they depend on prove 6.
+    # The policy bits' next states under a synchronous reset: SAT stops at 5, the 7 inputs
+    # they depend on (rst among them) prove 6.
     policy = [c for c in cones if c["output"].startswith("next policy")]
     assert all((c["essential"], c["bound"], c["minimal"]) == (7, 6, False) for c in policy)
 

@@ -119,6 +119,21 @@ def test_testbench_passes_rtl_and_gates_and_catches_every_mutant(tmp_path, maze,
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize(("reset", "charge"), [("sync", False), ("async", False),
+                                               ("async", True)])
+def test_each_resets_testbench_passes_its_rtl_and_gates_and_catches_mutants(tmp_path, reset,
+                                                                            charge):
+    # The default (none) runs in the tests above; the testbench's reset pulse is the same
+    # for a clear (async) as for a synchronous reset.
+    compiled = compile_maze(load_maze("circulatory"), charge=charge, reset=reset)
+    synthesis = build_cell(compiled, prove=False)
+    vectors = cell_test_vectors(compiled, 400 if charge else 160)
+    assert _gate_backend_agrees(compiled, synthesis, vectors)
+    own, mutants, code = _verdicts(tmp_path, compiled, synthesis, vectors, 12)
+    assert own == ("PASS", "PASS") and set(mutants) == {"FAIL"} and code != 0
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("rule", ["whole"])
 def test_a_charged_cells_testbench_passes_its_rtl_and_gates(tmp_path, rule):
     # A charged cell is programmed by a partner claiming only the state's success bits,

@@ -21,6 +21,7 @@ from cellsynth.hdl import (
     static_timing,
     time_unit_ns,
 )
+from cellsynth.hdl._liberty import missing_cells
 from cellsynth.hdl._timing import _registers, _worst_path
 
 # OSU's 0.18 µm library: where CELLSYNTH_OSU018 says (.ci/silicon-tools unpacks it), else
@@ -132,6 +133,22 @@ def test_a_library_without_timing_data_maps_and_says_why_it_is_not_timed(capsys,
     assert "read_sdc cell.sdc" in (tmp_path / "c" / "sta.tcl").read_text()
 
 
+def test_an_asynchronous_clear_is_a_false_path_and_needs_a_library_flip_flop(
+        mapped, capsys, tmp_path):
+    # --reset async: the SDC takes rst out of the timed paths; a library whose only
+    # flip-flop has no clear is refused in one line that says so.
+    assert "set_false_path -from [get_ports rst]" in cell_sdc(mapped.netlist_json, 5.0, 1.0,
+                                                                True)
+    assert "set_false_path" not in cell_sdc(mapped.netlist_json, 5.0)
+    assert missing_cells(liberty(), clear=True) == [
+        "flip-flop with a clear (an ff group with a clear, for --reset async)"]
+    assert missing_cells(liberty()) == []
+    (tmp_path / "min.lib").write_text(liberty())
+    assert main(["compile", "two-path", "--reset", "async", "--liberty",
+                 str(tmp_path / "min.lib"), "-o", str(tmp_path / "c")]) == 2
+    assert "has no flip-flop with a clear" in capsys.readouterr().err
+
+
 def test_opensta_times_the_cell_on_osu018(capsys, tmp_path):
     if find_opensta() is None or not OSU018.is_file():
         pytest.skip("OpenSTA or OSU018 missing (apt-get install opensta qflow-tech-osu018, "
@@ -141,29 +158,32 @@ def test_opensta_times_the_cell_on_osu018(capsys, tmp_path):
                  "--format", "json"]) == 0
     lib = json.loads(capsys.readouterr().out)["liberty"]
     timing = lib["timing"]
-    assert lib["depth"] == 4 and timing["tool"].startswith("OpenSTA")
+    assert lib["depth"] == 3 and timing["tool"].startswith("OpenSTA")
     # The package ships the cells' SPICE beside the library: 22 transistors a flip-flop.
-    assert (lib["transistors"], lib["transistors_from"]) == (310, "osu018_stdcells.sp")
-    # Flip-flop to flip-flop through the four cells of the deepest path, well inside 5 ns.
+    assert (lib["transistors"], lib["transistors_from"]) == (308, "osu018_stdcells.sp")
+    # Flip-flop to flip-flop through the three cells of the deepest path, well inside 5 ns.
     assert timing["startpoint"].split(" ")[0].startswith(("policy[", "success["))
     assert 0 < timing["arrival_ns"] < timing["min_period_ns"] < 5.0
     assert timing["slack_ns"] == pytest.approx(5.0 - timing["min_period_ns"])
 
 
-@pytest.mark.parametrize("maze", ["circulatory", "vascular"])
-def test_the_cells_map_prove_and_simulate_on_osu018(maze):
+@pytest.mark.parametrize(("maze", "reset", "flop"), [
+    ("circulatory", "", "DFFPOSX1"), ("vascular", "", "DFFPOSX1"),
+    ("circulatory", "sync", "DFFPOSX1"), ("circulatory", "async", "DFFSR")])
+def test_the_cells_map_prove_and_simulate_on_osu018(maze, reset, flop):
     # OSU018: each cell mapped onto the library, proved equal to the RTL, and its mapping,
     # each library cell its own function, run as a gate-level ensemble: the history is the
-    # synthesized netlist's.
+    # synthesized netlist's. A clear maps onto the library's DFFSR, its set tied off.
     if not OSU018.is_file():
         pytest.skip("OSU018 missing (apt-get install qflow-tech-osu018, or "
                     "CELLSYNTH_OSU018=FILE)")
     from cellsynth.hdl import parse_netlist
     from cellsynth.sim import Params, simulate, simulator
     from cellsynth.sim.engine import gate_backend
-    cm = compile_maze(load_maze(maze))
+    cm = compile_maze(load_maze(maze), reset=reset)
     mapping = map_to_liberty(build_cell(cm, prove=False).rtlil, OSU018.read_text())
-    assert mapping.equivalence == "proved" and mapping.cells["DFFPOSX1"] == cm.B
+    assert mapping.equivalence == "proved" and mapping.cells[flop] == cm.B
+    assert mapping.asynchronous_reset == (reset == "async")
     p = Params(cells=400, loops=4, p_flip=0.01, p_decay=0.5)
     library = simulate(cm, p, gate_backend(parse_netlist(mapping.gates_json)))
     assert library.same(simulator("gate")(cm, p))

@@ -180,6 +180,8 @@ def test_a_scenario_sets_the_features_and_refuses_contradictions():
     s = scenario_from_dict({"maze": "circulatory", "authors": True, "cells": 10})
     assert (s.compiled.rule, s.compiled.timer, s.compiled.rerandomize) == ("teach", 36, True)
     assert (s.params.physics, s.params.pairs, s.params.p_decay) == ("transit", "all", 0.0)
+    assert scenario_from_dict({"maze": "circulatory", "reset": "async"}
+                              ).compiled.reset_style == "async"
     timed = scenario_from_dict({"maze": "circulatory", "timer": 4, "charge": True,
                                 "delta": 2})
     assert (timed.compiled.timer, timed.compiled.charge_load, timed.params.p_decay) == (
@@ -188,7 +190,9 @@ def test_a_scenario_sets_the_features_and_refuses_contradictions():
                        ({"authors": True, "timer": 3}, "contradicts"),
                        ({"rule": "authors"}, "renamed 'whole'"),
                        ({"timer": -2}, "whole number"),
-                       ({"rerandomize": "yes"}, "true or false")):
+                       ({"rerandomize": "yes"}, "true or false"),
+                       ({"reset": "later"}, "Key 'reset' must be one of"),
+                       ({"authors": True, "reset": "none"}, "--reset none leaves")):
         with pytest.raises((ScenarioError, MazeError), match=words):
             scenario_from_dict({"maze": "circulatory", **bad})
 

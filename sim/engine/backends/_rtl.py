@@ -64,12 +64,14 @@ class RtlBackend:
                                 f"not {cells}")
         self.compiled, self.S = compiled, compiled.success_bits
         self.layout = StateLayout(compiled)
-        self.cell = [Cell(compiled) for _ in range(cells)]
+        self.cell = [Cell(compiled, own_domain=False) for _ in range(cells)]
         top = Module()
         for i, cell in enumerate(self.cell):
             top.submodules[f"cell{i}"] = cell
-        # The sync domain made explicit, so that initialization can assert its reset.
-        top.domains.sync = sync = ClockDomain("sync")
+        # The sync domain made explicit, so that initialization can assert its reset; one
+        # for every cell, with the reset the cell's flip-flops have.
+        top.domains.sync = sync = ClockDomain(
+            "sync", async_reset=compiled.reset_style == "async")
         self.reset = sync.rst
         self.sim = Simulator(top)
         self.sim.add_clock(1e-6)

@@ -25,6 +25,7 @@ from cellsynth.compiler import (
     AUTHORS_CELL,
     DEFAULT_RULE,
     RENAMED,
+    RESETS,
     RULES,
     CompiledMaze,
     InputFileError,
@@ -43,7 +44,7 @@ __all__ = ["Scenario", "load_scenario", "scenario_from_dict", "bundled_scenarios
 
 _PARAM_KEYS = {f.name for f in fields(Params)} - {"schedule"}
 _KEYS = _PARAM_KEYS | {"maze", "description", "backend", "targets", "schedule", "rule",
-                       "charge", "timer", "delta", "rerandomize", "authors"}
+                       "charge", "timer", "delta", "rerandomize", "authors", "reset"}
 
 
 @dataclass(frozen=True)
@@ -117,10 +118,14 @@ def _cell(data: dict[str, Any]) -> dict[str, Any]:
         value = data.get(key, 0)
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise ScenarioError(f"Key {key!r} must be a whole number of steps, not {value!r}")
+    reset = data.get("reset", "")
+    if reset not in ("", *RESETS):
+        raise ScenarioError(f"Key 'reset' must be one of {', '.join(RESETS)}, not {reset!r}")
     try:
-        return cell_with_authors(given, bool(data.get("authors")), _spell)
+        cell = cell_with_authors(given, bool(data.get("authors")), _spell)
     except MazeError as error:
         raise ScenarioError(str(error)) from None
+    return {**cell, "reset": reset} if reset else cell
 
 
 def _spell(key: str, value: Any) -> str:

@@ -123,7 +123,7 @@ def specialized(netlist: Netlist, held: Mapping[int, int], outputs: Iterable[int
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> from cellsynth.hdl import synthesized_netlist
-    >>> n = synthesized_netlist(compile_maze(load_maze("circulatory")))
+    >>> n = synthesized_netlist(compile_maze(load_maze("circulatory"), reset="sync"))
     >>> held = {net: 0 for name in ("rx_valid", "listen", "rst") for net in n.inputs[name]}
     >>> plan, _ = specialized(n, held, [f.d for f in n.flops], flops=True)
     >>> plan.gates, len(plan.d)           # per success bit an AND and an OR; no policy copy

@@ -93,7 +93,9 @@ class Wiring:
     def of(cls, netlist: Netlist, faulted: tuple[int, ...] = (), packed: bool = False
            ) -> Wiring:
         """The wiring of ``netlist`` with nets ``faulted``, its nets ``packed`` onto shared
-        rows where asked and there are no faults."""
+        rows where asked and there are no faults (a flip-flop's clear as its clock edge
+        samples it: :meth:`~cellsynth.hdl.Netlist.clocked`)."""
+        netlist = netlist.clocked()
         rows = {net: j for j, net in enumerate(faulted)}
         wires = {name: np.array(bits, dtype=np.int64) for name, bits in netlist.names.items()}
         plans = {"all": plan_of(((g.kind, g.inputs, g.output) for g in netlist.gates),
