@@ -231,16 +231,19 @@ def test_gate_level_verilog_is_proved_equal_to_the_rtl(synthesized):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("maze", ["two-path", "four-path", "circulatory", "vascular"])
-def test_transistors_are_what_yosys_counts(maze):
+@pytest.mark.parametrize(("maze", "reset"), [
+    ("two-path", ""), ("four-path", ""), ("circulatory", ""), ("vascular", ""),
+    ("circulatory", "sync"), ("circulatory", "async")])
+def test_transistors_are_what_yosys_counts(maze, reset):
     # A fresh Yosys reads the written netlist and counts with stat -tech cmos; the report's
-    # figure must be that number (the circulatory cell: 316).
-    synthesis = build_cell(compile_maze(load_maze(maze)), prove=False)
+    # figure must be that number, with 20 a flip-flop with a clear, which Yosys leaves out
+    # (the circulatory cell: 278; 316 under --reset sync, 302 under async).
+    synthesis = build_cell(compile_maze(load_maze(maze), reset=reset), prove=False)
     _, log = run_yosys("read_json netlist.json\ntee -o stat.txt stat -tech cmos\n",
                        {"netlist.json": synthesis.netlist_json})
     assert synthesis.report()["transistors"] == yosys_transistors(log)
     if maze == "circulatory":
-        assert synthesis.report()["transistors"] == 316
+        assert synthesis.report()["transistors"] == {"": 278, "sync": 316, "async": 302}[reset]
 
 
 def test_the_search_keeps_the_smallest_proved_candidate():

@@ -126,4 +126,4 @@ def test_the_report_says_what_each_rule_buys(circulatory):
     assert lines[2].startswith("- `paper` (the default): at ρ = 10 means agree in")
     assert lines[3].startswith("- `keep`: transistors against paper: circulatory -12 "
                                "(+0 flip-flops); at ρ = 10")
-    assert "circulatory -52 (-1 flip-flops)" in lines[4]
+    assert "circulatory -48 (-1 flip-flops)" in lines[4]        # (the default reset, none)
