@@ -433,10 +433,9 @@ def _end_to_end_lines(rows: list[dict], md: bool) -> list[str]:
         gate_x, model_x = two[0]["gate"] / best["gate"], two[0]["model"] / best["model"]
         lines[-1] += (f" Two threads: gate x{gate_x:.2f} ({gate_x / 2:.0%} of linear), model "
                       f"x{model_x:.2f} ({model_x / 2:.0%}) (every kernel splits its words, "
-                      f"cells or pairs across threads but the matching's swaps, which are "
-                      f"sequential; the gate's encounter takes a share of the pairs a "
-                      f"thread, each cell's tx and rx words paired in one word, so a pair "
-                      f"touches two lines).")
+                      f"cells, pairs or the matching's buckets across threads; the gate's "
+                      f"encounter takes a share of the pairs a thread, each cell's tx and "
+                      f"rx words paired in one word, so a pair touches two lines).")
     lines.append(f"A run uses one thread per {Execution().cells_per_thread:,} cells at most "
                  f"('used'): "
                  f"below that the threads' start-up costs more than they share.")
