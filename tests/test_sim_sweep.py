@@ -100,7 +100,9 @@ def test_a_sweep_of_distributed_runs_writes_what_one_process_writes(tmp_path):
     # Each run one ensemble over both workers of the local cluster: the same histories, so
     # the same rows, as the runs in single processes.
     pytest.importorskip("dask.distributed")
-    path = write(tmp_path, backend="gate", seeds=1, cells=3000)
+    path = tmp_path / "s.toml"           # (small: every round is four calls to the cluster)
+    path.write_text('maze = "four-path"\nbackend = "gate"\nseeds = [3]\ncells = 3000\n'
+                    'loops = 5\np_lost = 0.1\n[grid]\nrho = [0.5, 2.0]\n')
     assert main(["sweep", str(path), "--workers", "2", "--db", str(tmp_path / "a.db")]) == 0
     assert main(["sweep", str(path), "--dask", "local", "--spread",
                  "--db", str(tmp_path / "b.db")]) == 0
