@@ -175,8 +175,9 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> f
     # The harness: alive flags, every slot's hits, the ids, the matching's order and draws.
     harness = 12 + (1 if walks == "tables" else 2) * slots
     # The walks: by table a walk index; by path, a descent's node, region and codes; node
-    # by node every intersection's codes and each slot's thresholds and credit sets.
-    walked = {"tables": 4, "paths": 12}.get(walks, I + 12 + 18 * slots)
+    # by node every intersection's codes, each cell's survival and each slot's threshold
+    # and credit set (8 bytes each: walks/_nodes.py).
+    walked = {"tables": 4, "paths": 12}.get(walks, I + 12 + 16 * slots)
     # The record: up to 64 bits the words, sorted once; past, the words' planes, a row of
     # limbs and what the sort moves.
     record = (state_dtype(min(B, 64)).itemsize + (16 if walks == "tables" else 32) if B <= 64
