@@ -248,6 +248,7 @@ class CompiledMaze:
         >>> compile_maze(load_maze("circulatory")).with_cell(AUTHORS_CELL).B
         11
         """
+        # The reset is checked against the new charge, not this cell's: set it last.
         cell = self.with_rule(options.get("rule", self.rule)).with_reset("")
         cell = cell.with_charge(options.get("charge", self.charge))
         cell = cell.with_reset(options.get("reset", self.reset))

@@ -37,8 +37,14 @@ from .._errors import ClusterError
 from .._execution import Execution
 from .._jit import jit
 from ..config._params import Params
-from ..draws._matching import bucket_bits, buckets_of, round_keys, shuffle_buckets
-from ..draws._stream import coin, loop_keys, uniform
+from ..draws._matching import (
+    bucket_bits,
+    buckets_of,
+    pair_meets,
+    round_keys,
+    shuffle_buckets,
+)
+from ..draws._stream import coin, loop_keys
 from ..harness._stages import Ensemble, home, initial_states, physics, tick, walk_and_detect
 from ..state._history import DENSE_BITS
 from ..state._layout import StateLayout
@@ -48,7 +54,8 @@ from ..walks._protocol import Conditions
 
 __all__ = ["Partition", "Piece", "Meetings", "shares_of", "CHUNK"]
 
-#: Cells whose meetings one small backend applies at a time (a constant memory).
+#: Pairs (or, under the sequential scheduler, meeting cells) one small backend meets at a
+#: time: a constant memory.
 CHUNK = 1 << 20
 
 
@@ -146,7 +153,7 @@ def _fill_pairs(both, half, slots, listen, words, plan, pairs):  # pragma: no co
         a = 2 * Q - plan.offset
         both[k] = plan.outside[0] if a < 0 else words[a]
         both[half + k] = plan.outside[1] if a + 1 >= plan.n else words[a + 1]
-        if 2 * Q + 1 < plan.total and (plan.q >= 1.0 or uniform(plan.meet_key, Q) < plan.q):
+        if 2 * Q + 1 < plan.total and pair_meets(plan.q, plan.meet_key, Q):
             slots[m] = k
             listen[m] = coin(plan.listen_key, Q)
             m += 1
@@ -220,14 +227,15 @@ class Partition:
         return len(ens.ids())
 
     def alive_ids(self) -> np.ndarray:
-        """Its alive cells' indices in the run, ascending, (n,) of :attr:`ids`' type."""
+        """Its alive cells' indices in the run, ascending, (n,) of :attr:`id_type`."""
         ids: np.ndarray = self.ensemble.ids().astype(self.id_type)
         ids += self.first
         return ids
 
     def words_of(self, ids: np.ndarray) -> np.ndarray:
         """The state words of its cells ``ids`` (n,), the run's indices."""
-        return self.cells.words()[np.asarray(ids) - np.asarray(ids).dtype.type(self.first)]
+        ids = np.asarray(ids)
+        return _taken(self.cells.words(), ids - ids.dtype.type(self.first))
 
     def bucket(self, r: int, holders: np.ndarray) -> list[Piece]:
         """Round ``r``'s buckets of its alive cells, cut into one :class:`Piece` for each

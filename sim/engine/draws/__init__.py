@@ -18,6 +18,7 @@ from ._matching import (
     match,
     meetings,
     pair_levels,
+    pair_meets,
     random_pairs,
     round_keys,
     shuffle_buckets,
@@ -27,5 +28,5 @@ from ._stream import GAMMA, PURPOSES, below, bit, coin, draw, loop_keys, mix, su
 __all__ = ["GAMMA", "PURPOSES", "mix", "draw", "uniform", "below", "bit", "coin", "subkey",
            "loop_keys", "initial_fields", "fields_of", "initial_success", "bernoulli",
            "ExecutionPlan", "plan_execution", "execute", "ONE", "alive_ids", "match", "bucket_bits",
-           "buckets_of", "shuffle_buckets", "meetings",
+           "buckets_of", "shuffle_buckets", "meetings", "pair_meets",
            "random_pairs", "pair_levels", "round_keys"]

@@ -5,7 +5,8 @@ listens, and the sequential scheduler's pairs (docs/ensemble.md, "Randomness").
 - :func:`match`: a uniformly random matching of ids, as its order: pairs of neighbours;
 - :func:`bucket_bits`, :func:`buckets_of`, :func:`shuffle_buckets`: its parts, which
   bucket each cell draws and each bucket's own shuffle (how a distributed run matches);
-- :func:`meetings`: of a matching's pairs, those that meet, and whose first listens;
+- :func:`meetings`: of a matching's pairs, those that meet, and whose first listens
+  (:func:`pair_meets`, pair by pair: how a distributed run draws them);
 - :func:`random_pairs`: the sequential scheduler's uniformly random pairs;
 - :func:`pair_levels`: a sequence of pairs cut into batches of disjoint pairs;
 - :func:`round_keys`: an encounter round's keys, draw r of each purpose's key.
@@ -30,7 +31,7 @@ from .._jit import jit, shared
 from ._stream import GAMMA, _mul32, below, coin, draw, mix, subkey, uniform
 
 __all__ = ["alive_ids", "match", "bucket_bits", "buckets_of", "shuffle_buckets", "meetings",
-           "random_pairs", "pair_levels", "round_keys"]
+           "pair_meets", "random_pairs", "pair_levels", "round_keys"]
 
 #: Steps or pairs per block of the parallel loops here.
 _BLOCK = 2048
@@ -237,15 +238,22 @@ def _coins_block(out, key, first):  # pragma: no cover
 
 
 @jit()
+def pair_meets(q, meet_key, p):  # pragma: no cover
+    """Whether pair ``p`` of a round's matching meets: every pair when ``q`` >= 1, else
+    draw p of ``meet_key`` below q (its first listens on coin p of the listen key)."""
+    return q >= 1.0 or uniform(meet_key, p) < q
+
+
+@jit()
 def _meetings(ids, half, q, listen_key, meet_key):  # pragma: no cover
     n = 0
     for p in range(half):
-        n += uniform(meet_key, p) < q
+        n += pair_meets(q, meet_key, p)
     pairs = np.empty((n, 2), dtype=ids.dtype)    # a and b as its columns, as when q >= 1
     listen = np.empty(n, dtype=np.bool_)
     m = 0
     for p in range(half):
-        if uniform(meet_key, p) < q:
+        if pair_meets(q, meet_key, p):
             pairs[m, 0], pairs[m, 1], listen[m] = ids[2 * p], ids[2 * p + 1], coin(listen_key, p)
             m += 1
     return pairs[:, 0], pairs[:, 1], listen
