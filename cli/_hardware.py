@@ -110,14 +110,36 @@ def run_compile(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
                                       prove=not args.no_prove,
                                       clock_ns=args.clock_ns or hdl.DEFAULT_CLOCK_NS,
                                       sta=args.sta or "auto", spice=spice)
+        saif = None
+        if mapping is not None and liberty is not None:
+            bar.stage("power and energy on a gate-level ensemble of the mapping")
+            saif = _energy(compiled, mapping, liberty, args.clock_ns or hdl.DEFAULT_CLOCK_NS,
+                           report)
         # The testbench's vectors come from the behavioural model, one layer up from hdl.
         bar.stage("the testbench's vectors")
         bench = hdl.cell_testbench(compiled, sim.cell_test_vectors(compiled))
         bar.stage("writing the files")
-        written = hdl.write_artifacts(compiled, synthesis, report, args.output, mapping, bench)
+        written = hdl.write_artifacts(compiled, synthesis, report, args.output, mapping, bench,
+                                      saif)
     finally:
         bar.close()
     text = hdl.compile_report(compiled, report, args.format)
     if args.format == "text":
         text += f"\n\nWrote {', '.join(p.name for p in written)} to {args.output}"
     return text, report
+
+
+def _energy(compiled: compiler.CompiledMaze, mapping: hdl.LibraryMapping, liberty: str,
+            clock_ns: float, report: dict[str, Any]) -> str | None:
+    """The mapped cell's power and energy (:func:`cellsynth.sim.mapped_energy`) added to
+    ``report``'s ``liberty``, and its activity as SAIF; a note instead where the maze
+    cannot count activity or the library has no power data."""
+    try:
+        activity, _, figures = sim.mapped_energy(compiled, mapping, liberty, clock_ns)
+    except (sim.ScenarioError, hdl.SynthesisError) as error:
+        # A maze without a path listing, or a library without power data: still mapped.
+        report["liberty"]["power_note"] = f"not estimated: {error}"
+        return None
+    report["liberty"]["power"] = figures
+    wires = sim.library_wires(mapping, activity.netlist)
+    return sim.saif(activity, wires, clock_ns, hdl.TOP)

@@ -15,6 +15,7 @@ from typing import Any
 
 from cellsynth import compiler, hdl, sim
 
+from ._hardware import positive_ns
 from ._options import (
     ProgressBar,
     add_report_options,
@@ -74,6 +75,17 @@ def add_simulate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--animate", type=output_file, default=None,
                         help="write the density over every loop as an animation here (.gif, "
                              "or .mp4 where ffmpeg is installed)")
+    parser.add_argument("--activity", metavar="FILE.saif", type=output_file, default=None,
+                        help="gate backend: count every net's toggles over all cells and "
+                             "write them here as SAIF (the cells walk by path; the history "
+                             "is the same)")
+    parser.add_argument("--liberty", metavar="FILE", type=Path, default=None,
+                        help="with --activity: run the cell mapped onto this standard-cell "
+                             "library, name the SAIF's nets as the mapped Verilog does, and "
+                             "report power and energy per loop and per detection")
+    parser.add_argument("--clock-ns", type=positive_ns, default=None,
+                        help="with --activity: the clock period of the SAIF's times and the "
+                             "power (default: 10)")
     add_sim_params(parser)
     add_report_options(parser)
     parser.set_defaults(handler=run_simulate)
@@ -120,7 +132,8 @@ def add_faults(faults: argparse.ArgumentParser) -> None:
 
 
 def _simulator(scenario: sim.Scenario, args: argparse.Namespace,
-               netlist: hdl.Netlist | None) -> sim.Simulator:
+               netlist: hdl.Netlist | None, activity: sim.Activity | None = None
+               ) -> sim.Simulator:
     """The scenario's simulator, bound to the checked netlist and a VCD trace where asked."""
     trace = None
     if args.trace_cells is not None and args.vcd is None:
@@ -144,9 +157,9 @@ def _simulator(scenario: sim.Scenario, args: argparse.Namespace,
         if args.checkpoint is not None and args.workers is None and args.cluster is None:
             raise sim.ScenarioError("--checkpoint goes with --workers or --cluster")
         return sim.simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks,
-                             **spread)
+                             activity=activity, **spread)
     return sim.simulator(scenario.backend, netlist=netlist, trace=trace, walks=args.walks,
-                         execution=sim.Execution(threads=args.threads))
+                         execution=sim.Execution(threads=args.threads), activity=activity)
 
 
 def _netlist_check(scenario: sim.Scenario, args: argparse.Namespace
@@ -175,8 +188,14 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     if args.animate is not None and args.animate.suffix == ".mp4" and not sim.can_write_mp4():
         raise sim.ScenarioError("--animate writes MP4 through ffmpeg, which is not installed; "
                                 "write a .gif")
+    mapping, liberty = _activity_check(scenario, args)
     netlist, checked = _netlist_check(scenario, args)
-    run = _simulator(scenario, args, netlist)
+    if mapping is not None:
+        netlist = hdl.parse_netlist(mapping.gates_json)
+        checked = {"file": f"{args.liberty} (the cell mapped onto {mapping.library})",
+                   "equivalence": mapping.equivalence}
+    activity = None if args.activity is None else sim.Activity()
+    run = _simulator(scenario, args, netlist, activity)
     bar = ProgressBar(scenario.params.loops,
                       f"simulate ({scenario.backend}, {scenario.params.cells} cells)")
     try:
@@ -191,13 +210,57 @@ def run_simulate(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
     data = history.as_json()
     if checked is not None:
         data["netlist"] = checked
+    power = None
+    if activity is not None:
+        power = _write_activity(activity, args, mapping, liberty)
+        data["activity"] = {"file": str(args.activity), **sim.activity_json(activity, power)}
     if args.format == "json":
         return json.dumps(data, indent=2), data
     text = sim.simulate_report(history, args.format)
     if checked is not None:
         text += (f"\n\nNetlist {checked['file']}: equivalence to the maze's cell "
                  f"{checked['equivalence']}")
+    if activity is not None:
+        text += f"\n\n{sim.activity_report(activity, power, args.format)}"
+        text += f"\n\nWrote the activity to {args.activity}"
     return text, data
+
+
+def _activity_check(scenario: sim.Scenario, args: argparse.Namespace
+                    ) -> tuple[hdl.LibraryMapping | None, str | None]:
+    """``--activity``'s options checked before any work; with ``--liberty``, the cell
+    mapped onto the library (proved equivalent), and the library's text."""
+    if args.activity is None:
+        if args.liberty is not None or args.clock_ns is not None:
+            raise sim.ScenarioError("--liberty and --clock-ns go with --activity")
+        return None, None
+    if scenario.backend != "gate":
+        raise sim.ScenarioError(f"--activity counts the gate backend's nets; the backend is "
+                                f"{scenario.backend!r}")
+    if args.liberty is None:
+        return None, None
+    if args.netlist is not None:
+        raise sim.ScenarioError("--liberty runs the cell mapped onto the library; it takes "
+                                "no --netlist")
+    liberty = compiler.read_input(args.liberty, "Liberty file")
+    rtlil = hdl.build_cell(scenario.compiled, cmos=False).rtlil
+    return hdl.map_to_liberty(rtlil, liberty), liberty
+
+
+def _write_activity(activity: sim.Activity, args: argparse.Namespace,
+                    mapping: hdl.LibraryMapping | None, liberty: str | None
+                    ) -> hdl.Power | None:
+    """The SAIF written (the mapped cell's wires, else the run's netlist's), and the power
+    on the library where one was given."""
+    clock = args.clock_ns or hdl.DEFAULT_CLOCK_NS
+    wires = (activity.netlist.names if mapping is None
+             else sim.library_wires(mapping, activity.netlist))
+    design = hdl.TOP
+    args.activity.parent.mkdir(parents=True, exist_ok=True)
+    args.activity.write_text(sim.saif(activity, wires, clock, design))
+    if mapping is None or liberty is None:
+        return None
+    return sim.library_power(activity, mapping, liberty, clock)
 
 
 def run_compare(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:

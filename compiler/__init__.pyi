@@ -27,7 +27,7 @@ from ._rules import (
     cell_with_authors,
     check_rule,
 )
-from ._text import FORMATS, SCHEMA_VERSION, check_format, did_you_mean, format_table
+from ._text import FORMATS, SCHEMA_VERSION, check_format, did_you_mean, format_table, si
 from ._vascular import vascular_tree
 
 __all__ = [
@@ -49,7 +49,7 @@ __all__ = [
     # encodings and reports
     "Encoding", "ENCODING_NAMES", "compare_encodings", "encoding_of", "packing_note",
     "budget_report", "budget_json", "FORMATS", "SCHEMA_VERSION", "check_format", "format_table",
-    "did_you_mean",
+    "si", "did_you_mean",
     # the cache
     "cache_dir",
 ]

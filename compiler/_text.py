@@ -12,7 +12,7 @@ from collections.abc import Iterable, Sequence
 
 from ._errors import CellsynthError
 
-__all__ = ["FORMATS", "SCHEMA_VERSION", "check_format", "format_table", "did_you_mean"]
+__all__ = ["FORMATS", "SCHEMA_VERSION", "check_format", "format_table", "did_you_mean", "si"]
 
 #: The version of every JSON report's layout (``docs/formats.md``); it changes when a key
 #: is removed or changes meaning, never when one is added.
@@ -33,6 +33,23 @@ def did_you_mean(name: object, known: Iterable[str]) -> str:
     """
     close = difflib.get_close_matches(str(name), list(known), n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def si(value: float | None, unit: str) -> str:
+    """A physical figure with an SI prefix, to three significant digits ("none" for None).
+
+    >>> si(1.05e-4, "W"), si(6.42e-12, "J"), si(0.0, "W"), si(None, "J")
+    ('105 µW', '6.42 pJ', '0 W', 'none')
+    """
+    if value is None:
+        return "none"
+    if value == 0:
+        return f"0 {unit}"
+    for factor, prefix in ((1, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"), (1e-12, "p"),
+                           (1e-15, "f")):
+        if abs(value) >= factor:
+            return f"{value / factor:.3g} {prefix}{unit}"
+    return f"{value / 1e-18:.3g} a{unit}"
 
 
 def check_format(format: str) -> str:

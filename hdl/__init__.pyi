@@ -46,6 +46,7 @@ from ._liberty import (
     mapped_depth,
 )
 from ._netlist import GATE_INPUTS, TRANSISTORS, Flop, Gate, Netlist, parse_netlist, read_netlist
+from ._power import Power, cell_power, mapped_nets, mapped_wires
 from ._spice import library_transistors, subckt_transistors
 from ._synth import (
     ABC_SCRIPTS,
@@ -101,6 +102,8 @@ __all__ = [
     # standard-cell libraries
     "LibraryMapping", "map_to_liberty", "liberty_name", "LIBERTY_SCRIPT", "LIBERTY_EQUIV_SCRIPT",
     "add_liberty", "library_pins", "mapped_depth",
+    # power and energy
+    "Power", "cell_power", "mapped_nets", "mapped_wires",
     # static timing
     "Timing", "cell_sdc", "sta_script", "static_timing", "find_opensta", "time_unit_ns",
     "STA_TOOLS", "OPENSTA_INSTALL", "DEFAULT_CLOCK_NS",

@@ -28,6 +28,7 @@ from cellsynth.compiler import (
     check_format,
     encoding_of,
     format_table,
+    si,
 )
 
 from ._cell import policy_layout
@@ -194,10 +195,11 @@ def _untimed(sta: str) -> str:
 
 def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[str, Any],
                     out: Path, mapping: LibraryMapping | None = None,
-                    testbench: str | None = None) -> list[Path]:
+                    testbench: str | None = None, activity: str | None = None) -> list[Path]:
     """Write the compile artifacts into folder ``out`` (created if needed); with a
     ``mapping`` onto a Liberty library also ``cell_<library>.v``, its JSON and scripts;
-    with a ``testbench`` (:func:`cell_testbench`'s text) ``cell_tb.v``."""
+    with a ``testbench`` (:func:`cell_testbench`'s text) ``cell_tb.v``; with an
+    ``activity`` (a SAIF text) ``activity.saif``."""
     files = {"cell.il": synthesis.rtlil, "cell.v": synthesis.verilog,
              "netlist.json": synthesis.netlist_json, "cell_gates.v": synthesis.gates_verilog,
              "cell.blif": synthesis.blif,
@@ -209,6 +211,8 @@ def write_artifacts(compiled: CompiledMaze, synthesis: Synthesis, report: dict[s
              "yosys.log": _stable_log(synthesis.log + (mapping.log if mapping else ""))}
     if testbench is not None:
         files["cell_tb.v"] = testbench
+    if activity is not None:
+        files["activity.saif"] = activity
     if mapping is not None:
         name = f"cell_{mapping.library}"
         # The scripts as they rerun in this folder, the library beside them as cells.lib.
@@ -287,10 +291,24 @@ def _liberty_section(report: dict[str, Any]) -> list[str]:
                  "unknown: no SPICE netlist of the cells" if lib.get("transistors") is None
                  else str(lib["transistors"])),
                 ("longest path (library cells)", str(lib["depth"])),
-                *_timing_rows(lib),
+                *_timing_rows(lib), *_power_rows(lib),
                 ("equivalence RTL = mapped cells", lib["equivalence"])], True, "lr"),
             "", f"Cells: {cells}. Netlist: `cell_{lib['library']}.v`; constraints `cell.sdc`, "
             f"timing script `sta.tcl` (the library beside it as `cells.lib`).", ""]
+
+
+def _power_rows(lib: dict[str, Any]) -> list[tuple[str, str]]:
+    power = lib.get("power")
+    if power is None:
+        return [("power and energy", lib["power_note"])] if "power_note" in lib else []
+    run = power["run"]
+    at = (f"at {power['clock_ns']:g} ns, {power['supply_v']:g} V ({run['cells']} cells x "
+          f"{run['loops']} loops, seed {run['seed']})")
+    return [(f"power {at}", f"switching {si(power['switching_w'], 'W')}, internal "
+                            f"{si(power['internal_w'], 'W')}, leakage "
+                            f"{si(power['leakage_w'], 'W')}"),
+            ("energy per cell per loop", si(power["per_cell_loop_j"], "J")),
+            ("energy per detection", si(power["per_detection_j"], "J"))]
 
 
 def _timing_rows(lib: dict[str, Any]) -> list[tuple[str, str]]:
@@ -353,6 +371,11 @@ def compile_report(compiled: CompiledMaze, report: dict[str, Any], format: str =
                      else f"; least period {timing['min_period_ns']:.3f} ns "
                           f"({timing['max_mhz']:.0f} MHz), worst path {timing['startpoint']} "
                           f"-> {timing['endpoint']} ({timing['tool']})")
+            power = lib.get("power")
+            if power is not None:
+                text += (f"; energy {si(power['per_cell_loop_j'], 'J')} per cell per loop, "
+                         f"{si(power['per_detection_j'], 'J')} per detection at "
+                         f"{power['clock_ns']:g} ns")
         return text
     gates = ", ".join(f"{kind} {n}" for kind, n in report["gates"].items())
     cell = format_table(("quantity", "value"), [

@@ -129,6 +129,8 @@ def test_a_library_without_timing_data_maps_and_says_why_it_is_not_timed(capsys,
     lib = json.loads(capsys.readouterr().out)["liberty"]
     assert lib["timing"] is None and lib["clock_ns"] == 10.0
     assert lib["timing_note"].startswith(("OpenSTA is not installed", "OpenSTA could not time"))
+    assert lib["power_note"] == ("not estimated: The Liberty file sets no nom_voltage, which "
+                                 "power needs") and "power" not in lib
     assert "create_clock -name clk -period 10" in (tmp_path / "c" / "cell.sdc").read_text()
     assert "read_sdc cell.sdc" in (tmp_path / "c" / "sta.tcl").read_text()
 

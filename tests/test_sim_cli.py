@@ -261,3 +261,52 @@ def test_a_large_maze_reports_abridged_policies(capsys, tmp_path):
     assert code == 0, err
     assert "Policy words of 53 bits are shown by their first 12 and last 8 bits" in out
     assert "…" in out.splitlines()[3]
+
+
+def test_simulate_writes_the_activity(capsys, tmp_path):
+    saif = tmp_path / "out" / "act.saif"
+    code, out, _ = run(capsys, "simulate", "circulatory", "--backend", "gate", "--cells", "200",
+                       "--loops", "3", "--activity", str(saif), "--format", "json")
+    assert code == 0
+    data = json.loads(out)["activity"]
+    assert data["file"] == str(saif) and data["cell_loops"] == 600 and "power" not in data
+    text = saif.read_text()
+    assert text.startswith("(SAIFILE") and f"(DURATION {data['cycles'] * 10000})" in text
+    code, out, _ = run(capsys, "simulate", "circulatory", "--backend", "gate", "--cells", "200",
+                       "--loops", "3", "--activity", str(saif), "--format", "markdown")
+    assert code == 0 and "## Activity" in out and "| net toggles |" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--liberty", "x.lib"], "go with --activity"),
+    (["--clock-ns", "5"], "go with --activity"),
+    (["--activity", "a.saif"], "counts the gate backend's nets"),
+    (["--activity", "a.saif", "--backend", "gate", "--liberty", "x.lib", "--netlist", "n.json"],
+     "takes no --netlist"),
+])
+def test_activity_options_are_checked(capsys, tmp_path, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = run(capsys, "simulate", "two-path", "--cells", "10", *argv)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_simulate_reports_energy_on_osu018(capsys, tmp_path):
+    from test_hdl_power import OSU018
+    if not OSU018.is_file():
+        pytest.skip("OSU018 missing (apt-get install qflow-tech-osu018, or "
+                    "CELLSYNTH_OSU018=FILE)")
+    saif = tmp_path / "act.saif"
+    code, out, _ = run(capsys, "simulate", "circulatory", "--backend", "gate", "--cells", "500",
+                       "--loops", "4", "--activity", str(saif), "--liberty", str(OSU018),
+                       "--clock-ns", "5", "--format", "json")
+    assert code == 0
+    data = json.loads(out)
+    assert data["netlist"]["equivalence"] == "proved"
+    power = data["activity"]["power"]
+    assert power["clock_ns"] == 5 and power["supply_v"] == 1.8
+    assert power["leakage_w"] < power["internal_w"] and power["switching_w"] > 0
+    loops, detections = data["activity"]["cell_loops"], data["activity"]["detections"]
+    energy = power["cycle_j"] * data["activity"]["cycles"]
+    assert power["per_cell_loop_j"] == pytest.approx(energy / loops)
+    assert power["per_detection_j"] == pytest.approx(energy / detections)
+    assert "(_" in saif.read_text()            # the mapped Verilog's nets (_12_, …)

@@ -52,6 +52,16 @@ from ._physics import (
     physics_study,
     plot_physics,
 )
+from ._power import (
+    ENERGY_RUN,
+    activity_json,
+    activity_report,
+    energy_figures,
+    library_power,
+    library_wires,
+    mapped_energy,
+    saif,
+)
 from ._routes import (
     ROUTE_MAZES,
     RouteRow,
@@ -89,6 +99,9 @@ __all__ = [
     "physics_study", "physics_report", "plot_physics", "PhysicsRow", "PHYSICS_MAZES",
     "VARIANTS", "CONVERGED",
     "defect_sweep", "random_defects", "DefectRow", "defect_report", "simulate_report",
+    # activity, power and energy
+    "saif", "library_wires", "library_power", "energy_figures", "activity_report",
+    "activity_json", "mapped_energy", "ENERGY_RUN",
     # studies
     "run_paper", "Claim", "claims_report", "EXPERIMENTS",
     "Sweep", "load_sweep", "run_sweep", "run_one", "sweep_report", "SCHEMA", "DB_SCHEMA",

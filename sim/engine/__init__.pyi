@@ -7,6 +7,7 @@ from ._execution import Execution
 from ._registry import BACKENDS, CAPABILITIES, SIMULATORS, Simulator, simulator
 from ._resources import MAX_SECONDS, Estimate, check_resources, check_runs, estimate
 from .backends import (
+    Activity,
     BackendFactory,
     CellBackend,
     CellTrace,
@@ -54,7 +55,8 @@ __all__ = [
     "Estimate", "estimate", "check_resources", "check_runs", "MAX_SECONDS",
     # states and the backend protocol
     "States", "StateLayout", "CellBackend", "BackendFactory",
-    "ModelBackend", "GateBackend", "StuckAt", "gate_backend", "RtlBackend", "rtl_backend",
+    "ModelBackend", "GateBackend", "StuckAt", "gate_backend", "Activity", "RtlBackend",
+    "rtl_backend",
     "CellTrace", "cell_test_vectors",
     # walks
     "Walks", "TableWalks", "PathWalks", "NodeWalks", "walks_for", "WALKS",

@@ -25,6 +25,7 @@ from ._execution import Execution
 from .backends._model import ModelBackend
 from .backends._protocol import BackendFactory
 from .backends._rtl import RtlBackend, rtl_backend
+from .backends.gate._activity import Activity
 from .backends.gate._backend import GateBackend, StuckAt, gate_backend
 from .cluster._simulate import simulate_distributed
 from .config._params import Params
@@ -44,11 +45,12 @@ SIMULATORS = (*BACKENDS, "count")
 
 #: What each simulator takes besides the parameters.
 CAPABILITIES: dict[str, frozenset[str]] = {
-    "model": frozenset(), "gate": frozenset({"netlist", "trace", "faults"}),
+    "model": frozenset(), "gate": frozenset({"netlist", "trace", "faults", "activity"}),
     "rtl": frozenset({"trace"}), "count": frozenset({"netlist"}),
 }
 
-_WHAT = {"netlist": "netlist", "trace": "VCD trace", "faults": "faults"}
+_WHAT = {"netlist": "netlist", "trace": "VCD trace", "faults": "faults",
+         "activity": "activity count"}
 
 Progress = Callable[[int], None] | None
 
@@ -69,7 +71,8 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
               trace: tuple[Path, Sequence[int]] | None = None,
               faults: Sequence[StuckAt] = (), walks: str = "auto",
               execution: Execution | None = None, workers: int | None = None,
-              cluster: str | None = None, checkpoint: str | Path | None = None) -> Simulator:
+              cluster: str | None = None, checkpoint: str | Path | None = None,
+              activity: Activity | None = None) -> Simulator:
     """The simulator called ``name``, bound to a netlist, a VCD trace and faults.
 
     ``walks`` is how the per-cell backends compute walks
@@ -77,7 +80,8 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
     history depends on neither); the count backend always tabulates walks. ``workers``,
     ``cluster`` or ``checkpoint`` run one ensemble over several processes or a Dask
     cluster's workers (:func:`~cellsynth.sim.engine.cluster.simulate_distributed`; the
-    history is the same).
+    history is the same). ``activity`` (gate) counts every net's toggles into it
+    (:class:`~cellsynth.sim.engine.backends.gate.Activity`).
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> run = simulator("count")
@@ -92,7 +96,8 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
     if name not in CAPABILITIES:
         raise ScenarioError(f"Unknown backend {name!r}{did_you_mean(name, SIMULATORS)}; "
                             f"expected one of {', '.join(SIMULATORS)}")
-    asked = {"netlist": netlist is not None, "trace": trace is not None, "faults": bool(faults)}
+    asked = {"netlist": netlist is not None, "trace": trace is not None, "faults": bool(faults),
+             "activity": activity is not None}
     for what, given in asked.items():
         if given and what not in CAPABILITIES[name]:
             able = ", ".join(n for n, c in CAPABILITIES.items() if what in c)
@@ -101,7 +106,7 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
     if workers is not None or cluster is not None or checkpoint is not None:
         if any(asked.values()) or walks != "auto":
             raise ScenarioError("A distributed run takes the maze's own cell, no netlist, "
-                                "trace, faults or --walks")
+                                "trace, faults, activity count or --walks")
         return Simulator(name, functools.partial(simulate_distributed, backend=name,
                                                  workers=workers, cluster=cluster,
                                                  checkpoint=checkpoint))
@@ -118,4 +123,4 @@ def simulator(name: str, *, netlist: Netlist | str | Path | None = None,
     elif name == "rtl" and trace is not None:
         factory = rtl_backend(trace=trace)
     return Simulator(name, functools.partial(simulate, backend=factory, walks=walks,
-                                             execution=execution))
+                                             execution=execution, activity=activity))

@@ -7,8 +7,8 @@ from ._protocol import BackendFactory, CellBackend
 from ._rtl import MAX_RTL_CELLS, RtlBackend, rtl_backend
 from ._vcd import SIGNALS, CellTrace
 from ._vectors import cell_test_vectors
-from .gate import GateBackend, StuckAt, gate_backend
+from .gate import Activity, GateBackend, StuckAt, gate_backend
 
-__all__ = ["CellBackend", "BackendFactory", "ModelBackend", "GateBackend", "StuckAt",
+__all__ = ["CellBackend", "BackendFactory", "ModelBackend", "GateBackend", "StuckAt", "Activity",
            "gate_backend", "RtlBackend", "rtl_backend", "MAX_RTL_CELLS", "CellTrace",
            "SIGNALS", "cell_test_vectors"]

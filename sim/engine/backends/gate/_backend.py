@@ -80,10 +80,10 @@ def gate_backend(netlist: Netlist | str | Path | None = None, *,
     if isinstance(netlist, (str, Path)):
         netlist = read_netlist(netlist)
 
-    def factory(compiled: CompiledMaze, cells: int, *,
-                execution: Execution | None = None) -> GateBackend:
+    def factory(compiled: CompiledMaze, cells: int, *, execution: Execution | None = None,
+                packed: bool = True) -> GateBackend:
         return GateBackend(compiled, cells, netlist=netlist, faults=faults, trace=trace,
-                           execution=execution)
+                           execution=execution, packed=packed)
     factory.name = "gate"  # type: ignore[attr-defined]
     return factory
 
