@@ -41,16 +41,20 @@ def _settled(lanes: np.ndarray, netlist) -> np.ndarray:
     return lanes
 
 
-def _reference(rest, nets, netlist, stages, mask):
-    """The transaction of docs/cell.md, "Activity and power", cell by cell in numpy bools:
-    the toggles per net and the new rest."""
+def _reference(state, nets, netlist, stages, mask):
+    """The transaction of docs/cell.md, "Activity and power", cell by cell in numpy bools,
+    from the rest of the flip-flops ``state``: the toggles per net and the new state."""
 
     def bits(a: np.ndarray) -> np.ndarray:
         return np.unpackbits(a.view(np.uint8), axis=1, bitorder="little").astype(bool)
 
-    rest_b, nets_b, keep = bits(rest), bits(nets), bits(mask[None, :])[0]
-    counts = np.zeros(len(rest), dtype=np.int64)
-    before = rest_b.copy()
+    q = [f.q for f in netlist.flops]
+    nets_b, keep = bits(nets), bits(mask[None, :])[0]
+    before = np.zeros((netlist.nets, len(keep)), dtype=bool)
+    before[1] = True
+    before[q] = bits(state)
+    _settled(before, netlist)                       # the rest: every input at 0
+    counts = np.zeros(netlist.nets, dtype=np.int64)
     after = before.copy()
     inputs = [*stages.driven, *stages.fixed]
     if inputs:
@@ -61,18 +65,15 @@ def _reference(rest, nets, netlist, stages, mask):
         counts += stages.weight * ((before ^ after) & keep).sum(axis=1)
         before = after.copy()
     if stages.edge:
-        q = [f.q for f in netlist.flops]
         after[q] = nets_b[q]
         _settled(after, netlist)
         counts += ((before ^ after) & keep).sum(axis=1)
         before = after.copy()
-    if stages.release:
-        if inputs:
-            after[inputs] = False
-            _settled(after, netlist)
-            counts += ((before ^ after) & keep).sum(axis=1)
-        rest_b = after
-    packed = np.packbits(rest_b, axis=1, bitorder="little").view(np.uint64)
+    if stages.release and inputs:
+        after[inputs] = False
+        _settled(after, netlist)
+        counts += ((before ^ after) & keep).sum(axis=1)
+    packed = np.packbits(after[q], axis=1, bitorder="little").view(np.uint64)
     return counts, packed
 
 
@@ -81,12 +82,10 @@ def _reference(rest, nets, netlist, stages, mask):
 def test_transaction_equals_a_plain_numpy_count(maze, shape):
     netlist = synthesized_netlist(compile_maze(load_maze(maze))).clocked()
     plan = Wiring.of(netlist).plans["all"]
+    assert plan.q.tolist() == [f.q for f in netlist.flops]
     rng = np.random.default_rng(7)
     W = 70                                  # past the kernel's block of words, and odd
-    rest = rng.integers(0, 2 ** 63, (netlist.nets, W), dtype=np.uint64)
-    rest[0], rest[1] = 0, np.uint64(2 ** 64 - 1)
-    for name in netlist.inputs:               # a rest has every input at 0
-        rest[list(netlist.inputs[name])] = 0
+    state = rng.integers(0, 2 ** 63, (len(netlist.flops), W), dtype=np.uint64)
     nets = rng.integers(0, 2 ** 63, (netlist.nets, W), dtype=np.uint64)
     mask = rng.integers(0, 2 ** 63, W, dtype=np.uint64)
     region = np.array(netlist.inputs["region"], dtype=np.int64)
@@ -97,13 +96,13 @@ def test_transaction_equals_a_plain_numpy_count(maze, shape):
               "fixed": Stages(_NONE, region, np.array([2 ** 64 - 1, 0][:len(region)],
                                                        dtype=np.uint64), False, False, 2),
               "write": Stages(_NONE, _NONE, empty, True, True, 1)}[shape]
-    want, want_rest = _reference(rest, nets, netlist, stages, mask)
+    want, want_state = _reference(state, nets, netlist, stages, mask)
     for parts in (1, 3):
         got = np.zeros((parts, netlist.nets), dtype=np.int64)
-        lanes = rest.copy()
+        lanes = state.copy()
         transaction(lanes, nets, plan, stages, mask, got)
         assert got.sum(axis=0).tolist() == want.tolist()
-        assert np.array_equal(lanes, want_rest if stages.release else rest)
+        assert np.array_equal(lanes, want_state if stages.edge else state)
 
 
 class _States:
@@ -178,6 +177,22 @@ def test_flip_flops_toggle_as_the_state_changes():
         assert int(activity.toggles[net]) == want, (j, layout.B)
 
 
+def test_time_at_one_is_the_state_at_each_loop_end():
+    # A flip-flop is 1 for a loop's clock cycles in the cells whose state bit is 1 at the
+    # loop's end (the history's record); the constant 1 for every cycle.
+    compiled, p, activity, history = _run("two-path", p_decay=0.3, p_flip=0.05)
+    per_loop = activity.edges // p.loops
+    assert activity.edges == per_loop * p.loops and per_loop > 0
+    assert activity.cycles == per_loop * int(history.alive[1:].sum())
+    counts = history.counts[1:]                       # (loops, 2^B), after each loop
+    words = np.arange(counts.shape[1])
+    for j, net in enumerate(activity.netlist.registers["success"]
+                            + activity.netlist.registers["policy"]):
+        ones = int(counts[:, (words >> j) & 1 == 1].sum())
+        assert int(activity.high[net]) == per_loop * ones, j
+    assert int(activity.high[1]) == activity.cycles
+
+
 def test_saif_carries_every_count():
     _, _, activity, _ = _run("circulatory")
     text = saif(activity, activity.netlist.names, 2.5)
@@ -198,3 +213,16 @@ def test_activity_needs_the_gate_backend_and_walks_by_path():
     with pytest.raises(ScenarioError, match="loop physics"):
         simulate(compiled, Params(cells=10, loops=1, physics="transit"), gate_backend(),
                  activity=Activity())
+
+
+def test_a_counted_run_is_estimated_with_a_row_a_net():
+    # The counted run's backend keeps every net (about 7.5 B + 10 of them): the estimate
+    # bounds them by 8 B + 16 rows a cell, above a plain run's.
+    from cellsynth.sim.engine import estimate
+    compiled = compile_maze(load_maze("vascular"))
+    p = Params(cells=10**6, loops=2)
+    plain = estimate(compiled, p, "gate", compiled.detection_slots(p.credit), "paths")
+    counted = estimate(compiled, p, "gate", compiled.detection_slots(p.credit), "paths",
+                       activity=True)
+    nets = synthesized_netlist(compiled).nets
+    assert counted.per_cell - plain.per_cell >= (nets - 2.5 * compiled.B - 8) / 8

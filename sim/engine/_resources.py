@@ -98,10 +98,11 @@ def available_memory() -> float:
 
 
 def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
-             walks: str | None = None) -> Estimate:
+             walks: str | None = None, *, activity: bool = False) -> Estimate:
     """The memory and time a run of ``backend`` (``model``, ``gate``, ``rtl``, ``count``) with
     ``slots`` detection slots per walk needs; ``walks``: how its walks are made,
-    ``tables``, ``paths`` or ``nodes`` (None: as ``walks = "auto"`` decides)."""
+    ``tables``, ``paths`` or ``nodes`` (None: as ``walks = "auto"`` decides);
+    ``activity``: a gate-level run that counts its activity (a row a net)."""
     if backend == "count" and (why := count_refuses(compiled, params)):
         raise ScenarioError(why)                 # refused where every study asks first
     I, B, loops = compiled.I, compiled.B, params.loops + 1
@@ -127,7 +128,7 @@ def estimate(compiled: CompiledMaze, params: Params, backend: str, slots: int,
     else:
         if walks is None:
             walks = auto_walks(compiled)
-        per_cell = _per_cell(compiled, backend, slots, walks)
+        per_cell = _per_cell(compiled, backend, slots, walks, activity)
         fixed = 0.0
         work = float(params.cells) * params.loops * max(1, params.rounds)
     total = per_cell * params.cells + history + tables + fixed
@@ -151,7 +152,8 @@ def _positions(compiled: CompiledMaze) -> float:
     return 32 + 16 * words + 4 + 3
 
 
-def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> float:
+def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str,
+              activity: bool = False) -> float:
     """Bytes a cell costs at a run's peak: its states, the harness's rows, the walks' and
     the record's (see the module docstring)."""
     I, B, S = compiled.I, compiled.B, compiled.success_bits
@@ -167,7 +169,12 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> f
     # plans' other nets share), and its encounter's words (paired where they fit, else a
     # row of limbs and each cell's partner).
     states: float
-    if backend == "model":
+    if activity:
+        # A counted run's gate backend keeps a row a net (synthesized cells have about
+        # 7.5 B + 10 nets; 8 B + 16 bounds them) and the counts a row of the flip-flops.
+        states = (9 * B + 16) / 8 + (2 * state_dtype(B + 2).itemsize if B + 2 <= 64
+                                     else 8 * L + 6)
+    elif backend == "model":
         states = I * state_dtype(width).itemsize + S + (8 * L if B > 64 else 0)
     else:
         states = (2.5 * B + 8) / 8 + (2 * state_dtype(B + 2).itemsize if B + 2 <= 64
@@ -186,10 +193,11 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str) -> f
 
 
 def check_resources(compiled: CompiledMaze, params: Params, backend: str, slots: int,
-                    walks: str | None = None) -> None:
+                    walks: str | None = None, *, activity: bool = False) -> None:
     """Raise :class:`ScenarioError` with the estimate, the limit and what to do instead when
-    the run would not fit this machine's memory or a working day."""
-    need = estimate(compiled, params, backend, slots, walks)
+    the run would not fit this machine's memory or a working day (``activity``: a
+    counted gate-level run, :func:`estimate`)."""
+    need = estimate(compiled, params, backend, slots, walks, activity=activity)
     have = 0.8 * available_memory()
     if need.bytes > have:
         instead = ("fewer loops" if need.history > have / 2 else

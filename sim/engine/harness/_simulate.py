@@ -70,7 +70,8 @@ def simulate(compiled: CompiledMaze, params: Params,
         how = _activity_walks(compiled, params, name)
     else:
         how = walks_for(compiled, params.credit, "nodes" if params.transit else walks, tables)
-    check_resources(compiled, params, name, how.slots, how.kind)
+    check_resources(compiled, params, name, how.slots, how.kind,
+                    activity=activity is not None)
     execution = execution or Execution()
     with execution.running(params.cells):
         started = None

@@ -2,10 +2,10 @@
 
 A designer's power and energy figures need, per net, how often it changes and how long
 it is 1. The gate backend evaluates only what each protocol step needs (:mod:`._plans`),
-so the nets a step does not read are not in its lanes; :class:`Activity` keeps a second
-set of lanes, ``rest``, every net of the netlist (a row a net) as it is while the cell
-waits between steps, and after each step the backend has taken it evaluates the whole
-netlist over all cells in compiled code and counts, per net, the lanes that changed.
+so the nets a step does not read are not in its lanes; :class:`Activity` keeps the
+flip-flops as they are while the cell waits between steps (``state``), and after each step
+the backend has taken it evaluates the whole netlist over all cells in compiled code, from
+that rest through the step, and counts, per net, the lanes that changed.
 
 The cell is modelled as the harness drives it (docs/cell.md, "Activity and power"): zero
 delay (no glitches), and every input at 0 between steps. So a step is a transaction from
@@ -121,8 +121,9 @@ class _Counting:
         self.gate, self.activity = gate, activity
         w = gate.wires
         self.plan: GatePlan = gate.wiring.plans["all"]
-        self.rest = np.zeros((gate.wiring.netlist.nets, words_for(gate.cells)), dtype=np.uint64)
-        self.rest[1] = ONES
+        # The flip-flops at rest: every other net at rest follows from them.
+        self.state = np.zeros((len(self.plan.q), words_for(gate.cells)), dtype=np.uint64)
+        self.nets = gate.wiring.netlist.nets
         self.alive = pack(np.ones((1, gate.cells), dtype=bool), gate.cells)[0]
         self._inputs = {name: np.asarray(w.get(name, ()), dtype=np.int64)
                         for name in ("region", "detect", "credit", "rx_valid", "rx_policy",
@@ -134,9 +135,9 @@ class _Counting:
 
     def _count(self, stages: Stages) -> None:
         a = self.activity
-        parts = max(1, min(numba.get_num_threads(), self.rest.shape[1] // 256))
-        toggles = np.zeros((parts, len(self.rest)), dtype=np.int64)
-        transaction(self.rest, self.gate.nets, self.plan, stages, self.alive, toggles)
+        parts = max(1, min(numba.get_num_threads(), self.state.shape[1] // 256))
+        toggles = np.zeros((parts, self.nets), dtype=np.int64)
+        transaction(self.state, self.gate.nets, self.plan, stages, self.alive, toggles)
         a.toggles += toggles.sum(axis=0)
 
     def _edge(self, *names: str) -> None:
@@ -151,9 +152,7 @@ class _Counting:
 
     def initialize(self, states: States) -> None:
         self.gate.initialize(states)
-        toggles = np.zeros((1, len(self.rest)), dtype=np.int64)    # (not counted)
-        transaction(self.rest, self.gate.nets, self.plan,
-                    Stages(_NONE, _NONE, _WORDS_NONE, True, True, 1), self.alive, toggles)
+        self.state[:] = self.gate.nets[self.plan.q]                  # (not counted)
 
     def loop(self, alive: np.ndarray) -> None:
         """A loop begins with the cells ``alive`` (M,) bool; the last one's time at 1 is
@@ -166,7 +165,9 @@ class _Counting:
         if self._edge_cycles:
             alive = int(sum(popcount_row(self.alive)))
             self.activity.cycles += alive * self._edge_cycles
-            self.activity.high += high_counts(self.rest, self.alive) * self._edge_cycles
+            high = np.zeros((1, self.nets), dtype=np.int64)
+            high_counts(self.state, self.plan, self.alive, high)
+            self.activity.high += high[0] * self._edge_cycles
             self._edge_cycles = 0
 
     def load(self, states: States) -> None:
@@ -228,78 +229,103 @@ _WORDS_NONE = np.zeros(0, dtype=np.uint64)
 
 
 @jit(parallel=True)
-def transaction(rest, nets, plan, stages, mask, toggles):  # pragma: no cover
-    """One step counted (:class:`Stages`): per net, the lanes of ``mask`` that change.
+def transaction(state, nets, plan, stages, mask, toggles):  # pragma: no cover
+    """One step counted (:class:`Stages`) from the rest of ``state``: per net, the lanes
+    of ``mask`` that change.
 
-    rest : (N, W) uint64, every net at rest (updated where ``stages.release``); nets :
-    (R, W) uint64, the backend's lanes after the step (a row a net: inputs and flip-flops
-    read from it); plan : the netlist's every gate (``Wiring.plans["all"]``); mask : (W,)
-    uint64, the lanes counted; toggles : (P, N) int64, each part's counts, added to.
+    state : (F, W) uint64, the flip-flops (``plan.q``'s rows) at rest, taken from
+    ``nets`` where the step has a clock edge; nets : (R, W) uint64, the backend's lanes
+    after the step (a row a net: inputs and flip-flops read from it); plan : the
+    netlist's every gate (``Wiring.plans["all"]``); mask : (W,) uint64, the lanes
+    counted; toggles : (P, N) int64, each part's counts per net, added to.
     """
-    W = rest.shape[1]
+    W = state.shape[1]
     parts = toggles.shape[0]
     for p in numba.prange(parts):
         lo, hi = W * p // parts, W * (p + 1) // parts
-        before = np.empty((rest.shape[0], _WORDS), dtype=np.uint64)
-        after = np.empty((rest.shape[0], _WORDS), dtype=np.uint64)
+        lanes, scratch = _block_lanes(toggles.shape[1])
         for start in range(lo, hi, _WORDS):
-            _transaction_block(rest, nets, plan, stages, mask, toggles[p], before, after,
+            _transaction_block(state, nets, plan, stages, mask, toggles[p], lanes, scratch,
                                start, min(hi, start + _WORDS))
 
 
 @jit()
-def _transaction_block(rest, nets, plan, stages, mask, counts, before, after, lo,
-                       hi):  # pragma: no cover
-    n = hi - lo
-    N = rest.shape[0]
-    for r in range(N):
-        for w in range(n):
-            before[r, w] = rest[r, lo + w]
-            after[r, w] = before[r, w]
-    if len(stages.driven) or len(stages.fixed):
-        for r in stages.driven:
-            after[r, :n] = nets[r, lo:hi]
-        for j in range(len(stages.fixed)):
-            after[stages.fixed[j], :n] = stages.values[j]
-        _settled(after, plan, n)
-        _changes(before, after, mask, lo, n, counts, stages.weight)
-        if stages.edge or stages.release:
-            before[:, :n] = after[:, :n]
-    if stages.edge:
-        for q in plan.q:
-            after[q, :n] = nets[q, lo:hi]
-        _settled(after, plan, n)
-        _changes(before, after, mask, lo, n, counts, 1)
-    if stages.release:
-        if len(stages.driven) or len(stages.fixed):
-            before[:, :n] = after[:, :n]
-            for r in stages.driven:
-                after[r, :n] = 0
-            for r in stages.fixed:
-                after[r, :n] = 0
-            _settled(after, plan, n)
-            _changes(before, after, mask, lo, n, counts, 1)
-        for r in range(N):
-            for w in range(n):
-                rest[r, lo + w] = after[r, w]
+def _block_lanes(nets):  # pragma: no cover
+    """A block's lanes, every net 0 but the constant 1 (row 1), and a scratch row."""
+    lanes = np.zeros((nets, _WORDS), dtype=np.uint64)
+    lanes[1, :] = ONES
+    return lanes, np.empty(_WORDS, dtype=np.uint64)
 
 
-@jit(inline=True)
-def _settled(lanes, plan, n):  # pragma: no cover
-    """Every gate of ``plan`` in order over the first ``n`` words of ``lanes``."""
+@jit()
+def _at_rest(lanes, state, plan, driven, fixed, lo, n):  # pragma: no cover
+    """The block's nets at rest: the step's inputs ``driven`` and ``fixed`` 0 (a block
+    before may have left them set; every other input is 0), the flip-flops from
+    ``state``, the gates settled."""
+    for r in driven:
+        lanes[r, :n] = 0
+    for r in fixed:
+        lanes[r, :n] = 0
+    for f in range(len(plan.q)):
+        lanes[plan.q[f], :n] = state[f, lo:lo + n]
     for g in range(len(plan.kind)):
         _gate(plan.kind[g], lanes[plan.y[g], :n], lanes[plan.a[g], :n], lanes[plan.b[g], :n],
               lanes[plan.s[g], :n])
 
 
+@jit()
+def _transaction_block(state, nets, plan, stages, mask, counts, lanes, scratch, lo,
+                       hi):  # pragma: no cover
+    # The rest is recomputed from the flip-flops (fewer rows to stream than every net),
+    # then evaluated in place, each change counted where it is made (a driven or released
+    # input, a flip-flop's edge, a gate's new output): a zero-delay settle evaluates every
+    # gate once, in order, so each net changes at most once a settle.
+    n = hi - lo
+    keep = mask[lo:hi]
+    _at_rest(lanes, state, plan, stages.driven, stages.fixed, lo, n)
+    inputs = len(stages.driven) + len(stages.fixed)
+    if inputs:
+        for r in stages.driven:
+            counts[r] += stages.weight * _assign(lanes[r, :n], nets[r, lo:hi], keep)
+        for j in range(len(stages.fixed)):
+            scratch[:n] = stages.values[j]
+            counts[stages.fixed[j]] += stages.weight * _assign(lanes[stages.fixed[j], :n],
+                                                               scratch[:n], keep)
+        _settled(lanes, plan, n, keep, counts, stages.weight, scratch)
+    if stages.edge:
+        for q in plan.q:
+            counts[q] += _assign(lanes[q, :n], nets[q, lo:hi], keep)
+        _settled(lanes, plan, n, keep, counts, 1, scratch)
+        for f in range(len(plan.q)):
+            state[f, lo:hi] = lanes[plan.q[f], :n]
+    if stages.release and inputs:
+        scratch[:n] = 0
+        for r in stages.driven:
+            counts[r] += _assign(lanes[r, :n], scratch[:n], keep)
+        for r in stages.fixed:
+            counts[r] += _assign(lanes[r, :n], scratch[:n], keep)
+        _settled(lanes, plan, n, keep, counts, 1, scratch)
+
+
 @jit(inline=True)
-def _changes(before, after, mask, lo, n, counts, weight):  # pragma: no cover
-    """counts[r] += weight × the lanes of ``mask`` where row r changed."""
-    for r in range(before.shape[0]):
-        total = 0
-        for w in range(n):
-            total += popcount((before[r, w] ^ after[r, w]) & mask[lo + w])
-        counts[r] += weight * total
+def _assign(row, values, keep):  # pragma: no cover
+    """``row`` set to ``values``: the lanes of ``keep`` that changed."""
+    total = 0
+    for w in range(len(row)):
+        total += popcount((row[w] ^ values[w]) & keep[w])
+        row[w] = values[w]
+    return total
+
+
+@jit(inline=True)
+def _settled(lanes, plan, n, keep, counts, weight, scratch):  # pragma: no cover
+    """Every gate of ``plan`` in order over the first ``n`` words of ``lanes``, each
+    output's changed lanes of ``keep`` added to ``counts`` ``weight`` times."""
+    for g in range(len(plan.kind)):
+        out = scratch[:n]
+        _gate(plan.kind[g], out, lanes[plan.a[g], :n], lanes[plan.b[g], :n],
+              lanes[plan.s[g], :n])
+        counts[plan.y[g]] += weight * _assign(lanes[plan.y[g], :n], out, keep)
 
 
 @jit()
@@ -324,10 +350,16 @@ def any_counts(nets, rows, mask):  # pragma: no cover
 
 
 @jit()
-def high_counts(rest, mask):  # pragma: no cover
-    """(N,) int64: per row of ``rest`` (N, W), the lanes of ``mask`` at 1."""
-    out = np.zeros(rest.shape[0], dtype=np.int64)
-    for r in range(rest.shape[0]):
-        for w in range(rest.shape[1]):
-            out[r] += popcount(rest[r, w] & mask[w])
-    return out
+def high_counts(state, plan, mask, high):  # pragma: no cover
+    """high[0, r] += the lanes of ``mask`` (W,) in which net r is 1 at the rest of
+    ``state`` (F, W) (:func:`transaction`'s)."""
+    W = state.shape[1]
+    lanes, _ = _block_lanes(high.shape[1])
+    for lo in range(0, W, _WORDS):
+        n = min(W, lo + _WORDS) - lo
+        _at_rest(lanes, state, plan, plan.q[:0], plan.q[:0], lo, n)
+        for r in range(high.shape[1]):
+            total = 0
+            for w in range(n):
+                total += popcount(lanes[r, w] & mask[lo + w])
+            high[0, r] += total
