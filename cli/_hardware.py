@@ -49,7 +49,8 @@ def add_compile(compile_: argparse.ArgumentParser) -> None:
                           help="skip the equivalence proof (equivalence: 'not checked')")
     compile_.add_argument("--liberty", metavar="FILE", type=Path, default=None,
                           help="also map the cell onto this standard-cell library (Liberty): "
-                               "area, cells, longest path, static timing, proved equivalent")
+                               "area, cells, longest path, static timing, power and energy "
+                               "per loop, proved equivalent")
     compile_.add_argument("--clock-ns", type=positive_ns, default=None,
                           help="with --liberty: the clock period the SDC sets and the timing "
                                "is reported at (default: 10)")

@@ -75,6 +75,10 @@ def run_warm(args: argparse.Namespace) -> tuple[str, dict[str, Any]]:
         stage(f"kernels: {maze}, {backend}",
               lambda m=maze, b=backend, c=cells: sim.simulator(b)(
                   compiler.compile_maze(_maze(m)), sim.Params(cells=c, loops=2)))
+    stage("kernels: circulatory, gate, activity counted",
+          lambda: sim.simulate(compiler.compile_maze(compiler.load_maze("circulatory")),
+                               sim.Params(cells=300, loops=2), sim.gate_backend(),
+                               activity=sim.Activity()))
     total = sum(s["seconds"] for s in stages)
     return (f"Prepared in {total:.0f} s: Yosys and the simulation kernels are compiled for "
             f"this machine; later commands start at once.", {"stages": stages})

@@ -72,5 +72,5 @@ def test_a_kernel_is_compiled_before_when_its_cache_index_exists(tmp_path):
 def test_warm_prepares_every_stage(capsys):
     assert main(["warm"]) == 0
     out, err = capsys.readouterr()
-    assert out.startswith("Prepared in ") and err.count("\n") == 10
+    assert out.startswith("Prepared in ") and err.count("\n") == 11
     assert err.splitlines()[0].startswith("cellsynth warm: Yosys (the circulatory cell")
