@@ -1,6 +1,7 @@
 """Shared fixtures (the bundled mazes, compiled once per session) and the two tiers.
 
-``python -m pytest`` runs the fast tier: every module and every backend on small cases.
+``python -m pytest`` runs the fast tier: every module and every backend on small cases, on
+every core (``pyproject.toml``'s ``addopts``; ``-n 0`` for one process).
 ``--runslow`` adds the full tier, the tests marked ``slow`` (the whole golden grid,
 whole-chain runs, statistical rates, measured resources, Verilator builds, Dask), and runs
 the property tests at full strength; ``-m slow --runslow`` runs that tier alone, as
