@@ -6,7 +6,15 @@ every core (``pyproject.toml``'s ``addopts``; ``-n 0`` for one process).
 whole-chain runs, statistical rates, measured resources, Verilator builds, Dask), and runs
 the property tests at full strength; ``-m slow --runslow`` runs that tier alone, as
 ``.ci/run`` does after the fast one.
+
+The fast tier compiles the kernels at LLVM's ``-O1`` (``NUMBA_OPT=1``, unless set), into a
+cache folder of its own: it checks what they compute, not how fast, and on a fresh
+machine compiling them at numba's default ``-O3`` takes longer than the tests. The full
+tier keeps numba's default, so what users run is tested too.
 """
+
+import os
+import sys
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -29,6 +37,11 @@ def pytest_addoption(parser):
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "slow: the full tier, run with --runslow")
+    if not config.getoption("--runslow") and "NUMBA_OPT" not in os.environ:
+        # Before the first kernel compiles (xdist's workers inherit the setting).
+        os.environ["NUMBA_OPT"] = "1"
+        if "numba" in sys.modules:
+            sys.modules["numba"].core.config.reload_config()
     settings.load_profile("full" if config.getoption("--runslow") else "fast")
 
 

@@ -222,3 +222,21 @@ def test_kernels_are_cached_outside_the_package_and_leave_numbas_setting():
     cached = Path(increment._cache._cache_path)
     assert cached.is_relative_to(folder)
     assert not cached.is_relative_to(Path(cellsynth.__file__).parent)
+
+
+def test_each_optimization_level_is_cached_in_a_folder_of_its_own(monkeypatch, tmp_path):
+    # Numba's cache index does not record NUMBA_OPT: kernels the fast tier compiles at -O1
+    # would otherwise be loaded, and run slower, by a user's next run at the default -O3.
+    from numba.core.config import _OptLevel
+
+    from cellsynth.sim.engine._jit import kernel_cache_dir
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", "")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    folders = {}
+    for level in (0, 1, 3, "max"):
+        monkeypatch.setattr(numba.config, "OPT", _OptLevel(level))
+        folders[level] = kernel_cache_dir.__wrapped__()
+    assert {level: f.name for level, f in folders.items()} == {
+        0: "numba-O0", 1: "numba-O1", 3: "numba", "max": "numba-Omax"}
+    assert all(f.parent == tmp_path / "cellsynth" and f.is_dir() for f in folders.values())

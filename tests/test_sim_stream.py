@@ -328,7 +328,9 @@ def test_the_matching_is_exactly_uniform_by_enumeration(n, bits):
     assert len(chance) == kinds and set(chance.values()) == {Fraction(1, kinds)}
 
 
-@pytest.mark.parametrize("n, bits", [(4, 0), (5, 1), (6, 2)])
+# (The larger two draw 30 000 matchings one call at a time: the full tier's.)
+@pytest.mark.parametrize("n, bits", [(4, 0), pytest.param(5, 1, marks=pytest.mark.slow),
+                                     pytest.param(6, 2, marks=pytest.mark.slow)])
 def test_the_matching_of_drawn_keys_is_uniform(n, bits):
     # The stream's draws in place of ideal ones: 30 000 round keys, the matchings' counts
     # against uniform, chi-square with 2, 14 or 14 degrees of freedom below 19, 45 or 45

@@ -4,11 +4,12 @@ Compiled code is cached between runs. Numba's default puts the cache beside the 
 files, that is inside an installed package, where it outlives an uninstall (and leaves
 folders behind that make the package a namespace); so each kernel's cache is placed with
 cellsynth's other rebuildable files, ``cache_dir() / "numba"`` (or the user's
-``NUMBA_CACHE_DIR``), in a folder named by the kernel's module and stamped by its source
-file's content: an installed copy of cellsynth and an editable checkout of the same source
-share compiled code, where numba's own folders (named by where the file lies) would make
-each compile everything again. Numba's settings are never changed: other numba code in the
-process keeps its cache, and a user's ``NUMBA_CACHE_LOCATOR_CLASSES`` still decides.
+``NUMBA_CACHE_DIR``; a folder of its own for each ``NUMBA_OPT``), in a folder named by the
+kernel's module and stamped by its source file's content: an installed copy of cellsynth
+and an editable checkout of the same source share compiled code, where numba's own folders
+(named by where the file lies) would make each compile everything again. Numba's settings
+are never changed: other numba code in the process keeps its cache, and a user's
+``NUMBA_CACHE_LOCATOR_CLASSES`` still decides.
 
 Numba keys a cached function by its own source file only: a kernel that calls an
 inlined helper or a kernel from another module keeps its compiled code when only that
@@ -44,11 +45,18 @@ __all__ = ["jit", "shared", "prefetch_read", "prefetch_write", "PREFETCH_PAST", 
 @functools.cache
 def kernel_cache_dir() -> Path | None:
     """The folder the kernels are cached in: ``NUMBA_CACHE_DIR`` where the user set it,
-    else ``cache_dir() / "numba"`` where it can be written, else None (numba's default,
-    beside the sources)."""
+    else ``cache_dir() / "numba"`` where it can be written (``numba-O1`` and so on under
+    another ``NUMBA_OPT`` than numba's default), else None (numba's default, beside the
+    sources).
+
+    Numba's cache does not tell optimization levels apart: kernels compiled at ``-O1``
+    (as the fast tier of the tests compiles them) would be loaded by a later run at the
+    default level, and run slower, were they kept in the same folder."""
     if numba.config.CACHE_DIR:  # type: ignore[attr-defined]
         return Path(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
-    folder = cache_dir() / "numba"
+    opt = numba.config.OPT  # type: ignore[attr-defined]
+    level = "max" if getattr(opt, "is_opt_max", False) else str(int(opt))
+    folder = cache_dir() / ("numba" if level == "3" else f"numba-O{level}")
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=folder):

@@ -252,7 +252,7 @@ def _walk(codes, plan, survive, detect, credit):  # pragma: no cover
     sets = np.zeros((64, W), dtype=np.uint64)         # row 0: the empty set
     table = np.full(128, -1, dtype=np.int64)
     table[_probe(sets, table, sets[0])] = 0
-    found = 1
+    found = np.int64(1)
     for lo in range(0, M, n):
         hi = min(M, lo + n)
         # A block's slots cell-major first, then out a row at a time: the S rows of a
@@ -330,7 +330,7 @@ def _distinct(rows, index):  # pragma: no cover
     W = rows.shape[1]
     sets = np.zeros((64, W), dtype=np.uint64)
     table = np.full(128, -1, dtype=np.int64)
-    found = 0
+    found = np.int64(0)
     for j in range(len(rows)):
         index[j], sets, table, found = _intern(sets, table, found, rows[j])
     return sets[:found].copy()

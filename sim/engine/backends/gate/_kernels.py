@@ -123,7 +123,7 @@ def evaluate(nets, plan, faults, block):  # pragma: no cover
     nets : (N, W) uint64, updated.
     """
     if nets.shape[1] <= block:
-        _evaluate_block(nets, plan, faults, 0, nets.shape[1])
+        _evaluate_block(nets, plan, faults, np.int64(0), nets.shape[1])
     else:
         _evaluate_blocks(nets, plan, faults, block)
 
@@ -134,7 +134,7 @@ def pack_values(nets, ids, values, first):  # pragma: no cover
     unsigned type, C-contiguous; a transpose, 64 cells a vector operation."""
     W = nets.shape[1]
     if W <= PORT_BLOCK:
-        _pack_block(nets, ids, values, first, 0, W)
+        _pack_block(nets, ids, values, first, np.int64(0), W)
     else:
         _pack(nets, ids, values, first)
 
@@ -180,7 +180,7 @@ def unpack_values(nets, ids, out):  # pragma: no cover
     from rows ``ids`` (bit j from row ``ids[j]``); the transpose of :func:`pack_values`."""
     W = nets.shape[1]
     if W <= PORT_BLOCK:
-        _unpack_block(nets, ids, out, 0, W)
+        _unpack_block(nets, ids, out, np.int64(0), W)
     else:
         _unpack(nets, ids, out)
 

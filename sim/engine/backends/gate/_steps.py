@@ -48,7 +48,7 @@ def query(nets, plan, faults, block, port, out):  # pragma: no cover
 def query_cells(nets, region, values, plan, faults, block, port, out):  # pragma: no cover
     """A direction query with every cell's own region: ``values`` (M,) into the region
     rows ``region``, the plan's gates, then rows ``port`` into ``out`` (M,)."""
-    pack_values(nets, region, values, 0)
+    pack_values(nets, region, values, np.int64(0))
     evaluate(nets, plan, faults, block)
     unpack_values(nets, port, out)
 
