@@ -8,9 +8,10 @@ the property tests at full strength; ``-m slow --runslow`` runs that tier alone,
 ``.ci/run`` does after the fast one.
 
 The fast tier compiles the kernels at LLVM's ``-O1`` (``NUMBA_OPT=1``, unless set), into a
-cache folder of its own: it checks what they compute, not how fast, and on a fresh
-machine compiling them at numba's default ``-O3`` takes longer than the tests. The full
-tier keeps numba's default, so what users run is tested too.
+cache folder of its own (what a run compiled at ``-O3`` is loaded from the default one):
+it checks what they compute, not how fast, and on a fresh machine compiling them at
+numba's default ``-O3`` takes longer than the tests. The full tier keeps numba's default,
+so what users run is tested too.
 """
 
 import os

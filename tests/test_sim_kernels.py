@@ -240,3 +240,26 @@ def test_each_optimization_level_is_cached_in_a_folder_of_its_own(monkeypatch, t
     assert {level: f.name for level, f in folders.items()} == {
         0: "numba-O0", 1: "numba-O1", 3: "numba", "max": "numba-Omax"}
     assert all(f.parent == tmp_path / "cellsynth" and f.is_dir() for f in folders.values())
+
+
+@pytest.mark.slow
+def test_another_level_loads_what_the_default_level_compiled(tmp_path):
+    # The fast tier (-O1) reads the kernels an earlier run compiled at -O3, and writes
+    # only its own folder: two processes, as a user's run and then the tests would be.
+    import os
+    import subprocess
+    import sys
+
+    script = ("import sys, numpy as np\n"
+              "from cellsynth.sim.engine.walks._nodes import _distinct, distinct_sets\n"
+              "distinct_sets(np.array([[4], [1], [4]], dtype=np.uint64))\n"
+              "print(sum(_distinct._cache_hits.values()), sum(_distinct._cache_misses.values()))")
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_OPT", "NUMBA_CACHE_DIR")}
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    counts = {}
+    for level in ("3", "1"):
+        out = subprocess.run([sys.executable, "-c", script], env={**env, "NUMBA_OPT": level},
+                             capture_output=True, text=True, check=True).stdout.split()
+        counts.setdefault(level, []).append(out)
+    assert counts == {"3": [["0", "1"]], "1": [["1", "0"]]}
+    assert not list((tmp_path / "cellsynth").glob("numba-O1/*/*_distinct*"))

@@ -33,7 +33,12 @@ from typing import Any
 import numba
 from llvmlite import ir
 from numba.core import cgutils, types
-from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator
+from numba.core.caching import (
+    CompileResultCacheImpl,
+    FunctionCache,
+    IndexDataCacheFile,
+    _CacheLocator,
+)
 from numba.extending import intrinsic
 
 from cellsynth.compiler import cache_dir
@@ -51,12 +56,15 @@ def kernel_cache_dir() -> Path | None:
 
     Numba's cache does not tell optimization levels apart: kernels compiled at ``-O1``
     (as the fast tier of the tests compiles them) would be loaded by a later run at the
-    default level, and run slower, were they kept in the same folder."""
+    default level, and run slower, were they kept in the same folder. The other way round
+    is harmless, so a run at another level also reads the default level's folder
+    (:class:`_FunctionCache`)."""
     if numba.config.CACHE_DIR:  # type: ignore[attr-defined]
         return Path(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
-    opt = numba.config.OPT  # type: ignore[attr-defined]
-    level = "max" if getattr(opt, "is_opt_max", False) else str(int(opt))
-    folder = cache_dir() / ("numba" if level == "3" else f"numba-O{level}")
+    folder = _default_cache_dir()
+    level = _opt_level()
+    if level != "3":
+        folder = folder.with_name(f"numba-O{level}")
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=folder):
@@ -66,13 +74,27 @@ def kernel_cache_dir() -> Path | None:
     return folder
 
 
+def _opt_level() -> str:
+    """``NUMBA_OPT`` as this process reads it: ``"0"`` to ``"3"`` or ``"max"``."""
+    opt = numba.config.OPT  # type: ignore[attr-defined]
+    return "max" if getattr(opt, "is_opt_max", False) else str(int(opt))
+
+
+def _default_cache_dir() -> Path:
+    """The kernels' folder at numba's default level."""
+    return cache_dir() / "numba"
+
+
 def compiled_before(*kernels: Any) -> bool:
     """Whether every one of ``kernels`` (made by :func:`jit`) has compiled code cached from
     an earlier process, so that a run starts without compiling them: their cache's index
-    file exists (numba keeps its path on the dispatcher; where it does not, True, so that
-    nobody is told of a compilation that may not come)."""
+    file exists, or the default level's that :class:`_FunctionCache` reads (numba keeps
+    the path on the dispatcher; where it does not, True, so that nobody is told of a
+    compilation that may not come)."""
     try:
-        return all(Path(k._cache._cache_file._index_path).is_file() for k in kernels)
+        return all(any(Path(file._index_path).is_file()
+                       for file in (k._cache._cache_file, getattr(k._cache, "_default", None))
+                       if file is not None) for k in kernels)
     except AttributeError:
         return True
 
@@ -123,7 +145,31 @@ class _CacheImpl(CompileResultCacheImpl):
 
 
 class _FunctionCache(FunctionCache):
+    """Numba's cache of one kernel in :func:`kernel_cache_dir`; at another level than
+    numba's default, a miss is looked up in the default level's folder too, read only
+    (so that the fast tier of the tests loads what an earlier run compiled at ``-O3``,
+    and compiles at ``-O1`` only the rest)."""
+
     _impl_class = _CacheImpl
+
+    def __init__(self, py_func: Any) -> None:
+        super().__init__(py_func)
+        self._default: IndexDataCacheFile | None = None
+        folder = kernel_cache_dir()
+        if (folder is not None and folder != _default_cache_dir() and folder.parent ==
+                _default_cache_dir().parent and isinstance(self._impl.locator, _PackageLocator)):
+            self._default = IndexDataCacheFile(
+                cache_path=str(_default_cache_dir() / py_func.__module__),
+                filename_base=self._impl.filename_base,
+                source_stamp=self._impl.locator.get_source_stamp())
+
+    def _load_overload(self, sig: Any, target_context: Any) -> Any:
+        data = super()._load_overload(sig, target_context)
+        if data is None and self._enabled and self._default is not None:
+            data = self._default.load(self._index_key(sig, target_context.codegen()))
+            if data is not None:
+                data = self._impl.rebuild(target_context, data)
+        return data
 
 
 def _cached(dispatcher: Any) -> Any:
