@@ -12,7 +12,7 @@ otherwise), after a warm run that compiles the kernels. Printed, never asserted.
 from __future__ import annotations
 
 import argparse
-import time
+import timeit
 from collections.abc import Callable
 
 import numba
@@ -26,12 +26,7 @@ LOOPS, RUNS = 10, 3
 def best_seconds(run: Callable[[], object]) -> float:
     """The best wall time of ``RUNS`` calls of ``run``, after one warm call."""
     run()
-    best = float("inf")
-    for _ in range(RUNS):
-        t0 = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return min(timeit.repeat(run, number=1, repeat=RUNS))
 
 
 def main() -> None:

@@ -255,9 +255,8 @@ def _write_activity(activity: sim.Activity, args: argparse.Namespace,
     clock = args.clock_ns or hdl.DEFAULT_CLOCK_NS
     wires = (activity.netlist.names if mapping is None
              else sim.library_wires(mapping, activity.netlist))
-    design = hdl.TOP
     args.activity.parent.mkdir(parents=True, exist_ok=True)
-    args.activity.write_text(sim.saif(activity, wires, clock, design))
+    args.activity.write_text(sim.saif(activity, wires, clock, hdl.TOP))
     if mapping is None or liberty is None:
         return None
     return sim.library_power(activity, mapping, liberty, clock)

@@ -226,3 +226,11 @@ def test_a_counted_run_is_estimated_with_a_row_a_net():
                        activity=True)
     nets = synthesized_netlist(compiled).nets
     assert counted.per_cell - plain.per_cell >= (nets - 2.5 * compiled.B - 8) / 8
+
+
+def test_a_maze_whose_walks_are_not_listed_is_refused_with_why():
+    cm = compile_maze(load_maze("vascular"), max_listed=10)
+    with pytest.raises(ScenarioError, match=r"^Counting activity walks cells by path \(each "
+                       r"asked only where its walk decides\), and maze 'vascular' has more "
+                       r"walks than the 10 its compilation listed$"):
+        simulate(cm, Params(cells=10, loops=1), gate_backend(), activity=Activity())

@@ -15,7 +15,7 @@ import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from cellsynth.compiler import CompiledMaze, si
+from cellsynth.compiler import CompiledMaze, format_table, si
 from cellsynth.hdl import (
     TOP,
     LibraryMapping,
@@ -46,10 +46,16 @@ def library_wires(mapping: LibraryMapping, gates: Netlist
     """The mapped cell's named wires (as its Verilog names them), each bit the net of the
     library-gates netlist ``gates`` (``mapping.gates_json`` parsed) that carries it, None
     for a constant."""
-    carried = {bit: gates.names[name][i] for bit, (name, i) in mapped_nets(mapping).items()
-               if name in gates.names}
+    carried = _carried(mapping, gates)
     return {name: tuple(carried.get(b) if isinstance(b, int) else None for b in bits)
             for name, bits in mapped_wires(mapping).items()}
+
+
+def _carried(mapping: LibraryMapping, gates: Netlist) -> dict[int, int]:
+    """Each net of the mapped cell (its bit in ``mapping.netlist_json``) → the net of the
+    library-gates netlist ``gates`` that carries it, where ``gates`` names it."""
+    return {bit: gates.names[name][i] for bit, (name, i) in mapped_nets(mapping).items()
+            if name in gates.names}
 
 
 def saif(activity: Activity, wires: Mapping[str, Sequence[int | None]], clock_ns: float,
@@ -87,12 +93,9 @@ def library_power(activity: Activity, mapping: LibraryMapping, liberty: str,
                   clock_ns: float) -> Power:
     """One cell's power on the library at ``clock_ns`` ns, its nets toggling as the run
     ``activity`` measured them on the library-gates netlist (``mapping.gates_json``)."""
-    gates = activity.netlist
-    carried = {bit: gates.names[name][i] for bit, (name, i) in mapped_nets(mapping).items()
-               if name in gates.names}
     rates = activity.rates()
-    return cell_power(mapping, liberty, {b: float(rates[n]) for b, n in carried.items()},
-                          clock_ns)
+    return cell_power(mapping, liberty, {b: float(rates[n]) for b, n in
+                                         _carried(mapping, activity.netlist).items()}, clock_ns)
 
 
 def energy_figures(activity: Activity, power: Power) -> dict[str, float | None]:
@@ -121,12 +124,10 @@ def activity_report(activity: Activity, power: Power | None, format: str) -> str
                  ("leakage power", si(power.leakage_w, "W")),
                  ("energy per cell per loop", si(e["per_cell_loop_j"], "J")),
                  ("energy per detection", si(e["per_detection_j"], "J"))]
-    if format == "markdown":
-        return "\n".join(["## Activity" + (" and power" if power else ""), "",
-                          "| | |", "| --- | ---: |", *(f"| {k} | {v} |" for k, v in rows)])
-    width = max(len(k) for k, _ in rows)
-    return "\n".join(["Activity" + (" and power" if power else "") + ":",
-                      *(f"  {k:<{width}}  {v}" for k, v in rows)])
+    title = "Activity" + (" and power" if power else "")
+    markdown = format == "markdown"
+    table = format_table(("quantity", "value"), rows, markdown, "lr")
+    return f"## {title}\n\n{table}" if markdown else f"{title}:\n{table}"
 
 
 def mapped_energy(compiled: CompiledMaze, mapping: LibraryMapping, liberty: str,

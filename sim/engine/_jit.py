@@ -155,11 +155,12 @@ class _FunctionCache(FunctionCache):
     def __init__(self, py_func: Any) -> None:
         super().__init__(py_func)
         self._default: IndexDataCacheFile | None = None
-        folder = kernel_cache_dir()
-        if (folder is not None and folder != _default_cache_dir() and folder.parent ==
-                _default_cache_dir().parent and isinstance(self._impl.locator, _PackageLocator)):
+        folder, default = kernel_cache_dir(), _default_cache_dir()
+        # (Not where the user named the folder: NUMBA_CACHE_DIR holds one level.)
+        if (folder is not None and folder.parent == default.parent and folder != default
+                and isinstance(self._impl.locator, _PackageLocator)):
             self._default = IndexDataCacheFile(
-                cache_path=str(_default_cache_dir() / py_func.__module__),
+                cache_path=str(default / py_func.__module__),
                 filename_base=self._impl.filename_base,
                 source_stamp=self._impl.locator.get_source_stamp())
 

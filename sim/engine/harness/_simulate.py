@@ -29,13 +29,13 @@ from .._execution import Execution
 from .._resources import check_resources
 from ..backends._model import ModelBackend
 from ..backends._protocol import BackendFactory
-from ..backends.gate._activity import Activity
+from ..backends.gate import Activity
 from ..config._params import Params, check_targets
 from ..draws._stream import loop_keys
 from ..state._history import History
 from ..state._layout import StateLayout
 from ..state._record import HistoryBuilder
-from ..walks._choice import walks_for
+from ..walks._choice import no_paths, walks_for
 from ..walks._protocol import Conditions, Walks
 from ..walks._tables import WalkTables
 from ._stages import communicate, home, physics, record, start, tick, walk_and_detect
@@ -96,12 +96,11 @@ def _activity_walks(compiled: CompiledMaze, params: Params, name: str) -> Walks:
         raise ScenarioError(f"Activity is counted on the gate backend's nets, not {name!r}")
     if params.transit:
         raise ScenarioError("Activity is counted under the loop physics, not transit")
-    try:
-        return walks_for(compiled, params.credit, "paths")
-    except ScenarioError as error:
-        why = str(error).split(". Use walks")[0]
+    why = no_paths(compiled)
+    if why is not None:
         raise ScenarioError(f"Counting activity walks cells by path (each asked only where "
-                            f"its walk decides), and {why[0].lower()}{why[1:]}") from None
+                            f"its walk decides), and maze {compiled.maze.name!r} {why}")
+    return walks_for(compiled, params.credit, "paths")
 
 
 def _run(compiled: CompiledMaze, params: Params, cells, how: Walks,

@@ -10,7 +10,7 @@ from ._paths import PATH_WALKS, PathWalks, clear_paths, paths_for
 from ._protocol import WALKS, Walks
 from ._tables import TABLE_POLICIES, TableWalks, WalkTables, clear_tables, tables_for
 
-__all__ = ["walks_for", "auto_walks", "check_walks", "clear_walk_caches"]
+__all__ = ["walks_for", "auto_walks", "check_walks", "clear_walk_caches", "no_paths"]
 
 
 def auto_walks(compiled: CompiledMaze) -> str:
@@ -51,12 +51,20 @@ def walks_for(compiled: CompiledMaze, credit: str, walks: str = "auto",
         return NodeWalks(compiled, credit)
     paths = paths_for(compiled)
     if paths is None:
-        listed = len(compiled.loops) + len(compiled.trapped)
-        why = (f"has {listed} walks; runs number at most {PATH_WALKS} by path"
-               if compiled.listing_complete else
-               f"has more walks than the {listed} its compilation listed")
-        raise ScenarioError(f"Maze {compiled.maze.name!r} {why}. Use walks 'nodes'")
+        raise ScenarioError(f"Maze {compiled.maze.name!r} {no_paths(compiled)}. "
+                            f"Use walks 'nodes'")
     return PathWalks(compiled, paths, maze_arrays(compiled, credit))
+
+
+def no_paths(compiled: CompiledMaze) -> str | None:
+    """Why the cells of ``compiled`` cannot walk by path ("has 1494 walks; …", to follow
+    the maze's name), or None where they can."""
+    if paths_for(compiled) is not None:
+        return None
+    listed = len(compiled.loops) + len(compiled.trapped)
+    return (f"has {listed} walks; runs number at most {PATH_WALKS} by path"
+            if compiled.listing_complete else
+            f"has more walks than the {listed} its compilation listed")
 
 
 def clear_walk_caches() -> None:

@@ -29,6 +29,7 @@ import numba
 import numpy as np
 
 from ..._errors import ScenarioError
+from ..._execution import shares
 from ..._jit import jit, popcount
 from ...state._lanes import pack, words_for
 from ...state._layout import States
@@ -40,6 +41,8 @@ __all__ = ["Activity"]
 
 #: Words a transaction evaluates at once (two buffers of a row a net stay in cache).
 _WORDS = 32
+#: Words of lanes past which a transaction is shared among the run's threads.
+_PART = 256
 
 
 class Stages(NamedTuple):
@@ -135,7 +138,7 @@ class _Counting:
 
     def _count(self, stages: Stages) -> None:
         a = self.activity
-        parts = max(1, min(numba.get_num_threads(), self.state.shape[1] // 256))
+        parts = shares(self.state.shape[1], _PART)
         toggles = np.zeros((parts, self.nets), dtype=np.int64)
         transaction(self.state, self.gate.nets, self.plan, stages, self.alive, toggles)
         a.toggles += toggles.sum(axis=0)
@@ -163,7 +166,7 @@ class _Counting:
 
     def _close_loop(self) -> None:
         if self._edge_cycles:
-            alive = int(sum(popcount_row(self.alive)))
+            alive = popcount_row(self.alive)
             self.activity.cycles += alive * self._edge_cycles
             high = np.zeros((1, self.nets), dtype=np.int64)
             high_counts(self.state, self.plan, self.alive, high)
@@ -192,7 +195,7 @@ class _Counting:
                               np.uint64(0)).astype(np.uint64)
             stages = Stages(_NONE, rows, values, False, False, 2)
             asked = int(region) != 0
-            self.activity.queries += int(sum(popcount_row(self.alive))) if asked else 0
+            self.activity.queries += popcount_row(self.alive) if asked else 0
         else:
             stages = Stages(rows, _NONE, _WORDS_NONE, False, False, 2)
             self.activity.queries += int(any_counts(self.gate.nets, rows, self.alive))
@@ -330,11 +333,11 @@ def _settled(lanes, plan, n, keep, counts, weight, scratch):  # pragma: no cover
 
 @jit()
 def popcount_row(row):  # pragma: no cover
-    """(1,) int64: the set lanes of ``row`` (W,) uint64."""
-    out = np.zeros(1, dtype=np.int64)
+    """The set lanes of ``row`` (W,) uint64."""
+    total = 0
     for w in range(len(row)):
-        out[0] += popcount(row[w])
-    return out
+        total += popcount(row[w])
+    return total
 
 
 @jit()
