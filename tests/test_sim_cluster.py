@@ -173,8 +173,9 @@ def test_a_killed_worker_fails_the_run_in_one_line_and_it_resumes(cluster, tmp_p
     with pytest.raises(ClusterError, match=r"Worker tcp://\S+ \(partition \d\) was lost"):
         simulate_distributed(cm, p, "gate", cluster=made.scheduler_address,
                              checkpoint=tmp_path / "ck", progress=kill)
-    client.wait_for_workers(2, timeout=60)
-    resumed = simulate_distributed(cm, p, "gate", cluster=made.scheduler_address,
+    # Its two partitions resume on the workers there are now: whether the nanny has brought
+    # the killed one back yet is Dask's business (under load it can take a minute or more).
+    resumed = simulate_distributed(cm, p, "gate", workers=2, cluster=made.scheduler_address,
                                    checkpoint=tmp_path / "ck")
     assert resumed.same(whole)
 

@@ -1,5 +1,5 @@
-"""Runs that would not fit this machine are refused before they start, from an estimate; no
-test here allocates more than a few megabytes."""
+"""Runs that would not fit this machine are refused before they start, from an estimate; only
+the measurements allocate more than a few megabytes (250 MB at most, in a child process)."""
 
 import json
 import math
@@ -37,9 +37,11 @@ def test_estimates_bound_what_a_run_measures(maze, backend):
     # The estimate lies above the peak resident memory a run adds (numba's arrays too), and
     # within 1.5x of it: two-path and circulatory on the compiled path, vascular walking by
     # path, and node by node where its walks are not all listed, a tree of B = 93 (words
-    # as limbs). 2 x 10^5 cells, so that a few MB of page-granular noise stay small.
+    # as limbs). 10^6 cells, so that the bytes a cell costs outweigh what the interpreter
+    # reuses of the warm-up's freed pages (a few hundred kB, which hid a byte a cell at
+    # 2 x 10^5); vascular-unlisted's 250 MB is the most.
     cm = MEASURED[maze]()
-    p = Params(cells=200_000, loops=3)
+    p = Params(cells=1_000_000, loops=3)
     peak = measured_peak(cm, p, backend)
     if math.isnan(peak):
         pytest.skip("no /proc/self/clear_refs to reset the peak resident set")
@@ -56,8 +58,8 @@ def test_history_estimate_counts_tallies_not_every_word(circulatory):
 
 @pytest.mark.parametrize("changes, message", [
     # Sizes past any machine's memory or 8 hours, so that none runs where memory is ample.
-    ({"cells": 10**11}, r"^This run needs about 2\.35 TB of memory \(100000000000 cells at "
-                        r"24 bytes"),
+    ({"cells": 10**11}, r"^This run needs about 2\.55 TB of memory \(100000000000 cells at "
+                        r"26 bytes"),
     ({"loops": 10**9}, r"2\.56 TB of history over 1000000000 loops\); this machine has .* "
                        r"Use fewer loops$"),
     ({"rho": 1e9}, r"^This run would take about 24\.8 days on the model backend .* Use a "

@@ -160,10 +160,12 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str,
     L = -(-B // 64)
     width = max((i.bits for i in compiled.intersections), default=1)
     if walks == "tables" and B <= DENSE_BITS:
-        # The compiled path: a cell's states and a few bytes of the harness's rows.
+        # The compiled path: a cell's states (a word of B bits at least) and the harness's
+        # rows, 15 bytes or so whatever B (the matching: its order, each cell's bucket).
+        words = max(float(state_dtype(B).itemsize), 0.5 * B)
         if backend == "model":
-            return 14 + 0.5 * B + I * state_dtype(width).itemsize + S + slots
-        return 13 + 0.5 * B + slots          # (the matching: its order, each cell's bucket)
+            return 16 + words + I * state_dtype(width).itemsize + S + slots
+        return 15 + words + slots
     # The states: the model's field codes and success bits; the gate's rows, a bit a row
     # (the flip-flops, an encounter's B + 2 inputs, and at most about B/2 rows that the
     # plans' other nets share), and its encounter's words (paired where they fit, else a

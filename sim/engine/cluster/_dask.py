@@ -31,6 +31,8 @@ __all__ = ["ActorPool", "dask_client"]
 CONNECT_TIMEOUT = 10
 #: Half-seconds a failed call waits for the scheduler to name a lost worker.
 LOST_POLLS = 10
+#: Seconds between a worker's checks that the actor a call waits on still lives.
+ACTOR_POLL = 5.0
 
 
 @contextlib.contextmanager
@@ -68,8 +70,21 @@ def dask_client(workers: int | None, address: str | None) -> Iterator[Any]:
 
 def _call(actor: Any, method: str, *args: Any) -> Any:
     """A task on the actor's own worker: its method called there, so that the result stays
-    in that worker's memory until a task elsewhere asks for it."""
-    return getattr(actor, method)(*args).result()
+    in that worker's memory until a task elsewhere asks for it. Fails if the actor is let go
+    meanwhile (its run given up, or the process driving it gone)."""
+    from dask.distributed import get_worker
+
+    # Dask never answers a call that reaches an actor already let go, and this task holds
+    # one of the worker's threads while it waits: without the check the worker would run
+    # nothing again.
+    answer, worker = getattr(actor, method)(*args), get_worker()
+    while True:
+        try:
+            return answer.result(timeout=ACTOR_POLL)
+        except TimeoutError:
+            if actor.key not in worker.state.actors:
+                raise ClusterError(f"Partition actor {actor.key!r} was let go during "
+                                   f"{method!r}") from None
 
 
 def _threads(client: Any, where: list[str]) -> list[int]:
@@ -118,6 +133,12 @@ class ActorPool:
                  for q in range(self.size)] for f, w in zip(made, self.where)]
 
     def _results(self, futures: list[Any], method: str) -> list[Any]:
+        from dask.distributed import wait
+
+        # Every call ends before any is let go: a call dropped while it runs (its sibling on
+        # a lost worker failed first) holds its worker's thread waiting on an actor that is
+        # then released, and the next run on that worker never starts.
+        wait(futures)
         try:
             return [future.result() for future in futures]
         except Exception as error:
