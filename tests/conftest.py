@@ -55,6 +55,17 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(skip)
 
 
+@pytest.fixture(autouse=True)
+def _commands_quiet_however_long(monkeypatch):
+    # A command run in a test's process prints progress lines once it has run 2 s, which a
+    # loaded machine (the tiers run a test a core) reaches at random: a test that a command
+    # fails in one line would then pass or fail by the machine's speed. Tests of the lines
+    # set the delay themselves.
+    from cellsynth._options import ProgressBar
+
+    monkeypatch.setattr(ProgressBar, "QUIET_SECONDS", float("inf"))
+
+
 @pytest.fixture(scope="session", params=["two-path", "four-path", "circulatory"])
 def bundled(request):
     """Each bundled maze, compiled."""

@@ -167,6 +167,7 @@ def test_progress_off_a_terminal_is_a_line_now_and_then(monkeypatch, capsys):
 
     from cellsynth._options import ProgressBar
 
+    monkeypatch.setattr(ProgressBar, "QUIET_SECONDS", 2.0)
     clock = [100.0]
     monkeypatch.setattr(time, "monotonic", lambda: clock[0])
     bar = ProgressBar(10, "compare")

@@ -7,6 +7,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -76,6 +77,50 @@ def test_sweep_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
     assert len(runs) == 60 and len({r[0] for r in runs}) == 60
     assert len({(r[1], r[2], r[3]) for r in runs}) == 60
     assert traj == 60 * 13                       # no run half-written
+
+
+def _pool_workers(pid):
+    """The sweep worker processes of process ``pid`` (not its resource tracker)."""
+    children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    return [int(c) for c in children
+            if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+
+
+def _finished(db):
+    """Runs the sweep database at ``db`` holds (read only: never made here)."""
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
+            return c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exists(),
+                    reason="needs /proc/PID/task/PID/children to find the sweep's workers")
+def test_a_worker_killed_midway_fails_the_sweep_in_one_line(tmp_path):
+    # A worker lost as the out-of-memory killer would take it: the sweep ends, keeps what
+    # finished, gives back its claims, says so in one line; the same command then runs the
+    # rest.
+    path = write(tmp_path, seeds=10, cells=100000)
+    db = tmp_path / "s.db"
+    command = [sys.executable, "-m", "cellsynth", "sweep", str(path), "--workers", "2"]
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and _finished(db) < 3:
+        time.sleep(0.2)
+    os.kill(_pool_workers(proc.pid)[0], signal.SIGKILL)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert err.splitlines()[-1] == ("cellsynth: error: A sweep worker process died mid-run "
+                                    "(killed, or out of memory?); the finished runs are "
+                                    "kept: run the sweep again to go on")
+    with sqlite3.connect(db) as c:
+        assert c.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
+    assert 3 <= _finished(db) < 60
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, timeout=300)
+    assert _finished(db) == 60
 
 
 @pytest.mark.slow

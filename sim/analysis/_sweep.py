@@ -43,6 +43,8 @@ import sqlite3
 import time
 import tomllib
 from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -63,6 +65,7 @@ from cellsynth.compiler import (
 )
 from cellsynth.sim.engine import (
     SIMULATORS,
+    ClusterError,
     Params,
     ScenarioError,
     check_distributed,
@@ -240,7 +243,7 @@ def run_sweep(sweep: Sweep, db: Path, *, dask: str | None = None, workers: int |
             written.add(result["id"])
             finished += 1
             report(finished, total)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, CellsynthError):
         release(connection, mine - written)
         raise
     except sqlite3.DatabaseError as error:     # a full disk, or the file changed under us
@@ -283,18 +286,28 @@ def _quiet_worker() -> None:
 
 
 def _pool_results(tasks: list[dict[str, Any]], workers: int | None) -> Iterator[dict[str, Any]]:
+    """Each task's result as its run ends, from ``workers`` local processes. A process
+    that dies mid-run (killed, or out of memory) fails the sweep with one line; a
+    ``multiprocessing.Pool`` would wait for its run for ever."""
     if not tasks:
         return
-    pool = multiprocessing.get_context("spawn").Pool(workers or os.cpu_count() or 1,
-                                                     initializer=_quiet_worker)
+    pool = ProcessPoolExecutor(workers or os.cpu_count() or 1, initializer=_quiet_worker,
+                               mp_context=multiprocessing.get_context("spawn"))
     try:
-        yield from pool.imap_unordered(run_one, tasks)
-        pool.close()
+        for future in as_completed([pool.submit(run_one, task) for task in tasks]):
+            yield future.result()
+    except BrokenProcessPool:
+        raise ClusterError("A sweep worker process died mid-run (killed, or out of "
+                           "memory?); the finished runs are kept: run the sweep again to "
+                           "go on") from None
     except BaseException:
-        pool.terminate()          # an interrupt: stop the workers now, not after their runs
+        # An interrupt: the runs under way stop now, not when they end.
+        pool.shutdown(wait=False, cancel_futures=True)
+        for child in multiprocessing.active_children():
+            child.terminate()
         raise
     finally:
-        pool.join()
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask_results(tasks: list[dict[str, Any]], address: str,
