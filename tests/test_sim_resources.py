@@ -1,5 +1,5 @@
 """Runs that would not fit this machine are refused before they start, from an estimate; only
-the measurements allocate more than a few megabytes (250 MB at most, in a child process)."""
+the measurements allocate more than a few megabytes (55 MB at most, in a child process)."""
 
 import json
 import math
@@ -37,11 +37,12 @@ def test_estimates_bound_what_a_run_measures(maze, backend):
     # The estimate lies above the peak resident memory a run adds (numba's arrays too), and
     # within 1.5x of it: two-path and circulatory on the compiled path, vascular walking by
     # path, and node by node where its walks are not all listed, a tree of B = 93 (words
-    # as limbs). 10^6 cells, so that the bytes a cell costs outweigh what the interpreter
-    # reuses of the warm-up's freed pages (a few hundred kB, which hid a byte a cell at
-    # 2 x 10^5); vascular-unlisted's 250 MB is the most.
+    # as limbs). Cells enough for some 16 MB, at least 2 x 10^5: the cells' bytes then
+    # outweigh what the interpreter reuses of the warm-up's freed pages (a few hundred kB,
+    # which on two-path's 3 MB at 2 x 10^5 cells hid a byte a cell).
     cm = MEASURED[maze]()
-    p = Params(cells=1_000_000, loops=3)
+    per_cell = estimate(cm, Params(cells=1), backend, cm.detection_slots()).per_cell
+    p = Params(cells=max(200_000, int(16e6 / per_cell)), loops=3)
     peak = measured_peak(cm, p, backend)
     if math.isnan(peak):
         pytest.skip("no /proc/self/clear_refs to reset the peak resident set")
