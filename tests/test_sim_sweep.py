@@ -72,7 +72,7 @@ def test_sweep_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
     proc.wait()
     partial = len(rows(db)[0])
     assert 5 <= partial < 60
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, timeout=300)
     runs, traj = rows(db)
     assert len(runs) == 60 and len({r[0] for r in runs}) == 60
     assert len({(r[1], r[2], r[3]) for r in runs}) == 60
