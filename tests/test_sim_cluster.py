@@ -173,8 +173,8 @@ def test_a_killed_worker_fails_the_run_in_one_line_and_it_resumes(cluster, tmp_p
     with pytest.raises(ClusterError, match=r"Worker tcp://\S+ \(partition \d\) was lost"):
         simulate_distributed(cm, p, "gate", cluster=made.scheduler_address,
                              checkpoint=tmp_path / "ck", progress=kill)
-    # Its two partitions resume on the workers there are now: whether the nanny has brought
-    # the killed one back yet is Dask's business (under load it can take a minute or more).
+    # Its two partitions resume on the workers there are now: when (or whether, under load)
+    # the nanny brings the killed one back is Dask's business, not the resume's.
     resumed = simulate_distributed(cm, p, "gate", workers=2, cluster=made.scheduler_address,
                                    checkpoint=tmp_path / "ck")
     assert resumed.same(whole)

@@ -38,6 +38,15 @@ def rows(db):
     return runs, traj
 
 
+def finished(db):
+    """Runs the sweep database at ``db`` holds (read only: never made here)."""
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
+            return c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
 def test_sweep_runs_every_combination_once(capsys, tmp_path):
     path = write(tmp_path)
     assert main(["sweep", str(path)]) == 0
@@ -60,14 +69,8 @@ def test_sweep_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
     proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
-    while time.time() < deadline:
+    while time.time() < deadline and finished(db) < 5:
         time.sleep(0.2)
-        if db.exists():
-            try:
-                if len(rows(db)[0]) >= 5:
-                    break
-            except sqlite3.OperationalError:
-                pass
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     partial = len(rows(db)[0])
@@ -86,15 +89,6 @@ def _pool_workers(pid):
             if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
 
 
-def _finished(db):
-    """Runs the sweep database at ``db`` holds (read only: never made here)."""
-    try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
-            return c.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
-    except sqlite3.OperationalError:
-        return 0
-
-
 @pytest.mark.slow
 @pytest.mark.skipif(not Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exists(),
                     reason="needs /proc/PID/task/PID/children to find the sweep's workers")
@@ -108,7 +102,7 @@ def test_a_worker_killed_midway_fails_the_sweep_in_one_line(tmp_path):
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True)
     deadline = time.time() + 120
-    while time.time() < deadline and _finished(db) < 3:
+    while time.time() < deadline and finished(db) < 3:
         time.sleep(0.2)
     os.kill(_pool_workers(proc.pid)[0], signal.SIGKILL)
     _, err = proc.communicate(timeout=60)
@@ -118,9 +112,9 @@ def test_a_worker_killed_midway_fails_the_sweep_in_one_line(tmp_path):
                                     "kept: run the sweep again to go on")
     with sqlite3.connect(db) as c:
         assert c.execute("SELECT COUNT(*) FROM claims").fetchone()[0] == 0
-    assert 3 <= _finished(db) < 60
+    assert 3 <= finished(db) < 60
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL, timeout=300)
-    assert _finished(db) == 60
+    assert finished(db) == 60
 
 
 @pytest.mark.slow
