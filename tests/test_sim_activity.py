@@ -100,7 +100,7 @@ def test_transaction_equals_a_plain_numpy_count(maze, shape):
     for parts in (1, 3):
         got = np.zeros((parts, netlist.nets), dtype=np.int64)
         lanes = state.copy()
-        transaction(lanes, nets, plan, stages, mask, got)
+        transaction(lanes, nets, plan, stages, mask, got, parts)
         assert got.sum(axis=0).tolist() == want.tolist()
         assert np.array_equal(lanes, want_state if stages.edge else state)
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..._errors import ScenarioError
 from ..._execution import shares
-from ..._jit import jit, popcount
+from ..._jit import jit, popcount, shared
 from ...state._lanes import pack, words_for
 from ...state._layout import States
 from ._backend import GateBackend
@@ -140,7 +140,7 @@ class _Counting:
         a = self.activity
         parts = shares(self.state.shape[1], _PART)
         toggles = np.zeros((parts, self.nets), dtype=np.int64)
-        transaction(self.state, self.gate.nets, self.plan, stages, self.alive, toggles)
+        transaction(self.state, self.gate.nets, self.plan, stages, self.alive, toggles, parts)
         a.toggles += toggles.sum(axis=0)
 
     def _edge(self, *names: str) -> None:
@@ -231,8 +231,8 @@ _NONE = np.zeros(0, dtype=np.int64)
 _WORDS_NONE = np.zeros(0, dtype=np.uint64)
 
 
-@jit(parallel=True)
-def transaction(state, nets, plan, stages, mask, toggles):  # pragma: no cover
+@shared
+def transaction(state, nets, plan, stages, mask, toggles, parts):  # pragma: no cover
     """One step counted (:class:`Stages`) from the rest of ``state``: per net, the lanes
     of ``mask`` that change.
 
@@ -240,10 +240,9 @@ def transaction(state, nets, plan, stages, mask, toggles):  # pragma: no cover
     ``nets`` where the step has a clock edge; nets : (R, W) uint64, the backend's lanes
     after the step (a row a net: inputs and flip-flops read from it); plan : the
     netlist's every gate (``Wiring.plans["all"]``); mask : (W,) uint64, the lanes
-    counted; toggles : (P, N) int64, each part's counts per net, added to.
+    counted; toggles : (P, N) int64, each part's counts per net, added to; parts : P.
     """
     W = state.shape[1]
-    parts = toggles.shape[0]
     for p in numba.prange(parts):
         lo, hi = W * p // parts, W * (p + 1) // parts
         lanes, scratch = _block_lanes(toggles.shape[1])
@@ -298,7 +297,8 @@ def _transaction_block(state, nets, plan, stages, mask, counts, lanes, scratch, 
     if stages.edge:
         for q in plan.q:
             counts[q] += _assign(lanes[q, :n], nets[q, lo:hi], keep)
-        _settled(lanes, plan, n, keep, counts, 1, scratch)
+        # An int64 weight, as ``stages.weight`` is: a literal 1 compiles _settled again.
+        _settled(lanes, plan, n, keep, counts, np.int64(1), scratch)
         for f in range(len(plan.q)):
             state[f, lo:hi] = lanes[plan.q[f], :n]
     if stages.release and inputs:
@@ -307,7 +307,7 @@ def _transaction_block(state, nets, plan, stages, mask, counts, lanes, scratch, 
             counts[r] += _assign(lanes[r, :n], scratch[:n], keep)
         for r in stages.fixed:
             counts[r] += _assign(lanes[r, :n], scratch[:n], keep)
-        _settled(lanes, plan, n, keep, counts, 1, scratch)
+        _settled(lanes, plan, n, keep, counts, np.int64(1), scratch)
 
 
 @jit(inline=True)
@@ -320,10 +320,13 @@ def _assign(row, values, keep):  # pragma: no cover
     return total
 
 
-@jit(inline=True)
+@jit()
 def _settled(lanes, plan, n, keep, counts, weight, scratch):  # pragma: no cover
     """Every gate of ``plan`` in order over the first ``n`` words of ``lanes``, each
-    output's changed lanes of ``keep`` added to ``counts`` ``weight`` times."""
+    output's changed lanes of ``keep`` added to ``counts`` ``weight`` times.
+
+    Called, not inlined: its three sites in a transaction would each compile every gate
+    kind's loop again, for a call a block of words."""
     for g in range(len(plan.kind)):
         out = scratch[:n]
         _gate(plan.kind[g], out, lanes[plan.a[g], :n], lanes[plan.b[g], :n],
