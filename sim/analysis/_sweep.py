@@ -301,7 +301,7 @@ def _pool_results(tasks: list[dict[str, Any]], workers: int | None) -> Iterator[
                            "memory?); the finished runs are kept: run the sweep again to "
                            "go on") from None
     except BaseException:
-        # An interrupt: the runs under way stop now, not when they end.
+        # An interrupt, or the sweep given up: the runs under way stop now, not when they end.
         pool.shutdown(wait=False, cancel_futures=True)
         for child in multiprocessing.active_children():
             child.terminate()

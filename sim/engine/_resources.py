@@ -160,8 +160,9 @@ def _per_cell(compiled: CompiledMaze, backend: str, slots: int, walks: str,
     L = -(-B // 64)
     width = max((i.bits for i in compiled.intersections), default=1)
     if walks == "tables" and B <= DENSE_BITS:
-        # The compiled path: a cell's states (a word of B bits at least) and the harness's
-        # rows, 15 bytes or so whatever B (the matching: its order, each cell's bucket).
+        # The compiled path: a cell's states, half a byte a bit but never less than the
+        # one word its B bits are held in, and the harness's rows, 15 bytes or so whatever
+        # B (the matching: its order, each cell's bucket).
         words = max(float(state_dtype(B).itemsize), 0.5 * B)
         if backend == "model":
             return 16 + words + I * state_dtype(width).itemsize + S + slots
