@@ -84,24 +84,19 @@ def _force(row, clear, set_):  # pragma: no cover
 
 @jit()
 def _evaluate_block(nets, plan, faults, lo, hi):  # pragma: no cover
-    # Faulted nets forced on entry and after their gates; then the clock edge's copies.
-    # (Without faults the gates' loop carries nothing else.)
-    kind, a, b, s, y = plan.kind, plan.a, plan.b, plan.s, plan.y
-    if len(faults.nets):
-        for f in range(len(faults.nets)):
-            _force(nets[faults.nets[f], lo:hi], faults.clear[f, lo:hi], faults.set[f, lo:hi])
-        for g in range(len(kind)):
-            _gate(kind[g], nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi],
-                  nets[s[g], lo:hi])
-            f = plan.fault_of[g]
-            if f >= 0:
-                _force(nets[y[g], lo:hi], faults.clear[f, lo:hi], faults.set[f, lo:hi])
-    else:
-        for g in range(len(kind)):
-            _gate(kind[g], nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi],
-                  nets[s[g], lo:hi])
+    for f in range(len(faults.nets)):
+        _force(nets[faults.nets[f], lo:hi], faults.clear[f, lo:hi], faults.set[f, lo:hi])
+    kind, a, b, s, y, fault_of = plan.kind, plan.a, plan.b, plan.s, plan.y, plan.fault_of
+    for g in range(len(kind)):
+        _gate(kind[g], nets[y[g], lo:hi], nets[a[g], lo:hi], nets[b[g], lo:hi],
+              nets[s[g], lo:hi])
+        f = fault_of[g]
+        if f >= 0:
+            _force(nets[y[g], lo:hi], faults.clear[f, lo:hi], faults.set[f, lo:hi])
     for f in range(len(plan.d)):
-        nets[plan.q[f], lo:hi] = nets[plan.d[f], lo:hi]
+        q, d = plan.q[f], plan.d[f]
+        for w in range(lo, hi):
+            nets[q, w] = nets[d, w]
 
 
 @jit(parallel=True)
