@@ -7,11 +7,13 @@ whole-chain runs, statistical rates, measured resources, Verilator builds, Dask)
 the property tests at full strength; ``-m slow --runslow`` runs that tier alone, as
 ``.ci/run`` does after the fast one.
 
-The fast tier compiles the kernels at LLVM's ``-O1`` (``NUMBA_OPT=1``, unless set), into a
-cache folder of its own (what a run compiled at ``-O3`` is loaded from the default one):
-it checks what they compute, not how fast, and on a fresh machine compiling them at
-numba's default ``-O3`` takes longer than the tests. The full tier keeps numba's default,
-so what users run is tested too.
+The fast tier compiles the kernels at LLVM's ``-O1`` (``NUMBA_OPT=1``, unless set) and
+without threads (``CELLSYNTH_SERIAL_KERNELS=1``, unless set), into a cache folder of its
+own (what a run compiled at ``-O3`` is loaded from the default one): it checks what they
+compute, not how fast, and on a fresh machine compiling them at numba's default ``-O3``,
+each threaded loop a second function, takes longer than the tests. Results do not depend
+on threads, so the tests that run on several threads check that in the full tier. The
+full tier keeps numba's defaults, so what users run is tested too.
 """
 
 import os
@@ -38,11 +40,15 @@ def pytest_addoption(parser):
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "slow: the full tier, run with --runslow")
-    if not config.getoption("--runslow") and "NUMBA_OPT" not in os.environ:
-        # Before the first kernel compiles (xdist's workers inherit the setting).
-        os.environ["NUMBA_OPT"] = "1"
-        if "numba" in sys.modules:
-            sys.modules["numba"].core.config.reload_config()
+    config.addinivalue_line("markers", "threads: runs kernels on several threads (skipped "
+                                       "where they are compiled without them)")
+    if not config.getoption("--runslow"):
+        # Before the first kernel is made (xdist's workers inherit the settings).
+        if "NUMBA_OPT" not in os.environ:
+            os.environ["NUMBA_OPT"] = "1"
+            if "numba" in sys.modules:
+                sys.modules["numba"].core.config.reload_config()
+        os.environ.setdefault("CELLSYNTH_SERIAL_KERNELS", "1")
     settings.load_profile("full" if config.getoption("--runslow") else "fast")
 
 
@@ -50,9 +56,14 @@ def pytest_collection_modifyitems(config, items):
     if config.getoption("--runslow"):
         return
     skip = pytest.mark.skip(reason="full tier: run with --runslow")
+    serial = os.environ.get("CELLSYNTH_SERIAL_KERNELS", "0") not in ("", "0")
+    alone = pytest.mark.skip(reason="kernels compiled without threads here: run with "
+                                    "--runslow")
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)
+        elif serial and "threads" in item.keywords:
+            item.add_marker(alone)
 
 
 @pytest.fixture(autouse=True)

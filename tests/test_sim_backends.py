@@ -90,7 +90,7 @@ def test_an_encounter_of_everyone_but_one_is_the_models(circulatory, cells):
         assert np.array_equal(unpack(gate.nets[gate.wires["rx_valid"]], cells)[0], met)
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("threads", [1, pytest.param(2, marks=pytest.mark.threads)])
 def test_gate_equals_model_past_one_block_on_any_threads(circulatory, threads):
     # 20 000 cells: 313 words, past one block of 256, so each step's compiled call takes
     # its kernels' threaded paths (and, on two threads, the exchange's shares), not the

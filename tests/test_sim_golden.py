@@ -240,7 +240,7 @@ def test_walks_by_path_match_the_tables(golden, maze, params, backend, cells, cr
     _check(golden, (maze, params, backend, cells, credit), "paths")
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("threads", [1, pytest.param(2, marks=pytest.mark.threads)])
 @pytest.mark.parametrize("maze, params, backend, cells, credit",
                          variants(c for c in cases() if c[2] in ("model", "gate")))
 def test_histories_do_not_depend_on_threads(golden, threads, maze, params, backend, cells,

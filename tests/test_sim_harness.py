@@ -9,6 +9,7 @@ from cellsynth.compiler import compile_maze, load_maze, parse_maze_json
 from cellsynth.sim import ModelBackend, Params, ScenarioError, StateLayout, gate_backend, simulate
 from cellsynth.sim.engine import Execution, walks_for
 from cellsynth.sim.engine._internal import pair_levels
+from cellsynth.sim.engine._jit import SERIAL
 from cellsynth.sim.engine.draws import loop_keys, uniform
 from cellsynth.sim.engine.harness import Ensemble, walk_and_detect
 from cellsynth.sim.engine.walks import Conditions, Walked, prepared, thresholds
@@ -276,7 +277,8 @@ def test_an_ensemble_of_many_blocks_is_the_same_on_every_backend_and_thread_coun
     # rounds, or none of them.
     compiled = compile_maze(load_maze("circulatory"))
     histories = []
-    for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+    # (Kernels compiled without threads run on one: SERIAL, the fast tier.)
+    for threads in sorted({1, 1 if SERIAL else min(2, numba.config.NUMBA_NUM_THREADS)}):
         execution = Execution(threads=threads, cells_per_thread=1)
         histories += [simulate(compiled, params, backend, execution=execution)
                       for backend in (ModelBackend, gate_backend())]

@@ -229,8 +229,10 @@ def test_each_optimization_level_is_cached_in_a_folder_of_its_own(monkeypatch, t
     # would otherwise be loaded, and run slower, by a user's next run at the default -O3.
     from numba.core.config import _OptLevel
 
+    from cellsynth.sim.engine import _jit
     from cellsynth.sim.engine._jit import kernel_cache_dir
 
+    monkeypatch.setattr(_jit, "SERIAL", False)
     monkeypatch.setattr(numba.config, "CACHE_DIR", "")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     folders = {}
@@ -242,10 +244,47 @@ def test_each_optimization_level_is_cached_in_a_folder_of_its_own(monkeypatch, t
     assert all(f.parent == tmp_path / "cellsynth" and f.is_dir() for f in folders.values())
 
 
+def test_kernels_without_threads_are_cached_in_a_folder_of_their_own(monkeypatch, tmp_path):
+    # Nor does it record parallel=False: a serial kernel (the fast tier's) loaded by a
+    # user's run would never start its threads.
+    from numba.core.config import _OptLevel
+
+    from cellsynth.sim.engine import _jit
+
+    monkeypatch.setattr(_jit, "SERIAL", True)
+    monkeypatch.setattr(numba.config, "CACHE_DIR", "")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    names = []
+    for level in (1, 3):
+        monkeypatch.setattr(numba.config, "OPT", _OptLevel(level))
+        names.append(_jit.kernel_cache_dir.__wrapped__().name)
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "mine"))
+    assert names == ["numba-O1-serial", "numba-serial"]
+    assert _jit.kernel_cache_dir.__wrapped__() == tmp_path / "mine" / "serial"
+
+
+def test_a_shared_kernel_without_threads_is_one_compiled_function(monkeypatch):
+    from cellsynth.sim.engine import _jit
+
+    def total(x, parts):  # pragma: no cover
+        acc = 0
+        for i in numba.prange(len(x)):
+            acc += x[i]
+        return acc
+
+    monkeypatch.setattr(_jit, "SERIAL", True)
+    kernel = _jit.shared(total)
+    assert kernel.parallel is kernel.alone and not kernel.alone.targetoptions.get("parallel")
+    assert kernel(np.arange(5), 2) == kernel(np.arange(5), 1) == 10
+    monkeypatch.setattr(_jit, "SERIAL", False)
+    assert _jit.shared(total).parallel.targetoptions["parallel"]
+
+
 @pytest.mark.slow
 def test_another_level_loads_what_the_default_level_compiled(tmp_path):
-    # The fast tier (-O1) reads the kernels an earlier run compiled at -O3, and writes
-    # only its own folder: two processes, as a user's run and then the tests would be.
+    # The fast tier (-O1, serial) reads the kernels an earlier run compiled at -O3, and
+    # writes only its own folder: two processes, as a user's run and then the tests would
+    # be.
     import os
     import subprocess
     import sys
@@ -254,12 +293,14 @@ def test_another_level_loads_what_the_default_level_compiled(tmp_path):
               "from cellsynth.sim.engine.walks._nodes import _distinct, distinct_sets\n"
               "distinct_sets(np.array([[4], [1], [4]], dtype=np.uint64))\n"
               "print(sum(_distinct._cache_hits.values()), sum(_distinct._cache_misses.values()))")
-    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_OPT", "NUMBA_CACHE_DIR")}
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_OPT", "NUMBA_CACHE_DIR", "CELLSYNTH_SERIAL_KERNELS")}
     env["XDG_CACHE_HOME"] = str(tmp_path)
     counts = {}
-    for level in ("3", "1"):
-        out = subprocess.run([sys.executable, "-c", script], env={**env, "NUMBA_OPT": level},
-                             capture_output=True, text=True, check=True).stdout.split()
+    for level, serial in (("3", "0"), ("1", "1")):
+        out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                             env={**env, "NUMBA_OPT": level, "CELLSYNTH_SERIAL_KERNELS": serial},
+                             check=True).stdout.split()
         counts.setdefault(level, []).append(out)
     assert counts == {"3": [["0", "1"]], "1": [["1", "0"]]}
-    assert not list((tmp_path / "cellsynth").glob("numba-O1/*/*_distinct*"))
+    assert not list((tmp_path / "cellsynth").glob("numba-O1*/*/*_distinct*"))

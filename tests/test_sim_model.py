@@ -48,7 +48,7 @@ def test_encounter_on_every_pair_of_states(maze):
     assert after[:n].tolist() == want_a and after[n:].tolist() == want_b
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("threads", [1, pytest.param(2, marks=pytest.mark.threads)])
 def test_encounter_in_a_large_shuffled_ensemble(threads):
     # Every pair of states eight times over, the cells in random order: an ensemble whose
     # states pass a megabyte, so the encounter prefetches its cells' lines some pairs

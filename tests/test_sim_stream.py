@@ -138,7 +138,7 @@ def test_listen_coins_are_the_documented_coins(pairs):
 
 
 @pytest.mark.parametrize("size", [1, 128, 256, 257, 1024, 5000, 1 << 13])
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("threads", [1, pytest.param(2, marks=pytest.mark.threads)])
 def test_the_record_counts_the_alive_cells_per_word(size, threads):
     # Branch-free, over interleaved tables and blocks, on one thread or shares of the
     # blocks on two: the same as numpy's bincount, for a population of one word (the
@@ -273,7 +273,7 @@ def _match_plainly(ids, key, shuffle, bits):
     return order
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("threads", [1, pytest.param(2, marks=pytest.mark.threads)])
 @pytest.mark.parametrize("n, bits", [(0, 0), (1, 0), (2, 1), (3, 0), (5000, 2),
                                      (60_001, 5)])
 def test_the_matching_is_the_documented_buckets_and_shuffles(n, bits, threads):

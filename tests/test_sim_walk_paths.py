@@ -134,7 +134,7 @@ MAZES = {
 }
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("threads", [1, pytest.param(2, marks=pytest.mark.threads)])
 @pytest.mark.parametrize("backend", [ModelBackend, GateBackend])
 @pytest.mark.parametrize("credit", ["scope", "region"])
 @pytest.mark.parametrize("maze", sorted(MAZES))

@@ -11,6 +11,11 @@ and an editable checkout of the same source share compiled code, where numba's o
 are never changed: other numba code in the process keeps its cache, and a user's
 ``NUMBA_CACHE_LOCATOR_CLASSES`` still decides.
 
+With ``CELLSYNTH_SERIAL_KERNELS`` set (to anything but ``0``) when cellsynth is imported,
+every kernel compiles without threads, its ``prange`` loops plain ones (:data:`SERIAL`):
+the same results, a shorter first compile, and never a thread started. The
+fast tier of the tests compiles so; such kernels are cached in a folder of their own.
+
 Numba keys a cached function by its own source file only: a kernel that calls an
 inlined helper or a kernel from another module keeps its compiled code when only that
 module changes. An install rewrites every file, so users never see this; while editing
@@ -24,6 +29,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import tempfile
 import types as pytypes
 from collections.abc import Callable
@@ -43,8 +49,13 @@ from numba.extending import intrinsic
 
 from cellsynth.compiler import cache_dir
 
-__all__ = ["jit", "shared", "prefetch_read", "prefetch_write", "PREFETCH_PAST", "popcount",
-           "bswap", "kernel_cache_dir", "compiled_before"]
+__all__ = ["jit", "shared", "SERIAL", "prefetch_read", "prefetch_write", "PREFETCH_PAST",
+           "popcount", "bswap", "kernel_cache_dir", "compiled_before"]
+
+
+#: Whether the kernels compile without threads (``CELLSYNTH_SERIAL_KERNELS`` set, not to
+#: ``0``, when this module was imported): read once, as every kernel is made at import.
+SERIAL = os.environ.get("CELLSYNTH_SERIAL_KERNELS", "0") not in ("", "0")
 
 
 @functools.cache
@@ -52,19 +63,21 @@ def kernel_cache_dir() -> Path | None:
     """The folder the kernels are cached in: ``NUMBA_CACHE_DIR`` where the user set it,
     else ``cache_dir() / "numba"`` where it can be written (``numba-O1`` and so on under
     another ``NUMBA_OPT`` than numba's default), else None (numba's default, beside the
-    sources).
+    sources); kernels compiled without threads (:data:`SERIAL`) in a ``serial`` folder
+    inside ``NUMBA_CACHE_DIR``, or ``numba-serial``, ``numba-O1-serial`` and so on.
 
-    Numba's cache does not tell optimization levels apart: kernels compiled at ``-O1``
-    (as the fast tier of the tests compiles them) would be loaded by a later run at the
-    default level, and run slower, were they kept in the same folder. The other way round
-    is harmless, so a run at another level also reads the default level's folder
-    (:class:`_FunctionCache`)."""
+    Numba's cache tells neither optimization levels nor threaded code from serial apart:
+    kernels compiled at ``-O1`` or without threads (as the fast tier of the tests compiles
+    them) would be loaded by a later run at the default level, and run slower, were they
+    kept in the same folder. The other way round is harmless, so such a run also reads the
+    default level's folder (:class:`_FunctionCache`)."""
     if numba.config.CACHE_DIR:  # type: ignore[attr-defined]
-        return Path(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
+        folder = Path(numba.config.CACHE_DIR)  # type: ignore[attr-defined]
+        return folder / "serial" if SERIAL else folder
     folder = _default_cache_dir()
     level = _opt_level()
-    if level != "3":
-        folder = folder.with_name(f"numba-O{level}")
+    name = "numba" if level == "3" else f"numba-O{level}"
+    folder = folder.with_name(name + "-serial" if SERIAL else name)
     try:
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=folder):
@@ -146,9 +159,9 @@ class _CacheImpl(CompileResultCacheImpl):
 
 class _FunctionCache(FunctionCache):
     """Numba's cache of one kernel in :func:`kernel_cache_dir`; at another level than
-    numba's default, a miss is looked up in the default level's folder too, read only
-    (so that the fast tier of the tests loads what an earlier run compiled at ``-O3``,
-    and compiles at ``-O1`` only the rest)."""
+    numba's default or without threads, a miss is looked up in the default level's
+    folder too, read only (so that the fast tier of the tests loads what an earlier run
+    compiled at ``-O3``, and compiles at ``-O1`` and serial only the rest)."""
 
     _impl_class = _CacheImpl
 
@@ -184,9 +197,9 @@ def jit(parallel: bool = False, inline: bool = False) -> Callable[[Any], Any]:
     """``numba.njit`` as every kernel here uses it: cached in :func:`kernel_cache_dir`,
     releasing the GIL, with ``parallel`` its ``prange`` loops on several threads, and with
     ``inline`` inlined into its callers before compiling (so that their loops vectorize as
-    one)."""
+    one); ``parallel`` is dropped where :data:`SERIAL`."""
     def make(function: Callable[..., Any]) -> Any:
-        return _cached(numba.njit(parallel=parallel, nogil=True,
+        return _cached(numba.njit(parallel=parallel and not SERIAL, nogil=True,
                                   inline="always" if inline else "never")(function))
     return make
 
@@ -195,10 +208,10 @@ class _Shared:
     """A kernel whose last argument is the number of shares its ``prange`` splits the work
     into, compiled twice: on the run's threads, and on the calling thread alone for one
     share (a parallel region costs microseconds to enter even on one thread, and on a
-    small ensemble a loop is a few hundred of them)."""
+    small ensemble a loop is a few hundred of them). Where :data:`SERIAL`, the one copy
+    runs every call."""
 
     def __init__(self, function: Callable[..., Any]) -> None:
-        self.parallel = jit(parallel=True)(function)
         # Its own name, so that numba caches the two apart.
         alone = pytypes.FunctionType(function.__code__, function.__globals__,
                                      function.__name__ + "_alone", function.__defaults__,
@@ -207,6 +220,7 @@ class _Shared:
         alone.__module__ = function.__module__
         alone.__doc__ = function.__doc__
         self.alone = jit()(alone)
+        self.parallel = self.alone if SERIAL else jit(parallel=True)(function)
         self.__doc__ = function.__doc__
         self.__name__ = function.__name__
 
