@@ -169,7 +169,7 @@ def test_bernoulli_rows_follow_the_cell_major_index():
 def test_execution_honours_probabilities_of_zero_and_one_undrawn():
     M = 5000
     alive = np.ones(M, dtype=bool)
-    walk = np.repeat(np.arange(3, dtype=np.int16), [2000, 2000, 1000])
+    walk = np.repeat(np.arange(3, dtype=np.uint8), [2000, 2000, 1000])
     survive = np.array([2 ** 53, 0, 2 ** 53], dtype=np.uint64)     # walk 1: always lost
     detect = np.array([[2 ** 53], [2 ** 53], [0]], dtype=np.uint64)  # walk 2: never hits
     credit = np.array([[1], [1], [1]], dtype=np.uint8)

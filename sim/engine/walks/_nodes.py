@@ -131,7 +131,7 @@ def walk_cells(arrays: MazeArrays, direction: Direction,
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> a = maze_arrays(compile_maze(load_maze("four-path")))
-    >>> ex = walk_cells(a, lambda region: np.arange(4), 4, ["T"], 0.1, 0.2)
+    >>> ex = walk_cells(a, lambda region: np.arange(4, dtype=np.uint8), 4, ["T"], 0.1, 0.2)
     >>> ex.survive.tolist(), ex.detect[:, 0].tolist()
     ([1.0, 1.0, 0.5, 1.0], [0.1, 0.8, 0.1, 0.1])
     """
@@ -148,7 +148,7 @@ def walk_thresholds(arrays: MazeArrays, direction: Direction, cells: int,
 
     >>> from cellsynth.compiler import compile_maze, load_maze
     >>> a = maze_arrays(compile_maze(load_maze("four-path")))
-    >>> ex = walk_thresholds(a, lambda region: np.arange(4), 4, ["T"], 7, 3, 0.5)
+    >>> ex = walk_thresholds(a, lambda region: np.arange(4, dtype=np.uint8), 4, ["T"], 7, 3, 0.5)
     >>> ex.survive.tolist() == [1 << 52, 1 << 52, 1 << 51, 1 << 52], ex.detect[:, 0].tolist()
     (True, [3, 7, 3, 3])
     """

@@ -110,8 +110,9 @@ class _CreditTable:
         words = None
         if S <= 62:
             weights = np.uint64(1) << np.arange(S + 1, dtype=np.uint64)
-            words = (drives.astype(np.uint64) * weights).sum(axis=1, dtype=np.uint64).astype(
-                state_dtype(S + 1))
+            # (uint64 whatever S: a table of a few entries, and the edge's kernel compiled
+            # once, not once for every width of word.)
+            words = (drives.astype(np.uint64) * weights).sum(axis=1, dtype=np.uint64)
         counts = drives.sum(axis=1)
         members = ports[np.nonzero(drives)[1]]
         return cls(np.asarray(sets.any(axis=0)), words, ports[drives.any(axis=0)].copy(),
