@@ -156,7 +156,8 @@ def _on_threads(n: int) -> Iterator[None]:
 def _copy(src, dst, parts):  # pragma: no cover
     for f in numba.prange(parts):
         lo, hi = f * len(src) // parts, (f + 1) * len(src) // parts
-        dst[lo:hi] = src[lo:hi]
+        for i in range(lo, hi):          # (a loop, as LLVM writes a copy: no shape check)
+            dst[i] = src[i]
 
 
 @jit(parallel=True)

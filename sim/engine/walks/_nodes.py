@@ -298,14 +298,24 @@ def _intern(sets, table, found, key):  # pragma: no cover
         return table[i], sets, table, found
     if found == len(sets):
         grown = np.zeros((2 * len(sets), sets.shape[1]), dtype=np.uint64)
-        grown[:found] = sets[:found]
+        _copy_rows(sets, grown, found)
         sets, table = grown, np.full(2 * len(grown), -1, dtype=np.int64)
         for j in range(found):
             table[_probe(sets, table, sets[j])] = j
         i = _probe(sets, table, key)
-    sets[found] = key
+    for w in range(len(key)):
+        sets[found, w] = key[w]
     table[i] = found
     return found, sets, table, found + 1
+
+
+@jit(inline=True)
+def _copy_rows(src, dst, n):  # pragma: no cover
+    # Word by word: a slice assignment would compile numba's shape-mismatch message (its
+    # string formatting) into every kernel that reaches it, a second or more each.
+    for j in range(n):
+        for w in range(src.shape[1]):
+            dst[j, w] = src[j, w]
 
 
 def distinct_sets(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

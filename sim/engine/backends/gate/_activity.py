@@ -269,7 +269,10 @@ def _at_rest(lanes, state, plan, driven, fixed, lo, n):  # pragma: no cover
     for r in fixed:
         lanes[r, :n] = 0
     for f in range(len(plan.q)):
-        lanes[plan.q[f], :n] = state[f, lo:lo + n]
+        # (Word by word, as every copy between rows here: a slice assignment compiles
+        # numba's shape-mismatch message into the kernel.)
+        for w in range(n):
+            lanes[plan.q[f], w] = state[f, lo + w]
     for g in range(len(plan.kind)):
         _gate(plan.kind[g], lanes[plan.y[g], :n], lanes[plan.a[g], :n], lanes[plan.b[g], :n],
               lanes[plan.s[g], :n])
@@ -300,7 +303,8 @@ def _transaction_block(state, nets, plan, stages, mask, counts, lanes, scratch, 
         # An int64 weight, as ``stages.weight`` is: a literal 1 compiles _settled again.
         _settled(lanes, plan, n, keep, counts, np.int64(1), scratch)
         for f in range(len(plan.q)):
-            state[f, lo:hi] = lanes[plan.q[f], :n]
+            for w in range(n):
+                state[f, lo + w] = lanes[plan.q[f], w]
     if stages.release and inputs:
         scratch[:n] = 0
         for r in stages.driven:
