@@ -169,9 +169,13 @@ def test_opensta_times_the_cell_on_osu018(capsys, tmp_path):
     assert timing["slack_ns"] == pytest.approx(5.0 - timing["min_period_ns"])
 
 
+# The fast tier maps a plain cell and a cleared one (each flip-flop kind); the larger maze
+# and the synchronous reset, Yosys builds of a few seconds each, are the full tier's.
 @pytest.mark.parametrize(("maze", "reset", "flop"), [
-    ("circulatory", "", "DFFPOSX1"), ("vascular", "", "DFFPOSX1"),
-    ("circulatory", "sync", "DFFPOSX1"), ("circulatory", "async", "DFFSR")])
+    ("circulatory", "", "DFFPOSX1"),
+    pytest.param("vascular", "", "DFFPOSX1", marks=pytest.mark.slow),
+    pytest.param("circulatory", "sync", "DFFPOSX1", marks=pytest.mark.slow),
+    ("circulatory", "async", "DFFSR")])
 def test_the_cells_map_prove_and_simulate_on_osu018(maze, reset, flop):
     # OSU018: each cell mapped onto the library, proved equal to the RTL, and its mapping,
     # each library cell its own function, run as a gate-level ensemble: the history is the
