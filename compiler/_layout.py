@@ -15,7 +15,15 @@ Two layouts, both left to right from start:
 
 from __future__ import annotations
 
-import networkx as nx
+from typing import TYPE_CHECKING
+
+import lazy_loader  # type: ignore[import-untyped]
+
+if TYPE_CHECKING:
+    import networkx as nx
+else:
+    # (Imported when first used, as in _maze.py.)
+    nx = lazy_loader.load("networkx")
 
 from ._errors import MazeError
 from ._maze import Maze, NodeId

@@ -20,10 +20,16 @@ import json
 import os
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from xml.etree import ElementTree
 
-import networkx as nx
+import lazy_loader  # type: ignore[import-untyped]
+
+if TYPE_CHECKING:
+    import networkx as nx
+else:
+    # (Imported when first used, as in _maze.py.)
+    nx = lazy_loader.load("networkx")
 
 from ._bundled import bundled_mazes, bundled_text
 from ._errors import MazeError
