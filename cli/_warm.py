@@ -24,10 +24,10 @@ def _needs(args: argparse.Namespace) -> list[str]:
     command = getattr(args, "command", None)
     needs = []
     if command in _KERNELS and not sim.kernels_compiled():
-        needs.append("compiling the simulation kernels (about 2 minutes)")
+        needs.append("compiling the simulation kernels (about a minute)")
     gate = getattr(args, "backend", None) in ("gate", "rtl")
     if (command in _YOSYS or command in _KERNELS and gate) and not hdl.yosys_prepared():
-        needs.append("compiling Yosys for this machine (about a minute)")
+        needs.append("compiling Yosys for this machine (under a minute)")
     return needs
 
 

@@ -4,8 +4,9 @@
 every core (``pyproject.toml``'s ``addopts``; ``-n 0`` for one process).
 ``--runslow`` adds the full tier, the tests marked ``slow`` (the whole golden grid,
 whole-chain runs, statistical rates, measured resources, Verilator builds, Dask), and runs
-the property tests at full strength; ``-m slow --runslow`` runs that tier alone, as
-``.ci/run`` does after the fast one.
+the property tests at full strength and the tests marked ``threads``;
+``-m "slow or hypothesis or threads" --runslow`` runs what the fast tier left out or ran
+lightly, as ``.ci/run`` does after the fast one.
 
 The fast tier compiles the kernels at LLVM's ``-O1`` (``NUMBA_OPT=1``, unless set) and
 without threads (``CELLSYNTH_SERIAL_KERNELS=1``, unless set), into a cache folder of its

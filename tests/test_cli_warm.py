@@ -30,10 +30,10 @@ def cold(monkeypatch):
 
 
 @pytest.mark.parametrize("command, backend, line", [
-    ("simulate", "model", "compiling the simulation kernels (about 2 minutes)"),
-    ("simulate", "gate", "compiling the simulation kernels (about 2 minutes) and compiling "
-                         "Yosys for this machine (about a minute)"),
-    ("compile", None, "compiling Yosys for this machine (about a minute)"),
+    ("simulate", "model", "compiling the simulation kernels (about a minute)"),
+    ("simulate", "gate", "compiling the simulation kernels (about a minute) and compiling "
+                         "Yosys for this machine (under a minute)"),
+    ("compile", None, "compiling Yosys for this machine (under a minute)"),
 ])
 def test_a_first_run_says_what_it_prepares(cold, monkeypatch, command, backend, line):
     monkeypatch.setattr("sys.stderr", cold)
