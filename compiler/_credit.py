@@ -28,18 +28,10 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-import lazy_loader  # type: ignore[import-untyped]
-
-if TYPE_CHECKING:
-    import networkx as nx
-else:
-    # (Imported when first used, as in _maze.py.)
-    nx = lazy_loader.load("networkx")
 
 from ._errors import MazeError
 from ._maze import Maze, NodeId
+from ._networkx import nx
 from ._rules import CREDIT_RULES
 
 __all__ = ["Segment", "merge_nodes", "segments", "credit_by_node",

@@ -15,18 +15,9 @@ Two layouts, both left to right from start:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-import lazy_loader  # type: ignore[import-untyped]
-
-if TYPE_CHECKING:
-    import networkx as nx
-else:
-    # (Imported when first used, as in _maze.py.)
-    nx = lazy_loader.load("networkx")
-
 from ._errors import MazeError
 from ._maze import Maze, NodeId
+from ._networkx import nx
 
 __all__ = ["maze_layout", "LAYOUTS", "TREE_NODES"]
 

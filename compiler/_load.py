@@ -20,21 +20,14 @@ import json
 import os
 import re
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 from xml.etree import ElementTree
-
-import lazy_loader  # type: ignore[import-untyped]
-
-if TYPE_CHECKING:
-    import networkx as nx
-else:
-    # (Imported when first used, as in _maze.py.)
-    nx = lazy_loader.load("networkx")
 
 from ._bundled import bundled_mazes, bundled_text
 from ._errors import MazeError
 from ._files import InputFileError, check_input, read_input
 from ._maze import Maze, RawEdge, RawNode, build_maze
+from ._networkx import nx
 from ._text import did_you_mean
 
 __all__ = ["load_maze", "parse_maze_json", "dump_maze_json"]

@@ -13,18 +13,10 @@ import functools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, TypeGuard
-
-import lazy_loader  # type: ignore[import-untyped]
-
-if TYPE_CHECKING:
-    import networkx as nx
-else:
-    # Imported when first used: a command that fails on its input starts without
-    # networkx's import, most of a command's start.
-    nx = lazy_loader.load("networkx")
+from typing import TypeGuard
 
 from ._errors import MazeError
+from ._networkx import nx
 
 __all__ = ["Maze", "NodeId", "RawNode", "RawEdge", "build_maze"]
 

@@ -23,15 +23,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import TYPE_CHECKING
 
-import lazy_loader  # type: ignore[import-untyped]
-
-if TYPE_CHECKING:
-    import networkx as nx
-else:
-    # (Imported when first used, as in _maze.py.)
-    nx = lazy_loader.load("networkx")
+from ._networkx import nx
 
 __all__ = ["Graph", "WalkTrace", "trace_walk", "iter_walks", "count_walks", "WalkCounts"]
 

@@ -57,7 +57,7 @@ def pytest_collection_modifyitems(config, items):
     if config.getoption("--runslow"):
         return
     skip = pytest.mark.skip(reason="full tier: run with --runslow")
-    serial = os.environ.get("CELLSYNTH_SERIAL_KERNELS", "0") not in ("", "0")
+    from cellsynth.sim.engine._jit import SERIAL as serial  # (read now: set above)
     alone = pytest.mark.skip(reason="kernels compiled without threads here: run with "
                                     "--runslow")
     for item in items:

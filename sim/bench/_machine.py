@@ -156,7 +156,7 @@ def _on_threads(n: int) -> Iterator[None]:
 def _copy(src, dst, parts):  # pragma: no cover
     for f in numba.prange(parts):
         lo, hi = f * len(src) // parts, (f + 1) * len(src) // parts
-        for i in range(lo, hi):          # (a loop, as LLVM writes a copy: no shape check)
+        for i in range(lo, hi):          # (not a slice assignment: see the engine's _jit)
             dst[i] = src[i]
 
 

@@ -16,6 +16,11 @@ every kernel compiles without threads, its ``prange`` loops plain ones (:data:`S
 the same results, a shorter first compile, and never a thread started. The
 fast tier of the tests compiles so; such kernels are cached in a folder of their own.
 
+Kernels copy between arrays in loops, never by slice assignment (``a[lo:hi] = b[lo:hi]``):
+numba lowers one with a check whose failure message formats both shapes, and that string
+code is compiled into every kernel that reaches the assignment, and again into each kernel
+that calls it. LLVM makes the same copy of a loop.
+
 Numba keys a cached function by its own source file only: a kernel that calls an
 inlined helper or a kernel from another module keeps its compiled code when only that
 module changes. An install rewrites every file, so users never see this; while editing

@@ -311,8 +311,7 @@ def _intern(sets, table, found, key):  # pragma: no cover
 
 @jit(inline=True)
 def _copy_rows(src, dst, n):  # pragma: no cover
-    # Word by word: a slice assignment would compile numba's shape-mismatch message (its
-    # string formatting) into every kernel that reaches it, a second or more each.
+    # Word by word, not a slice assignment (see the engine's _jit).
     for j in range(n):
         for w in range(src.shape[1]):
             dst[j, w] = src[j, w]

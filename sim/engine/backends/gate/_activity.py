@@ -269,8 +269,7 @@ def _at_rest(lanes, state, plan, driven, fixed, lo, n):  # pragma: no cover
     for r in fixed:
         lanes[r, :n] = 0
     for f in range(len(plan.q)):
-        # (Word by word, as every copy between rows here: a slice assignment compiles
-        # numba's shape-mismatch message into the kernel.)
+        # (Word by word, as every copy between rows here: not a slice assignment, _jit.)
         for w in range(n):
             lanes[plan.q[f], w] = state[f, lo + w]
     for g in range(len(plan.kind)):

@@ -86,8 +86,7 @@ def _force(row, clear, set_):  # pragma: no cover
 def _evaluate_block(nets, plan, faults, lo, hi):  # pragma: no cover
     # Faulted nets forced on entry and after their gates (fault_of -1: none), in one loop
     # of the gates (every step kernel compiles this one into itself); then the clock
-    # edge's copies, word by word (a slice assignment compiles numba's shape-mismatch
-    # message in).
+    # edge's copies, word by word (not a slice assignment: see _jit).
     for f in range(len(faults.nets)):
         _force(nets[faults.nets[f], lo:hi], faults.clear[f, lo:hi], faults.set[f, lo:hi])
     kind, a, b, s, y, fault_of = plan.kind, plan.a, plan.b, plan.s, plan.y, plan.fault_of
